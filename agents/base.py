@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.env_config import EnvConfig
+from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.errors import CheckpointError
 
 AGENT_FORMAT = "washout-gym/agent"

@@ -16,11 +16,11 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from washout_gym.envs.core import MotionCueingCore
-from washout_gym.envs.env_config import EnvConfig
+from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.errors import ActionError, ScenarioError
-from washout_gym.envs.metrics import CHANNELS, FidelityAccumulator
-from washout_gym.envs.motion_base import SPMSEmulationBase
+from washout_gym.envs.physics.core import MotionCueingCore
+from washout_gym.envs.physics.metrics import CHANNELS, FidelityAccumulator
+from washout_gym.envs.physics.motion_base import SPMSEmulationBase
 from washout_gym.envs.reward import reward_terms
 
 Array = NDArray[np.float64]

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from washout_gym.envs.env_config import EnvConfig
-from washout_gym.envs.metrics import CHANNELS
+from washout_gym.envs.config.env import EnvConfig
+from washout_gym.envs.physics.metrics import CHANNELS
 
 
 class HexapodRenderer:
@@ -37,7 +37,7 @@ class HexapodRenderer:
         self.cmap = matplotlib.colormaps["RdYlGn"]
 
     def draw(self, batch: Any, i: int, history: list[np.ndarray]) -> np.ndarray:
-        from washout_gym.envs.frames import rotation_matrix
+        from washout_gym.envs.physics.frames import rotation_matrix
 
         cfg = self.cfg
         ax = self.ax3d

@@ -7,7 +7,7 @@
              - w_act * mean((a_t - a_{t-1})²)                 action change
 
 MS_c is the interval's mean squared perceived error of channel c normalised by its threshold
-(:mod:`washout_gym.envs.metrics`), so the first term is dimensionless and 1 means "errors at
+(:mod:`washout_gym.envs.physics.metrics`), so the first term is dimensionless and 1 means "errors at
 threshold all the time".
 """
 
@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.env_config import RewardWeights
-from washout_gym.envs.metrics import FidelityMetrics
+from washout_gym.envs.config.env import RewardWeights
+from washout_gym.envs.physics.metrics import FidelityMetrics
 
 REWARD_TERMS = ("perceived_error", "envelope_hit", "guard_activation", "stroke_violation",
                 "action_change")

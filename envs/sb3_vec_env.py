@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from washout_gym.envs.env_config import EnvConfig, load_env_config
+from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import EpisodeBatch
 
 

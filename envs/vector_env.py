@@ -15,7 +15,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from washout_gym.envs.env_config import EnvConfig, load_env_config
+from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import EpisodeBatch
 from washout_gym.envs.errors import ConfigError, ScenarioError
 

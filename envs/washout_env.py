@@ -1,7 +1,7 @@
 """The Gymnasium environment: online tuning of the FSAA washout on the emulated SPMS.
 
 The env module only assembles and translates (:mod:`washout_gym.envs.episodes`); the physics
-lives in :mod:`washout_gym.envs.core` and below.
+lives in :mod:`washout_gym.envs.physics.core` and below.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.env_config import EnvConfig, load_env_config
+from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import EpisodeBatch
 from washout_gym.envs.errors import ScenarioError
 
@@ -91,7 +91,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ``WashoutTuningEnv(config=None, render_mode=None, **overrides)``: ``config`` is a path or
     shipped name (``env/spms.yaml``, ``env/fsaa.yaml``, ``env/spms_static.yaml``), a mapping,
-    or an :class:`~washout_gym.envs.env_config.EnvConfig`; ``overrides`` replace top-level keys
+    or an :class:`~washout_gym.envs.config.env.EnvConfig`; ``overrides`` replace top-level keys
     of the config (``sim``, ``scenarios``, ``reward``, ``action``, ``decision_interval``,
     ``static``, ``terminate_on``, ``max_episode_steps``, ``reference``); an unknown key is a
     :class:`~washout_gym.envs.errors.ConfigError` naming the allowed ones.

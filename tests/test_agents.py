@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from washout_gym.agents import ReferenceAgent, StaticAgent, load_agent, parse_agent_spec
-from washout_gym.envs.env_config import load_env_config
+from washout_gym.envs.config.env import load_env_config
 from washout_gym.envs.errors import CheckpointError
 
 NAMES = ["steps-surge-s0"]

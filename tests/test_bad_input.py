@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from washout_gym.envs.config import config_root, load_spms
-from washout_gym.envs.env_config import load_env_config
+from washout_gym.envs.config.env import load_env_config
 from washout_gym.envs.errors import (
     ActionError,
     CheckpointError,

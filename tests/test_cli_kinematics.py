@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from washout_gym.envs.config import load_spms
-from washout_gym.envs.hexapod import Hexapod
+from washout_gym.envs.physics.hexapod import Hexapod
 from washout_gym.envs.units import FT
 from washout_gym.train.cli import main
 

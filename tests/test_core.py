@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from washout_gym.envs.config import SimConfig, load_washout
-from washout_gym.envs.core import MotionCueingCore, simulate
+from washout_gym.envs.physics.core import MotionCueingCore, simulate
 from washout_gym.envs.units import G0
 
 SIM = SimConfig()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from washout_gym.agents import ReferenceAgent, StaticAgent
-from washout_gym.envs.env_config import load_env_config
+from washout_gym.envs.config.env import load_env_config
 from washout_gym.train.evaluation import evaluate, omct_info, run_episodes
 from washout_gym.train.report import mean_ci
 from washout_gym.train.run_config import EnvSpec

@@ -1,4 +1,4 @@
-"""Tests of the batched Tustin filters (envs/filters.py) against analytic transfer functions."""
+"""Tests of the batched Tustin filters (physics/filters.py) against analytic transfer functions."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from washout_gym.envs.filters import (
+from washout_gym.envs.physics.filters import (
     HighPass1,
     HighPass2,
     LowPass2,

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from washout_gym.envs.frames import (
+from washout_gym.envs.physics.frames import (
     body_rates_to_euler_rates,
     euler_rates_to_body_rates,
     gravity_specific_force_body,

@@ -32,7 +32,7 @@ from washout_gym.envs.config import (
     load_spms,
     load_washout,
 )
-from washout_gym.envs.env_config import load_env_config
+from washout_gym.envs.config.env import load_env_config
 from washout_gym.envs.errors import ConfigError, ScenarioError
 from washout_gym.envs.scenarios.recordings import read_recording
 

@@ -1,4 +1,4 @@
-"""SPMS kinematics and position-limit prediction (envs/hexapod.py; seed eq. 9, Appendix A)."""
+"""SPMS kinematics and position-limit prediction (physics/hexapod.py; seed eq. 9, Appendix A)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from washout_gym.envs.config import load_spms
-from washout_gym.envs.frames import rotation_matrix
-from washout_gym.envs.hexapod import Hexapod, _exits, _exits_inside
+from washout_gym.envs.physics.frames import rotation_matrix
+from washout_gym.envs.physics.hexapod import Hexapod, _exits, _exits_inside
 from washout_gym.envs.units import FT
 
 SPMS = load_spms()

@@ -1,4 +1,4 @@
-"""Command limiting of the SPMS emulation (envs/limiter.py; seed section 5, Appendix B)."""
+"""Command limiting of the SPMS emulation (envs/physics/limiter.py; seed section 5, Appendix B)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from washout_gym.envs.config import load_fsaa, load_spms
-from washout_gym.envs.hexapod import Hexapod
-from washout_gym.envs.limiter import (
+from washout_gym.envs.physics.hexapod import Hexapod
+from washout_gym.envs.physics.limiter import (
     GUARD_STANDOFF,
     SPMSLimits,
     StrokeGuard,

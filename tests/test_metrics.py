@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from washout_gym.envs.metrics import CHANNELS, FidelityAccumulator
+from washout_gym.envs.physics.metrics import CHANNELS, FidelityAccumulator
 
 THR = np.array([0.17, 0.17, 0.28, 0.05, 0.06, 0.045])
 

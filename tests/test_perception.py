@@ -1,4 +1,4 @@
-"""Tests of the vestibular models (envs/perception.py; SPEC section 6)."""
+"""Tests of the vestibular models (envs/physics/perception.py; SPEC section 6)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from washout_gym.envs.config import load_perception
-from washout_gym.envs.perception import VestibularModel
+from washout_gym.envs.physics.perception import VestibularModel
 from washout_gym.envs.units import DEG, G0
 
 DT = 0.01

@@ -53,7 +53,7 @@ def test_washout_yaml_is_the_tuned_vector(tmp_path: Path) -> None:
     parameters (residual learning around the tuned set)."""
     import numpy as np
 
-    from washout_gym.envs.env_config import load_env_config
+    from washout_gym.envs.config.env import load_env_config
     from washout_gym.train.cli import main
 
     cfg = read_tune_config({"env": ENV, "budget": 3, "population": 2,

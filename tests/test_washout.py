@@ -1,4 +1,4 @@
-"""Tests of the FSAA classical washout (envs/washout.py; SPEC section 4, seed Figure 5)."""
+"""Tests of the FSAA classical washout (envs/physics/washout.py; SPEC section 4, seed Figure 5)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from washout_gym.envs.config import PARAM_INDEX, PARAM_NAMES, load_washout
-from washout_gym.envs.frames import gravity_specific_force_body, rotation_matrix
+from washout_gym.envs.physics.frames import gravity_specific_force_body, rotation_matrix
+from washout_gym.envs.physics.washout import FSAAWashout, _body_to_s
 from washout_gym.envs.units import DEG, G0
-from washout_gym.envs.washout import FSAAWashout, _body_to_s
 
 DT = 0.01
 REF = load_washout().vector()

@@ -51,8 +51,8 @@ def bench_core(batches: list[int], seconds: float) -> list[dict[str, Any]]:
     from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
 
     from washout_gym.envs.config import SimConfig, load_washout
-    from washout_gym.envs.core import MotionCueingCore
-    from washout_gym.envs.metrics import FidelityAccumulator
+    from washout_gym.envs.physics.core import MotionCueingCore
+    from washout_gym.envs.physics.metrics import FidelityAccumulator
 
     sim = SimConfig()
     params = load_washout()

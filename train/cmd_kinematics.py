@@ -27,7 +27,7 @@ import numpy as np
 
 from washout_gym.envs.config import load_spms
 from washout_gym.envs.errors import InputError
-from washout_gym.envs.hexapod import METHODS, Hexapod
+from washout_gym.envs.physics.hexapod import METHODS, Hexapod
 
 HEADER = ("x", "y", "z", "phi", "theta", "psi")
 """The CSV header, exactly (units: m, m, m, rad, rad, rad; frame S)."""

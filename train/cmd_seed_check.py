@@ -27,8 +27,8 @@ import numpy as np
 
 from washout_gym.envs.config import AXES, load_fsaa, load_spms
 from washout_gym.envs.errors import InputError
-from washout_gym.envs.hexapod import Hexapod
-from washout_gym.envs.limiter import lower_acceleration_limits, parabolic_knee
+from washout_gym.envs.physics.hexapod import Hexapod
+from washout_gym.envs.physics.limiter import lower_acceleration_limits, parabolic_knee
 from washout_gym.envs.units import FT
 
 TRANS = ("x", "y", "z")

@@ -5,7 +5,7 @@ decision interval as usual, over scenarios drawn at random from a split, until a
 ``--physics-steps`` sim steps (members x sim steps) have run. Every physics step is checked
 independently of the limiter's own bookkeeping:
 
-- leg lengths are recomputed from the pose by a separate :class:`~washout_gym.envs.hexapod.
+- leg lengths are recomputed from the pose by a separate :class:`~washout_gym.envs.physics.hexapod.
   Hexapod` and compared with the stroke [L_min, L_max] (a *stroke violation* is a member-step
   with a leg outside by more than 1e-9 m, or an angle past its Table 2 limit);
 - pose, velocity, leg lengths, cab cues and perceived cues must be finite, and so must every
@@ -119,7 +119,7 @@ class _Checker:
     """Wraps one core's ``step`` (on the instance) and checks every physics step it makes."""
 
     def __init__(self, core: Any) -> None:
-        from washout_gym.envs.hexapod import Hexapod
+        from washout_gym.envs.physics.hexapod import Hexapod
 
         self.core = core
         self.spms = core.sim.spms

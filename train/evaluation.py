@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from washout_gym.agents.base import Agent
-from washout_gym.envs.env_config import EnvConfig
-from washout_gym.envs.metrics import CHANNELS
+from washout_gym.envs.config.env import EnvConfig
+from washout_gym.envs.physics.metrics import CHANNELS
 from washout_gym.train.run_config import EnvSpec
 
 OMCT_CHANNELS: dict[str, int] = {"surge": 0, "sway": 1, "heave": 2, "roll": 3, "pitch": 4,

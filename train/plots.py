@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from washout_gym.agents.io import atomic_save_figure
-from washout_gym.envs.env_config import EnvConfig
-from washout_gym.envs.metrics import CHANNELS
+from washout_gym.envs.config.env import EnvConfig
+from washout_gym.envs.physics.metrics import CHANNELS
 from washout_gym.train.evaluation import OMCT_CHANNELS, Trace
 
 _UNITS = ("m/s²", "m/s²", "m/s²", "deg/s", "deg/s", "deg/s")

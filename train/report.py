@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from washout_gym.envs.metrics import CHANNELS
+from washout_gym.envs.physics.metrics import CHANNELS
 
 HEADLINE: tuple[str, ...] = ("perceived_error_rms", "envelope_hits", "guard_activations",
                              "stroke_violations", "false_cues", "workspace_use",

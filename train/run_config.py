@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from washout_gym.envs.config import Reader
-from washout_gym.envs.env_config import EnvConfig, load_env_config
+from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.errors import ConfigError
 
 TRAINING_SPLITS = ("train", "validation")

@@ -29,7 +29,7 @@ import numpy as np
 from washout_gym.agents.io import atomic_save_figure, atomic_write_csv, atomic_write_yaml
 from washout_gym.agents.static import StaticAgent
 from washout_gym.envs.config import Reader, load_yaml
-from washout_gym.envs.env_config import EnvConfig
+from washout_gym.envs.config.env import EnvConfig
 from washout_gym.train.run_config import EnvSpec, read_env_spec
 
 

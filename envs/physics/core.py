@@ -26,18 +26,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.config import PARAM_NAMES, SimConfig, WashoutParams
-from washout_gym.envs.jit import c64
-from washout_gym.envs.kernels import core_step
-from washout_gym.envs.metrics import FidelityAccumulator, FidelityMetrics
-from washout_gym.envs.motion_base import (
+from washout_gym.envs.physics.jit import c64
+from washout_gym.envs.physics.kernels import core_step
+from washout_gym.envs.physics.metrics import FidelityAccumulator, FidelityMetrics
+from washout_gym.envs.physics.motion_base import (
     BaseStep,
     CabCues,
     MotionBase,
     SPMSEmulationBase,
     make_base,
 )
-from washout_gym.envs.perception import VestibularModel
-from washout_gym.envs.washout import FSAAWashout
+from washout_gym.envs.physics.perception import VestibularModel
+from washout_gym.envs.physics.washout import FSAAWashout
 
 Array = NDArray[np.float64]
 Index = NDArray[np.bool_] | NDArray[np.intp] | None

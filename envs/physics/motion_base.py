@@ -14,7 +14,7 @@ Two bases share one step (:meth:`MotionBase.step`):
 
 Pose and velocity layout, ``(B, 6)``: x, y, z [m, m/s; simulator frame S: x fwd, y right,
 z UP] and phi, theta, psi [rad, rad/s Euler rates]. The commanded velocities come from the
-washout (:mod:`washout_gym.envs.washout`).
+washout (:mod:`washout_gym.envs.physics.washout`).
 
 Servo: each axis follows its (limited) velocity command through a first-order velocity loop of
 bandwidth ``servo_bandwidth`` [rad/s], discretised exactly (ZOH): the FSAA is a velocity-command
@@ -27,10 +27,10 @@ limit starts from it.
 
 Compiled path: the SPMS step up to the stroke check (limits, parabolic and acceleration limits,
 servo, candidate pose and its kinematics) is one numba kernel, :func:`spms_base_step`, built
-from the per-member helpers of :mod:`~washout_gym.envs.hexapod` and
-:mod:`~washout_gym.envs.limiter`; the stroke check (:func:`spms_check_1`) and the cab cues
+from the per-member helpers of :mod:`~washout_gym.envs.physics.hexapod` and
+:mod:`~washout_gym.envs.physics.limiter`; the stroke check (:func:`spms_check_1`) and the cab cues
 (:func:`cab_cues_step`) likewise. Only the rare stroke-guard scale-back (bisection) runs in
-numpy. :mod:`washout_gym.envs.kernels` fuses these kernels into one call per sim step.
+numpy. :mod:`washout_gym.envs.physics.kernels` fuses these kernels into one call per sim step.
 """
 
 from __future__ import annotations
@@ -42,15 +42,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.config import SimConfig
-from washout_gym.envs.frames import (
+from washout_gym.envs.physics.frames import (
     body_rates_1,
     rotation_1,
     rotation_matrix,
     specific_force_1,
 )
-from washout_gym.envs.hexapod import Hexapod, leg_lengths_1, leg_limits_1, leg_vectors_1
-from washout_gym.envs.jit import A1, A2, A3, B1, F8, c64
-from washout_gym.envs.limiter import (
+from washout_gym.envs.physics.hexapod import Hexapod, leg_lengths_1, leg_limits_1, leg_vectors_1
+from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, c64
+from washout_gym.envs.physics.limiter import (
     StrokeGuard,
     acceleration_limit,
     acceleration_limit_1,

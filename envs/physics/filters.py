@@ -63,7 +63,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from washout_gym.envs.jit import A2, A3, c64
+from washout_gym.envs.physics.jit import A2, A3, c64
 
 Array = NDArray[np.float64]
 IndexLike = int | Sequence[int] | NDArray[np.integer] | NDArray[np.bool_] | slice | None

@@ -18,7 +18,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.jit import A2, A3, F8, c64
+from washout_gym.envs.physics.jit import A2, A3, F8, c64
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]

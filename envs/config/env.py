@@ -15,16 +15,14 @@ from typing import Any
 
 import numpy as np
 
-from washout_gym.envs.config import (
+from washout_gym.envs.config.reader import Reader, load_yaml
+from washout_gym.envs.config.sim import SimConfig, read_sim_config
+from washout_gym.envs.config.washout import (
     PARAM_BOUNDS,
     PARAM_INDEX,
     PARAM_NAMES,
-    Reader,
-    SimConfig,
     WashoutParams,
     load_washout,
-    load_yaml,
-    read_sim_config,
 )
 from washout_gym.envs.errors import ConfigError, UnknownOverrideError
 

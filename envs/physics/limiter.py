@@ -1,10 +1,10 @@
 """Command limiting of the SPMS emulation (seed section 5, Figure 10, Appendix B; SPEC section 5).
 
-Per sim step, per axis, in this order (the caller, :mod:`washout_gym.envs.motion_base`, chains
+Per sim step, per axis, in this order (the caller, :mod:`.motion_base`, chains
 them):
 
 1. position limits: translational ones predicted from the leg lengths
-   (:meth:`Hexapod.predict_limits <washout_gym.envs.hexapod.Hexapod.predict_limits>`, seed
+   (:meth:`Hexapod.predict_limits <washout_gym.envs.physics.hexapod.Hexapod.predict_limits>`, seed
    Appendix A), angular ones fixed (seed Table 2) -- :class:`SPMSLimits`;
 2. position-velocity parabolic limiting (seed Appendix B) -- :func:`parabolic_velocity_limit`;
 3. acceleration limiting with the lower of the two bases' acceleration limits (seed section 5)
@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import AxisLimits
-from washout_gym.envs.frames import rotation_1
-from washout_gym.envs.hexapod import Hexapod, LimitMethod, leg_lengths_1, leg_vectors_1
-from washout_gym.envs.jit import A1, A2, F8, I8, c64
+from washout_gym.envs.physics.frames import rotation_1
+from washout_gym.envs.physics.hexapod import Hexapod, LimitMethod, leg_lengths_1, leg_vectors_1
+from washout_gym.envs.physics.jit import A1, A2, F8, I8, c64
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]

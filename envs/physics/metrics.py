@@ -17,7 +17,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.jit import A1, A2, A3, M1, c64, cbool
+from washout_gym.envs.physics.jit import A1, A2, A3, M1, c64, cbool
 
 CHANNELS: tuple[str, ...] = ("fx", "fy", "fz", "p", "q", "r")
 """Perceived-cue channels: fx, fy, fz [m/s²], p, q, r [rad/s], pilot body axes."""

@@ -33,8 +33,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import HexapodGeometry, SPMSConfig
-from washout_gym.envs.frames import rotation_1
-from washout_gym.envs.jit import A1, A2, A3, B1, F8, I8, c64
+from washout_gym.envs.physics.frames import rotation_1
+from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, I8, c64
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]

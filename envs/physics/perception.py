@@ -28,7 +28,7 @@ Initial state (*choice*): :meth:`VestibularModel.reset` puts both models in thei
 for a subject at rest and level (canals at zero; otoliths at the constant rest input), not at
 zero, so that a run started at rest has no spurious start-up transient of ``K g`` in z.
 Discretisation: Tustin on a controllable-canonical realisation
-(:class:`washout_gym.envs.filters.TransferFunction`), dt as given; the step of both models is one
+(:class:`.filters.TransferFunction`), dt as given; the step of both models is one
 compiled kernel, :func:`vestibular_step` (numba, :func:`filters.tustin_step`).
 """
 
@@ -39,8 +39,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PerceptionConfig
-from washout_gym.envs.filters import IndexLike, TransferFunction, batch_index, tustin_step
-from washout_gym.envs.jit import A1, A2, A3, B1, c64
+from washout_gym.envs.physics.filters import IndexLike, TransferFunction, batch_index, tustin_step
+from washout_gym.envs.physics.jit import A1, A2, A3, B1, c64
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]

@@ -1,4 +1,4 @@
-"""The fused sim step: the whole chain of :mod:`washout_gym.envs.core` in one compiled call.
+"""The fused sim step: the whole chain of :mod:`washout_gym.envs.physics.core` in one compiled call.
 
 At batch 1 a sim step is a few hundred floating-point operations, and the cost of calling into
 compiled code (or numpy) once per concept would dominate it. :func:`core_step` therefore
@@ -11,7 +11,7 @@ It holds no physics of its own. The stroke guard's scale-back is the one part th
 numpy (it runs rarely): if the guard is enabled and some member's step would take a leg out of
 its stroke, the kernel stops after the base's candidate step (``done`` False) and leaves the
 stroke check, the cab cues and the simulator-side perception to the caller
-(:meth:`MotionCueingCore.step <washout_gym.envs.core.MotionCueingCore.step>`), which finishes
+(:meth:`.core.MotionCueingCore.step`), which finishes
 them through the modules' methods (the same kernels).
 
 Determinism: members are independent and every loop over the batch runs them in order with the
@@ -25,10 +25,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.jit import A1, A2, A3, B1, F8
-from washout_gym.envs.motion_base import _TOL, cab_cues_step, spms_base_step, spms_check
-from washout_gym.envs.perception import vestibular_step
-from washout_gym.envs.washout import washout_step
+from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8
+from washout_gym.envs.physics.motion_base import _TOL, cab_cues_step, spms_base_step, spms_check
+from washout_gym.envs.physics.perception import vestibular_step
+from washout_gym.envs.physics.washout import washout_step
 
 Array = NDArray[np.float64]
 

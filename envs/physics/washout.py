@@ -57,12 +57,12 @@ The chain, one step (Figure 5; every choice the SPEC leaves open is marked *choi
    tilt at the start of the step (the one the measured pose should have reached), so the
    feedback washes out only the non-tilt attitude and leaves the tilt alone.
 
-Discretisation: the filters are Tustin on physical states (:mod:`washout_gym.envs.filters`,
+Discretisation: the filters are Tustin on physical states (:mod:`washout_gym.envs.physics.filters`,
 all 8 channels in one bank), and the integrators of steps 3 and 4 use the trapezoidal rule
 too, so the whole translational path is the Tustin image of ``K s/(s² + 2ζωs + ω²)``. The
 tilt rate limiter is an exact discrete rule. The step is one compiled (numba) kernel,
 :func:`washout_step`, looping over the batch inside compiled code; the fused sim step of
-:mod:`washout_gym.envs.kernels` calls the same kernel. Parameters (:data:`config.PARAM_NAMES`
+:mod:`.kernels` calls the same kernel. Parameters (:data:`config.PARAM_NAMES`
 order) may change between any two steps; every state carries over. At rest and level with the cab at
 neutral (f = (0, 0, −g), ω = 0), every command is exactly zero.
 
@@ -79,7 +79,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PARAM_INDEX, PARAM_NAMES
-from washout_gym.envs.filters import (
+from washout_gym.envs.physics.filters import (
     IndexLike,
     TustinFilter,
     batch_index,
@@ -90,8 +90,8 @@ from washout_gym.envs.filters import (
     pad_order,
     tustin_step,
 )
-from washout_gym.envs.frames import euler_rates_cs
-from washout_gym.envs.jit import A2, A3, F8, c64
+from washout_gym.envs.physics.frames import euler_rates_cs
+from washout_gym.envs.physics.jit import A2, A3, F8, c64
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]

@@ -1,0 +1,133 @@
+"""Motion-base data: the six axes, per-axis limits, the SPMS (seed Tables 2 and 3) and the
+FSAA's own provisional limits (seed Table 1), SI (lengths converted from the file's declared
+``length_unit`` with 1 ft = 0.3048 m exactly)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from washout_gym.envs.config.reader import Reader, load_yaml
+from washout_gym.envs.errors import ConfigError
+from washout_gym.envs.units import LENGTH_UNITS
+
+AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+"""The six motion axes. Translations x, y, z [m] in the simulator frame S (z up); rotations
+roll, pitch, yaw [rad] (the Euler angles phi, theta, psi)."""
+
+
+@dataclass(frozen=True)
+class AxisLimits:
+    """Symmetric +- limits per axis (order :data:`AXES`).
+
+    position [m, m, m, rad, rad, rad]; velocity [m/s ..., rad/s ...];
+    acceleration [m/s² ..., rad/s² ...].
+    """
+
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    acceleration: tuple[float, ...]
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (np.array(self.position), np.array(self.velocity), np.array(self.acceleration))
+
+
+def _read_axis_limits(r: Reader, length_scale: float) -> AxisLimits:
+    scale = np.array([length_scale] * 3 + [1.0] * 3)
+    vals = {}
+    for k in ("position", "velocity", "acceleration"):
+        vals[k] = tuple(float(v) for v in
+                        np.array(r.vector(k, 6, 0.0, lo_open=True)) * scale)
+    r.finish()
+    return AxisLimits(**vals)
+
+
+@dataclass(frozen=True)
+class HexapodGeometry:
+    """Six-post geometry (seed Table 3), SI.
+
+    upper: ``(6, 3)`` upper attach points A_i,m [m, moving frame: x fwd, y right, z down].
+    lower: ``(6, 3)`` lower attach points B_i [m, fixed frame: x fwd, y right, z down].
+    leg_min, leg_max: actuator length limits [m]. neutral_height: z* [m], the height of the
+    moving-frame origin above the fixed-frame origin at neutral.
+    """
+
+    upper: np.ndarray
+    lower: np.ndarray
+    leg_min: float
+    leg_max: float
+    neutral_height: float
+
+    def neutral_leg_lengths(self) -> np.ndarray:
+        """Leg lengths [m] at the neutral pose (R = (0, 0, -z*), T = I)."""
+        R = np.array([0.0, 0.0, -self.neutral_height])
+        return np.linalg.norm(self.upper - self.lower + R, axis=1)
+
+
+@dataclass(frozen=True)
+class SPMSConfig:
+    """The synergistic six-post motion system emulated on the FSAA (seed Tables 2 and 3)."""
+
+    name: str
+    geometry: HexapodGeometry
+    limits: AxisLimits
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class FSAAConfig:
+    """The FSAA's own per-axis limits (seed Table 1; provisional, see the file)."""
+
+    name: str
+    provisional: bool
+    limits: AxisLimits
+    source: str = ""
+
+
+def _length_scale(r: Reader) -> float:
+    unit = r.choice("length_unit", sorted(LENGTH_UNITS))
+    return LENGTH_UNITS[unit]
+
+
+def load_spms(path: str | Path = "spms.yaml") -> SPMSConfig:
+    data, src = load_yaml(path)
+    r = Reader(data, src)
+    name = r.str("name")
+    r.str("description", default="")
+    scale = _length_scale(r)
+    g = r.sub("geometry")
+    upper = g.matrix("upper", 6, 3) * scale
+    lower = g.matrix("lower", 6, 3) * scale
+    leg_min = g.float("leg_min", 0.0, lo_open=True) * scale
+    leg_max = g.float("leg_max", 0.0, lo_open=True) * scale
+    z_star = g.float("neutral_height", 0.0, lo_open=True) * scale
+    if leg_min >= leg_max:
+        raise ConfigError(f"{src}: key 'geometry.leg_min': value {leg_min / scale!r} must be "
+                          f"below geometry.leg_max = {leg_max / scale!r}")
+    g.finish()
+    limits = _read_axis_limits(r.sub("limits"), scale)
+    r.finish()
+    geom = HexapodGeometry(upper, lower, leg_min, leg_max, z_star)
+    legs = geom.neutral_leg_lengths()
+    bad = np.flatnonzero((legs <= leg_min) | (legs >= leg_max))
+    if bad.size:
+        raise ConfigError(
+            f"{src}: key 'geometry': the neutral pose puts leg(s) {[int(i) + 1 for i in bad]} "
+            f"at {[round(float(legs[i] / scale), 4) for i in bad]} (file units), outside the "
+            f"stroke ({leg_min / scale:g}, {leg_max / scale:g}); allowed: a geometry whose "
+            f"neutral legs are strictly inside [leg_min, leg_max]")
+    return SPMSConfig(name, geom, limits, src)
+
+
+def load_fsaa(path: str | Path = "fsaa.yaml") -> FSAAConfig:
+    data, src = load_yaml(path)
+    r = Reader(data, src)
+    name = r.str("name")
+    r.str("description", default="")
+    provisional = r.bool("provisional")
+    scale = _length_scale(r)
+    limits = _read_axis_limits(r.sub("limits"), scale)
+    r.finish()
+    return FSAAConfig(name, provisional, limits, src)

@@ -1,0 +1,55 @@
+"""How one sim step of the chain is run: the ``sim:`` mapping of an env config."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from washout_gym.envs.config.motion import FSAAConfig, SPMSConfig, load_fsaa, load_spms
+from washout_gym.envs.config.perception import PerceptionConfig, load_perception
+from washout_gym.envs.config.reader import Reader
+from washout_gym.envs.units import G0
+
+LIMIT_METHODS = ("exact", "seed")
+BASES = ("spms", "fsaa")
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """How one sim step of the chain (SPEC section 3) is run.
+
+    dt: sim step [s]. base: 'spms' (SPMS emulated on the FSAA, the seed's scheme) or 'fsaa'
+    (the FSAA on its own limits). limit_method: 'exact' (all legs) or 'seed' (longest and
+    shortest leg). stroke_guard: scale a step back so no leg leaves its stroke.
+    servo_bandwidth: first-order velocity-loop bandwidth [rad/s]. pilot_head: the pilot's head
+    relative to the moving-frame origin [m, cab body axes, z down]. g: gravity [m/s²].
+    """
+
+    dt: float = 0.01
+    base: str = "spms"
+    limit_method: str = "exact"
+    stroke_guard: bool = True
+    servo_bandwidth: float = 50.0
+    pilot_head: tuple[float, float, float] = (0.0, 0.0, -1.0)
+    g: float = G0
+    spms: SPMSConfig = field(default_factory=lambda: load_spms())
+    fsaa: FSAAConfig = field(default_factory=lambda: load_fsaa())
+    perception: PerceptionConfig = field(default_factory=lambda: load_perception())
+
+
+def read_sim_config(r: Reader) -> SimConfig:
+    """Read a ``sim:`` mapping (all keys optional; defaults as :class:`SimConfig`)."""
+    d = SimConfig.__dataclass_fields__
+    dt = r.float("dt", 1e-4, 0.1, default=d["dt"].default)
+    base = r.choice("base", BASES, default=d["base"].default)
+    method = r.choice("limit_method", LIMIT_METHODS, default=d["limit_method"].default)
+    guard = r.bool("stroke_guard", default=d["stroke_guard"].default)
+    bw = r.float("servo_bandwidth", 0.0, 1e4, lo_open=True,
+                 default=d["servo_bandwidth"].default)
+    head = r.vector("pilot_head_m", 3, -10.0, 10.0, default=[0.0, 0.0, -1.0])
+    g = r.float("g", 0.0, 100.0, default=G0)
+    spms = load_spms(r.str("spms", default="spms.yaml"))
+    fsaa = load_fsaa(r.str("fsaa", default="fsaa.yaml"))
+    perception = load_perception(r.str("perception", default="perception.yaml"))
+    r.finish()
+    return SimConfig(dt, base, method, guard, bw, (head[0], head[1], head[2]), g,
+                     spms, fsaa, perception)
