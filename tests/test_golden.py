@@ -1,0 +1,78 @@
+"""The golden trajectories (``tests/golden_cases.py``): the current code reproduces what the
+physics and the environments did before the compiled-step rewrite, on both bases, both limit
+methods, guard on and off, random actions, single and vector env, and the core with a
+parameter schedule.
+
+Float64 results must agree to 1e-12 relative (of each array's largest magnitude); observations
+(float32), flags and counts exactly.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import golden_cases as G
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope="module")
+def golden() -> dict[str, np.ndarray]:
+    with np.load(G.DATA) as z:
+        return {k: z[k] for k in z.files}
+
+
+@pytest.fixture(scope="module")
+def scenario_config(golden: dict[str, np.ndarray], tmp_path_factory: pytest.TempPathFactory
+                    ) -> Path:
+    return G.write_scenario_config(tmp_path_factory.mktemp("golden"), golden["input/f"],
+                                   golden["input/w"])
+
+
+def _compare(prefix: str, got: dict[str, np.ndarray], golden: dict[str, np.ndarray]) -> None:
+    want = {k[len(prefix):]: v for k, v in golden.items() if k.startswith(prefix)}
+    assert sorted(got) == sorted(want), f"{prefix}: arrays differ in name"
+    for k, w in want.items():
+        g = np.asarray(got[k])
+        assert g.shape == w.shape, f"{prefix}{k}: shape {g.shape} != {w.shape}"
+        if w.dtype == np.float64:
+            scale = float(np.max(np.abs(w), initial=0.0))
+            np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12 * scale,
+                                       err_msg=f"{prefix}{k}")
+        else:
+            np.testing.assert_array_equal(g.astype(w.dtype), w, err_msg=f"{prefix}{k}")
+
+
+@pytest.mark.parametrize("case", list(G.CASES))
+def test_vector_env_reproduces_the_golden_run(case: str, golden: dict, scenario_config: Path
+                                              ) -> None:
+    _compare(f"vec/{case}/", G.run_vector(case, scenario_config), golden)
+
+
+@pytest.mark.parametrize("case", list(G.SINGLE))
+def test_single_env_reproduces_the_golden_run(case: str, golden: dict, scenario_config: Path
+                                              ) -> None:
+    _compare(f"single/{case}/", G.run_single(case, scenario_config), golden)
+
+
+@pytest.mark.parametrize("case", list(G.CORE))
+def test_core_with_parameter_schedule_reproduces_the_golden_run(case: str, golden: dict,
+                                                                scenario_config: Path) -> None:
+    schedule = G.core_schedule(case, scenario_config)
+    # the action mapping keeps numpy's exp/log: the parameters are bit-identical
+    np.testing.assert_array_equal(schedule, golden[f"core/{case}/schedule"])
+    got = G.run_core(case, scenario_config, golden["input/f"], golden["input/w"], schedule)
+    _compare(f"core/{case}/", {**got, "schedule": schedule}, golden)
+
+
+def test_the_golden_cases_exercise_the_guard_violations_and_autoreset(golden: dict) -> None:
+    """The stored runs are not trivial: the guard acts with it on, legs leave the stroke
+    without it, episodes terminate and truncate, actions get clipped."""
+    assert golden["vec/spms_exact_guard/info.guard_activations"].sum() > 0
+    assert golden["vec/fsaa_guard/info.guard_activations"].sum() > 0
+    assert golden["vec/spms_seed_noguard/info.stroke_violations"].sum() > 0
+    assert golden["vec/fsaa_noguard/terminated"].any()
+    assert golden["vec/spms_exact_guard/truncated"].any()
+    assert golden["single/spms_exact_guard/info.clipped_actions"].sum() > 0
+    assert golden["core/spms_exact_guard/guard"].any()
+    assert golden["core/spms_seed_noguard/violation"].any()
