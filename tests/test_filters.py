@@ -66,7 +66,7 @@ def test_simulated_sinusoid_steady_state(name, make, hc) -> None:
     w = np.array([0.5, 2.0, 8.0])
     proto = make()
     f = TustinFilter(len(w), 1, proto.order, DT)
-    f._M[:], f._N[:], f._c[:], f._d[:] = proto._M, proto._N, proto._c, proto._d
+    f.bank.coef[:] = proto.bank.coef              # the prototype's coefficients, every member
     t = np.arange(6000) * DT
     u = np.sin(w[None, :] * t[:, None])                      # (T, B)
     y = np.array([f.step(u[k][:, None])[:, 0] for k in range(len(t))])

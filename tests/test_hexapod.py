@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from washout_gym.envs.config import load_spms
 from washout_gym.envs.physics.frames import rotation_matrix
-from washout_gym.envs.physics.hexapod import Hexapod, _exits, _exits_inside
+from washout_gym.envs.physics.hexapod import Hexapod, _exit_general, _exit_lower, _exit_upper
 from washout_gym.envs.units import FT
 
 SPMS = load_spms()
@@ -236,12 +236,13 @@ def test_pose_outside_stroke_blocks_further_outward_motion() -> None:
 
 
 def test_fast_path_matches_general_root_rule() -> None:
+    """Inside the stroke the limit prediction's cancellation-free roots (against L_max and
+    L_min) are the general root rule's (the compiled scalar functions, called directly)."""
     rng = np.random.default_rng(5)
-    b = rng.normal(size=(500, 6, 3))
-    cx = -rng.uniform(1e-6, 5.0, (500, 6, 1))
-    cn = rng.uniform(1e-6, 5.0, (500, 6, 1))
-    fast = _exits_inside(b, cx, b, cn)
-    general = _exits(b, cx, upper=True) + _exits(b, cn, upper=False)
-    for f, g in zip(fast, general):
-        np.testing.assert_array_equal(np.isfinite(f), np.isfinite(g))
+    for b, cx, cn in zip(rng.normal(size=2000), -rng.uniform(1e-6, 5.0, 2000),
+                         rng.uniform(1e-6, 5.0, 2000)):
+        fast = (*_exit_upper(b, cx), *_exit_lower(b, cn))
+        general = (*_exit_general(b, cx, True), *_exit_general(b, cn, False))
+        np.testing.assert_array_equal(np.isfinite(fast), np.isfinite(general))
+        f, g = np.array(fast), np.array(general)
         np.testing.assert_allclose(f[np.isfinite(f)], g[np.isfinite(g)], rtol=1e-9, atol=1e-12)

@@ -7,11 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from washout_gym.envs.config import load_fsaa, load_spms
+from washout_gym.envs.config import SimConfig, load_fsaa, load_spms
 from washout_gym.envs.physics.hexapod import Hexapod
 from washout_gym.envs.physics.limiter import (
     GUARD_STANDOFF,
-    SPMSLimits,
     StrokeGuard,
     acceleration_limit,
     lower_acceleration_limits,
@@ -113,7 +112,9 @@ def test_parabolic_batched_shapes() -> None:
     rng = np.random.default_rng(0)
     x = rng.uniform(-1, 1, (7, 6))
     v = rng.uniform(-1, 1, (7, 6))
-    neg, pos = SPMSLimits(HEX, SPMS.limits)(np.zeros((7, 6)))
+    tneg, tpos = HEX.predict_limits(np.zeros((7, 6)))
+    neg = np.concatenate([tneg, -np.broadcast_to(P_ABS[3:], (7, 3))], axis=1)
+    pos = np.concatenate([tpos, np.broadcast_to(P_ABS[3:], (7, 3))], axis=1)
     out, hit = parabolic_velocity_limit(x, v, neg, pos, V_L, A_L)
     assert out.shape == hit.shape == (7, 6) and hit.dtype == bool
 
@@ -135,14 +136,19 @@ def test_acceleration_limit(v: float, vp: float, al: float, dt: float) -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# SPMSLimits and the stroke guard
+# The limits a step uses and the stroke guard
 # --------------------------------------------------------------------------------------------
 
 
 def test_spms_limits_layout() -> None:
+    """The SPMS base's limits: predicted translations (Table 2 closing), fixed angles."""
+    from washout_gym.envs.physics.motion_base import SPMSEmulationBase
+
     pose = np.zeros((3, 6))
     pose[1, 2] = -0.5
-    neg, pos = SPMSLimits(HEX, SPMS.limits, "seed")(pose)
+    base = SPMSEmulationBase(3, SimConfig(limit_method="seed"))
+    base.set_pose(pose)
+    neg, pos = base.position_limits()
     tneg, tpos = HEX.predict_limits(pose, "seed")
     np.testing.assert_array_equal(neg[:, :3], tneg)
     np.testing.assert_array_equal(pos[:, :3], tpos)

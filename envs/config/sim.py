@@ -11,6 +11,8 @@ from washout_gym.envs.units import G0
 
 LIMIT_METHODS = ("exact", "seed")
 BASES = ("spms", "fsaa")
+MAX_THREADS = 1024
+"""Upper bound of ``sim.threads`` (more than numba has is capped at numba's count)."""
 
 
 @dataclass(frozen=True)
@@ -22,6 +24,8 @@ class SimConfig:
     shortest leg). stroke_guard: scale a step back so no leg leaves its stroke.
     servo_bandwidth: first-order velocity-loop bandwidth [rad/s]. pilot_head: the pilot's head
     relative to the moving-frame origin [m, cab body axes, z down]. g: gravity [m/s²].
+    threads: threads the compiled step may spread a large batch over; 0 (the default) =
+    ``$WASHOUT_GYM_THREADS`` if set, else every core numba sees (results do not depend on it).
     """
 
     dt: float = 0.01
@@ -34,6 +38,7 @@ class SimConfig:
     spms: SPMSConfig = field(default_factory=lambda: load_spms())
     fsaa: FSAAConfig = field(default_factory=lambda: load_fsaa())
     perception: PerceptionConfig = field(default_factory=lambda: load_perception())
+    threads: int = 0
 
 
 def read_sim_config(r: Reader) -> SimConfig:
@@ -50,6 +55,7 @@ def read_sim_config(r: Reader) -> SimConfig:
     spms = load_spms(r.str("spms", default="spms.yaml"))
     fsaa = load_fsaa(r.str("fsaa", default="fsaa.yaml"))
     perception = load_perception(r.str("perception", default="perception.yaml"))
+    threads = r.int("threads", 0, MAX_THREADS, default=d["threads"].default)
     r.finish()
     return SimConfig(dt, base, method, guard, bw, (head[0], head[1], head[2]), g,
-                     spms, fsaa, perception)
+                     spms, fsaa, perception, threads)

@@ -1,17 +1,19 @@
-"""The batched physics core: one sim step of the whole signal chain (SPEC section 3).
+"""The batched physics core: the whole signal chain (SPEC section 3) for B members.
 
     aircraft cues at the pilot station (f_ac, omega_ac)
       -> FSAA washout (washout.py) with the current parameters
       -> motion-base limiter, servo, integration (motion_base.py; SPMS emulation or FSAA)
-      -> cab cues at the pilot's head (motion_base.CabCues)
+      -> cab cues at the pilot's head (motion_base.cab_cues_step_1)
       -> vestibular models on both aircraft and cab cues (perception.py)
 
 Every array has a leading batch axis; a batch of one is the single environment, and the native
-vector environment is the same object with a larger batch. :func:`simulate` runs whole
-recordings through the core (the reference drive without any environment around it).
-
-With the SPMS base the step is one compiled call, :func:`kernels.core_step`, which chains the
-modules' own kernels (washout, base, cues, perception); the FSAA base goes module by module.
+vector environment is the same object with a larger batch. :class:`MotionCueingCore` assembles
+the modules' typed records into the chain's (:class:`~.kernels.CoreModel`,
+:class:`~.kernels.CoreState`) and advances them in compiled code, a whole interval of sim steps
+per call (:meth:`MotionCueingCore.advance`), members spread over threads for large batches.
+:func:`simulate` runs whole recordings through the core (the reference drive without any
+environment around it), optionally with a parameter schedule, on the same compiled code as the
+environments: replaying an episode's parameters gives its time histories bit for bit.
 
 Perceived specific force is computed on f + (0, 0, g) [m/s², body axes], the deviation from an
 upright 1 g: the vestibular models are linear, so the perceived *error* is the same either way,
@@ -23,24 +25,33 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PARAM_NAMES, SimConfig, WashoutParams
-from washout_gym.envs.physics.jit import c64
-from washout_gym.envs.physics.kernels import core_step
-from washout_gym.envs.physics.metrics import FidelityAccumulator, FidelityMetrics
-from washout_gym.envs.physics.motion_base import (
-    BaseStep,
-    CabCues,
-    MotionBase,
-    SPMSEmulationBase,
-    make_base,
+from washout_gym.envs.physics.filters import IndexLike
+from washout_gym.envs.physics.jit import batch_threads, c64, parallel_members, threads
+from washout_gym.envs.physics.kernels import (
+    STEP,
+    STEP_SIZE,
+    TRACE,
+    TRACE_SIZE,
+    CoreModel,
+    CoreState,
+    advance_members,
 )
+from washout_gym.envs.physics.metrics import (
+    FidelityAccumulator,
+    FidelityMetrics,
+    FidelitySums,
+    new_sums,
+)
+from washout_gym.envs.physics.motion_base import BaseStep, CabCues, MotionBase, make_base
 from washout_gym.envs.physics.perception import VestibularModel
 from washout_gym.envs.physics.washout import FSAAWashout
 
 Array = NDArray[np.float64]
-Index = NDArray[np.bool_] | NDArray[np.intp] | None
+
+_NO_TRACE = np.zeros((0, 0, TRACE_SIZE))
 
 
 @dataclass(frozen=True)
@@ -61,14 +72,34 @@ class CoreStep:
     perceived_sim: Array
 
 
+def bank_of(f_ac: ArrayLike, omega_ac: ArrayLike) -> tuple[Array, NDArray[np.int64], int]:
+    """Recordings ``(B, N, 3)`` as one read-only cue bank ``(B N, 6)`` (f [m/s²] then omega
+    [rad/s], member after member), the first row of each member, and N."""
+    f = np.asarray(f_ac, dtype=np.float64)
+    w = np.asarray(omega_ac, dtype=np.float64)
+    if f.ndim != 3 or f.shape[2] != 3 or w.shape != f.shape:
+        raise ValueError(f"need f_ac and omega_ac of one shape (B, N, 3); got {f.shape}, "
+                         f"{w.shape}")
+    B, N, _ = f.shape
+    bank = np.ascontiguousarray(np.concatenate([f, w], axis=2).reshape(B * N, 6))
+    bank.setflags(write=False)
+    return bank, np.arange(B, dtype=np.int64) * N, N
+
+
 class MotionCueingCore:
     """The chain of SPEC section 3 for ``batch`` independent members.
 
     Args:
         batch: number of members B.
-        sim: the chain's configuration (base, limit method, stroke guard, dt, ...).
+        sim: the chain's configuration (base, limit method, stroke guard, dt, threads, ...).
         params: initial washout parameters, a :class:`WashoutParams` or a ``(P,)``/``(B, P)``
             array in :data:`PARAM_NAMES` order.
+
+    Attributes:
+        model, state: the chain's typed records (:class:`~.kernels.CoreModel`,
+            :class:`~.kernels.CoreState`), made of the modules' own.
+        threads: the thread count for large batches (:func:`~.jit.threads` of
+            ``sim.threads``).
     """
 
     def __init__(self, batch: int, sim: SimConfig, params: WashoutParams | Array) -> None:
@@ -83,74 +114,81 @@ class MotionCueingCore:
         self.perception_sim = VestibularModel(sim.perception, batch, sim.dt,
                                               remove_gravity=True, g=sim.g)
         self.thresholds = np.asarray(self.perception_ac.thresholds, dtype=np.float64)
-        self.params = np.zeros((batch, len(PARAM_NAMES)))
-        self._fixed_args: tuple | None = None
+        self.model = CoreModel(self.base.model, c64(1.0 / self.thresholds),
+                               np.array(self.thresholds))
+        self.state = CoreState(self.washout.state, self.base.state, self.cues.state,
+                               self.perception_ac.state, self.perception_sim.state,
+                               np.zeros((batch, STEP_SIZE)))
+        self.threads = threads(sim.threads)
+        self._scratch = new_sums(batch)
         self.set_params(params)
 
-    def set_params(self, params: WashoutParams | Array) -> None:
-        """New washout parameters for all members (filter states carry over)."""
-        p = params.vector() if isinstance(params, WashoutParams) else np.asarray(params, float)
-        self.params = np.broadcast_to(p, (self.batch, len(PARAM_NAMES))).copy()
-        self.washout.set_params(self.params)
+    @property
+    def params(self) -> Array:
+        """A copy of the ``(B, P)`` washout parameters in force."""
+        return self.washout.params
 
-    def reset(self, idx: Index = None) -> None:
+    def set_params(self, params: WashoutParams | ArrayLike, idx: IndexLike = None) -> None:
+        """New washout parameters for members ``idx`` (None = all; filter states carry over):
+        a :class:`WashoutParams`, ``(P,)`` or ``(len(idx), P)``."""
+        p = params.vector() if isinstance(params, WashoutParams) else np.asarray(params, float)
+        self.washout.set_params(p, idx)
+
+    def reset(self, idx: NDArray[np.bool_] | NDArray[np.intp] | None = None) -> None:
         """Return members ``idx`` (all if None) to neutral, at rest, with filters at zero."""
         self.washout.reset(idx)
         self.base.reset(idx)
         self.cues.reset(idx)
         self.perception_ac.reset(idx)
         self.perception_sim.reset(idx)
+        self.state.step[slice(None) if idx is None else idx] = 0.0
 
-    def step(self, f_ac: Array, omega_ac: Array) -> CoreStep:
+    def advance(self, bank: Array, rows: NDArray[np.int64], steps: NDArray[np.int64],
+                sums: FidelitySums, trace: Array | None = None, trace_offset: int = 0) -> None:
+        """Advance member ``b`` by ``steps[b]`` sim steps on the cues ``bank[rows[b] + j]``
+        (a read-only ``(M, 6)`` bank: f [m/s², aircraft body axes, gravity included] then
+        omega [rad/s]), adding every step to ``sums``; with ``trace`` ``(B, N,
+        TRACE_SIZE)``, step ``j`` is written to ``trace[b, trace_offset + j]``. One compiled
+        call; members in parallel when the batch is large (:func:`~.jit.batch_threads`)."""
+        tr = _NO_TRACE if trace is None else trace
+        parallel_members(advance_members, (self.model, self.state, bank, rows, steps, sums,
+                                           tr, trace_offset),
+                         self.batch, batch_threads(self.threads, self.batch))
+
+    def run(self, f_ac: ArrayLike, omega_ac: ArrayLike, sums: FidelitySums | None = None,
+            trace: bool = False) -> Array | None:
+        """Advance every member through its recording ``(B, n, 3)`` (f [m/s², aircraft body
+        axes, gravity included], omega [rad/s]) into ``sums`` (None: discarded); returns the
+        trace ``(B, n, TRACE_SIZE)`` if asked."""
+        bank, rows, n = bank_of(f_ac, omega_ac)
+        out = np.empty((self.batch, n, TRACE_SIZE)) if trace else None
+        self.advance(bank, rows, np.full(self.batch, n, dtype=np.int64),
+                     self._scratch if sums is None else sums, out)
+        return out
+
+    def step(self, f_ac: ArrayLike, omega_ac: ArrayLike) -> CoreStep:
         """One sim step. f_ac ``(B, 3)`` [m/s², aircraft body axes, gravity included];
         omega_ac ``(B, 3)`` [rad/s, aircraft body axes]."""
-        base = self.base
-        if not isinstance(base, SPMSEmulationBase):
-            return self._step_modules(f_ac, omega_ac)
         B = self.batch
-        f, w = c64(f_ac), c64(omega_ac)
+        f, w = np.asarray(f_ac, dtype=np.float64), np.asarray(omega_ac, dtype=np.float64)
         if f.shape != (B, 3) or w.shape != (B, 3):
             raise ValueError(f"need f_ac ({B}, 3), omega_ac ({B}, 3); got {f.shape}, {w.shape}")
-        try:  # the base's state arrays are the kernels' own outputs: C-contiguous float64
-            cmd, perc_ac, out, done, sim_side = core_step(
-                *self._kernel_args(), base.pose, base.velocity, base.command, base._l, f, w)
-        except TypeError:  # state set from outside with another layout or dtype
-            cmd, perc_ac, out, done, sim_side = core_step(
-                *self._kernel_args(), c64(base.pose), c64(base.velocity), c64(base.command),
-                c64(base._l), f, w)
-        if done:
-            margins, violation, f_sim, w_sim, perc_sim = sim_side
-            bstep = base.finish(*out, checked=(margins, violation))
-        else:  # the stroke guard scales some step back: finish module by module
-            bstep = base.finish(*out)
-            f_sim, w_sim = self.cues.step(bstep.pose, bstep.velocity, base.rotation)
-            fs, ws = self.perception_sim.step(f_sim, w_sim)
-            perc_sim = np.concatenate([fs, ws], axis=1)
-        return CoreStep(bstep, cmd, f_sim, w_sim, perc_ac, perc_sim)
+        tr = self.run(f[:, None], w[:, None], trace=True)
+        assert tr is not None
+        return core_step_of(tr[:, 0])
 
-    def _kernel_args(self) -> tuple:
-        """The leading arguments of :func:`kernels.core_step`: arrays that keep their identity
-        (updated in place by the kernels, :meth:`set_params` and :meth:`reset`) and constants;
-        built once."""
-        if self._fixed_args is None:
-            wo, cues, pa, ps = self.washout, self.cues, self.perception_ac, self.perception_sim
-            base = self.base
-            assert isinstance(base, SPMSEmulationBase)
-            self._fixed_args = (wo._bank._coef, wo._bank._xu, wo._st, wo._k, wo.g, wo.dt,
-                                *base.kernel_args(), base.guard_enabled, cues.prev_velocity,
-                                cues.prev_rate, cues.head, *pa.kernel_args(),
-                                *ps.kernel_args(), pa._g_vec, pa.remove_gravity)
-        return self._fixed_args
 
-    def _step_modules(self, f_ac: Array, omega_ac: Array) -> CoreStep:
-        """:meth:`step` module by module (any base)."""
-        cmd = self.washout.step(f_ac, omega_ac, self.base.pose)
-        bstep = self.base.step(cmd.velocity)
-        f_sim, w_sim = self.cues.step(bstep.pose, bstep.velocity, self.base.rotation)
-        fa, wa = self.perception_ac.step(f_ac, omega_ac)
-        fs, ws = self.perception_sim.step(f_sim, w_sim)
-        return CoreStep(bstep, cmd.velocity, f_sim, w_sim,
-                        np.concatenate([fa, wa], axis=1), np.concatenate([fs, ws], axis=1))
+def core_step_of(row: Array) -> CoreStep:
+    """A :class:`CoreStep` from traced sim-step rows ``(B, TRACE_SIZE)``."""
+    def col(k: str) -> Array:
+        return row[:, TRACE[k]].copy()
+
+    base = BaseStep(col("pose"), col("velocity"), col("limits_neg"), col("limits_pos"),
+                    col("margins"), row[:, TRACE["envelope_hit"].start] != 0.0,
+                    row[:, TRACE["guard"].start] != 0.0, row[:, TRACE["violation"].start] != 0.0,
+                    col("legs"))
+    return CoreStep(base, col("command"), col("f_sim"), col("omega_sim"), col("perceived_ac"),
+                    col("perceived_sim"))
 
 
 @dataclass(frozen=True)
@@ -158,14 +196,20 @@ class SimulationResult:
     """Time histories of :func:`simulate` (python-control style), ``(B, N, ...)``.
 
     t ``(N,)`` [s]; pose, velocity ``(B, N, 6)`` (S frame); legs ``(B, N, 6)`` [m];
-    f_sim, omega_sim ``(B, N, 3)``; perceived_ac, perceived_sim ``(B, N, 6)``;
-    envelope_hit, guard, violation ``(B, N)``; metrics over the whole run.
+    command ``(B, N, 6)`` the washout's desired velocity; limits_neg, limits_pos, margins
+    ``(B, N, 6)``; f_sim, omega_sim ``(B, N, 3)``; perceived_ac, perceived_sim ``(B, N, 6)``;
+    envelope_hit, guard, violation ``(B, N)``; params ``(B, N, P)`` the parameters in force at
+    each step; metrics over the whole run.
     """
 
     t: Array
     pose: Array
     velocity: Array
     legs: Array
+    command: Array
+    limits_neg: Array
+    limits_pos: Array
+    margins: Array
     f_sim: Array
     omega_sim: Array
     perceived_ac: Array
@@ -173,40 +217,74 @@ class SimulationResult:
     envelope_hit: NDArray[np.bool_]
     guard: NDArray[np.bool_]
     violation: NDArray[np.bool_]
+    params: Array
     metrics: FidelityMetrics
 
 
-def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array,
-             reset: bool = True) -> SimulationResult:
+def _schedule(params: ArrayLike, batch: int, n: int, every: int) -> Array:
+    """A parameter schedule as ``(B, K, P)`` with K = ceil(n / every) rows."""
+    if not (isinstance(every, (int, np.integer)) and every >= 1):
+        raise ValueError(f"params_every must be a whole number of sim steps >= 1, got "
+                         f"{every!r}")
+    p = np.asarray(params, dtype=np.float64)
+    if p.ndim == 2:
+        p = np.broadcast_to(p, (batch, *p.shape))
+    k = -(-n // every)
+    if p.ndim != 3 or p.shape[0] != batch or p.shape[2] != len(PARAM_NAMES) \
+            or p.shape[1] < k:
+        raise ValueError(f"params must have shape (K, {len(PARAM_NAMES)}) or ({batch}, K, "
+                         f"{len(PARAM_NAMES)}) with K >= {k} (one row per {every} sim steps "
+                         f"of {n}); got {np.shape(params)}")
+    return p
+
+
+def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array, reset: bool = True,
+             params: ArrayLike | None = None, params_every: int = 1) -> SimulationResult:
     """Run recordings through the core. f_ac, omega_ac: ``(B, N, 3)`` or ``(N, 3)`` sampled at
-    ``core.dt`` (aircraft body axes, pilot station)."""
+    ``core.dt`` (aircraft body axes, pilot station).
+
+    ``params``: an optional schedule of washout parameters, ``(K, P)`` or ``(B, K, P)``
+    (:data:`PARAM_NAMES` order, SI): row ``j`` is set (:meth:`MotionCueingCore.set_params`)
+    before sim step ``j * params_every``. With the parameters an env episode used at each
+    agent step and ``params_every`` = its sim steps per agent step, the result is that
+    episode's time histories, bit for bit (same compiled code).
+    """
     if f_ac.ndim == 2:
         f_ac = np.broadcast_to(f_ac, (core.batch, *f_ac.shape))
         omega_ac = np.broadcast_to(omega_ac, (core.batch, *omega_ac.shape))
     B, N, _ = f_ac.shape
     if B != core.batch:
         raise ValueError(f"recordings have batch {B}, the core {core.batch}")
+    sched = None if params is None else _schedule(params, B, N, params_every)
     if reset:
         core.reset()
     acc = FidelityAccumulator(B, core.thresholds)
-    out = {k: np.empty((B, N, n)) for k, n in (("pose", 6), ("velocity", 6), ("legs", 6),
-                                                ("f_sim", 3), ("omega_sim", 3),
-                                                ("perceived_ac", 6), ("perceived_sim", 6))}
-    flags = {k: np.empty((B, N), dtype=bool) for k in ("envelope_hit", "guard", "violation")}
-    for k in range(N):
-        s = core.step(f_ac[:, k], omega_ac[:, k])
-        b = s.base
-        acc.update(s.perceived_ac, s.perceived_sim, b.envelope_hit, b.guard, b.violation,
-                   b.margins.min(axis=1))
-        out["pose"][:, k] = b.pose
-        out["velocity"][:, k] = b.velocity
-        out["legs"][:, k] = b.legs
-        out["f_sim"][:, k] = s.f_sim
-        out["omega_sim"][:, k] = s.omega_sim
-        out["perceived_ac"][:, k] = s.perceived_ac
-        out["perceived_sim"][:, k] = s.perceived_sim
-        flags["envelope_hit"][:, k] = b.envelope_hit
-        flags["guard"][:, k] = b.guard
-        flags["violation"][:, k] = b.violation
-    return SimulationResult(t=np.arange(N) * core.dt, metrics=acc.summary(),
-                            **out, **flags)  # type: ignore[arg-type]
+    bank, rows, _ = bank_of(f_ac, omega_ac)
+    trace = np.empty((B, N, TRACE_SIZE))
+    in_force = np.empty((B, N, len(PARAM_NAMES)))
+    every = N if sched is None else params_every
+    for start in range(0, N, max(every, 1)):
+        n = min(every, N - start)
+        if sched is not None:
+            core.set_params(sched[:, start // every])
+        in_force[:, start:start + n] = core.params[:, None]
+        core.advance(bank, rows + start, np.full(B, n, dtype=np.int64), acc.sums, trace,
+                     start)
+
+    def col(k: str) -> Array:
+        return trace[:, :, TRACE[k]]
+
+    def flag(k: str) -> NDArray[np.bool_]:
+        return trace[:, :, TRACE[k].start] != 0.0
+
+    return SimulationResult(
+        t=np.arange(N) * core.dt, pose=col("pose"), velocity=col("velocity"), legs=col("legs"),
+        command=col("command"), limits_neg=col("limits_neg"), limits_pos=col("limits_pos"),
+        margins=col("margins"), f_sim=col("f_sim"), omega_sim=col("omega_sim"),
+        perceived_ac=col("perceived_ac"), perceived_sim=col("perceived_sim"),
+        envelope_hit=flag("envelope_hit"), guard=flag("guard"), violation=flag("violation"),
+        params=in_force, metrics=acc.summary())
+
+
+__all__ = ["CoreStep", "MotionCueingCore", "SimulationResult", "STEP", "bank_of",
+           "core_step_of", "simulate"]

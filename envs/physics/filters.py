@@ -48,22 +48,26 @@ error is below 0.1 % in frequency up to 10 rad/s, with no phase lag (ZOH would a
 sample of lag, 2.9 deg at 10 rad/s). Because ``x_k`` is the continuous state at ``t_k``, a
 coefficient change only recomputes ``M, N, c, d``; these are computed in
 :meth:`set_coefficients` (closed form for n ≤ 2), never per step. The per-step path is one
-compiled kernel, :func:`tustin_step` (numba), looping over batch, channels and states inside
-compiled code: the per-member arithmetic is a handful of multiply-adds, and numpy's per-call
-overhead on ``(B, C)`` arrays would dominate it. The kernel is also called from the fused
-sim-step kernels of the washout and the perception models, so there is one implementation.
+compiled per-channel kernel, :func:`filter_step` (numba), which the compiled sim step of the
+washout and the perception models calls member by member, channel by channel, and which
+:meth:`TustinFilter.step` loops over a batch; the closed-form discretisation is compiled
+likewise (:func:`discretise_2`, :func:`discretise_1`), for the washout's parameter changes and
+for :meth:`TustinFilter.set_continuous`: one implementation of each.
+
+State and coefficients are one typed record, :class:`FilterBank` (member-major arrays: a
+member's numbers are contiguous), which the compiled code takes and advances in place.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from washout_gym.envs.physics.jit import A2, A3, c64
+from washout_gym.envs.physics.jit import A2, A3, F8, I1, I8, c64, record
 
 Array = NDArray[np.float64]
 IndexLike = int | Sequence[int] | NDArray[np.integer] | NDArray[np.bool_] | slice | None
@@ -71,6 +75,8 @@ IndexLike = int | Sequence[int] | NDArray[np.integer] | NDArray[np.bool_] | slic
 
 __all__ = [
     "ContinuousSS",
+    "FilterBank",
+    "FILTER_BANK",
     "TustinFilter",
     "high_pass_1",
     "high_pass_2",
@@ -82,59 +88,136 @@ __all__ = [
     "LowPass2",
     "TransferFunction",
     "batch_index",
-    "tustin_step",
+    "filter_step",
+    "discretise_1",
+    "discretise_2",
 ]
 
 
-@numba.njit((A3, A3, A2), cache=True)
-def tustin_step(coef: Array, xu: Array, u: Array) -> Array:  # pragma: no cover - compiled
-    """One trapezoidal-rule step of a filter bank, in place (module docstring); returns ``y``.
+class FilterBank(NamedTuple):
+    """Coefficients and state of ``B × C`` SISO filters of order ``n`` (Tustin, module doc).
 
-    Args:
-        coef: ``(n² + 2n + 1, B, C)`` discrete coefficients: ``M`` row-major (``n²`` planes),
-            then ``N`` (n), ``c`` (n), ``d`` (1).
-        xu: ``(n + 1, B, C)`` state ``x_0 .. x_{n-1}`` [physical units of the realisation] and
-            the previous input ``u_{k-1}`` [input units]; advanced in place.
-        u: ``(B, C)`` input at the new time [input units].
-
-    Returns:
-        ``(B, C)`` the output ``y_k = c·x_k + d u_k`` (a new array).
+    coef: ``(B, n² + 2n + 1, C)`` discrete coefficients per member and channel: ``M``
+        row-major (``n²`` rows), then ``N`` (n), ``c`` (n), ``d`` (1).
+    xu: ``(B, n + 1, C)`` the state ``x_0 .. x_{n-1}`` [physical units of the realisation] and
+        the previous input ``u_{k-1}`` [input units]; advanced in place.
     """
-    n = xu.shape[0] - 1
-    nb, nc = u.shape
+
+    coef: Array
+    xu: Array
+
+
+FILTER_BANK = record(FilterBank, A3, A3)
+"""The numba type of :class:`FilterBank`."""
+
+
+@numba.njit(cache=True)
+def filter_step(fb: FilterBank, b: int, ch: int, u: float) -> float:  # pragma: no cover
+    """One trapezoidal-rule step of member ``b``, channel ``ch`` with input ``u`` at the new
+    time [input units], state advanced in place; returns ``y_k = c·x_k + d u_k``."""
+    coef, xu = fb.coef, fb.xu
+    n = xu.shape[1] - 1
+    s = u + xu[b, n, ch]
+    if n == 2:  # the washout bank and the otoliths
+        x0, x1 = xu[b, 0, ch], xu[b, 1, ch]
+        y0 = coef[b, 0, ch] * x0 + coef[b, 1, ch] * x1 + coef[b, 4, ch] * s
+        y1 = coef[b, 2, ch] * x0 + coef[b, 3, ch] * x1 + coef[b, 5, ch] * s
+        xu[b, 0, ch] = y0
+        xu[b, 1, ch] = y1
+        xu[b, 2, ch] = u
+        return coef[b, 6, ch] * y0 + coef[b, 7, ch] * y1 + coef[b, 8, ch] * u
+    if n == 3:  # the canals: the general rule below, written out
+        x0, x1, x2 = xu[b, 0, ch], xu[b, 1, ch], xu[b, 2, ch]
+        y0 = coef[b, 0, ch] * x0 + coef[b, 1, ch] * x1 + coef[b, 2, ch] * x2 + coef[b, 9, ch] * s
+        y1 = coef[b, 3, ch] * x0 + coef[b, 4, ch] * x1 + coef[b, 5, ch] * x2 + coef[b, 10, ch] * s
+        y2 = coef[b, 6, ch] * x0 + coef[b, 7, ch] * x1 + coef[b, 8, ch] * x2 + coef[b, 11, ch] * s
+        xu[b, 0, ch] = y0
+        xu[b, 1, ch] = y1
+        xu[b, 2, ch] = y2
+        xu[b, 3, ch] = u
+        return (coef[b, 12, ch] * y0 + coef[b, 13, ch] * y1 + coef[b, 14, ch] * y2
+                + coef[b, 15, ch] * u)
+    if n == 1:
+        y0 = coef[b, 0, ch] * xu[b, 0, ch] + coef[b, 1, ch] * s
+        xu[b, 0, ch] = y0
+        xu[b, 1, ch] = u
+        return coef[b, 2, ch] * y0 + coef[b, 3, ch] * u
     k_n, k_c, k_d = n * n, n * n + n, n * n + 2 * n
+    xn = np.empty(n)  # orders above 3: none in the chain (tests and analysis only)
+    for i in range(n):
+        acc = coef[b, i * n, ch] * xu[b, 0, ch]
+        for j in range(1, n):
+            acc += coef[b, i * n + j, ch] * xu[b, j, ch]
+        xn[i] = acc + coef[b, k_n + i, ch] * s
+    acc = coef[b, k_c, ch] * xn[0]
+    for i in range(1, n):
+        acc += coef[b, k_c + i, ch] * xn[i]
+    for i in range(n):
+        xu[b, i, ch] = xn[i]
+    xu[b, n, ch] = u
+    return acc + coef[b, k_d, ch] * u
+
+
+@numba.njit((FILTER_BANK, A2), cache=True)
+def _step_batch(fb: FilterBank, u: Array) -> Array:  # pragma: no cover - compiled
+    nb, nc = u.shape
     y = np.empty((nb, nc))
-    if n == 2:  # the washout bank and the otoliths: written out (no inner loops)
-        for b in range(nb):
-            for ch in range(nc):
-                uk = u[b, ch]
-                s = uk + xu[2, b, ch]
-                x0, x1 = xu[0, b, ch], xu[1, b, ch]
-                y0 = coef[0, b, ch] * x0 + coef[1, b, ch] * x1 + coef[4, b, ch] * s
-                y1 = coef[2, b, ch] * x0 + coef[3, b, ch] * x1 + coef[5, b, ch] * s
-                y[b, ch] = coef[6, b, ch] * y0 + coef[7, b, ch] * y1 + coef[8, b, ch] * uk
-                xu[0, b, ch] = y0
-                xu[1, b, ch] = y1
-                xu[2, b, ch] = uk
-        return y
-    xn = np.empty(n)
     for b in range(nb):
         for ch in range(nc):
-            uk = u[b, ch]
-            s = uk + xu[n, b, ch]
-            for i in range(n):
-                acc = coef[i * n, b, ch] * xu[0, b, ch]
-                for j in range(1, n):
-                    acc += coef[i * n + j, b, ch] * xu[j, b, ch]
-                xn[i] = acc + coef[k_n + i, b, ch] * s
-            acc = coef[k_c, b, ch] * xn[0]
-            for i in range(1, n):
-                acc += coef[k_c + i, b, ch] * xn[i]
-            y[b, ch] = acc + coef[k_d, b, ch] * uk
-            for i in range(n):
-                xu[i, b, ch] = xn[i]
-            xu[n, b, ch] = uk
+            y[b, ch] = filter_step(fb, b, ch, u[b, ch])
     return y
+
+
+@numba.njit(cache=True)
+def discretise_2(coef: Array, b: int, ch: int, a00: float, a01: float, a10: float, a11: float,
+                 b0: float, b1: float, c0: float, c1: float, d: float,
+                 h2: float) -> None:  # pragma: no cover - compiled
+    """Tustin coefficients of a 2nd-order model ``x' = A x + b u``, ``y = c·x + d u`` into
+    ``coef[b, :, ch]`` (closed form of ``M = P^-1 Q``, ``N = P^-1 b h/2``,
+    ``P = I − A h/2``, ``Q = I + A h/2``; ``h2`` = dt/2 [s])."""
+    p00, p01 = 1.0 - h2 * a00, -h2 * a01
+    p10, p11 = -h2 * a10, 1.0 - h2 * a11
+    q00, q01 = 1.0 + h2 * a00, h2 * a01
+    q10, q11 = h2 * a10, 1.0 + h2 * a11
+    det = p00 * p11 - p01 * p10
+    i00, i01, i10, i11 = p11 / det, -p01 / det, -p10 / det, p00 / det
+    coef[b, 0, ch] = i00 * q00 + i01 * q10
+    coef[b, 1, ch] = i00 * q01 + i01 * q11
+    coef[b, 2, ch] = i10 * q00 + i11 * q10
+    coef[b, 3, ch] = i10 * q01 + i11 * q11
+    coef[b, 4, ch] = h2 * (i00 * b0 + i01 * b1)
+    coef[b, 5, ch] = h2 * (i10 * b0 + i11 * b1)
+    coef[b, 6, ch] = c0
+    coef[b, 7, ch] = c1
+    coef[b, 8, ch] = d
+
+
+@numba.njit(cache=True)
+def discretise_1(coef: Array, b: int, ch: int, a00: float, b0: float, c0: float, d: float,
+                 h2: float) -> None:  # pragma: no cover - compiled
+    """Tustin coefficients of a 1st-order model into ``coef[b, :, ch]`` (:func:`discretise_2`)."""
+    p = 1.0 - h2 * a00
+    coef[b, 0, ch] = (1.0 + h2 * a00) / p
+    coef[b, 1, ch] = h2 * b0 / p
+    coef[b, 2, ch] = c0
+    coef[b, 3, ch] = d
+
+
+@numba.njit((A3, I1, I8, A3, F8), cache=True)
+def _discretise_batch(coef: Array, members: NDArray[np.intp], ch0: int, v: Array,
+                      h2: float) -> None:  # pragma: no cover - compiled
+    """:func:`discretise_1` / :func:`discretise_2` for ``members`` and channels ``ch0 ..``;
+    ``v`` ``(n² + 2n + 1, len(members), nc)``: A row-major, b, c, d per element."""
+    n = 2 if v.shape[0] == 9 else 1
+    for i in range(members.shape[0]):
+        b = members[i]
+        for j in range(v.shape[2]):
+            if n == 2:
+                discretise_2(coef, b, ch0 + j, v[0, i, j], v[1, i, j], v[2, i, j], v[3, i, j],
+                             v[4, i, j], v[5, i, j], v[6, i, j], v[7, i, j], v[8, i, j], h2)
+            else:
+                discretise_1(coef, b, ch0 + j, v[0, i, j], v[1, i, j], v[2, i, j], v[3, i, j],
+                             h2)
 
 
 def batch_index(idx: IndexLike, batch: int) -> slice | NDArray[np.intp]:
@@ -154,6 +237,14 @@ def batch_index(idx: IndexLike, batch: int) -> slice | NDArray[np.intp]:
     if a.size and (a.min() < -batch or a.max() >= batch):
         raise ValueError(f"batch index {a.tolist()} out of range for batch {batch}")
     return a
+
+
+def member_indices(idx: IndexLike, batch: int) -> NDArray[np.intp]:
+    """A batch selection as an int64 array of member indices in [0, batch)."""
+    sel = batch_index(idx, batch)
+    if isinstance(sel, slice):
+        return np.arange(batch, dtype=np.int64)[sel]
+    return np.ascontiguousarray(sel % batch, dtype=np.int64)
 
 
 class ContinuousSS(NamedTuple):
@@ -259,6 +350,9 @@ class TustinFilter:
     The general engine: any realisation of order ``n`` per (member, channel), set with
     :meth:`set_continuous` (channel groups may hold different section types: a filter bank).
     Units: whatever the input is in; states as documented by the realisation; ``dt`` [s].
+
+    Attributes:
+        bank: the :class:`FilterBank` record (coefficients and state, updated in place).
     """
 
     def __init__(self, batch: int, channels: int, order: int, dt: float) -> None:
@@ -270,21 +364,37 @@ class TustinFilter:
         self.channels = int(channels)
         self.order = int(order)
         self.dt = float(dt)
-        n, shape = self.order, (self.batch, self.channels)
-        self._shape = shape
-        # Discrete coefficients in one array (the kernel's layout, :func:`tustin_step`); M, N,
-        # c, d are views of it: M (n, n, B, C), N and c (n, B, C), d (B, C).
-        self._coef = np.zeros((n * n + 2 * n + 1, *shape))
-        self._M = self._coef[:n * n].reshape(n, n, *shape)
-        self._N = self._coef[n * n:n * n + n]
-        self._c = self._coef[n * n + n:n * n + 2 * n]
-        self._d = self._coef[n * n + 2 * n]
-        # State x_0 .. x_{n-1} and the previous input, one array (n + 1, B, C), in place.
-        self._xu = np.zeros((n + 1, *shape))
-        self._X = self._xu[:n]
-        self._u_prev = self._xu[n]
+        n = self.order
+        self._shape = (self.batch, self.channels)
+        self.bank = FilterBank(np.zeros((self.batch, n * n + 2 * n + 1, self.channels)),
+                               np.zeros((self.batch, n + 1, self.channels)))
 
     # -- coefficients --------------------------------------------------------------------------
+
+    @property
+    def M(self) -> Array:
+        """``(B, C, n, n)`` a copy of the discrete state matrices."""
+        n = self.order
+        m = self.bank.coef[:, :n * n].reshape(self.batch, n, n, self.channels)
+        return np.moveaxis(m, -1, 1).copy()
+
+    @property
+    def N(self) -> Array:
+        """``(B, C, n)`` a copy of the discrete input vectors (times ``u_{k-1} + u_k``)."""
+        n = self.order
+        return np.moveaxis(self.bank.coef[:, n * n:n * n + n], -1, 1).copy()
+
+    @property
+    def c(self) -> Array:
+        """``(B, C, n)`` a copy of the output vectors."""
+        n = self.order
+        return np.moveaxis(self.bank.coef[:, n * n + n:n * n + 2 * n], -1, 1).copy()
+
+    @property
+    def d(self) -> Array:
+        """``(B, C)`` a copy of the feed-through."""
+        n = self.order
+        return self.bank.coef[:, n * n + 2 * n].copy()
 
     def _broadcast(self, sel: slice | NDArray[np.intp], channels: slice,
                    *values: ArrayLike) -> list[Array]:
@@ -307,15 +417,17 @@ class TustinFilter:
         """Discretise ``ss`` (order :attr:`order`) for members ``idx`` and a channel slice.
 
         The state carries over unchanged: only the discrete matrices are recomputed (here,
-        never in :meth:`step`). Closed form for n ≤ 2, ``numpy.linalg.solve`` above.
-        Raises ValueError (and changes nothing) if a coefficient is not finite.
+        never in :meth:`step`). Closed form for n ≤ 2 (compiled, :func:`discretise_2`),
+        ``numpy.linalg.solve`` above. Raises ValueError (and changes nothing) if a coefficient
+        is not finite.
         """
         n = self.order
         if len(ss.b) != n or len(ss.A) != n or len(ss.c) != n:
             raise ValueError(f"model of order {len(ss.b)} given to a filter of order {n}")
-        sel = batch_index(idx, self.batch)
-        nb = len(range(self.batch)[sel]) if isinstance(sel, slice) else len(sel)
-        nc = len(range(self.channels)[channels])
+        members = member_indices(idx, self.batch)
+        nb = members.shape[0]
+        chs = np.arange(self.channels)[channels]
+        nc = chs.shape[0]
         vals = [np.asarray(v, dtype=np.float64) for row in ss.A for v in row]
         vals += [np.asarray(v, dtype=np.float64) for v in (*ss.b, *ss.c, ss.d)]
         # One check for all: a sum is finite only if every term is (coefficients are O(1)),
@@ -326,63 +438,55 @@ class TustinFilter:
                              f"({nb}, {nc})")
         if not np.isfinite(total).all():
             raise ValueError("filter coefficients must be finite")
-        A = [vals[i * n:(i + 1) * n] for i in range(n)]
-        b, c, d = vals[n * n:n * n + n], vals[n * n + n:n * n + 2 * n], vals[-1]
+        if nc == 0 or nb == 0:
+            return
+        if n <= 2 and np.array_equal(chs, np.arange(chs[0], chs[0] + nc)):
+            v = np.ascontiguousarray(np.stack([np.broadcast_to(x, (nb, nc)) for x in vals]))
+            _discretise_batch(self.bank.coef, members, int(chs[0]), v, 0.5 * self.dt)
+            return
+        self._set_general(vals, members, chs)
+
+    def _set_general(self, vals: list[Array], members: NDArray[np.intp],
+                     chs: NDArray[np.intp]) -> None:
+        """:meth:`set_continuous` by ``numpy.linalg.solve`` (orders above 2)."""
+        n = self.order
+        nb, nc = members.shape[0], chs.shape[0]
+        full = (nb, nc)
+        A = [[np.broadcast_to(vals[i * n + j], full) for j in range(n)] for i in range(n)]
+        b = [np.broadcast_to(x, full) for x in vals[n * n:n * n + n]]
+        Am = np.moveaxis(np.array(A), (0, 1), (-2, -1))                   # (nb, nc, n, n)
+        bm = np.moveaxis(np.array(b), 0, -1)[..., None]                   # (nb, nc, n, 1)
         h2 = 0.5 * self.dt
-        ix: tuple[Any, Any] = (sel, channels)
-        if isinstance(sel, np.ndarray):
-            ix = (sel[:, None], np.arange(self.channels)[channels][None, :])
-        if n == 1:
-            p = 1.0 - h2 * A[0][0]
-            self._M[0, 0][ix] = (1.0 + h2 * A[0][0]) / p
-            self._N[0][ix] = h2 * b[0] / p
-        elif n == 2:
-            p00, p01 = 1.0 - h2 * A[0][0], -h2 * A[0][1]
-            p10, p11 = -h2 * A[1][0], 1.0 - h2 * A[1][1]
-            q00, q01 = 1.0 + h2 * A[0][0], h2 * A[0][1]
-            q10, q11 = h2 * A[1][0], 1.0 + h2 * A[1][1]
-            det = p00 * p11 - p01 * p10
-            i00, i01, i10, i11 = p11 / det, -p01 / det, -p10 / det, p00 / det
-            self._M[0, 0][ix] = i00 * q00 + i01 * q10
-            self._M[0, 1][ix] = i00 * q01 + i01 * q11
-            self._M[1, 0][ix] = i10 * q00 + i11 * q10
-            self._M[1, 1][ix] = i10 * q01 + i11 * q11
-            self._N[0][ix] = h2 * (i00 * b[0] + i01 * b[1])
-            self._N[1][ix] = h2 * (i10 * b[0] + i11 * b[1])
-        else:
-            full = (nb, nc)
-            Am = np.moveaxis(np.array([[np.broadcast_to(a, full) for a in row] for row in A]),
-                             (0, 1), (-2, -1))                     # (nb, nc, n, n)
-            bm = np.moveaxis(np.array([np.broadcast_to(x, full) for x in b]), 0, -1)[..., None]
-            eye = np.eye(n)
-            P = eye - h2 * Am
-            M = np.linalg.solve(P, eye + h2 * Am)
-            N = np.linalg.solve(P, h2 * bm)[..., 0]
-            for i in range(n):
-                self._N[i][ix] = N[..., i]
-                for j in range(n):
-                    self._M[i, j][ix] = M[..., i, j]
-        for i in range(n):
-            self._c[i][ix] = c[i]
-        self._d[ix] = d
+        eye = np.eye(n)
+        P = eye - h2 * Am
+        M = np.linalg.solve(P, eye + h2 * Am)
+        N = np.linalg.solve(P, h2 * bm)[..., 0]
+        ix = (members[:, None], slice(None), chs[None, :])
+        blocks = [M.reshape(nb, nc, n * n), N,
+                  np.moveaxis(np.array([np.broadcast_to(x, full)
+                                        for x in vals[n * n + n:n * n + 2 * n]]), 0, -1),
+                  np.broadcast_to(vals[-1], full)[..., None]]
+        coef = np.concatenate(blocks, axis=-1)                           # (nb, nc, K)
+        self.bank.coef[ix[0], :, ix[2]] = coef
 
     # -- state ---------------------------------------------------------------------------------
 
     @property
     def state(self) -> Array:
         """A copy of the state ``(B, C, n)`` (physical states of the realisation)."""
-        return np.moveaxis(self._X, 0, -1).copy()
+        return np.moveaxis(self.bank.xu[:, :self.order], 1, -1).copy()
 
     @property
     def u_prev(self) -> Array:
         """A copy of the previous input ``(B, C)`` (part of the trapezoidal-rule state)."""
-        return self._u_prev.copy()
+        return self.bank.xu[:, self.order].copy()
 
     def set_state(self, x: ArrayLike, u_prev: ArrayLike) -> None:
         """Overwrite the state: ``x`` broadcastable to ``(B, C, n)``, ``u_prev`` to ``(B, C)``."""
         xs = np.broadcast_to(np.asarray(x, dtype=np.float64), (*self._shape, self.order))
-        self._X[...] = np.moveaxis(xs, -1, 0)
-        self._u_prev[...] = np.broadcast_to(np.asarray(u_prev, dtype=np.float64), self._shape)
+        self.bank.xu[:, :self.order] = np.moveaxis(xs, -1, 1)
+        self.bank.xu[:, self.order] = np.broadcast_to(np.asarray(u_prev, dtype=np.float64),
+                                                      self._shape)
 
     def reset(self, idx: IndexLike = None, u0: ArrayLike | None = None) -> None:
         """Reset batch members ``idx`` (None = all; int, int index array or bool mask).
@@ -393,16 +497,14 @@ class TustinFilter:
         """
         sel = batch_index(idx, self.batch)
         if u0 is None:
-            self._X[:, sel] = 0.0
-            self._u_prev[sel] = 0.0
+            self.bank.xu[sel] = 0.0
             return
         (u,) = self._broadcast(sel, slice(None), u0)
         # Equilibrium of x = M x + 2 N u: x = (I - M)^-1 2 N u, the continuous DC state.
-        M = np.moveaxis(self._M[:, :, sel], (0, 1), (-2, -1))
-        N = np.moveaxis(self._N[:, sel], 0, -1)
+        M, N = self.M[sel], self.N[sel]
         xs = np.linalg.solve(np.eye(self.order) - M, (2.0 * N * u[..., None])[..., None])
-        self._X[:, sel] = np.moveaxis(xs[..., 0], -1, 0)
-        self._u_prev[sel] = u
+        self.bank.xu[sel, :self.order] = np.moveaxis(xs[..., 0], -1, 1)
+        self.bank.xu[sel, self.order] = u
 
     # -- stepping ------------------------------------------------------------------------------
 
@@ -410,12 +512,12 @@ class TustinFilter:
         """Advance one step with input ``u`` ``(B, C)`` (at the new time); return ``y`` ``(B, C)``.
 
         ``u`` is copied (the filter keeps its values as the previous input); ``y`` is a new
-        array. Compiled: :func:`tustin_step`.
+        array. Compiled: :func:`filter_step`.
         """
         uc = c64(u)
         if uc.shape != self._shape:
             raise ValueError(f"input must have shape {self._shape}, got {uc.shape}")
-        return tustin_step(self._coef, self._xu, uc)
+        return _step_batch(self.bank, uc)
 
     # -- analysis ------------------------------------------------------------------------------
 
@@ -427,14 +529,12 @@ class TustinFilter:
         """
         w = np.atleast_1d(np.asarray(omega, dtype=np.float64))
         z = np.exp(1j * w * self.dt)                                 # (W,)
-        M = np.moveaxis(self._M, (0, 1), (-2, -1))                   # (B, C, n, n)
-        N = np.moveaxis(self._N, 0, -1)                              # (B, C, n)
-        c = np.moveaxis(self._c, 0, -1)
+        M, N, c = self.M, self.N, self.c                             # (B, C, n, n), (B, C, n)
         eye = np.eye(self.order)
         Zi = z[:, None, None, None, None] * eye - M[None]            # (W, B, C, n, n)
         rhs = (N[None] * (z + 1.0)[:, None, None, None])[..., None]
         X = np.linalg.solve(Zi, rhs)[..., 0]                         # (W, B, C, n)
-        H = np.einsum("bcn,wbcn->wbc", c, X) + self._d[None]
+        H = np.einsum("bcn,wbcn->wbc", c, X) + self.d[None]
         return np.moveaxis(H, 0, -1)
 
 

@@ -7,9 +7,11 @@ Conventions:
 - Simulator position frame S (seed): x forward, y right, z UP (left-handed).
 - Euler angles (phi, theta, psi) [rad], yaw-pitch-roll order.
 
-Every function is batched: arrays carry a leading batch axis ``(B, ...)``. Each one is a thin
-wrapper over a per-member compiled (numba) helper (``*_1``) that the fused sim-step kernels of
-the washout, the motion base and the cab cues call directly: one implementation of each formula.
+Every public function is batched: arrays carry a leading batch axis ``(B, ...)``. Each one is a
+thin wrapper over a per-member compiled (numba) helper that the compiled sim step of the
+washout, the motion base and the cab cues calls directly: one implementation of each formula.
+The helpers take scalars (or cosines and sines the caller has already computed, ``*_cs``) and
+write into a member's row of a batch array by index (``T[b, i, j]``), never through a view.
 """
 
 from __future__ import annotations
@@ -23,25 +25,28 @@ from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-S_TO_FIXED = np.array([1.0, 1.0, -1.0])
-"""Sign flip between the simulator frame S (z up) and the fixed / body frames (z down)."""
+@numba.njit(cache=True)
+def rotation_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, T: Array,
+                b: int) -> None:  # pragma: no cover - compiled
+    """Write T of seed eq. 8 (body -> fixed) into ``T[b]`` of a ``(B, 3, 3)`` array, from the
+    cosines and sines of phi, theta, psi."""
+    T[b, 0, 0] = ct * cp
+    T[b, 0, 1] = sf * st * cp - cf * sp
+    T[b, 0, 2] = cf * st * cp + sf * sp
+    T[b, 1, 0] = ct * sp
+    T[b, 1, 1] = sf * st * sp + cf * cp
+    T[b, 1, 2] = cf * st * sp - sf * cp
+    T[b, 2, 0] = -st
+    T[b, 2, 1] = sf * ct
+    T[b, 2, 2] = cf * ct
 
 
 @numba.njit(cache=True)
-def rotation_1(phi: float, theta: float, psi: float, T: Array) -> None:  # pragma: no cover
-    """Write T of seed eq. 8 (body -> fixed) for one member into ``T`` ``(3, 3)``; angles [rad]."""
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
-    T[0, 0] = ct * cp
-    T[0, 1] = sf * st * cp - cf * sp
-    T[0, 2] = cf * st * cp + sf * sp
-    T[1, 0] = ct * sp
-    T[1, 1] = sf * st * sp + cf * cp
-    T[1, 2] = cf * st * sp - sf * cp
-    T[2, 0] = -st
-    T[2, 1] = sf * ct
-    T[2, 2] = cf * ct
+def rotation_1(phi: float, theta: float, psi: float, T: Array,
+               b: int) -> None:  # pragma: no cover - compiled
+    """:func:`rotation_cs` from the angles [rad]."""
+    rotation_cs(np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi),
+                np.sin(psi), T, b)
 
 
 @numba.njit(cache=True)
@@ -69,30 +74,36 @@ def body_rates_1(phi: float, theta: float, dphi: float, dtheta: float, dpsi: flo
 
     :func:`euler_rates_to_body_rates`; angles [rad].
     """
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
+    return body_rates_cs(np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), dphi, dtheta,
+                         dpsi)
+
+
+@numba.njit(cache=True)
+def body_rates_cs(cf: float, sf: float, ct: float, st: float, dphi: float, dtheta: float,
+                  dpsi: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """:func:`body_rates_1` from cos/sin of phi and theta (shared with a caller)."""
     return dphi - dpsi * st, dtheta * cf + dpsi * sf * ct, -dtheta * sf + dpsi * cf * ct
 
 
 @numba.njit(cache=True)
-def specific_force_1(T: Array, a: Array, w: Array, al: Array, r: Array, g: float,
-                     out: Array) -> None:  # pragma: no cover - compiled
-    """One member of :func:`specific_force_at_point`, written into ``out`` ``(3,)``.
-
-    ``T`` (3, 3) body -> fixed; ``a`` fixed-frame acceleration [m/s², z down]; ``w``, ``al``
-    body rate [rad/s] and angular acceleration [rad/s²]; ``r`` the point [m, body axes].
-    """
-    a0, a1, a2 = a[0], a[1], a[2] - g
+def specific_force_1(T: Array, b: int, a0: float, a1: float, a2: float, w0: float, w1: float,
+                     w2: float, al0: float, al1: float, al2: float, r: Array,
+                     g: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """One member of :func:`specific_force_at_point`: ``T[b]`` ``(3, 3)`` body -> fixed;
+    ``a`` the fixed-frame acceleration [m/s², z down]; ``w``, ``al`` body rate [rad/s] and
+    angular acceleration [rad/s²]; ``r`` ``(3,)`` the point [m, body axes]. Returns f
+    [m/s², body axes]."""
+    a2 = a2 - g
     # omega x r, then alpha x r + omega x (omega x r)
-    wr0 = w[1] * r[2] - w[2] * r[1]
-    wr1 = w[2] * r[0] - w[0] * r[2]
-    wr2 = w[0] * r[1] - w[1] * r[0]
-    c0 = (al[1] * r[2] - al[2] * r[1]) + (w[1] * wr2 - w[2] * wr1)
-    c1 = (al[2] * r[0] - al[0] * r[2]) + (w[2] * wr0 - w[0] * wr2)
-    c2 = (al[0] * r[1] - al[1] * r[0]) + (w[0] * wr1 - w[1] * wr0)
-    out[0] = (a0 * T[0, 0] + a1 * T[1, 0] + a2 * T[2, 0]) + c0
-    out[1] = (a0 * T[0, 1] + a1 * T[1, 1] + a2 * T[2, 1]) + c1
-    out[2] = (a0 * T[0, 2] + a1 * T[1, 2] + a2 * T[2, 2]) + c2
+    wr0 = w1 * r[2] - w2 * r[1]
+    wr1 = w2 * r[0] - w0 * r[2]
+    wr2 = w0 * r[1] - w1 * r[0]
+    c0 = (al1 * r[2] - al2 * r[1]) + (w1 * wr2 - w2 * wr1)
+    c1 = (al2 * r[0] - al0 * r[2]) + (w2 * wr0 - w0 * wr2)
+    c2 = (al0 * r[1] - al1 * r[0]) + (w0 * wr1 - w1 * wr0)
+    return ((a0 * T[b, 0, 0] + a1 * T[b, 1, 0] + a2 * T[b, 2, 0]) + c0,
+            (a0 * T[b, 0, 1] + a1 * T[b, 1, 1] + a2 * T[b, 2, 1]) + c1,
+            (a0 * T[b, 0, 2] + a1 * T[b, 1, 2] + a2 * T[b, 2, 2]) + c2)
 
 
 @numba.njit((A2,), cache=True)
@@ -100,7 +111,7 @@ def _rotation_batch(euler: Array) -> Array:  # pragma: no cover - compiled
     n = euler.shape[0]
     T = np.empty((n, 3, 3))
     for b in range(n):
-        rotation_1(euler[b, 0], euler[b, 1], euler[b, 2], T[b])
+        rotation_1(euler[b, 0], euler[b, 1], euler[b, 2], T, b)
     return T
 
 
@@ -127,7 +138,9 @@ def _specific_force_batch(T: Array, a: Array, w: Array, al: Array, r: Array,
                           g: float) -> Array:  # pragma: no cover - compiled
     out = np.empty((a.shape[0], 3))
     for b in range(a.shape[0]):
-        specific_force_1(T[b], a[b], w[b], al[b], r[b], g, out[b])
+        out[b, 0], out[b, 1], out[b, 2] = specific_force_1(
+            T, b, a[b, 0], a[b, 1], a[b, 2], w[b, 0], w[b, 1], w[b, 2], al[b, 0], al[b, 1],
+            al[b, 2], r[b], g)
     return out
 
 

@@ -21,12 +21,15 @@ that the geometry allows is asymmetric. ``washout-gym seed-check`` computes and 
 Every per-step function takes and returns arrays with a leading batch axis B; the per-step ones
 (:meth:`Hexapod.leg_vectors`, :meth:`Hexapod.leg_limits`) call per-member compiled (numba)
 helpers (:func:`leg_vectors_1`, :func:`leg_limits_1`) in a compiled loop over the batch (no
-Python loop over members, legs or axes); the motion base's fused step calls the same helpers.
+Python loop over members, legs or axes); the motion base's compiled step calls the same
+helpers, which index a member's row (``l[b, i, k]``) rather than take views. The geometry is
+one typed record, :class:`Kinematics`, and "a leg inside its stroke" has one definition,
+:func:`leg_margin` (margin >= 0).
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numba
 import numpy as np
@@ -34,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import HexapodGeometry, SPMSConfig
 from washout_gym.envs.physics.frames import rotation_1
-from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, I8, c64
+from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, c64, record
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -46,7 +49,28 @@ default of the project) and 'seed' (seed Appendix A: the longest leg against L_m
 shortest against L_min)."""
 
 S_SIGN = np.array([1.0, 1.0, -1.0])
-"""dR/ds_k for the translational axes: R = (x_s, y_s, -(z_s + z*)) (seed eq. 16)."""
+"""dR/ds_k for the translational axes: R = (x_s, y_s, -(z_s + z*)) (seed eq. 16); also the
+sign flip between the simulator frame S (z up) and the fixed frame (z down)."""
+
+
+class Kinematics(NamedTuple):
+    """The hexapod's geometry as the compiled code takes it (SI; seed Table 3).
+
+    upper: ``(6, 3)`` A_i,m [m, moving frame]. lower: ``(6, 3)`` B_i [m, fixed frame].
+    neutral_height: z* [m]. leg_min, leg_max: stroke ends [m]; lmin2, lmax2 their squares [m²].
+    """
+
+    upper: NDArray[np.float64]
+    lower: NDArray[np.float64]
+    neutral_height: float
+    leg_min: float
+    leg_max: float
+    lmin2: float
+    lmax2: float
+
+
+KINEMATICS = record(Kinematics, A2, A2, F8, F8, F8, F8, F8)
+"""The numba type of :class:`Kinematics`."""
 
 
 class Hexapod:
@@ -79,9 +103,9 @@ class Hexapod:
         if not np.all(np.isfinite(p)) or np.any(p <= 0.0):
             raise ValueError(f"position_limits must be 3 finite positive numbers [m]; got {p}")
         self.position_limits = c64(p)
-        # Constants of the hot path, computed once.
-        self._lmin2 = self.leg_min ** 2
-        self._lmax2 = self.leg_max ** 2
+        self.kinematics = Kinematics(self.upper, self.lower, self.neutral_height,
+                                     self.leg_min, self.leg_max, self.leg_min ** 2,
+                                     self.leg_max ** 2)
 
     @classmethod
     def from_config(cls, spms: SPMSConfig) -> Hexapod:
@@ -105,9 +129,8 @@ class Hexapod:
         """
         pose = c64(pose)
         if T is None:
-            return _leg_vectors_batch(pose, self.upper, self.lower, self.neutral_height)
-        T = c64(T)
-        return _leg_vectors_given_t(pose, T, self.upper, self.lower, self.neutral_height)
+            return _leg_vectors_batch(pose, self.kinematics)
+        return _leg_vectors_given_t(pose, c64(T), self.kinematics)
 
     def leg_lengths(self, pose: Array) -> Array:
         """Leg lengths |l_i| [m], ``(B, 6)``, of poses ``(B, 6)`` (seed eqs. 9 and A1)."""
@@ -115,15 +138,15 @@ class Hexapod:
         return np.sqrt((l * l).sum(axis=2))
 
     def margins(self, lengths: Array) -> Array:
-        """Distance of each leg to the nearer stroke end, min(L - L_min, L_max - L) [m],
-        ``(B, 6)``; negative = outside the stroke."""
-        lengths = np.asarray(lengths, dtype=np.float64)
-        return np.minimum(lengths - self.leg_min, self.leg_max - lengths)
+        """Distance of each leg to the nearer stroke end, min(L - L_min, L_max - L) [m]
+        (:func:`leg_margin`), shape of ``lengths``; negative = outside the stroke."""
+        L = c64(lengths)
+        return _leg_margins_flat(L.ravel(), self.leg_min, self.leg_max).reshape(L.shape)
 
     def in_stroke(self, lengths: Array) -> BoolArray:
-        """``(B,)`` True where every leg length ``(B, 6)`` [m] lies in [L_min, L_max]."""
-        lengths = np.asarray(lengths, dtype=np.float64)
-        return np.all((lengths >= self.leg_min) & (lengths <= self.leg_max), axis=-1)
+        """``(B,)`` True where every leg length ``(B, 6)`` [m] lies in [L_min, L_max]
+        (every :func:`leg_margin` >= 0)."""
+        return np.all(self.margins(lengths) >= 0.0, axis=-1)
 
     # -----------------------------------------------------------------------------------------
     # Position-limit prediction (seed Appendix A)
@@ -169,8 +192,7 @@ class Hexapod:
         pose = c64(pose)
         seed = _method_is_seed(method)
         l = self.leg_vectors(pose) if legs is None else c64(legs)
-        inf = np.full(3, np.inf)
-        return _leg_limits_batch(pose, l, seed, self._lmin2, self._lmax2, inf)
+        return _leg_limits_batch(pose, l, seed, self.kinematics, np.full(3, np.inf))
 
     def predict_limits(self, pose: Array, method: LimitMethod | str = "exact",
                        legs: Array | None = None) -> tuple[Array, Array]:
@@ -190,7 +212,7 @@ class Hexapod:
         pose = c64(pose)
         seed = _method_is_seed(method)
         l = self.leg_vectors(pose) if legs is None else c64(legs)
-        return _leg_limits_batch(pose, l, seed, self._lmin2, self._lmax2, self.position_limits)
+        return _leg_limits_batch(pose, l, seed, self.kinematics, self.position_limits)
 
     # -----------------------------------------------------------------------------------------
     # Forward kinematics (diagnostics and tests)
@@ -249,44 +271,60 @@ def _method_is_seed(method: str) -> bool:
 
 
 @numba.njit(cache=True)
-def leg_vectors_1(pose: Array, T: Array, upper: Array, lower: Array, neutral_height: float,
+def leg_vectors_1(pose: Array, b: int, T: Array, kin: Kinematics,
                   l: Array) -> None:  # pragma: no cover - compiled
-    """One member of :meth:`Hexapod.leg_vectors`: writes l_i = T A_i,m - B_i + R into ``l``
-    ``(6, 3)`` [m, fixed frame], from ``pose`` ``(6,)`` and its ``T`` ``(3, 3)``."""
-    r0, r1, r2 = pose[0], pose[1], -pose[2] - neutral_height    # R (seed eq. 16)
+    """Member ``b`` of :meth:`Hexapod.leg_vectors`: writes l_i = T A_i,m - B_i + R into
+    ``l[b]`` ``(6, 3)`` [m, fixed frame], from ``pose[b]`` and its rotation ``T[b]``."""
+    upper, lower = kin.upper, kin.lower
+    r0, r1, r2 = pose[b, 0], pose[b, 1], -pose[b, 2] - kin.neutral_height   # R (seed eq. 16)
     for i in range(6):
         u0, u1, u2 = upper[i, 0], upper[i, 1], upper[i, 2]
-        l[i, 0] = (T[0, 0] * u0 + T[0, 1] * u1 + T[0, 2] * u2) - lower[i, 0] + r0
-        l[i, 1] = (T[1, 0] * u0 + T[1, 1] * u1 + T[1, 2] * u2) - lower[i, 1] + r1
-        l[i, 2] = (T[2, 0] * u0 + T[2, 1] * u1 + T[2, 2] * u2) - lower[i, 2] + r2
+        l[b, i, 0] = (T[b, 0, 0] * u0 + T[b, 0, 1] * u1 + T[b, 0, 2] * u2) - lower[i, 0] + r0
+        l[b, i, 1] = (T[b, 1, 0] * u0 + T[b, 1, 1] * u1 + T[b, 1, 2] * u2) - lower[i, 1] + r1
+        l[b, i, 2] = (T[b, 2, 0] * u0 + T[b, 2, 1] * u1 + T[b, 2, 2] * u2) - lower[i, 2] + r2
 
 
 @numba.njit(cache=True)
-def leg_lengths_1(l: Array, out: Array) -> None:  # pragma: no cover - compiled
-    """|l_i| [m] of one member's leg vectors ``(6, 3)`` into ``out`` ``(6,)``."""
+def leg_lengths_1(l: Array, b: int, out: Array) -> None:  # pragma: no cover - compiled
+    """|l_i| [m] of member ``b``'s leg vectors ``l[b]`` into ``out[b]`` ``(6,)``."""
     for i in range(6):
-        out[i] = np.sqrt(l[i, 0] * l[i, 0] + l[i, 1] * l[i, 1] + l[i, 2] * l[i, 2])
+        out[b, i] = np.sqrt(l[b, i, 0] * l[b, i, 0] + l[b, i, 1] * l[b, i, 1]
+                            + l[b, i, 2] * l[b, i, 2])
 
 
-@numba.njit((A2, A2, A2, F8), cache=True)
-def _leg_vectors_batch(pose: Array, upper: Array, lower: Array,
-                       neutral_height: float) -> Array:  # pragma: no cover - compiled
+@numba.njit(cache=True)
+def leg_margin(length: float, leg_min: float, leg_max: float) -> float:  # pragma: no cover
+    """Distance [m] of a leg of ``length`` to the nearer stroke end, min(L - L_min,
+    L_max - L): the one definition of "inside the stroke" (>= 0)."""
+    return min(length - leg_min, leg_max - length)
+
+
+@numba.njit((A1, F8, F8), cache=True)
+def _leg_margins_flat(L: Array, leg_min: float, leg_max: float) -> Array:  # pragma: no cover
+    out = np.empty(L.shape[0])
+    for i in range(L.shape[0]):
+        out[i] = leg_margin(L[i], leg_min, leg_max)
+    return out
+
+
+@numba.njit((A2, KINEMATICS), cache=True)
+def _leg_vectors_batch(pose: Array, kin: Kinematics) -> Array:  # pragma: no cover - compiled
     n = pose.shape[0]
     l = np.empty((n, 6, 3))
-    T = np.empty((3, 3))
+    T = np.empty((n, 3, 3))
     for b in range(n):
-        rotation_1(pose[b, 3], pose[b, 4], pose[b, 5], T)
-        leg_vectors_1(pose[b], T, upper, lower, neutral_height, l[b])
+        rotation_1(pose[b, 3], pose[b, 4], pose[b, 5], T, b)
+        leg_vectors_1(pose, b, T, kin, l)
     return l
 
 
-@numba.njit((A2, A3, A2, A2, F8), cache=True)
-def _leg_vectors_given_t(pose: Array, T: Array, upper: Array, lower: Array,
-                         neutral_height: float) -> Array:  # pragma: no cover - compiled
+@numba.njit((A2, A3, KINEMATICS), cache=True)
+def _leg_vectors_given_t(pose: Array, T: Array,
+                         kin: Kinematics) -> Array:  # pragma: no cover - compiled
     n = pose.shape[0]
     l = np.empty((n, 6, 3))
     for b in range(n):
-        leg_vectors_1(pose[b], T[b], upper, lower, neutral_height, l[b])
+        leg_vectors_1(pose, b, T, kin, l)
     return l
 
 
@@ -362,100 +400,48 @@ def _exit_general(b: float, c: float, upper: bool) -> tuple[float, float]:  # pr
     return neg, pos
 
 
-@numba.njit((A1, A1, I8), cache=True)
-def _exits_flat(b: Array, c: Array, kind: int) -> tuple[Array, Array]:  # pragma: no cover
-    neg = np.empty(b.size)
-    pos = np.empty(b.size)
-    for i in range(b.size):
-        if kind == 0:
-            neg[i], pos[i] = _exit_upper(b[i], c[i])
-        elif kind == 1:
-            neg[i], pos[i] = _exit_lower(b[i], c[i])
-        else:
-            neg[i], pos[i] = _exit_general(b[i], c[i], kind == 2)
-    return neg, pos
-
-
-def _exits_array(b: Array, c: Array, kind: int) -> tuple[Array, Array]:
-    b = np.asarray(b, dtype=np.float64)
-    c = np.asarray(c, dtype=np.float64)
-    shape = np.broadcast_shapes(b.shape, c.shape)
-    neg, pos = _exits_flat(np.array(np.broadcast_to(b, shape), order="C").ravel(),
-                           np.array(np.broadcast_to(c, shape), order="C").ravel(), kind)
-    return neg.reshape(shape), pos.reshape(shape)
-
-
-def _exits_inside(b_max: Array, c_max: Array, b_min: Array, c_min: Array
-                  ) -> tuple[Array, Array, Array, Array]:
-    """Exits against both stroke ends for legs strictly inside the stroke (c_max < 0 < c_min),
-    elementwise over broadcast arrays (:func:`_exit_upper`, :func:`_exit_lower`; the per-step
-    path calls those per member).
-
-    Returns:
-        ``(neg_max, pos_max, neg_min, pos_min)`` [m], shapes of ``b_max`` / ``b_min``.
-    """
-    neg_max, pos_max = _exits_array(b_max, c_max, 0)
-    neg_min, pos_min = _exits_array(b_min, c_min, 1)
-    return neg_max, pos_max, neg_min, pos_min
-
-
-def _exits(b: Array, c: Array, *, upper: bool) -> tuple[Array, Array]:
-    """Stroke-exit displacements along an axis, both directions, from d^2 + 2 b d + c = 0, for
-    any pose (:func:`_exit_general` elementwise).
-
-    Args:
-        b: ``(B, n, 3)`` half the linear coefficient [m] (n legs, 3 axes).
-        c: ``(B, n, 1)`` |l|^2 - L^2 [m^2] at the current pose.
-        upper: True for the L_max end, False for the L_min end.
-
-    Returns:
-        ``(neg, pos)``, each ``(B, n, 3)`` [m] (see :meth:`Hexapod.leg_limits`).
-    """
-    return _exits_array(b, c, 2 if upper else 3)
-
-
 @numba.njit(cache=True)
-def leg_limits_1(pose: Array, l: Array, seed: bool, lmin2: float, lmax2: float,
-                 closing: Array, neg: Array, pos: Array,
+def leg_limits_1(pose: Array, b: int, l: Array, seed: bool, kin: Kinematics, closing: Array,
+                 out: Array, col_neg: int, col_pos: int,
                  len2: Array) -> None:  # pragma: no cover - compiled
-    """One member of :meth:`Hexapod.leg_limits` / :meth:`Hexapod.predict_limits`.
+    """Member ``b`` of :meth:`Hexapod.leg_limits` / :meth:`Hexapod.predict_limits`.
 
-    ``pose`` ``(6,)``, its leg vectors ``l`` ``(6, 3)`` [m, fixed frame]; ``seed``: the seed's
+    ``pose[b]``, its leg vectors ``l[b]`` ``(6, 3)`` [m, fixed frame]; ``seed``: the seed's
     method (longest leg against L_max, shortest against L_min) instead of the exact one;
-    ``lmin2``, ``lmax2``: squared stroke ends [m²]; ``closing`` ``(3,)`` [m]: the absolute
-    limits that close the result (+inf for none). Writes the x_s, y_s, z_s coordinates at which
-    each axis stops into ``neg`` and ``pos`` ``(3,)`` [m, S frame]. ``len2`` ``(6,)``:
-    scratch for the squared leg lengths [m²] (allocated once by the caller, not per member).
+    ``closing`` ``(>= 3,)`` [m]: the absolute limits that close the result (+inf for none).
+    Writes the x_s, y_s, z_s coordinates at which each axis stops into ``out[b, col_neg + k]``
+    and ``out[b, col_pos + k]`` [m, S frame]. ``len2[b]`` ``(>= 6,)``: scratch for the
+    squared leg lengths [m²].
     """
+    lmin2, lmax2 = kin.lmin2, kin.lmax2
     for i in range(6):
-        len2[i] = l[i, 0] * l[i, 0] + l[i, 1] * l[i, 1] + l[i, 2] * l[i, 2]
+        len2[b, i] = l[b, i, 0] * l[b, i, 0] + l[b, i, 1] * l[b, i, 1] + l[b, i, 2] * l[b, i, 2]
     j_hi, j_lo = 0, 0                       # longest (eq. A2) and shortest (eq. A6) leg
     for i in range(1, 6):
-        if len2[i] > len2[j_hi]:
+        if len2[b, i] > len2[b, j_hi]:
             j_hi = i
-        if len2[i] < len2[j_lo]:
+        if len2[b, i] < len2[b, j_lo]:
             j_lo = i
     for k in range(3):
         sign = -1.0 if k == 2 else 1.0      # dR/ds_k: heave flips sign (eq. 16)
         d_neg, d_pos = -np.inf, np.inf
         for i in range(6):
             if not seed or i == j_hi:
-                nx, px = _exit_upper(sign * l[i, k], len2[i] - lmax2)
+                nx, px = _exit_upper(sign * l[b, i, k], len2[b, i] - lmax2)
                 d_neg, d_pos = max(d_neg, nx), min(d_pos, px)
             if not seed or i == j_lo:
-                nn, pn = _exit_lower(sign * l[i, k], len2[i] - lmin2)
+                nn, pn = _exit_lower(sign * l[b, i, k], len2[b, i] - lmin2)
                 d_neg, d_pos = max(d_neg, nn), min(d_pos, pn)
-        neg[k] = max(pose[k] + d_neg, -closing[k])
-        pos[k] = min(pose[k] + d_pos, closing[k])
+        out[b, col_neg + k] = max(pose[b, k] + d_neg, -closing[k])
+        out[b, col_pos + k] = min(pose[b, k] + d_pos, closing[k])
 
 
-@numba.njit((A2, A3, B1, F8, F8, A1), cache=True)
-def _leg_limits_batch(pose: Array, l: Array, seed: bool, lmin2: float, lmax2: float,
+@numba.njit((A2, A3, B1, KINEMATICS, A1), cache=True)
+def _leg_limits_batch(pose: Array, l: Array, seed: bool, kin: Kinematics,
                       closing: Array) -> tuple[Array, Array]:  # pragma: no cover - compiled
     n = pose.shape[0]
-    neg = np.empty((n, 3))
-    pos = np.empty((n, 3))
-    len2 = np.empty(6)
+    out = np.empty((n, 6))
+    len2 = np.empty((n, 6))
     for b in range(n):
-        leg_limits_1(pose[b], l[b], seed, lmin2, lmax2, closing, neg[b], pos[b], len2)
-    return neg, pos
+        leg_limits_1(pose, b, l, seed, kin, closing, out, 0, 3, len2)
+    return out[:, :3].copy(), out[:, 3:].copy()

@@ -1,22 +1,43 @@
-"""Plumbing of the compiled (numba) kernels: argument types and argument normalisation.
+"""Plumbing of the compiled (numba) kernels: argument types, typed records, argument
+normalisation, numpy's summation order, and the thread count.
+
+Typed records: each concept's state and constants are a :class:`typing.NamedTuple` of arrays
+and scalars (e.g. :class:`~.filters.FilterBank`, :class:`~.washout.WashoutState`); numba
+passes NamedTuples to compiled code as typed structs, so a kernel takes a few records and
+updates their arrays in place, and nothing reads another module's private attributes.
+:func:`record` builds the numba type of a record class from its fields' types.
 
 Every kernel that Python calls is compiled *eagerly*, at import, for the one signature the
-package uses (C-contiguous, writable float64 arrays), and cached on disk (``cache=True``): no
-compile ever happens later in a process, so a first step is not slow, and a process that sets
-``NUMBA_DISABLE_JIT`` after importing the package (some RL libraries' tests do) does not
-compile anything under a half-disabled numba. Kernels called only from other kernels are
-compiled with their callers.
+package uses (C-contiguous, writable float64 arrays; read-only for the scenario bank), and
+cached on disk (``cache=True``): no compile ever happens later in a process, so a first step is
+not slow, and a process that sets ``NUMBA_DISABLE_JIT`` after importing the package (some RL
+libraries' tests do) does not compile anything under a half-disabled numba. Kernels called
+only from other kernels are compiled with their callers.
 
 Caveat of numba's on-disk cache: an entry is invalidated when the *defining* file changes, not
 when a kernel it calls (in another module) does. After editing a kernel in a source checkout,
 delete the caches (``find envs -name '*.nb[ic]' -delete``); an installed upgrade rewrites every
 file and so invalidates them all.
+
+Threads: a batch kernel releases the GIL (``nogil``) and takes a range of members, so
+:func:`parallel_members` runs disjoint ranges on up to :func:`threads` threads at once: the env
+config's ``sim.threads``, else the environment variable ``WASHOUT_GYM_THREADS``, else every
+core the process may use. (A thread pool rather than numba's ``prange``: parallel regions
+cannot take the typed records.) Members are independent and each is computed by the same
+sequential code, so the results do not depend on the thread count or the batch size.
 """
 
 from __future__ import annotations
 
+import os
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
 import numba
 import numpy as np
+from numba import types
 from numpy.typing import ArrayLike, NDArray
 
 F8 = numba.float64
@@ -25,7 +46,29 @@ I8 = numba.int64
 A1 = numba.float64[::1]
 A2 = numba.float64[:, ::1]
 A3 = numba.float64[:, :, ::1]
+R2 = types.Array(types.float64, 2, "C", readonly=True)
+"""A read-only C-contiguous ``(M, k)`` float64 array (the scenario bank, possibly mapped)."""
+F4_2 = numba.float32[:, ::1]
 M1 = numba.boolean[::1]
+I1 = numba.int64[::1]
+
+THREADS_ENV = "WASHOUT_GYM_THREADS"
+"""Environment variable with the default thread count of the batch kernels (0 or unset: all)."""
+
+MIN_MEMBERS_PER_THREAD = 16
+"""Below this many members per thread a batch runs on one thread: waking the pool costs more
+than the members' work (a few microseconds per member and agent step)."""
+
+
+def record(cls: type, *field_types: Any) -> types.BaseNamedTuple:
+    """The numba type of the NamedTuple class ``cls`` with fields of ``field_types`` (numba
+    types a record whose fields share one type as a ``NamedUniTuple``)."""
+    n = len(cls._fields)  # type: ignore[attr-defined]
+    if len(field_types) != n:
+        raise TypeError(f"{cls.__name__} has {n} fields, {len(field_types)} types given")
+    if all(t == field_types[0] for t in field_types):
+        return types.NamedUniTuple(field_types[0], n, cls)
+    return types.NamedTuple(list(field_types), cls)
 
 
 def c64(a: ArrayLike) -> NDArray[np.float64]:
@@ -43,3 +86,105 @@ def cbool(a: ArrayLike) -> NDArray[np.bool_]:
             and a.flags.writeable):
         return a
     return np.array(a, dtype=np.bool_, order="C")
+
+
+def cores() -> int:
+    """The number of cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def threads(requested: int = 0) -> int:
+    """The thread count of the batch kernels: ``requested`` if > 0, else
+    ``$WASHOUT_GYM_THREADS`` if set and > 0, else :func:`cores`."""
+    n = int(requested)
+    if n <= 0:
+        raw = os.environ.get(THREADS_ENV, "").strip()
+        try:
+            n = int(raw) if raw else 0
+        except ValueError:
+            raise ValueError(f"${THREADS_ENV} must be a whole number of threads, got "
+                             f"{raw!r}") from None
+    return cores() if n <= 0 else n
+
+
+def batch_threads(n_threads: int, batch: int) -> int:
+    """Threads worth using for ``batch`` members (:data:`MIN_MEMBERS_PER_THREAD` each)."""
+    return max(1, min(n_threads, batch // MIN_MEMBERS_PER_THREAD))
+
+
+_pool: ThreadPoolExecutor | None = None
+_pool_owner = (-1, 0)   # (pid, workers) of the pool: a forked child makes its own
+_pool_lock = threading.Lock()
+
+
+def _workers(n: int) -> ThreadPoolExecutor:
+    global _pool, _pool_owner
+    with _pool_lock:
+        if _pool is None or _pool_owner[0] != os.getpid() or _pool_owner[1] < n:
+            if _pool is not None and _pool_owner[0] == os.getpid():
+                _pool.shutdown(wait=False)
+            _pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="washout-gym")
+            _pool_owner = (os.getpid(), n)
+        return _pool
+
+
+def parallel_members(kernel: Callable[..., None], args: tuple, batch: int,
+                     n_threads: int) -> None:
+    """``kernel(*args, lo, hi)`` over ``[0, batch)`` split into ``n_threads`` contiguous
+    member ranges, run at once (the calling thread takes the first range). ``kernel`` must
+    release the GIL and touch only its members' rows."""
+    if n_threads <= 1:
+        kernel(*args, 0, batch)
+        return
+    bounds = [batch * i // n_threads for i in range(n_threads + 1)]
+    pool = _workers(n_threads - 1)
+    futures = [pool.submit(kernel, *args, bounds[i], bounds[i + 1])
+               for i in range(1, n_threads)]
+    try:
+        kernel(*args, bounds[0], bounds[1])
+    finally:
+        for f in futures:
+            f.result()
+
+
+@numba.njit(cache=True)
+def numpy_sum_row(x: NDArray[np.float64], b: int, n: int) -> float:  # pragma: no cover
+    """``x[b, :n].sum()`` in numpy's order (pairwise summation, as ``np.add.reduce`` does
+    along a contiguous axis), so that a compiled reduction is bit-identical to numpy's.
+
+    numpy adds fewer than 8 numbers one by one; 8 to 127 in eight interleaved partial sums,
+    combined pairwise, then the remainder one by one. ``n`` must be below 128 (the kernels'
+    reductions are over channels and action entries).
+    """
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += x[b, i]
+        return res
+    r0, r1, r2, r3 = x[b, 0], x[b, 1], x[b, 2], x[b, 3]
+    r4, r5, r6, r7 = x[b, 4], x[b, 5], x[b, 6], x[b, 7]
+    m = n - n % 8
+    for i in range(8, m, 8):
+        r0 += x[b, i]
+        r1 += x[b, i + 1]
+        r2 += x[b, i + 2]
+        r3 += x[b, i + 3]
+        r4 += x[b, i + 4]
+        r5 += x[b, i + 5]
+        r6 += x[b, i + 6]
+        r7 += x[b, i + 7]
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(m, n):
+        res += x[b, i]
+    return res
+
+
+@numba.njit(cache=True)
+def nan_min(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """``np.minimum(a, b)``: the smaller, NaN if either is NaN."""
+    if a != a or b != b:
+        return np.nan
+    return a if a <= b else b

@@ -4,8 +4,9 @@ Per sim step, per axis, in this order (the caller, :mod:`.motion_base`, chains
 them):
 
 1. position limits: translational ones predicted from the leg lengths
-   (:meth:`Hexapod.predict_limits <washout_gym.envs.physics.hexapod.Hexapod.predict_limits>`, seed
-   Appendix A), angular ones fixed (seed Table 2) -- :class:`SPMSLimits`;
+   (:func:`~washout_gym.envs.physics.hexapod.leg_limits_1`, seed Appendix A), angular ones
+   fixed (seed Table 2) -- assembled by the motion base's step
+   (:meth:`~washout_gym.envs.physics.motion_base.MotionBase.position_limits`);
 2. position-velocity parabolic limiting (seed Appendix B) -- :func:`parabolic_velocity_limit`;
 3. acceleration limiting with the lower of the two bases' acceleration limits (seed section 5)
    -- :func:`acceleration_limit`, :func:`lower_acceleration_limits`;
@@ -17,11 +18,17 @@ y right, z UP], roll, pitch, yaw [rad, rad/s, rad/s²; Euler angles phi, theta, 
 rates], or anything broadcastable to that (e.g. ``(6,)`` limits).
 
 Each rule is one per-axis compiled (numba) function (:func:`parabolic_limit_1`,
-:func:`acceleration_limit_1`, :func:`inside_1`); the public functions apply it elementwise over
-broadcast arrays, and the motion base's fused step calls it directly (one implementation).
+:func:`acceleration_limit_1`, :func:`axis_margin`); the public functions apply it elementwise
+over broadcast arrays, and the motion base's compiled step calls it directly (one
+implementation). The limits are one typed record, :class:`AxisLimitArrays`; the stroke guard's
+settings another, :class:`GuardSettings`. :func:`workspace_margin` is the one test of "inside":
+every leg in its stroke (:func:`~washout_gym.envs.physics.hexapod.leg_margin`) and every angle
+within its limit (:func:`axis_margin`).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -29,18 +36,55 @@ from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import AxisLimits
 from washout_gym.envs.physics.frames import rotation_1
-from washout_gym.envs.physics.hexapod import Hexapod, LimitMethod, leg_lengths_1, leg_vectors_1
-from washout_gym.envs.physics.jit import A1, A2, F8, I8, c64
+from washout_gym.envs.physics.hexapod import (
+    KINEMATICS,
+    Hexapod,
+    Kinematics,
+    leg_lengths_1,
+    leg_margin,
+    leg_vectors_1,
+)
+from washout_gym.envs.physics.jit import A1, A2, F8, I8, c64, record
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 GUARD_ITERATIONS = 20
+"""Bisection steps of :class:`StrokeGuard`: 2^-20 < 1e-6, the precision of the scale factor."""
 
 GUARD_STANDOFF = 1e-5
 """How far inside the stroke ends the guard's closed form aims [m] (10 µm): it absorbs the
 curvature of one sim step's rotation, so the first estimate is almost always inside."""
-"""Bisection steps of :class:`StrokeGuard`: 2^-20 < 1e-6, the precision of the scale factor."""
+
+VIOLATION_TOL = 1e-9
+"""A leg or axis counts as out of its limit when it is past it by more than this [m or rad]:
+a difference below it is rounding, not a violation."""
+
+
+class AxisLimitArrays(NamedTuple):
+    """Per-axis limits of a motion base as the compiled code takes them, ``(6,)`` each:
+    x, y, z [m, m/s, m/s²; S frame], phi, theta, psi [rad, rad/s, rad/s²]."""
+
+    position: Array
+    velocity: Array
+    acceleration: Array
+
+
+AXIS_LIMITS = record(AxisLimitArrays, A1, A1, A1)
+"""The numba type of :class:`AxisLimitArrays`."""
+
+
+class GuardSettings(NamedTuple):
+    """The stroke guard's settings: ``angle_limits`` ``(3,)`` +- phi, theta, psi [rad];
+    ``standoff`` [m] (:data:`GUARD_STANDOFF`); bisection ``iterations``."""
+
+    angle_limits: Array
+    standoff: float
+    iterations: int
+
+
+GUARD_SETTINGS = record(GuardSettings, A1, F8, I8)
+"""The numba type of :class:`GuardSettings`."""
 
 
 @numba.njit(cache=True)
@@ -64,17 +108,27 @@ def acceleration_limit_1(v_cmd: float, v_prev: float, a_l: float,
 
 
 @numba.njit(cache=True)
-def inside_1(pose: Array, legs: Array, leg_min: float, leg_max: float,
-             angle_limits: Array) -> bool:  # pragma: no cover - compiled
-    """One member of :meth:`StrokeGuard.inside`: every leg length ``(6,)`` [m] in
-    [leg_min, leg_max] and every angle of ``pose`` ``(6,)`` within ``angle_limits`` [rad]."""
+def axis_margin(x: float, limit: float) -> float:  # pragma: no cover - compiled
+    """Distance [m or rad] of a coordinate ``x`` to the nearer of its limits +-``limit``;
+    negative = past it."""
+    return limit - np.abs(x)
+
+
+@numba.njit(cache=True)
+def workspace_margin(pose: Array, b: int, legs: Array, kin: Kinematics, angle_limits: Array,
+                     margins: Array, col: int) -> float:  # pragma: no cover - compiled
+    """The smallest margin of member ``b`` of an SPMS pose ``pose[b]`` with leg lengths
+    ``legs[b]`` [m]: to the stroke ends (:func:`~.hexapod.leg_margin`) [m] and to the angular
+    limits ``angle_limits`` ``(3,)`` (:func:`axis_margin`) [rad]; >= 0 is inside. The six leg
+    margins go to ``margins[b, col + i]``."""
+    m = np.inf
     for i in range(6):
-        if not (legs[i] >= leg_min and legs[i] <= leg_max):
-            return False
+        mi = leg_margin(legs[b, i], kin.leg_min, kin.leg_max)
+        margins[b, col + i] = mi
+        m = min(m, mi)
     for k in range(3):
-        if not (np.abs(pose[3 + k]) <= angle_limits[k]):
-            return False
-    return True
+        m = min(m, axis_margin(pose[b, 3 + k], angle_limits[k]))
+    return m
 
 
 @numba.njit((A1, A1, A1, A1, A1, A1), cache=True)
@@ -92,15 +146,6 @@ def _acceleration_flat(v: Array, vp: Array, al: Array,
     out = np.empty(v.size)
     for i in range(v.size):
         out[i] = acceleration_limit_1(v[i], vp[i], al[i], dt)
-    return out
-
-
-@numba.njit((A2, A2, F8, F8, A1), cache=True)
-def _inside_batch(pose: Array, legs: Array, leg_min: float, leg_max: float,
-                  angle_limits: Array) -> NDArray[np.bool_]:  # pragma: no cover - compiled
-    out = np.empty(pose.shape[0], dtype=np.bool_)
-    for b in range(pose.shape[0]):
-        out[b] = inside_1(pose[b], legs[b], leg_min, leg_max, angle_limits)
     return out
 
 
@@ -193,37 +238,6 @@ def acceleration_limit(v_cmd: ArrayLike, v_prev: ArrayLike, a_l: ArrayLike, dt: 
     return v, v != v_.reshape(shape)
 
 
-class SPMSLimits:
-    """Per-axis position limits of the SPMS emulation, ``(B, 6)`` (seed section 5, Figure 10).
-
-    Translations: predicted from the current pose by ``hexapod.predict_limits(pose, method)``
-    (seed Appendix A; Table 2 included). Rotations: fixed +-Table 2 (the seed makes no
-    prediction for them).
-
-    Args:
-        hexapod: the kinematics. limits: the SPMS axis limits (seed Table 2), SI.
-        method: 'exact' (default) or 'seed'.
-    """
-
-    def __init__(self, hexapod: Hexapod, limits: AxisLimits,
-                 method: LimitMethod | str = "exact") -> None:
-        self.hexapod = hexapod
-        self.method = method
-        self.angular = np.asarray(limits.position[3:], dtype=np.float64)   # (3,) [rad]
-
-    def __call__(self, pose: Array) -> tuple[Array, Array]:
-        """``(neg, pos)``, each ``(B, 6)`` [m, S frame; rad], for poses ``(B, 6)``."""
-        tneg, tpos = self.hexapod.predict_limits(pose, self.method)
-        n = tneg.shape[0]
-        neg = np.empty((n, 6))
-        pos = np.empty((n, 6))
-        neg[:, :3] = tneg
-        pos[:, :3] = tpos
-        neg[:, 3:] = -self.angular
-        pos[:, 3:] = self.angular
-        return neg, pos
-
-
 class StrokeGuard:
     """Last-line stroke protection (beyond the seed; SPEC section 5, "Stroke guard").
 
@@ -238,6 +252,9 @@ class StrokeGuard:
     Args:
         hexapod: the kinematics whose stroke is guarded.
         angle_limits: ``(3,)`` +- limits of phi, theta, psi [rad]; None = legs only.
+
+    Attributes:
+        settings: the :class:`GuardSettings` record the compiled step takes.
     """
 
     def __init__(self, hexapod: Hexapod, iterations: int = GUARD_ITERATIONS,
@@ -246,13 +263,15 @@ class StrokeGuard:
         self.iterations = int(iterations)
         self.angle_limits = (np.full(3, np.inf) if angle_limits is None
                              else c64(angle_limits))
+        self.settings = GuardSettings(self.angle_limits, GUARD_STANDOFF, self.iterations)
 
     def inside(self, pose: Array, lengths: Array | None = None) -> BoolArray:
-        """``(B,)`` True where every leg is in its stroke and every angle inside its limit."""
+        """``(B,)`` True where every leg is in its stroke and every angle inside its limit
+        (:func:`workspace_margin` >= 0)."""
         hx = self.hexapod
         pose = c64(pose)
-        legs = hx.leg_lengths(pose) if lengths is None else lengths
-        return _inside_batch(pose, c64(legs), hx.leg_min, hx.leg_max, self.angle_limits)
+        legs = hx.leg_lengths(pose) if lengths is None else c64(lengths)
+        return _workspace_margin_batch(pose, legs, hx.kinematics, self.angle_limits) >= 0.0
 
     def apply(self, pose: Array, step: Array) -> tuple[Array, BoolArray]:
         """Scale ``step`` so that ``pose + step`` keeps every leg in its stroke (and every
@@ -281,54 +300,48 @@ class StrokeGuard:
             ``step`` where not activated), and ``(B,)`` True where ``pose + step`` would have
             put a leg out of its stroke.
         """
-        hx = self.hexapod
-        return _guard_batch(c64(pose), c64(step), hx.upper, hx.lower, hx.neutral_height,
-                            hx.leg_min, hx.leg_max, self.angle_limits, GUARD_STANDOFF,
-                            self.iterations)
+        src = np.concatenate([c64(pose), c64(step)], axis=1)
+        act = _guard_batch(src, self.hexapod.kinematics, self.settings)
+        return src[:, 6:].copy(), act
 
 
 @numba.njit(cache=True)
-def _pose_margin_1(pose: Array, upper: Array, lower: Array, z_star: float, leg_min: float,
-                   leg_max: float, ang: Array, T: Array, l: Array,
+def _pose_margin_1(p: Array, kin: Kinematics, ang: Array, T: Array, l: Array,
                    legs: Array) -> float:  # pragma: no cover - compiled
-    """Smallest margin of one pose ``(6,)``: to the stroke ends [m] and to the angular limits
-    [rad] (negative = outside). T, l, legs: scratch ``(3, 3)``, ``(6, 3)``, ``(6,)``."""
-    rotation_1(pose[3], pose[4], pose[5], T)
-    leg_vectors_1(pose, T, upper, lower, z_star, l)
-    leg_lengths_1(l, legs)
-    m = np.inf
-    for i in range(6):
-        m = min(m, legs[i] - leg_min, leg_max - legs[i])
-    for k in range(3):
-        m = min(m, ang[k] - np.abs(pose[3 + k]))
-    return m
+    """:func:`workspace_margin` of the pose ``p[0]`` ``(1, 6)`` after inverse kinematics into
+    the scratch ``T`` ``(1, 3, 3)``, ``l`` ``(1, 6, 3)``, ``legs`` ``(1, 12)`` (margins in
+    columns 6..11)."""
+    rotation_1(p[0, 3], p[0, 4], p[0, 5], T, 0)
+    leg_vectors_1(p, 0, T, kin, l)
+    leg_lengths_1(l, 0, legs)
+    return workspace_margin(p, 0, legs, kin, ang, legs, 6)
 
 
 @numba.njit(cache=True)
-def closed_form_alpha_1(p0: Array, st: Array, upper: Array, lower: Array, z_star: float,
-                        leg_min: float, leg_max: float, ang: Array, standoff: float,
+def closed_form_alpha_1(p0: Array, st: Array, kin: Kinematics, ang: Array, standoff: float,
                         T: Array, l0: Array, l1: Array,
                         tmp: Array) -> float:  # pragma: no cover - compiled
-    """Largest fraction of the step ``st`` that keeps ``p0`` inside, each leg vector taken
-    linear along the step (exact for translations; the rotation of one sim step curves the
-    path to second order, which the ``standoff`` [m] absorbs and the caller checks by inverse
-    kinematics). Angles are linear in the step, so their limits are met exactly."""
-    rotation_1(p0[3], p0[4], p0[5], T)
-    leg_vectors_1(p0, T, upper, lower, z_star, l0)
+    """Largest fraction of the step ``st[0]`` that keeps ``p0[0]`` inside, each leg vector
+    taken linear along the step (exact for translations; the rotation of one sim step curves
+    the path to second order, which the ``standoff`` [m] absorbs and the caller checks by
+    inverse kinematics). Angles are linear in the step, so their limits are met exactly.
+    Scratch: ``T`` ``(1, 3, 3)``, ``l0``, ``l1`` ``(1, 6, 3)``, ``tmp`` ``(1, 6)``."""
+    rotation_1(p0[0, 3], p0[0, 4], p0[0, 5], T, 0)
+    leg_vectors_1(p0, 0, T, kin, l0)
     for k in range(6):
-        tmp[k] = p0[k] + st[k]
-    rotation_1(tmp[3], tmp[4], tmp[5], T)
-    leg_vectors_1(tmp, T, upper, lower, z_star, l1)
-    lmax2 = (leg_max - standoff) ** 2
-    lmin2 = (leg_min + standoff) ** 2
+        tmp[0, k] = p0[0, k] + st[0, k]
+    rotation_1(tmp[0, 3], tmp[0, 4], tmp[0, 5], T, 0)
+    leg_vectors_1(tmp, 0, T, kin, l1)
+    lmax2 = (kin.leg_max - standoff) ** 2
+    lmin2 = (kin.leg_min + standoff) ** 2
     alpha = 1.0
     for i in range(6):
-        d0 = l1[i, 0] - l0[i, 0]
-        d1 = l1[i, 1] - l0[i, 1]
-        d2 = l1[i, 2] - l0[i, 2]
+        d0 = l1[0, i, 0] - l0[0, i, 0]
+        d1 = l1[0, i, 1] - l0[0, i, 1]
+        d2 = l1[0, i, 2] - l0[0, i, 2]
         a = d0 * d0 + d1 * d1 + d2 * d2
-        b = 2.0 * (l0[i, 0] * d0 + l0[i, 1] * d1 + l0[i, 2] * d2)
-        c = l0[i, 0] * l0[i, 0] + l0[i, 1] * l0[i, 1] + l0[i, 2] * l0[i, 2]
+        b = 2.0 * (l0[0, i, 0] * d0 + l0[0, i, 1] * d1 + l0[0, i, 2] * d2)
+        c = l0[0, i, 0] * l0[0, i, 0] + l0[0, i, 1] * l0[0, i, 1] + l0[0, i, 2] * l0[0, i, 2]
         cmax = c - lmax2                      # the exit through L_max is the larger root
         if a + b + cmax > 0.0:
             r = 0.0 if a <= 0.0 else (-b + np.sqrt(max(b * b - 4.0 * a * cmax, 0.0))) / (2.0 * a)
@@ -338,8 +351,8 @@ def closed_form_alpha_1(p0: Array, st: Array, upper: Array, lower: Array, z_star
             r = 0.0 if a <= 0.0 else (-b - np.sqrt(max(b * b - 4.0 * a * cmin, 0.0))) / (2.0 * a)
             alpha = min(alpha, min(max(r, 0.0), 1.0))
     for k in range(3):
-        th0 = p0[3 + k]
-        dth = st[3 + k]
+        th0 = p0[0, 3 + k]
+        dth = st[0, 3 + k]
         th1 = th0 + dth
         lim = ang[k]
         if np.abs(th1) > lim:
@@ -353,86 +366,106 @@ def closed_form_alpha_1(p0: Array, st: Array, upper: Array, lower: Array, z_star
 
 
 @numba.njit(cache=True)
-def guard_1(pose: Array, step: Array, upper: Array, lower: Array, z_star: float,
-            leg_min: float, leg_max: float, ang: Array, standoff: float, iterations: int,
-            out: Array) -> bool:  # pragma: no cover - compiled
-    """One member of :meth:`StrokeGuard.apply`: writes the step to take into ``out`` ``(6,)``
-    and returns whether the guard scaled it."""
-    T = np.empty((3, 3))
-    l0 = np.empty((6, 3))
-    l1 = np.empty((6, 3))
-    legs = np.empty(6)
-    tmp = np.empty(6)
-    p = np.empty(6)
-    rest = np.empty(6)
+def _along(pose: Array, step: Array, alpha: float, out: Array) -> None:  # pragma: no cover
+    """``out[0] = pose[0] + alpha step[0]``."""
     for k in range(6):
-        tmp[k] = pose[k] + step[k]
-    if _pose_margin_1(tmp, upper, lower, z_star, leg_min, leg_max, ang, T, l0, legs) >= 0.0:
-        for k in range(6):
-            out[k] = step[k]
-        return False
-    lo = closed_form_alpha_1(pose, step, upper, lower, z_star, leg_min, leg_max, ang,
-                             standoff, T, l0, l1, tmp)
-    hi = 1.0
-    for k in range(6):
-        p[k] = pose[k] + lo * step[k]
-    first_ok = _pose_margin_1(p, upper, lower, z_star, leg_min, leg_max, ang, T, l0,
-                              legs) >= 0.0
-    if not first_ok:
-        hi = lo
-        lo = 0.0
+        out[0, k] = pose[0, k] + alpha * step[0, k]
+
+
+@numba.njit(cache=True)
+def _bracket(pose: Array, step: Array, lo: float, hi: float, first_ok: bool, kin: Kinematics,
+             g: GuardSettings, s: tuple) -> tuple[float, float, bool]:  # pragma: no cover
+    """Up to three closed-form steps from ``lo`` over the rest of the step, each checked by
+    inverse kinematics: ``(lo, hi, converged)``. ``s``: the scratch of :func:`guard_1`."""
+    T, l0, l1, legs, tmp, p, rest = s
     converged = False
     for _ in range(3):
+        _along(pose, step, lo, p)
         for k in range(6):
-            p[k] = pose[k] + lo * step[k]
-            rest[k] = (1.0 - lo) * step[k]
-        more = closed_form_alpha_1(p, rest, upper, lower, z_star, leg_min, leg_max, ang,
-                                   standoff, T, l0, l1, tmp) * (1.0 - lo)
+            rest[0, k] = (1.0 - lo) * step[0, k]
+        more = closed_form_alpha_1(p, rest, kin, g.angle_limits, g.standoff, T, l0, l1,
+                                   tmp) * (1.0 - lo)
         converged = first_ok and more < 1e-7
         if converged:
             break
         trial = min(lo + more, hi)
-        for k in range(6):
-            p[k] = pose[k] + trial * step[k]
-        if _pose_margin_1(p, upper, lower, z_star, leg_min, leg_max, ang, T, l0, legs) >= 0.0:
+        _along(pose, step, trial, p)
+        if _pose_margin_1(p, kin, g.angle_limits, T, l0, legs) >= 0.0:
             lo = trial
         else:
             hi = trial
+    return lo, hi, converged
+
+
+@numba.njit(cache=True)
+def guard_1(src: Array, b: int, pose_col: int, step_col: int, kin: Kinematics,
+            g: GuardSettings) -> bool:  # pragma: no cover - compiled
+    """Member ``b`` of :meth:`StrokeGuard.apply`: scales the step ``src[b, step_col:+6]`` of
+    the pose ``src[b, pose_col:+6]`` in place and returns whether the guard scaled it. Runs
+    only for a step that would leave the workspace (rare); its scratch is allocated here."""
+    T = np.empty((1, 3, 3))
+    l0 = np.empty((1, 6, 3))
+    l1 = np.empty((1, 6, 3))
+    legs = np.empty((1, 12))
+    tmp = np.empty((1, 6))
+    p = np.empty((1, 6))
+    rest = np.empty((1, 6))
+    p0 = np.empty((1, 6))
+    st = np.empty((1, 6))
+    for k in range(6):
+        p0[0, k] = src[b, pose_col + k]
+        st[0, k] = src[b, step_col + k]
+    ang = g.angle_limits
+    _along(p0, st, 1.0, tmp)
+    if _pose_margin_1(tmp, kin, ang, T, l0, legs) >= 0.0:
+        return False
+    lo = closed_form_alpha_1(p0, st, kin, ang, g.standoff, T, l0, l1, tmp)
+    hi = 1.0
+    _along(p0, st, lo, p)
+    first_ok = _pose_margin_1(p, kin, ang, T, l0, legs) >= 0.0
+    if not first_ok:
+        hi = lo
+        lo = 0.0
+    lo, hi, converged = _bracket(p0, st, lo, hi, first_ok, kin, g,
+                                 (T, l0, l1, legs, tmp, p, rest))
     if not converged and hi - lo > 1e-7:
-        a, b = lo, hi
-        for _ in range(iterations):
-            mid = 0.5 * (a + b)
-            for k in range(6):
-                p[k] = pose[k] + mid * step[k]
-            if _pose_margin_1(p, upper, lower, z_star, leg_min, leg_max, ang, T, l0,
-                              legs) >= 0.0:
+        a, c = lo, hi
+        for _ in range(g.iterations):
+            mid = 0.5 * (a + c)
+            _along(p0, st, mid, p)
+            if _pose_margin_1(p, kin, ang, T, l0, legs) >= 0.0:
                 a = mid
             else:
-                b = mid
-            if b - a < 1e-7:
+                c = mid
+            if c - a < 1e-7:
                 break
         lo = a
-    m0 = _pose_margin_1(pose, upper, lower, z_star, leg_min, leg_max, ang, T, l0, legs)
+    m0 = _pose_margin_1(p0, kin, ang, T, l0, legs)
+    scale = lo
     if m0 < 0.0:
-        for k in range(6):
-            tmp[k] = pose[k] + step[k]
-        m1 = _pose_margin_1(tmp, upper, lower, z_star, leg_min, leg_max, ang, T, l0, legs)
-        scale = 1.0 if m1 >= m0 else 0.0
-    else:
-        scale = lo
+        _along(p0, st, 1.0, tmp)
+        scale = 1.0 if _pose_margin_1(tmp, kin, ang, T, l0, legs) >= m0 else 0.0
     for k in range(6):
-        out[k] = scale * step[k]
+        src[b, step_col + k] = scale * st[0, k]
     return True
 
 
-@numba.njit((A2, A2, A2, A2, F8, F8, F8, A1, F8, I8), cache=True)
-def _guard_batch(pose: Array, step: Array, upper: Array, lower: Array, z_star: float,
-                 leg_min: float, leg_max: float, ang: Array, standoff: float,
-                 iterations: int) -> tuple[Array, BoolArray]:  # pragma: no cover - compiled
-    n = pose.shape[0]
-    out = np.empty((n, 6))
+@numba.njit((A2, KINEMATICS, GUARD_SETTINGS), cache=True)
+def _guard_batch(src: Array, kin: Kinematics,
+                 g: GuardSettings) -> BoolArray:  # pragma: no cover - compiled
+    n = src.shape[0]
     act = np.empty(n, dtype=np.bool_)
     for b in range(n):
-        act[b] = guard_1(pose[b], step[b], upper, lower, z_star, leg_min, leg_max, ang,
-                         standoff, iterations, out[b])
-    return out, act
+        act[b] = guard_1(src, b, 0, 6, kin, g)
+    return act
+
+
+@numba.njit((A2, A2, KINEMATICS, A1), cache=True)
+def _workspace_margin_batch(pose: Array, legs: Array, kin: Kinematics,
+                            ang: Array) -> Array:  # pragma: no cover - compiled
+    n = pose.shape[0]
+    out = np.empty(n)
+    margins = np.empty((n, 6))
+    for b in range(n):
+        out[b] = workspace_margin(pose, b, legs, kin, ang, margins, 0)
+    return out

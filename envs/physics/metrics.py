@@ -6,57 +6,114 @@ perception threshold, so "1" means "just noticeable".
 
 :class:`FidelityAccumulator` keeps running sums per batch member (no Python loop over members)
 so that an interval (the reward) and an episode (the evaluation) are summarised by the same code.
-The per-step update is one compiled (numba) kernel, :func:`accumulate`.
+The sums are one typed record, :class:`FidelitySums`; one member's update is the compiled
+:func:`accumulate_1`, which the core's compiled interval calls every sim step.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.physics.jit import A1, A2, A3, M1, c64, cbool
+from washout_gym.envs.physics.jit import A1, A2, A3, M1, c64, cbool, nan_min, record
 
 CHANNELS: tuple[str, ...] = ("fx", "fy", "fz", "p", "q", "r")
 """Perceived-cue channels: fx, fy, fz [m/s²], p, q, r [rad/s], pilot body axes."""
 
 Array = NDArray[np.float64]
 
+N_SUMS = 8
+"""Running sums per channel: e², [|e| > 1], x, y, x², y², xy, false cue (:func:`accumulate_1`)."""
+N_COUNTS = 4
+"""Running counts: steps, envelope hits, guard activations, stroke violations."""
 
-@numba.njit((A3, A2, A1, A1, A1, A2, A2, M1, M1, M1, A1, M1), cache=True)
-def accumulate(sums: Array, counts: Array, min_margin: Array, inv_thr: Array, thr: Array,
-               pa: Array, ps: Array, envelope_hit: NDArray[np.bool_], guard: NDArray[np.bool_],
-               violation: NDArray[np.bool_], margin: Array,
-               active: NDArray[np.bool_]) -> None:  # pragma: no cover - compiled
-    """One sim step into the running sums (:meth:`FidelityAccumulator.update`), in place.
 
-    ``sums`` ``(8, B, 6)``: e², [|e| > 1], x, y, x², y², xy, false cue (x = perceived aircraft
-    ``pa``, y = perceived sim ``ps``, ``(B, 6)``; e = (y - x) / threshold); ``counts``
-    ``(4, B)``: steps, envelope hits, guard activations, violations; ``min_margin`` ``(B,)``
-    [m]; only members with ``active`` count.
+class FidelitySums(NamedTuple):
+    """Running sums of ``B`` members (:class:`FidelityAccumulator`).
+
+    sums: ``(B, 8, 6)`` per channel: e², [|e| > 1], x, y, x², y², xy, false cue (x = perceived
+    aircraft cue, y = perceived sim cue, e = (y - x) / threshold). counts: ``(B, 4)`` steps,
+    envelope hits, guard activations, stroke violations. min_margin: ``(B,)`` [m].
     """
-    for b in range(pa.shape[0]):
-        if not active[b]:
-            continue
+
+    sums: Array
+    counts: Array
+    min_margin: Array
+
+
+FIDELITY_SUMS = record(FidelitySums, A3, A2, A1)
+"""The numba type of :class:`FidelitySums`."""
+
+
+def new_sums(batch: int) -> FidelitySums:
+    """Zeroed sums for ``batch`` members (minimum margin +inf)."""
+    return FidelitySums(np.zeros((batch, N_SUMS, 6)), np.zeros((batch, N_COUNTS)),
+                        np.full(batch, np.inf))
+
+
+@numba.njit(cache=True)
+def accumulate_1(acc: FidelitySums, b: int, inv_thr: Array, thr: Array, x: Array, xc: int,
+                 y: Array, yc: int, envelope_hit: bool, guard: bool, violation: bool,
+                 margin: float) -> None:  # pragma: no cover - compiled
+    """One sim step of member ``b`` into its running sums, in place: perceived aircraft cue
+    ``x[b, xc:xc + 6]``, perceived sim cue ``y[b, yc:yc + 6]`` (:data:`CHANNELS`), the step's
+    events and its smallest margin [m]; ``inv_thr``, ``thr`` ``(6,)`` the thresholds."""
+    s = acc.sums
+    for c in range(6):
+        xv, yv = x[b, xc + c], y[b, yc + c]
+        e = (yv - xv) * inv_thr[c]
+        s[b, 0, c] += e * e
+        s[b, 1, c] += 1.0 if np.abs(e) > 1.0 else 0.0
+        s[b, 2, c] += xv
+        s[b, 3, c] += yv
+        s[b, 4, c] += xv * xv
+        s[b, 5, c] += yv * yv
+        s[b, 6, c] += xv * yv
+        s[b, 7, c] += 1.0 if (np.abs(yv) > thr[c] and yv * xv < 0.0) else 0.0
+    n = acc.counts
+    n[b, 0] += 1.0
+    n[b, 1] += 1.0 if envelope_hit else 0.0
+    n[b, 2] += 1.0 if guard else 0.0
+    n[b, 3] += 1.0 if violation else 0.0
+    if margin < acc.min_margin[b]:
+        acc.min_margin[b] = margin
+
+
+@numba.njit(cache=True)
+def merge_1(into: FidelitySums, b: int, other: FidelitySums) -> None:  # pragma: no cover
+    """Add member ``b``'s sums of ``other`` (an interval's) into ``into`` (an episode's)."""
+    for k in range(N_SUMS):
         for c in range(6):
-            x, y = pa[b, c], ps[b, c]
-            e = (y - x) * inv_thr[c]
-            sums[0, b, c] += e * e
-            sums[1, b, c] += 1.0 if np.abs(e) > 1.0 else 0.0
-            sums[2, b, c] += x
-            sums[3, b, c] += y
-            sums[4, b, c] += x * x
-            sums[5, b, c] += y * y
-            sums[6, b, c] += x * y
-            sums[7, b, c] += 1.0 if (np.abs(y) > thr[c] and y * x < 0.0) else 0.0
-        counts[0, b] += 1.0
-        counts[1, b] += 1.0 if envelope_hit[b] else 0.0
-        counts[2, b] += 1.0 if guard[b] else 0.0
-        counts[3, b] += 1.0 if violation[b] else 0.0
-        if margin[b] < min_margin[b]:
-            min_margin[b] = margin[b]
+            into.sums[b, k, c] += other.sums[b, k, c]
+    for k in range(N_COUNTS):
+        into.counts[b, k] += other.counts[b, k]
+    into.min_margin[b] = nan_min(into.min_margin[b], other.min_margin[b])
+
+
+@numba.njit(cache=True)
+def clear_1(acc: FidelitySums, b: int) -> None:  # pragma: no cover - compiled
+    """Zero member ``b``'s sums (minimum margin +inf)."""
+    for k in range(N_SUMS):
+        for c in range(6):
+            acc.sums[b, k, c] = 0.0
+    for k in range(N_COUNTS):
+        acc.counts[b, k] = 0.0
+    acc.min_margin[b] = np.inf
+
+
+@numba.njit((FIDELITY_SUMS, A1, A1, A2, A2, M1, M1, M1, A1, M1), cache=True)
+def _accumulate_batch(acc: FidelitySums, inv_thr: Array, thr: Array, pa: Array, ps: Array,
+                      envelope_hit: NDArray[np.bool_], guard: NDArray[np.bool_],
+                      violation: NDArray[np.bool_], margin: Array,
+                      active: NDArray[np.bool_]) -> None:  # pragma: no cover - compiled
+    for b in range(pa.shape[0]):
+        if active[b]:
+            accumulate_1(acc, b, inv_thr, thr, pa, 0, ps, 0, envelope_hit[b], guard[b],
+                         violation[b], margin[b])
 
 
 @dataclass(frozen=True)
@@ -114,6 +171,9 @@ class FidelityAccumulator:
     Args:
         batch: number of batch members B.
         thresholds: ``(6,)`` perception thresholds [m/s² x3, rad/s x3].
+
+    Attributes:
+        sums: the :class:`FidelitySums` record (updated in place by the compiled code).
     """
 
     def __init__(self, batch: int, thresholds: Array) -> None:
@@ -121,15 +181,14 @@ class FidelityAccumulator:
         self.inv_thr = c64(1.0 / np.asarray(thresholds, dtype=np.float64))
         self.thr = np.array(thresholds, dtype=np.float64)
         self._all = np.ones(batch, dtype=bool)
-        self._sums = np.zeros((8, batch, 6))  # e², above, x, y, xx, yy, xy, false
-        self._counts = np.zeros((4, batch))   # steps, envelope, guard, violation
-        self._min_margin = np.full(batch, np.inf)
+        self.sums = new_sums(batch)
 
     def reset(self, idx: NDArray[np.bool_] | NDArray[np.intp] | None = None) -> None:
+        """Zero the sums of members ``idx`` (None = all)."""
         sel = slice(None) if idx is None else idx
-        self._sums[:, sel] = 0.0
-        self._counts[:, sel] = 0.0
-        self._min_margin[sel] = np.inf
+        self.sums.sums[sel] = 0.0
+        self.sums.counts[sel] = 0.0
+        self.sums.min_margin[sel] = np.inf
 
     def update(self, perceived_ac: Array, perceived_sim: Array, envelope_hit: Array,
                guard: Array, violation: Array, min_margin: Array,
@@ -137,47 +196,50 @@ class FidelityAccumulator:
         """Add one sim step. perceived_*: ``(B, 6)``; event flags ``(B,)``; margin ``(B,)`` [m].
 
         ``active`` ``(B,)``: only these members count this step (None: all)."""
-        accumulate(self._sums, self._counts, self._min_margin, self.inv_thr, self.thr,
-                   c64(perceived_ac), c64(perceived_sim), cbool(envelope_hit), cbool(guard),
-                   cbool(violation), _per_member(min_margin, self.batch),
-                   self._all if active is None else cbool(active))
+        _accumulate_batch(self.sums, self.inv_thr, self.thr, c64(perceived_ac),
+                          c64(perceived_sim), cbool(envelope_hit), cbool(guard),
+                          cbool(violation), _per_member(min_margin, self.batch),
+                          self._all if active is None else cbool(active))
 
     def merge(self, other: FidelityAccumulator, idx: NDArray[np.bool_] | None = None) -> None:
         """Add ``other``'s sums (e.g. an interval's) into this one (an episode's)."""
-        if idx is None:
-            self._sums += other._sums
-            self._counts += other._counts
-            np.minimum(self._min_margin, other._min_margin, out=self._min_margin)
-        else:
-            self._sums[:, idx] += other._sums[:, idx]
-            self._counts[:, idx] += other._counts[:, idx]
-            self._min_margin[idx] = np.minimum(self._min_margin[idx], other._min_margin[idx])
+        a, o = self.sums, other.sums
+        sel = slice(None) if idx is None else idx
+        a.sums[sel] += o.sums[sel]
+        a.counts[sel] += o.counts[sel]
+        a.min_margin[sel] = np.minimum(a.min_margin[sel], o.min_margin[sel])
 
     def mean_squared_error(self) -> Array:
         """``(B, 6)`` mean squared normalised perceived error so far (0 where no steps)."""
-        n = np.maximum(self._counts[0], 1.0)[:, None]
-        return self._sums[0] / n
+        n = np.maximum(self.sums.counts[:, 0], 1.0)[:, None]
+        return self.sums.sums[:, 0] / n
 
     def summary(self) -> FidelityMetrics:
-        s, c = self._sums, self._counts
-        n = np.maximum(c[0], 1.0)[:, None]
-        ms = s[0] / n
-        mx, my = s[2] / n, s[3] / n
-        vx = s[4] / n - mx * mx
-        vy = s[5] / n - my * my
-        cov = s[6] / n - mx * my
-        with np.errstate(invalid="ignore", divide="ignore"):
-            denom = np.sqrt(np.maximum(vx, 0.0) * np.maximum(vy, 0.0))
-            corr = np.where(denom > 1e-12 * (1.0 + np.abs(mx * my)), cov / denom, 0.0)
-        return FidelityMetrics(
-            error_rms=np.sqrt(ms),
-            perceived_error_rms=np.sqrt(ms.mean(axis=1)),
-            above_threshold=s[1] / n,
-            correlation=np.clip(corr, -1.0, 1.0),
-            false_cues=s[7].copy(),
-            envelope_hits=c[1].copy(),
-            guard_activations=c[2].copy(),
-            stroke_violations=c[3].copy(),
-            min_margin=self._min_margin.copy(),
-            steps=c[0].copy(),
-        )
+        """The :class:`FidelityMetrics` of the sums so far."""
+        return summarise(self.sums)
+
+
+def summarise(acc: FidelitySums) -> FidelityMetrics:
+    """The :class:`FidelityMetrics` of running sums (every member)."""
+    s, c = np.moveaxis(acc.sums, 1, 0), acc.counts.T
+    n = np.maximum(c[0], 1.0)[:, None]
+    ms = s[0] / n
+    mx, my = s[2] / n, s[3] / n
+    vx = s[4] / n - mx * mx
+    vy = s[5] / n - my * my
+    cov = s[6] / n - mx * my
+    with np.errstate(invalid="ignore", divide="ignore"):
+        denom = np.sqrt(np.maximum(vx, 0.0) * np.maximum(vy, 0.0))
+        corr = np.where(denom > 1e-12 * (1.0 + np.abs(mx * my)), cov / denom, 0.0)
+    return FidelityMetrics(
+        error_rms=np.sqrt(ms),
+        perceived_error_rms=np.sqrt(ms.mean(axis=1)),
+        above_threshold=s[1] / n,
+        correlation=np.clip(corr, -1.0, 1.0),
+        false_cues=s[7].copy(),
+        envelope_hits=c[1].copy(),
+        guard_activations=c[2].copy(),
+        stroke_violations=c[3].copy(),
+        min_margin=acc.min_margin.copy(),
+        steps=c[0].copy(),
+    )

@@ -1,15 +1,15 @@
 """Motion bases: command limiting, servo response and integration to the cab pose, and the
 cab's cues at the pilot's head (SPEC sections 3 and 5; seed sections 2, 5, Figure 10).
 
-Two bases share one step (:meth:`MotionBase.step`):
+Two bases share one compiled step (:func:`base_step_1`):
 
-- :class:`SPMSEmulationBase` — the seed's scheme: the FSAA driven so that it moves like the
-  synergistic six-post system (SPMS). Translational position limits are predicted every step
-  from the leg lengths (seed Appendix A, or the exact all-legs method); rotational limits are
-  fixed (seed Table 2); velocities are limited on the parabolic envelope (Appendix B) and then
-  in acceleration with the lower of the two bases' limits (seed section 5); the stroke guard
-  (beyond the seed) scales a step back so that no leg leaves its stroke.
-- :class:`FSAABase` — the FSAA on its own, provisional, per-axis limits (seed Table 1); its
+- the SPMS emulation (:class:`SPMSEmulationBase`) — the seed's scheme: the FSAA driven so that
+  it moves like the synergistic six-post system (SPMS). Translational position limits are
+  predicted every step from the leg lengths (seed Appendix A, or the exact all-legs method);
+  rotational limits are fixed (seed Table 2); velocities are limited on the parabolic envelope
+  (Appendix B) and then in acceleration with the lower of the two bases' limits (seed section
+  5); the stroke guard (beyond the seed) scales a step back so that no leg leaves its stroke.
+- the FSAA on its own (:class:`FSAABase`), provisional, per-axis limits (seed Table 1); its
   "guard" is the hardware end stop: a step is scaled back so no axis passes its position limit.
 
 Pose and velocity layout, ``(B, 6)``: x, y, z [m, m/s; simulator frame S: x fwd, y right,
@@ -25,162 +25,310 @@ Order of operations, and why: drift compensation is applied by the washout *befo
 scale-back sets the servo velocity to the velocity actually flown, and the next acceleration
 limit starts from it.
 
-Compiled path: the SPMS step up to the stroke check (limits, parabolic and acceleration limits,
-servo, candidate pose and its kinematics) is one numba kernel, :func:`spms_base_step`, built
-from the per-member helpers of :mod:`~washout_gym.envs.physics.hexapod` and
-:mod:`~washout_gym.envs.physics.limiter`; the stroke check (:func:`spms_check_1`) and the cab cues
-(:func:`cab_cues_step`) likewise. Only the rare stroke-guard scale-back (bisection) runs in
-numpy. :mod:`washout_gym.envs.physics.kernels` fuses these kernels into one call per sim step.
+Compiled path: the base's constants are one typed record (:class:`BaseModel`), its state
+another (:class:`BaseState`: pose, servo velocity, last command and the kinematics of the pose
+— its rotation, the cosines and sines of its angles, leg vectors and lengths — computed once
+when the pose is reached and reused by the next step's limit prediction, the stroke check, the
+cab cues and the washout). :func:`base_step_1` advances one member by one sim step in compiled
+code, the stroke guard (:func:`~.limiter.guard_1`) included, for either base; the cab cues are
+:func:`cab_cues_step_1`. The classes below are the batch API over the same code.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.config import SimConfig
-from washout_gym.envs.physics.frames import (
-    body_rates_1,
-    rotation_1,
-    rotation_matrix,
-    specific_force_1,
+from washout_gym.envs.physics.frames import body_rates_cs, rotation_cs, specific_force_1
+from washout_gym.envs.physics.hexapod import (
+    KINEMATICS,
+    Hexapod,
+    Kinematics,
+    leg_lengths_1,
+    leg_limits_1,
+    leg_vectors_1,
 )
-from washout_gym.envs.physics.hexapod import Hexapod, leg_lengths_1, leg_limits_1, leg_vectors_1
-from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, c64
+from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, record
 from washout_gym.envs.physics.limiter import (
+    AXIS_LIMITS,
+    GUARD_SETTINGS,
+    VIOLATION_TOL,
+    AxisLimitArrays,
+    GuardSettings,
     StrokeGuard,
-    acceleration_limit,
     acceleration_limit_1,
-    inside_1,
+    axis_margin,
+    guard_1,
     lower_acceleration_limits,
     parabolic_limit_1,
-    parabolic_velocity_limit,
+    workspace_margin,
 )
 
 Array = NDArray[np.float64]
-_TOL = 1e-9
+Index = NDArray[np.bool_] | NDArray[np.intp] | None
+
+# Columns of the base's per-member scratch (B, W_SIZE): squared leg lengths of the limit
+# prediction, the pose at the start of the step and the step (for the guard).
+W_LEN2, W_POSE0, W_STEP, W_SIZE = 0, 6, 12, 18
+
+# Columns a base step writes into a member's row of the step record (core.STEP): the limits it
+# used, the margins of the new pose, and its events as 0/1.
+L_NEG, L_POS, L_MARGINS, L_ENVELOPE, L_GUARD, L_VIOLATION = range(6)
 
 
-@numba.njit((A2, A2, A2, A2, A3, A2, A2, F8, F8, F8, F8, F8, B1, A1, A1, A1, F8, F8),
-            cache=True)
-def spms_base_step(pose: Array, velocity: Array, command: Array, v_des: Array, l_now: Array,
-                   upper: Array, lower: Array, neutral_height: float, leg_min: float,
-                   leg_max: float, lmin2: float, lmax2: float, seed: bool, p_l: Array,
-                   v_l: Array, a_l: Array, servo_alpha: float, dt: float
-                   ) -> tuple[Array, Array, Array, Array, Array, Array, Array, Array, Array,
-                              NDArray[np.bool_], NDArray[np.bool_]]:  # pragma: no cover
-    """The SPMS step of :meth:`MotionBase.step` up to the stroke guard, whole batch.
+class BaseModel(NamedTuple):
+    """A motion base's constants as the compiled step takes them.
 
-    ``pose``, ``velocity``, ``command`` ``(B, 6)``: the current pose [m, rad; S frame], servo
-    velocity and last limited command [m/s, rad/s]; ``v_des`` ``(B, 6)`` the washout's desired
-    velocity; ``l_now`` ``(B, 6, 3)`` the current pose's leg vectors [m, fixed frame]; the
-    hexapod's attach points and stroke (squared ends ``lmin2``, ``lmax2`` [m²]) and limit
-    method (``seed``); ``p_l``, ``v_l``, ``a_l`` ``(6,)`` the position (Table 2), velocity and
-    acceleration limits; servo ZOH coefficient [-]; ``dt`` [s].
-
-    Returns new arrays: ``neg``, ``pos`` (limits used), ``v`` (limited command), ``vel`` (servo
-    velocity), ``step`` (pose change), ``cand`` (``pose + step``), its rotation ``T``
-    ``(B, 3, 3)``, leg vectors ``(B, 6, 3)`` and lengths ``(B, 6)``, ``ok`` ``(B,)`` (every leg
-    in its stroke and every angle within its limit at ``cand``) and ``envelope`` ``(B,)``.
+    spms: True for the SPMS emulation, False for the FSAA on its own limits. limits: the
+    per-axis position (absolute, Table 2 / Table 1), velocity and acceleration limits.
+    kinematics: the SPMS hexapod (also held by the FSAA base, unused there). seed_method: the
+    seed's limit prediction (longest/shortest leg) instead of the exact one. guard: the stroke
+    guard (FSAA: end stop) is on. guard_settings: its angle limits, standoff, iterations.
+    servo_alpha: the servo's ZOH coefficient 1 - exp(-bandwidth dt) [-]. dt: sim step [s].
     """
-    nb = pose.shape[0]
-    neg = np.empty((nb, 6))
-    pos = np.empty((nb, 6))
-    v = np.empty((nb, 6))
-    vel = np.empty((nb, 6))
-    step = np.empty((nb, 6))
-    cand = np.empty((nb, 6))
-    T = np.empty((nb, 3, 3))
-    l = np.empty((nb, 6, 3))
-    legs = np.empty((nb, 6))
-    ok = np.empty(nb, dtype=np.bool_)
-    envelope = np.empty(nb, dtype=np.bool_)
-    len2 = np.empty(6)
-    for b in range(nb):
-        leg_limits_1(pose[b], l_now[b], seed, lmin2, lmax2, p_l[:3], neg[b, :3], pos[b, :3],
-                     len2)
-        hit = False
-        for a in range(6):
-            if a >= 3:
-                neg[b, a] = -p_l[a]
-                pos[b, a] = p_l[a]
-            vp = parabolic_limit_1(pose[b, a], v_des[b, a], neg[b, a], pos[b, a], v_l[a],
-                                   a_l[a])
-            va = acceleration_limit_1(vp, command[b, a], a_l[a], dt)
-            hit = hit or vp != v_des[b, a] or va != vp
-            v[b, a] = va
-            vs = velocity[b, a] + servo_alpha * (va - velocity[b, a])
-            vel[b, a] = vs
-            step[b, a] = vs * dt
-            cand[b, a] = pose[b, a] + step[b, a]
-        envelope[b] = hit
-        rotation_1(cand[b, 3], cand[b, 4], cand[b, 5], T[b])
-        leg_vectors_1(cand[b], T[b], upper, lower, neutral_height, l[b])
-        leg_lengths_1(l[b], legs[b])
-        ok[b] = inside_1(cand[b], legs[b], leg_min, leg_max, p_l[3:])
-    return neg, pos, v, vel, step, cand, T, l, legs, ok, envelope
+
+    spms: bool
+    limits: AxisLimitArrays
+    kinematics: Kinematics
+    seed_method: bool
+    guard: bool
+    guard_settings: GuardSettings
+    servo_alpha: float
+    dt: float
+
+
+BASE_MODEL = record(BaseModel, B1, AXIS_LIMITS, KINEMATICS, B1, B1, GUARD_SETTINGS, F8, F8)
+"""The numba type of :class:`BaseModel`."""
+
+
+class BaseState(NamedTuple):
+    """A motion base's state for ``B`` members, advanced in place by :func:`base_step_1`.
+
+    pose: ``(B, 6)`` [m, rad; S frame]. velocity: ``(B, 6)`` the servo (actual) velocity.
+    command: ``(B, 6)`` the last limited velocity command [m/s, rad/s]. rotation: ``(B, 3, 3)``
+    T of the pose. trig: ``(B, 6)`` cos phi, sin phi, cos theta, sin theta, cos psi, sin psi of
+    the pose. legs_vec: ``(B, 6, 3)`` the pose's leg vectors [m, fixed frame]. legs: ``(B, 6)``
+    their lengths [m] (NaN on the FSAA). work: ``(B, W_SIZE)`` per-member scratch.
+    """
+
+    pose: Array
+    velocity: Array
+    command: Array
+    rotation: Array
+    trig: Array
+    legs_vec: Array
+    legs: Array
+    work: Array
+
+
+BASE_STATE = record(BaseState, A2, A2, A2, A3, A2, A3, A2, A2)
+"""The numba type of :class:`BaseState`."""
+
+
+class CabCuesState(NamedTuple):
+    """The cab cues' state and constants: ``prev_velocity`` ``(B, 6)``, ``prev_rate``
+    ``(B, 3)`` [rad/s, body axes] of the last step; ``head`` ``(3,)`` the pilot's head [m, cab
+    body axes]; ``g`` [m/s²]; ``dt`` [s]."""
+
+    prev_velocity: Array
+    prev_rate: Array
+    head: Array
+    g: float
+    dt: float
+
+
+CAB_CUES_STATE = record(CabCuesState, A2, A2, A1, F8, F8)
+"""The numba type of :class:`CabCuesState`."""
 
 
 @numba.njit(cache=True)
-def spms_check_1(pose: Array, legs: Array, leg_min: float, leg_max: float, p_l: Array,
-                 tol: float, margins: Array) -> bool:  # pragma: no cover - compiled
-    """One member's stroke check: leg margins min(L - L_min, L_max - L) [m] into ``margins``
-    ``(6,)``; returns True where a leg is out by more than ``tol`` [m] or an angle of ``pose``
-    ``(6,)`` is past its limit ``p_l[3:]`` [rad] by more than ``tol``."""
-    bad = False
-    for i in range(6):
-        m = min(legs[i] - leg_min, leg_max - legs[i])
-        margins[i] = m
-        bad = bad or m < -tol
-    for k in range(3):
-        bad = bad or np.abs(pose[3 + k]) > p_l[3 + k] + tol
-    return bad
-
-
-@numba.njit((A2, A2, F8, F8, A1, F8), cache=True)
-def spms_check(pose: Array, legs: Array, leg_min: float, leg_max: float, p_l: Array,
-               tol: float) -> tuple[Array, NDArray[np.bool_]]:  # pragma: no cover - compiled
-    """:func:`spms_check_1` over the batch: ``(margins (B, 6) [m], violation (B,))``."""
-    nb = pose.shape[0]
-    margins = np.empty((nb, 6))
-    violation = np.empty(nb, dtype=np.bool_)
-    for b in range(nb):
-        violation[b] = spms_check_1(pose[b], legs[b], leg_min, leg_max, p_l, tol, margins[b])
-    return margins, violation
-
-
-@numba.njit((A2, A2, A3, A2, A2, A1, F8, F8), cache=True)
-def cab_cues_step(pose: Array, velocity: Array, T: Array, prev_velocity: Array,
-                  prev_rate: Array, head: Array, g: float,
-                  dt: float) -> tuple[Array, Array]:  # pragma: no cover - compiled
-    """:meth:`CabCues.step` for the whole batch; ``prev_velocity`` ``(B, 6)`` and
-    ``prev_rate`` ``(B, 3)`` are advanced in place. Returns new ``(f (B, 3) [m/s², cab body
-    axes], omega (B, 3) [rad/s, cab body axes])``."""
-    nb = pose.shape[0]
-    f = np.empty((nb, 3))
-    omega = np.empty((nb, 3))
-    inv_dt = 1.0 / dt
-    a = np.empty(3)
-    w = np.empty(3)
-    al = np.empty(3)
-    for b in range(nb):
-        # servo acceleration [m/s², fixed frame, z down]: S is z up
-        a[0] = (velocity[b, 0] - prev_velocity[b, 0]) * inv_dt
-        a[1] = (velocity[b, 1] - prev_velocity[b, 1]) * inv_dt
-        a[2] = (velocity[b, 2] - prev_velocity[b, 2]) * -inv_dt
-        w[0], w[1], w[2] = body_rates_1(pose[b, 3], pose[b, 4], velocity[b, 3],
-                                        velocity[b, 4], velocity[b, 5])
-        for i in range(3):
-            al[i] = (w[i] - prev_rate[b, i]) / dt
-            omega[b, i] = w[i]
-            prev_rate[b, i] = w[i]
-        specific_force_1(T[b], a, w, al, head, g, f[b])
+def pose_kinematics_1(m: BaseModel, s: BaseState, b: int) -> None:  # pragma: no cover
+    """The kinematics of member ``b``'s pose into its state: trig, rotation and, on the SPMS,
+    leg vectors and lengths."""
+    p, tr = s.pose, s.trig
+    for i in range(3):
+        tr[b, 2 * i] = np.cos(p[b, 3 + i])
+        tr[b, 2 * i + 1] = np.sin(p[b, 3 + i])
+    rotation_cs(tr[b, 0], tr[b, 1], tr[b, 2], tr[b, 3], tr[b, 4], tr[b, 5], s.rotation, b)
+    if m.spms:
+        leg_vectors_1(p, b, s.rotation, m.kinematics, s.legs_vec)
+        leg_lengths_1(s.legs_vec, b, s.legs)
+    else:
         for i in range(6):
-            prev_velocity[b, i] = velocity[b, i]
-    return f, omega
+            s.legs[b, i] = np.nan
+
+
+@numba.njit(cache=True)
+def margin_1(m: BaseModel, s: BaseState, b: int, out: Array,
+             col: int) -> float:  # pragma: no cover - compiled
+    """The margins of member ``b``'s pose into ``out[b, col:col + 6]`` — legs to the stroke
+    [m] (SPMS, whose angles count in the returned value) or axes to the position limits [m,
+    rad] (FSAA) — and the smallest of them (negative = outside)."""
+    if m.spms:
+        return workspace_margin(s.pose, b, s.legs, m.kinematics, m.guard_settings.angle_limits,
+                                out, col)
+    lo = np.inf
+    for a in range(6):
+        v = axis_margin(s.pose[b, a], m.limits.position[a])
+        out[b, col + a] = v
+        lo = min(lo, v)
+    return lo
+
+
+@numba.njit(cache=True)
+def _limit_axes(m: BaseModel, s: BaseState, b: int, v_des: Array, vc: int, out: Array,
+                cols: NDArray[np.int64]) -> bool:  # pragma: no cover - compiled
+    """Position limits (into ``out``), parabolic and acceleration limits, servo: the new
+    command and velocity in the state, the step ``work[b, W_STEP..]`` and the pose at the start
+    ``work[b, W_POSE0..]``. Returns whether a limit clipped a command."""
+    lim, w = m.limits, s.work
+    cn, cp = cols[L_NEG], cols[L_POS]
+    if m.spms:
+        leg_limits_1(s.pose, b, s.legs_vec, m.seed_method, m.kinematics, lim.position, out,
+                     cn, cp, w)
+    hit = False
+    for a in range(6):
+        if a >= 3 or not m.spms:
+            out[b, cn + a] = -lim.position[a]
+            out[b, cp + a] = lim.position[a]
+        vd = v_des[b, vc + a]
+        vp = parabolic_limit_1(s.pose[b, a], vd, out[b, cn + a], out[b, cp + a],
+                               lim.velocity[a], lim.acceleration[a])
+        va = acceleration_limit_1(vp, s.command[b, a], lim.acceleration[a], m.dt)
+        hit = hit or vp != vd or va != vp
+        s.command[b, a] = va
+        vs = s.velocity[b, a] + m.servo_alpha * (va - s.velocity[b, a])
+        s.velocity[b, a] = vs
+        w[b, W_POSE0 + a] = s.pose[b, a]
+        w[b, W_STEP + a] = vs * m.dt
+    return hit
+
+
+@numba.njit(cache=True)
+def _take_step(m: BaseModel, s: BaseState, b: int, scaled: bool) -> None:  # pragma: no cover
+    """Pose := pose at the start + step; where the guard ``scaled`` it, the servo velocity and
+    the command become the velocity actually flown."""
+    w = s.work
+    for a in range(6):
+        st = w[b, W_STEP + a]
+        if scaled:
+            v = st / m.dt
+            s.velocity[b, a] = v
+            s.command[b, a] = v
+        s.pose[b, a] = w[b, W_POSE0 + a] + st
+
+
+@numba.njit(cache=True)
+def _end_stop(m: BaseModel, s: BaseState, b: int) -> bool:  # pragma: no cover - compiled
+    """The FSAA's guard: the step is cut so that no axis passes its position limit."""
+    w, p = s.work, m.limits.position
+    hit = False
+    for a in range(6):
+        x0 = w[b, W_POSE0 + a]
+        target = x0 + w[b, W_STEP + a]
+        clipped = min(max(target, -p[a]), p[a])
+        hit = hit or clipped != target
+        w[b, W_STEP + a] = clipped - x0
+    return hit
+
+
+@numba.njit(cache=True)
+def base_step_1(m: BaseModel, s: BaseState, b: int, v_des: Array, vc: int, out: Array,
+                cols: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+    """One sim step of member ``b`` under the washout's desired velocity
+    ``v_des[b, vc:vc + 6]`` (limits, servo, guard, stroke check; module docstring).
+
+    Writes into ``out[b]`` at the columns ``cols`` (:data:`L_NEG` ...): the position limits
+    used (6 + 6) [m, rad; S frame], the new pose's margins (6) and the events (envelope hit,
+    guard, violation as 0/1). Advances ``s`` in place.
+    """
+    hit = _limit_axes(m, s, b, v_des, vc, out, cols)
+    guarded = False
+    if m.spms:
+        _take_step(m, s, b, False)
+        pose_kinematics_1(m, s, b)
+        low = margin_1(m, s, b, out, cols[L_MARGINS])
+        if m.guard and not low >= 0.0:
+            guarded = guard_1(s.work, b, W_POSE0, W_STEP, m.kinematics, m.guard_settings)
+            _take_step(m, s, b, guarded)
+            pose_kinematics_1(m, s, b)
+            low = margin_1(m, s, b, out, cols[L_MARGINS])
+    else:
+        if m.guard:
+            guarded = _end_stop(m, s, b)
+        _take_step(m, s, b, guarded)
+        pose_kinematics_1(m, s, b)
+        low = margin_1(m, s, b, out, cols[L_MARGINS])
+    out[b, cols[L_ENVELOPE]] = 1.0 if hit else 0.0
+    out[b, cols[L_GUARD]] = 1.0 if guarded else 0.0
+    out[b, cols[L_VIOLATION]] = 1.0 if low < -VIOLATION_TOL else 0.0
+
+
+@numba.njit(cache=True)
+def cab_cues_step_1(c: CabCuesState, s: BaseState, b: int, out: Array,
+                    col: int) -> None:  # pragma: no cover - compiled
+    """The cab's cues at the pilot's head for member ``b`` after its base step: specific force
+    [m/s², cab body axes] and body rate [rad/s] into ``out[b, col:col + 6]``. The cab's
+    acceleration is the finite difference of the servo velocity over the step, its angular
+    acceleration that of the body rate; ``c`` is advanced in place."""
+    inv_dt = 1.0 / c.dt
+    v, pv = s.velocity, c.prev_velocity
+    # servo acceleration [m/s², fixed frame, z down]: S is z up
+    a0 = (v[b, 0] - pv[b, 0]) * inv_dt
+    a1 = (v[b, 1] - pv[b, 1]) * inv_dt
+    a2 = (v[b, 2] - pv[b, 2]) * -inv_dt
+    tr = s.trig
+    w0, w1, w2 = body_rates_cs(tr[b, 0], tr[b, 1], tr[b, 2], tr[b, 3], v[b, 3], v[b, 4],
+                               v[b, 5])
+    pr = c.prev_rate
+    al0 = (w0 - pr[b, 0]) / c.dt
+    al1 = (w1 - pr[b, 1]) / c.dt
+    al2 = (w2 - pr[b, 2]) / c.dt
+    pr[b, 0], pr[b, 1], pr[b, 2] = w0, w1, w2
+    out[b, col], out[b, col + 1], out[b, col + 2] = specific_force_1(
+        s.rotation, b, a0, a1, a2, w0, w1, w2, al0, al1, al2, c.head, c.g)
+    out[b, col + 3], out[b, col + 4], out[b, col + 5] = w0, w1, w2
+    for i in range(6):
+        pv[b, i] = v[b, i]
+
+
+_BATCH_COLS = np.array([0, 6, 12, 18, 19, 20], dtype=np.int64)
+""":data:`L_NEG` ... columns of the batch API's output rows (:meth:`MotionBase.step`)."""
+
+
+@numba.njit((BASE_MODEL, BASE_STATE, A2, A2, numba.int64[::1]), cache=True)
+def _step_batch(m: BaseModel, s: BaseState, v_des: Array, out: Array,
+                cols: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+    for b in range(v_des.shape[0]):
+        base_step_1(m, s, b, v_des, 0, out, cols)
+
+
+@numba.njit((BASE_MODEL, BASE_STATE, A2, numba.int64[::1]), cache=True)
+def _margins_batch(m: BaseModel, s: BaseState, out: Array,
+                   cols: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+    """The state's limits (at its pose, as the next step will use them) and margins."""
+    for b in range(s.pose.shape[0]):
+        if m.spms:
+            leg_limits_1(s.pose, b, s.legs_vec, m.seed_method, m.kinematics, m.limits.position,
+                         out, cols[L_NEG], cols[L_POS], s.work)
+        for a in range(6):
+            if a >= 3 or not m.spms:
+                out[b, cols[L_NEG] + a] = -m.limits.position[a]
+                out[b, cols[L_POS] + a] = m.limits.position[a]
+        low = margin_1(m, s, b, out, cols[L_MARGINS])
+        out[b, cols[L_VIOLATION]] = 1.0 if low < -VIOLATION_TOL else 0.0
+
+
+@numba.njit((BASE_MODEL, BASE_STATE, numba.int64[::1]), cache=True)
+def _kinematics_batch(m: BaseModel, s: BaseState,
+                      members: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+    for i in range(members.shape[0]):
+        pose_kinematics_1(m, s, members[i])
 
 
 @dataclass(frozen=True)
@@ -209,194 +357,135 @@ class BaseStep:
 
 
 class MotionBase:
-    """Shared state and step of a motion base; subclasses supply the limits and the guard."""
+    """A motion base for ``batch`` members: its :class:`BaseModel` and :class:`BaseState`
+    records and the batch API over the compiled step (:func:`base_step_1`)."""
 
-    def __init__(self, batch: int, sim: SimConfig, vel_limits: Array, acc_limits: Array,
-                 pos_limits: Array) -> None:
+    def __init__(self, batch: int, sim: SimConfig, spms: bool, vel_limits: Array,
+                 acc_limits: Array, pos_limits: Array) -> None:
         self.batch = batch
         self.dt = sim.dt
-        self.v_l = np.asarray(vel_limits, dtype=np.float64)     # (6,)
-        self.a_l = np.asarray(acc_limits, dtype=np.float64)     # (6,)
-        self.p_l = np.asarray(pos_limits, dtype=np.float64)     # (6,) absolute
+        self.v_l = np.ascontiguousarray(vel_limits, dtype=np.float64)     # (6,)
+        self.a_l = np.ascontiguousarray(acc_limits, dtype=np.float64)     # (6,)
+        self.p_l = np.ascontiguousarray(pos_limits, dtype=np.float64)     # (6,) absolute
         self.servo_alpha = 1.0 - np.exp(-sim.servo_bandwidth * sim.dt)
         self.guard_enabled = sim.stroke_guard
-        self.pose = np.zeros((batch, 6))
-        self.velocity = np.zeros((batch, 6))   # servo (actual) velocity
-        self.command = np.zeros((batch, 6))    # last limited velocity command
+        self.hexapod = Hexapod(sim.spms.geometry, np.asarray(sim.spms.limits.position[:3]))
+        self.stroke_guard = StrokeGuard(self.hexapod, angle_limits=self.p_l[3:].copy())
+        self.model = BaseModel(spms, AxisLimitArrays(self.p_l, self.v_l, self.a_l),
+                               self.hexapod.kinematics, sim.limit_method == "seed",
+                               bool(sim.stroke_guard), self.stroke_guard.settings,
+                               float(self.servo_alpha), float(sim.dt))
+        B = batch
+        self.state = BaseState(np.zeros((B, 6)), np.zeros((B, 6)), np.zeros((B, 6)),
+                               np.zeros((B, 3, 3)), np.zeros((B, 6)), np.zeros((B, 6, 3)),
+                               np.zeros((B, 6)), np.zeros((B, W_SIZE)))
+        self.reset()
 
-    def reset(self, idx: NDArray[np.bool_] | NDArray[np.intp] | None = None) -> None:
-        sel = slice(None) if idx is None else idx
-        self.pose[sel] = 0.0
-        self.velocity[sel] = 0.0
-        self.command[sel] = 0.0
+    @property
+    def pose(self) -> Array:
+        """``(B, 6)`` the current pose [m, rad; S frame] (the state's array)."""
+        return self.state.pose
 
-    # --- hooks -----------------------------------------------------------------------------
-    def position_limits(self, pose: Array) -> tuple[Array, Array]:
-        raise NotImplementedError
+    @property
+    def velocity(self) -> Array:
+        """``(B, 6)`` the servo velocity [m/s, rad/s] (the state's array)."""
+        return self.state.velocity
 
-    def guard(self, pose: Array, step: Array) -> tuple[Array, NDArray[np.bool_]]:
-        raise NotImplementedError
-
-    def check(self, pose: Array) -> tuple[Array, NDArray[np.bool_], Array]:
-        """(margins, violation, legs) of a pose."""
-        raise NotImplementedError
-
-    # --- the step --------------------------------------------------------------------------
-    def step(self, v_desired: Array) -> BaseStep:
-        """Advance one sim step under the desired velocity ``(B, 6)`` from the washout."""
-        pose = self.pose
-        neg, pos = self.position_limits(pose)
-        v, hit_p = parabolic_velocity_limit(pose, v_desired, neg, pos, self.v_l, self.a_l)
-        v, hit_a = acceleration_limit(v, self.command, self.a_l, self.dt)
-        vel = self.velocity + self.servo_alpha * (v - self.velocity)
-        step = vel * self.dt
-        if self.guard_enabled:
-            step, guarded = self.guard(pose, step)
-            if guarded.any():
-                vel = np.where(guarded[:, None], step / self.dt, vel)
-                v = np.where(guarded[:, None], vel, v)
-        else:
-            guarded = np.zeros(self.batch, dtype=bool)
-        new_pose = pose + step
-        self.pose = new_pose
-        self.velocity = vel
-        self.command = v
-        margins, violation, legs = self.check(new_pose)
-        envelope = (hit_p | hit_a).any(axis=1)
-        return BaseStep(new_pose, vel, neg, pos, margins, envelope, guarded, violation, legs)
+    @property
+    def command(self) -> Array:
+        """``(B, 6)`` the last limited velocity command [m/s, rad/s] (the state's array)."""
+        return self.state.command
 
     @property
     def rotation(self) -> Array:
         """``(B, 3, 3)`` T of the current pose (cab body axes -> fixed frame)."""
-        return rotation_matrix(self.pose[:, 3:])
-
-
-class SPMSEmulationBase(MotionBase):
-    """The SPMS emulated on the FSAA (the seed's scheme).
-
-    The kinematics of the current pose (rotation T, leg vectors, leg lengths) are computed once
-    per step, when the pose is reached, and reused by the next step's limit prediction, the
-    stroke check and the cab cues. The step is the compiled :func:`spms_base_step` and
-    :func:`spms_check`; the stroke guard's scale-back (:meth:`StrokeGuard.apply`) runs only
-    for a step that would take a leg out.
-    """
-
-    def __init__(self, batch: int, sim: SimConfig) -> None:
-        spms = sim.spms
-        p, v, a = spms.limits.arrays()
-        a = lower_acceleration_limits(spms.limits, sim.fsaa.limits)
-        super().__init__(batch, sim, v, a, p)
-        self.hexapod = Hexapod(spms.geometry, p[:3])
-        self.method = sim.limit_method
-        self._seed = self.method == "seed"
-        self._stroke_guard = StrokeGuard(self.hexapod, angle_limits=p[3:])
-        self.p_l = c64(self.p_l)
-        self.v_l = c64(self.v_l)
-        self.a_l = c64(self.a_l)
-        self._set_kinematics(self.pose)
-
-    def _set_kinematics(self, pose: Array, T: Array | None = None) -> None:
-        self._T = rotation_matrix(pose[:, 3:]) if T is None else T
-        self._l = self.hexapod.leg_vectors(pose, self._T)
-        self._legs = np.sqrt((self._l * self._l).sum(axis=2))
-
-    def reset(self, idx: NDArray[np.bool_] | NDArray[np.intp] | None = None) -> None:
-        super().reset(idx)
-        self._set_kinematics(self.pose)
+        return self.state.rotation
 
     @property
-    def rotation(self) -> Array:
-        return self._T
+    def margin_scale(self) -> Array:
+        """``(6,)`` what a margin is measured against for normalisation [m or rad]: the half
+        stroke (SPMS) or the axis position limits (FSAA)."""
+        raise NotImplementedError
 
-    def kernel_args(self) -> tuple:
-        """The constants of :func:`spms_base_step` after ``l_now`` (for the fused sim step)."""
-        hx = self.hexapod
-        return (hx.upper, hx.lower, hx.neutral_height, hx.leg_min, hx.leg_max, hx._lmin2,
-                hx._lmax2, self._seed, self.p_l, self.v_l, self.a_l, self.servo_alpha,
-                self.dt)
+    def set_pose(self, pose: Array, idx: Index = None) -> None:
+        """Put members ``idx`` (None = all) at ``pose`` [m, rad; S frame] (the kinematics of
+        the pose follow); velocity and command are left as they are."""
+        members = np.arange(self.batch, dtype=np.int64)
+        if idx is not None:
+            members = members[idx]
+        self.state.pose[members] = pose
+        _kinematics_batch(self.model, self.state, members)
+
+    def reset(self, idx: Index = None) -> None:
+        """Members ``idx`` (None = all) to neutral, at rest."""
+        sel = slice(None) if idx is None else idx
+        self.state.velocity[sel] = 0.0
+        self.state.command[sel] = 0.0
+        self.set_pose(np.zeros(6), idx)
 
     def step(self, v_desired: Array) -> BaseStep:
         """Advance one sim step under the desired velocity ``(B, 6)`` from the washout."""
-        out = spms_base_step(c64(self.pose), c64(self.velocity), c64(self.command),
-                             c64(v_desired), c64(self._l), *self.kernel_args())
-        return self.finish(*out)
+        out = np.empty((self.batch, 21))
+        _step_batch(self.model, self.state, np.ascontiguousarray(v_desired, dtype=np.float64),
+                    out, _BATCH_COLS)
+        s = self.state
+        return BaseStep(s.pose.copy(), s.velocity.copy(), out[:, 0:6], out[:, 6:12],
+                        out[:, 12:18], out[:, 18] != 0.0, out[:, 19] != 0.0,
+                        out[:, 20] != 0.0, s.legs.copy())
 
-    def finish(self, neg: Array, pos: Array, v: Array, vel: Array, step: Array, cand: Array,
-               T: Array, l: Array, legs: Array, ok: NDArray[np.bool_],
-               envelope: NDArray[np.bool_],
-               checked: tuple[Array, NDArray[np.bool_]] | None = None) -> BaseStep:
-        """Complete a step from :func:`spms_base_step`'s outputs: the stroke guard where a leg
-        would leave its stroke, the stroke check (unless ``checked``, its ``(margins,
-        violation)``, is given), and the new state."""
-        pose = self.pose
-        if checked is None and self.guard_enabled and not ok.all():
-            step, guarded = self._stroke_guard.apply(pose, step)
-            vel = np.where(guarded[:, None], step / self.dt, vel)
-            v = np.where(guarded[:, None], vel, v)
-            cand = pose + step
-            T = rotation_matrix(cand[:, 3:])
-            l = self.hexapod.leg_vectors(cand, T)
-            legs = np.sqrt((l * l).sum(axis=2))
-            checked = None
-        else:
-            guarded = np.zeros(self.batch, dtype=bool)
-        if checked is None:
-            checked = spms_check(c64(cand), c64(legs), self.hexapod.leg_min, self.hexapod.leg_max,
-                                 self.p_l, _TOL)
-        margins, violation = checked
-        self.pose, self.velocity, self.command = cand, vel, v
-        self._T, self._l, self._legs = T, l, legs
-        return BaseStep(cand, vel, neg, pos, margins, envelope, guarded, violation, legs)
+    def position_limits(self, pose: Array | None = None) -> tuple[Array, Array]:
+        """``(neg, pos)`` ``(B, 6)``: the position limits a step from the current pose uses
+        [m, rad; S frame] (``pose`` must be None or the current pose)."""
+        if pose is not None and pose is not self.state.pose:
+            raise ValueError("position_limits: only of the current pose (set_pose first)")
+        out = self._limits_and_margins()
+        return out[:, 0:6], out[:, 6:12]
 
-    def position_limits(self, pose: Array) -> tuple[Array, Array]:
-        legs = self._l if pose is self.pose else None
-        tneg, tpos = self.hexapod.predict_limits(pose, self.method, legs)
-        neg = np.empty_like(pose)
-        posl = np.empty_like(pose)
-        neg[:, :3] = tneg
-        posl[:, :3] = tpos
-        neg[:, 3:] = -self.p_l[3:]
-        posl[:, 3:] = self.p_l[3:]
-        return neg, posl
+    def check(self, pose: Array | None = None) -> tuple[Array, NDArray[np.bool_], Array]:
+        """``(margins, violation, legs)`` of the current pose (``pose`` must be None or it):
+        ``(B, 6)`` margins [m or rad], ``(B,)`` violation, ``(B, 6)`` leg lengths [m]."""
+        if pose is not None and pose is not self.state.pose:
+            raise ValueError("check: only of the current pose (set_pose first)")
+        out = self._limits_and_margins()
+        return out[:, 12:18], out[:, 20] != 0.0, self.state.legs.copy()
 
-    def guard(self, pose: Array, step: Array) -> tuple[Array, NDArray[np.bool_]]:
-        ok = self._stroke_guard.inside(pose + step)
-        if ok.all():
-            return step, ~ok
-        return self._stroke_guard.apply(pose, step)
+    def _limits_and_margins(self) -> Array:
+        out = np.zeros((self.batch, 21))
+        _margins_batch(self.model, self.state, out, _BATCH_COLS)
+        return out
 
-    def check(self, pose: Array) -> tuple[Array, NDArray[np.bool_], Array]:
-        if pose is self.pose:
-            legs = self._legs
-        else:
-            legs = self.hexapod.leg_lengths(pose)
-        margins, violation = spms_check(c64(pose), c64(legs), self.hexapod.leg_min,
-                                        self.hexapod.leg_max, self.p_l, _TOL)
-        return margins, violation, legs
+
+class SPMSEmulationBase(MotionBase):
+    """The SPMS emulated on the FSAA (the seed's scheme): limits predicted from the leg
+    lengths, rotational limits of seed Table 2, accelerations within the lower of the two
+    bases' capabilities, and the stroke guard."""
+
+    def __init__(self, batch: int, sim: SimConfig) -> None:
+        spms = sim.spms
+        p, v, _ = spms.limits.arrays()
+        a = lower_acceleration_limits(spms.limits, sim.fsaa.limits)
+        self.method = sim.limit_method
+        super().__init__(batch, sim, True, v, a, p)
+
+    @property
+    def margin_scale(self) -> Array:
+        """``(6,)`` the half stroke (L_max - L_min) / 2 [m] of every leg."""
+        g = self.hexapod
+        return np.full(6, 0.5 * (g.leg_max - g.leg_min))
 
 
 class FSAABase(MotionBase):
-    """The FSAA on its own per-axis limits (provisional seed Table 1)."""
+    """The FSAA on its own per-axis limits (provisional seed Table 1); its guard is the end
+    stop (a step is cut at the position limits); it has no legs (NaN)."""
 
     def __init__(self, batch: int, sim: SimConfig) -> None:
         p, v, a = sim.fsaa.limits.arrays()
-        super().__init__(batch, sim, v, a, p)
-        self._nan_legs = np.full((batch, 6), np.nan)
+        super().__init__(batch, sim, False, v, a, p)
 
-    def position_limits(self, pose: Array) -> tuple[Array, Array]:
-        lim = np.broadcast_to(self.p_l, pose.shape)
-        return -lim, lim
-
-    def guard(self, pose: Array, step: Array) -> tuple[Array, NDArray[np.bool_]]:
-        target = pose + step
-        clipped = np.clip(target, -self.p_l, self.p_l)
-        guarded: NDArray[np.bool_] = (clipped != target).any(axis=1)
-        return clipped - pose, guarded
-
-    def check(self, pose: Array) -> tuple[Array, NDArray[np.bool_], Array]:
-        margins = self.p_l - np.abs(pose)
-        violation = np.asarray((margins < -_TOL).any(axis=1), dtype=bool)
-        return margins, violation, self._nan_legs[: pose.shape[0]].copy()
+    @property
+    def margin_scale(self) -> Array:
+        """``(6,)`` the axis position limits [m, rad]."""
+        return self.p_l.copy()
 
 
 def make_base(batch: int, sim: SimConfig) -> MotionBase:
@@ -406,34 +495,36 @@ def make_base(batch: int, sim: SimConfig) -> MotionBase:
     return FSAABase(batch, sim)
 
 
+@numba.njit((CAB_CUES_STATE, BASE_STATE, A2), cache=True)
+def _cues_batch(c: CabCuesState, s: BaseState, out: Array) -> None:  # pragma: no cover
+    for b in range(out.shape[0]):
+        cab_cues_step_1(c, s, b, out, 0)
+
+
 class CabCues:
     """The cab's cues at the pilot's head: specific force (gravity through the attitude) and
-    angular rate, in cab body axes (SPEC section 3).
+    angular rate, in cab body axes (SPEC section 3). Compiled: :func:`cab_cues_step_1`.
 
-    The cab's translational acceleration is the finite difference of the servo velocity over
-    the step, its angular acceleration that of the body rate. Compiled: :func:`cab_cues_step`.
+    Attributes:
+        state: the :class:`CabCuesState` record.
     """
 
     def __init__(self, batch: int, sim: SimConfig) -> None:
         self.dt = sim.dt
         self.g = sim.g
-        self.head = c64(sim.pilot_head)
-        self.prev_velocity = np.zeros((batch, 6))
-        self.prev_rate = np.zeros((batch, 3))
+        self.head = np.ascontiguousarray(sim.pilot_head, dtype=np.float64)
+        self.state = CabCuesState(np.zeros((batch, 6)), np.zeros((batch, 3)), self.head,
+                                  float(sim.g), float(sim.dt))
 
-    def reset(self, idx: NDArray[np.bool_] | NDArray[np.intp] | None = None) -> None:
+    def reset(self, idx: Index = None) -> None:
+        """Members ``idx`` (None = all) at rest."""
         sel = slice(None) if idx is None else idx
-        self.prev_velocity[sel] = 0.0
-        self.prev_rate[sel] = 0.0
+        self.state.prev_velocity[sel] = 0.0
+        self.state.prev_rate[sel] = 0.0
 
-    def step(self, pose: Array, velocity: Array, T: Array | None = None
-             ) -> tuple[Array, Array]:
-        """Returns (f_sim [m/s², cab body axes], omega_sim [rad/s, cab body axes]), ``(B, 3)``.
-
-        ``T``: the rotation matrix of ``pose`` if known (saves recomputing it)."""
-        pose = c64(pose)
-        T = rotation_matrix(pose[:, 3:]) if T is None else c64(T)
-        f, omega = cab_cues_step(pose, c64(velocity), T,
-                                 self.prev_velocity, self.prev_rate, self.head, self.g,
-                                 self.dt)
-        return f, omega
+    def step(self, base: MotionBase) -> tuple[Array, Array]:
+        """The cues of the base's current pose and velocity (after its step): ``(f_sim [m/s²,
+        cab body axes], omega_sim [rad/s, cab body axes])``, each ``(B, 3)``."""
+        out = np.empty((base.batch, 6))
+        _cues_batch(self.state, base.state, out)
+        return out[:, :3], out[:, 3:]

@@ -28,43 +28,80 @@ Initial state (*choice*): :meth:`VestibularModel.reset` puts both models in thei
 for a subject at rest and level (canals at zero; otoliths at the constant rest input), not at
 zero, so that a run started at rest has no spurious start-up transient of ``K g`` in z.
 Discretisation: Tustin on a controllable-canonical realisation
-(:class:`.filters.TransferFunction`), dt as given; the step of both models is one
-compiled kernel, :func:`vestibular_step` (numba, :func:`filters.tustin_step`).
+(:class:`.filters.TransferFunction`), dt as given. Both banks are one typed record,
+:class:`VestibularState`; one member's step of both models is the compiled
+:func:`vestibular_step_1` (:func:`filters.filter_step` per channel), which the core's compiled
+sim step calls and :meth:`VestibularModel.step` loops over a batch.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PerceptionConfig
-from washout_gym.envs.physics.filters import IndexLike, TransferFunction, batch_index, tustin_step
-from washout_gym.envs.physics.jit import A1, A2, A3, B1, c64
+from washout_gym.envs.physics.filters import (
+    FILTER_BANK,
+    FilterBank,
+    IndexLike,
+    TransferFunction,
+    batch_index,
+    filter_step,
+)
+from washout_gym.envs.physics.jit import A1, A2, B1, c64, record
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-__all__ = ["VestibularModel", "canal_polynomials", "otolith_polynomials", "vestibular_step"]
+__all__ = ["VestibularModel", "VestibularState", "VESTIBULAR_STATE", "canal_polynomials",
+           "otolith_polynomials", "vestibular_step_1"]
 
 
-@numba.njit((A3, A3, A3, A3, A2, A2, A1, B1), cache=True)
-def vestibular_step(oto_coef: Array, oto_xu: Array, can_coef: Array, can_xu: Array,
-                    f: Array, omega: Array, g_vec: Array,
-                    remove_gravity: bool) -> tuple[Array, Array]:  # pragma: no cover
-    """One step of the otolith and canal banks (:meth:`VestibularModel.step`), in place.
+class VestibularState(NamedTuple):
+    """Both vestibular models of ``B`` members as the compiled code takes them.
 
-    ``f`` ``(B, 3)`` [m/s², body axes, gravity included]; ``omega`` ``(B, 3)`` [rad/s];
-    ``g_vec`` (0, 0, g) [m/s²], added to ``f`` when ``remove_gravity``. Returns new
-    ``(f_hat (B, 3) [m/s²], omega_hat (B, 3) [rad/s])``.
+    otolith: the 3-channel otolith bank (x, y, z). canal: the 3-channel canal bank (roll,
+    pitch, yaw). g_vec: ``(3,)`` (0, 0, g) [m/s²]. remove_gravity: feed the otoliths
+    ``f + g_vec`` instead of ``f`` (module docstring).
     """
-    if remove_gravity:
-        fi = np.empty(f.shape)
-        for b in range(f.shape[0]):
-            for i in range(3):
-                fi[b, i] = f[b, i] + g_vec[i]
-        return tustin_step(oto_coef, oto_xu, fi), tustin_step(can_coef, can_xu, omega)
-    return tustin_step(oto_coef, oto_xu, f), tustin_step(can_coef, can_xu, omega)
+
+    otolith: FilterBank
+    canal: FilterBank
+    g_vec: Array
+    remove_gravity: bool
+
+
+VESTIBULAR_STATE = record(VestibularState, FILTER_BANK, FILTER_BANK, A1, B1)
+"""The numba type of :class:`VestibularState`."""
+
+
+@numba.njit(cache=True)
+def vestibular_step_1(vs: VestibularState, b: int, f0: float, f1: float, f2: float, w0: float,
+                      w1: float, w2: float, out: Array,
+                      col: int) -> None:  # pragma: no cover - compiled
+    """One step of both models for member ``b``, state advanced in place: ``f`` [m/s², body
+    axes, gravity included] and ``w`` [rad/s] in; perceived (f_hat [m/s²], omega_hat [rad/s])
+    to ``out[b, col:col + 6]``."""
+    if vs.remove_gravity:
+        f0 = f0 + vs.g_vec[0]
+        f1 = f1 + vs.g_vec[1]
+        f2 = f2 + vs.g_vec[2]
+    out[b, col] = filter_step(vs.otolith, b, 0, f0)
+    out[b, col + 1] = filter_step(vs.otolith, b, 1, f1)
+    out[b, col + 2] = filter_step(vs.otolith, b, 2, f2)
+    out[b, col + 3] = filter_step(vs.canal, b, 0, w0)
+    out[b, col + 4] = filter_step(vs.canal, b, 1, w1)
+    out[b, col + 5] = filter_step(vs.canal, b, 2, w2)
+
+
+@numba.njit((VESTIBULAR_STATE, A2, A2, A2), cache=True)
+def _step_batch(vs: VestibularState, f: Array, w: Array,
+                out: Array) -> None:  # pragma: no cover - compiled
+    for b in range(f.shape[0]):
+        vestibular_step_1(vs, b, f[b, 0], f[b, 1], f[b, 2], w[b, 0], w[b, 1], w[b, 2], out, 0)
 
 
 def canal_polynomials(cfg: PerceptionConfig) -> tuple[Array, Array]:
@@ -97,6 +134,7 @@ class VestibularModel:
     Attributes:
         thresholds: ``(6,)`` perception thresholds: otoliths x, y, z [m/s²], then canals
             roll, pitch, yaw [rad/s] (from ``cfg``), in the order of ``(f_hat, omega_hat)``.
+        state: the :class:`VestibularState` record the compiled step takes.
     """
 
     def __init__(self, cfg: PerceptionConfig, batch: int, dt: float, *,
@@ -108,16 +146,13 @@ class VestibularModel:
         on, od = otolith_polynomials(cfg)
         self._canal = TransferFunction(self.batch, 3, self.dt, cn, cd)
         self._otolith = TransferFunction(self.batch, 3, self.dt, on, od)
-        self._g_vec = np.array([0.0, 0.0, self.g])
+        self.g_vec = np.array([0.0, 0.0, self.g])
+        self.state = VestibularState(self._otolith.bank, self._canal.bank, self.g_vec,
+                                     self.remove_gravity)
         self.thresholds: Array = np.array([*cfg.otolith_threshold, *cfg.canal_threshold],
                                           dtype=np.float64)
         self.thresholds.setflags(write=False)
         self.reset()
-
-    @property
-    def rest_specific_force(self) -> Array:
-        """``(3,)`` the otolith input of a subject at rest and level [m/s², body axes]."""
-        return np.zeros(3) if self.remove_gravity else -self._g_vec
 
     def reset(self, idx: IndexLike = None, f0: ArrayLike | None = None,
               omega0: ArrayLike | None = None) -> None:
@@ -129,9 +164,9 @@ class VestibularModel:
         "nothing felt" for any constant rate).
         """
         sel = batch_index(idx, self.batch)
-        f = -self._g_vec if f0 is None else np.asarray(f0, dtype=np.float64)
+        f = -self.g_vec if f0 is None else np.asarray(f0, dtype=np.float64)
         if self.remove_gravity:
-            f = f + self._g_vec
+            f = f + self.g_vec
         self._otolith.reset(sel, u0=f)
         self._canal.reset(sel, u0=np.zeros(3) if omega0 is None else omega0)
 
@@ -144,8 +179,6 @@ class VestibularModel:
         shape = (self.batch, 3)
         if fi.shape != shape or w.shape != shape:
             raise ValueError(f"f and omega must have shape {shape}, got {fi.shape}, {w.shape}")
-        return vestibular_step(*self.kernel_args(), fi, w, self._g_vec, self.remove_gravity)
-
-    def kernel_args(self) -> tuple[Array, Array, Array, Array]:
-        """The banks' coefficients and states, in :func:`vestibular_step`'s order."""
-        return self._otolith._coef, self._otolith._xu, self._canal._coef, self._canal._xu
+        out = np.empty((self.batch, 6))
+        _step_batch(self.state, fi, w, out)
+        return out[:, :3], out[:, 3:]

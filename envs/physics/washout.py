@@ -60,11 +60,13 @@ The chain, one step (Figure 5; every choice the SPEC leaves open is marked *choi
 Discretisation: the filters are Tustin on physical states (:mod:`washout_gym.envs.physics.filters`,
 all 8 channels in one bank), and the integrators of steps 3 and 4 use the trapezoidal rule
 too, so the whole translational path is the Tustin image of ``K s/(s² + 2ζωs + ω²)``. The
-tilt rate limiter is an exact discrete rule. The step is one compiled (numba) kernel,
-:func:`washout_step`, looping over the batch inside compiled code; the fused sim step of
-:mod:`.kernels` calls the same kernel. Parameters (:data:`config.PARAM_NAMES`
-order) may change between any two steps; every state carries over. At rest and level with the cab at
-neutral (f = (0, 0, −g), ω = 0), every command is exactly zero.
+tilt rate limiter is an exact discrete rule. State, coefficients and parameters are one typed
+record, :class:`WashoutState`; one member's step is the compiled :func:`washout_step_1`, which
+the core's compiled sim step calls and :meth:`FSAAWashout.step` loops over a batch. Parameters
+(:data:`config.PARAM_NAMES` order) may change between any two steps; every state carries
+over; the discrete coefficients of a parameter change are computed by the compiled
+:func:`set_params_1`, once per change and only for the members that changed. At rest and level
+with the cab at neutral (f = (0, 0, −g), ω = 0), every command is exactly zero.
 
 Sources: seed (NASA-Ames, 1977) section 3 and Figure 5; SPEC sections 2-4; classical washout
 as in Reid & Nahon (1985, UTIAS Report 296).
@@ -80,23 +82,22 @@ from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PARAM_INDEX, PARAM_NAMES
 from washout_gym.envs.physics.filters import (
+    FILTER_BANK,
+    FilterBank,
     IndexLike,
-    TustinFilter,
     batch_index,
-    concat_channels,
-    high_pass_1,
-    high_pass_2,
-    low_pass_2,
-    pad_order,
-    tustin_step,
+    discretise_2,
+    filter_step,
+    member_indices,
 )
 from washout_gym.envs.physics.frames import euler_rates_cs
-from washout_gym.envs.physics.jit import A2, A3, F8, c64
+from washout_gym.envs.physics.jit import A2, F8, I1, c64, record
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-__all__ = ["FSAAWashout", "WashoutCommand", "N_PARAMS", "washout_step"]
+__all__ = ["FSAAWashout", "WashoutCommand", "WashoutState", "WASHOUT_STATE", "N_PARAMS",
+           "washout_step_1", "set_params_1"]
 
 N_PARAMS = len(PARAM_NAMES)
 
@@ -116,15 +117,44 @@ _I_TILT = _ix("gain_tilt", "omega_tilt", "zeta_tilt", "tilt_rate_max")
 _POSITIVE = np.concatenate([_I_OMEGA_T, _I_ZETA_T, _I_OMEGA_R, _I_TILT[1:3]])
 _NONNEG = np.concatenate([_I_KP_T, _I_KP_R, _I_TILT[3:]])
 
-# Channels of the one filter bank: translational HP2, rotational HP1 (padded), tilt LP2, and
-# the coordination term through the surge/sway HP2 (unit gain).
-_CH_T, _CH_R, _CH_L, _CH_C = slice(0, 3), slice(3, 6), slice(6, 8), slice(8, 10)
-_N_CH = 10
+# Parameter indices as compile-time constants of the kernels.
+_GX, _WX, _ZX, _KX = (int(a[0]) for a in (_I_GAIN_T, _I_OMEGA_T, _I_ZETA_T, _I_KP_T))
+_GR, _WR, _KR = (int(a[0]) for a in (_I_GAIN_R, _I_OMEGA_R, _I_KP_R))
+_GT, _WT, _ZT, _RT = (int(i) for i in _I_TILT)
+assert all(np.array_equal(a, a[0] + np.arange(3)) for a in
+           (_I_GAIN_T, _I_OMEGA_T, _I_ZETA_T, _I_KP_T, _I_GAIN_R, _I_OMEGA_R, _I_KP_R))
 
+# Channels of the one filter bank: translational HP2 (0-2), rotational HP1 padded to order 2
+# (3-5), tilt LP2 (6-7), and the coordination term through the surge/sway HP2 (8-9, unit gain).
+_N_CH = 10
 
 # Columns of the packed per-member state (B, 14) and coefficients (B, 14) of the kernel.
 _S_NU, _S_RATE, _S_VWO, _S_APREV, _S_TILT, _N_STATE = 0, 3, 6, 9, 12, 14
 _K_KPT, _K_KPR, _K_TMAX, _K_TMIN, _K_NUA, _K_NUB, _N_COEF = 0, 3, 6, 7, 8, 11, 14
+
+
+class WashoutState(NamedTuple):
+    """The washout's state, coefficients and parameters for ``B`` members (SI).
+
+    bank: the filter bank of all 10 channels (:class:`~.filters.FilterBank`, order 2).
+    st: ``(B, 14)`` ν [rad], previous high-passed Euler rates [rad/s], v_wo [m/s, body axes],
+        previous a_c [m/s², body axes], tilt (phi, theta) [rad]; advanced in place.
+    k: ``(B, 14)`` k_p,t [1/s], k_p,r [1/s], +-tilt_rate_max [rad/s], the leaky-trapezoid
+        coefficients of ν [-, s].
+    params: ``(B, P)`` the parameters in force (:data:`config.PARAM_NAMES` order).
+    g: gravity [m/s²]. dt: sim step [s].
+    """
+
+    bank: FilterBank
+    st: Array
+    k: Array
+    params: Array
+    g: float
+    dt: float
+
+
+WASHOUT_STATE = record(WashoutState, FILTER_BANK, A2, A2, A2, F8, F8)
+"""The numba type of :class:`WashoutState`."""
 
 
 @numba.njit(cache=True)
@@ -163,84 +193,143 @@ def _body_to_s(euler: Array, v: Array, out: Array) -> None:
     _body_to_s_batch(c64(euler), c64(v), out)
 
 
-@numba.njit((A3, A3, A2, A2, F8, F8, A2, A2, A2), cache=True)
-def washout_step(coef: Array, xu: Array, st: Array, k: Array, g: float, dt: float,
-                 f: Array, w: Array, pose: Array
-                 ) -> tuple[Array, Array, Array]:  # pragma: no cover - compiled
-    """One washout step for the whole batch (:meth:`FSAAWashout.step`, module docstring).
+@numba.njit(cache=True)
+def washout_step_1(wo: WashoutState, b: int, f0: float, f1: float, f2: float, w0: float,
+                   w1: float, w2: float, pose: Array, trig: Array, out: Array,
+                   col: int) -> None:  # pragma: no cover - compiled
+    """One washout step of member ``b`` (:meth:`FSAAWashout.step`, module docstring).
 
-    ``coef``, ``xu``: the filter bank's coefficients and state (:func:`filters.tustin_step`);
-    ``st`` ``(B, 14)``: ν [rad], previous high-passed Euler rates [rad/s], v_wo [m/s, body
-    axes], previous a_c [m/s², body axes], tilt (phi, theta) [rad], advanced in place; ``k``
-    ``(B, 14)``: k_p,t [1/s], k_p,r [1/s], +-tilt_rate_max [rad/s], leaky-trapezoid
-    coefficients of ν; ``g`` [m/s²], ``dt`` [s]; ``f``, ``w``, ``pose`` as for the method.
-
-    Returns new arrays ``(velocity (B, 6), tilt (B, 2), accel_hp (B, 3))``.
+    ``f`` [m/s², aircraft body axes, gravity included], ``w`` [rad/s]: the aircraft cues;
+    ``pose[b]`` the measured cab pose [m, rad; S frame] and ``trig[b]`` the cosines and sines
+    of its angles (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi). Writes the
+    desired velocity (x', y', z' [m/s, S], phi', theta', psi' [rad/s]) into
+    ``out[b, col:col + 6]``; advances the state in place.
     """
-    nb = f.shape[0]
+    g, dt = wo.g, wo.dt
+    st, k, fb = wo.st, wo.k, wo.bank
     h2 = 0.5 * dt
     inv_dt = 1.0 / dt
     inv_g = 1.0 / g
-    u = np.empty((nb, 10))
-    for b in range(nb):
-        u[b, 0] = f[b, 0]
-        u[b, 1] = f[b, 1]
-        u[b, 2] = f[b, 2] + g                    # gravity out of the heave cue
-        u[b, 3] = w[b, 0]
-        u[b, 4] = w[b, 1]
-        u[b, 5] = w[b, 2]
-        u[b, 6] = f[b, 0]
-        u[b, 7] = f[b, 1]
-        # coordination input: the static specific force of the non-tilt attitude ν reached
-        # at the end of the last step (one sim step of delay)
-        u[b, 8] = g * np.sin(st[b, _S_NU + 1])
-        u[b, 9] = -g * np.sin(st[b, _S_NU]) * np.cos(st[b, _S_NU + 1])
-    y = tustin_step(coef, xu, u)
-    vel = np.empty((nb, 6))
-    tilt = np.empty((nb, 2))
-    acc = np.empty((nb, 3))
-    rate = np.empty(3)
-    a_c = np.empty(3)
-    v_wo = np.empty(3)
-    for b in range(nb):
-        phi, theta, psi = pose[b, 3], pose[b, 4], pose[b, 5]
-        cf, sf, ct, st_ = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
-        # Rotational: high-passed Euler rates and the non-tilt attitude ν (leaky trapezoid).
-        rate[0], rate[1], rate[2] = euler_rates_cs(cf, sf, ct, np.tan(theta), y[b, 3], y[b, 4],
-                                                   y[b, 5])
-        # Coordination: remove the high-passed specific force of the non-tilt attitude.
-        a_c[0] = y[b, 0] - y[b, 8]
-        a_c[1] = y[b, 1] - y[b, 9]
-        a_c[2] = y[b, 2]
+    # coordination input: the static specific force of the non-tilt attitude ν reached at
+    # the end of the last step (one sim step of delay)
+    u8 = g * np.sin(st[b, _S_NU + 1])
+    u9 = -g * np.sin(st[b, _S_NU]) * np.cos(st[b, _S_NU + 1])
+    y0 = filter_step(fb, b, 0, f0)
+    y1 = filter_step(fb, b, 1, f1)
+    y2 = filter_step(fb, b, 2, f2 + g)           # gravity out of the heave cue
+    y3 = filter_step(fb, b, 3, w0)
+    y4 = filter_step(fb, b, 4, w1)
+    y5 = filter_step(fb, b, 5, w2)
+    y6 = filter_step(fb, b, 6, f0)
+    y7 = filter_step(fb, b, 7, f1)
+    y8 = filter_step(fb, b, 8, u8)
+    y9 = filter_step(fb, b, 9, u9)
+    phi, theta, psi = pose[b, 3], pose[b, 4], pose[b, 5]
+    cf, sf, ct, st_ = trig[b, 0], trig[b, 1], trig[b, 2], trig[b, 3]
+    # Rotational: high-passed Euler rates and the non-tilt attitude ν (leaky trapezoid).
+    r0, r1, r2 = euler_rates_cs(cf, sf, ct, np.tan(theta), y3, y4, y5)
+    # Coordination: remove the high-passed specific force of the non-tilt attitude.
+    a0, a1, a2 = y0 - y8, y1 - y9, y2
+    v0 = _integrate(st, k, b, 0, r0, a0, h2)
+    v1 = _integrate(st, k, b, 1, r1, a1, h2)
+    v2 = _integrate(st, k, b, 2, r2, a2, h2)
+    # Body axes -> fixed frame (T) -> S (z up); drift compensation.
+    vx, vy, vz = body_to_s_cs(cf, sf, ct, st_, trig[b, 4], trig[b, 5], v0, v1, v2)
+    out[b, col] = vx - k[b, _K_KPT] * pose[b, 0]
+    out[b, col + 1] = vy - k[b, _K_KPT + 1] * pose[b, 1]
+    out[b, col + 2] = vz - k[b, _K_KPT + 2] * pose[b, 2]
+    # Residual tilt, (phi, theta) order: phi from -f_y, theta from +f_x; rate limited.
+    tmin, tmax = k[b, _K_TMIN], k[b, _K_TMAX]
+    out[b, col + 3] = _tilt(st, k, b, 0, y7 * -inv_g, phi, r0, tmin, tmax, dt, inv_dt)
+    out[b, col + 4] = _tilt(st, k, b, 1, y6 * inv_g, theta, r1, tmin, tmax, dt, inv_dt)
+    out[b, col + 5] = r2 - k[b, _K_KPR + 2] * psi
+
+
+@numba.njit(cache=True)
+def _integrate(st: Array, k: Array, b: int, i: int, rate: float, a_c: float,
+               h2: float) -> float:  # pragma: no cover - compiled
+    """Axis ``i`` of :func:`washout_step_1`: ν (leaky trapezoid of the high-passed Euler rate)
+    and the washed-out velocity (trapezoid of a_c) [m/s, body axes], which it returns."""
+    st[b, _S_NU + i] = (k[b, _K_NUA + i] * st[b, _S_NU + i]
+                        + k[b, _K_NUB + i] * (rate + st[b, _S_RATE + i]))
+    st[b, _S_RATE + i] = rate
+    v_wo = st[b, _S_VWO + i] + h2 * (a_c + st[b, _S_APREV + i])
+    st[b, _S_VWO + i] = v_wo
+    st[b, _S_APREV + i] = a_c
+    return v_wo
+
+
+@numba.njit(cache=True)
+def _tilt(st: Array, k: Array, b: int, i: int, ratio: float, angle: float, rate: float,
+          tmin: float, tmax: float, dt: float, inv_dt: float) -> float:  # pragma: no cover
+    """Tilt axis ``i`` (0 phi, 1 theta) of :func:`washout_step_1`: the rate-limited tilt
+    toward ``asin(ratio)`` and the axis's Euler-rate command [rad/s] it returns (high-passed
+    rate + tilt rate - k_p,r (angle - tilt at the start of the step))."""
+    target = np.arcsin(min(max(ratio, -1.0), 1.0))
+    tilt0 = st[b, _S_TILT + i]
+    tilt_rate = min(max((target - tilt0) * inv_dt, tmin), tmax)
+    st[b, _S_TILT + i] = tilt0 + tilt_rate * dt
+    return (rate + tilt_rate) - k[b, _K_KPR + i] * (angle - tilt0)
+
+
+@numba.njit(cache=True)
+def _hp2(c: Array, b: int, ch: int, K: float, w: float, z: float,
+         h2: float) -> None:  # pragma: no cover - compiled
+    """Channel ``ch`` := ``K s² / (s² + 2ζωs + ω²)`` (:func:`filters.high_pass_2`)."""
+    two_zw, w2 = 2.0 * z * w, w * w
+    discretise_2(c, b, ch, -two_zw, 1.0, -w2, 0.0, two_zw, w2, -K + 0.0, 0.0, K + 0.0, h2)
+
+
+@numba.njit(cache=True)
+def set_params_1(wo: WashoutState, b: int, p: Array, row: int) -> None:  # pragma: no cover
+    """Member ``b`` takes the parameters ``p[row]`` (:data:`config.PARAM_NAMES` order, SI,
+    valid): its discrete coefficients (the continuous sections of :mod:`.filters`,
+    discretised by :func:`~.filters.discretise_2`) and drift, tilt and ν coefficients; every
+    state carries over."""
+    c, k = wo.bank.coef, wo.k
+    h2 = 0.5 * wo.dt
+    for j in range(3):
+        _hp2(c, b, j, p[row, _GX + j], p[row, _WX + j], p[row, _ZX + j], h2)
+        K, w = p[row, _GR + j] + 0.0, p[row, _WR + j]          # HP1, padded to order 2
+        discretise_2(c, b, 3 + j, -w, 0.0, 0.0, -1.0, w, 0.0, -K, 0.0, K, h2)
+        k[b, _K_KPT + j] = p[row, _KX + j]
+        kpr = p[row, _KR + j]
+        k[b, _K_KPR + j] = kpr
+        k[b, _K_NUA + j] = (1.0 - h2 * kpr) / (1.0 + h2 * kpr)
+        k[b, _K_NUB + j] = h2 / (1.0 + h2 * kpr)
+    kt, wt, zt = p[row, _GT], p[row, _WT], p[row, _ZT]
+    for j in range(2):
+        discretise_2(c, b, 6 + j, 0.0, 1.0, -wt * wt, -2.0 * zt * wt + 0.0, 0.0, wt * wt,
+                     kt + 0.0, 0.0, 0.0, h2)
+        _hp2(c, b, 8 + j, 1.0, p[row, _WX + j], p[row, _ZX + j], h2)
+    rmax = p[row, _RT]
+    k[b, _K_TMAX] = rmax
+    k[b, _K_TMIN] = -rmax
+    for i in range(p.shape[1]):
+        wo.params[b, i] = p[row, i]
+
+
+@numba.njit((WASHOUT_STATE, I1, A2), cache=True)
+def _set_params_batch(wo: WashoutState, members: NDArray[np.intp],
+                      p: Array) -> None:  # pragma: no cover - compiled
+    for i in range(members.shape[0]):
+        set_params_1(wo, members[i], p, i)
+
+
+@numba.njit((WASHOUT_STATE, A2, A2, A2, A2), cache=True)
+def _step_batch(wo: WashoutState, f: Array, w: Array, pose: Array,
+                out: Array) -> None:  # pragma: no cover - compiled
+    trig = np.empty((pose.shape[0], 6))
+    for b in range(pose.shape[0]):
         for i in range(3):
-            st[b, _S_NU + i] = (k[b, _K_NUA + i] * st[b, _S_NU + i]
-                                + k[b, _K_NUB + i] * (rate[i] + st[b, _S_RATE + i]))
-            st[b, _S_RATE + i] = rate[i]
-            # Washed-out velocity (trapezoid) [m/s, body axes].
-            v_wo[i] = st[b, _S_VWO + i] + h2 * (a_c[i] + st[b, _S_APREV + i])
-            st[b, _S_VWO + i] = v_wo[i]
-            st[b, _S_APREV + i] = a_c[i]
-            acc[b, i] = a_c[i]
-        # Body axes -> fixed frame (T) -> S (z up); drift compensation.
-        vx, vy, vz = body_to_s_cs(cf, sf, ct, st_, np.cos(psi), np.sin(psi), v_wo[0], v_wo[1],
-                                  v_wo[2])
-        vel[b, 0] = vx - k[b, _K_KPT] * pose[b, 0]
-        vel[b, 1] = vy - k[b, _K_KPT + 1] * pose[b, 1]
-        vel[b, 2] = vz - k[b, _K_KPT + 2] * pose[b, 2]
-        # Residual tilt, (phi, theta) order: phi from -f_y, theta from +f_x; rate limited.
-        tmin, tmax = k[b, _K_TMIN], k[b, _K_TMAX]
-        err = (phi, theta, psi)
-        for i in range(2):
-            ratio = y[b, 7 - i] * (-inv_g if i == 0 else inv_g)
-            target = np.arcsin(min(max(ratio, -1.0), 1.0))
-            tilt0 = st[b, _S_TILT + i]
-            tilt_rate = min(max((target - tilt0) * inv_dt, tmin), tmax)
-            tilt[b, i] = tilt0 + tilt_rate * dt
-            st[b, _S_TILT + i] = tilt[b, i]
-            # Rotational commands: high-passed rates + tilt rate - k_p (non-tilt attitude).
-            vel[b, 3 + i] = (rate[i] + tilt_rate) - k[b, _K_KPR + i] * (err[i] - tilt0)
-        vel[b, 5] = rate[2] - k[b, _K_KPR + 2] * psi
-    return vel, tilt, acc
+            trig[b, 2 * i] = np.cos(pose[b, 3 + i])
+            trig[b, 2 * i + 1] = np.sin(pose[b, 3 + i])
+        washout_step_1(wo, b, f[b, 0], f[b, 1], f[b, 2], w[b, 0], w[b, 1], w[b, 2], pose,
+                       trig, out, 0)
+        out[b, 6] = wo.st[b, _S_TILT]
+        out[b, 7] = wo.st[b, _S_TILT + 1]
+        for i in range(3):
+            out[b, 8 + i] = wo.st[b, _S_APREV + i]
 
 
 class WashoutCommand(NamedTuple):
@@ -269,6 +358,9 @@ class FSAAWashout:
         params: ``(P,)`` or ``(B, P)`` washout parameters in :data:`config.PARAM_NAMES` order
             (SI: gains [-], omega [rad/s], zeta [-], kp [1/s], tilt_rate_max [rad/s]);
             default: the reference SPMS set, :func:`config.load_washout`.
+
+    Attributes:
+        state: the :class:`WashoutState` record the compiled step takes.
     """
 
     def __init__(self, batch: int, dt: float, g: float = G0,
@@ -281,23 +373,11 @@ class FSAAWashout:
             raise ValueError(f"g must be a positive number of m/s², got {g!r}")
         self.batch, self.dt, self.g = int(batch), float(dt), float(g)
         B = self.batch
-        self._bank = TustinFilter(B, _N_CH, 2, self.dt)
-        self._params = np.full((B, N_PARAMS), np.nan)
-        # Coefficients and state beyond the filter bank, packed for the kernel (views below).
-        self._k = np.zeros((B, _N_COEF))
-        self._st = np.zeros((B, _N_STATE))
-        self._kp_t = self._k[:, _K_KPT:_K_KPT + 3]          # [1/s]
-        self._kp_r = self._k[:, _K_KPR:_K_KPR + 3]          # [1/s]
-        self._tilt_max = self._k[:, _K_TMAX:_K_TMAX + 1]    # [rad/s]
-        self._tilt_min = self._k[:, _K_TMIN:_K_TMIN + 1]    # -tilt_max [rad/s]
-        self._nu_a = self._k[:, _K_NUA:_K_NUA + 3]          # leaky-trapezoid coefficients of ν
-        self._nu_b = self._k[:, _K_NUB:_K_NUB + 3]          # [-], [s]
-        self._nu_a[:] = 1.0
-        self._nu = self._st[:, _S_NU:_S_NU + 3]             # non-tilt Euler angles ν [rad]
-        self._rate_hp_prev = self._st[:, _S_RATE:_S_RATE + 3]   # previous HP Euler rates
-        self._v_wo = self._st[:, _S_VWO:_S_VWO + 3]         # washed-out velocity [m/s, body]
-        self._a_prev = self._st[:, _S_APREV:_S_APREV + 3]   # previous a_c [m/s², body axes]
-        self._tilt = self._st[:, _S_TILT:_S_TILT + 2]       # (phi_tilt, theta_tilt) [rad]
+        k = np.zeros((B, _N_COEF))
+        k[:, _K_NUA:_K_NUA + 3] = 1.0
+        self.state = WashoutState(FilterBank(np.zeros((B, 9, _N_CH)), np.zeros((B, 3, _N_CH))),
+                                  np.zeros((B, _N_STATE)), k, np.full((B, N_PARAMS), np.nan),
+                                  self.g, self.dt)
         if params is None:
             from washout_gym.envs.config import load_washout
             params = load_washout().vector()
@@ -306,40 +386,31 @@ class FSAAWashout:
     @property
     def params(self) -> Array:
         """A copy of the current ``(B, P)`` parameters."""
-        return self._params.copy()
+        return self.state.params.copy()
+
+    @property
+    def tilt(self) -> Array:
+        """``(B, 2)`` a copy of the residual-tilt angles (phi_tilt, theta_tilt) [rad]."""
+        return self.state.st[:, _S_TILT:_S_TILT + 2].copy()
 
     def set_params(self, params: ArrayLike, idx: IndexLike = None) -> None:
         """Set the washout parameters of members ``idx`` (None = all); every state carries over.
 
         ``params``: ``(P,)`` (same for all selected) or ``(len(idx), P)``, PARAM_NAMES order,
-        SI. Recomputes the discrete coefficients only when a value actually changed.
+        SI. Recomputes the discrete coefficients only for members whose values changed.
         """
-        sel = batch_index(idx, self.batch)
-        nb = len(range(self.batch)[sel]) if isinstance(sel, slice) else len(sel)
+        members = member_indices(idx, self.batch)
+        nb = members.shape[0]
         p = np.asarray(params, dtype=np.float64)
         if p.shape not in ((N_PARAMS,), (nb, N_PARAMS)):
             raise ValueError(f"params must have shape ({N_PARAMS},) or ({nb}, {N_PARAMS}), "
                              f"got {p.shape}")
         p = np.broadcast_to(p, (nb, N_PARAMS))
-        if np.array_equal(p, self._params[sel]):
+        changed = ~(p == self.state.params[members]).all(axis=1)
+        if not changed.any():
             return
         self._validate(p)
-        kt, wt, zt = (p[:, [i, i]] for i in _I_TILT[:3])
-        self._bank.set_continuous(concat_channels(
-            high_pass_2(p[:, _I_GAIN_T], p[:, _I_OMEGA_T], p[:, _I_ZETA_T]),
-            pad_order(high_pass_1(p[:, _I_GAIN_R], p[:, _I_OMEGA_R]), 2),
-            low_pass_2(kt, wt, zt),
-            high_pass_2(np.ones((nb, 2)), p[:, _I_OMEGA_T[:2]], p[:, _I_ZETA_T[:2]])), sel)
-        rmax = p[:, _I_TILT[3]:_I_TILT[3] + 1]
-        self._kp_t[sel] = p[:, _I_KP_T]
-        kpr = p[:, _I_KP_R]
-        self._kp_r[sel] = kpr
-        h2 = 0.5 * self.dt
-        self._nu_a[sel] = (1.0 - h2 * kpr) / (1.0 + h2 * kpr)
-        self._nu_b[sel] = h2 / (1.0 + h2 * kpr)
-        self._tilt_max[sel] = rmax
-        self._tilt_min[sel] = -rmax
-        self._params[sel] = p
+        _set_params_batch(self.state, members[changed], np.ascontiguousarray(p[changed]))
 
     @staticmethod
     def _validate(p: Array) -> None:
@@ -361,9 +432,8 @@ class FSAAWashout:
         The zero state is the rest state: aircraft at rest and level, cab at neutral.
         """
         sel = batch_index(idx, self.batch)
-        self._bank.reset(sel)
-        for a in (self._nu, self._rate_hp_prev, self._v_wo, self._a_prev, self._tilt):
-            a[sel] = 0.0
+        self.state.bank.xu[sel] = 0.0
+        self.state.st[sel] = 0.0
 
     def step(self, f_ac: ArrayLike, omega_ac: ArrayLike, pose: ArrayLike) -> WashoutCommand:
         """One sim step (module docstring).
@@ -382,6 +452,6 @@ class FSAAWashout:
         if f.shape != (B, 3) or w.shape != (B, 3) or pz.shape != (B, 6):
             raise ValueError(f"need f_ac ({B}, 3), omega_ac ({B}, 3), pose ({B}, 6); got "
                              f"{f.shape}, {w.shape}, {pz.shape}")
-        vel, tilt, a_c = washout_step(self._bank._coef, self._bank._xu, self._st, self._k,
-                                      self.g, self.dt, c64(f), c64(w), c64(pz))
-        return WashoutCommand(vel, tilt, a_c)
+        out = np.empty((B, 11))
+        _step_batch(self.state, c64(f), c64(w), c64(pz), out)
+        return WashoutCommand(out[:, :6], out[:, 6:8], out[:, 8:11])
