@@ -2,83 +2,248 @@
 (and the SB3 adapter) run. It translates between RL and the physics core; it holds no physics.
 
 For ``B`` members it keeps: the physics core, which scenario each member flies and how far it
-is, the last action, and the interval/episode fidelity sums. :meth:`EpisodeBatch.step` maps
-actions to washout parameters, runs ``substeps`` sim steps, and returns observation, reward
-terms, termination and truncation for every member at once.
+is, the action in force, the interval and episode fidelity sums, and the signals the
+observation shows (:mod:`washout_gym.envs.observation`). :meth:`EpisodeBatch.step` takes a
+validated batch of actions (:meth:`washout_gym.envs.action.ActionMap.validate`) and makes *one*
+compiled call, :func:`agent_step_members`, which for every member: takes the new parameters
+if its action changed (the washout's discretisation), runs the ``substeps`` sim steps with their
+fidelity sums (:func:`~washout_gym.envs.physics.kernels.interval_1`), adds the interval to the
+episode, computes the reward terms (:func:`~washout_gym.envs.reward.reward_terms_1`),
+termination and truncation, the info values and the observation. Large batches run on several
+threads (``sim.threads``), with the same results.
+
+Per-sim-step observers (:meth:`EpisodeBatch.add_observer`): code that needs every sim step of
+an episode (the evaluation's OMCT analysis and traces, the soak checker) registers a callable;
+the step then also records the interval's sim steps and passes them as a :class:`SimSteps`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
+from washout_gym.envs.action import ACTION_MAP, MAX_ACTIONS, ActionMap, Validated, params_of
 from washout_gym.envs.config.env import EnvConfig
-from washout_gym.envs.errors import ActionError, ScenarioError
-from washout_gym.envs.physics.core import MotionCueingCore
-from washout_gym.envs.physics.metrics import CHANNELS, FidelityAccumulator
-from washout_gym.envs.physics.motion_base import SPMSEmulationBase
-from washout_gym.envs.reward import reward_terms
+from washout_gym.envs.errors import ScenarioError
+from washout_gym.envs.observation import (
+    MAX_SIGNALS,
+    OBS_MAP,
+    ObservationMap,
+    Scales,
+    observe_1,
+)
+from washout_gym.envs.observation import signal_slices as _signal_slices
+from washout_gym.envs.physics.core import MotionCueingCore, core_step_of
+from washout_gym.envs.physics.jit import (
+    A2,
+    A3,
+    F4_2,
+    I1,
+    I8,
+    M1,
+    R2,
+    Record,
+    batch_threads,
+    parallel_members,
+    records,
+    struct,
+)
+from washout_gym.envs.physics.kernels import CORE, CORE_MODEL, STEP, TRACE, TRACE_SIZE, interval_1
+from washout_gym.envs.physics.metrics import (
+    CHANNELS,
+    SUMS,
+    clear_1,
+    merge_1,
+    new_sums,
+    summarise,
+)
+from washout_gym.envs.physics.washout import set_params_1
+from washout_gym.envs.reward import REWARD, REWARD_TERMS, reward_record, reward_terms_1
+from washout_gym.envs.scenarios.bank import ScenarioBank
 
 Array = NDArray[np.float64]
 
-OBS_BOUND = 10.0
-"""Observations are clipped to [-OBS_BOUND, OBS_BOUND] (finite Box bounds)."""
+__all__ = ["EpisodeBatch", "SimSteps", "StepOutput", "INFO_COLUMNS", "INFO_ITEMS",
+           "EPISODE", "EPISODE_MODEL", "scenario_pool", "agent_step_members"]
+
+INFO_COLUMNS: tuple[str, ...] = (
+    *(f"reward_{t}" for t in REWARD_TERMS), "reward", "perceived_error_rms", "envelope_hits",
+    "guard_activations", "stroke_violations", "false_cues", "min_margin_m", "time_s",
+    *(f"error_rms_{c}" for c in CHANNELS), "terminated", "truncated")
+"""Columns of the compiled step's per-member info row (SI; counts as floats)."""
+
+_I = {k: i for i, k in enumerate(INFO_COLUMNS)}
+_I_TERMS, _I_REWARD, _I_PERR, _I_ENV, _I_GUARD, _I_VIOL, _I_FALSE, _I_MARGIN, _I_TIME = (
+    _I[k] for k in ("reward_perceived_error", "reward", "perceived_error_rms", "envelope_hits",
+                    "guard_activations", "stroke_violations", "false_cues", "min_margin_m",
+                    "time_s"))
+_I_ERR, _I_TERM, _I_TRUNC = _I["error_rms_fx"], _I["terminated"], _I["truncated"]
+_N_INFO = len(INFO_COLUMNS)
+INFO_ITEMS: tuple[tuple[str, int], ...] = tuple(
+    (k, i) for i, k in enumerate(INFO_COLUMNS) if k not in ("reward", "terminated", "truncated"))
+"""``(key, column)`` of the ``info`` entries (the info row without reward and end flags)."""
+
+_SIG = _signal_slices(0)
+_S_AF, _S_AW, _S_PAC, _S_PSIM, _S_POSE, _S_VEL, _S_MARG, _S_LIM, _S_ERR, _S_PROG, _S_ACT = (
+    _SIG[k].start for k in ("aircraft_f", "aircraft_omega", "perceived_ac", "perceived_sim",
+                            "pose", "velocity", "margins", "limits", "error_rms", "progress",
+                            "action"))
+_C_PAC, _C_PSIM, _C_MARG, _C_NEG, _C_POS = (STEP[k].start for k in (
+    "perceived_ac", "perceived_sim", "margins", "limits_neg", "limits_pos"))
+
+EPISODE_MODEL = struct([("substeps", np.int64), ("static", np.bool_), ("max_steps", np.int64),
+                        ("dt", np.float64), ("g", np.float64),
+                        ("terminate_violation", np.bool_), ("terminate_guard", np.bool_),
+                        ("reward", REWARD), ("action", ACTION_MAP), ("obs", OBS_MAP)])
+"""The episodes' constants (record type). substeps: sim steps per agent step. static: one
+action per episode (the whole scenario in one step). max_steps: horizon cap in agent steps (0:
+the scenario's end). dt [s], g [m/s²]. terminate_violation, terminate_guard: the events that
+end an episode. reward, action, obs: the reward weights, the action map and the observation
+(:data:`~washout_gym.envs.reward.REWARD`, :data:`~washout_gym.envs.action.ACTION_MAP`,
+:data:`~washout_gym.envs.observation.OBS_MAP`)."""
+
+EPISODE = struct([("start", np.int64), ("length", np.int64), ("k", np.int64),
+                  ("t_agent", np.int64), ("horizon", np.int64),
+                  ("action", np.float64, (MAX_ACTIONS,)),
+                  ("signals", np.float64, (MAX_SIGNALS,)), ("interval", SUMS),
+                  ("episode", SUMS), ("episode_return", np.float64),
+                  ("params", np.float64, (MAX_ACTIONS,)),
+                  ("scratch", np.float64, (MAX_ACTIONS,))])
+"""One member's episode (record type), advanced in place by :func:`agent_step_members`. start,
+length: the bank row of the scenario's first sample and its length [sim steps]. k: sim steps
+flown. t_agent: agent steps taken. horizon: agent steps in the episode. action: the action in
+force (first d entries). signals: :data:`~washout_gym.envs.observation.SIGNALS`. interval,
+episode: fidelity sums. episode_return. params, scratch: work space."""
+
+_CORE_MODELS, _CORES = records(CORE_MODEL), records(CORE)
+_MODELS, _EPISODES = records(EPISODE_MODEL), records(EPISODE)
 
 
-class ScenarioBank:
-    """Scenarios resampled to the sim step and concatenated, so that B members read their
-    current samples with one fancy index (no loop over members).
+@numba.njit(cache=True)
+def sim_steps_1(em: Record, e: Record) -> int:  # pragma: no cover - compiled
+    """Sim steps of a member's next agent step: ``substeps``, or (static) its episode."""
+    if not em.static:
+        return em.substeps
+    n = e.length // em.substeps * em.substeps
+    if em.max_steps > 0:
+        n = min(n, em.max_steps * em.substeps)
+    return n
 
-    f, w: ``(M, 3)`` specific force [m/s², aircraft body axes, pilot station, gravity
-    included] and body rate [rad/s]; offsets / lengths per scenario [sim steps].
-    """
 
-    def __init__(self, config_path: str, dt: float) -> None:
-        self.config_path = config_path
-        self.dt = dt
-        self.names: list[str] = []
-        self.index: dict[str, int] = {}
-        self._f: list[Array] = []
-        self._w: list[Array] = []
-        self.offsets = np.zeros(0, dtype=np.intp)
-        self.lengths = np.zeros(0, dtype=np.intp)
-        self.f = np.zeros((0, 3))
-        self.w = np.zeros((0, 3))
+@numba.njit(cache=True)
+def signals_1(em: Record, r: Record, e: Record, bank: Array) -> None:  # pragma: no cover
+    """A member's signals (:data:`~washout_gym.envs.observation.SIGNALS`) from its state after
+    an agent step (or a reset): its :data:`~washout_gym.envs.physics.kernels.CORE` record
+    ``r`` and :data:`EPISODE` record ``e``."""
+    sig, st, base = e.signals, r.step, r.base
+    row = e.start + min(e.k, e.length - 1)
+    sig[_S_AF] = bank[row, 0] + 0.0
+    sig[_S_AF + 1] = bank[row, 1] + 0.0
+    sig[_S_AF + 2] = bank[row, 2] + em.g
+    n = max(e.interval.counts[0], 1.0)
+    for i in range(3):
+        sig[_S_AW + i] = bank[row, 3 + i]
+        sig[_S_LIM + i] = st[_C_NEG + i]
+        sig[_S_LIM + 3 + i] = st[_C_POS + i]
+    for i in range(6):
+        sig[_S_PAC + i] = st[_C_PAC + i]
+        sig[_S_PSIM + i] = st[_C_PSIM + i]
+        sig[_S_POSE + i] = base.pose[i]
+        sig[_S_VEL + i] = base.velocity[i]
+        sig[_S_MARG + i] = st[_C_MARG + i]
+        sig[_S_ERR + i] = np.sqrt(e.interval.sums[0, i] / n)
+    sig[_S_PROG] = e.t_agent / max(e.horizon, 1)
+    for j in range(em.action.size):
+        sig[_S_ACT + j] = e.action[j]
 
-    @staticmethod
-    def library(config_path: str):  # noqa: ANN205 - ScenarioLibrary, imported lazily
-        from washout_gym.envs.scenarios import ScenarioLibrary
 
-        return ScenarioLibrary.from_config(config_path)
+@numba.njit(cache=True)
+def _info_1(em: Record, e: Record, reward: float,
+            info: Array) -> None:  # pragma: no cover - compiled
+    """The info values, termination and truncation of a member's interval into ``info``."""
+    acc = e.interval
+    n = max(acc.counts[0], 1.0)
+    ms_total = 0.0
+    false_cues = 0.0
+    for c in range(6):
+        ms = acc.sums[0, c] / n
+        ms_total += ms
+        false_cues += acc.sums[7, c]
+        info[_I_ERR + c] = np.sqrt(ms)
+    info[_I_REWARD] = reward
+    info[_I_PERR] = np.sqrt(ms_total / 6)
+    info[_I_ENV] = acc.counts[1]
+    info[_I_GUARD] = acc.counts[2]
+    info[_I_VIOL] = acc.counts[3]
+    info[_I_FALSE] = false_cues
+    info[_I_MARGIN] = acc.min_margin
+    info[_I_TIME] = e.k * em.dt
+    term = em.static or (em.terminate_violation and acc.counts[3] > 0.0) \
+        or (em.terminate_guard and acc.counts[2] > 0.0)
+    info[_I_TERM] = 1.0 if term else 0.0
+    info[_I_TRUNC] = 1.0 if (e.t_agent >= e.horizon and not term) else 0.0
 
-    def ensure(self, names: Sequence[str]) -> None:
-        missing = [n for n in names if n not in self.index]
-        if not missing:
-            return
-        lib = self.library(self.config_path)
-        for n in missing:
-            sc = lib.get(n).resample(self.dt)
-            self.index[n] = len(self.names)
-            self.names.append(n)
-            self._f.append(np.asarray(sc.specific_force, dtype=np.float64))
-            self._w.append(np.asarray(sc.angular_rate, dtype=np.float64))
-        lengths = np.array([len(f) for f in self._f], dtype=np.intp)
-        self.lengths = lengths
-        self.offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.intp)
-        self.f = np.concatenate(self._f)
-        self.w = np.concatenate(self._w)
+
+@numba.njit(cache=True)
+def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
+                  action: Array, changed: bool, lin: Array, pre: Array,
+                  obs: NDArray[np.float32], info: Array, trace: Array,
+                  b: int) -> None:  # pragma: no cover - compiled
+    """One agent step of one member (records ``r``, ``e``; :func:`agent_step_members`)."""
+    if changed:
+        params_of(em.action, lin, pre, e.params)
+        set_params_1(r.washout, cm.dt, e.params[:em.action.n_params])
+    clear_1(e.interval)
+    n = sim_steps_1(em, e)
+    interval_1(cm, r, bank, e.start + e.k, n, e.interval, trace, b, 0)
+    e.k += n
+    e.t_agent += 1
+    merge_1(e.episode, e.interval)
+    d = em.action.size
+    rw = reward_terms_1(em.reward, e.interval, action, e.action, d, e.scratch, info, _I_TERMS)
+    for j in range(d):
+        e.action[j] = action[j]
+    e.episode_return += rw
+    _info_1(em, e, rw, info)
+    signals_1(em, r, e, bank)
+    observe_1(e.signals, em.obs, obs)
+
+
+@numba.njit((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, A2, M1, A2, A2, F4_2, A2, A3, I8,
+             I8), cache=True, nogil=True)
+def agent_step_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarray,
+                       bank: Array, action: Array, changed: NDArray[np.bool_], lin: Array,
+                       pre: Array, obs: NDArray[np.float32], info: Array, trace: Array,
+                       lo: int, hi: int) -> None:  # pragma: no cover - compiled
+    """One agent step of members ``lo <= b < hi`` (module docstring): validated ``action``
+    ``(B, d)``, the members whose action ``changed`` and their mapped values ``lin``, ``pre``
+    (:meth:`~washout_gym.envs.action.ActionMap.validate`); writes ``obs`` ``(B, D)`` and
+    ``info`` ``(B, len(INFO_COLUMNS))``; a non-empty ``trace`` ``(B, n, TRACE_SIZE)`` receives
+    the sim steps. Releases the GIL (:func:`~washout_gym.envs.physics.jit.parallel_members`)."""
+    for b in range(lo, hi):
+        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, action[b], changed[b], lin[b], pre[b],
+                      obs[b], info[b], trace, b)
+
+
+@numba.njit((_CORES, _MODELS, _EPISODES, R2, I1), cache=True)
+def _signals_batch(cs: np.ndarray, em: np.ndarray, es: np.ndarray, bank: Array,
+                   members: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+    for i in range(members.shape[0]):
+        b = members[i]
+        signals_1(em[0], cs[b], es[b], bank)
 
 
 def scenario_pool(cfg: EnvConfig) -> list[str]:
     """The scenario names an environment draws episodes from (explicit names, or a split)."""
     if cfg.scenario_names:
         return list(cfg.scenario_names)
-    lib = ScenarioBank.library(cfg.scenario_config)
-    names = list(lib.names(cfg.split))
+    from washout_gym.envs.scenarios import ScenarioLibrary
+
+    names = list(ScenarioLibrary.from_config(cfg.scenario_config).names(cfg.split))
     if not names:
         raise ScenarioError(f"split {cfg.split!r} of {cfg.scenario_config!r} has no scenarios")
     return names
@@ -86,13 +251,48 @@ def scenario_pool(cfg: EnvConfig) -> list[str]:
 
 @dataclass(frozen=True)
 class StepOutput:
-    """Batched result of :meth:`EpisodeBatch.step` (arrays of length B)."""
+    """Batched result of :meth:`EpisodeBatch.step` (arrays of length B).
+
+    ``info`` maps each name to a ``(B,)`` array (views of one fresh array per step): the named
+    reward terms ``reward_<term>``, the interval's fidelity metrics and counts,
+    ``clipped_actions`` and ``time_s`` [s]. ``info_rows`` is that array, ``(B, R)`` in
+    :data:`INFO_COLUMNS` order (``terminated``/``truncated`` as 0/1).
+    """
 
     obs: NDArray[np.float32]
     reward: Array
     terminated: NDArray[np.bool_]
     truncated: NDArray[np.bool_]
     info: dict[str, np.ndarray]
+    info_rows: Array
+    clipped: NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class SimSteps:
+    """The sim steps of one agent step, for :meth:`EpisodeBatch.add_observer`.
+
+    k0: ``(B,)`` the episode's sim-step index of row 0. steps: ``(B,)`` the rows each member
+    flew. trace: ``(B, n, TRACE_SIZE)`` (:data:`~washout_gym.envs.physics.kernels.TRACE`
+    columns). f_ac, omega_ac: ``(B, n, 3)`` the aircraft cues of each row [m/s², rad/s].
+    params: ``(B, P)`` the washout parameters in force. Rows at or beyond ``steps`` are
+    meaningless.
+    """
+
+    k0: NDArray[np.int64]
+    steps: NDArray[np.int64]
+    trace: Array
+    f_ac: Array
+    omega_ac: Array
+    params: Array
+
+    def column(self, name: str) -> Array:
+        """``(B, n, k)`` one traced quantity (a name of :data:`~.physics.kernels.TRACE`)."""
+        return self.trace[:, :, TRACE[name]]
+
+    def core_step(self, j: int):  # noqa: ANN201 - physics.core.CoreStep
+        """Row ``j`` as a :class:`~washout_gym.envs.physics.core.CoreStep`."""
+        return core_step_of(self.trace[:, j])
 
 
 class EpisodeBatch:
@@ -106,39 +306,77 @@ class EpisodeBatch:
         self.pool = scenario_pool(cfg)
         self.bank = ScenarioBank(cfg.scenario_config, cfg.sim.dt)
         self.bank.ensure(self.pool)
-        self.n_act = len(cfg.action)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.n_act,), dtype=np.float32)
+        self.actions = ActionMap(cfg.action, cfg.reference)
+        self.n_act = self.actions.size
+        self.action_space = self.actions.space
         base = self.core.base
-        self._pos_scale = 1.0 / base.p_l
-        self._vel_scale = 1.0 / base.v_l
-        if isinstance(base, SPMSEmulationBase):
-            g = cfg.sim.spms.geometry
-            self._margin_scale = np.full(6, 2.0 / (g.leg_max - g.leg_min))
-        else:
-            self._margin_scale = 1.0 / base.p_l
-        self._f_scale = 1.0 / (0.5 * cfg.sim.g)
-        self._w_scale = 1.0 / 0.35
-        self._perc_scale = 1.0 / (10.0 * self.core.thresholds)
-        self.obs_dim = 6 + 6 + 6 + 6 + 6 + 6 + self.n_act + 6 + 1
-        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(self.obs_dim,),
-                                            dtype=np.float32)
-        # per-member episode state
-        self.scenario = np.zeros(batch, dtype=np.intp)
-        self.k = np.zeros(batch, dtype=np.intp)          # sim steps flown
-        self.t_agent = np.zeros(batch, dtype=np.intp)    # agent steps taken
-        self.horizon = np.ones(batch, dtype=np.intp)     # agent steps in the episode
-        self.action = np.zeros((batch, self.n_act))
-        self.last_error = np.zeros((batch, 6))
-        self.last_perceived_ac = np.zeros((batch, 6))
-        self.last_perceived_sim = np.zeros((batch, 6))
-        self.last_limits = np.zeros((batch, 6))
-        self.last_margins = np.zeros((batch, 6))   # leg (FSAA: axis) margins [m], last pose
-        self.interval = FidelityAccumulator(batch, self.core.thresholds)
-        self.episode = FidelityAccumulator(batch, self.core.thresholds)
-        self.episode_return = np.zeros(batch)
+        self.scales = Scales(cfg.sim.g, self.core.thresholds, base.p_l, base.v_l,
+                             base.margin_scale)
+        self.obs_map = ObservationMap(self.n_act, self.scales)
+        self.obs_dim = self.obs_map.size
+        self.observation_space = self.obs_map.space
+        m = np.zeros(1, dtype=EPISODE_MODEL)
+        m["substeps"], m["static"] = self.substeps, bool(cfg.static)
+        m["max_steps"], m["dt"], m["g"] = int(cfg.max_episode_steps), cfg.sim.dt, cfg.sim.g
+        m["terminate_violation"] = "stroke_violation" in cfg.terminate_on
+        m["terminate_guard"] = "guard_activation" in cfg.terminate_on
+        m["reward"], m["action"] = reward_record(cfg.reward), self.actions.record
+        m["obs"] = self.obs_map.record
+        self.model = m
+        """``(1,)`` the :data:`EPISODE_MODEL` record."""
+        self.state = np.zeros(batch, dtype=EPISODE)
+        """``(B,)`` the :data:`EPISODE` records."""
+        self.state["horizon"] = 1
+        for k in ("interval", "episode"):
+            self.state[k] = new_sums(batch)
+        self.scenario = np.zeros(batch, dtype=np.intp)   # index into bank.names
         self._started = np.zeros(batch, dtype=bool)
+        self._observers: list[Callable[[SimSteps], None]] = []
+        self._no_trace = np.zeros((0, 0, TRACE_SIZE))
 
-    # ------------------------------------------------------------------------------------
+    # -- per-member views -----------------------------------------------------------------
+
+    @property
+    def k(self) -> NDArray[np.int64]:
+        """``(B,)`` sim steps flown in the current episodes (a view)."""
+        return self.state["k"]
+
+    @property
+    def t_agent(self) -> NDArray[np.int64]:
+        """``(B,)`` agent steps taken in the current episodes (a view)."""
+        return self.state["t_agent"]
+
+    @property
+    def horizon(self) -> NDArray[np.int64]:
+        """``(B,)`` agent steps of the current episodes (a view)."""
+        return self.state["horizon"]
+
+    @property
+    def action(self) -> Array:
+        """``(B, d)`` the (clipped) action in force; 0 (the reference set) after a reset."""
+        return self.state["action"][:, :self.n_act]
+
+    @property
+    def episode_return(self) -> Array:
+        """``(B,)`` the reward summed over the current episodes (a view)."""
+        return self.state["episode_return"]
+
+    def signal(self, name: str) -> Array:
+        """``(B, n)`` one signal (:data:`~washout_gym.envs.observation.SIGNALS`), a view."""
+        return self.state["signals"][:, _signal_slices(self.n_act)[name]]
+
+    @property
+    def last_perceived_ac(self) -> Array:
+        """``(B, 6)`` the last sim step's perceived aircraft cue."""
+        return self.signal("perceived_ac")
+
+    @property
+    def last_perceived_sim(self) -> Array:
+        """``(B, 6)`` the last sim step's perceived simulator cue."""
+        return self.signal("perceived_sim")
+
+    # -- episodes -------------------------------------------------------------------------
+
     def reset_members(self, idx: NDArray[np.intp], names: Sequence[str]) -> None:
         """Start new episodes for members ``idx`` on scenarios ``names``."""
         unknown = [n for n in names if n not in self.bank.index]
@@ -146,167 +384,102 @@ class EpisodeBatch:
             self.bank.ensure(unknown)  # raises ScenarioError for a name no library has
         idx = np.asarray(idx, dtype=np.intp)
         sc = np.array([self.bank.index[n] for n in names], dtype=np.intp)
-        self.scenario[idx] = sc
-        self.k[idx] = 0
-        self.t_agent[idx] = 0
-        steps = self.bank.lengths[sc] // self.substeps
+        lengths = self.bank.lengths[sc]
+        steps = lengths // self.substeps
         if self.cfg.max_episode_steps:
             steps = np.minimum(steps, self.cfg.max_episode_steps)
         if (steps < 1).any():
             bad = [names[int(i)] for i in np.flatnonzero(steps < 1)]
             raise ScenarioError(f"scenario(s) {bad} are shorter than one decision interval "
                                 f"({self.cfg.decision_interval:g} s)")
-        self.horizon[idx] = 1 if self.cfg.static else steps
-        self.action[idx] = 0.0
-        self.last_error[idx] = 0.0
-        self.last_perceived_ac[idx] = 0.0
-        self.last_perceived_sim[idx] = 0.0
-        self.core.reset(idx)
-        params = self.core.params
-        params[idx] = self.cfg.reference_vector()
-        self.core.set_params(params)
-        self.interval.reset(idx)
-        self.episode.reset(idx)
-        self.episode_return[idx] = 0.0
+        s = self.state
+        self.scenario[idx] = sc
+        for key, value in (("start", self.bank.offsets[sc]), ("length", lengths), ("k", 0),
+                           ("t_agent", 0), ("horizon", 1 if self.cfg.static else steps),
+                           ("action", 0.0), ("episode_return", 0.0)):
+            s[key][idx] = value
+        for key in ("interval", "episode"):
+            s[key][idx] = new_sums(len(idx))
+        core = self.core
+        core.reset(idx)
+        core.set_params(self.cfg.reference_vector(), idx)
+        # the limits a first step would use and the margins at neutral, as a step reports them
+        neg, pos = core.base.position_limits()
+        margins = core.base.check()[0]
+        st = core.state["step"]
+        st[idx, STEP["limits_neg"]] = neg[idx]
+        st[idx, STEP["limits_pos"]] = pos[idx]
+        st[idx, STEP["margins"]] = margins[idx]
+        _signals_batch(core.state, self.model, s, self.bank.data, idx.astype(np.int64))
         self._started[idx] = True
-        neg, pos = self.core.base.position_limits(self.core.base.pose)
-        self.last_limits[idx] = np.concatenate([neg[:, :3], pos[:, :3]], axis=1)[idx]
-        self.last_margins[idx] = self.core.base.check(self.core.base.pose)[0][idx]
 
     def sim_steps_of_episode(self) -> NDArray[np.intp]:
+        """``(B,)`` the sim steps each member's current episode lasts."""
         lengths = self.bank.lengths[self.scenario] // self.substeps * self.substeps
         if self.cfg.max_episode_steps:
             lengths = np.minimum(lengths, self.cfg.max_episode_steps * self.substeps)
         return lengths
 
-    # ------------------------------------------------------------------------------------
-    def validate_actions(self, actions: object) -> tuple[Array, NDArray[np.intp]]:
-        """Check a ``(B, d)`` batch of actions; clip to [-1, 1]. Returns (actions, clipped
-        count per member). Raises :class:`ActionError` on NaN/inf/shape/dtype."""
-        if isinstance(actions, (str, bytes)) or actions is None:
-            raise ActionError(f"action must be an array of {self.n_act} floats in [-1, 1], "
-                              f"got {type(actions).__name__} {actions!r}")
-        a = np.asarray(actions)
-        if a.dtype.kind not in "fiu":
-            raise ActionError(f"action must be real numbers (float32 preferred), got dtype "
-                              f"{a.dtype}; expected shape {(self.n_act,)} in [-1, 1]")
-        expected = (self.batch, self.n_act)
-        if a.shape != expected:
-            shown = expected[1:] if self.batch == 1 else expected
-            raise ActionError(f"action has shape {a.shape[1:] if self.batch == 1 else a.shape}, "
-                              f"expected {shown} (one entry per exposed washout parameter: "
-                              f"{[p.name for p in self.cfg.action]})")
-        a = a.astype(np.float64)
-        if not np.isfinite(a).all():
-            bad = np.argwhere(~np.isfinite(a))
-            names = sorted({self.cfg.action[j].name for j in bad[:, 1]})
-            raise ActionError(f"action contains non-finite values (NaN or inf) for {names}; "
-                              f"every entry must be a finite number in [-1, 1]")
-        clipped = ((a < -1.0) | (a > 1.0)).sum(axis=1)
-        return np.clip(a, -1.0, 1.0), clipped
+    def validate_actions(self, actions: object) -> Validated:
+        """Check a ``(B, d)`` batch of actions (:meth:`ActionMap.validate`) against the action
+        in force. Raises :class:`~washout_gym.envs.errors.ActionError` on NaN/inf/shape/dtype."""
+        return self.actions.validate(actions, self.batch, self.state["action"])
 
-    def step(self, actions: Array, clipped: NDArray[np.intp]) -> StepOutput:
-        """Advance every member one agent step with validated ``actions`` ``(B, d)``."""
+    def add_observer(self, fn: Callable[[SimSteps], None]) -> None:
+        """Call ``fn`` with the :class:`SimSteps` of every later agent step."""
+        self._observers.append(fn)
+
+    def remove_observer(self, fn: Callable[[SimSteps], None]) -> None:
+        """Stop calling ``fn`` (added by :meth:`add_observer`)."""
+        self._observers.remove(fn)
+
+    def step(self, v: Validated) -> StepOutput:
+        """Advance every member one agent step with validated actions (module docstring)."""
         if not self._started.all():
             raise RuntimeError("step() before reset(): call reset() first")
-        prev = self.action
-        self.action = actions
-        self.core.set_params(self.cfg.action_to_params(actions))
-        core = self.core
-        self.interval.reset()
-        if self.cfg.static:
-            n_steps = self.sim_steps_of_episode()
-            n_max = int(n_steps.max())
-        else:
-            n_steps = None
-            n_max = self.substeps
-        base_off = self.bank.offsets[self.scenario] + self.k
-        bf, bw = self.bank.f, self.bank.w
-        active = None
-        s = None
-        for j in range(n_max):
-            if n_steps is not None:
-                active = j < n_steps
-                row = base_off + np.minimum(j, n_steps - 1)
-            else:
-                row = base_off + j
-            s = core.step(bf[row], bw[row])
-            b = s.base
-            self.interval.update(s.perceived_ac, s.perceived_sim, b.envelope_hit, b.guard,
-                                 b.violation, b.margins.min(axis=1), active)
-        assert s is not None
-        self.k += n_max if n_steps is None else n_steps
-        self.t_agent += 1
-        self.episode.merge(self.interval)
-        m = self.interval.summary()
-        terms = reward_terms(self.cfg.reward, self.interval.mean_squared_error(), m, prev,
-                             actions)
-        reward = sum(terms.values())
-        self.episode_return += reward
-        self.last_error = m.error_rms
-        self.last_perceived_ac = s.perceived_ac
-        self.last_perceived_sim = s.perceived_sim
-        b = s.base
-        self.last_limits = np.concatenate([b.limits_neg[:, :3], b.limits_pos[:, :3]], axis=1)
-        self.last_margins = b.margins
-        terminated = np.zeros(self.batch, dtype=bool)
-        if "stroke_violation" in self.cfg.terminate_on:
-            terminated |= m.stroke_violations > 0
-        if "guard_activation" in self.cfg.terminate_on:
-            terminated |= m.guard_activations > 0
-        if self.cfg.static:
-            # one decision per scenario is a one-step (bandit) episode: its end is terminal,
-            # there is nothing to bootstrap from
-            terminated |= True
-        truncated = (self.t_agent >= self.horizon) & ~terminated
-        info: dict[str, np.ndarray] = {f"reward_{k}": v for k, v in terms.items()}
-        info.update({
-            "perceived_error_rms": m.perceived_error_rms,
-            "envelope_hits": m.envelope_hits,
-            "guard_activations": m.guard_activations,
-            "stroke_violations": m.stroke_violations,
-            "false_cues": m.false_cues.sum(axis=1),
-            "min_margin_m": m.min_margin,
-            "clipped_actions": clipped.astype(np.int64),
-            "time_s": self.k * self.cfg.sim.dt,
-        })
-        for c, ch in enumerate(CHANNELS):
-            info[f"error_rms_{ch}"] = m.error_rms[:, c]
-        return StepOutput(self.observe(), reward, terminated, truncated, info)
+        B = self.batch
+        s = self.state
+        obs = np.empty((B, self.obs_dim), dtype=np.float32)
+        info = np.empty((B, _N_INFO))
+        trace, k0 = self._no_trace, None
+        if self._observers:
+            n = int(self.sim_steps_of_episode().max()) if self.cfg.static else self.substeps
+            trace, k0 = np.zeros((B, n, TRACE_SIZE)), s["k"].copy()
+        cs = self.core
+        parallel_members(agent_step_members,
+                         (cs.model, cs.state, self.model, s, self.bank.data, v.action,
+                          v.changed, v.lin, v.pre, obs, info, trace),
+                         B, batch_threads(cs.threads, B))
+        if k0 is not None:
+            self._notify(k0, trace)
+        out: dict[str, np.ndarray] = {k: info[:, i] for k, i in INFO_ITEMS}
+        out["clipped_actions"] = v.clipped
+        return StepOutput(obs, info[:, _I_REWARD], info[:, _I_TERM] != 0.0,
+                          info[:, _I_TRUNC] != 0.0, out, info, v.clipped)
 
-    # ------------------------------------------------------------------------------------
+    def _notify(self, k0: NDArray[np.int64], trace: Array) -> None:
+        s = self.state
+        steps = s["k"] - k0
+        n = trace.shape[1]
+        rows = s["start"][:, None] + np.minimum(k0[:, None] + np.arange(n),
+                                                s["length"][:, None] - 1)
+        cues = self.bank.data[rows]
+        sim = SimSteps(k0, steps, trace, cues[..., :3], cues[..., 3:], self.core.params)
+        for fn in list(self._observers):
+            fn(sim)
+
     def observe(self) -> NDArray[np.float32]:
-        """A fresh ``(B, D)`` float32 observation (see the env docstring for the table)."""
-        core = self.core
-        base = core.base
-        row = self.bank.offsets[self.scenario] + np.minimum(
-            self.k, self.bank.lengths[self.scenario] - 1)
-        f_ac = self.bank.f[row]
-        w_ac = self.bank.w[row]
-        one_g = np.array([0.0, 0.0, self.cfg.sim.g])
-        lim = self.last_limits
-        p_l3 = base.p_l[:3]
-        progress = (self.t_agent / np.maximum(self.horizon, 1))[:, None]
-        # the exposed parameters as actions: exactly the (clipped) action in force, which is
-        # 0 (the reference set) after a reset
-        params = self.action
-        parts = [
-            (f_ac + one_g) * self._f_scale,
-            w_ac * self._w_scale,
-            self.last_perceived_ac * self._perc_scale,
-            base.pose * self._pos_scale,
-            base.velocity * self._vel_scale,
-            self.last_margins * self._margin_scale,
-            lim / np.concatenate([p_l3, p_l3]),
-            params,
-            self.last_error / 5.0,
-            progress,
-        ]
-        obs = np.concatenate(parts, axis=1)
-        np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
-        return obs.astype(np.float32)
+        """A fresh ``(B, D)`` float32 observation of the current signals (the table of
+        :mod:`washout_gym.envs.observation`)."""
+        return self.obs_map.observe(self.state["signals"])
 
     def episode_metrics(self, i: int) -> dict[str, float]:
-        row = self.episode.summary().row(i)
-        row["episode_return"] = float(self.episode_return[i])
+        """Member ``i``'s metrics of its whole episode so far, with ``episode_return``."""
+        row = summarise(self.state["episode"]).row(i)
+        row["episode_return"] = float(self.state["episode_return"][i])
         return row
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_observers"] = []
+        return state

@@ -60,9 +60,8 @@ class WashoutSB3VecEnv(VecEnv):
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         if not self._reset_once:
             self.reset()
-        a, clipped = self.batch.validate_actions(
-            np.asarray(self._actions, dtype=np.float64).reshape(self.num_envs, -1))
-        out = self.batch.step(a, clipped)
+        v = self.batch.validate_actions(np.asarray(self._actions).reshape(self.num_envs, -1))
+        out = self.batch.step(v)
         dones = out.terminated | out.truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         obs = out.obs

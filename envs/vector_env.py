@@ -16,7 +16,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
-from washout_gym.envs.episodes import EpisodeBatch
+from washout_gym.envs.episodes import INFO_COLUMNS, EpisodeBatch
 from washout_gym.envs.errors import ConfigError, ScenarioError
 
 
@@ -30,7 +30,8 @@ class WashoutTuningVectorEnv(VectorEnv):
             0 = the scenario's end.
 
     Autoreset: NEXT_STEP (Gymnasium's default). After a member's episode ends, its next
-    ``step`` resets it (the action is ignored) and returns the first observation with reward 0.
+    ``step`` resets it (the action is ignored) and returns the first observation with reward 0
+    and the info of a fresh episode (every entry 0, ``min_margin_m`` +inf: no sim step yet).
     ``reset(seed=s)`` seeds member i with ``s + i``; ``options={"scenario": NAME}`` (or a list
     of N names) picks the scenarios.
     """
@@ -104,7 +105,7 @@ class WashoutTuningVectorEnv(VectorEnv):
                                           dict[str, Any]]:
         if not self._reset_once:
             raise RuntimeError("WashoutTuningVectorEnv.step() called before reset()")
-        a, clipped = self.batch.validate_actions(actions)
+        v = self.batch.validate_actions(actions)
         idx = np.flatnonzero(self._autoreset)
         names = self._pick(idx, None) if idx.size else []
         if idx.size:
@@ -112,17 +113,18 @@ class WashoutTuningVectorEnv(VectorEnv):
             # batched step (so they read valid scenario samples), and again after it (so the
             # step they were carried through leaves no trace).
             self.batch.reset_members(idx, names)
-        out = self.batch.step(a, clipped)
+        out = self.batch.step(v)
         reward, terminated, truncated = out.reward, out.terminated, out.truncated
         obs = out.obs
         info: dict[str, Any] = dict(out.info)
         if idx.size:
             self.batch.reset_members(idx, names)
             obs = self.batch.observe()
-            reward = reward.copy()
-            reward[idx] = 0.0
-            terminated = terminated.copy()
-            truncated = truncated.copy()
+            # a member reset in this step flew nothing: reward and info are a fresh
+            # episode's (info and reward are views of the step's fresh info rows)
+            out.info_rows[idx] = 0.0
+            out.info_rows[idx, INFO_COLUMNS.index("min_margin_m")] = np.inf
+            out.clipped[idx] = 0
             terminated[idx] = False
             truncated[idx] = False
         self._autoreset = terminated | truncated

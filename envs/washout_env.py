@@ -13,8 +13,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
-from washout_gym.envs.episodes import EpisodeBatch
+from washout_gym.envs.episodes import INFO_COLUMNS, INFO_ITEMS, EpisodeBatch
 from washout_gym.envs.errors import ScenarioError
+
+_REWARD, _TERM, _TRUNC = (INFO_COLUMNS.index(k) for k in ("reward", "terminated", "truncated"))
 
 
 class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -157,12 +159,11 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         # a batch of one; a str or None goes through unwrapped so the error message names it
         batched = action if action is None or isinstance(action, (str, bytes)) else \
             np.asarray(action)[None]
-        a, clipped = self.batch.validate_actions(batched)
-        out = self.batch.step(a, clipped)
-        terminated = bool(out.terminated[0])
-        truncated = bool(out.truncated[0])
-        info: dict[str, Any] = {k: (float(v[0]) if v.dtype.kind == "f" else int(v[0]))
-                                for k, v in out.info.items()}
+        out = self.batch.step(self.batch.validate_actions(batched))
+        row = out.info_rows[0].tolist()
+        terminated, truncated = row[_TERM] != 0.0, row[_TRUNC] != 0.0
+        info: dict[str, Any] = {k: row[i] for k, i in INFO_ITEMS}
+        info["clipped_actions"] = int(out.clipped[0])
         info["scenario"] = self.scenario
         if self.render_mode is not None:
             self._history.append(self._trace_row())
@@ -171,7 +172,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._needs_reset = True
         if self.render_mode == "human":
             self.render()
-        return out.obs[0], float(out.reward[0]), terminated, truncated, info
+        return out.obs[0], row[_REWARD], terminated, truncated, info
 
     def _trace_row(self) -> np.ndarray:
         b = self.batch

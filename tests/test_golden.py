@@ -36,7 +36,7 @@ def _compare(prefix: str, got: dict[str, np.ndarray], golden: dict[str, np.ndarr
         g = np.asarray(got[k])
         assert g.shape == w.shape, f"{prefix}{k}: shape {g.shape} != {w.shape}"
         if w.dtype == np.float64:
-            scale = float(np.max(np.abs(w), initial=0.0))
+            scale = float(np.max(np.abs(w[np.isfinite(w)]), initial=0.0))
             np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12 * scale,
                                        err_msg=f"{prefix}{k}")
         else:
@@ -46,7 +46,24 @@ def _compare(prefix: str, got: dict[str, np.ndarray], golden: dict[str, np.ndarr
 @pytest.mark.parametrize("case", list(G.CASES))
 def test_vector_env_reproduces_the_golden_run(case: str, golden: dict, scenario_config: Path
                                               ) -> None:
-    _compare(f"vec/{case}/", G.run_vector(case, scenario_config), golden)
+    """Observations, rewards and end flags of every step, and every info value but two kinds
+    the old code got wrong by aliasing: a member's ``error_rms_*`` at the step its episode
+    ended (the returned arrays were the env's own ``last_error``, which the next step's reset
+    zeroed), and the info of the step in which a member is autoreset (the carried-through
+    step's; now a fresh episode's, see the vector env)."""
+    got = G.run_vector(case, scenario_config)
+    ended = golden[f"vec/{case}/terminated"] | golden[f"vec/{case}/truncated"]
+    resetting = np.zeros_like(ended)
+    resetting[1:] = ended[:-1]
+    for k in [k for k in got if k.startswith("info.")]:
+        assert not got[k][resetting].any() or k == "info.min_margin_m", k
+        skip = resetting | ended if k.startswith("info.error_rms_") else resetting
+        want = golden[f"vec/{case}/{k}"].copy()
+        if k.startswith("info.error_rms_"):
+            assert not want[ended].any(), k          # what the aliasing did
+        want[skip] = got[k][skip]
+        golden = {**golden, f"vec/{case}/{k}": want}
+    _compare(f"vec/{case}/", got, golden)
 
 
 @pytest.mark.parametrize("case", list(G.SINGLE))

@@ -40,15 +40,14 @@ from typing import Any
 
 import numpy as np
 
+from washout_gym.envs.physics.limiter import VIOLATION_TOL
+
 CONFIGS: dict[str, tuple[str, bool]] = {
     "exact+guard": ("exact", True),
     "exact-noguard": ("exact", False),
     "seed-noguard": ("seed", False),
 }
 """Soak configurations -> (sim.limit_method, sim.stroke_guard)."""
-
-_TOL = 1e-9
-"""Tolerance of the stroke check [m] (as the motion base's own check)."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -116,11 +115,13 @@ def rss_mb() -> float:
 
 
 class _Checker:
-    """Wraps one core's ``step`` (on the instance) and checks every physics step it makes."""
+    """Observes an episode batch (:meth:`~washout_gym.envs.episodes.EpisodeBatch.add_observer`)
+    and checks every physics step it makes."""
 
-    def __init__(self, core: Any) -> None:
+    def __init__(self, batch: Any) -> None:
         from washout_gym.envs.physics.hexapod import Hexapod
 
+        core = batch.core
         self.core = core
         self.spms = core.sim.spms
         self.hexapod = Hexapod.from_config(self.spms)
@@ -136,11 +137,14 @@ class _Checker:
         self.guard = 0
         self.envelope = 0
         self.non_finite = 0
-        self._inner = core.step
-        core.step = self.step
+        batch.add_observer(self.on_interval)
 
-    def step(self, f_ac: np.ndarray, omega_ac: np.ndarray) -> Any:
-        s = self._inner(f_ac, omega_ac)
+    def on_interval(self, sim: Any) -> None:
+        """The sim steps of one agent step (:class:`~washout_gym.envs.episodes.SimSteps`)."""
+        for j in range(sim.trace.shape[1]):
+            self.step(sim.core_step(j))
+
+    def step(self, s: Any) -> Any:
         b = s.base
         self.steps += b.pose.shape[0]
         self.violations += int(b.violation.sum())
@@ -149,9 +153,9 @@ class _Checker:
         legs = self.hexapod.leg_lengths(b.pose)
         out = np.maximum(self.lo - legs, legs - self.hi).max(axis=1)
         ang_out = (np.abs(b.pose[:, 3:]) - self.ang).max(axis=1)
-        self.independent += int(((out > _TOL) | (ang_out > _TOL)).sum())
-        self.leg_out += int((out > _TOL).sum())
-        self.angle_out += int((ang_out > _TOL).sum())
+        self.independent += int(((out > VIOLATION_TOL) | (ang_out > VIOLATION_TOL)).sum())
+        self.leg_out += int((out > VIOLATION_TOL).sum())
+        self.angle_out += int((ang_out > VIOLATION_TOL).sum())
         self.worst = max(self.worst, float(out.max()))
         finite = (np.isfinite(b.pose).all(axis=1) & np.isfinite(b.velocity).all(axis=1)
                   & np.isfinite(legs).all(axis=1) & np.isfinite(s.f_sim).all(axis=1)
@@ -172,7 +176,7 @@ def soak(config: str, physics_steps: int, members: int, seed: int,
     method, guard = CONFIGS[config]
     env = WashoutTuningVectorEnv(members, sim={"limit_method": method, "stroke_guard": guard},
                                  scenarios=scenarios, terminate_on=[])
-    checker = _Checker(env.batch.core)
+    checker = _Checker(env.batch)
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     non_finite_rl = int((~np.isfinite(obs)).any(axis=1).sum())

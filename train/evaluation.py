@@ -74,13 +74,13 @@ def _action_override(cfg: EnvConfig) -> dict[str, Any]:
 
 
 class _Probe:
-    """Wraps the core's step to accumulate OMCT DFT sums and (optionally) full traces."""
+    """Observes every sim step (an episode observer) to accumulate OMCT DFT sums and
+    (optionally) full traces."""
 
     def __init__(self, batch: Any, omct: list[tuple[int, float] | None], trace: bool) -> None:
         self.batch = batch
         core = batch.core
         self.core = core
-        self._step = core.step
         self.dt = batch.cfg.sim.dt
         b = batch.batch
         self.lengths = batch.sim_steps_of_episode().copy()
@@ -93,10 +93,14 @@ class _Probe:
         self.count = np.zeros(b)
         self.trace = trace
         self.rows: list[dict[str, np.ndarray]] = []
-        core.step = self.step
+        batch.add_observer(self.on_interval)
 
-    def step(self, f_ac: np.ndarray, w_ac: np.ndarray) -> Any:
-        s = self._step(f_ac, w_ac)
+    def on_interval(self, sim: Any) -> None:
+        """The sim steps of one agent step (:class:`~washout_gym.envs.episodes.SimSteps`)."""
+        for j in range(sim.trace.shape[1]):
+            self.step(sim.f_ac[:, j], sim.omega_ac[:, j], sim.core_step(j))
+
+    def step(self, f_ac: np.ndarray, w_ac: np.ndarray, s: Any) -> Any:
         live = self.n < self.lengths
         if self.has.any():
             use = live & self.has & (self.n >= self.lengths // 2)
@@ -134,7 +138,7 @@ class _Probe:
         return float(abs(h)), float(np.degrees(np.angle(h)))
 
     def close(self) -> None:
-        self.core.step = self._step
+        self.batch.remove_observer(self.on_interval)
 
 
 @dataclass

@@ -8,13 +8,13 @@ misspelt key or an out-of-range value is an error naming the key and what is all
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from washout_gym.envs.action import ActionParameter
 from washout_gym.envs.config.reader import Reader, load_yaml
 from washout_gym.envs.config.sim import SimConfig, read_sim_config
 from washout_gym.envs.config.washout import (
@@ -28,34 +28,6 @@ from washout_gym.envs.errors import ConfigError, UnknownOverrideError
 
 SPLITS = ("train", "validation", "heldout", "all")
 TERMINATION_EVENTS = ("stroke_violation", "guard_activation")
-
-
-@dataclass(frozen=True)
-class ActionParameter:
-    """One exposed washout parameter: a in [-1, 1] maps to [low, high] around the reference
-    value (a = 0), piecewise linearly, in log space when ``log``. Units of the parameter."""
-
-    name: str
-    low: float
-    high: float
-    log: bool
-    reference: float
-
-    def to_value(self, a: np.ndarray) -> np.ndarray:
-        if self.log:
-            lo, ref, hi = math.log(self.low), math.log(self.reference), math.log(self.high)
-            return np.exp(ref + np.where(a < 0.0, a * (ref - lo), a * (hi - ref)))
-        return self.reference + np.where(a < 0.0, a * (self.reference - self.low),
-                                         a * (self.high - self.reference))
-
-    def to_action(self, value: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`to_value` (for showing parameters as normalised numbers)."""
-        f = np.log if self.log else (lambda x: x)
-        lo, ref, hi = f(self.low), f(self.reference), f(self.high)
-        v = f(np.asarray(value, dtype=np.float64))
-        neg = (v - ref) / (ref - lo) if ref > lo else np.zeros_like(v)
-        pos = (v - ref) / (hi - ref) if hi > ref else np.zeros_like(v)
-        return np.where(v < ref, neg, pos)
 
 
 @dataclass(frozen=True)
@@ -100,15 +72,15 @@ class EnvConfig:
         return int(round(self.decision_interval / self.sim.dt))
 
     def reference_vector(self) -> np.ndarray:
+        """``(P,)`` the reference washout parameters (:data:`PARAM_NAMES` order, SI)."""
         return self.reference.vector()
 
     def action_to_params(self, actions: np.ndarray) -> np.ndarray:
-        """``(B, d)`` actions in [-1, 1] -> ``(B, P)`` full parameter vectors."""
-        params = np.broadcast_to(self.reference_vector(), (actions.shape[0], len(PARAM_NAMES)))
-        params = params.copy()
-        for j, ap in enumerate(self.action):
-            params[:, PARAM_INDEX[ap.name]] = ap.to_value(actions[:, j])
-        return params
+        """``(B, d)`` actions in [-1, 1] -> ``(B, P)`` full parameter vectors
+        (:meth:`washout_gym.envs.action.ActionMap.to_params`)."""
+        from washout_gym.envs.action import ActionMap
+
+        return ActionMap(self.action, self.reference).to_params(actions)
 
 
 OVERRIDE_KEYS = ("sim", "reference", "decision_interval", "static", "scenarios", "action",

@@ -7,10 +7,11 @@
       -> vestibular models on both aircraft and cab cues (perception.py)
 
 Every array has a leading batch axis; a batch of one is the single environment, and the native
-vector environment is the same object with a larger batch. :class:`MotionCueingCore` assembles
-the modules' typed records into the chain's (:class:`~.kernels.CoreModel`,
-:class:`~.kernels.CoreState`) and advances them in compiled code, a whole interval of sim steps
-per call (:meth:`MotionCueingCore.advance`), members spread over threads for large batches.
+vector environment is the same object with a larger batch. :class:`MotionCueingCore` holds a
+member's whole chain as one typed record (:data:`~.kernels.CORE`, made of the modules' own
+records; each module's object works in its field) and advances them in compiled code, a whole
+interval of sim steps per call (:meth:`MotionCueingCore.advance`), members spread over threads
+for large batches.
 :func:`simulate` runs whole recordings through the core (the reference drive without any
 environment around it), optionally with a parameter schedule, on the same compiled code as the
 environments: replaying an episode's parameters gives its time histories bit for bit.
@@ -29,22 +30,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PARAM_NAMES, SimConfig, WashoutParams
 from washout_gym.envs.physics.filters import IndexLike
-from washout_gym.envs.physics.jit import batch_threads, c64, parallel_members, threads
+from washout_gym.envs.physics.jit import batch_threads, parallel_members, threads
 from washout_gym.envs.physics.kernels import (
+    CORE,
+    CORE_MODEL,
     STEP,
-    STEP_SIZE,
     TRACE,
     TRACE_SIZE,
-    CoreModel,
-    CoreState,
     advance_members,
 )
-from washout_gym.envs.physics.metrics import (
-    FidelityAccumulator,
-    FidelityMetrics,
-    FidelitySums,
-    new_sums,
-)
+from washout_gym.envs.physics.metrics import FidelityAccumulator, FidelityMetrics, new_sums
 from washout_gym.envs.physics.motion_base import BaseStep, CabCues, MotionBase, make_base
 from washout_gym.envs.physics.perception import VestibularModel
 from washout_gym.envs.physics.washout import FSAAWashout
@@ -96,8 +91,9 @@ class MotionCueingCore:
             array in :data:`PARAM_NAMES` order.
 
     Attributes:
-        model, state: the chain's typed records (:class:`~.kernels.CoreModel`,
-            :class:`~.kernels.CoreState`), made of the modules' own.
+        model: ``(1,)`` the :data:`~.kernels.CORE_MODEL` record. state: ``(B,)``
+            :data:`~.kernels.CORE` records; ``washout``, ``base``, ``cues``,
+            ``perception_ac`` and ``perception_sim`` work in their fields.
         threads: the thread count for large batches (:func:`~.jit.threads` of
             ``sim.threads``).
     """
@@ -106,19 +102,22 @@ class MotionCueingCore:
         self.batch = batch
         self.sim = sim
         self.dt = sim.dt
-        self.washout = FSAAWashout(batch, sim.dt, sim.g)
-        self.base: MotionBase = make_base(batch, sim)
-        self.cues = CabCues(batch, sim)
-        self.perception_ac = VestibularModel(sim.perception, batch, sim.dt,
-                                             remove_gravity=True, g=sim.g)
+        self.state = np.zeros(batch, dtype=CORE)
+        st = self.state
+        self.washout = FSAAWashout(batch, sim.dt, sim.g, state=st["washout"])
+        self.base: MotionBase = make_base(batch, sim, st["base"])
+        self.cues = CabCues(batch, sim, st["cues"])
+        self.perception_ac = VestibularModel(sim.perception, batch, sim.dt, remove_gravity=True,
+                                             g=sim.g, state=st["perception_ac"])
         self.perception_sim = VestibularModel(sim.perception, batch, sim.dt,
-                                              remove_gravity=True, g=sim.g)
+                                              remove_gravity=True, g=sim.g,
+                                              state=st["perception_sim"])
         self.thresholds = np.asarray(self.perception_ac.thresholds, dtype=np.float64)
-        self.model = CoreModel(self.base.model, c64(1.0 / self.thresholds),
-                               np.array(self.thresholds))
-        self.state = CoreState(self.washout.state, self.base.state, self.cues.state,
-                               self.perception_ac.state, self.perception_sim.state,
-                               np.zeros((batch, STEP_SIZE)))
+        m = np.zeros(1, dtype=CORE_MODEL)
+        m["base"], m["cues"] = self.base.model, self.cues.model
+        m["inv_thr"], m["thr"] = 1.0 / self.thresholds, self.thresholds
+        m["g"], m["dt"] = sim.g, sim.dt
+        self.model = m
         self.threads = threads(sim.threads)
         self._scratch = new_sums(batch)
         self.set_params(params)
@@ -141,13 +140,14 @@ class MotionCueingCore:
         self.cues.reset(idx)
         self.perception_ac.reset(idx)
         self.perception_sim.reset(idx)
-        self.state.step[slice(None) if idx is None else idx] = 0.0
+        self.state["step"][slice(None) if idx is None else idx] = 0.0
 
     def advance(self, bank: Array, rows: NDArray[np.int64], steps: NDArray[np.int64],
-                sums: FidelitySums, trace: Array | None = None, trace_offset: int = 0) -> None:
+                sums: np.ndarray, trace: Array | None = None, trace_offset: int = 0) -> None:
         """Advance member ``b`` by ``steps[b]`` sim steps on the cues ``bank[rows[b] + j]``
         (a read-only ``(M, 6)`` bank: f [m/s², aircraft body axes, gravity included] then
-        omega [rad/s]), adding every step to ``sums``; with ``trace`` ``(B, N,
+        omega [rad/s]), adding every step to ``sums`` (``(B,)`` :data:`~.metrics.SUMS`
+        records); with ``trace`` ``(B, N,
         TRACE_SIZE)``, step ``j`` is written to ``trace[b, trace_offset + j]``. One compiled
         call; members in parallel when the batch is large (:func:`~.jit.batch_threads`)."""
         tr = _NO_TRACE if trace is None else trace
@@ -155,7 +155,7 @@ class MotionCueingCore:
                                            tr, trace_offset),
                          self.batch, batch_threads(self.threads, self.batch))
 
-    def run(self, f_ac: ArrayLike, omega_ac: ArrayLike, sums: FidelitySums | None = None,
+    def run(self, f_ac: ArrayLike, omega_ac: ArrayLike, sums: np.ndarray | None = None,
             trace: bool = False) -> Array | None:
         """Advance every member through its recording ``(B, n, 3)`` (f [m/s², aircraft body
         axes, gravity included], omega [rad/s]) into ``sums`` (None: discarded); returns the

@@ -67,7 +67,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from washout_gym.envs.physics.jit import A2, A3, F8, I1, I8, c64, record
+from washout_gym.envs.physics.jit import A2, A3, F8, I1, I8, c64
 
 Array = NDArray[np.float64]
 IndexLike = int | Sequence[int] | NDArray[np.integer] | NDArray[np.bool_] | slice | None
@@ -76,7 +76,6 @@ IndexLike = int | Sequence[int] | NDArray[np.integer] | NDArray[np.bool_] | slic
 __all__ = [
     "ContinuousSS",
     "FilterBank",
-    "FILTER_BANK",
     "TustinFilter",
     "high_pass_1",
     "high_pass_2",
@@ -101,106 +100,115 @@ class FilterBank(NamedTuple):
         row-major (``n²`` rows), then ``N`` (n), ``c`` (n), ``d`` (1).
     xu: ``(B, n + 1, C)`` the state ``x_0 .. x_{n-1}`` [physical units of the realisation] and
         the previous input ``u_{k-1}`` [input units]; advanced in place.
+
+    A member's ``(coef[b], xu[b])`` is what the compiled step takes (:func:`filter_step`); a
+    record of another module holds its own pair of such fields.
     """
 
     coef: Array
     xu: Array
 
 
-FILTER_BANK = record(FilterBank, A3, A3)
-"""The numba type of :class:`FilterBank`."""
+@numba.njit(cache=True)
+def filter_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
+    """One trapezoidal-rule step of one member's channel ``ch`` with input ``u`` at the new
+    time [input units]: ``coef`` ``(n² + 2n + 1, C)``, ``xu`` ``(n + 1, C)`` advanced in place
+    (:class:`FilterBank` layout); returns ``y_k = c·x_k + d u_k``."""
+    n = xu.shape[0] - 1
+    s = u + xu[n, ch]
+    if n == 2:  # the washout bank and the otoliths
+        x0, x1 = xu[0, ch], xu[1, ch]
+        y0 = coef[0, ch] * x0 + coef[1, ch] * x1 + coef[4, ch] * s
+        y1 = coef[2, ch] * x0 + coef[3, ch] * x1 + coef[5, ch] * s
+        xu[0, ch] = y0
+        xu[1, ch] = y1
+        xu[2, ch] = u
+        return coef[6, ch] * y0 + coef[7, ch] * y1 + coef[8, ch] * u
+    if n == 3:  # the canals: the general rule below, written out
+        x0, x1, x2 = xu[0, ch], xu[1, ch], xu[2, ch]
+        y0 = coef[0, ch] * x0 + coef[1, ch] * x1 + coef[2, ch] * x2 + coef[9, ch] * s
+        y1 = coef[3, ch] * x0 + coef[4, ch] * x1 + coef[5, ch] * x2 + coef[10, ch] * s
+        y2 = coef[6, ch] * x0 + coef[7, ch] * x1 + coef[8, ch] * x2 + coef[11, ch] * s
+        xu[0, ch] = y0
+        xu[1, ch] = y1
+        xu[2, ch] = y2
+        xu[3, ch] = u
+        return (coef[12, ch] * y0 + coef[13, ch] * y1 + coef[14, ch] * y2
+                + coef[15, ch] * u)
+    if n == 1:
+        y0 = coef[0, ch] * xu[0, ch] + coef[1, ch] * s
+        xu[0, ch] = y0
+        xu[1, ch] = u
+        return coef[2, ch] * y0 + coef[3, ch] * u
+    return _filter_step_n(coef, xu, ch, u, s)
 
 
 @numba.njit(cache=True)
-def filter_step(fb: FilterBank, b: int, ch: int, u: float) -> float:  # pragma: no cover
-    """One trapezoidal-rule step of member ``b``, channel ``ch`` with input ``u`` at the new
-    time [input units], state advanced in place; returns ``y_k = c·x_k + d u_k``."""
-    coef, xu = fb.coef, fb.xu
-    n = xu.shape[1] - 1
-    s = u + xu[b, n, ch]
-    if n == 2:  # the washout bank and the otoliths
-        x0, x1 = xu[b, 0, ch], xu[b, 1, ch]
-        y0 = coef[b, 0, ch] * x0 + coef[b, 1, ch] * x1 + coef[b, 4, ch] * s
-        y1 = coef[b, 2, ch] * x0 + coef[b, 3, ch] * x1 + coef[b, 5, ch] * s
-        xu[b, 0, ch] = y0
-        xu[b, 1, ch] = y1
-        xu[b, 2, ch] = u
-        return coef[b, 6, ch] * y0 + coef[b, 7, ch] * y1 + coef[b, 8, ch] * u
-    if n == 3:  # the canals: the general rule below, written out
-        x0, x1, x2 = xu[b, 0, ch], xu[b, 1, ch], xu[b, 2, ch]
-        y0 = coef[b, 0, ch] * x0 + coef[b, 1, ch] * x1 + coef[b, 2, ch] * x2 + coef[b, 9, ch] * s
-        y1 = coef[b, 3, ch] * x0 + coef[b, 4, ch] * x1 + coef[b, 5, ch] * x2 + coef[b, 10, ch] * s
-        y2 = coef[b, 6, ch] * x0 + coef[b, 7, ch] * x1 + coef[b, 8, ch] * x2 + coef[b, 11, ch] * s
-        xu[b, 0, ch] = y0
-        xu[b, 1, ch] = y1
-        xu[b, 2, ch] = y2
-        xu[b, 3, ch] = u
-        return (coef[b, 12, ch] * y0 + coef[b, 13, ch] * y1 + coef[b, 14, ch] * y2
-                + coef[b, 15, ch] * u)
-    if n == 1:
-        y0 = coef[b, 0, ch] * xu[b, 0, ch] + coef[b, 1, ch] * s
-        xu[b, 0, ch] = y0
-        xu[b, 1, ch] = u
-        return coef[b, 2, ch] * y0 + coef[b, 3, ch] * u
+def _filter_step_n(coef: Array, xu: Array, ch: int, u: float,
+                   s: float) -> float:  # pragma: no cover - compiled
+    """:func:`filter_step` for orders above 3 (none in the chain: tests and analysis)."""
+    n = xu.shape[0] - 1
     k_n, k_c, k_d = n * n, n * n + n, n * n + 2 * n
-    xn = np.empty(n)  # orders above 3: none in the chain (tests and analysis only)
+    xn = np.empty(n)
     for i in range(n):
-        acc = coef[b, i * n, ch] * xu[b, 0, ch]
+        acc = coef[i * n, ch] * xu[0, ch]
         for j in range(1, n):
-            acc += coef[b, i * n + j, ch] * xu[b, j, ch]
-        xn[i] = acc + coef[b, k_n + i, ch] * s
-    acc = coef[b, k_c, ch] * xn[0]
+            acc += coef[i * n + j, ch] * xu[j, ch]
+        xn[i] = acc + coef[k_n + i, ch] * s
+    acc = coef[k_c, ch] * xn[0]
     for i in range(1, n):
-        acc += coef[b, k_c + i, ch] * xn[i]
+        acc += coef[k_c + i, ch] * xn[i]
     for i in range(n):
-        xu[b, i, ch] = xn[i]
-    xu[b, n, ch] = u
-    return acc + coef[b, k_d, ch] * u
+        xu[i, ch] = xn[i]
+    xu[n, ch] = u
+    return acc + coef[k_d, ch] * u
 
 
-@numba.njit((FILTER_BANK, A2), cache=True)
-def _step_batch(fb: FilterBank, u: Array) -> Array:  # pragma: no cover - compiled
+@numba.njit((A3, A3, A2), cache=True)
+def _step_batch(coef: Array, xu: Array, u: Array) -> Array:  # pragma: no cover - compiled
     nb, nc = u.shape
     y = np.empty((nb, nc))
     for b in range(nb):
+        cb, xb = coef[b], xu[b]
         for ch in range(nc):
-            y[b, ch] = filter_step(fb, b, ch, u[b, ch])
+            y[b, ch] = filter_step(cb, xb, ch, u[b, ch])
     return y
 
 
 @numba.njit(cache=True)
-def discretise_2(coef: Array, b: int, ch: int, a00: float, a01: float, a10: float, a11: float,
+def discretise_2(coef: Array, ch: int, a00: float, a01: float, a10: float, a11: float,
                  b0: float, b1: float, c0: float, c1: float, d: float,
                  h2: float) -> None:  # pragma: no cover - compiled
     """Tustin coefficients of a 2nd-order model ``x' = A x + b u``, ``y = c·x + d u`` into
-    ``coef[b, :, ch]`` (closed form of ``M = P^-1 Q``, ``N = P^-1 b h/2``,
-    ``P = I − A h/2``, ``Q = I + A h/2``; ``h2`` = dt/2 [s])."""
+    channel ``ch`` of one member's ``coef`` ``(9, C)`` (closed form of ``M = P^-1 Q``,
+    ``N = P^-1 b h/2``, ``P = I − A h/2``, ``Q = I + A h/2``; ``h2`` = dt/2 [s])."""
     p00, p01 = 1.0 - h2 * a00, -h2 * a01
     p10, p11 = -h2 * a10, 1.0 - h2 * a11
     q00, q01 = 1.0 + h2 * a00, h2 * a01
     q10, q11 = h2 * a10, 1.0 + h2 * a11
     det = p00 * p11 - p01 * p10
     i00, i01, i10, i11 = p11 / det, -p01 / det, -p10 / det, p00 / det
-    coef[b, 0, ch] = i00 * q00 + i01 * q10
-    coef[b, 1, ch] = i00 * q01 + i01 * q11
-    coef[b, 2, ch] = i10 * q00 + i11 * q10
-    coef[b, 3, ch] = i10 * q01 + i11 * q11
-    coef[b, 4, ch] = h2 * (i00 * b0 + i01 * b1)
-    coef[b, 5, ch] = h2 * (i10 * b0 + i11 * b1)
-    coef[b, 6, ch] = c0
-    coef[b, 7, ch] = c1
-    coef[b, 8, ch] = d
+    coef[0, ch] = i00 * q00 + i01 * q10
+    coef[1, ch] = i00 * q01 + i01 * q11
+    coef[2, ch] = i10 * q00 + i11 * q10
+    coef[3, ch] = i10 * q01 + i11 * q11
+    coef[4, ch] = h2 * (i00 * b0 + i01 * b1)
+    coef[5, ch] = h2 * (i10 * b0 + i11 * b1)
+    coef[6, ch] = c0
+    coef[7, ch] = c1
+    coef[8, ch] = d
 
 
 @numba.njit(cache=True)
-def discretise_1(coef: Array, b: int, ch: int, a00: float, b0: float, c0: float, d: float,
+def discretise_1(coef: Array, ch: int, a00: float, b0: float, c0: float, d: float,
                  h2: float) -> None:  # pragma: no cover - compiled
-    """Tustin coefficients of a 1st-order model into ``coef[b, :, ch]`` (:func:`discretise_2`)."""
+    """Tustin coefficients of a 1st-order model into channel ``ch`` of one member's ``coef``
+    ``(4, C)`` (:func:`discretise_2`)."""
     p = 1.0 - h2 * a00
-    coef[b, 0, ch] = (1.0 + h2 * a00) / p
-    coef[b, 1, ch] = h2 * b0 / p
-    coef[b, 2, ch] = c0
-    coef[b, 3, ch] = d
+    coef[0, ch] = (1.0 + h2 * a00) / p
+    coef[1, ch] = h2 * b0 / p
+    coef[2, ch] = c0
+    coef[3, ch] = d
 
 
 @numba.njit((A3, I1, I8, A3, F8), cache=True)
@@ -210,14 +218,13 @@ def _discretise_batch(coef: Array, members: NDArray[np.intp], ch0: int, v: Array
     ``v`` ``(n² + 2n + 1, len(members), nc)``: A row-major, b, c, d per element."""
     n = 2 if v.shape[0] == 9 else 1
     for i in range(members.shape[0]):
-        b = members[i]
+        cb = coef[members[i]]
         for j in range(v.shape[2]):
             if n == 2:
-                discretise_2(coef, b, ch0 + j, v[0, i, j], v[1, i, j], v[2, i, j], v[3, i, j],
+                discretise_2(cb, ch0 + j, v[0, i, j], v[1, i, j], v[2, i, j], v[3, i, j],
                              v[4, i, j], v[5, i, j], v[6, i, j], v[7, i, j], v[8, i, j], h2)
             else:
-                discretise_1(coef, b, ch0 + j, v[0, i, j], v[1, i, j], v[2, i, j], v[3, i, j],
-                             h2)
+                discretise_1(cb, ch0 + j, v[0, i, j], v[1, i, j], v[2, i, j], v[3, i, j], h2)
 
 
 def batch_index(idx: IndexLike, batch: int) -> slice | NDArray[np.intp]:
@@ -517,7 +524,7 @@ class TustinFilter:
         uc = c64(u)
         if uc.shape != self._shape:
             raise ValueError(f"input must have shape {self._shape}, got {uc.shape}")
-        return _step_batch(self.bank, uc)
+        return _step_batch(self.bank.coef, self.bank.xu, uc)
 
     # -- analysis ------------------------------------------------------------------------------
 

@@ -11,7 +11,7 @@ Every public function is batched: arrays carry a leading batch axis ``(B, ...)``
 thin wrapper over a per-member compiled (numba) helper that the compiled sim step of the
 washout, the motion base and the cab cues calls directly: one implementation of each formula.
 The helpers take scalars (or cosines and sines the caller has already computed, ``*_cs``) and
-write into a member's row of a batch array by index (``T[b, i, j]``), never through a view.
+write into a member's arrays (fields of its record, :data:`~.motion_base.BASE`).
 """
 
 from __future__ import annotations
@@ -26,27 +26,27 @@ from washout_gym.envs.units import G0
 Array = NDArray[np.float64]
 
 @numba.njit(cache=True)
-def rotation_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, T: Array,
-                b: int) -> None:  # pragma: no cover - compiled
-    """Write T of seed eq. 8 (body -> fixed) into ``T[b]`` of a ``(B, 3, 3)`` array, from the
-    cosines and sines of phi, theta, psi."""
-    T[b, 0, 0] = ct * cp
-    T[b, 0, 1] = sf * st * cp - cf * sp
-    T[b, 0, 2] = cf * st * cp + sf * sp
-    T[b, 1, 0] = ct * sp
-    T[b, 1, 1] = sf * st * sp + cf * cp
-    T[b, 1, 2] = cf * st * sp - sf * cp
-    T[b, 2, 0] = -st
-    T[b, 2, 1] = sf * ct
-    T[b, 2, 2] = cf * ct
+def rotation_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float,
+                T: Array) -> None:  # pragma: no cover - compiled
+    """Write T of seed eq. 8 (body -> fixed) into ``T`` ``(3, 3)``, from the cosines and sines
+    of phi, theta, psi."""
+    T[0, 0] = ct * cp
+    T[0, 1] = sf * st * cp - cf * sp
+    T[0, 2] = cf * st * cp + sf * sp
+    T[1, 0] = ct * sp
+    T[1, 1] = sf * st * sp + cf * cp
+    T[1, 2] = cf * st * sp - sf * cp
+    T[2, 0] = -st
+    T[2, 1] = sf * ct
+    T[2, 2] = cf * ct
 
 
 @numba.njit(cache=True)
 def rotation_1(phi: float, theta: float, psi: float, T: Array,
                b: int) -> None:  # pragma: no cover - compiled
-    """:func:`rotation_cs` from the angles [rad]."""
+    """:func:`rotation_cs` from the angles [rad], into ``T[b]`` of a ``(B, 3, 3)`` array."""
     rotation_cs(np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi),
-                np.sin(psi), T, b)
+                np.sin(psi), T[b])
 
 
 @numba.njit(cache=True)
@@ -86,13 +86,13 @@ def body_rates_cs(cf: float, sf: float, ct: float, st: float, dphi: float, dthet
 
 
 @numba.njit(cache=True)
-def specific_force_1(T: Array, b: int, a0: float, a1: float, a2: float, w0: float, w1: float,
+def specific_force_1(T: Array, a0: float, a1: float, a2: float, w0: float, w1: float,
                      w2: float, al0: float, al1: float, al2: float, r: Array,
                      g: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
-    """One member of :func:`specific_force_at_point`: ``T[b]`` ``(3, 3)`` body -> fixed;
-    ``a`` the fixed-frame acceleration [m/s², z down]; ``w``, ``al`` body rate [rad/s] and
-    angular acceleration [rad/s²]; ``r`` ``(3,)`` the point [m, body axes]. Returns f
-    [m/s², body axes]."""
+    """One member of :func:`specific_force_at_point`: ``T`` ``(3, 3)`` body -> fixed; ``a``
+    the fixed-frame acceleration [m/s², z down]; ``w``, ``al`` body rate [rad/s] and angular
+    acceleration [rad/s²]; ``r`` ``(3,)`` the point [m, body axes]. Returns f [m/s², body
+    axes]."""
     a2 = a2 - g
     # omega x r, then alpha x r + omega x (omega x r)
     wr0 = w1 * r[2] - w2 * r[1]
@@ -101,9 +101,9 @@ def specific_force_1(T: Array, b: int, a0: float, a1: float, a2: float, w0: floa
     c0 = (al1 * r[2] - al2 * r[1]) + (w1 * wr2 - w2 * wr1)
     c1 = (al2 * r[0] - al0 * r[2]) + (w2 * wr0 - w0 * wr2)
     c2 = (al0 * r[1] - al1 * r[0]) + (w0 * wr1 - w1 * wr0)
-    return ((a0 * T[b, 0, 0] + a1 * T[b, 1, 0] + a2 * T[b, 2, 0]) + c0,
-            (a0 * T[b, 0, 1] + a1 * T[b, 1, 1] + a2 * T[b, 2, 1]) + c1,
-            (a0 * T[b, 0, 2] + a1 * T[b, 1, 2] + a2 * T[b, 2, 2]) + c2)
+    return ((a0 * T[0, 0] + a1 * T[1, 0] + a2 * T[2, 0]) + c0,
+            (a0 * T[0, 1] + a1 * T[1, 1] + a2 * T[2, 1]) + c1,
+            (a0 * T[0, 2] + a1 * T[1, 2] + a2 * T[2, 2]) + c2)
 
 
 @numba.njit((A2,), cache=True)
@@ -139,7 +139,7 @@ def _specific_force_batch(T: Array, a: Array, w: Array, al: Array, r: Array,
     out = np.empty((a.shape[0], 3))
     for b in range(a.shape[0]):
         out[b, 0], out[b, 1], out[b, 2] = specific_force_1(
-            T, b, a[b, 0], a[b, 1], a[b, 2], w[b, 0], w[b, 1], w[b, 2], al[b, 0], al[b, 1],
+            T[b], a[b, 0], a[b, 1], a[b, 2], w[b, 0], w[b, 1], w[b, 2], al[b, 0], al[b, 1],
             al[b, 2], r[b], g)
     return out
 

@@ -22,14 +22,14 @@ Every per-step function takes and returns arrays with a leading batch axis B; th
 (:meth:`Hexapod.leg_vectors`, :meth:`Hexapod.leg_limits`) call per-member compiled (numba)
 helpers (:func:`leg_vectors_1`, :func:`leg_limits_1`) in a compiled loop over the batch (no
 Python loop over members, legs or axes); the motion base's compiled step calls the same
-helpers, which index a member's row (``l[b, i, k]``) rather than take views. The geometry is
-one typed record, :class:`Kinematics`, and "a leg inside its stroke" has one definition,
+helpers on a member's fields (:data:`~.motion_base.BASE` records). The geometry is one typed
+record, :data:`KINEMATICS`, and "a leg inside its stroke" has one definition,
 :func:`leg_margin` (margin >= 0).
 """
 
 from __future__ import annotations
 
-from typing import Literal, NamedTuple
+from typing import Literal
 
 import numba
 import numpy as np
@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import HexapodGeometry, SPMSConfig
 from washout_gym.envs.physics.frames import rotation_1
-from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, c64, record
+from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, Record, c64, records, struct
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -53,24 +53,14 @@ S_SIGN = np.array([1.0, 1.0, -1.0])
 sign flip between the simulator frame S (z up) and the fixed frame (z down)."""
 
 
-class Kinematics(NamedTuple):
-    """The hexapod's geometry as the compiled code takes it (SI; seed Table 3).
+KINEMATICS = struct([("upper", np.float64, (6, 3)), ("lower", np.float64, (6, 3)),
+                     ("neutral_height", np.float64), ("leg_min", np.float64),
+                     ("leg_max", np.float64), ("lmin2", np.float64), ("lmax2", np.float64)])
+"""The hexapod's geometry as the compiled code takes it (record type; SI, seed Table 3):
+upper A_i,m [m, moving frame], lower B_i [m, fixed frame], z* [m], the stroke ends [m] and their
+squares [m²]."""
 
-    upper: ``(6, 3)`` A_i,m [m, moving frame]. lower: ``(6, 3)`` B_i [m, fixed frame].
-    neutral_height: z* [m]. leg_min, leg_max: stroke ends [m]; lmin2, lmax2 their squares [m²].
-    """
-
-    upper: NDArray[np.float64]
-    lower: NDArray[np.float64]
-    neutral_height: float
-    leg_min: float
-    leg_max: float
-    lmin2: float
-    lmax2: float
-
-
-KINEMATICS = record(Kinematics, A2, A2, F8, F8, F8, F8, F8)
-"""The numba type of :class:`Kinematics`."""
+_KINEMATICS = records(KINEMATICS)
 
 
 class Hexapod:
@@ -103,9 +93,12 @@ class Hexapod:
         if not np.all(np.isfinite(p)) or np.any(p <= 0.0):
             raise ValueError(f"position_limits must be 3 finite positive numbers [m]; got {p}")
         self.position_limits = c64(p)
-        self.kinematics = Kinematics(self.upper, self.lower, self.neutral_height,
-                                     self.leg_min, self.leg_max, self.leg_min ** 2,
-                                     self.leg_max ** 2)
+        k = np.zeros(1, dtype=KINEMATICS)
+        k["upper"], k["lower"], k["neutral_height"] = self.upper, self.lower, self.neutral_height
+        k["leg_min"], k["leg_max"] = self.leg_min, self.leg_max
+        k["lmin2"], k["lmax2"] = self.leg_min ** 2, self.leg_max ** 2
+        self.kinematics = k
+        """``(1,)`` the :data:`KINEMATICS` record."""
 
     @classmethod
     def from_config(cls, spms: SPMSConfig) -> Hexapod:
@@ -271,25 +264,23 @@ def _method_is_seed(method: str) -> bool:
 
 
 @numba.njit(cache=True)
-def leg_vectors_1(pose: Array, b: int, T: Array, kin: Kinematics,
-                  l: Array) -> None:  # pragma: no cover - compiled
-    """Member ``b`` of :meth:`Hexapod.leg_vectors`: writes l_i = T A_i,m - B_i + R into
-    ``l[b]`` ``(6, 3)`` [m, fixed frame], from ``pose[b]`` and its rotation ``T[b]``."""
+def leg_vectors_1(pose: Array, T: Array, kin: Record, l: Array) -> None:  # pragma: no cover
+    """One member of :meth:`Hexapod.leg_vectors`: writes l_i = T A_i,m - B_i + R into ``l``
+    ``(6, 3)`` [m, fixed frame], from ``pose`` ``(6,)`` and its rotation ``T`` ``(3, 3)``."""
     upper, lower = kin.upper, kin.lower
-    r0, r1, r2 = pose[b, 0], pose[b, 1], -pose[b, 2] - kin.neutral_height   # R (seed eq. 16)
+    r0, r1, r2 = pose[0], pose[1], -pose[2] - kin.neutral_height   # R (seed eq. 16)
     for i in range(6):
         u0, u1, u2 = upper[i, 0], upper[i, 1], upper[i, 2]
-        l[b, i, 0] = (T[b, 0, 0] * u0 + T[b, 0, 1] * u1 + T[b, 0, 2] * u2) - lower[i, 0] + r0
-        l[b, i, 1] = (T[b, 1, 0] * u0 + T[b, 1, 1] * u1 + T[b, 1, 2] * u2) - lower[i, 1] + r1
-        l[b, i, 2] = (T[b, 2, 0] * u0 + T[b, 2, 1] * u1 + T[b, 2, 2] * u2) - lower[i, 2] + r2
+        l[i, 0] = (T[0, 0] * u0 + T[0, 1] * u1 + T[0, 2] * u2) - lower[i, 0] + r0
+        l[i, 1] = (T[1, 0] * u0 + T[1, 1] * u1 + T[1, 2] * u2) - lower[i, 1] + r1
+        l[i, 2] = (T[2, 0] * u0 + T[2, 1] * u1 + T[2, 2] * u2) - lower[i, 2] + r2
 
 
 @numba.njit(cache=True)
-def leg_lengths_1(l: Array, b: int, out: Array) -> None:  # pragma: no cover - compiled
-    """|l_i| [m] of member ``b``'s leg vectors ``l[b]`` into ``out[b]`` ``(6,)``."""
+def leg_lengths_1(l: Array, out: Array) -> None:  # pragma: no cover - compiled
+    """|l_i| [m] of one member's leg vectors ``l`` ``(6, 3)`` into ``out`` ``(6,)``."""
     for i in range(6):
-        out[b, i] = np.sqrt(l[b, i, 0] * l[b, i, 0] + l[b, i, 1] * l[b, i, 1]
-                            + l[b, i, 2] * l[b, i, 2])
+        out[i] = np.sqrt(l[i, 0] * l[i, 0] + l[i, 1] * l[i, 1] + l[i, 2] * l[i, 2])
 
 
 @numba.njit(cache=True)
@@ -307,24 +298,24 @@ def _leg_margins_flat(L: Array, leg_min: float, leg_max: float) -> Array:  # pra
     return out
 
 
-@numba.njit((A2, KINEMATICS), cache=True)
-def _leg_vectors_batch(pose: Array, kin: Kinematics) -> Array:  # pragma: no cover - compiled
+@numba.njit((A2, _KINEMATICS), cache=True)
+def _leg_vectors_batch(pose: Array, kin: np.ndarray) -> Array:  # pragma: no cover - compiled
     n = pose.shape[0]
     l = np.empty((n, 6, 3))
-    T = np.empty((n, 3, 3))
+    T = np.empty((1, 3, 3))
     for b in range(n):
-        rotation_1(pose[b, 3], pose[b, 4], pose[b, 5], T, b)
-        leg_vectors_1(pose, b, T, kin, l)
+        rotation_1(pose[b, 3], pose[b, 4], pose[b, 5], T, 0)
+        leg_vectors_1(pose[b], T[0], kin[0], l[b])
     return l
 
 
-@numba.njit((A2, A3, KINEMATICS), cache=True)
+@numba.njit((A2, A3, _KINEMATICS), cache=True)
 def _leg_vectors_given_t(pose: Array, T: Array,
-                         kin: Kinematics) -> Array:  # pragma: no cover - compiled
+                         kin: np.ndarray) -> Array:  # pragma: no cover - compiled
     n = pose.shape[0]
     l = np.empty((n, 6, 3))
     for b in range(n):
-        leg_vectors_1(pose, b, T, kin, l)
+        leg_vectors_1(pose[b], T[b], kin[0], l[b])
     return l
 
 
@@ -401,47 +392,46 @@ def _exit_general(b: float, c: float, upper: bool) -> tuple[float, float]:  # pr
 
 
 @numba.njit(cache=True)
-def leg_limits_1(pose: Array, b: int, l: Array, seed: bool, kin: Kinematics, closing: Array,
-                 out: Array, col_neg: int, col_pos: int,
-                 len2: Array) -> None:  # pragma: no cover - compiled
-    """Member ``b`` of :meth:`Hexapod.leg_limits` / :meth:`Hexapod.predict_limits`.
+def leg_limits_1(pose: Array, l: Array, seed: bool, kin: Record, closing: Array, out: Array,
+                 col_neg: int, col_pos: int, len2: Array) -> None:  # pragma: no cover
+    """One member of :meth:`Hexapod.leg_limits` / :meth:`Hexapod.predict_limits`.
 
-    ``pose[b]``, its leg vectors ``l[b]`` ``(6, 3)`` [m, fixed frame]; ``seed``: the seed's
+    ``pose`` ``(6,)``, its leg vectors ``l`` ``(6, 3)`` [m, fixed frame]; ``seed``: the seed's
     method (longest leg against L_max, shortest against L_min) instead of the exact one;
     ``closing`` ``(>= 3,)`` [m]: the absolute limits that close the result (+inf for none).
-    Writes the x_s, y_s, z_s coordinates at which each axis stops into ``out[b, col_neg + k]``
-    and ``out[b, col_pos + k]`` [m, S frame]. ``len2[b]`` ``(>= 6,)``: scratch for the
-    squared leg lengths [m²].
+    Writes the x_s, y_s, z_s coordinates at which each axis stops into ``out[col_neg + k]``
+    and ``out[col_pos + k]`` [m, S frame]. ``len2`` ``(>= 6,)``: scratch for the squared leg
+    lengths [m²].
     """
     lmin2, lmax2 = kin.lmin2, kin.lmax2
     for i in range(6):
-        len2[b, i] = l[b, i, 0] * l[b, i, 0] + l[b, i, 1] * l[b, i, 1] + l[b, i, 2] * l[b, i, 2]
+        len2[i] = l[i, 0] * l[i, 0] + l[i, 1] * l[i, 1] + l[i, 2] * l[i, 2]
     j_hi, j_lo = 0, 0                       # longest (eq. A2) and shortest (eq. A6) leg
     for i in range(1, 6):
-        if len2[b, i] > len2[b, j_hi]:
+        if len2[i] > len2[j_hi]:
             j_hi = i
-        if len2[b, i] < len2[b, j_lo]:
+        if len2[i] < len2[j_lo]:
             j_lo = i
     for k in range(3):
         sign = -1.0 if k == 2 else 1.0      # dR/ds_k: heave flips sign (eq. 16)
         d_neg, d_pos = -np.inf, np.inf
         for i in range(6):
             if not seed or i == j_hi:
-                nx, px = _exit_upper(sign * l[b, i, k], len2[b, i] - lmax2)
+                nx, px = _exit_upper(sign * l[i, k], len2[i] - lmax2)
                 d_neg, d_pos = max(d_neg, nx), min(d_pos, px)
             if not seed or i == j_lo:
-                nn, pn = _exit_lower(sign * l[b, i, k], len2[b, i] - lmin2)
+                nn, pn = _exit_lower(sign * l[i, k], len2[i] - lmin2)
                 d_neg, d_pos = max(d_neg, nn), min(d_pos, pn)
-        out[b, col_neg + k] = max(pose[b, k] + d_neg, -closing[k])
-        out[b, col_pos + k] = min(pose[b, k] + d_pos, closing[k])
+        out[col_neg + k] = max(pose[k] + d_neg, -closing[k])
+        out[col_pos + k] = min(pose[k] + d_pos, closing[k])
 
 
-@numba.njit((A2, A3, B1, KINEMATICS, A1), cache=True)
-def _leg_limits_batch(pose: Array, l: Array, seed: bool, kin: Kinematics,
+@numba.njit((A2, A3, B1, _KINEMATICS, A1), cache=True)
+def _leg_limits_batch(pose: Array, l: Array, seed: bool, kin: np.ndarray,
                       closing: Array) -> tuple[Array, Array]:  # pragma: no cover - compiled
     n = pose.shape[0]
     out = np.empty((n, 6))
-    len2 = np.empty((n, 6))
+    len2 = np.empty(6)
     for b in range(n):
-        leg_limits_1(pose, b, l, seed, kin, closing, out, 0, 3, len2)
+        leg_limits_1(pose[b], l[b], seed, kin[0], closing, out[b], 0, 3, len2)
     return out[:, :3].copy(), out[:, 3:].copy()

@@ -1,11 +1,15 @@
 """Plumbing of the compiled (numba) kernels: argument types, typed records, argument
 normalisation, numpy's summation order, and the thread count.
 
-Typed records: each concept's state and constants are a :class:`typing.NamedTuple` of arrays
-and scalars (e.g. :class:`~.filters.FilterBank`, :class:`~.washout.WashoutState`); numba
-passes NamedTuples to compiled code as typed structs, so a kernel takes a few records and
-updates their arrays in place, and nothing reads another module's private attributes.
-:func:`record` builds the numba type of a record class from its fields' types.
+Typed records: each concept's per-member state and its constants are numpy *structured*
+records (a ``numpy.dtype`` with named, typed fields, e.g. :data:`~.washout.WASHOUT`), and a
+batch is an array of them; the whole chain's state is one nested record per member
+(:data:`~.kernels.CORE`), each module's part a field of it. numba passes a record to compiled
+code as a pointer and reads its fields (and the arrays inside them) without the reference
+counting that arrays and tuples of arrays cost at every call, so the chain can be one set of
+small per-concept functions, each taking its own record, and still run at the speed of one
+hand-fused loop. :func:`struct` builds a record type, :func:`records` the numba type of an
+array of them (any layout: a field of a larger record array is a strided view).
 
 Every kernel that Python calls is compiled *eagerly*, at import, for the one signature the
 package uses (C-contiguous, writable float64 arrays; read-only for the scenario bank), and
@@ -33,7 +37,7 @@ import os
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
+from typing import Any, TypeAlias
 
 import numba
 import numpy as np
@@ -52,6 +56,9 @@ F4_2 = numba.float32[:, ::1]
 M1 = numba.boolean[::1]
 I1 = numba.int64[::1]
 
+Record: TypeAlias = Any
+"""A numpy structured record in compiled code (its fields are those of its dtype)."""
+
 THREADS_ENV = "WASHOUT_GYM_THREADS"
 """Environment variable with the default thread count of the batch kernels (0 or unset: all)."""
 
@@ -60,15 +67,19 @@ MIN_MEMBERS_PER_THREAD = 16
 than the members' work (a few microseconds per member and agent step)."""
 
 
-def record(cls: type, *field_types: Any) -> types.BaseNamedTuple:
-    """The numba type of the NamedTuple class ``cls`` with fields of ``field_types`` (numba
-    types a record whose fields share one type as a ``NamedUniTuple``)."""
-    n = len(cls._fields)  # type: ignore[attr-defined]
-    if len(field_types) != n:
-        raise TypeError(f"{cls.__name__} has {n} fields, {len(field_types)} types given")
-    if all(t == field_types[0] for t in field_types):
-        return types.NamedUniTuple(field_types[0], n, cls)
-    return types.NamedTuple(list(field_types), cls)
+def struct(fields: list[tuple[Any, ...]]) -> np.dtype:
+    """A record type (aligned numpy structured dtype) of ``fields`` ``(name, dtype[, shape])``."""
+    return np.dtype(fields, align=True)
+
+
+def records(dtype: np.dtype) -> types.Array:
+    """The numba type of a 1-D array of ``dtype`` records, any layout."""
+    return types.Array(numba.from_dtype(dtype), 1, "A")
+
+
+def new_records(dtype: np.dtype, n: int = 1) -> np.ndarray:
+    """``n`` zeroed records of ``dtype``."""
+    return np.zeros(n, dtype=dtype)
 
 
 def c64(a: ArrayLike) -> NDArray[np.float64]:
@@ -115,6 +126,11 @@ def batch_threads(n_threads: int, batch: int) -> int:
     return max(1, min(n_threads, batch // MIN_MEMBERS_PER_THREAD))
 
 
+def _own_views(args: tuple) -> tuple:
+    """``args`` with every array replaced by a fresh view of it (same data)."""
+    return tuple(a[...] if isinstance(a, np.ndarray) else a for a in args)
+
+
 _pool: ThreadPoolExecutor | None = None
 _pool_owner = (-1, 0)   # (pid, workers) of the pool: a forked child makes its own
 _pool_lock = threading.Lock()
@@ -141,7 +157,9 @@ def parallel_members(kernel: Callable[..., None], args: tuple, batch: int,
         return
     bounds = [batch * i // n_threads for i in range(n_threads + 1)]
     pool = _workers(n_threads - 1)
-    futures = [pool.submit(kernel, *args, bounds[i], bounds[i + 1])
+    # each thread gets its own view objects: numba counts references per object, so threads
+    # sharing one would contend for its counter at every member
+    futures = [pool.submit(kernel, *_own_views(args), bounds[i], bounds[i + 1])
                for i in range(1, n_threads)]
     try:
         kernel(*args, bounds[0], bounds[1])
@@ -151,9 +169,9 @@ def parallel_members(kernel: Callable[..., None], args: tuple, batch: int,
 
 
 @numba.njit(cache=True)
-def numpy_sum_row(x: NDArray[np.float64], b: int, n: int) -> float:  # pragma: no cover
-    """``x[b, :n].sum()`` in numpy's order (pairwise summation, as ``np.add.reduce`` does
-    along a contiguous axis), so that a compiled reduction is bit-identical to numpy's.
+def numpy_sum_row(x: NDArray[np.float64], n: int) -> float:  # pragma: no cover - compiled
+    """``x[:n].sum()`` in numpy's order (pairwise summation, as ``np.add.reduce`` does along
+    a contiguous axis), so that a compiled reduction is bit-identical to numpy's.
 
     numpy adds fewer than 8 numbers one by one; 8 to 127 in eight interleaved partial sums,
     combined pairwise, then the remainder one by one. ``n`` must be below 128 (the kernels'
@@ -162,23 +180,23 @@ def numpy_sum_row(x: NDArray[np.float64], b: int, n: int) -> float:  # pragma: n
     if n < 8:
         res = 0.0
         for i in range(n):
-            res += x[b, i]
+            res += x[i]
         return res
-    r0, r1, r2, r3 = x[b, 0], x[b, 1], x[b, 2], x[b, 3]
-    r4, r5, r6, r7 = x[b, 4], x[b, 5], x[b, 6], x[b, 7]
+    r0, r1, r2, r3 = x[0], x[1], x[2], x[3]
+    r4, r5, r6, r7 = x[4], x[5], x[6], x[7]
     m = n - n % 8
     for i in range(8, m, 8):
-        r0 += x[b, i]
-        r1 += x[b, i + 1]
-        r2 += x[b, i + 2]
-        r3 += x[b, i + 3]
-        r4 += x[b, i + 4]
-        r5 += x[b, i + 5]
-        r6 += x[b, i + 6]
-        r7 += x[b, i + 7]
+        r0 += x[i]
+        r1 += x[i + 1]
+        r2 += x[i + 2]
+        r3 += x[i + 3]
+        r4 += x[i + 4]
+        r5 += x[i + 5]
+        r6 += x[i + 6]
+        r7 += x[i + 7]
     res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
     for i in range(m, n):
-        res += x[b, i]
+        res += x[i]
     return res
 
 

@@ -13,8 +13,8 @@ call advances every member by a whole interval:
       -> metrics.accumulate_1
 
 It holds no physics of its own. The chain's constants are one typed record,
-:class:`CoreModel`, its state another, :class:`CoreState`, made of the modules' own records;
-the latest sim step's outputs of every member are a row of ``CoreState.step``
+:data:`CORE_MODEL`, a member's state another, :data:`CORE`, each made of the modules' own
+records; the latest sim step's outputs of a member are its ``step`` field
 (:data:`STEP_COLUMNS`), which an interval may also copy into a trace (:data:`TRACE_COLUMNS`).
 
 Determinism: members are independent and each is advanced by the same sequential code, so a
@@ -24,30 +24,22 @@ reductions across members).
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.physics.jit import A1, A2, A3, I1, I8, R2, record
-from washout_gym.envs.physics.metrics import FIDELITY_SUMS, FidelitySums, accumulate_1
+from washout_gym.envs.physics.jit import A3, I1, I8, R2, Record, records, struct
+from washout_gym.envs.physics.metrics import SUMS, accumulate_1
 from washout_gym.envs.physics.motion_base import (
+    BASE,
     BASE_MODEL,
-    BASE_STATE,
-    CAB_CUES_STATE,
-    BaseModel,
-    BaseState,
-    CabCuesState,
+    CAB_CUES,
+    CAB_CUES_MODEL,
     base_step_1,
     cab_cues_step_1,
 )
-from washout_gym.envs.physics.perception import (
-    VESTIBULAR_STATE,
-    VestibularState,
-    vestibular_step_1,
-)
-from washout_gym.envs.physics.washout import WASHOUT_STATE, WashoutState, washout_step_1
+from washout_gym.envs.physics.perception import VESTIBULAR, vestibular_step_1
+from washout_gym.envs.physics.washout import WASHOUT, washout_step_1
 
 Array = NDArray[np.float64]
 
@@ -87,67 +79,52 @@ STEP_SIZE = STEP["violation"].stop
 TRACE_SIZE = TRACE["legs"].stop
 
 # Compile-time constants of the kernels.
-_CMD, _PAC, _PSIM, _FSIM = (STEP[k].start for k in ("command", "perceived_ac",
-                                                    "perceived_sim", "f_sim"))
+_CMD, _PAC, _PSIM, _FSIM, _BASE = (STEP[k].start for k in (
+    "command", "perceived_ac", "perceived_sim", "f_sim", "limits_neg"))
 _MARG, _ENV, _GRD, _VIOL = (STEP[k].start for k in ("margins", "envelope_hit", "guard",
                                                     "violation"))
 _TPOSE, _TVEL, _TLEGS = (TRACE[k].start for k in ("pose", "velocity", "legs"))
-_BASE_COLS = np.array([STEP[k].start for k in ("limits_neg", "limits_pos", "margins",
-                                               "envelope_hit", "guard", "violation")],
-                      dtype=np.int64)
+assert [STEP[k].start - _BASE for k in ("limits_pos", "margins", "envelope_hit", "guard",
+                                        "violation")] == [6, 12, 18, 19, 20]  # base_step_1
 
+CORE_MODEL = struct([("base", BASE_MODEL), ("cues", CAB_CUES_MODEL),
+                     ("inv_thr", np.float64, (6,)), ("thr", np.float64, (6,)),
+                     ("g", np.float64), ("dt", np.float64)])
+"""The chain's constants (record type): the motion base's and the cab cues' records, the
+perception thresholds [m/s² x3, rad/s x3] with their inverses, g [m/s²], dt [s]."""
 
-class CoreModel(NamedTuple):
-    """The chain's constants: the motion base's (:class:`~.motion_base.BaseModel`) and the
-    perception thresholds ``thr`` ``(6,)`` [m/s² x3, rad/s x3] with their inverses."""
+CORE = struct([("washout", WASHOUT), ("base", BASE), ("cues", CAB_CUES),
+               ("perception_ac", VESTIBULAR), ("perception_sim", VESTIBULAR),
+               ("step", np.float64, (STEP_SIZE,))])
+"""One member's whole chain (record type): the modules' records, and ``step``, the latest
+sim step's outputs (:data:`STEP_COLUMNS`)."""
 
-    base: BaseModel
-    inv_thr: Array
-    thr: Array
-
-
-CORE_MODEL = record(CoreModel, BASE_MODEL, A1, A1)
-"""The numba type of :class:`CoreModel`."""
-
-
-class CoreState(NamedTuple):
-    """The chain's state for ``B`` members, made of the modules' records, and ``step``
-    ``(B, STEP_SIZE)``: the latest sim step's outputs (:data:`STEP_COLUMNS`)."""
-
-    washout: WashoutState
-    base: BaseState
-    cues: CabCuesState
-    perception_ac: VestibularState
-    perception_sim: VestibularState
-    step: Array
-
-
-CORE_STATE = record(CoreState, WASHOUT_STATE, BASE_STATE, CAB_CUES_STATE, VESTIBULAR_STATE,
-                    VESTIBULAR_STATE, A2)
-"""The numba type of :class:`CoreState`."""
+_MODELS, _CORES, _SUMS = records(CORE_MODEL), records(CORE), records(SUMS)
 
 
 @numba.njit(cache=True)
-def sim_step_1(m: CoreModel, s: CoreState, b: int, f0: float, f1: float, f2: float,
-               w0: float, w1: float, w2: float) -> None:  # pragma: no cover - compiled
-    """One sim step of member ``b`` with the aircraft cues ``f`` [m/s², aircraft body axes,
-    gravity included] and ``w`` [rad/s] (module docstring); the outputs go to ``s.step[b]``."""
-    out = s.step
-    washout_step_1(s.washout, b, f0, f1, f2, w0, w1, w2, s.base.pose, s.base.trig, out, _CMD)
-    vestibular_step_1(s.perception_ac, b, f0, f1, f2, w0, w1, w2, out, _PAC)
-    base_step_1(m.base, s.base, b, out, _CMD, out, _BASE_COLS)
-    cab_cues_step_1(s.cues, s.base, b, out, _FSIM)
-    vestibular_step_1(s.perception_sim, b, out[b, _FSIM], out[b, _FSIM + 1],
-                      out[b, _FSIM + 2], out[b, _FSIM + 3], out[b, _FSIM + 4],
-                      out[b, _FSIM + 5], out, _PSIM)
+def sim_step_1(m: Record, r: Record, f0: float, f1: float, f2: float, w0: float, w1: float,
+               w2: float) -> None:  # pragma: no cover - compiled
+    """One sim step of one member (its :data:`CORE` record ``r``; constants ``m``) with the
+    aircraft cues ``f`` [m/s², aircraft body axes, gravity included] and ``w`` [rad/s] (module
+    docstring); the outputs go to ``r.step``."""
+    out, base = r.step, r.base
+    washout_step_1(r.washout, m.g, m.dt, f0, f1, f2, w0, w1, w2, base.pose, base.trig, out,
+                   _CMD)
+    vestibular_step_1(r.perception_ac, m.g, True, f0, f1, f2, w0, w1, w2, out, _PAC)
+    base_step_1(m.base, base, out, _CMD, out, _BASE)
+    cab_cues_step_1(r.cues, m.cues, base, out, _FSIM)
+    vestibular_step_1(r.perception_sim, m.g, True, out[_FSIM], out[_FSIM + 1],
+                      out[_FSIM + 2], out[_FSIM + 3], out[_FSIM + 4], out[_FSIM + 5], out,
+                      _PSIM)
 
 
 @numba.njit(cache=True)
-def _min_margin(out: Array, b: int) -> float:  # pragma: no cover - compiled
-    """The smallest of member ``b``'s six margins (NaN if any is NaN, as numpy's min)."""
-    m = out[b, _MARG]
+def _min_margin(out: Array) -> float:  # pragma: no cover - compiled
+    """The smallest of a step record's six margins (NaN if any is NaN, as numpy's min)."""
+    m = out[_MARG]
     for i in range(1, 6):
-        v = out[b, _MARG + i]
+        v = out[_MARG + i]
         if v != v or v < m:
             m = v
         if m != m:
@@ -156,39 +133,34 @@ def _min_margin(out: Array, b: int) -> float:  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def interval_1(m: CoreModel, s: CoreState, b: int, bank: Array, row0: int, n: int,
-               acc: FidelitySums, trace: Array, t0: int) -> None:  # pragma: no cover
-    """``n`` sim steps of member ``b`` on the aircraft cues ``bank[row0 + j]`` (``f`` in
-    columns 0-2, ``w`` in 3-5), each added to ``acc``; with a non-empty ``trace``
-    ``(B, N, TRACE_SIZE)``, step ``j`` is also copied to ``trace[b, t0 + j]``."""
-    out = s.step
+def interval_1(m: Record, r: Record, bank: Array, row0: int, n: int, acc: Record,
+               trace: Array, b: int, t0: int) -> None:  # pragma: no cover - compiled
+    """``n`` sim steps of one member (record ``r``) on the aircraft cues ``bank[row0 + j]``
+    (``f`` in columns 0-2, ``w`` in 3-5), each added to its sums ``acc``; with a non-empty
+    ``trace`` ``(B, N, TRACE_SIZE)``, step ``j`` is also copied to ``trace[b, t0 + j]``."""
+    out = r.step
     for j in range(n):
-        r = row0 + j
-        sim_step_1(m, s, b, bank[r, 0], bank[r, 1], bank[r, 2], bank[r, 3], bank[r, 4],
-                   bank[r, 5])
-        accumulate_1(acc, b, m.inv_thr, m.thr, out, _PAC, out, _PSIM, out[b, _ENV] != 0.0,
-                     out[b, _GRD] != 0.0, out[b, _VIOL] != 0.0, _min_margin(out, b))
+        k = row0 + j
+        sim_step_1(m, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4],
+                   bank[k, 5])
+        accumulate_1(acc, m.inv_thr, m.thr, out, _PAC, out, _PSIM, out[_ENV] != 0.0,
+                     out[_GRD] != 0.0, out[_VIOL] != 0.0, _min_margin(out))
         if trace.shape[0] > 0:
-            _trace_1(s, b, trace, t0 + j)
+            t = t0 + j
+            for i in range(out.shape[0]):
+                trace[b, t, i] = out[i]
+            for i in range(6):
+                trace[b, t, _TPOSE + i] = r.base.pose[i]
+                trace[b, t, _TVEL + i] = r.base.velocity[i]
+                trace[b, t, _TLEGS + i] = r.base.legs[i]
 
 
-@numba.njit(cache=True)
-def _trace_1(s: CoreState, b: int, trace: Array, t: int) -> None:  # pragma: no cover
-    for i in range(s.step.shape[1]):
-        trace[b, t, i] = s.step[b, i]
-    for i in range(6):
-        trace[b, t, _TPOSE + i] = s.base.pose[b, i]
-        trace[b, t, _TVEL + i] = s.base.velocity[b, i]
-        trace[b, t, _TLEGS + i] = s.base.legs[b, i]
-
-
-@numba.njit((CORE_MODEL, CORE_STATE, R2, I1, I1, FIDELITY_SUMS, A3, I8, I8, I8), cache=True,
-            nogil=True)
-def advance_members(m: CoreModel, s: CoreState, bank: Array, rows: NDArray[np.int64],
-                    steps: NDArray[np.int64], acc: FidelitySums, trace: Array, t0: int,
+@numba.njit((_MODELS, _CORES, R2, I1, I1, _SUMS, A3, I8, I8, I8), cache=True, nogil=True)
+def advance_members(m: np.ndarray, s: np.ndarray, bank: Array, rows: NDArray[np.int64],
+                    steps: NDArray[np.int64], acc: np.ndarray, trace: Array, t0: int,
                     lo: int, hi: int) -> None:  # pragma: no cover - compiled
     """:func:`interval_1` for members ``lo <= b < hi``: ``steps[b]`` sim steps from bank row
     ``rows[b]``. Releases the GIL, so disjoint member ranges run in parallel on threads
     (:func:`~.jit.parallel_members`)."""
     for b in range(lo, hi):
-        interval_1(m, s, b, bank, rows[b], steps[b], acc, trace, t0)
+        interval_1(m[0], s[b], bank, rows[b], steps[b], acc[b], trace, b, t0)

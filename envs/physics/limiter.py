@@ -20,31 +20,28 @@ rates], or anything broadcastable to that (e.g. ``(6,)`` limits).
 Each rule is one per-axis compiled (numba) function (:func:`parabolic_limit_1`,
 :func:`acceleration_limit_1`, :func:`axis_margin`); the public functions apply it elementwise
 over broadcast arrays, and the motion base's compiled step calls it directly (one
-implementation). The limits are one typed record, :class:`AxisLimitArrays`; the stroke guard's
-settings another, :class:`GuardSettings`. :func:`workspace_margin` is the one test of "inside":
+implementation). The limits are one typed record, :data:`AXIS_LIMITS`; the stroke guard's
+settings another, :data:`GUARD_SETTINGS`. :func:`workspace_margin` is the one test of "inside":
 every leg in its stroke (:func:`~washout_gym.envs.physics.hexapod.leg_margin`) and every angle
 within its limit (:func:`axis_margin`).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import AxisLimits
-from washout_gym.envs.physics.frames import rotation_1
+from washout_gym.envs.physics.frames import rotation_cs
 from washout_gym.envs.physics.hexapod import (
     KINEMATICS,
     Hexapod,
-    Kinematics,
     leg_lengths_1,
     leg_margin,
     leg_vectors_1,
 )
-from washout_gym.envs.physics.jit import A1, A2, F8, I8, c64, record
+from washout_gym.envs.physics.jit import A1, A2, F8, Record, c64, records, struct
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -61,30 +58,18 @@ VIOLATION_TOL = 1e-9
 a difference below it is rounding, not a violation."""
 
 
-class AxisLimitArrays(NamedTuple):
-    """Per-axis limits of a motion base as the compiled code takes them, ``(6,)`` each:
-    x, y, z [m, m/s, m/s²; S frame], phi, theta, psi [rad, rad/s, rad/s²]."""
+AXIS_LIMITS = struct([("position", np.float64, (6,)), ("velocity", np.float64, (6,)),
+                      ("acceleration", np.float64, (6,))])
+"""Per-axis limits of a motion base (record type): x, y, z [m, m/s, m/s²; S frame], phi,
+theta, psi [rad, rad/s, rad/s²]; position limits are absolute (+-)."""
 
-    position: Array
-    velocity: Array
-    acceleration: Array
+GUARD_SETTINGS = struct([("angle_limits", np.float64, (3,)), ("standoff", np.float64),
+                         ("iterations", np.int64)])
+"""The stroke guard's settings (record type): +- phi, theta, psi limits [rad], the standoff
+[m] (:data:`GUARD_STANDOFF`), bisection iterations."""
 
-
-AXIS_LIMITS = record(AxisLimitArrays, A1, A1, A1)
-"""The numba type of :class:`AxisLimitArrays`."""
-
-
-class GuardSettings(NamedTuple):
-    """The stroke guard's settings: ``angle_limits`` ``(3,)`` +- phi, theta, psi [rad];
-    ``standoff`` [m] (:data:`GUARD_STANDOFF`); bisection ``iterations``."""
-
-    angle_limits: Array
-    standoff: float
-    iterations: int
-
-
-GUARD_SETTINGS = record(GuardSettings, A1, F8, I8)
-"""The numba type of :class:`GuardSettings`."""
+_KINEMATICS = records(KINEMATICS)
+_GUARD = records(GUARD_SETTINGS)
 
 
 @numba.njit(cache=True)
@@ -115,19 +100,19 @@ def axis_margin(x: float, limit: float) -> float:  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def workspace_margin(pose: Array, b: int, legs: Array, kin: Kinematics, angle_limits: Array,
+def workspace_margin(pose: Array, legs: Array, kin: Record, angle_limits: Array,
                      margins: Array, col: int) -> float:  # pragma: no cover - compiled
-    """The smallest margin of member ``b`` of an SPMS pose ``pose[b]`` with leg lengths
-    ``legs[b]`` [m]: to the stroke ends (:func:`~.hexapod.leg_margin`) [m] and to the angular
+    """The smallest margin of one SPMS pose ``pose`` ``(6,)`` with leg lengths ``legs``
+    ``(6,)`` [m]: to the stroke ends (:func:`~.hexapod.leg_margin`) [m] and to the angular
     limits ``angle_limits`` ``(3,)`` (:func:`axis_margin`) [rad]; >= 0 is inside. The six leg
-    margins go to ``margins[b, col + i]``."""
+    margins go to ``margins[col + i]``."""
     m = np.inf
     for i in range(6):
-        mi = leg_margin(legs[b, i], kin.leg_min, kin.leg_max)
-        margins[b, col + i] = mi
+        mi = leg_margin(legs[i], kin.leg_min, kin.leg_max)
+        margins[col + i] = mi
         m = min(m, mi)
     for k in range(3):
-        m = min(m, axis_margin(pose[b, 3 + k], angle_limits[k]))
+        m = min(m, axis_margin(pose[3 + k], angle_limits[k]))
     return m
 
 
@@ -254,7 +239,7 @@ class StrokeGuard:
         angle_limits: ``(3,)`` +- limits of phi, theta, psi [rad]; None = legs only.
 
     Attributes:
-        settings: the :class:`GuardSettings` record the compiled step takes.
+        settings: ``(1,)`` the :data:`GUARD_SETTINGS` record the compiled step takes.
     """
 
     def __init__(self, hexapod: Hexapod, iterations: int = GUARD_ITERATIONS,
@@ -263,7 +248,10 @@ class StrokeGuard:
         self.iterations = int(iterations)
         self.angle_limits = (np.full(3, np.inf) if angle_limits is None
                              else c64(angle_limits))
-        self.settings = GuardSettings(self.angle_limits, GUARD_STANDOFF, self.iterations)
+        self.settings = np.zeros(1, dtype=GUARD_SETTINGS)
+        self.settings["angle_limits"] = self.angle_limits
+        self.settings["standoff"] = GUARD_STANDOFF
+        self.settings["iterations"] = self.iterations
 
     def inside(self, pose: Array, lengths: Array | None = None) -> BoolArray:
         """``(B,)`` True where every leg is in its stroke and every angle inside its limit
@@ -300,48 +288,50 @@ class StrokeGuard:
             ``step`` where not activated), and ``(B,)`` True where ``pose + step`` would have
             put a leg out of its stroke.
         """
-        src = np.concatenate([c64(pose), c64(step)], axis=1)
-        act = _guard_batch(src, self.hexapod.kinematics, self.settings)
-        return src[:, 6:].copy(), act
+        out = np.array(c64(step))
+        act = _guard_batch(c64(pose), out, self.hexapod.kinematics, self.settings)
+        return out, act
 
 
 @numba.njit(cache=True)
-def _pose_margin_1(p: Array, kin: Kinematics, ang: Array, T: Array, l: Array,
+def _pose_margin_1(p: Array, kin: Record, ang: Array, T: Array, l: Array,
                    legs: Array) -> float:  # pragma: no cover - compiled
-    """:func:`workspace_margin` of the pose ``p[0]`` ``(1, 6)`` after inverse kinematics into
-    the scratch ``T`` ``(1, 3, 3)``, ``l`` ``(1, 6, 3)``, ``legs`` ``(1, 12)`` (margins in
-    columns 6..11)."""
-    rotation_1(p[0, 3], p[0, 4], p[0, 5], T, 0)
-    leg_vectors_1(p, 0, T, kin, l)
-    leg_lengths_1(l, 0, legs)
-    return workspace_margin(p, 0, legs, kin, ang, legs, 6)
+    """:func:`workspace_margin` of the pose ``p`` ``(6,)`` after inverse kinematics into the
+    scratch ``T`` ``(3, 3)``, ``l`` ``(6, 3)``, ``legs`` ``(12,)`` (margins in 6..11)."""
+    rotation_cs(np.cos(p[3]), np.sin(p[3]), np.cos(p[4]), np.sin(p[4]), np.cos(p[5]),
+                np.sin(p[5]), T)
+    leg_vectors_1(p, T, kin, l)
+    leg_lengths_1(l, legs)
+    return workspace_margin(p, legs, kin, ang, legs, 6)
 
 
 @numba.njit(cache=True)
-def closed_form_alpha_1(p0: Array, st: Array, kin: Kinematics, ang: Array, standoff: float,
+def closed_form_alpha_1(p0: Array, st: Array, kin: Record, ang: Array, standoff: float,
                         T: Array, l0: Array, l1: Array,
                         tmp: Array) -> float:  # pragma: no cover - compiled
-    """Largest fraction of the step ``st[0]`` that keeps ``p0[0]`` inside, each leg vector
-    taken linear along the step (exact for translations; the rotation of one sim step curves
-    the path to second order, which the ``standoff`` [m] absorbs and the caller checks by
-    inverse kinematics). Angles are linear in the step, so their limits are met exactly.
-    Scratch: ``T`` ``(1, 3, 3)``, ``l0``, ``l1`` ``(1, 6, 3)``, ``tmp`` ``(1, 6)``."""
-    rotation_1(p0[0, 3], p0[0, 4], p0[0, 5], T, 0)
-    leg_vectors_1(p0, 0, T, kin, l0)
+    """Largest fraction of the step ``st`` ``(6,)`` that keeps ``p0`` ``(6,)`` inside, each
+    leg vector taken linear along the step (exact for translations; the rotation of one sim
+    step curves the path to second order, which the ``standoff`` [m] absorbs and the caller
+    checks by inverse kinematics). Angles are linear in the step, so their limits are met
+    exactly. Scratch: ``T`` ``(3, 3)``, ``l0``, ``l1`` ``(6, 3)``, ``tmp`` ``(6,)``."""
+    rotation_cs(np.cos(p0[3]), np.sin(p0[3]), np.cos(p0[4]), np.sin(p0[4]), np.cos(p0[5]),
+                np.sin(p0[5]), T)
+    leg_vectors_1(p0, T, kin, l0)
     for k in range(6):
-        tmp[0, k] = p0[0, k] + st[0, k]
-    rotation_1(tmp[0, 3], tmp[0, 4], tmp[0, 5], T, 0)
-    leg_vectors_1(tmp, 0, T, kin, l1)
+        tmp[k] = p0[k] + st[k]
+    rotation_cs(np.cos(tmp[3]), np.sin(tmp[3]), np.cos(tmp[4]), np.sin(tmp[4]),
+                np.cos(tmp[5]), np.sin(tmp[5]), T)
+    leg_vectors_1(tmp, T, kin, l1)
     lmax2 = (kin.leg_max - standoff) ** 2
     lmin2 = (kin.leg_min + standoff) ** 2
     alpha = 1.0
     for i in range(6):
-        d0 = l1[0, i, 0] - l0[0, i, 0]
-        d1 = l1[0, i, 1] - l0[0, i, 1]
-        d2 = l1[0, i, 2] - l0[0, i, 2]
+        d0 = l1[i, 0] - l0[i, 0]
+        d1 = l1[i, 1] - l0[i, 1]
+        d2 = l1[i, 2] - l0[i, 2]
         a = d0 * d0 + d1 * d1 + d2 * d2
-        b = 2.0 * (l0[0, i, 0] * d0 + l0[0, i, 1] * d1 + l0[0, i, 2] * d2)
-        c = l0[0, i, 0] * l0[0, i, 0] + l0[0, i, 1] * l0[0, i, 1] + l0[0, i, 2] * l0[0, i, 2]
+        b = 2.0 * (l0[i, 0] * d0 + l0[i, 1] * d1 + l0[i, 2] * d2)
+        c = l0[i, 0] * l0[i, 0] + l0[i, 1] * l0[i, 1] + l0[i, 2] * l0[i, 2]
         cmax = c - lmax2                      # the exit through L_max is the larger root
         if a + b + cmax > 0.0:
             r = 0.0 if a <= 0.0 else (-b + np.sqrt(max(b * b - 4.0 * a * cmax, 0.0))) / (2.0 * a)
@@ -351,8 +341,8 @@ def closed_form_alpha_1(p0: Array, st: Array, kin: Kinematics, ang: Array, stand
             r = 0.0 if a <= 0.0 else (-b - np.sqrt(max(b * b - 4.0 * a * cmin, 0.0))) / (2.0 * a)
             alpha = min(alpha, min(max(r, 0.0), 1.0))
     for k in range(3):
-        th0 = p0[0, 3 + k]
-        dth = st[0, 3 + k]
+        th0 = p0[3 + k]
+        dth = st[3 + k]
         th1 = th0 + dth
         lim = ang[k]
         if np.abs(th1) > lim:
@@ -367,14 +357,14 @@ def closed_form_alpha_1(p0: Array, st: Array, kin: Kinematics, ang: Array, stand
 
 @numba.njit(cache=True)
 def _along(pose: Array, step: Array, alpha: float, out: Array) -> None:  # pragma: no cover
-    """``out[0] = pose[0] + alpha step[0]``."""
+    """``out = pose + alpha step`` (6 entries)."""
     for k in range(6):
-        out[0, k] = pose[0, k] + alpha * step[0, k]
+        out[k] = pose[k] + alpha * step[k]
 
 
 @numba.njit(cache=True)
-def _bracket(pose: Array, step: Array, lo: float, hi: float, first_ok: bool, kin: Kinematics,
-             g: GuardSettings, s: tuple) -> tuple[float, float, bool]:  # pragma: no cover
+def _bracket(pose: Array, step: Array, lo: float, hi: float, first_ok: bool, kin: Record,
+             g: Record, s: tuple) -> tuple[float, float, bool]:  # pragma: no cover
     """Up to three closed-form steps from ``lo`` over the rest of the step, each checked by
     inverse kinematics: ``(lo, hi, converged)``. ``s``: the scratch of :func:`guard_1`."""
     T, l0, l1, legs, tmp, p, rest = s
@@ -382,7 +372,7 @@ def _bracket(pose: Array, step: Array, lo: float, hi: float, first_ok: bool, kin
     for _ in range(3):
         _along(pose, step, lo, p)
         for k in range(6):
-            rest[0, k] = (1.0 - lo) * step[0, k]
+            rest[k] = (1.0 - lo) * step[k]
         more = closed_form_alpha_1(p, rest, kin, g.angle_limits, g.standoff, T, l0, l1,
                                    tmp) * (1.0 - lo)
         converged = first_ok and more < 1e-7
@@ -398,41 +388,35 @@ def _bracket(pose: Array, step: Array, lo: float, hi: float, first_ok: bool, kin
 
 
 @numba.njit(cache=True)
-def guard_1(src: Array, b: int, pose_col: int, step_col: int, kin: Kinematics,
-            g: GuardSettings) -> bool:  # pragma: no cover - compiled
-    """Member ``b`` of :meth:`StrokeGuard.apply`: scales the step ``src[b, step_col:+6]`` of
-    the pose ``src[b, pose_col:+6]`` in place and returns whether the guard scaled it. Runs
-    only for a step that would leave the workspace (rare); its scratch is allocated here."""
-    T = np.empty((1, 3, 3))
-    l0 = np.empty((1, 6, 3))
-    l1 = np.empty((1, 6, 3))
-    legs = np.empty((1, 12))
-    tmp = np.empty((1, 6))
-    p = np.empty((1, 6))
-    rest = np.empty((1, 6))
-    p0 = np.empty((1, 6))
-    st = np.empty((1, 6))
-    for k in range(6):
-        p0[0, k] = src[b, pose_col + k]
-        st[0, k] = src[b, step_col + k]
+def guard_1(pose: Array, step: Array, kin: Record, g: Record) -> bool:  # pragma: no cover
+    """One member of :meth:`StrokeGuard.apply`: scales the step ``step`` ``(6,)`` of the pose
+    ``pose`` ``(6,)`` in place and returns whether the guard scaled it. Runs only for a step
+    that would leave the workspace (rare); its scratch is allocated here."""
+    T = np.empty((3, 3))
+    l0 = np.empty((6, 3))
+    l1 = np.empty((6, 3))
+    legs = np.empty(12)
+    tmp = np.empty(6)
+    p = np.empty(6)
+    rest = np.empty(6)
     ang = g.angle_limits
-    _along(p0, st, 1.0, tmp)
+    _along(pose, step, 1.0, tmp)
     if _pose_margin_1(tmp, kin, ang, T, l0, legs) >= 0.0:
         return False
-    lo = closed_form_alpha_1(p0, st, kin, ang, g.standoff, T, l0, l1, tmp)
+    lo = closed_form_alpha_1(pose, step, kin, ang, g.standoff, T, l0, l1, tmp)
     hi = 1.0
-    _along(p0, st, lo, p)
+    _along(pose, step, lo, p)
     first_ok = _pose_margin_1(p, kin, ang, T, l0, legs) >= 0.0
     if not first_ok:
         hi = lo
         lo = 0.0
-    lo, hi, converged = _bracket(p0, st, lo, hi, first_ok, kin, g,
+    lo, hi, converged = _bracket(pose, step, lo, hi, first_ok, kin, g,
                                  (T, l0, l1, legs, tmp, p, rest))
     if not converged and hi - lo > 1e-7:
         a, c = lo, hi
         for _ in range(g.iterations):
             mid = 0.5 * (a + c)
-            _along(p0, st, mid, p)
+            _along(pose, step, mid, p)
             if _pose_margin_1(p, kin, ang, T, l0, legs) >= 0.0:
                 a = mid
             else:
@@ -440,32 +424,32 @@ def guard_1(src: Array, b: int, pose_col: int, step_col: int, kin: Kinematics,
             if c - a < 1e-7:
                 break
         lo = a
-    m0 = _pose_margin_1(p0, kin, ang, T, l0, legs)
+    m0 = _pose_margin_1(pose, kin, ang, T, l0, legs)
     scale = lo
     if m0 < 0.0:
-        _along(p0, st, 1.0, tmp)
+        _along(pose, step, 1.0, tmp)
         scale = 1.0 if _pose_margin_1(tmp, kin, ang, T, l0, legs) >= m0 else 0.0
     for k in range(6):
-        src[b, step_col + k] = scale * st[0, k]
+        step[k] = scale * step[k]
     return True
 
 
-@numba.njit((A2, KINEMATICS, GUARD_SETTINGS), cache=True)
-def _guard_batch(src: Array, kin: Kinematics,
-                 g: GuardSettings) -> BoolArray:  # pragma: no cover - compiled
-    n = src.shape[0]
+@numba.njit((A2, A2, _KINEMATICS, _GUARD), cache=True)
+def _guard_batch(pose: Array, step: Array, kin: np.ndarray,
+                 g: np.ndarray) -> BoolArray:  # pragma: no cover - compiled
+    n = pose.shape[0]
     act = np.empty(n, dtype=np.bool_)
     for b in range(n):
-        act[b] = guard_1(src, b, 0, 6, kin, g)
+        act[b] = guard_1(pose[b], step[b], kin[0], g[0])
     return act
 
 
-@numba.njit((A2, A2, KINEMATICS, A1), cache=True)
-def _workspace_margin_batch(pose: Array, legs: Array, kin: Kinematics,
+@numba.njit((A2, A2, _KINEMATICS, A1), cache=True)
+def _workspace_margin_batch(pose: Array, legs: Array, kin: np.ndarray,
                             ang: Array) -> Array:  # pragma: no cover - compiled
     n = pose.shape[0]
     out = np.empty(n)
-    margins = np.empty((n, 6))
+    margins = np.empty(6)
     for b in range(n):
-        out[b] = workspace_margin(pose, b, legs, kin, ang, margins, 0)
+        out[b] = workspace_margin(pose[b], legs[b], kin[0], ang, margins, 0)
     return out

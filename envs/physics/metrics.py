@@ -6,20 +6,19 @@ perception threshold, so "1" means "just noticeable".
 
 :class:`FidelityAccumulator` keeps running sums per batch member (no Python loop over members)
 so that an interval (the reward) and an episode (the evaluation) are summarised by the same code.
-The sums are one typed record, :class:`FidelitySums`; one member's update is the compiled
+A member's sums are one typed record, :data:`SUMS`; one member's update is the compiled
 :func:`accumulate_1`, which the core's compiled interval calls every sim step.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.physics.jit import A1, A2, A3, M1, c64, cbool, nan_min, record
+from washout_gym.envs.physics.jit import A1, A2, M1, Record, c64, cbool, nan_min, records, struct
 
 CHANNELS: tuple[str, ...] = ("fx", "fy", "fz", "p", "q", "r")
 """Perceived-cue channels: fx, fy, fz [m/s²], p, q, r [rad/s], pilot body axes."""
@@ -31,88 +30,81 @@ N_SUMS = 8
 N_COUNTS = 4
 """Running counts: steps, envelope hits, guard activations, stroke violations."""
 
+SUMS = struct([("sums", np.float64, (N_SUMS, 6)), ("counts", np.float64, (N_COUNTS,)),
+               ("min_margin", np.float64)])
+"""One member's running sums (record type). sums, per channel: e², [|e| > 1], x, y, x², y², xy,
+false cue (x = perceived aircraft cue, y = perceived sim cue, e = (y - x) / threshold). counts:
+steps, envelope hits, guard activations, stroke violations. min_margin [m] (+inf: no step)."""
 
-class FidelitySums(NamedTuple):
-    """Running sums of ``B`` members (:class:`FidelityAccumulator`).
-
-    sums: ``(B, 8, 6)`` per channel: e², [|e| > 1], x, y, x², y², xy, false cue (x = perceived
-    aircraft cue, y = perceived sim cue, e = (y - x) / threshold). counts: ``(B, 4)`` steps,
-    envelope hits, guard activations, stroke violations. min_margin: ``(B,)`` [m].
-    """
-
-    sums: Array
-    counts: Array
-    min_margin: Array
+_SUMS = records(SUMS)
 
 
-FIDELITY_SUMS = record(FidelitySums, A3, A2, A1)
-"""The numba type of :class:`FidelitySums`."""
-
-
-def new_sums(batch: int) -> FidelitySums:
+def new_sums(batch: int) -> np.ndarray:
     """Zeroed sums for ``batch`` members (minimum margin +inf)."""
-    return FidelitySums(np.zeros((batch, N_SUMS, 6)), np.zeros((batch, N_COUNTS)),
-                        np.full(batch, np.inf))
+    out = np.zeros(batch, dtype=SUMS)
+    out["min_margin"] = np.inf
+    return out
 
 
 @numba.njit(cache=True)
-def accumulate_1(acc: FidelitySums, b: int, inv_thr: Array, thr: Array, x: Array, xc: int,
-                 y: Array, yc: int, envelope_hit: bool, guard: bool, violation: bool,
+def accumulate_1(acc: Record, inv_thr: Array, thr: Array, x: Array, xc: int, y: Array,
+                 yc: int, envelope_hit: bool, guard: bool, violation: bool,
                  margin: float) -> None:  # pragma: no cover - compiled
-    """One sim step of member ``b`` into its running sums, in place: perceived aircraft cue
-    ``x[b, xc:xc + 6]``, perceived sim cue ``y[b, yc:yc + 6]`` (:data:`CHANNELS`), the step's
-    events and its smallest margin [m]; ``inv_thr``, ``thr`` ``(6,)`` the thresholds."""
+    """One sim step into one member's running sums (its :data:`SUMS` record), in place:
+    perceived aircraft cue ``x[xc:xc + 6]``, perceived sim cue ``y[yc:yc + 6]``
+    (:data:`CHANNELS`), the step's events and its smallest margin [m]; ``inv_thr``, ``thr``
+    ``(6,)`` the thresholds."""
     s = acc.sums
     for c in range(6):
-        xv, yv = x[b, xc + c], y[b, yc + c]
+        xv, yv = x[xc + c], y[yc + c]
         e = (yv - xv) * inv_thr[c]
-        s[b, 0, c] += e * e
-        s[b, 1, c] += 1.0 if np.abs(e) > 1.0 else 0.0
-        s[b, 2, c] += xv
-        s[b, 3, c] += yv
-        s[b, 4, c] += xv * xv
-        s[b, 5, c] += yv * yv
-        s[b, 6, c] += xv * yv
-        s[b, 7, c] += 1.0 if (np.abs(yv) > thr[c] and yv * xv < 0.0) else 0.0
+        s[0, c] += e * e
+        s[1, c] += 1.0 if np.abs(e) > 1.0 else 0.0
+        s[2, c] += xv
+        s[3, c] += yv
+        s[4, c] += xv * xv
+        s[5, c] += yv * yv
+        s[6, c] += xv * yv
+        s[7, c] += 1.0 if (np.abs(yv) > thr[c] and yv * xv < 0.0) else 0.0
     n = acc.counts
-    n[b, 0] += 1.0
-    n[b, 1] += 1.0 if envelope_hit else 0.0
-    n[b, 2] += 1.0 if guard else 0.0
-    n[b, 3] += 1.0 if violation else 0.0
-    if margin < acc.min_margin[b]:
-        acc.min_margin[b] = margin
+    n[0] += 1.0
+    n[1] += 1.0 if envelope_hit else 0.0
+    n[2] += 1.0 if guard else 0.0
+    n[3] += 1.0 if violation else 0.0
+    if margin < acc.min_margin:
+        acc.min_margin = margin
 
 
 @numba.njit(cache=True)
-def merge_1(into: FidelitySums, b: int, other: FidelitySums) -> None:  # pragma: no cover
-    """Add member ``b``'s sums of ``other`` (an interval's) into ``into`` (an episode's)."""
+def merge_1(into: Record, other: Record) -> None:  # pragma: no cover - compiled
+    """Add one member's sums ``other`` (an interval's) into ``into`` (an episode's)."""
     for k in range(N_SUMS):
         for c in range(6):
-            into.sums[b, k, c] += other.sums[b, k, c]
+            into.sums[k, c] += other.sums[k, c]
     for k in range(N_COUNTS):
-        into.counts[b, k] += other.counts[b, k]
-    into.min_margin[b] = nan_min(into.min_margin[b], other.min_margin[b])
+        into.counts[k] += other.counts[k]
+    into.min_margin = nan_min(into.min_margin, other.min_margin)
 
 
 @numba.njit(cache=True)
-def clear_1(acc: FidelitySums, b: int) -> None:  # pragma: no cover - compiled
-    """Zero member ``b``'s sums (minimum margin +inf)."""
+def clear_1(acc: Record) -> None:  # pragma: no cover - compiled
+    """Zero one member's sums (minimum margin +inf)."""
     for k in range(N_SUMS):
         for c in range(6):
-            acc.sums[b, k, c] = 0.0
+            acc.sums[k, c] = 0.0
     for k in range(N_COUNTS):
-        acc.counts[b, k] = 0.0
-    acc.min_margin[b] = np.inf
+        acc.counts[k] = 0.0
+    acc.min_margin = np.inf
 
 
-@numba.njit((FIDELITY_SUMS, A1, A1, A2, A2, M1, M1, M1, A1, M1), cache=True)
-def _accumulate_batch(acc: FidelitySums, inv_thr: Array, thr: Array, pa: Array, ps: Array,
+@numba.njit((_SUMS, A1, A1, A2, A2, M1, M1, M1, A1, M1), cache=True)
+def _accumulate_batch(acc: np.ndarray, inv_thr: Array, thr: Array, pa: Array, ps: Array,
                       envelope_hit: NDArray[np.bool_], guard: NDArray[np.bool_],
                       violation: NDArray[np.bool_], margin: Array,
                       active: NDArray[np.bool_]) -> None:  # pragma: no cover - compiled
     for b in range(pa.shape[0]):
         if active[b]:
-            accumulate_1(acc, b, inv_thr, thr, pa, 0, ps, 0, envelope_hit[b], guard[b],
+            accumulate_1(acc[b], inv_thr, thr, pa[b], 0, ps[b], 0, envelope_hit[b], guard[b],
                          violation[b], margin[b])
 
 
@@ -173,7 +165,7 @@ class FidelityAccumulator:
         thresholds: ``(6,)`` perception thresholds [m/s² x3, rad/s x3].
 
     Attributes:
-        sums: the :class:`FidelitySums` record (updated in place by the compiled code).
+        sums: the ``(B,)`` :data:`SUMS` records (updated in place by the compiled code).
     """
 
     def __init__(self, batch: int, thresholds: Array) -> None:
@@ -186,9 +178,9 @@ class FidelityAccumulator:
     def reset(self, idx: NDArray[np.bool_] | NDArray[np.intp] | None = None) -> None:
         """Zero the sums of members ``idx`` (None = all)."""
         sel = slice(None) if idx is None else idx
-        self.sums.sums[sel] = 0.0
-        self.sums.counts[sel] = 0.0
-        self.sums.min_margin[sel] = np.inf
+        self.sums["sums"][sel] = 0.0
+        self.sums["counts"][sel] = 0.0
+        self.sums["min_margin"][sel] = np.inf
 
     def update(self, perceived_ac: Array, perceived_sim: Array, envelope_hit: Array,
                guard: Array, violation: Array, min_margin: Array,
@@ -205,23 +197,23 @@ class FidelityAccumulator:
         """Add ``other``'s sums (e.g. an interval's) into this one (an episode's)."""
         a, o = self.sums, other.sums
         sel = slice(None) if idx is None else idx
-        a.sums[sel] += o.sums[sel]
-        a.counts[sel] += o.counts[sel]
-        a.min_margin[sel] = np.minimum(a.min_margin[sel], o.min_margin[sel])
+        a["sums"][sel] += o["sums"][sel]
+        a["counts"][sel] += o["counts"][sel]
+        a["min_margin"][sel] = np.minimum(a["min_margin"][sel], o["min_margin"][sel])
 
     def mean_squared_error(self) -> Array:
         """``(B, 6)`` mean squared normalised perceived error so far (0 where no steps)."""
-        n = np.maximum(self.sums.counts[:, 0], 1.0)[:, None]
-        return self.sums.sums[:, 0] / n
+        n = np.maximum(self.sums["counts"][:, 0], 1.0)[:, None]
+        return self.sums["sums"][:, 0] / n
 
     def summary(self) -> FidelityMetrics:
         """The :class:`FidelityMetrics` of the sums so far."""
         return summarise(self.sums)
 
 
-def summarise(acc: FidelitySums) -> FidelityMetrics:
-    """The :class:`FidelityMetrics` of running sums (every member)."""
-    s, c = np.moveaxis(acc.sums, 1, 0), acc.counts.T
+def summarise(acc: np.ndarray) -> FidelityMetrics:
+    """The :class:`FidelityMetrics` of ``(B,)`` :data:`SUMS` records."""
+    s, c = np.moveaxis(acc["sums"], 1, 0), acc["counts"].T
     n = np.maximum(c[0], 1.0)[:, None]
     ms = s[0] / n
     mx, my = s[2] / n, s[3] / n
@@ -240,6 +232,6 @@ def summarise(acc: FidelitySums) -> FidelityMetrics:
         envelope_hits=c[1].copy(),
         guard_activations=c[2].copy(),
         stroke_violations=c[3].copy(),
-        min_margin=acc.min_margin.copy(),
+        min_margin=acc["min_margin"].copy(),
         steps=c[0].copy(),
     )

@@ -25,19 +25,19 @@ Order of operations, and why: drift compensation is applied by the washout *befo
 scale-back sets the servo velocity to the velocity actually flown, and the next acceleration
 limit starts from it.
 
-Compiled path: the base's constants are one typed record (:class:`BaseModel`), its state
-another (:class:`BaseState`: pose, servo velocity, last command and the kinematics of the pose
-— its rotation, the cosines and sines of its angles, leg vectors and lengths — computed once
-when the pose is reached and reused by the next step's limit prediction, the stroke check, the
-cab cues and the washout). :func:`base_step_1` advances one member by one sim step in compiled
-code, the stroke guard (:func:`~.limiter.guard_1`) included, for either base; the cab cues are
-:func:`cab_cues_step_1`. The classes below are the batch API over the same code.
+Compiled path: a base's constants are one typed record (:data:`BASE_MODEL`), a member's state
+another (:data:`BASE`: pose, servo velocity, last command and the kinematics of the pose — its
+rotation, the cosines and sines of its angles, leg vectors and lengths — computed once when the
+pose is reached and reused by the next step's limit prediction, the stroke check, the cab cues
+and the washout). :func:`base_step_1` advances one member by one sim step in compiled code,
+the stroke guard (:func:`~.limiter.guard_1`) included, for either base; the cab cues are
+:func:`cab_cues_step_1` (record :data:`CAB_CUES`). The classes below are the batch API over the
+same code.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -48,18 +48,15 @@ from washout_gym.envs.physics.frames import body_rates_cs, rotation_cs, specific
 from washout_gym.envs.physics.hexapod import (
     KINEMATICS,
     Hexapod,
-    Kinematics,
     leg_lengths_1,
     leg_limits_1,
     leg_vectors_1,
 )
-from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, record
+from washout_gym.envs.physics.jit import A2, I1, Record, records, struct
 from washout_gym.envs.physics.limiter import (
     AXIS_LIMITS,
     GUARD_SETTINGS,
     VIOLATION_TOL,
-    AxisLimitArrays,
-    GuardSettings,
     StrokeGuard,
     acceleration_limit_1,
     axis_margin,
@@ -72,263 +69,227 @@ from washout_gym.envs.physics.limiter import (
 Array = NDArray[np.float64]
 Index = NDArray[np.bool_] | NDArray[np.intp] | None
 
-# Columns of the base's per-member scratch (B, W_SIZE): squared leg lengths of the limit
-# prediction, the pose at the start of the step and the step (for the guard).
-W_LEN2, W_POSE0, W_STEP, W_SIZE = 0, 6, 12, 18
-
-# Columns a base step writes into a member's row of the step record (core.STEP): the limits it
-# used, the margins of the new pose, and its events as 0/1.
+# Where a base step writes into a member's step record (core.STEP), relative to the first of
+# the columns it is given: the limits it used, the margins of the new pose, its events as 0/1.
 L_NEG, L_POS, L_MARGINS, L_ENVELOPE, L_GUARD, L_VIOLATION = range(6)
 
+BASE_MODEL = struct([("spms", np.bool_), ("seed_method", np.bool_), ("guard", np.bool_),
+                     ("servo_alpha", np.float64), ("dt", np.float64), ("limits", AXIS_LIMITS),
+                     ("kinematics", KINEMATICS), ("guard_settings", GUARD_SETTINGS)])
+"""A motion base's constants (record type). spms: the SPMS emulation (else the FSAA on its own
+limits). seed_method: the seed's limit prediction (longest/shortest leg) instead of the exact
+one. guard: the stroke guard (FSAA: end stop) is on. servo_alpha: the servo's ZOH coefficient
+1 - exp(-bandwidth dt) [-]. dt: sim step [s]. limits: position (absolute; Table 2 / Table 1),
+velocity and acceleration limits. kinematics: the SPMS hexapod (unused by the FSAA).
+guard_settings: the guard's angle limits, standoff, iterations."""
 
-class BaseModel(NamedTuple):
-    """A motion base's constants as the compiled step takes them.
+BASE = struct([("pose", np.float64, (6,)), ("velocity", np.float64, (6,)),
+               ("command", np.float64, (6,)), ("rotation", np.float64, (3, 3)),
+               ("trig", np.float64, (6,)), ("legs_vec", np.float64, (6, 3)),
+               ("legs", np.float64, (6,)), ("pose0", np.float64, (6,)),
+               ("step", np.float64, (6,)), ("len2", np.float64, (6,))])
+"""One member's motion base (record type), advanced in place by :func:`base_step_1`. pose [m,
+rad; S frame]; velocity: the servo (actual) velocity [m/s, rad/s]; command: the last limited
+velocity command; rotation: T of the pose; trig: cos phi, sin phi, cos theta, sin theta, cos psi,
+sin psi of the pose; legs_vec: the pose's leg vectors [m, fixed frame]; legs: their lengths [m]
+(NaN on the FSAA); pose0, step, len2: scratch of a step (start pose, step [m, rad], squared leg
+lengths [m²])."""
 
-    spms: True for the SPMS emulation, False for the FSAA on its own limits. limits: the
-    per-axis position (absolute, Table 2 / Table 1), velocity and acceleration limits.
-    kinematics: the SPMS hexapod (also held by the FSAA base, unused there). seed_method: the
-    seed's limit prediction (longest/shortest leg) instead of the exact one. guard: the stroke
-    guard (FSAA: end stop) is on. guard_settings: its angle limits, standoff, iterations.
-    servo_alpha: the servo's ZOH coefficient 1 - exp(-bandwidth dt) [-]. dt: sim step [s].
-    """
+CAB_CUES = struct([("prev_velocity", np.float64, (6,)), ("prev_rate", np.float64, (3,))])
+"""One member's cab cues (record type): the servo velocity [m/s, rad/s] and body rate [rad/s,
+body axes] of the last step."""
 
-    spms: bool
-    limits: AxisLimitArrays
-    kinematics: Kinematics
-    seed_method: bool
-    guard: bool
-    guard_settings: GuardSettings
-    servo_alpha: float
-    dt: float
+CAB_CUES_MODEL = struct([("head", np.float64, (3,)), ("g", np.float64), ("dt", np.float64)])
+"""The cab cues' constants (record type): the pilot's head [m, cab body axes], g [m/s²], dt [s]."""
 
-
-BASE_MODEL = record(BaseModel, B1, AXIS_LIMITS, KINEMATICS, B1, B1, GUARD_SETTINGS, F8, F8)
-"""The numba type of :class:`BaseModel`."""
-
-
-class BaseState(NamedTuple):
-    """A motion base's state for ``B`` members, advanced in place by :func:`base_step_1`.
-
-    pose: ``(B, 6)`` [m, rad; S frame]. velocity: ``(B, 6)`` the servo (actual) velocity.
-    command: ``(B, 6)`` the last limited velocity command [m/s, rad/s]. rotation: ``(B, 3, 3)``
-    T of the pose. trig: ``(B, 6)`` cos phi, sin phi, cos theta, sin theta, cos psi, sin psi of
-    the pose. legs_vec: ``(B, 6, 3)`` the pose's leg vectors [m, fixed frame]. legs: ``(B, 6)``
-    their lengths [m] (NaN on the FSAA). work: ``(B, W_SIZE)`` per-member scratch.
-    """
-
-    pose: Array
-    velocity: Array
-    command: Array
-    rotation: Array
-    trig: Array
-    legs_vec: Array
-    legs: Array
-    work: Array
-
-
-BASE_STATE = record(BaseState, A2, A2, A2, A3, A2, A3, A2, A2)
-"""The numba type of :class:`BaseState`."""
-
-
-class CabCuesState(NamedTuple):
-    """The cab cues' state and constants: ``prev_velocity`` ``(B, 6)``, ``prev_rate``
-    ``(B, 3)`` [rad/s, body axes] of the last step; ``head`` ``(3,)`` the pilot's head [m, cab
-    body axes]; ``g`` [m/s²]; ``dt`` [s]."""
-
-    prev_velocity: Array
-    prev_rate: Array
-    head: Array
-    g: float
-    dt: float
-
-
-CAB_CUES_STATE = record(CabCuesState, A2, A2, A1, F8, F8)
-"""The numba type of :class:`CabCuesState`."""
+_MODELS, _BASES, _CUES, _CUES_MODELS = (records(d) for d in (BASE_MODEL, BASE, CAB_CUES,
+                                                              CAB_CUES_MODEL))
 
 
 @numba.njit(cache=True)
-def pose_kinematics_1(m: BaseModel, s: BaseState, b: int) -> None:  # pragma: no cover
-    """The kinematics of member ``b``'s pose into its state: trig, rotation and, on the SPMS,
-    leg vectors and lengths."""
+def pose_kinematics_1(m: Record, s: Record) -> None:  # pragma: no cover - compiled
+    """The kinematics of a member's pose into its record: trig, rotation and, on the SPMS, leg
+    vectors and lengths."""
     p, tr = s.pose, s.trig
     for i in range(3):
-        tr[b, 2 * i] = np.cos(p[b, 3 + i])
-        tr[b, 2 * i + 1] = np.sin(p[b, 3 + i])
-    rotation_cs(tr[b, 0], tr[b, 1], tr[b, 2], tr[b, 3], tr[b, 4], tr[b, 5], s.rotation, b)
+        tr[2 * i] = np.cos(p[3 + i])
+        tr[2 * i + 1] = np.sin(p[3 + i])
+    rotation_cs(tr[0], tr[1], tr[2], tr[3], tr[4], tr[5], s.rotation)
     if m.spms:
-        leg_vectors_1(p, b, s.rotation, m.kinematics, s.legs_vec)
-        leg_lengths_1(s.legs_vec, b, s.legs)
+        leg_vectors_1(p, s.rotation, m.kinematics, s.legs_vec)
+        leg_lengths_1(s.legs_vec, s.legs)
     else:
         for i in range(6):
-            s.legs[b, i] = np.nan
+            s.legs[i] = np.nan
 
 
 @numba.njit(cache=True)
-def margin_1(m: BaseModel, s: BaseState, b: int, out: Array,
-             col: int) -> float:  # pragma: no cover - compiled
-    """The margins of member ``b``'s pose into ``out[b, col:col + 6]`` — legs to the stroke
-    [m] (SPMS, whose angles count in the returned value) or axes to the position limits [m,
-    rad] (FSAA) — and the smallest of them (negative = outside)."""
+def margin_1(m: Record, s: Record, out: Array, col: int) -> float:  # pragma: no cover
+    """The margins of a member's pose into ``out[col:col + 6]`` — legs to the stroke [m]
+    (SPMS, whose angles count in the returned value) or axes to the position limits [m, rad]
+    (FSAA) — and the smallest of them (negative = outside)."""
     if m.spms:
-        return workspace_margin(s.pose, b, s.legs, m.kinematics, m.guard_settings.angle_limits,
+        return workspace_margin(s.pose, s.legs, m.kinematics, m.guard_settings.angle_limits,
                                 out, col)
     lo = np.inf
     for a in range(6):
-        v = axis_margin(s.pose[b, a], m.limits.position[a])
-        out[b, col + a] = v
+        v = axis_margin(s.pose[a], m.limits.position[a])
+        out[col + a] = v
         lo = min(lo, v)
     return lo
 
 
 @numba.njit(cache=True)
-def _limit_axes(m: BaseModel, s: BaseState, b: int, v_des: Array, vc: int, out: Array,
-                cols: NDArray[np.int64]) -> bool:  # pragma: no cover - compiled
-    """Position limits (into ``out``), parabolic and acceleration limits, servo: the new
-    command and velocity in the state, the step ``work[b, W_STEP..]`` and the pose at the start
-    ``work[b, W_POSE0..]``. Returns whether a limit clipped a command."""
-    lim, w = m.limits, s.work
-    cn, cp = cols[L_NEG], cols[L_POS]
+def limits_1(m: Record, s: Record, out: Array, cn: int, cp: int) -> None:  # pragma: no cover
+    """The position limits a step from a member's pose uses, into ``out[cn:cn + 6]`` (neg)
+    and ``out[cp:cp + 6]`` (pos) [m, rad; S frame]: translations predicted from the legs
+    (SPMS), otherwise and for the angles the absolute limits."""
+    lim = m.limits.position
     if m.spms:
-        leg_limits_1(s.pose, b, s.legs_vec, m.seed_method, m.kinematics, lim.position, out,
-                     cn, cp, w)
-    hit = False
+        leg_limits_1(s.pose, s.legs_vec, m.seed_method, m.kinematics, lim, out, cn, cp, s.len2)
     for a in range(6):
         if a >= 3 or not m.spms:
-            out[b, cn + a] = -lim.position[a]
-            out[b, cp + a] = lim.position[a]
-        vd = v_des[b, vc + a]
-        vp = parabolic_limit_1(s.pose[b, a], vd, out[b, cn + a], out[b, cp + a],
-                               lim.velocity[a], lim.acceleration[a])
-        va = acceleration_limit_1(vp, s.command[b, a], lim.acceleration[a], m.dt)
-        hit = hit or vp != vd or va != vp
-        s.command[b, a] = va
-        vs = s.velocity[b, a] + m.servo_alpha * (va - s.velocity[b, a])
-        s.velocity[b, a] = vs
-        w[b, W_POSE0 + a] = s.pose[b, a]
-        w[b, W_STEP + a] = vs * m.dt
-    return hit
+            out[cn + a] = -lim[a]
+            out[cp + a] = lim[a]
 
 
 @numba.njit(cache=True)
-def _take_step(m: BaseModel, s: BaseState, b: int, scaled: bool) -> None:  # pragma: no cover
-    """Pose := pose at the start + step; where the guard ``scaled`` it, the servo velocity and
-    the command become the velocity actually flown."""
-    w = s.work
-    for a in range(6):
-        st = w[b, W_STEP + a]
-        if scaled:
-            v = st / m.dt
-            s.velocity[b, a] = v
-            s.command[b, a] = v
-        s.pose[b, a] = w[b, W_POSE0 + a] + st
-
-
-@numba.njit(cache=True)
-def _end_stop(m: BaseModel, s: BaseState, b: int) -> bool:  # pragma: no cover - compiled
-    """The FSAA's guard: the step is cut so that no axis passes its position limit."""
-    w, p = s.work, m.limits.position
+def _limit_axes(m: Record, s: Record, v_des: Array, vc: int, out: Array, cn: int,
+                cp: int) -> bool:  # pragma: no cover - compiled
+    """Position limits (into ``out``), parabolic and acceleration limits, servo: the new
+    command and velocity in the record, the step and the start pose in its scratch. Returns
+    whether a limit clipped a command."""
+    lim = m.limits
+    limits_1(m, s, out, cn, cp)
     hit = False
     for a in range(6):
-        x0 = w[b, W_POSE0 + a]
-        target = x0 + w[b, W_STEP + a]
-        clipped = min(max(target, -p[a]), p[a])
-        hit = hit or clipped != target
-        w[b, W_STEP + a] = clipped - x0
+        vd = v_des[vc + a]
+        vp = parabolic_limit_1(s.pose[a], vd, out[cn + a], out[cp + a], lim.velocity[a],
+                               lim.acceleration[a])
+        va = acceleration_limit_1(vp, s.command[a], lim.acceleration[a], m.dt)
+        hit = hit or vp != vd or va != vp
+        s.command[a] = va
+        vs = s.velocity[a] + m.servo_alpha * (va - s.velocity[a])
+        s.velocity[a] = vs
+        s.pose0[a] = s.pose[a]
+        s.step[a] = vs * m.dt
     return hit
 
 
 @numba.njit(cache=True)
-def base_step_1(m: BaseModel, s: BaseState, b: int, v_des: Array, vc: int, out: Array,
-                cols: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
-    """One sim step of member ``b`` under the washout's desired velocity
-    ``v_des[b, vc:vc + 6]`` (limits, servo, guard, stroke check; module docstring).
-
-    Writes into ``out[b]`` at the columns ``cols`` (:data:`L_NEG` ...): the position limits
-    used (6 + 6) [m, rad; S frame], the new pose's margins (6) and the events (envelope hit,
-    guard, violation as 0/1). Advances ``s`` in place.
-    """
-    hit = _limit_axes(m, s, b, v_des, vc, out, cols)
-    guarded = False
-    if m.spms:
-        _take_step(m, s, b, False)
-        pose_kinematics_1(m, s, b)
-        low = margin_1(m, s, b, out, cols[L_MARGINS])
-        if m.guard and not low >= 0.0:
-            guarded = guard_1(s.work, b, W_POSE0, W_STEP, m.kinematics, m.guard_settings)
-            _take_step(m, s, b, guarded)
-            pose_kinematics_1(m, s, b)
-            low = margin_1(m, s, b, out, cols[L_MARGINS])
-    else:
-        if m.guard:
-            guarded = _end_stop(m, s, b)
-        _take_step(m, s, b, guarded)
-        pose_kinematics_1(m, s, b)
-        low = margin_1(m, s, b, out, cols[L_MARGINS])
-    out[b, cols[L_ENVELOPE]] = 1.0 if hit else 0.0
-    out[b, cols[L_GUARD]] = 1.0 if guarded else 0.0
-    out[b, cols[L_VIOLATION]] = 1.0 if low < -VIOLATION_TOL else 0.0
+def _take_step(m: Record, s: Record, scaled: bool) -> None:  # pragma: no cover - compiled
+    """Pose := pose at the start + step; where the guard ``scaled`` it, the servo velocity and
+    the command become the velocity actually flown."""
+    for a in range(6):
+        st = s.step[a]
+        if scaled:
+            v = st / m.dt
+            s.velocity[a] = v
+            s.command[a] = v
+        s.pose[a] = s.pose0[a] + st
 
 
 @numba.njit(cache=True)
-def cab_cues_step_1(c: CabCuesState, s: BaseState, b: int, out: Array,
+def _end_stop(m: Record, s: Record) -> bool:  # pragma: no cover - compiled
+    """The FSAA's guard: the step is cut so that no axis passes its position limit."""
+    p = m.limits.position
+    hit = False
+    for a in range(6):
+        x0 = s.pose0[a]
+        target = x0 + s.step[a]
+        clipped = min(max(target, -p[a]), p[a])
+        hit = hit or clipped != target
+        s.step[a] = clipped - x0
+    return hit
+
+
+@numba.njit(cache=True)
+def base_step_1(m: Record, s: Record, v_des: Array, vc: int, out: Array,
+                col: int) -> None:  # pragma: no cover - compiled
+    """One sim step of one member (its :data:`BASE` record ``s``; constants ``m``) under the
+    washout's desired velocity ``v_des[vc:vc + 6]`` (limits, servo, guard, stroke check;
+    module docstring).
+
+    Writes into ``out`` from column ``col`` on (:data:`L_NEG` ...): the position limits used
+    (6 + 6) [m, rad; S frame], the new pose's margins (6) and the events (envelope hit,
+    guard, violation as 0/1).
+    """
+    cn, cp, cm = col + 6 * L_NEG, col + 6 * L_POS, col + 6 * L_MARGINS
+    ce = col + 6 * L_MARGINS + 6
+    hit = _limit_axes(m, s, v_des, vc, out, cn, cp)
+    guarded = False
+    if m.spms:
+        _take_step(m, s, False)
+        pose_kinematics_1(m, s)
+        low = margin_1(m, s, out, cm)
+        if m.guard and not low >= 0.0:
+            guarded = guard_1(s.pose0, s.step, m.kinematics, m.guard_settings)
+            _take_step(m, s, guarded)
+            pose_kinematics_1(m, s)
+            low = margin_1(m, s, out, cm)
+    else:
+        if m.guard:
+            guarded = _end_stop(m, s)
+        _take_step(m, s, guarded)
+        pose_kinematics_1(m, s)
+        low = margin_1(m, s, out, cm)
+    out[ce] = 1.0 if hit else 0.0
+    out[ce + 1] = 1.0 if guarded else 0.0
+    out[ce + 2] = 1.0 if low < -VIOLATION_TOL else 0.0
+
+
+@numba.njit(cache=True)
+def cab_cues_step_1(c: Record, cm: Record, s: Record, out: Array,
                     col: int) -> None:  # pragma: no cover - compiled
-    """The cab's cues at the pilot's head for member ``b`` after its base step: specific force
-    [m/s², cab body axes] and body rate [rad/s] into ``out[b, col:col + 6]``. The cab's
-    acceleration is the finite difference of the servo velocity over the step, its angular
-    acceleration that of the body rate; ``c`` is advanced in place."""
-    inv_dt = 1.0 / c.dt
+    """The cab's cues at the pilot's head for one member after its base step (:data:`BASE`
+    record ``s``): specific force [m/s², cab body axes] and body rate [rad/s] into
+    ``out[col:col + 6]``. The cab's acceleration is the finite difference of the servo
+    velocity over the step, its angular acceleration that of the body rate; ``c`` (its
+    :data:`CAB_CUES` record) is advanced in place; ``cm`` the :data:`CAB_CUES_MODEL`."""
+    inv_dt = 1.0 / cm.dt
     v, pv = s.velocity, c.prev_velocity
     # servo acceleration [m/s², fixed frame, z down]: S is z up
-    a0 = (v[b, 0] - pv[b, 0]) * inv_dt
-    a1 = (v[b, 1] - pv[b, 1]) * inv_dt
-    a2 = (v[b, 2] - pv[b, 2]) * -inv_dt
+    a0 = (v[0] - pv[0]) * inv_dt
+    a1 = (v[1] - pv[1]) * inv_dt
+    a2 = (v[2] - pv[2]) * -inv_dt
     tr = s.trig
-    w0, w1, w2 = body_rates_cs(tr[b, 0], tr[b, 1], tr[b, 2], tr[b, 3], v[b, 3], v[b, 4],
-                               v[b, 5])
+    w0, w1, w2 = body_rates_cs(tr[0], tr[1], tr[2], tr[3], v[3], v[4], v[5])
     pr = c.prev_rate
-    al0 = (w0 - pr[b, 0]) / c.dt
-    al1 = (w1 - pr[b, 1]) / c.dt
-    al2 = (w2 - pr[b, 2]) / c.dt
-    pr[b, 0], pr[b, 1], pr[b, 2] = w0, w1, w2
-    out[b, col], out[b, col + 1], out[b, col + 2] = specific_force_1(
-        s.rotation, b, a0, a1, a2, w0, w1, w2, al0, al1, al2, c.head, c.g)
-    out[b, col + 3], out[b, col + 4], out[b, col + 5] = w0, w1, w2
+    al0 = (w0 - pr[0]) / cm.dt
+    al1 = (w1 - pr[1]) / cm.dt
+    al2 = (w2 - pr[2]) / cm.dt
+    pr[0], pr[1], pr[2] = w0, w1, w2
+    out[col], out[col + 1], out[col + 2] = specific_force_1(
+        s.rotation, a0, a1, a2, w0, w1, w2, al0, al1, al2, cm.head, cm.g)
+    out[col + 3], out[col + 4], out[col + 5] = w0, w1, w2
     for i in range(6):
-        pv[b, i] = v[b, i]
+        pv[i] = v[i]
 
 
-_BATCH_COLS = np.array([0, 6, 12, 18, 19, 20], dtype=np.int64)
-""":data:`L_NEG` ... columns of the batch API's output rows (:meth:`MotionBase.step`)."""
+_COLS = 21   # the batch API's output row: limits (12), margins (6), events (3)
 
 
-@numba.njit((BASE_MODEL, BASE_STATE, A2, A2, numba.int64[::1]), cache=True)
-def _step_batch(m: BaseModel, s: BaseState, v_des: Array, out: Array,
-                cols: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+@numba.njit((_MODELS, _BASES, A2, A2), cache=True)
+def _step_batch(m: np.ndarray, s: np.ndarray, v_des: Array,
+                out: Array) -> None:  # pragma: no cover - compiled
     for b in range(v_des.shape[0]):
-        base_step_1(m, s, b, v_des, 0, out, cols)
+        base_step_1(m[0], s[b], v_des[b], 0, out[b], 0)
 
 
-@numba.njit((BASE_MODEL, BASE_STATE, A2, numba.int64[::1]), cache=True)
-def _margins_batch(m: BaseModel, s: BaseState, out: Array,
-                   cols: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
-    """The state's limits (at its pose, as the next step will use them) and margins."""
-    for b in range(s.pose.shape[0]):
-        if m.spms:
-            leg_limits_1(s.pose, b, s.legs_vec, m.seed_method, m.kinematics, m.limits.position,
-                         out, cols[L_NEG], cols[L_POS], s.work)
-        for a in range(6):
-            if a >= 3 or not m.spms:
-                out[b, cols[L_NEG] + a] = -m.limits.position[a]
-                out[b, cols[L_POS] + a] = m.limits.position[a]
-        low = margin_1(m, s, b, out, cols[L_MARGINS])
-        out[b, cols[L_VIOLATION]] = 1.0 if low < -VIOLATION_TOL else 0.0
+@numba.njit((_MODELS, _BASES, A2), cache=True)
+def _margins_batch(m: np.ndarray, s: np.ndarray, out: Array) -> None:  # pragma: no cover
+    """The limits a step from each pose would use, its margins and violation."""
+    for b in range(s.shape[0]):
+        limits_1(m[0], s[b], out[b], 0, 6)
+        low = margin_1(m[0], s[b], out[b], 12)
+        out[b, 20] = 1.0 if low < -VIOLATION_TOL else 0.0
 
 
-@numba.njit((BASE_MODEL, BASE_STATE, numba.int64[::1]), cache=True)
-def _kinematics_batch(m: BaseModel, s: BaseState,
+@numba.njit((_MODELS, _BASES, I1), cache=True)
+def _kinematics_batch(m: np.ndarray, s: np.ndarray,
                       members: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
     for i in range(members.shape[0]):
-        pose_kinematics_1(m, s, members[i])
+        pose_kinematics_1(m[0], s[members[i]])
 
 
 @dataclass(frozen=True)
@@ -357,11 +318,15 @@ class BaseStep:
 
 
 class MotionBase:
-    """A motion base for ``batch`` members: its :class:`BaseModel` and :class:`BaseState`
-    records and the batch API over the compiled step (:func:`base_step_1`)."""
+    """A motion base for ``batch`` members: its :data:`BASE_MODEL` record, its members'
+    :data:`BASE` records and the batch API over the compiled step (:func:`base_step_1`).
+
+    ``state``: an array of ``batch`` :data:`BASE` records to work in (a field of a larger
+    record, e.g. the core's); default: its own.
+    """
 
     def __init__(self, batch: int, sim: SimConfig, spms: bool, vel_limits: Array,
-                 acc_limits: Array, pos_limits: Array) -> None:
+                 acc_limits: Array, pos_limits: Array, state: np.ndarray | None = None) -> None:
         self.batch = batch
         self.dt = sim.dt
         self.v_l = np.ascontiguousarray(vel_limits, dtype=np.float64)     # (6,)
@@ -371,35 +336,39 @@ class MotionBase:
         self.guard_enabled = sim.stroke_guard
         self.hexapod = Hexapod(sim.spms.geometry, np.asarray(sim.spms.limits.position[:3]))
         self.stroke_guard = StrokeGuard(self.hexapod, angle_limits=self.p_l[3:].copy())
-        self.model = BaseModel(spms, AxisLimitArrays(self.p_l, self.v_l, self.a_l),
-                               self.hexapod.kinematics, sim.limit_method == "seed",
-                               bool(sim.stroke_guard), self.stroke_guard.settings,
-                               float(self.servo_alpha), float(sim.dt))
-        B = batch
-        self.state = BaseState(np.zeros((B, 6)), np.zeros((B, 6)), np.zeros((B, 6)),
-                               np.zeros((B, 3, 3)), np.zeros((B, 6)), np.zeros((B, 6, 3)),
-                               np.zeros((B, 6)), np.zeros((B, W_SIZE)))
+        m = np.zeros(1, dtype=BASE_MODEL)
+        m["spms"], m["seed_method"] = spms, sim.limit_method == "seed"
+        m["guard"], m["servo_alpha"], m["dt"] = bool(sim.stroke_guard), self.servo_alpha, sim.dt
+        m["limits"]["position"], m["limits"]["velocity"] = self.p_l, self.v_l
+        m["limits"]["acceleration"] = self.a_l
+        m["kinematics"] = self.hexapod.kinematics
+        m["guard_settings"] = self.stroke_guard.settings
+        self.model = m
+        """``(1,)`` the :data:`BASE_MODEL` record."""
+        self.state = np.zeros(batch, dtype=BASE) if state is None else state
+        if self.state.shape != (batch,) or self.state.dtype != BASE:
+            raise ValueError(f"state must be ({batch},) records of BASE")
         self.reset()
 
     @property
     def pose(self) -> Array:
-        """``(B, 6)`` the current pose [m, rad; S frame] (the state's array)."""
-        return self.state.pose
+        """``(B, 6)`` the current pose [m, rad; S frame] (a view of the records)."""
+        return self.state["pose"]
 
     @property
     def velocity(self) -> Array:
-        """``(B, 6)`` the servo velocity [m/s, rad/s] (the state's array)."""
-        return self.state.velocity
+        """``(B, 6)`` the servo velocity [m/s, rad/s] (a view of the records)."""
+        return self.state["velocity"]
 
     @property
     def command(self) -> Array:
-        """``(B, 6)`` the last limited velocity command [m/s, rad/s] (the state's array)."""
-        return self.state.command
+        """``(B, 6)`` the last limited velocity command [m/s, rad/s] (a view)."""
+        return self.state["command"]
 
     @property
     def rotation(self) -> Array:
-        """``(B, 3, 3)`` T of the current pose (cab body axes -> fixed frame)."""
-        return self.state.rotation
+        """``(B, 3, 3)`` T of the current pose (cab body axes -> fixed frame), a view."""
+        return self.state["rotation"]
 
     @property
     def margin_scale(self) -> Array:
@@ -413,45 +382,47 @@ class MotionBase:
         members = np.arange(self.batch, dtype=np.int64)
         if idx is not None:
             members = members[idx]
-        self.state.pose[members] = pose
+        self.state["pose"][members] = pose
         _kinematics_batch(self.model, self.state, members)
 
     def reset(self, idx: Index = None) -> None:
         """Members ``idx`` (None = all) to neutral, at rest."""
         sel = slice(None) if idx is None else idx
-        self.state.velocity[sel] = 0.0
-        self.state.command[sel] = 0.0
+        self.state["velocity"][sel] = 0.0
+        self.state["command"][sel] = 0.0
         self.set_pose(np.zeros(6), idx)
 
     def step(self, v_desired: Array) -> BaseStep:
         """Advance one sim step under the desired velocity ``(B, 6)`` from the washout."""
-        out = np.empty((self.batch, 21))
+        out = np.empty((self.batch, _COLS))
         _step_batch(self.model, self.state, np.ascontiguousarray(v_desired, dtype=np.float64),
-                    out, _BATCH_COLS)
+                    out)
         s = self.state
-        return BaseStep(s.pose.copy(), s.velocity.copy(), out[:, 0:6], out[:, 6:12],
+        return BaseStep(s["pose"].copy(), s["velocity"].copy(), out[:, 0:6], out[:, 6:12],
                         out[:, 12:18], out[:, 18] != 0.0, out[:, 19] != 0.0,
-                        out[:, 20] != 0.0, s.legs.copy())
+                        out[:, 20] != 0.0, s["legs"].copy())
 
     def position_limits(self, pose: Array | None = None) -> tuple[Array, Array]:
         """``(neg, pos)`` ``(B, 6)``: the position limits a step from the current pose uses
-        [m, rad; S frame] (``pose`` must be None or the current pose)."""
-        if pose is not None and pose is not self.state.pose:
-            raise ValueError("position_limits: only of the current pose (set_pose first)")
+        [m, rad; S frame] (``pose``: None, or the current pose)."""
+        self._only_current(pose)
         out = self._limits_and_margins()
         return out[:, 0:6], out[:, 6:12]
 
     def check(self, pose: Array | None = None) -> tuple[Array, NDArray[np.bool_], Array]:
-        """``(margins, violation, legs)`` of the current pose (``pose`` must be None or it):
-        ``(B, 6)`` margins [m or rad], ``(B,)`` violation, ``(B, 6)`` leg lengths [m]."""
-        if pose is not None and pose is not self.state.pose:
-            raise ValueError("check: only of the current pose (set_pose first)")
+        """``(margins, violation, legs)`` of the current pose (``pose``: None, or the current
+        pose): ``(B, 6)`` margins [m or rad], ``(B,)`` violation, ``(B, 6)`` leg lengths [m]."""
+        self._only_current(pose)
         out = self._limits_and_margins()
-        return out[:, 12:18], out[:, 20] != 0.0, self.state.legs.copy()
+        return out[:, 12:18], out[:, 20] != 0.0, self.state["legs"].copy()
+
+    def _only_current(self, pose: Array | None) -> None:
+        if pose is not None and not np.array_equal(pose, self.state["pose"]):
+            raise ValueError("only of the current pose: set_pose first")
 
     def _limits_and_margins(self) -> Array:
-        out = np.zeros((self.batch, 21))
-        _margins_batch(self.model, self.state, out, _BATCH_COLS)
+        out = np.zeros((self.batch, _COLS))
+        _margins_batch(self.model, self.state, out)
         return out
 
 
@@ -460,12 +431,12 @@ class SPMSEmulationBase(MotionBase):
     lengths, rotational limits of seed Table 2, accelerations within the lower of the two
     bases' capabilities, and the stroke guard."""
 
-    def __init__(self, batch: int, sim: SimConfig) -> None:
+    def __init__(self, batch: int, sim: SimConfig, state: np.ndarray | None = None) -> None:
         spms = sim.spms
         p, v, _ = spms.limits.arrays()
         a = lower_acceleration_limits(spms.limits, sim.fsaa.limits)
         self.method = sim.limit_method
-        super().__init__(batch, sim, True, v, a, p)
+        super().__init__(batch, sim, True, v, a, p, state)
 
     @property
     def margin_scale(self) -> Array:
@@ -478,9 +449,9 @@ class FSAABase(MotionBase):
     """The FSAA on its own per-axis limits (provisional seed Table 1); its guard is the end
     stop (a step is cut at the position limits); it has no legs (NaN)."""
 
-    def __init__(self, batch: int, sim: SimConfig) -> None:
+    def __init__(self, batch: int, sim: SimConfig, state: np.ndarray | None = None) -> None:
         p, v, a = sim.fsaa.limits.arrays()
-        super().__init__(batch, sim, False, v, a, p)
+        super().__init__(batch, sim, False, v, a, p, state)
 
     @property
     def margin_scale(self) -> Array:
@@ -488,43 +459,51 @@ class FSAABase(MotionBase):
         return self.p_l.copy()
 
 
-def make_base(batch: int, sim: SimConfig) -> MotionBase:
-    """The base named by ``sim.base`` ('spms' or 'fsaa')."""
+def make_base(batch: int, sim: SimConfig, state: np.ndarray | None = None) -> MotionBase:
+    """The base named by ``sim.base`` ('spms' or 'fsaa'), in ``state`` if given."""
     if sim.base == "spms":
-        return SPMSEmulationBase(batch, sim)
-    return FSAABase(batch, sim)
+        return SPMSEmulationBase(batch, sim, state)
+    return FSAABase(batch, sim, state)
 
 
-@numba.njit((CAB_CUES_STATE, BASE_STATE, A2), cache=True)
-def _cues_batch(c: CabCuesState, s: BaseState, out: Array) -> None:  # pragma: no cover
+@numba.njit((_CUES, _CUES_MODELS, _BASES, A2), cache=True)
+def _cues_batch(c: np.ndarray, cm: np.ndarray, s: np.ndarray,
+                out: Array) -> None:  # pragma: no cover - compiled
     for b in range(out.shape[0]):
-        cab_cues_step_1(c, s, b, out, 0)
+        cab_cues_step_1(c[b], cm[0], s[b], out[b], 0)
 
 
 class CabCues:
     """The cab's cues at the pilot's head: specific force (gravity through the attitude) and
     angular rate, in cab body axes (SPEC section 3). Compiled: :func:`cab_cues_step_1`.
 
+    ``state``: an array of ``batch`` :data:`CAB_CUES` records to work in; default: its own.
+
     Attributes:
-        state: the :class:`CabCuesState` record.
+        state: the ``(B,)`` :data:`CAB_CUES` records. model: ``(1,)`` the
+            :data:`CAB_CUES_MODEL` record.
     """
 
-    def __init__(self, batch: int, sim: SimConfig) -> None:
+    def __init__(self, batch: int, sim: SimConfig, state: np.ndarray | None = None) -> None:
         self.dt = sim.dt
         self.g = sim.g
         self.head = np.ascontiguousarray(sim.pilot_head, dtype=np.float64)
-        self.state = CabCuesState(np.zeros((batch, 6)), np.zeros((batch, 3)), self.head,
-                                  float(sim.g), float(sim.dt))
+        self.model = np.zeros(1, dtype=CAB_CUES_MODEL)
+        self.model["head"], self.model["g"], self.model["dt"] = self.head, sim.g, sim.dt
+        self.state = np.zeros(batch, dtype=CAB_CUES) if state is None else state
+        if self.state.shape != (batch,) or self.state.dtype != CAB_CUES:
+            raise ValueError(f"state must be ({batch},) records of CAB_CUES")
+        self.reset()
 
     def reset(self, idx: Index = None) -> None:
         """Members ``idx`` (None = all) at rest."""
         sel = slice(None) if idx is None else idx
-        self.state.prev_velocity[sel] = 0.0
-        self.state.prev_rate[sel] = 0.0
+        self.state["prev_velocity"][sel] = 0.0
+        self.state["prev_rate"][sel] = 0.0
 
     def step(self, base: MotionBase) -> tuple[Array, Array]:
         """The cues of the base's current pose and velocity (after its step): ``(f_sim [m/s²,
         cab body axes], omega_sim [rad/s, cab body axes])``, each ``(B, 3)``."""
         out = np.empty((base.batch, 6))
-        _cues_batch(self.state, base.state, out)
+        _cues_batch(self.state, self.model, base.state, out)
         return out[:, :3], out[:, 3:]

@@ -28,15 +28,13 @@ Initial state (*choice*): :meth:`VestibularModel.reset` puts both models in thei
 for a subject at rest and level (canals at zero; otoliths at the constant rest input), not at
 zero, so that a run started at rest has no spurious start-up transient of ``K g`` in z.
 Discretisation: Tustin on a controllable-canonical realisation
-(:class:`.filters.TransferFunction`), dt as given. Both banks are one typed record,
-:class:`VestibularState`; one member's step of both models is the compiled
-:func:`vestibular_step_1` (:func:`filters.filter_step` per channel), which the core's compiled
-sim step calls and :meth:`VestibularModel.step` loops over a batch.
+(:class:`.filters.TransferFunction`), dt as given. A member's two banks are one typed record,
+:data:`VESTIBULAR`; one member's step of both models is the compiled :func:`vestibular_step_1`
+(:func:`filters.filter_step` per channel), which the core's compiled sim step calls and
+:meth:`VestibularModel.step` loops over a batch.
 """
 
 from __future__ import annotations
-
-from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -44,64 +42,55 @@ from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PerceptionConfig
 from washout_gym.envs.physics.filters import (
-    FILTER_BANK,
-    FilterBank,
     IndexLike,
     TransferFunction,
     batch_index,
     filter_step,
 )
-from washout_gym.envs.physics.jit import A1, A2, B1, c64, record
+from washout_gym.envs.physics.jit import A2, B1, F8, Record, c64, records, struct
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-__all__ = ["VestibularModel", "VestibularState", "VESTIBULAR_STATE", "canal_polynomials",
-           "otolith_polynomials", "vestibular_step_1"]
+__all__ = ["VestibularModel", "VESTIBULAR", "canal_polynomials", "otolith_polynomials",
+           "vestibular_step_1"]
 
+VESTIBULAR = struct([("oto_coef", np.float64, (9, 3)), ("oto_xu", np.float64, (3, 3)),
+                     ("can_coef", np.float64, (16, 3)), ("can_xu", np.float64, (4, 3))])
+"""One member's vestibular models (record type): the otolith bank (x, y, z; order 2) and the
+canal bank (roll, pitch, yaw; order 3), each its coefficients and state in the
+:class:`~.filters.FilterBank` layout."""
 
-class VestibularState(NamedTuple):
-    """Both vestibular models of ``B`` members as the compiled code takes them.
-
-    otolith: the 3-channel otolith bank (x, y, z). canal: the 3-channel canal bank (roll,
-    pitch, yaw). g_vec: ``(3,)`` (0, 0, g) [m/s²]. remove_gravity: feed the otoliths
-    ``f + g_vec`` instead of ``f`` (module docstring).
-    """
-
-    otolith: FilterBank
-    canal: FilterBank
-    g_vec: Array
-    remove_gravity: bool
-
-
-VESTIBULAR_STATE = record(VestibularState, FILTER_BANK, FILTER_BANK, A1, B1)
-"""The numba type of :class:`VestibularState`."""
+_VESTIBULARS = records(VESTIBULAR)
 
 
 @numba.njit(cache=True)
-def vestibular_step_1(vs: VestibularState, b: int, f0: float, f1: float, f2: float, w0: float,
-                      w1: float, w2: float, out: Array,
+def vestibular_step_1(v: Record, g: float, remove_gravity: bool, f0: float, f1: float,
+                      f2: float, w0: float, w1: float, w2: float, out: Array,
                       col: int) -> None:  # pragma: no cover - compiled
-    """One step of both models for member ``b``, state advanced in place: ``f`` [m/s², body
-    axes, gravity included] and ``w`` [rad/s] in; perceived (f_hat [m/s²], omega_hat [rad/s])
-    to ``out[b, col:col + 6]``."""
-    if vs.remove_gravity:
-        f0 = f0 + vs.g_vec[0]
-        f1 = f1 + vs.g_vec[1]
-        f2 = f2 + vs.g_vec[2]
-    out[b, col] = filter_step(vs.otolith, b, 0, f0)
-    out[b, col + 1] = filter_step(vs.otolith, b, 1, f1)
-    out[b, col + 2] = filter_step(vs.otolith, b, 2, f2)
-    out[b, col + 3] = filter_step(vs.canal, b, 0, w0)
-    out[b, col + 4] = filter_step(vs.canal, b, 1, w1)
-    out[b, col + 5] = filter_step(vs.canal, b, 2, w2)
+    """One step of both models of one member (its :data:`VESTIBULAR` record ``v``, advanced
+    in place): ``f`` [m/s², body axes, gravity included] and ``w`` [rad/s] in, plus (0, 0,
+    ``g``) on ``f`` when ``remove_gravity``; perceived (f_hat [m/s²], omega_hat [rad/s]) to
+    ``out[col:col + 6]``."""
+    if remove_gravity:
+        f0 = f0 + 0.0
+        f1 = f1 + 0.0
+        f2 = f2 + g
+    oc, ox, cc, cx = v.oto_coef, v.oto_xu, v.can_coef, v.can_xu
+    out[col] = filter_step(oc, ox, 0, f0)
+    out[col + 1] = filter_step(oc, ox, 1, f1)
+    out[col + 2] = filter_step(oc, ox, 2, f2)
+    out[col + 3] = filter_step(cc, cx, 0, w0)
+    out[col + 4] = filter_step(cc, cx, 1, w1)
+    out[col + 5] = filter_step(cc, cx, 2, w2)
 
 
-@numba.njit((VESTIBULAR_STATE, A2, A2, A2), cache=True)
-def _step_batch(vs: VestibularState, f: Array, w: Array,
+@numba.njit((_VESTIBULARS, F8, B1, A2, A2, A2), cache=True)
+def _step_batch(v: np.ndarray, g: float, remove_gravity: bool, f: Array, w: Array,
                 out: Array) -> None:  # pragma: no cover - compiled
     for b in range(f.shape[0]):
-        vestibular_step_1(vs, b, f[b, 0], f[b, 1], f[b, 2], w[b, 0], w[b, 1], w[b, 2], out, 0)
+        vestibular_step_1(v[b], g, remove_gravity, f[b, 0], f[b, 1], f[b, 2], w[b, 0],
+                          w[b, 1], w[b, 2], out[b], 0)
 
 
 def canal_polynomials(cfg: PerceptionConfig) -> tuple[Array, Array]:
@@ -130,15 +119,18 @@ class VestibularModel:
         dt: sim step [s].
         remove_gravity: feed the otoliths ``f + (0, 0, g)`` instead of ``f`` (module doc).
         g: gravity [m/s²].
+        state: an array of ``batch`` :data:`VESTIBULAR` records to work in (a field of a larger
+            record, e.g. the core's); default: its own.
 
     Attributes:
         thresholds: ``(6,)`` perception thresholds: otoliths x, y, z [m/s²], then canals
             roll, pitch, yaw [rad/s] (from ``cfg``), in the order of ``(f_hat, omega_hat)``.
-        state: the :class:`VestibularState` record the compiled step takes.
+        state: the ``(B,)`` :data:`VESTIBULAR` records the compiled step takes.
     """
 
     def __init__(self, cfg: PerceptionConfig, batch: int, dt: float, *,
-                 remove_gravity: bool = False, g: float = G0) -> None:
+                 remove_gravity: bool = False, g: float = G0,
+                 state: np.ndarray | None = None) -> None:
         self.cfg = cfg
         self.batch, self.dt, self.g = int(batch), float(dt), float(g)
         self.remove_gravity = bool(remove_gravity)
@@ -147,8 +139,14 @@ class VestibularModel:
         self._canal = TransferFunction(self.batch, 3, self.dt, cn, cd)
         self._otolith = TransferFunction(self.batch, 3, self.dt, on, od)
         self.g_vec = np.array([0.0, 0.0, self.g])
-        self.state = VestibularState(self._otolith.bank, self._canal.bank, self.g_vec,
-                                     self.remove_gravity)
+        self.state = np.zeros(self.batch, dtype=VESTIBULAR) if state is None else state
+        if self.state.shape != (self.batch,) or self.state.dtype != VESTIBULAR:
+            raise ValueError(f"state must be ({self.batch},) records of VESTIBULAR")
+        if self._otolith.order != 2 or self._canal.order != 3:
+            raise ValueError("the otolith model must be of order 2 and the canal model of "
+                             "order 3 (seed models)")
+        self.state["oto_coef"] = self._otolith.bank.coef
+        self.state["can_coef"] = self._canal.bank.coef
         self.thresholds: Array = np.array([*cfg.otolith_threshold, *cfg.canal_threshold],
                                           dtype=np.float64)
         self.thresholds.setflags(write=False)
@@ -169,6 +167,8 @@ class VestibularModel:
             f = f + self.g_vec
         self._otolith.reset(sel, u0=f)
         self._canal.reset(sel, u0=np.zeros(3) if omega0 is None else omega0)
+        self.state["oto_xu"][sel] = self._otolith.bank.xu[sel]
+        self.state["can_xu"][sel] = self._canal.bank.xu[sel]
 
     def step(self, f: ArrayLike, omega: ArrayLike) -> tuple[Array, Array]:
         """One step: ``f`` ``(B, 3)`` [m/s², body axes, z down, gravity included] and
@@ -180,5 +180,5 @@ class VestibularModel:
         if fi.shape != shape or w.shape != shape:
             raise ValueError(f"f and omega must have shape {shape}, got {fi.shape}, {w.shape}")
         out = np.empty((self.batch, 6))
-        _step_batch(self.state, fi, w, out)
+        _step_batch(self.state, self.g, self.remove_gravity, fi, w, out)
         return out[:, :3], out[:, 3:]

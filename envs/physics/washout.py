@@ -60,8 +60,8 @@ The chain, one step (Figure 5; every choice the SPEC leaves open is marked *choi
 Discretisation: the filters are Tustin on physical states (:mod:`washout_gym.envs.physics.filters`,
 all 8 channels in one bank), and the integrators of steps 3 and 4 use the trapezoidal rule
 too, so the whole translational path is the Tustin image of ``K s/(s² + 2ζωs + ω²)``. The
-tilt rate limiter is an exact discrete rule. State, coefficients and parameters are one typed
-record, :class:`WashoutState`; one member's step is the compiled :func:`washout_step_1`, which
+tilt rate limiter is an exact discrete rule. A member's state, coefficients and parameters are
+one typed record, :data:`WASHOUT`; one member's step is the compiled :func:`washout_step_1`, which
 the core's compiled sim step calls and :meth:`FSAAWashout.step` loops over a batch. Parameters
 (:data:`config.PARAM_NAMES` order) may change between any two steps; every state carries
 over; the discrete coefficients of a parameter change are computed by the compiled
@@ -82,8 +82,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PARAM_INDEX, PARAM_NAMES
 from washout_gym.envs.physics.filters import (
-    FILTER_BANK,
-    FilterBank,
     IndexLike,
     batch_index,
     discretise_2,
@@ -91,13 +89,13 @@ from washout_gym.envs.physics.filters import (
     member_indices,
 )
 from washout_gym.envs.physics.frames import euler_rates_cs
-from washout_gym.envs.physics.jit import A2, F8, I1, c64, record
+from washout_gym.envs.physics.jit import A2, F8, I1, Record, c64, records, struct
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-__all__ = ["FSAAWashout", "WashoutCommand", "WashoutState", "WASHOUT_STATE", "N_PARAMS",
-           "washout_step_1", "set_params_1"]
+__all__ = ["FSAAWashout", "WashoutCommand", "WASHOUT", "N_PARAMS", "washout_step_1",
+           "set_params_1"]
 
 N_PARAMS = len(PARAM_NAMES)
 
@@ -133,28 +131,19 @@ _S_NU, _S_RATE, _S_VWO, _S_APREV, _S_TILT, _N_STATE = 0, 3, 6, 9, 12, 14
 _K_KPT, _K_KPR, _K_TMAX, _K_TMIN, _K_NUA, _K_NUB, _N_COEF = 0, 3, 6, 7, 8, 11, 14
 
 
-class WashoutState(NamedTuple):
-    """The washout's state, coefficients and parameters for ``B`` members (SI).
+WASHOUT = struct([("coef", np.float64, (9, _N_CH)), ("xu", np.float64, (3, _N_CH)),
+                  ("st", np.float64, (_N_STATE,)), ("k", np.float64, (_N_COEF,)),
+                  ("params", np.float64, (N_PARAMS,))])
+"""One member's washout (record type).
 
-    bank: the filter bank of all 10 channels (:class:`~.filters.FilterBank`, order 2).
-    st: ``(B, 14)`` ν [rad], previous high-passed Euler rates [rad/s], v_wo [m/s, body axes],
-        previous a_c [m/s², body axes], tilt (phi, theta) [rad]; advanced in place.
-    k: ``(B, 14)`` k_p,t [1/s], k_p,r [1/s], +-tilt_rate_max [rad/s], the leaky-trapezoid
-        coefficients of ν [-, s].
-    params: ``(B, P)`` the parameters in force (:data:`config.PARAM_NAMES` order).
-    g: gravity [m/s²]. dt: sim step [s].
-    """
+coef, xu: the filter bank of all 10 channels (:class:`~.filters.FilterBank` layout, order 2).
+st: ν [rad], previous high-passed Euler rates [rad/s], v_wo [m/s, body axes], previous a_c
+[m/s², body axes], tilt (phi, theta) [rad]; advanced in place. k: k_p,t [1/s], k_p,r [1/s],
++-tilt_rate_max [rad/s], the leaky-trapezoid coefficients of ν [-, s]. params: the parameters
+in force (:data:`config.PARAM_NAMES` order, SI).
+"""
 
-    bank: FilterBank
-    st: Array
-    k: Array
-    params: Array
-    g: float
-    dt: float
-
-
-WASHOUT_STATE = record(WashoutState, FILTER_BANK, A2, A2, A2, F8, F8)
-"""The numba type of :class:`WashoutState`."""
+_WASHOUTS = records(WASHOUT)
 
 
 @numba.njit(cache=True)
@@ -194,142 +183,140 @@ def _body_to_s(euler: Array, v: Array, out: Array) -> None:
 
 
 @numba.njit(cache=True)
-def washout_step_1(wo: WashoutState, b: int, f0: float, f1: float, f2: float, w0: float,
-                   w1: float, w2: float, pose: Array, trig: Array, out: Array,
+def washout_step_1(wo: Record, g: float, dt: float, f0: float, f1: float, f2: float,
+                   w0: float, w1: float, w2: float, pose: Array, trig: Array, out: Array,
                    col: int) -> None:  # pragma: no cover - compiled
-    """One washout step of member ``b`` (:meth:`FSAAWashout.step`, module docstring).
+    """One washout step of one member (:meth:`FSAAWashout.step`, module docstring).
 
-    ``f`` [m/s², aircraft body axes, gravity included], ``w`` [rad/s]: the aircraft cues;
-    ``pose[b]`` the measured cab pose [m, rad; S frame] and ``trig[b]`` the cosines and sines
-    of its angles (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi). Writes the
-    desired velocity (x', y', z' [m/s, S], phi', theta', psi' [rad/s]) into
-    ``out[b, col:col + 6]``; advances the state in place.
+    ``wo``: its :data:`WASHOUT` record, advanced in place; ``g`` [m/s²], ``dt`` [s]. ``f``
+    [m/s², aircraft body axes, gravity included], ``w`` [rad/s]: the aircraft cues; ``pose``
+    ``(6,)`` the measured cab pose [m, rad; S frame] and ``trig`` ``(6,)`` the cosines and sines
+    of its angles (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi). Writes the desired
+    velocity (x', y', z' [m/s, S], phi', theta', psi' [rad/s]) into ``out[col:col + 6]``.
     """
-    g, dt = wo.g, wo.dt
-    st, k, fb = wo.st, wo.k, wo.bank
+    st, k, coef, xu = wo.st, wo.k, wo.coef, wo.xu
     h2 = 0.5 * dt
     inv_dt = 1.0 / dt
     inv_g = 1.0 / g
     # coordination input: the static specific force of the non-tilt attitude ν reached at
     # the end of the last step (one sim step of delay)
-    u8 = g * np.sin(st[b, _S_NU + 1])
-    u9 = -g * np.sin(st[b, _S_NU]) * np.cos(st[b, _S_NU + 1])
-    y0 = filter_step(fb, b, 0, f0)
-    y1 = filter_step(fb, b, 1, f1)
-    y2 = filter_step(fb, b, 2, f2 + g)           # gravity out of the heave cue
-    y3 = filter_step(fb, b, 3, w0)
-    y4 = filter_step(fb, b, 4, w1)
-    y5 = filter_step(fb, b, 5, w2)
-    y6 = filter_step(fb, b, 6, f0)
-    y7 = filter_step(fb, b, 7, f1)
-    y8 = filter_step(fb, b, 8, u8)
-    y9 = filter_step(fb, b, 9, u9)
-    phi, theta, psi = pose[b, 3], pose[b, 4], pose[b, 5]
-    cf, sf, ct, st_ = trig[b, 0], trig[b, 1], trig[b, 2], trig[b, 3]
+    u8 = g * np.sin(st[_S_NU + 1])
+    u9 = -g * np.sin(st[_S_NU]) * np.cos(st[_S_NU + 1])
+    y0 = filter_step(coef, xu, 0, f0)
+    y1 = filter_step(coef, xu, 1, f1)
+    y2 = filter_step(coef, xu, 2, f2 + g)           # gravity out of the heave cue
+    y3 = filter_step(coef, xu, 3, w0)
+    y4 = filter_step(coef, xu, 4, w1)
+    y5 = filter_step(coef, xu, 5, w2)
+    y6 = filter_step(coef, xu, 6, f0)
+    y7 = filter_step(coef, xu, 7, f1)
+    y8 = filter_step(coef, xu, 8, u8)
+    y9 = filter_step(coef, xu, 9, u9)
+    phi, theta, psi = pose[3], pose[4], pose[5]
+    cf, sf, ct, st_ = trig[0], trig[1], trig[2], trig[3]
     # Rotational: high-passed Euler rates and the non-tilt attitude ν (leaky trapezoid).
     r0, r1, r2 = euler_rates_cs(cf, sf, ct, np.tan(theta), y3, y4, y5)
     # Coordination: remove the high-passed specific force of the non-tilt attitude.
-    a0, a1, a2 = y0 - y8, y1 - y9, y2
-    v0 = _integrate(st, k, b, 0, r0, a0, h2)
-    v1 = _integrate(st, k, b, 1, r1, a1, h2)
-    v2 = _integrate(st, k, b, 2, r2, a2, h2)
+    v0 = _integrate(st, k, 0, r0, y0 - y8, h2)
+    v1 = _integrate(st, k, 1, r1, y1 - y9, h2)
+    v2 = _integrate(st, k, 2, r2, y2, h2)
     # Body axes -> fixed frame (T) -> S (z up); drift compensation.
-    vx, vy, vz = body_to_s_cs(cf, sf, ct, st_, trig[b, 4], trig[b, 5], v0, v1, v2)
-    out[b, col] = vx - k[b, _K_KPT] * pose[b, 0]
-    out[b, col + 1] = vy - k[b, _K_KPT + 1] * pose[b, 1]
-    out[b, col + 2] = vz - k[b, _K_KPT + 2] * pose[b, 2]
+    vx, vy, vz = body_to_s_cs(cf, sf, ct, st_, trig[4], trig[5], v0, v1, v2)
+    out[col] = vx - k[_K_KPT] * pose[0]
+    out[col + 1] = vy - k[_K_KPT + 1] * pose[1]
+    out[col + 2] = vz - k[_K_KPT + 2] * pose[2]
     # Residual tilt, (phi, theta) order: phi from -f_y, theta from +f_x; rate limited.
-    tmin, tmax = k[b, _K_TMIN], k[b, _K_TMAX]
-    out[b, col + 3] = _tilt(st, k, b, 0, y7 * -inv_g, phi, r0, tmin, tmax, dt, inv_dt)
-    out[b, col + 4] = _tilt(st, k, b, 1, y6 * inv_g, theta, r1, tmin, tmax, dt, inv_dt)
-    out[b, col + 5] = r2 - k[b, _K_KPR + 2] * psi
+    tmin, tmax = k[_K_TMIN], k[_K_TMAX]
+    out[col + 3] = _tilt(st, k, 0, y7 * -inv_g, phi, r0, tmin, tmax, dt, inv_dt)
+    out[col + 4] = _tilt(st, k, 1, y6 * inv_g, theta, r1, tmin, tmax, dt, inv_dt)
+    out[col + 5] = r2 - k[_K_KPR + 2] * psi
 
 
 @numba.njit(cache=True)
-def _integrate(st: Array, k: Array, b: int, i: int, rate: float, a_c: float,
+def _integrate(st: Array, k: Array, i: int, rate: float, a_c: float,
                h2: float) -> float:  # pragma: no cover - compiled
     """Axis ``i`` of :func:`washout_step_1`: ν (leaky trapezoid of the high-passed Euler rate)
     and the washed-out velocity (trapezoid of a_c) [m/s, body axes], which it returns."""
-    st[b, _S_NU + i] = (k[b, _K_NUA + i] * st[b, _S_NU + i]
-                        + k[b, _K_NUB + i] * (rate + st[b, _S_RATE + i]))
-    st[b, _S_RATE + i] = rate
-    v_wo = st[b, _S_VWO + i] + h2 * (a_c + st[b, _S_APREV + i])
-    st[b, _S_VWO + i] = v_wo
-    st[b, _S_APREV + i] = a_c
+    st[_S_NU + i] = k[_K_NUA + i] * st[_S_NU + i] + k[_K_NUB + i] * (rate + st[_S_RATE + i])
+    st[_S_RATE + i] = rate
+    v_wo = st[_S_VWO + i] + h2 * (a_c + st[_S_APREV + i])
+    st[_S_VWO + i] = v_wo
+    st[_S_APREV + i] = a_c
     return v_wo
 
 
 @numba.njit(cache=True)
-def _tilt(st: Array, k: Array, b: int, i: int, ratio: float, angle: float, rate: float,
+def _tilt(st: Array, k: Array, i: int, ratio: float, angle: float, rate: float,
           tmin: float, tmax: float, dt: float, inv_dt: float) -> float:  # pragma: no cover
     """Tilt axis ``i`` (0 phi, 1 theta) of :func:`washout_step_1`: the rate-limited tilt
     toward ``asin(ratio)`` and the axis's Euler-rate command [rad/s] it returns (high-passed
     rate + tilt rate - k_p,r (angle - tilt at the start of the step))."""
     target = np.arcsin(min(max(ratio, -1.0), 1.0))
-    tilt0 = st[b, _S_TILT + i]
+    tilt0 = st[_S_TILT + i]
     tilt_rate = min(max((target - tilt0) * inv_dt, tmin), tmax)
-    st[b, _S_TILT + i] = tilt0 + tilt_rate * dt
-    return (rate + tilt_rate) - k[b, _K_KPR + i] * (angle - tilt0)
+    st[_S_TILT + i] = tilt0 + tilt_rate * dt
+    return (rate + tilt_rate) - k[_K_KPR + i] * (angle - tilt0)
 
 
 @numba.njit(cache=True)
-def _hp2(c: Array, b: int, ch: int, K: float, w: float, z: float,
+def _hp2(c: Array, ch: int, K: float, w: float, z: float,
          h2: float) -> None:  # pragma: no cover - compiled
     """Channel ``ch`` := ``K s² / (s² + 2ζωs + ω²)`` (:func:`filters.high_pass_2`)."""
     two_zw, w2 = 2.0 * z * w, w * w
-    discretise_2(c, b, ch, -two_zw, 1.0, -w2, 0.0, two_zw, w2, -K + 0.0, 0.0, K + 0.0, h2)
+    discretise_2(c, ch, -two_zw, 1.0, -w2, 0.0, two_zw, w2, -K + 0.0, 0.0, K + 0.0, h2)
 
 
 @numba.njit(cache=True)
-def set_params_1(wo: WashoutState, b: int, p: Array, row: int) -> None:  # pragma: no cover
-    """Member ``b`` takes the parameters ``p[row]`` (:data:`config.PARAM_NAMES` order, SI,
+def set_params_1(wo: Record, dt: float, p: Array) -> None:  # pragma: no cover - compiled
+    """One member takes the parameters ``p`` ``(P,)`` (:data:`config.PARAM_NAMES` order, SI,
     valid): its discrete coefficients (the continuous sections of :mod:`.filters`,
     discretised by :func:`~.filters.discretise_2`) and drift, tilt and ν coefficients; every
     state carries over."""
-    c, k = wo.bank.coef, wo.k
-    h2 = 0.5 * wo.dt
+    c, k = wo.coef, wo.k
+    h2 = 0.5 * dt
     for j in range(3):
-        _hp2(c, b, j, p[row, _GX + j], p[row, _WX + j], p[row, _ZX + j], h2)
-        K, w = p[row, _GR + j] + 0.0, p[row, _WR + j]          # HP1, padded to order 2
-        discretise_2(c, b, 3 + j, -w, 0.0, 0.0, -1.0, w, 0.0, -K, 0.0, K, h2)
-        k[b, _K_KPT + j] = p[row, _KX + j]
-        kpr = p[row, _KR + j]
-        k[b, _K_KPR + j] = kpr
-        k[b, _K_NUA + j] = (1.0 - h2 * kpr) / (1.0 + h2 * kpr)
-        k[b, _K_NUB + j] = h2 / (1.0 + h2 * kpr)
-    kt, wt, zt = p[row, _GT], p[row, _WT], p[row, _ZT]
+        _hp2(c, j, p[_GX + j], p[_WX + j], p[_ZX + j], h2)
+        K, w = p[_GR + j] + 0.0, p[_WR + j]          # HP1, padded to order 2
+        discretise_2(c, 3 + j, -w, 0.0, 0.0, -1.0, w, 0.0, -K, 0.0, K, h2)
+        k[_K_KPT + j] = p[_KX + j]
+        kpr = p[_KR + j]
+        k[_K_KPR + j] = kpr
+        k[_K_NUA + j] = (1.0 - h2 * kpr) / (1.0 + h2 * kpr)
+        k[_K_NUB + j] = h2 / (1.0 + h2 * kpr)
+    kt, wt, zt = p[_GT], p[_WT], p[_ZT]
     for j in range(2):
-        discretise_2(c, b, 6 + j, 0.0, 1.0, -wt * wt, -2.0 * zt * wt + 0.0, 0.0, wt * wt,
+        discretise_2(c, 6 + j, 0.0, 1.0, -wt * wt, -2.0 * zt * wt + 0.0, 0.0, wt * wt,
                      kt + 0.0, 0.0, 0.0, h2)
-        _hp2(c, b, 8 + j, 1.0, p[row, _WX + j], p[row, _ZX + j], h2)
-    rmax = p[row, _RT]
-    k[b, _K_TMAX] = rmax
-    k[b, _K_TMIN] = -rmax
-    for i in range(p.shape[1]):
-        wo.params[b, i] = p[row, i]
+        _hp2(c, 8 + j, 1.0, p[_WX + j], p[_ZX + j], h2)
+    rmax = p[_RT]
+    k[_K_TMAX] = rmax
+    k[_K_TMIN] = -rmax
+    for i in range(p.shape[0]):
+        wo.params[i] = p[i]
 
 
-@numba.njit((WASHOUT_STATE, I1, A2), cache=True)
-def _set_params_batch(wo: WashoutState, members: NDArray[np.intp],
+@numba.njit((_WASHOUTS, F8, I1, A2), cache=True)
+def _set_params_batch(wo: np.ndarray, dt: float, members: NDArray[np.intp],
                       p: Array) -> None:  # pragma: no cover - compiled
     for i in range(members.shape[0]):
-        set_params_1(wo, members[i], p, i)
+        set_params_1(wo[members[i]], dt, p[i])
 
 
-@numba.njit((WASHOUT_STATE, A2, A2, A2, A2), cache=True)
-def _step_batch(wo: WashoutState, f: Array, w: Array, pose: Array,
+@numba.njit((_WASHOUTS, F8, F8, A2, A2, A2, A2), cache=True)
+def _step_batch(wo: np.ndarray, g: float, dt: float, f: Array, w: Array, pose: Array,
                 out: Array) -> None:  # pragma: no cover - compiled
-    trig = np.empty((pose.shape[0], 6))
+    trig = np.empty(6)
     for b in range(pose.shape[0]):
         for i in range(3):
-            trig[b, 2 * i] = np.cos(pose[b, 3 + i])
-            trig[b, 2 * i + 1] = np.sin(pose[b, 3 + i])
-        washout_step_1(wo, b, f[b, 0], f[b, 1], f[b, 2], w[b, 0], w[b, 1], w[b, 2], pose,
-                       trig, out, 0)
-        out[b, 6] = wo.st[b, _S_TILT]
-        out[b, 7] = wo.st[b, _S_TILT + 1]
+            trig[2 * i] = np.cos(pose[b, 3 + i])
+            trig[2 * i + 1] = np.sin(pose[b, 3 + i])
+        r = wo[b]
+        washout_step_1(r, g, dt, f[b, 0], f[b, 1], f[b, 2], w[b, 0], w[b, 1], w[b, 2],
+                       pose[b], trig, out[b], 0)
+        out[b, 6] = r.st[_S_TILT]
+        out[b, 7] = r.st[_S_TILT + 1]
         for i in range(3):
-            out[b, 8 + i] = wo.st[b, _S_APREV + i]
+            out[b, 8 + i] = r.st[_S_APREV + i]
 
 
 class WashoutCommand(NamedTuple):
@@ -359,12 +346,15 @@ class FSAAWashout:
             (SI: gains [-], omega [rad/s], zeta [-], kp [1/s], tilt_rate_max [rad/s]);
             default: the reference SPMS set, :func:`config.load_washout`.
 
+        state: an array of ``batch`` :data:`WASHOUT` records to work in (a field of a larger
+            record, e.g. the core's); default: its own.
+
     Attributes:
-        state: the :class:`WashoutState` record the compiled step takes.
+        state: the ``(B,)`` :data:`WASHOUT` records the compiled step takes.
     """
 
     def __init__(self, batch: int, dt: float, g: float = G0,
-                 params: ArrayLike | None = None) -> None:
+                 params: ArrayLike | None = None, state: np.ndarray | None = None) -> None:
         if batch < 1:
             raise ValueError(f"batch must be >= 1, got {batch}")
         if not (np.isfinite(dt) and dt > 0):
@@ -372,12 +362,12 @@ class FSAAWashout:
         if not (np.isfinite(g) and g > 0):
             raise ValueError(f"g must be a positive number of m/s², got {g!r}")
         self.batch, self.dt, self.g = int(batch), float(dt), float(g)
-        B = self.batch
-        k = np.zeros((B, _N_COEF))
-        k[:, _K_NUA:_K_NUA + 3] = 1.0
-        self.state = WashoutState(FilterBank(np.zeros((B, 9, _N_CH)), np.zeros((B, 3, _N_CH))),
-                                  np.zeros((B, _N_STATE)), k, np.full((B, N_PARAMS), np.nan),
-                                  self.g, self.dt)
+        self.state = np.zeros(self.batch, dtype=WASHOUT) if state is None else state
+        if self.state.shape != (self.batch,) or self.state.dtype != WASHOUT:
+            raise ValueError(f"state must be ({self.batch},) records of WASHOUT")
+        self.state[:] = np.zeros((), dtype=WASHOUT)
+        self.state["k"][:, _K_NUA:_K_NUA + 3] = 1.0
+        self.state["params"] = np.nan
         if params is None:
             from washout_gym.envs.config import load_washout
             params = load_washout().vector()
@@ -386,12 +376,12 @@ class FSAAWashout:
     @property
     def params(self) -> Array:
         """A copy of the current ``(B, P)`` parameters."""
-        return self.state.params.copy()
+        return self.state["params"].copy()
 
     @property
     def tilt(self) -> Array:
         """``(B, 2)`` a copy of the residual-tilt angles (phi_tilt, theta_tilt) [rad]."""
-        return self.state.st[:, _S_TILT:_S_TILT + 2].copy()
+        return self.state["st"][:, _S_TILT:_S_TILT + 2].copy()
 
     def set_params(self, params: ArrayLike, idx: IndexLike = None) -> None:
         """Set the washout parameters of members ``idx`` (None = all); every state carries over.
@@ -406,11 +396,12 @@ class FSAAWashout:
             raise ValueError(f"params must have shape ({N_PARAMS},) or ({nb}, {N_PARAMS}), "
                              f"got {p.shape}")
         p = np.broadcast_to(p, (nb, N_PARAMS))
-        changed = ~(p == self.state.params[members]).all(axis=1)
+        changed = ~(p == self.state["params"][members]).all(axis=1)
         if not changed.any():
             return
         self._validate(p)
-        _set_params_batch(self.state, members[changed], np.ascontiguousarray(p[changed]))
+        _set_params_batch(self.state, self.dt, members[changed],
+                          np.ascontiguousarray(p[changed]))
 
     @staticmethod
     def _validate(p: Array) -> None:
@@ -432,8 +423,8 @@ class FSAAWashout:
         The zero state is the rest state: aircraft at rest and level, cab at neutral.
         """
         sel = batch_index(idx, self.batch)
-        self.state.bank.xu[sel] = 0.0
-        self.state.st[sel] = 0.0
+        self.state["xu"][sel] = 0.0
+        self.state["st"][sel] = 0.0
 
     def step(self, f_ac: ArrayLike, omega_ac: ArrayLike, pose: ArrayLike) -> WashoutCommand:
         """One sim step (module docstring).
@@ -453,5 +444,5 @@ class FSAAWashout:
             raise ValueError(f"need f_ac ({B}, 3), omega_ac ({B}, 3), pose ({B}, 6); got "
                              f"{f.shape}, {w.shape}, {pz.shape}")
         out = np.empty((B, 11))
-        _step_batch(self.state, c64(f), c64(w), c64(pz), out)
+        _step_batch(self.state, self.g, self.dt, c64(f), c64(w), c64(pz), out)
         return WashoutCommand(out[:, :6], out[:, 6:8], out[:, 8:11])

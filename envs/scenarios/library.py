@@ -163,7 +163,9 @@ class ScenarioLibrary:
             name = it.str("name") if it.has("name") else None
             family = it.str("family", default="recordings")
             it.finish()
-            if include_recordings:
+            if include_recordings and name is not None:
+                lib._add_recording(p, split, name, family)   # read on first use
+            elif include_recordings:
                 lib.add_file(p, split=split, name=name, family=family)
         rec.finish()
         r.finish()
@@ -262,6 +264,19 @@ class ScenarioLibrary:
             self._families[sc.family] = Family(fam.name, fam.source, fam.split, fam.generator,
                                                fam.description, (*fam.names, sc.name))
         return sc.name
+
+    def _add_recording(self, path: Path, split: str, name: str, family: str) -> None:
+        """A named recording of the config, registered without reading it: it is read and
+        validated when first built (:meth:`get`), so a library (and an env) that never draws
+        it never pays for it."""
+        self._add(Entry(name, family, "file", split, "file", "", None, None, path))
+        fam = self._families.get(family)
+        if fam is None:
+            self._families[family] = Family(family, "file", split, "file", "users' recordings",
+                                            (name,))
+        else:
+            self._families[family] = Family(fam.name, fam.source, fam.split, fam.generator,
+                                            fam.description, (*fam.names, name))
 
     # -- queries ----------------------------------------------------------------------------
 

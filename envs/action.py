@@ -1,0 +1,262 @@
+"""The action: which washout parameters the agent sets, their ranges, the map from an action in
+[-1, 1] to parameters, the validation of what an agent sends, and the action space.
+
+An env config's ``action:`` mapping exposes some of the washout parameters
+(:data:`~washout_gym.envs.config.PARAM_NAMES`), each with a range ``[low, high]`` containing
+the reference value (SPEC section 8). The map is *residual* around the reference drive: ``a = 0``
+gives exactly the reference value, ``a = -1`` / ``+1`` the low / high end, piecewise linearly
+in the parameter or (``log``) in its logarithm (frequencies); the parameters not exposed keep
+their reference values. :class:`ActionMap` applies it to a batch at once.
+
+Validation (:meth:`ActionMap.validate`): an action must be a real array of the right shape with
+finite entries (else :class:`~washout_gym.envs.errors.ActionError` naming what is wrong and what
+is allowed); entries outside [-1, 1] are clipped and counted. It is one compiled call, which also
+reports which members' actions changed since the last step, so that the parameter map (and the
+washout's discretisation in the env's compiled step) runs only for those: the linear part is
+compiled (:func:`map_actions`), the exponential of the log-scale entries stays numpy's
+(``np.exp``), so parameters are bit-identical to :meth:`ActionParameter.to_value`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numba
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from washout_gym.envs.errors import ActionError
+from washout_gym.envs.physics.jit import A2, B1, F4_2, I1, M1, Record, records, struct
+
+if TYPE_CHECKING:
+    from washout_gym.envs.config.washout import WashoutParams
+
+Array = NDArray[np.float64]
+
+__all__ = ["ActionParameter", "ActionMap", "ACTION_MAP", "MAX_ACTIONS", "action_space",
+           "map_actions", "params_of"]
+
+MAX_ACTIONS = 25
+"""At most this many exposed parameters (the length of the parameter vector)."""
+
+
+@dataclass(frozen=True)
+class ActionParameter:
+    """One exposed washout parameter: a in [-1, 1] maps to [low, high] around the reference
+    value (a = 0), piecewise linearly, in log space when ``log``. Units of the parameter."""
+
+    name: str
+    low: float
+    high: float
+    log: bool
+    reference: float
+
+    def ends(self) -> tuple[float, float, float]:
+        """``(low, reference, high)`` in the mapping's space (their logarithms if ``log``)."""
+        if self.log:
+            return math.log(self.low), math.log(self.reference), math.log(self.high)
+        return self.low, self.reference, self.high
+
+    def to_value(self, a: np.ndarray) -> np.ndarray:
+        """Actions ``a`` in [-1, 1] -> parameter values [the parameter's unit]."""
+        lo, ref, hi = self.ends()
+        v = ref + np.where(a < 0.0, a * (ref - lo), a * (hi - ref))
+        return np.exp(v) if self.log else v
+
+    def to_action(self, value: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`to_value` (for showing parameters as normalised numbers)."""
+        f = np.log if self.log else (lambda x: x)
+        lo, ref, hi = f(self.low), f(self.reference), f(self.high)
+        v = f(np.asarray(value, dtype=np.float64))
+        neg = (v - ref) / (ref - lo) if ref > lo else np.zeros_like(v)
+        pos = (v - ref) / (hi - ref) if hi > ref else np.zeros_like(v)
+        return np.where(v < ref, neg, pos)
+
+
+def action_space(n: int) -> spaces.Box:
+    """``Box(-1, 1, (n,), float32)``: one entry per exposed parameter."""
+    return spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+
+
+ACTION_MAP = struct([("reference", np.float64, (MAX_ACTIONS,)),
+                     ("param_index", np.int64, (MAX_ACTIONS,)),
+                     ("log", np.uint8, (MAX_ACTIONS,)), ("log_col", np.int64, (MAX_ACTIONS,)),
+                     ("ref", np.float64, (MAX_ACTIONS,)), ("down", np.float64, (MAX_ACTIONS,)),
+                     ("up", np.float64, (MAX_ACTIONS,)), ("size", np.int64),
+                     ("n_params", np.int64)])
+"""An :class:`ActionMap` as the compiled code takes it (record type; d = ``size`` exposed
+parameters, P = ``n_params``). reference: the reference parameter vector (first P entries).
+param_index: each entry's position in the parameter vector. log: 1 for log-scale entries. log_col:
+each log entry's column in the pre-exponential array (-1 for linear ones). ref, down, up: the
+reference and the spans ``ref - low``, ``high - ref`` in the mapping's space."""
+
+_MAPS = records(ACTION_MAP)
+
+
+@numba.njit(cache=True)
+def map_actions(am: Record, a: Array, lin: Array, pre: Array) -> None:  # pragma: no cover
+    """One member's actions ``a`` ``(d,)`` in the mapping's space: linear entries' values
+    into ``lin[j]``, log entries' (before ``exp``) into ``pre[log_col[j]]``."""
+    for j in range(am.size):
+        x = a[j]
+        v = am.ref[j] + (x * am.down[j] if x < 0.0 else x * am.up[j])
+        if am.log[j]:
+            pre[am.log_col[j]] = v
+        else:
+            lin[j] = v
+
+
+@numba.njit(cache=True)
+def params_of(am: Record, lin: Array, pre: Array, out: Array) -> None:  # pragma: no cover
+    """One member's full parameter vector into ``out`` ``(P,)``: the reference with the
+    exposed entries from ``lin`` (linear) and ``pre`` (log entries, exponentiated)."""
+    for i in range(am.n_params):
+        out[i] = am.reference[i]
+    for j in range(am.size):
+        out[am.param_index[j]] = pre[am.log_col[j]] if am.log[j] else lin[j]
+
+
+def _validate_kernel(dtype: numba.types.Type) -> Any:
+    @numba.njit((dtype, A2, numba.float64[:, :], I1, M1, B1, _MAPS, A2, A2), cache=True)
+    def validate(a_in: Array, out: Array, prev: Array, clipped: NDArray[np.int64],
+                 changed: NDArray[np.bool_], all_changed: bool, am: np.ndarray, lin: Array,
+                 pre: Array) -> int:  # pragma: no cover - compiled
+        """Clip ``a_in`` into ``out`` (float64), count clipped entries per member, flag the
+        members whose action differs from ``prev`` (all if ``all_changed``) and map theirs
+        (:func:`map_actions`). Returns the number of non-finite entries (nothing is mapped
+        then)."""
+        bad = 0
+        for b in range(a_in.shape[0]):
+            n = 0
+            diff = all_changed
+            for j in range(a_in.shape[1]):
+                x = float(a_in[b, j])
+                if not np.isfinite(x):
+                    bad += 1
+                    continue
+                if x < -1.0 or x > 1.0:
+                    n += 1
+                    x = min(max(x, -1.0), 1.0)
+                out[b, j] = x
+                diff = diff or x != prev[b, j]
+            clipped[b] = n
+            changed[b] = diff
+        if bad:
+            return bad
+        for b in range(a_in.shape[0]):
+            if changed[b]:
+                map_actions(am[0], out[b], lin[b], pre[b])
+        return 0
+
+    return validate
+
+
+_VALIDATE = {np.dtype(np.float32): _validate_kernel(F4_2),
+             np.dtype(np.float64): _validate_kernel(A2)}
+
+
+class Validated(NamedTuple):
+    """A validated batch of actions: ``action`` ``(B, d)`` float64 in [-1, 1] (clipped);
+    ``clipped`` ``(B,)`` entries clipped per member; ``changed`` ``(B,)`` members whose action
+    differs from the one in force; ``lin``, ``pre`` ``(B, d)``, ``(B, n_log)`` the changed
+    members' mapped values (:func:`map_actions`; ``pre`` exponentiated)."""
+
+    action: Array
+    clipped: NDArray[np.int64]
+    changed: NDArray[np.bool_]
+    lin: Array
+    pre: Array
+
+
+class ActionMap:
+    """The exposed parameters of an env config as one vectorised map (module docstring).
+
+    Args:
+        params: the exposed parameters, in action order.
+        reference: the reference set (``a = 0``; the values of the parameters not exposed).
+    """
+
+    def __init__(self, params: Sequence[ActionParameter], reference: WashoutParams) -> None:
+        from washout_gym.envs.config.washout import PARAM_INDEX
+
+        self.params = tuple(params)
+        if not self.params or len(self.params) > MAX_ACTIONS:
+            raise ValueError(f"an action exposes 1 to {MAX_ACTIONS} washout parameters, got "
+                             f"{len(self.params)}")
+        self.names = tuple(p.name for p in self.params)
+        self.size = d = len(self.params)
+        ends = np.array([p.ends() for p in self.params], dtype=np.float64)
+        log = np.array([p.log for p in self.params], dtype=np.bool_)
+        self.n_log = int(log.sum())
+        self.reference = np.ascontiguousarray(reference.vector(), dtype=np.float64)
+        if self.reference.size > MAX_ACTIONS:
+            raise ValueError(f"{self.reference.size} washout parameters; the action record "
+                             f"holds {MAX_ACTIONS} (MAX_ACTIONS)")
+        self.param_index = np.array([PARAM_INDEX[n] for n in self.names], dtype=np.int64)
+        r = np.zeros(1, dtype=ACTION_MAP)
+        r["reference"][0, :self.reference.size] = self.reference
+        r["param_index"][0, :d] = self.param_index
+        r["log"][0, :d] = log
+        r["log_col"][0, :d] = np.where(log, np.cumsum(log) - 1, -1)
+        r["ref"][0, :d], r["down"][0, :d] = ends[:, 1], ends[:, 1] - ends[:, 0]
+        r["up"][0, :d] = ends[:, 2] - ends[:, 1]
+        r["size"], r["n_params"] = d, self.reference.size
+        self.record = r
+        """``(1,)`` the :data:`ACTION_MAP` record."""
+        self.space = action_space(self.size)
+
+    def to_params(self, actions: np.ndarray) -> Array:
+        """``(B, d)`` actions in [-1, 1] -> ``(B, P)`` full parameter vectors (the reference
+        where a parameter is not exposed)."""
+        a = np.atleast_2d(np.asarray(actions, dtype=np.float64))
+        out = np.broadcast_to(self.reference, (a.shape[0], self.reference.size)).copy()
+        for j, p in enumerate(self.params):
+            out[:, self.param_index[j]] = p.to_value(a[:, j])
+        return out
+
+    def validate(self, actions: object, batch: int, in_force: Array | None = None,
+                 all_changed: bool = False) -> Validated:
+        """Check a ``(batch, d)`` batch of actions (see the module docstring); map the members
+        whose action differs from ``in_force`` (``(batch, >= d)``; all of them if it is None or
+        ``all_changed``). Raises :class:`ActionError` on NaN/inf/shape/dtype."""
+        a = self._checked(actions, batch)
+        d = self.size
+        out = np.empty((batch, d))
+        clipped = np.empty(batch, dtype=np.int64)
+        changed = np.empty(batch, dtype=np.bool_)
+        lin = np.zeros((batch, d))        # rows of unchanged members stay 0 (exp(0) is safe)
+        pre = np.zeros((batch, self.n_log))
+        prev = out if in_force is None else in_force
+        bad = _VALIDATE[a.dtype](a, out, prev, clipped, changed,
+                                 all_changed or in_force is None, self.record, lin, pre)
+        if bad:
+            cols = np.argwhere(~np.isfinite(a))[:, 1]
+            names = sorted({self.names[j] for j in cols})
+            raise ActionError(f"action contains non-finite values (NaN or inf) for {names}; "
+                              f"every entry must be a finite number in [-1, 1]")
+        if self.n_log:
+            np.exp(pre, out=pre)
+        return Validated(out, clipped, changed, lin, pre)
+
+    def _checked(self, actions: object, batch: int) -> np.ndarray:
+        """``actions`` as a C-contiguous float32/float64 ``(batch, d)`` array, or ActionError."""
+        if isinstance(actions, (str, bytes)) or actions is None:
+            raise ActionError(f"action must be an array of {self.size} floats in [-1, 1], "
+                              f"got {type(actions).__name__} {actions!r}")
+        a = np.asarray(actions)
+        if a.dtype.kind not in "fiu":
+            raise ActionError(f"action must be real numbers (float32 preferred), got dtype "
+                              f"{a.dtype}; expected shape {(self.size,)} in [-1, 1]")
+        expected = (batch, self.size)
+        if a.shape != expected:
+            shown = expected[1:] if batch == 1 else expected
+            raise ActionError(f"action has shape {a.shape[1:] if batch == 1 else a.shape}, "
+                              f"expected {shown} (one entry per exposed washout parameter: "
+                              f"{list(self.names)})")
+        if a.dtype not in _VALIDATE:
+            a = a.astype(np.float64)
+        return np.ascontiguousarray(a)
