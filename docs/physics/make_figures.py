@@ -95,6 +95,7 @@ def step_numbers() -> tuple[dict[str, Any], Any, np.ndarray]:
         "chain_final_x_m": float(x[-1]),
         "tilt_target_deg": theta_target / DEG,
         "tilt_99pct_after_s": float(k_reach * DT - 1.0),
+        "tilt_rate_peak_deg_s": float(np.max(np.abs(np.diff(theta))) / DT / DEG),
         "tilt_rate_limit_deg_s": ref["tilt_rate_max"] / DEG,
         "chain_envelope_hits": int(res.envelope_hit.sum()),
         "chain_guard_activations": int(res.guard.sum()),
