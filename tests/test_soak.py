@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from washout_gym.train import cmd_soak
+from washout_gym.train import soak as soak_mod
 from washout_gym.train.cli import main
 
 SOAK_STEPS = int(os.environ.get("WASHOUT_SOAK_STEPS", "1000000"))
@@ -20,9 +20,9 @@ SOAK_STEPS = int(os.environ.get("WASHOUT_SOAK_STEPS", "1000000"))
 def test_soak_default_limiter_never_leaves_the_stroke() -> None:
     """>= 10^6 physics steps, random actions, random scenarios, exact method + stroke guard:
     zero stroke violations, no non-finite value, resident memory flat."""
-    r = cmd_soak.soak("exact+guard", SOAK_STEPS, 64, seed=0,
+    r = soak_mod.soak("exact+guard", SOAK_STEPS, 64, seed=0,
                       scenarios={"split": "all", "names": []}, progress=False)
-    print(cmd_soak.format_table([r]))
+    print(soak_mod.format_table([r]))
     assert r.physics_steps >= SOAK_STEPS
     assert r.stroke_violations == 0 and r.stroke_violations_independent == 0
     assert r.non_finite == 0
@@ -32,10 +32,10 @@ def test_soak_default_limiter_never_leaves_the_stroke() -> None:
 
 @pytest.mark.soak
 def test_soak_without_guard_measures_both_limit_methods() -> None:
-    rows = [cmd_soak.soak(c, SOAK_STEPS // 4, 64, seed=0,
+    rows = [soak_mod.soak(c, SOAK_STEPS // 4, 64, seed=0,
                           scenarios={"split": "all", "names": []}, progress=False)
             for c in ("exact-noguard", "seed-noguard")]
-    print(cmd_soak.format_table(rows))
+    print(soak_mod.format_table(rows))
     for r in rows:
         assert r.guard_activations == 0 and r.non_finite == 0
         # the limiter's own count and the independent inverse-kinematics check agree
@@ -50,6 +50,6 @@ def test_soak_command_smoke(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert rc == 0, text
     assert "PASS: exact+guard: zero stroke violations" in text
     data = json.loads(out.read_text())
-    assert [r["config"] for r in data["results"]] == list(cmd_soak.CONFIGS)
+    assert [r["config"] for r in data["results"]] == list(soak_mod.CONFIGS)
     assert all(r["physics_steps"] >= 4000 and r["non_finite"] == 0 for r in data["results"])
     assert data["results"][0]["stroke_violations"] == 0

@@ -1,36 +1,16 @@
-"""``washout-gym kinematics``: leg lengths, margins and predicted limits of SPMS poses.
+"""``washout-gym kinematics``: leg lengths, margins and predicted limits of SPMS poses (the
+pose reading and the report: :mod:`washout_gym.train.kinematics_report`).
 
-Poses are (x, y, z [m, simulator frame S: x fwd, y right, z UP], phi, theta, psi [rad]), given
-on the command line (``--pose``) or as a CSV file (``--poses``, header exactly
-``x,y,z,phi,theta,psi``). For each pose the command prints the six leg lengths [m] (seed eq. 9),
-their margins to the stroke [m], and the translational position limits predicted by the exact
-and the seed method (seed Appendix A; Table 2 included) [m, S frame].
-
-``--json`` prints one JSON list, one object per pose::
-
-    {"legs_m": [6], "margins_m": [6],
-     "limits": {"exact": {"x": [neg, pos], "y": [...], "z": [...]}, "seed": {...}}}
-
-A pose outside the stroke, a malformed CSV row or a non-finite number is an error (exit 2).
+Poses are (x, y, z [m, simulator frame S: x fwd, y right, z UP], phi, theta, psi [rad]), on the
+command line (``--pose``) or as a CSV file (``--poses``, header exactly ``x,y,z,phi,theta,psi``).
+``--json`` prints one JSON list, one object per pose. A pose outside the stroke, a malformed CSV
+row or a non-finite number is an error (exit 2).
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
-import math
-from pathlib import Path
-from typing import Any
-
-import numpy as np
-
-from washout_gym.envs.config import load_spms
-from washout_gym.envs.errors import InputError
-from washout_gym.envs.physics.hexapod import METHODS, Hexapod
-
-HEADER = ("x", "y", "z", "phi", "theta", "psi")
-"""The CSV header, exactly (units: m, m, m, rad, rad, rad; frame S)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,102 +25,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="SPMS config (YAML); default the shipped spms.yaml")
 
 
-def _number(text: str, where: str, name: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise InputError(f"{where}: {name} = {text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise InputError(f"{where}: {name} = {text!r} is not a finite number")
-    return v
-
-
-def parse_pose_args(values: list[str]) -> tuple[np.ndarray, list[str]]:
-    """``--pose`` values -> ``((1, 6) pose, [label])``."""
-    pose = [_number(v, "--pose", n) for v, n in zip(values, HEADER)]
-    return np.array([pose]), ["--pose"]
-
-
-def read_poses_csv(path: str | Path) -> tuple[np.ndarray, list[str]]:
-    """Read a pose CSV -> ``((N, 6) poses [m, rad; frame S], labels)``.
-
-    The header must be exactly ``x,y,z,phi,theta,psi`` (whitespace around names ignored);
-    blank lines are skipped; every other row must hold six finite numbers. Errors name the
-    file and the line.
-    """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: cannot read the pose file: {exc}") from exc
-    rows = list(csv.reader(text.splitlines()))
-    numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
-    if not numbered:
-        raise InputError(f"{p}: empty file; expected the header {','.join(HEADER)!r} "
-                         f"and one pose per row")
-    line, header = numbered[0]
-    if tuple(c.strip() for c in header) != HEADER:
-        raise InputError(f"{p}: line {line}: header {','.join(header)!r} is not allowed; "
-                         f"expected exactly {','.join(HEADER)!r}")
-    poses: list[list[float]] = []
-    labels: list[str] = []
-    for line, row in numbered[1:]:
-        where = f"{p}: line {line}"
-        if len(row) != 6:
-            raise InputError(f"{where}: {len(row)} columns ({','.join(row)!r}); expected 6 "
-                             f"({','.join(HEADER)})")
-        poses.append([_number(c.strip(), where, n) for c, n in zip(row, HEADER)])
-        labels.append(where)
-    if not poses:
-        raise InputError(f"{p}: no poses after the header")
-    return np.array(poses), labels
-
-
-def kinematics_report(hexapod: Hexapod, poses: np.ndarray, labels: list[str]
-                      ) -> list[dict[str, Any]]:
-    """Leg lengths, margins and predicted limits of each pose, as JSON-ready objects.
-
-    Raises :class:`InputError` naming the first pose (by label) with a leg outside the stroke.
-    """
-    legs = hexapod.leg_lengths(poses)
-    margins = hexapod.margins(legs)
-    ok = hexapod.in_stroke(legs)
-    if not ok.all():
-        b = int(np.argmin(ok))
-        out = np.flatnonzero(margins[b] < 0.0)
-        raise InputError(
-            f"{labels[b]}: pose {poses[b].tolist()} puts leg(s) {[int(i) + 1 for i in out]} "
-            f"at {[round(float(legs[b, i]), 6) for i in out]} m, outside the stroke "
-            f"[{hexapod.leg_min:.6g}, {hexapod.leg_max:.6g}] m")
-    limits = {m: hexapod.predict_limits(poses, m) for m in METHODS}
-    report = []
-    for b in range(len(poses)):
-        lim = {m: {ax: [float(limits[m][0][b, k]), float(limits[m][1][b, k])]
-                   for k, ax in enumerate(("x", "y", "z"))} for m in METHODS}
-        report.append({"legs_m": [float(v) for v in legs[b]],
-                       "margins_m": [float(v) for v in margins[b]],
-                       "limits": lim})
-    return report
-
-
-def format_table(poses: np.ndarray, report: list[dict[str, Any]], hexapod: Hexapod) -> str:
-    lines = [f"stroke [{hexapod.leg_min:.4f}, {hexapod.leg_max:.4f}] m; limits are S-frame "
-             f"coordinates [m] (z up) at which the axis stops, Table 2 included"]
-    for b, (pose, r) in enumerate(zip(poses, report)):
-        lines.append("")
-        lines.append(f"pose {b + 1}: x={pose[0]:+.4f} y={pose[1]:+.4f} z={pose[2]:+.4f} m   "
-                     f"phi={pose[3]:+.4f} theta={pose[4]:+.4f} psi={pose[5]:+.4f} rad")
-        lines.append("  leg        " + "".join(f"{i:>9d}" for i in range(1, 7)))
-        lines.append("  length [m] " + "".join(f"{v:9.4f}" for v in r["legs_m"]))
-        lines.append("  margin [m] " + "".join(f"{v:9.4f}" for v in r["margins_m"]))
-        lines.append("  axis   exact neg  exact pos   seed neg   seed pos")
-        for ax in ("x", "y", "z"):
-            e, s = r["limits"]["exact"][ax], r["limits"]["seed"][ax]
-            lines.append(f"  {ax:<5}{e[0]:+11.4f}{e[1]:+11.4f}{s[0]:+11.4f}{s[1]:+11.4f}")
-    return "\n".join(lines)
-
-
 def run(args: argparse.Namespace) -> int:
+    from washout_gym.envs.config import load_spms
+    from washout_gym.envs.physics.hexapod import Hexapod
+    from washout_gym.train.kinematics_report import (
+        format_table,
+        kinematics_report,
+        parse_pose_args,
+        read_poses_csv,
+    )
+
     spms = load_spms(args.config)
     hexapod = Hexapod.from_config(spms)
     if args.pose is not None:
