@@ -165,8 +165,7 @@ def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: i
     Returns one row per scenario (see the module docstring); with ``trace``, also the
     :class:`Trace` of every episode.
     """
-    from tqdm import tqdm
-
+    from washout_gym.envs.progress import Progress
     from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 
     names = list(names)
@@ -182,8 +181,7 @@ def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: i
     rows: list[dict[str, Any] | None] = [None] * len(names)
     done = np.zeros(len(names), dtype=bool)
     steps_max = int(batch.horizon.max())
-    bar = tqdm(total=steps_max, desc=f"eval {agent.name}", unit="step", leave=False,
-               disable=not progress, dynamic_ncols=True)
+    bar = Progress(steps_max, f"eval {agent.name}", "steps", leave=False, enabled=progress)
     try:
         while not done.all():
             a, _ = agent.predict(obs, deterministic=deterministic)
@@ -241,11 +239,11 @@ def evaluate(agent_specs: Sequence[str], split: str = "heldout",
     """Run every agent on the same scenarios and seeds; write ``results.csv``,
     ``report.md`` and the plots into ``output``. Returns paths and the headline table."""
     import torch
-    from tqdm import tqdm
 
     from washout_gym.agents import load_agent, parse_agent_spec
     from washout_gym.agents.io import atomic_write_csv, atomic_write_json, atomic_write_text
     from washout_gym.envs.errors import ConfigError, ScenarioError
+    from washout_gym.envs.progress import Progress
     from washout_gym.envs.scenarios import ScenarioLibrary
     from washout_gym.train import plots as P
     from washout_gym.train.report import headline_table, render_report
@@ -278,15 +276,15 @@ def evaluate(agent_specs: Sequence[str], split: str = "heldout",
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
     jobs = [(a, s) for a in agents for s in seeds]
-    bar = tqdm(jobs, desc="evaluate", unit="agent-seed", disable=not progress,
-               dynamic_ncols=True)
-    for agent, seed in bar:
+    bar = Progress(len(jobs), "evaluate", "agent-seeds", enabled=progress)
+    for agent, seed in jobs:
         bar.set_postfix(agent=agent.name, seed=seed)
         cfg = agent_env_config(agent, spec, names)
         res = run_episodes(agent, cfg, names, seed=int(seed), families=families,
                            progress=progress)
         assert isinstance(res, list)
         rows.extend(res)
+        bar.update(1)
     bar.close()
     atomic_write_csv(out / "results.csv", rows, _columns(rows))
     plot_files: list[str] = []

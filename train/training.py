@@ -296,8 +296,8 @@ class _Checkpointer:
 def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: dict[str, Any],
                    progress: bool) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
-    from tqdm import tqdm
 
+    from washout_gym.envs.progress import Progress
     from washout_gym.train.evaluation import run_episodes
 
     env_cfg = cfg.env.build()
@@ -309,9 +309,8 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
         checkpoints (last.zip)."""
 
         def _on_training_start(self) -> None:
-            self.bar = tqdm(total=cfg.total_timesteps, initial=self.num_timesteps,
-                            desc=f"train {cfg.algo}", unit="step", disable=not progress,
-                            dynamic_ncols=True, smoothing=0.05)
+            self.bar = Progress(cfg.total_timesteps, f"train {cfg.algo}", "steps",
+                                initial=self.num_timesteps, enabled=progress)
             self.last_ckpt = self.num_timesteps
             self.last_eval = state.get("last_eval_step", 0)
             self.ep_err: list[float] = []

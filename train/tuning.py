@@ -129,7 +129,8 @@ def run_tuning(cfg: TuneConfig, progress: bool = True) -> TuneResult:
     """Run CMA-ES and write ``best.json``, ``history.csv``, ``convergence.png`` and the
     resolved ``config.yaml`` into ``cfg.output`` (atomically, also when interrupted)."""
     import cma
-    from tqdm import tqdm
+
+    from washout_gym.envs.progress import Progress
 
     out = Path(cfg.output)
     out.mkdir(parents=True, exist_ok=True)
@@ -152,8 +153,7 @@ def run_tuning(cfg: TuneConfig, progress: bool = True) -> TuneResult:
         "sigma": cfg.sigma0, "best_perceived_error_rms": math.nan, "seconds": 0.0}]
     evals = 1
     interrupted = False
-    bar = tqdm(total=cfg.budget, desc="CMA-ES", unit="eval", disable=not progress,
-               dynamic_ncols=True)
+    bar = Progress(cfg.budget, "CMA-ES", "evals", enabled=progress)
     bar.update(1)
     try:
         gen = 0

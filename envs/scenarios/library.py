@@ -335,17 +335,12 @@ class ScenarioLibrary:
         return self.cache.get_or_make(e.name, parts, make)
 
     def build_all(self, progress: bool = True, split: str = "all") -> dict[str, Scenario]:
-        """Build (or load) every scenario of ``split``, with a tqdm progress bar."""
-        names = self.names(split)
-        it: Any = names
-        if progress:
-            from tqdm import tqdm
+        """Build (or load) every scenario of ``split``, reporting progress (a bar on a
+        terminal, plain lines in a log: :mod:`washout_gym.envs.progress`)."""
+        from washout_gym.envs.progress import track
 
-            it = tqdm(names, desc="scenarios", unit="sc", leave=False)
-        out = {}
-        for n in it:
-            out[n] = self.get(n)
-        return out
+        return {n: self.get(n) for n in track(self.names(split), "scenarios", "scenarios",
+                                              enabled=progress, leave=False)}
 
 
 def _profile_dict(ac: jsb.AircraftProfile) -> dict[str, Any]:
