@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from washout_gym.envs.config import config_root
 from washout_gym.train.cli import main
 
@@ -49,3 +51,175 @@ def test_export_round_trip(tmp_path, capsys) -> None:
                  str(out)]) == 0
     assert main(["scenarios", "import", str(out)]) == 0
     assert "steps-surge-s0" in capsys.readouterr().out
+
+
+# --- options on either side of the action ------------------------------------------------------
+
+
+def test_common_options_before_or_after_the_action(tmp_path, tmp_path_factory, capsys) -> None:
+    cache = str(tmp_path_factory.getbasetemp() / "sc-cache")
+    cfg = str(config_root() / "scenarios.yaml")
+    before = main(["scenarios", "--config", cfg, "--cache-dir", cache, "list", "--json",
+                   "--split", "heldout"])
+    rows_before = json.loads(capsys.readouterr().out)
+    after = main(["scenarios", "list", "--json", "--split", "heldout", "--config", cfg,
+                  "--cache-dir", cache])
+    rows_after = json.loads(capsys.readouterr().out)
+    assert before == after == 0
+    assert rows_before == rows_after and len(rows_before) > 10
+    # a config given after the action is the one used (here: one holding a single recording)
+    small = tmp_path / "mine.yaml"
+    assert main(["scenarios", "import", str(EXAMPLE), "--into", str(small),
+                 "--name", "only-one"]) == 0
+    capsys.readouterr()
+    assert main(["scenarios", "--config", cfg, "list", "--json", "--config", str(small)]) == 0
+    assert [r["name"] for r in json.loads(capsys.readouterr().out)] == ["only-one"]
+
+
+# --- scenarios import FILE --into CONFIG -------------------------------------------------------
+
+EXAMPLE = config_root() / "recordings" / "example.csv"
+
+
+def _recording(tmp_path, name: str, family: str | None = None, stem: str | None = None):
+    """The shipped example under another name (and family) in the file's own header."""
+    lines = EXAMPLE.read_text().splitlines()
+    out = []
+    for line in lines:
+        if line.startswith("# name:"):
+            line = f"# name: {name}"
+        elif line.startswith("# family:"):
+            if family is None:
+                continue
+            line = f"# family: {family}"
+        out.append(line)
+    p = tmp_path / f"{stem or name}.csv"
+    p.write_text("\n".join(out) + "\n")
+    return p
+
+
+def test_import_into_creates_then_appends_with_relative_paths(tmp_path, capsys) -> None:
+    from washout_gym.envs.scenarios import ScenarioLibrary
+
+    flights = tmp_path / "flights"
+    flights.mkdir()
+    a = _recording(flights, "flight-a", family="gusty_approaches")
+    b = _recording(flights, "flight-b")
+    cfg = tmp_path / "lib" / "mine.yaml"
+    cfg.parent.mkdir()
+    assert main(["scenarios", "import", str(a), "--into", str(cfg)]) == 0
+    out = capsys.readouterr().out
+    assert "created" in out and "flight-a" in out
+    assert main(["scenarios", "import", str(b), "--into", str(cfg), "--split", "train"]) == 0
+    assert "added to" in capsys.readouterr().out
+    text = cfg.read_text()
+    assert "../flights/flight-a.csv" in text and str(tmp_path) not in text
+    lib = ScenarioLibrary.from_config(cfg)
+    assert lib.names() == ["flight-a", "flight-b"]
+    assert lib.entry("flight-a").family == "gusty_approaches"   # the file's header
+    assert lib.entry("flight-b").family == "recordings"          # no header: the default
+    assert lib.split_of("flight-a") == "heldout" and lib.split_of("flight-b") == "train"
+    # the config works from another working directory (paths relative to the config)
+    import os
+
+    here = os.getcwd()
+    try:
+        os.chdir(flights)
+        assert ScenarioLibrary.from_config(cfg).get("flight-b").n == 451
+    finally:
+        os.chdir(here)
+
+
+def test_import_into_refuses_a_clash_or_a_file_already_present(tmp_path, capsys) -> None:
+    a = _recording(tmp_path, "flight-a")
+    cfg = tmp_path / "mine.yaml"
+    assert main(["scenarios", "import", str(a), "--into", str(cfg)]) == 0
+    before = cfg.read_text()
+    capsys.readouterr()
+    assert main(["scenarios", "import", str(a), "--into", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "already in" in err and "flight-a" in err and "nothing changed" in err
+    other = _recording(tmp_path, "flight-a", stem="copy-of-a")
+    assert main(["scenarios", "import", str(other), "--into", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "already has a scenario named 'flight-a'" in err and "--name" in err
+    assert cfg.read_text() == before
+    assert main(["scenarios", "import", str(other), "--into", str(cfg), "--name",
+                 "flight-a2"]) == 0
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,fx_m_s2\n0,1\n")
+    capsys.readouterr()
+    assert main(["scenarios", "import", str(bad), "--into", str(cfg)]) == 2
+    assert "missing column" in capsys.readouterr().err
+    assert "bad.csv" not in cfg.read_text()
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+
+
+def test_import_into_the_shipped_layout_keeps_comments(tmp_path) -> None:
+    """The shipped scenarios.yaml (block list of flow mappings, comments) gets one more line
+    after its last recording; everything else is kept byte for byte."""
+    from washout_gym.envs.scenarios import ScenarioLibrary
+    from washout_gym.train.scenario_files import import_recording
+
+    cfg = tmp_path / "scenarios.yaml"
+    original = (config_root() / "scenarios.yaml").read_text()
+    cfg.write_text(original)
+    (tmp_path / "recordings").mkdir()
+    (tmp_path / "recordings" / "example.csv").write_text(EXAMPLE.read_text())
+    rec = _recording(tmp_path, "my-flight")
+    res = import_recording(rec, cfg)
+    new = cfg.read_text()
+    added = [line for line in new.splitlines() if line not in original.splitlines()]
+    assert added == ["    - {path: my-flight.csv, split: heldout, name: my-flight}"]
+    assert len(new.splitlines()) == len(original.splitlines()) + 1
+    assert res.entry == {"path": "my-flight.csv", "split": "heldout", "name": "my-flight"}
+    lib = ScenarioLibrary.from_config(cfg)
+    assert "my-flight" in lib and "recording-example" in lib and len(lib) > 100
+
+
+HEAD = "name: x\ndescription: d\nlibrary_seed: 0\nsynthetic_dt_s: 0.01\n"
+
+
+@pytest.mark.parametrize("text", [
+    HEAD + "aircraft: {}\nfamilies: {}\n",
+    HEAD + "recordings:\naircraft: {}\nfamilies: {}\n",
+    HEAD + "recordings:\n  min_duration_s: 20.0\n"
+    "aircraft: {}\nfamilies: {}\n",
+    HEAD + "recordings:\n  min_duration_s: 20.0\n"
+    "  files:\naircraft: {}\nfamilies: {}\n",
+    HEAD + "recordings:\n  files: []  # none yet\n"
+    "aircraft: {}\nfamilies: {}\n",
+    HEAD + "recordings: {min_duration_s: 20.0}\n"
+    "aircraft: {}\nfamilies: {}",
+    HEAD + "recordings:\n  files:\n"
+    "  - path: old.csv   # block mapping item\n    split: train\n  # trailing comment\n"
+    "aircraft: {}\nfamilies: {}\n",
+    HEAD + "recordings:\n  files: [{path: old.csv,"
+    " split: train}]\naircraft: {}\nfamilies: {}\n",
+])
+def test_import_into_every_config_shape(tmp_path, text: str) -> None:
+    """The entry lands in recordings.files whatever the config's layout (added where
+    missing), comments kept; through the command when the config loads before."""
+    from washout_gym.envs.scenarios import ScenarioLibrary
+    from washout_gym.train.scenario_files import add_files_entry, import_recording
+
+    _recording(tmp_path, "old")
+    cfg = tmp_path / "c.yaml"
+    new = _recording(tmp_path, "new-one", family="mine")
+    entry = {"path": "new-one.csv", "split": "validation", "name": "new-one"}
+    cfg.write_text(text)
+    try:
+        ScenarioLibrary.from_config(cfg)
+        loads = True
+    except Exception:   # noqa: BLE001 - a config the library refuses as it stands
+        loads = False
+    if loads:
+        import_recording(new, cfg, split="validation")
+    else:
+        cfg.write_text(add_files_entry(text, entry))
+    lib = ScenarioLibrary.from_config(cfg)
+    assert "new-one" in lib and lib.split_of("new-one") == "validation"
+    assert lib.entry("new-one").family == "mine"
+    assert ("old" in lib) == ("old.csv" in text)
+    for comment in ("# none yet", "# block mapping item", "# trailing comment"):
+        assert (comment in cfg.read_text()) == (comment in text)

@@ -94,9 +94,12 @@ def test_add_file(lib: ScenarioLibrary, tmp_path) -> None:
     other = ScenarioLibrary.from_config(cache_dir=tmp_path / "c")
     name = other.add_file(p, split="train")
     assert name == "my-rec" and name in other.names("train")
-    assert other.get(name).identical(sc.replace(name="my-rec", family="recordings"))
+    # the file's '# family:' header counts (here the family it was exported from)
+    assert other.get(name).identical(sc.replace(name="my-rec"))
     with pytest.raises(ScenarioError, match="already exists"):
         other.add_file(p)
+    again = other.add_file(p, name="my-rec-2", family="mine")
+    assert other.get(again).family == "mine" and other.entry(again).family == "mine"
 
 
 def test_cache_corruption_regenerated(tmp_path) -> None:

@@ -161,7 +161,8 @@ class ScenarioLibrary:
                 p = base / p
             split = it.choice("split", ["train", "validation", "heldout"])
             name = it.str("name") if it.has("name") else None
-            family = it.str("family", default="recordings")
+            # without a family key the file's own '# family:' header counts (else recordings)
+            family = it.str("family") if it.has("family") else None
             it.finish()
             if include_recordings:
                 lib.add_file(p, split=split, name=name, family=family)
@@ -241,9 +242,10 @@ class ScenarioLibrary:
         return names
 
     def add_file(self, path: str | Path, split: str = "heldout", name: str | None = None,
-                 family: str = "recordings") -> str:
+                 family: str | None = None) -> str:
         """Validate a recording now and add it under ``name`` (default: its ``# name:`` or
-        file stem) to ``split``. Returns the name."""
+        file stem) to ``split``, in ``family`` (default: its ``# family:``, else
+        ``recordings``). Returns the name."""
         if split not in ("train", "validation", "heldout"):
             raise ScenarioError(f"add_file: split {split!r} is not one of "
                                 f"['train', 'validation', 'heldout']")
