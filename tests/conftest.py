@@ -4,6 +4,8 @@ the user's cache."""
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 
@@ -12,3 +14,29 @@ import pytest
 def _isolated_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
     if "WASHOUT_GYM_CACHE" not in os.environ:
         os.environ["WASHOUT_GYM_CACHE"] = str(tmp_path_factory.mktemp("washout-cache"))
+
+
+def _renamed_recording(folder: Path, name: str, family: str | None = None,
+                       stem: str | None = None) -> Path:
+    """The shipped example recording written to ``folder/<stem or name>.csv`` with ``name``
+    (and ``family``, or no '# family:' line) in its own header."""
+    from washout_gym.envs.config import config_root
+
+    out = []
+    for line in (config_root() / "recordings" / "example.csv").read_text().splitlines():
+        if line.startswith("# name:"):
+            line = f"# name: {name}"
+        elif line.startswith("# family:"):
+            if family is None:
+                continue
+            line = f"# family: {family}"
+        out.append(line)
+    p = folder / f"{stem or name}.csv"
+    p.write_text("\n".join(out) + "\n")
+    return p
+
+
+@pytest.fixture
+def renamed_recording() -> Callable[..., Path]:
+    """Factory: ``renamed_recording(folder, name, family=None, stem=None) -> Path``."""
+    return _renamed_recording

@@ -9,6 +9,8 @@ import pytest
 from washout_gym.envs.config import config_root
 from washout_gym.train.cli import main
 
+EXAMPLE = config_root() / "recordings" / "example.csv"
+
 
 def test_list_json_keys(tmp_path_factory, capsys) -> None:
     cache = str(tmp_path_factory.getbasetemp() / "sc-cache")
@@ -78,33 +80,16 @@ def test_common_options_before_or_after_the_action(tmp_path, tmp_path_factory, c
 
 # --- scenarios import FILE --into CONFIG -------------------------------------------------------
 
-EXAMPLE = config_root() / "recordings" / "example.csv"
 
 
-def _recording(tmp_path, name: str, family: str | None = None, stem: str | None = None):
-    """The shipped example under another name (and family) in the file's own header."""
-    lines = EXAMPLE.read_text().splitlines()
-    out = []
-    for line in lines:
-        if line.startswith("# name:"):
-            line = f"# name: {name}"
-        elif line.startswith("# family:"):
-            if family is None:
-                continue
-            line = f"# family: {family}"
-        out.append(line)
-    p = tmp_path / f"{stem or name}.csv"
-    p.write_text("\n".join(out) + "\n")
-    return p
-
-
-def test_import_into_creates_then_appends_with_relative_paths(tmp_path, capsys) -> None:
+def test_import_into_creates_then_appends_with_relative_paths(renamed_recording, tmp_path,
+                                                              capsys) -> None:
     from washout_gym.envs.scenarios import ScenarioLibrary
 
     flights = tmp_path / "flights"
     flights.mkdir()
-    a = _recording(flights, "flight-a", family="gusty_approaches")
-    b = _recording(flights, "flight-b")
+    a = renamed_recording(flights, "flight-a", family="gusty_approaches")
+    b = renamed_recording(flights, "flight-b")
     cfg = tmp_path / "lib" / "mine.yaml"
     cfg.parent.mkdir()
     assert main(["scenarios", "import", str(a), "--into", str(cfg)]) == 0
@@ -130,8 +115,9 @@ def test_import_into_creates_then_appends_with_relative_paths(tmp_path, capsys) 
         os.chdir(here)
 
 
-def test_import_into_refuses_a_clash_or_a_file_already_present(tmp_path, capsys) -> None:
-    a = _recording(tmp_path, "flight-a")
+def test_import_into_refuses_a_clash_or_a_file_already_present(renamed_recording, tmp_path,
+                                                               capsys) -> None:
+    a = renamed_recording(tmp_path, "flight-a")
     cfg = tmp_path / "mine.yaml"
     assert main(["scenarios", "import", str(a), "--into", str(cfg)]) == 0
     before = cfg.read_text()
@@ -139,7 +125,7 @@ def test_import_into_refuses_a_clash_or_a_file_already_present(tmp_path, capsys)
     assert main(["scenarios", "import", str(a), "--into", str(cfg)]) == 2
     err = capsys.readouterr().err
     assert "already in" in err and "flight-a" in err and "nothing changed" in err
-    other = _recording(tmp_path, "flight-a", stem="copy-of-a")
+    other = renamed_recording(tmp_path, "flight-a", stem="copy-of-a")
     assert main(["scenarios", "import", str(other), "--into", str(cfg)]) == 2
     err = capsys.readouterr().err
     assert "already has a scenario named 'flight-a'" in err and "--name" in err
@@ -155,7 +141,7 @@ def test_import_into_refuses_a_clash_or_a_file_already_present(tmp_path, capsys)
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
 
 
-def test_import_into_the_shipped_layout_keeps_comments(tmp_path) -> None:
+def test_import_into_the_shipped_layout_keeps_comments(renamed_recording, tmp_path) -> None:
     """The shipped scenarios.yaml (block list of flow mappings, comments) gets one more line
     after its last recording; everything else is kept byte for byte."""
     from washout_gym.envs.scenarios import ScenarioLibrary
@@ -166,7 +152,7 @@ def test_import_into_the_shipped_layout_keeps_comments(tmp_path) -> None:
     cfg.write_text(original)
     (tmp_path / "recordings").mkdir()
     (tmp_path / "recordings" / "example.csv").write_text(EXAMPLE.read_text())
-    rec = _recording(tmp_path, "my-flight")
+    rec = renamed_recording(tmp_path, "my-flight")
     res = import_recording(rec, cfg)
     new = cfg.read_text()
     added = [line for line in new.splitlines() if line not in original.splitlines()]
@@ -197,15 +183,15 @@ HEAD = "name: x\ndescription: d\nlibrary_seed: 0\nsynthetic_dt_s: 0.01\n"
     HEAD + "recordings:\n  files: [{path: old.csv,"
     " split: train}]\naircraft: {}\nfamilies: {}\n",
 ])
-def test_import_into_every_config_shape(tmp_path, text: str) -> None:
+def test_import_into_every_config_shape(renamed_recording, tmp_path, text: str) -> None:
     """The entry lands in recordings.files whatever the config's layout (added where
     missing), comments kept; through the command when the config loads before."""
     from washout_gym.envs.scenarios import ScenarioLibrary
     from washout_gym.train.scenario_files import add_files_entry, import_recording
 
-    _recording(tmp_path, "old")
+    renamed_recording(tmp_path, "old")
     cfg = tmp_path / "c.yaml"
-    new = _recording(tmp_path, "new-one", family="mine")
+    new = renamed_recording(tmp_path, "new-one", family="mine")
     entry = {"path": "new-one.csv", "split": "validation", "name": "new-one"}
     cfg.write_text(text)
     try:

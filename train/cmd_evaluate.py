@@ -14,11 +14,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "ppo, sac, td3; PATH a tuner best.json, an SB3 .zip or a run "
                              "folder (its best.zip). E.g. reference tuned:runs/tune/spms/best.json "
                              "ppo:runs/train/ppo")
-    parser.add_argument("--split", default="heldout",
+    parser.add_argument("--split", default=None,
                         choices=["heldout", "validation", "train", "all"],
-                        help="scenario split to evaluate on (default %(default)s)")
+                        help="scenario split to evaluate on (default heldout, unless "
+                             "--scenarios or --recordings are given)")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
-                        help="explicit scenario names (instead of a split)")
+                        help="scenario names of the library (with --split: in addition)")
+    parser.add_argument("--recordings", nargs="+", default=(), metavar="FILE",
+                        help="your own recordings (CSV / NPZ, docs/recordings.md), each one "
+                             "episode, its family from its '# family:' line (default "
+                             "'recordings'); with --split / --scenarios: in addition")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0],
                         help="reset seeds; every agent runs every scenario with each")
     parser.add_argument("--config", default="env/spms.yaml",
@@ -35,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from washout_gym.train.evaluation import evaluate
 
     res = evaluate(args.agents, split=args.split, scenarios=args.scenarios, seeds=args.seeds,
-                   env_config=args.config, output=args.output,
+                   env_config=args.config, output=args.output, recordings=args.recordings,
                    plot_scenario=args.plot_scenario, plots=not args.no_plots,
                    progress=not args.no_progress,
                    command="washout-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])

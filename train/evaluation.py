@@ -27,6 +27,7 @@ import numpy as np
 from washout_gym.agents.base import Agent
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.physics.metrics import CHANNELS
+from washout_gym.train.eval_scenarios import select_scenarios
 from washout_gym.train.run_config import EnvSpec
 
 OMCT_CHANNELS: dict[str, int] = {"surge": 0, "sway": 1, "heave": 2, "roll": 3, "pitch": 4,
@@ -231,40 +232,31 @@ def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: i
 # ---------------------------------------------------------------------------------------------
 
 
-def evaluate(agent_specs: Sequence[str], split: str = "heldout",
+def evaluate(agent_specs: Sequence[str], split: str | None = None,
              scenarios: Sequence[str] | None = None, seeds: Sequence[int] = (0,),
              env_config: str | EnvSpec = "env/spms.yaml", output: str | Path = "results/eval",
              plot_scenario: str | None = None, plots: bool = True, progress: bool = True,
-             command: str | None = None) -> dict[str, Any]:
+             command: str | None = None, recordings: Sequence[str | Path] = ()
+             ) -> dict[str, Any]:
     """Run every agent on the same scenarios and seeds; write ``results.csv``,
-    ``report.md`` and the plots into ``output``. Returns paths and the headline table."""
+    ``report.md`` and the plots into ``output``. Returns paths and the headline table.
+
+    The scenarios are those of ``split``, the names ``scenarios`` and the recording files
+    ``recordings`` together (see :mod:`washout_gym.train.eval_scenarios`; none of them:
+    the held-out split)."""
     import torch
 
     from washout_gym.agents import load_agent, parse_agent_spec
     from washout_gym.agents.io import atomic_write_csv, atomic_write_json, atomic_write_text
-    from washout_gym.envs.errors import ConfigError, ScenarioError
+    from washout_gym.envs.errors import ConfigError
     from washout_gym.envs.progress import Progress
-    from washout_gym.envs.scenarios import ScenarioLibrary
     from washout_gym.train import plots as P
     from washout_gym.train.report import headline_table, render_report
 
     torch.set_num_threads(1)
     spec = env_config if isinstance(env_config, EnvSpec) else EnvSpec(str(env_config))
-    base = spec.build()
-    lib = ScenarioLibrary.from_config(base.scenario_config)
-    if scenarios:
-        names = list(dict.fromkeys(scenarios))
-        unknown = [n for n in names if n not in lib]
-        if unknown:
-            raise ScenarioError(f"unknown scenario(s) {unknown}; see `washout-gym scenarios "
-                                f"list`")
-        split_label = "explicit"
-    else:
-        names = list(lib.names(split))
-        split_label = split
-    if not names:
-        raise ScenarioError(f"split {split!r} has no scenarios")
-    families = {n: lib.entry(n).family for n in names}
+    selection = select_scenarios(spec, split, scenarios, recordings, output)
+    spec, names, families = selection.spec, selection.names, selection.families
     seen: set[str] = set()
     for s in agent_specs:
         nm = parse_agent_spec(s)[0]
@@ -291,11 +283,16 @@ def evaluate(agent_specs: Sequence[str], split: str = "heldout",
     if plots:
         plot_files = _make_plots(agents, spec, names, families, rows, out, plot_scenario,
                                  int(seeds[0]), P)
-    meta = {"agents": [a.name for a in agents], "split": split_label,
+    meta = {"agents": [a.name for a in agents], "split": selection.label,
             "n_scenarios": len(names), "seeds": list(seeds), "env": spec.config,
             "command": command or "washout-gym evaluate --agents " + " ".join(agent_specs) +
-            (f" --split {split}" if not scenarios else " --scenarios " + " ".join(names)) +
+            "".join(f" --{k} {v}" for k, v in (("split", split),
+                                                ("scenarios", " ".join(scenarios or ())),
+                                                ("recordings", " ".join(map(str, recordings))))
+                    if v) +
             " --seeds " + " ".join(str(s) for s in seeds) + f" --output {output}"}
+    if selection.recordings_config is not None:
+        meta["scenario_config"] = selection.recordings_config.name
     report = render_report(rows, meta, plot_files)
     atomic_write_text(out / "report.md", report)
     atomic_write_json(out / "meta.json", meta)

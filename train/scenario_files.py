@@ -283,7 +283,7 @@ def library_with_recordings(base_config: str, files: Sequence[str | Path], folde
         families[sc.name] = sc.family
     rec["files"] = entries
     data["recordings"] = rec
-    header = (f"# {src} with the recordings of one evaluation (washout-gym evaluate "
+    header = (f"# {base_config} with the recordings of one evaluation (washout-gym evaluate "
               f"--recordings); paths relative to this file\n")
     text = header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
     with atomic_path(target) as tmp:
