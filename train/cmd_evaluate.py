@@ -38,7 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from washout_gym.train.evaluation import evaluate
+    from washout_gym.train.prerequisites import require_agent_files
 
+    require_agent_files(args.agents)
     res = evaluate(args.agents, split=args.split, scenarios=args.scenarios, seeds=args.seeds,
                    env_config=args.config, output=args.output, recordings=args.recordings,
                    plot_scenario=args.plot_scenario, plots=not args.no_plots,

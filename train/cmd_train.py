@@ -18,12 +18,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--total-timesteps", type=int, default=None,
                         help="total env steps (overrides the config)")
     parser.add_argument("--seed", type=int, default=None, help="seed (overrides the config)")
+    parser.add_argument("--reference", default=None, metavar="PATH",
+                        help="the tuned set a = 0 stands for (sets env.overrides.reference): "
+                             "a washout.yaml, or a tuner's best.json / output folder (its "
+                             "washout.yaml); relative to the working directory")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
-    cfg = read_train_config(args.config, output=args.output,
+    from washout_gym.train.prerequisites import require_checkpoint, tuned_washout_file
+
+    reference = None if args.reference is None else str(tuned_washout_file(args.reference))
+    cfg = read_train_config(args.config, output=args.output, reference=reference,
                             total_timesteps=args.total_timesteps, seed=args.seed)
+    if args.resume:
+        require_checkpoint(cfg.output, f"washout-gym train --config {args.config}"
+                           + (f" --output {args.output}" if args.output else ""))
     res = train(cfg, resume=args.resume, progress=not args.no_progress)
     print(f"run folder: {res.run_dir}")
     print(f"  steps: {res.num_timesteps} ({res.steps_per_second:.0f} steps/s this session, "

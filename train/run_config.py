@@ -60,6 +60,11 @@ def read_env_spec(r: Reader, default_config: str) -> EnvSpec:
     if not isinstance(overrides, dict):
         raise r.error("overrides", overrides, "a mapping of env config keys to values")
     r.finish()
+    if isinstance(overrides.get("reference"), str):  # a tuned set made by another command
+        from washout_gym.train.prerequisites import require_reference
+
+        require_reference(overrides["reference"], f"{r.source}: key '{r.prefix}overrides."
+                                                  f"reference'")
     spec = EnvSpec(config, dict(overrides))
     cfg = spec.build()
     check_not_heldout(cfg, f"{r.source}: key '{r.prefix}'")

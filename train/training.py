@@ -121,14 +121,20 @@ class TrainConfig:
         return d
 
 
-def read_train_config(path: str | Path | dict[str, Any], **overrides: Any) -> TrainConfig:
+def read_train_config(path: str | Path | dict[str, Any], *, reference: str | None = None,
+                      **overrides: Any) -> TrainConfig:
     """Read a train config file (or mapping) strictly; ``overrides`` replace top-level keys
-    (None values ignored)."""
+    (None values ignored); ``reference`` sets ``env.overrides.reference`` (the washout
+    parameter file a = 0 stands for, e.g. a tuner's ``washout.yaml``)."""
     if isinstance(path, dict):
         data, src = dict(path), "<train config mapping>"
     else:
         data, src = load_yaml(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
+    if reference is not None:
+        env = dict(data.get("env") or {})
+        env["overrides"] = {**dict(env.get("overrides") or {}), "reference": reference}
+        data["env"] = env
     r = Reader(data, src)
     algo = r.choice("algo", ALGORITHMS)
     seed = r.int("seed", 0, 2**31 - 1, default=0)
