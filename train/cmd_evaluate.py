@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,6 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="reset seeds; every agent runs every scenario with each")
     parser.add_argument("--config", default="env/spms.yaml",
                         help="env config every agent is evaluated in (default %(default)s)")
+    parser.add_argument("--scenario-config", default=None, metavar="CONFIG",
+                        help="scenario library config the split and names come from (e.g. "
+                             "one made by `scenarios import --into`; default: the env "
+                             "config's scenarios.config)")
     parser.add_argument("--output", default="results/eval", help="results folder")
     parser.add_argument("--plot-scenario", default=None,
                         help="scenario of the time-history plots (default: the first "
@@ -39,10 +44,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from washout_gym.train.evaluation import evaluate
     from washout_gym.train.prerequisites import require_agent_files
+    from washout_gym.train.run_config import EnvSpec
 
     require_agent_files(args.agents)
+    env_config: str | EnvSpec = args.config
+    if args.scenario_config is not None:
+        library = Path(args.scenario_config)
+        env_config = EnvSpec(args.config, {"scenarios": {
+            "config": str(library.resolve()) if library.is_file() else args.scenario_config}})
     res = evaluate(args.agents, split=args.split, scenarios=args.scenarios, seeds=args.seeds,
-                   env_config=args.config, output=args.output, recordings=args.recordings,
+                   env_config=env_config, output=args.output, recordings=args.recordings,
                    plot_scenario=args.plot_scenario, plots=not args.no_plots,
                    progress=not args.no_progress,
                    command="washout-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])

@@ -3,7 +3,7 @@
     washout-gym scenarios list [--json] [--split S]
     washout-gym scenarios show NAME [--plot FILE.png]
     washout-gym scenarios import FILE [--into CONFIG [--split S] [--name N] [--family F]]
-    washout-gym scenarios export NAME FILE [--dt S] [--as-recording]
+    washout-gym scenarios export NAME FILE [--dt S] [--as-recording] [--rename N] [--family F]
     washout-gym scenarios build            # build / load the whole library (progress)
 
 Common options, before or after the action: ``--config`` (default the shipped
@@ -75,6 +75,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--digits", type=int, default=17,
                    help="significant digits in a CSV (17, the default, round-trips exactly)")
     p.add_argument("--rename", default=None, dest="new_name", help="name to write into the file")
+    p.add_argument("--family", default=None,
+                   help="family to write into the file (default: the scenario's, or "
+                        "'recordings' with --as-recording)")
     _common(p, suppress=True)
     p = sub.add_parser("build", help="build or load every scenario (shows progress)")
     p.add_argument("--split", default="all", choices=SPLIT_CHOICES)
@@ -147,7 +150,7 @@ def _export(args: argparse.Namespace) -> int:
     lib = _library(args, include_recordings=False)
     sc, out = export_scenario(lib.get(args.name), args.file, dt=args.dt,
                               as_recording=args.as_recording, name=args.new_name,
-                              digits=args.digits)
+                              family=args.family, digits=args.digits)
     print(f"{args.name} -> {out} ({sc.n} samples at {sc.dt:g} s)")
     return 0
 

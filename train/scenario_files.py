@@ -303,10 +303,11 @@ def library_with_recordings(base_config: str, files: Sequence[str | Path], folde
 
 def export_scenario(sc: Scenario, path: str | Path, *, dt: float | None = None,
                     as_recording: bool = False, name: str | None = None,
-                    digits: int = 17) -> tuple[Scenario, Path]:
+                    family: str | None = None, digits: int = 17) -> tuple[Scenario, Path]:
     """Write ``sc`` to ``path`` (``.csv`` in the recording format, or ``.npz``), resampled
     to ``dt`` [s] if given; ``as_recording`` writes it as a user recording (source ``file``,
-    family ``recordings``, params naming where it came from). Returns what was written."""
+    family ``recordings``, params naming where it came from); ``name`` / ``family`` replace
+    the scenario's. Returns what was written."""
     origin = sc.name
     if dt is not None:
         sc = sc.resample(dt)
@@ -316,6 +317,8 @@ def export_scenario(sc: Scenario, path: str | Path, *, dt: float | None = None,
                                 "aircraft": sc.params.get("model", "")})
     if name:
         sc = sc.replace(name=name)
+    if family:
+        sc = sc.replace(family=family)
     out = Path(path)
     suffix = out.suffix.lower()
     if suffix == ".csv":
