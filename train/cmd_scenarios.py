@@ -57,8 +57,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--into", default=None, metavar="CONFIG",
                    help="scenarios config to add the recording to (created if it does not "
                         "exist; its path in the config is relative to the config)")
-    p.add_argument("--split", default="heldout", choices=["train", "validation", "heldout"],
-                   help="split of the new entry (with --into; default %(default)s)")
+    p.add_argument("--split", default=None, choices=["train", "validation", "heldout"],
+                   help="split of the new entry (with --into; default heldout)")
     p.add_argument("--name", default=None,
                    help="scenario name (default: the file's '# name:' line or its stem)")
     p.add_argument("--family", default=None,
@@ -125,15 +125,20 @@ def _import(args: argparse.Namespace) -> int:
     from washout_gym.train.scenario_report import format_summary
 
     if args.into is not None:
-        res = import_recording(args.file, args.into, split=args.split, name=args.name,
+        split = args.split or "heldout"
+        res = import_recording(args.file, args.into, split=split, name=args.name,
                                family=args.family)
         sc = res.scenario
         print(f"{args.file}: valid recording")
         print(f"  name {sc.name!r}, family {sc.family!r}, source {sc.source!r}")
         print(format_summary(sc))
         print(f"{'created' if res.created else 'added to'} {res.config}: recordings.files "
-              f"entry {res.entry} (split {args.split})")
+              f"entry {res.entry}")
         return 0
+    if args.split is not None:
+        from washout_gym.envs.errors import InputError
+
+        raise InputError("--split is the split of the entry --into CONFIG adds; give --into")
     min_dur = args.min_duration
     if min_dur is None:
         min_dur = _library(args, include_recordings=False).min_duration_s
