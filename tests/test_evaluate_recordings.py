@@ -75,6 +75,17 @@ def test_recordings_combine_with_a_split_and_names(renamed_recording, tmp_path: 
     assert set(cfg.scenario_names) == set(sel.names)
 
 
+def test_an_npz_recording_counts_like_a_csv(renamed_recording, tmp_path: Path) -> None:
+    from washout_gym.envs.scenarios import read_recording
+
+    sc = read_recording(renamed_recording(tmp_path, "as-npz", family="npz_family"))
+    npz = sc.to_npz(tmp_path / "flight.npz")
+    sel = select_scenarios(EnvSpec("env/spms.yaml"), recordings=[npz], output=tmp_path / "o")
+    assert sel.names == ["as-npz"] and sel.families == {"as-npz": "npz_family"}
+    lib = ScenarioLibrary.from_config(sel.recordings_config)
+    assert lib.get("as-npz").identical(sc)
+
+
 def test_default_is_the_heldout_split(tmp_path: Path) -> None:
     sel = select_scenarios(EnvSpec("env/spms.yaml"), output=tmp_path)
     assert sel.label == "heldout" and sel.names == ScenarioLibrary.from_config().names("heldout")
