@@ -9,7 +9,7 @@ its stream goes:
   when another 10 % of the work is done (at most one a second) and otherwise every
   :data:`HEARTBEAT_S` seconds, plus a last line when the work ends::
 
-      train ppo: 400,000/2,000,000 steps (20 %), 1 min 27 s, 4,598 steps/s, ~5 min 48 s left
+      train ppo: 40,000/200,000 steps (20 %), 3.0 s, 13,218 steps/s, ~12 s left
 
   A *transient* bar (``leave=False``: an inner loop nested in an outer one) writes only the
   heartbeat lines, so short inner loops stay silent in a log.
