@@ -121,14 +121,20 @@ class TrainConfig:
         return d
 
 
-def read_train_config(path: str | Path | dict[str, Any], **overrides: Any) -> TrainConfig:
+def read_train_config(path: str | Path | dict[str, Any], *, reference: str | None = None,
+                      **overrides: Any) -> TrainConfig:
     """Read a train config file (or mapping) strictly; ``overrides`` replace top-level keys
-    (None values ignored)."""
+    (None values ignored); ``reference`` sets ``env.overrides.reference`` (the washout
+    parameter file a = 0 stands for, e.g. a tuner's ``washout.yaml``)."""
     if isinstance(path, dict):
         data, src = dict(path), "<train config mapping>"
     else:
         data, src = load_yaml(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
+    if reference is not None:
+        env = dict(data.get("env") or {})
+        env["overrides"] = {**dict(env.get("overrides") or {}), "reference": reference}
+        data["env"] = env
     r = Reader(data, src)
     algo = r.choice("algo", ALGORITHMS)
     seed = r.int("seed", 0, 2**31 - 1, default=0)
@@ -296,8 +302,8 @@ class _Checkpointer:
 def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: dict[str, Any],
                    progress: bool) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
-    from tqdm import tqdm
 
+    from washout_gym.envs.progress import Progress
     from washout_gym.train.evaluation import run_episodes
 
     env_cfg = cfg.env.build()
@@ -309,9 +315,8 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
         checkpoints (last.zip)."""
 
         def _on_training_start(self) -> None:
-            self.bar = tqdm(total=cfg.total_timesteps, initial=self.num_timesteps,
-                            desc=f"train {cfg.algo}", unit="step", disable=not progress,
-                            dynamic_ncols=True, smoothing=0.05)
+            self.bar = Progress(cfg.total_timesteps, f"train {cfg.algo}", "steps",
+                                initial=self.num_timesteps, enabled=progress)
             self.last_ckpt = self.num_timesteps
             self.last_eval = state.get("last_eval_step", 0)
             self.ep_err: list[float] = []
