@@ -161,10 +161,12 @@ class ScenarioLibrary:
                 p = base / p
             split = it.choice("split", ["train", "validation", "heldout"])
             name = it.str("name") if it.has("name") else None
-            family = it.str("family", default="recordings")
+            # without a family key the file's own '# family:' header counts (else recordings)
+            family = it.str("family") if it.has("family") else None
             it.finish()
-            if include_recordings and name is not None:
-                lib._add_recording(p, split, name, family)   # read on first use
+            known = family if family is not None else _csv_family(p)
+            if include_recordings and name is not None and known is not None:
+                lib._add_recording(p, split, name, known)   # read on first use
             elif include_recordings:
                 lib.add_file(p, split=split, name=name, family=family)
         rec.finish()
@@ -243,9 +245,10 @@ class ScenarioLibrary:
         return names
 
     def add_file(self, path: str | Path, split: str = "heldout", name: str | None = None,
-                 family: str = "recordings") -> str:
+                 family: str | None = None) -> str:
         """Validate a recording now and add it under ``name`` (default: its ``# name:`` or
-        file stem) to ``split``. Returns the name."""
+        file stem) to ``split``, in ``family`` (default: its ``# family:``, else
+        ``recordings``). Returns the name."""
         if split not in ("train", "validation", "heldout"):
             raise ScenarioError(f"add_file: split {split!r} is not one of "
                                 f"['train', 'validation', 'heldout']")
@@ -350,17 +353,34 @@ class ScenarioLibrary:
         return self.cache.get_or_make(e.name, parts, make)
 
     def build_all(self, progress: bool = True, split: str = "all") -> dict[str, Scenario]:
-        """Build (or load) every scenario of ``split``, with a tqdm progress bar."""
-        names = self.names(split)
-        it: Any = names
-        if progress:
-            from tqdm import tqdm
+        """Build (or load) every scenario of ``split``, reporting progress (a bar on a
+        terminal, plain lines in a log: :mod:`washout_gym.envs.progress`)."""
+        from washout_gym.envs.progress import track
 
-            it = tqdm(names, desc="scenarios", unit="sc", leave=False)
-        out = {}
-        for n in it:
-            out[n] = self.get(n)
-        return out
+        return {n: self.get(n) for n in track(self.names(split), "scenarios", "scenarios",
+                                              enabled=progress, leave=False)}
+
+
+def _csv_family(path: Path) -> str | None:
+    """The family a CSV recording's ``# family:`` header gives (``recordings`` without one),
+    read from the comment lines before its header only; None for another kind of file or one
+    that cannot be read (it is then read whole, which reports the problem)."""
+    if path.suffix.lower() != ".csv":
+        return None
+    try:
+        with path.open(encoding="utf-8") as fh:
+            for raw in fh:
+                line = raw.strip()
+                if not line:
+                    continue
+                if not line.startswith("#"):
+                    break
+                key, sep, value = line[1:].partition(":")
+                if sep and key.strip() == "family" and value.strip():
+                    return value.strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    return "recordings"
 
 
 def _profile_dict(ac: jsb.AircraftProfile) -> dict[str, Any]:
