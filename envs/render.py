@@ -37,21 +37,21 @@ class HexapodRenderer:
         self.cmap = matplotlib.colormaps["RdYlGn"]
 
     def draw(self, batch: Any, i: int, history: list[np.ndarray]) -> np.ndarray:
-        from washout_gym.envs.physics.frames import rotation_matrix
-
+        """Draw member ``i`` of ``batch`` (an :class:`~washout_gym.envs.episodes.EpisodeBatch`)
+        with the perceived-cue ``history`` rows ``[t, 6 aircraft, 6 simulator]``; returns the
+        frame ``(H, W, 3)`` uint8."""
         cfg = self.cfg
         ax = self.ax3d
         ax.cla()
-        pose = batch.core.base.pose[i: i + 1]
-        geom = cfg.sim.spms.geometry
-        T = rotation_matrix(pose[:, 3:])[0]
-        R = np.array([pose[0, 0], pose[0, 1], -(pose[0, 2] + geom.neutral_height)])
-        upper = geom.upper @ T.T + R
-        lower = geom.lower
-        half = 0.5 * (geom.leg_max - geom.leg_min)
+        base = batch.core.base
+        hexapod = base.hexapod
+        pose = np.array(base.pose[i: i + 1])
+        legs = hexapod.leg_vectors(pose)[0]          # l_i = T A_i,m - B_i + R [m, fixed frame]
+        lower = np.asarray(hexapod.lower)
+        upper = lower + legs
+        half = 0.5 * (hexapod.leg_max - hexapod.leg_min)
         if cfg.sim.base == "spms":
-            legs = np.linalg.norm(upper - lower, axis=1)
-            margin = np.minimum(legs - geom.leg_min, geom.leg_max - legs)
+            margin = hexapod.margins(base.state["legs"][i])   # the pose's leg lengths [m]
         else:
             margin = np.full(6, half)
         for k in range(6):
@@ -81,5 +81,6 @@ class HexapodRenderer:
         return np.array(buf[:, :, :3])
 
     def close(self) -> None:
+        """Close the window (human mode)."""
         if self.human:
             self.plt.close(self.fig)

@@ -44,3 +44,72 @@ def test_surge_pulse_gives_a_same_sign_onset_cue() -> None:
     res = simulate(MotionCueingCore(1, SIM, load_washout()), f, np.zeros((1, n, 3)))
     assert res.f_sim[0, 60:70, 0].mean() > 0.1  # onset cue in the right direction [m/s²]
     assert res.metrics.correlation[0, 0] > 0.3
+
+
+def test_results_do_not_depend_on_threads_or_batch_size() -> None:
+    """Members are independent and each is computed by the same sequential code."""
+    import dataclasses
+
+    rng = np.random.default_rng(4)
+    B, n = 40, 300
+    f = rng.normal(0, 1.0, (B, n, 3)).cumsum(axis=1) * 0.05
+    f[..., 2] -= G0
+    w = rng.normal(0, 0.02, (B, n, 3)).cumsum(axis=1) * 0.05
+    runs = {}
+    for th in (1, 3):
+        core = MotionCueingCore(B, dataclasses.replace(SIM, threads=th), load_washout())
+        runs[th] = simulate(core, f, w)
+    small = simulate(MotionCueingCore(7, SIM, load_washout()), f[:7], w[:7])
+    for name in ("pose", "velocity", "perceived_sim", "margins", "guard"):
+        np.testing.assert_array_equal(getattr(runs[1], name), getattr(runs[3], name))
+        np.testing.assert_array_equal(getattr(runs[1], name)[:7], getattr(small, name))
+    np.testing.assert_array_equal(runs[1].metrics.error_rms, runs[3].metrics.error_rms)
+
+
+def test_simulate_with_a_schedule_replays_an_episode_bit_for_bit() -> None:
+    """The parameters an env episode used, given to simulate, give its time histories."""
+    from washout_gym.envs.washout_env import WashoutTuningEnv
+
+    env = WashoutTuningEnv(scenarios={"names": ["sines-roll-s0"]}, max_episode_steps=40)
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    params, poses, done = [], [], False
+    while not done:
+        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 15).astype(np.float32))
+        params.append(env.batch.core.params[0].copy())
+        poses.append(env.batch.core.base.pose[0].copy())
+        done = term or trunc
+    ep = env.batch.episode_metrics(0)
+    sub = env.cfg.substeps
+    n = len(params) * sub
+    bank = env.batch.bank.rows("sines-roll-s0")[:n]
+    core = MotionCueingCore(1, env.cfg.sim, env.cfg.reference)
+    res = simulate(core, bank[None, :, :3], bank[None, :, 3:], params=np.array(params),
+                   params_every=sub)
+    np.testing.assert_array_equal(res.pose[0, sub - 1::sub], np.array(poses))
+    np.testing.assert_array_equal(res.params[0, ::sub], np.array(params))
+    m = res.metrics.row(0)
+    for key in ("perceived_error_rms", "error_rms_q", "correlation_p", "min_margin",
+                "envelope_hits", "false_cues_r"):
+        assert m[key] == ep[key], key
+
+
+def test_thread_count_from_config_and_environment(monkeypatch) -> None:
+    import pytest
+
+    from washout_gym.envs.config import load_env_config
+    from washout_gym.envs.errors import ConfigError
+    from washout_gym.envs.physics.jit import THREADS_ENV, cores, threads
+
+    assert load_env_config(sim={"threads": 3}).sim.threads == 3
+    for bad in (-1, 2.5, "all", 10**6):
+        with pytest.raises(ConfigError, match="threads"):
+            load_env_config(sim={"threads": bad})
+    monkeypatch.delenv(THREADS_ENV, raising=False)
+    assert threads(0) == cores() and threads(5) == 5
+    monkeypatch.setenv(THREADS_ENV, "2")
+    assert threads(0) == 2 and threads(1) == 1
+    assert MotionCueingCore(1, load_env_config().sim, load_washout()).threads == 2
+    monkeypatch.setenv(THREADS_ENV, "many")
+    with pytest.raises(ValueError, match=THREADS_ENV):
+        threads(0)

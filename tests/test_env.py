@@ -278,3 +278,25 @@ def test_observation_blocks_match_the_state_they_report(short_names: list[str]) 
     np.testing.assert_allclose(obs[12:18], np.clip(base.pose[0] / base.p_l, -10, 10),
                                rtol=1e-6, atol=1e-7)
     np.testing.assert_array_equal(obs[36:51], np.full(15, 0.4, np.float32))
+
+
+def test_vector_env_is_the_same_at_any_thread_count_and_batch_size(short_names: list[str]
+                                                                    ) -> None:
+    """sim.threads spreads members over threads; results are those of one thread, and a
+    member's are those of a smaller batch seeded alike (member i: seed + i)."""
+    def run(n: int, threads: int) -> list:
+        venv = WashoutTuningVectorEnv(num_envs=n, sim={"threads": threads},
+                                      scenarios={"names": short_names})
+        obs, _ = venv.reset(seed=3)
+        rng = np.random.default_rng(8)
+        out = [obs]
+        for _ in range(25):
+            a = rng.uniform(-1.1, 1.1, (64, 15)).astype(np.float32)[:n]
+            obs, r, term, trunc, info = venv.step(a)
+            out += [obs, r, term, trunc, info["perceived_error_rms"], info["min_margin_m"]]
+        return out
+
+    one, many, small = run(64, 1), run(64, 4), run(5, 1)
+    for x, y, z in zip(one, many, small):
+        np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(x[:5], z)

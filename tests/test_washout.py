@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from washout_gym.envs.config import PARAM_INDEX, PARAM_NAMES, load_washout
 from washout_gym.envs.physics.frames import gravity_specific_force_body, rotation_matrix
-from washout_gym.envs.physics.washout import FSAAWashout, _body_to_s
+from washout_gym.envs.physics.washout import FSAAWashout, body_to_s_cs
 from washout_gym.envs.units import DEG, G0
 
 DT = 0.01
@@ -143,10 +143,11 @@ def test_body_to_s_matches_rotation_matrix() -> None:
     rng = np.random.default_rng(0)
     e = rng.uniform(-0.5, 0.5, (20, 3))
     v = rng.normal(size=(20, 3))
-    out = np.empty((20, 6))
-    _body_to_s(e, v, out)
+    c, s = np.cos(e), np.sin(e)
+    out = np.array([body_to_s_cs(c[b, 0], s[b, 0], c[b, 1], s[b, 1], c[b, 2], s[b, 2], *v[b])
+                    for b in range(20)])           # the compiled helper, called directly
     ref = np.einsum("bij,bj->bi", rotation_matrix(e), v) * np.array([1.0, 1.0, -1.0])
-    np.testing.assert_allclose(out[:, :3], ref, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-14)
 
 
 def test_batch_members_are_independent() -> None:

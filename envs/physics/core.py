@@ -247,7 +247,8 @@ def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array, reset: bool =
     (:data:`PARAM_NAMES` order, SI): row ``j`` is set (:meth:`MotionCueingCore.set_params`)
     before sim step ``j * params_every``. With the parameters an env episode used at each
     agent step and ``params_every`` = its sim steps per agent step, the result is that
-    episode's time histories, bit for bit (same compiled code).
+    episode's time histories and metrics, bit for bit (same compiled code; the metrics are
+    summed per interval and merged, as the env sums an episode).
     """
     if f_ac.ndim == 2:
         f_ac = np.broadcast_to(f_ac, (core.batch, *f_ac.shape))
@@ -263,13 +264,16 @@ def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array, reset: bool =
     trace = np.empty((B, N, TRACE_SIZE))
     in_force = np.empty((B, N, len(PARAM_NAMES)))
     every = N if sched is None else params_every
+    interval = FidelityAccumulator(B, core.thresholds)
     for start in range(0, N, max(every, 1)):
         n = min(every, N - start)
         if sched is not None:
             core.set_params(sched[:, start // every])
         in_force[:, start:start + n] = core.params[:, None]
-        core.advance(bank, rows + start, np.full(B, n, dtype=np.int64), acc.sums, trace,
+        interval.reset()   # summed per interval and merged, as an env's episode is
+        core.advance(bank, rows + start, np.full(B, n, dtype=np.int64), interval.sums, trace,
                      start)
+        acc.merge(interval)
 
     def col(k: str) -> Array:
         return trace[:, :, TRACE[k]]

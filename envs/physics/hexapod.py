@@ -109,21 +109,16 @@ class Hexapod:
     # Inverse kinematics (seed eq. 9 / A1)
     # -----------------------------------------------------------------------------------------
 
-    def leg_vectors(self, pose: Array, T: Array | None = None) -> Array:
+    def leg_vectors(self, pose: Array) -> Array:
         """Leg vectors l_i = T A_i,m - B_i + R (seed eq. 9).
 
         Args:
             pose: ``(B, 6)`` (x_s, y_s, z_s [m, S frame, z up], phi, theta, psi [rad]).
-            T: ``(B, 3, 3)`` the pose's rotation matrix if the caller has it already
-                (:func:`frames.rotation_matrix` of ``pose[:, 3:]``).
 
         Returns:
             ``(B, 6, 3)`` l_i [m, fixed frame, z down], leg axis 1, component axis 2.
         """
-        pose = c64(pose)
-        if T is None:
-            return _leg_vectors_batch(pose, self.kinematics)
-        return _leg_vectors_given_t(pose, c64(T), self.kinematics)
+        return _leg_vectors_batch(c64(pose), self.kinematics)
 
     def leg_lengths(self, pose: Array) -> Array:
         """Leg lengths |l_i| [m], ``(B, 6)``, of poses ``(B, 6)`` (seed eqs. 9 and A1)."""
@@ -306,16 +301,6 @@ def _leg_vectors_batch(pose: Array, kin: np.ndarray) -> Array:  # pragma: no cov
     for b in range(n):
         rotation_1(pose[b, 3], pose[b, 4], pose[b, 5], T, 0)
         leg_vectors_1(pose[b], T[0], kin[0], l[b])
-    return l
-
-
-@numba.njit((A2, A3, _KINEMATICS), cache=True)
-def _leg_vectors_given_t(pose: Array, T: Array,
-                         kin: np.ndarray) -> Array:  # pragma: no cover - compiled
-    n = pose.shape[0]
-    l = np.empty((n, 6, 3))
-    for b in range(n):
-        leg_vectors_1(pose[b], T[b], kin[0], l[b])
     return l
 
 

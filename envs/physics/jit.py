@@ -116,8 +116,10 @@ def threads(requested: int = 0) -> int:
         try:
             n = int(raw) if raw else 0
         except ValueError:
-            raise ValueError(f"${THREADS_ENV} must be a whole number of threads, got "
-                             f"{raw!r}") from None
+            from washout_gym.envs.errors import ConfigError
+
+            raise ConfigError(f"${THREADS_ENV} must be a whole number of threads (0: all "
+                              f"cores), got {raw!r}") from None
     return cores() if n <= 0 else n
 
 

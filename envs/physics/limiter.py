@@ -75,13 +75,16 @@ _GUARD = records(GUARD_SETTINGS)
 @numba.njit(cache=True)
 def parabolic_limit_1(x: float, v_cmd: float, p_neg: float, p_pos: float, v_l: float,
                       a_l: float) -> float:  # pragma: no cover - compiled
-    """One axis of :func:`parabolic_velocity_limit`: the limited command [m/s or rad/s]."""
+    """One axis of :func:`parabolic_velocity_limit`: the limited command [m/s or rad/s].
+
+    ``min(max(v_cmd, -v_neg), v_pos)`` with both envelopes >= 0 needs only the envelope of the
+    side the command heads for, so only that one is computed (one square root, not two)."""
     two_a = 2.0 * a_l
-    room_pos = max(p_pos - x, 0.0)
-    room_neg = max(x - p_neg, 0.0)
-    v_pos = min(v_l, np.sqrt(two_a * room_pos))
-    v_neg = min(v_l, np.sqrt(two_a * room_neg))
-    return min(max(v_cmd, -v_neg), v_pos)
+    if v_cmd >= 0.0:
+        return min(v_cmd, min(v_l, np.sqrt(two_a * max(p_pos - x, 0.0))))
+    if v_cmd < 0.0:
+        return max(v_cmd, -min(v_l, np.sqrt(two_a * max(x - p_neg, 0.0))))
+    return v_cmd  # NaN
 
 
 @numba.njit(cache=True)
@@ -252,14 +255,6 @@ class StrokeGuard:
         self.settings["angle_limits"] = self.angle_limits
         self.settings["standoff"] = GUARD_STANDOFF
         self.settings["iterations"] = self.iterations
-
-    def inside(self, pose: Array, lengths: Array | None = None) -> BoolArray:
-        """``(B,)`` True where every leg is in its stroke and every angle inside its limit
-        (:func:`workspace_margin` >= 0)."""
-        hx = self.hexapod
-        pose = c64(pose)
-        legs = hx.leg_lengths(pose) if lengths is None else c64(lengths)
-        return _workspace_margin_batch(pose, legs, hx.kinematics, self.angle_limits) >= 0.0
 
     def apply(self, pose: Array, step: Array) -> tuple[Array, BoolArray]:
         """Scale ``step`` so that ``pose + step`` keeps every leg in its stroke (and every
@@ -442,14 +437,3 @@ def _guard_batch(pose: Array, step: Array, kin: np.ndarray,
     for b in range(n):
         act[b] = guard_1(pose[b], step[b], kin[0], g[0])
     return act
-
-
-@numba.njit((A2, A2, _KINEMATICS, A1), cache=True)
-def _workspace_margin_batch(pose: Array, legs: Array, kin: np.ndarray,
-                            ang: Array) -> Array:  # pragma: no cover - compiled
-    n = pose.shape[0]
-    out = np.empty(n)
-    margins = np.empty(6)
-    for b in range(n):
-        out[b] = workspace_margin(pose[b], legs[b], kin[0], ang, margins, 0)
-    return out

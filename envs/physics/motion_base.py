@@ -102,8 +102,7 @@ body axes] of the last step."""
 CAB_CUES_MODEL = struct([("head", np.float64, (3,)), ("g", np.float64), ("dt", np.float64)])
 """The cab cues' constants (record type): the pilot's head [m, cab body axes], g [m/s²], dt [s]."""
 
-_MODELS, _BASES, _CUES, _CUES_MODELS = (records(d) for d in (BASE_MODEL, BASE, CAB_CUES,
-                                                              CAB_CUES_MODEL))
+_MODELS, _BASES = records(BASE_MODEL), records(BASE)
 
 
 @numba.njit(cache=True)
@@ -269,13 +268,6 @@ def cab_cues_step_1(c: Record, cm: Record, s: Record, out: Array,
 _COLS = 21   # the batch API's output row: limits (12), margins (6), events (3)
 
 
-@numba.njit((_MODELS, _BASES, A2, A2), cache=True)
-def _step_batch(m: np.ndarray, s: np.ndarray, v_des: Array,
-                out: Array) -> None:  # pragma: no cover - compiled
-    for b in range(v_des.shape[0]):
-        base_step_1(m[0], s[b], v_des[b], 0, out[b], 0)
-
-
 @numba.njit((_MODELS, _BASES, A2), cache=True)
 def _margins_batch(m: np.ndarray, s: np.ndarray, out: Array) -> None:  # pragma: no cover
     """The limits a step from each pose would use, its margins and violation."""
@@ -319,7 +311,8 @@ class BaseStep:
 
 class MotionBase:
     """A motion base for ``batch`` members: its :data:`BASE_MODEL` record, its members'
-    :data:`BASE` records and the batch API over the compiled step (:func:`base_step_1`).
+    :data:`BASE` records (which the core's compiled step advances, :func:`base_step_1`) and
+    their batch API: pose, limits, margins.
 
     ``state``: an array of ``batch`` :data:`BASE` records to work in (a field of a larger
     record, e.g. the core's); default: its own.
@@ -392,16 +385,6 @@ class MotionBase:
         self.state["command"][sel] = 0.0
         self.set_pose(np.zeros(6), idx)
 
-    def step(self, v_desired: Array) -> BaseStep:
-        """Advance one sim step under the desired velocity ``(B, 6)`` from the washout."""
-        out = np.empty((self.batch, _COLS))
-        _step_batch(self.model, self.state, np.ascontiguousarray(v_desired, dtype=np.float64),
-                    out)
-        s = self.state
-        return BaseStep(s["pose"].copy(), s["velocity"].copy(), out[:, 0:6], out[:, 6:12],
-                        out[:, 12:18], out[:, 18] != 0.0, out[:, 19] != 0.0,
-                        out[:, 20] != 0.0, s["legs"].copy())
-
     def position_limits(self, pose: Array | None = None) -> tuple[Array, Array]:
         """``(neg, pos)`` ``(B, 6)``: the position limits a step from the current pose uses
         [m, rad; S frame] (``pose``: None, or the current pose)."""
@@ -466,16 +449,10 @@ def make_base(batch: int, sim: SimConfig, state: np.ndarray | None = None) -> Mo
     return FSAABase(batch, sim, state)
 
 
-@numba.njit((_CUES, _CUES_MODELS, _BASES, A2), cache=True)
-def _cues_batch(c: np.ndarray, cm: np.ndarray, s: np.ndarray,
-                out: Array) -> None:  # pragma: no cover - compiled
-    for b in range(out.shape[0]):
-        cab_cues_step_1(c[b], cm[0], s[b], out[b], 0)
-
-
 class CabCues:
     """The cab's cues at the pilot's head: specific force (gravity through the attitude) and
-    angular rate, in cab body axes (SPEC section 3). Compiled: :func:`cab_cues_step_1`.
+    angular rate, in cab body axes (SPEC section 3): the records the core's compiled step
+    advances (:func:`cab_cues_step_1`).
 
     ``state``: an array of ``batch`` :data:`CAB_CUES` records to work in; default: its own.
 
@@ -500,10 +477,3 @@ class CabCues:
         sel = slice(None) if idx is None else idx
         self.state["prev_velocity"][sel] = 0.0
         self.state["prev_rate"][sel] = 0.0
-
-    def step(self, base: MotionBase) -> tuple[Array, Array]:
-        """The cues of the base's current pose and velocity (after its step): ``(f_sim [m/s²,
-        cab body axes], omega_sim [rad/s, cab body axes])``, each ``(B, 3)``."""
-        out = np.empty((base.batch, 6))
-        _cues_batch(self.state, self.model, base.state, out)
-        return out[:, :3], out[:, 3:]

@@ -147,39 +147,19 @@ _WASHOUTS = records(WASHOUT)
 
 
 @numba.njit(cache=True)
-def body_to_s_1(phi: float, theta: float, psi: float, vx: float, vy: float,
-                vz: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
-    """``flip_z(T(euler) v)``: body axes -> fixed frame (z down) -> frame S (z up), one member.
-
-    T = Rz(psi) Ry(theta) Rx(phi) of SPEC section 2 / :func:`frames.rotation_matrix`, applied as
-    three plane rotations (cheaper than forming T). Angles [rad]; returns (x, y, z) in S.
-    """
-    return body_to_s_cs(np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi),
-                        np.sin(psi), vx, vy, vz)
-
-
-@numba.njit(cache=True)
 def body_to_s_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, vx: float,
                  vy: float, vz: float) -> tuple[float, float, float]:  # pragma: no cover
-    """:func:`body_to_s_1` from the cosines and sines of the angles (shared with a caller)."""
+    """``flip_z(T(euler) v)``: body axes -> fixed frame (z down) -> frame S (z up), one member,
+    from the cosines and sines of phi, theta, psi.
+
+    T = Rz(psi) Ry(theta) Rx(phi) of SPEC section 2 / :func:`frames.rotation_matrix`, applied as
+    three plane rotations (cheaper than forming T). Returns (x, y, z) in S.
+    """
     y1 = cf * vy - sf * vz                       # roll about x
     z1 = sf * vy + cf * vz
     x2 = ct * vx + st * z1                       # pitch about y
     z_s = st * vx - ct * z1                      # -(z of the fixed frame): S is z up
     return cp * x2 - sp * y1, sp * x2 + cp * y1, z_s   # yaw about z
-
-
-@numba.njit((A2, A2, A2), cache=True)
-def _body_to_s_batch(euler: Array, v: Array, out: Array) -> None:  # pragma: no cover
-    for b in range(v.shape[0]):
-        out[b, 0], out[b, 1], out[b, 2] = body_to_s_1(euler[b, 0], euler[b, 1], euler[b, 2],
-                                                      v[b, 0], v[b, 1], v[b, 2])
-
-
-def _body_to_s(euler: Array, v: Array, out: Array) -> None:
-    """``out[:, 0:3] = flip_z(T(euler) v)`` (:func:`body_to_s_1` per member); ``euler``
-    ``(B, 3)`` [rad], ``v`` ``(B, 3)``, ``out`` ``(B, >= 3)`` written in place."""
-    _body_to_s_batch(c64(euler), c64(v), out)
 
 
 @numba.njit(cache=True)

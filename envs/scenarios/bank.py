@@ -43,7 +43,8 @@ class ScenarioBank:
     Args:
         config_path: the scenario library config (``scenarios.config`` of the env config).
         dt: the sim step [s] the scenarios are resampled to.
-        map_above: memory-map the bank from the cache beyond this many rows.
+        map_above: memory-map the bank from the cache beyond this many rows (default
+            :data:`MAP_ABOVE_ROWS`).
         cache_dir: the scenario cache root (default: the library's cache).
 
     Attributes:
@@ -52,11 +53,11 @@ class ScenarioBank:
         mapped: the path of the memory-mapped file, or None (in memory).
     """
 
-    def __init__(self, config_path: str, dt: float, map_above: int = MAP_ABOVE_ROWS,
+    def __init__(self, config_path: str, dt: float, map_above: int | None = None,
                  cache_dir: str | Path | None = None) -> None:
         self.config_path = config_path
         self.dt = dt
-        self.map_above = int(map_above)
+        self.map_above = int(MAP_ABOVE_ROWS if map_above is None else map_above)
         self.cache_dir = cache_dir
         self.names: list[str] = []
         self.index: dict[str, int] = {}
