@@ -3,10 +3,11 @@
 
 An env config's ``action:`` mapping exposes some of the washout parameters
 (:data:`~washout_gym.envs.config.PARAM_NAMES`), each with a range ``[low, high]`` containing
-the reference value (SPEC section 8). The map is *residual* around the reference drive: ``a = 0``
-gives exactly the reference value, ``a = -1`` / ``+1`` the low / high end, piecewise linearly
-in the parameter or (``log``) in its logarithm (frequencies); the parameters not exposed keep
-their reference values. :class:`ActionMap` applies it to a batch at once.
+the reference value (docs/physics.md §8). The map is *residual* around the reference drive:
+``a = 0`` gives exactly the reference value, ``a = -1`` / ``+1`` the low / high end,
+piecewise linearly in the parameter or (``log``) in its logarithm (frequencies); the
+parameters not exposed keep their reference values. :class:`ActionMap` applies it to a batch
+at once.
 
 Validation (:meth:`ActionMap.validate`): an action must be a real array of the right shape with
 finite entries (else :class:`~washout_gym.envs.errors.ActionError` naming what is wrong and what

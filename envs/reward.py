@@ -1,4 +1,4 @@
-"""The reward (SPEC section 8): named terms, weighted by config, reported in ``info``.
+"""The reward (docs/physics.md §8): named terms, weighted by config, reported in ``info``.
 
     reward = - w_err * sum_c(w_c * MS_c) / sum_c(w_c)     perceived cue error
              - w_env * (fraction of sim steps with an envelope / acceleration clip)

@@ -24,14 +24,14 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Description
 
     A pilot flies a manoeuvre (a *scenario*: pilot-station specific force and body rates of an
-    aircraft, SPEC section 7). The FSAA classical washout of the 1977 NASA-Ames report (seed
+    aircraft, docs/physics.md §7). The FSAA classical washout of the 1977 NASA-Ames report (seed
     section 3) turns it into motion commands for a simulator cab; the commands are limited by
     the emulated synergistic six-post motion system (seed section 5: limits predicted from the
     leg lengths, parabolic velocity envelope, acceleration limits, plus a stroke guard), or by
     the FSAA's own limits in the ``FSAAWashout-v0`` variant. The agent sets the washout's
     gains, break frequencies and residual-tilt settings every ``decision_interval`` (0.1 s by
     default; the physics runs at 0.01 s). It is rewarded for making what the pilot would
-    perceive in the simulator (semicircular canals and otoliths, SPEC section 6) match what
+    perceive in the simulator (semicircular canals and otoliths, docs/physics.md §6) match what
     they would perceive in the aircraft, without hitting the motion base's limits.
 
     ## Action Space

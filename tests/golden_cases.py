@@ -27,7 +27,6 @@ Cases, each on both bases and both limit methods, guard on and off:
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -168,14 +167,9 @@ def core_schedule(case: str, scenario_config: Path) -> np.ndarray:
     # around an aggressive setting (gains up, break frequencies down), so the guard acts
     bias = np.array([-0.6 if p.name.startswith("omega") else 0.6 for p in cfg.action])
     a = np.clip(bias + rng.uniform(-0.7, 0.7, (n * m, len(cfg.action))), -1.0, 1.0)
-    mapping: Callable[[np.ndarray], np.ndarray]
-    try:  # the action mapping's home since the compiled-step rewrite
-        from washout_gym.envs.action import ActionMap
-
-        mapping = ActionMap(cfg.action, cfg.reference).to_params
-    except ImportError:
-        mapping = cfg.action_to_params
-    return mapping(a).reshape(n, m, -1)
+    # the env config's action mapping (envs/action.py since the compiled-step rewrite; on
+    # 5ce6bad it lived in EnvConfig, which still delegates to it)
+    return cfg.action_to_params(a).reshape(n, m, -1)
 
 
 def run_core(case: str, scenario_config: Path, f: np.ndarray, w: np.ndarray,

@@ -17,7 +17,7 @@ MAX_THREADS = 1024
 
 @dataclass(frozen=True)
 class SimConfig:
-    """How one sim step of the chain (SPEC section 3) is run.
+    """How one sim step of the chain (docs/physics.md §3) is run.
 
     dt: sim step [s]. base: 'spms' (SPMS emulated on the FSAA, the seed's scheme) or 'fsaa'
     (the FSAA on its own limits). limit_method: 'exact' (all legs) or 'seed' (longest and

@@ -1,4 +1,4 @@
-"""The batched physics core: the whole signal chain (SPEC section 3) for B members.
+"""The batched physics core: the whole signal chain (docs/physics.md §3) for B members.
 
     aircraft cues at the pilot station (f_ac, omega_ac)
       -> FSAA washout (washout.py) with the current parameters
@@ -82,7 +82,7 @@ def bank_of(f_ac: ArrayLike, omega_ac: ArrayLike) -> tuple[Array, NDArray[np.int
 
 
 class MotionCueingCore:
-    """The chain of SPEC section 3 for ``batch`` independent members.
+    """The chain of docs/physics.md §3 for ``batch`` independent members.
 
     Args:
         batch: number of members B.

@@ -1,7 +1,7 @@
 """Batched discrete-time linear filters whose coefficients may change between steps.
 
-These are the building blocks of the FSAA washout (SPEC section 4; seed section 3, Figure 5)
-and of the vestibular perception models (SPEC section 6).
+These are the building blocks of the FSAA washout (docs/physics.md §4; seed section 3, Figure 5)
+and of the vestibular perception models (docs/physics.md §6).
 
 Batch layout
 ------------
@@ -546,7 +546,7 @@ class TustinFilter:
 
 
 class HighPass1(TustinFilter):
-    """First-order high-pass ``K s / (s + ω)`` (SPEC section 4, rotational channels).
+    """First-order high-pass ``K s / (s + ω)`` (docs/physics.md §4, rotational channels).
 
     State ``x`` [input units], the low-frequency part of the input; see :func:`high_pass_1`.
     ``gain`` K [-], ``omega`` ω [rad/s] > 0.
@@ -563,7 +563,7 @@ class HighPass1(TustinFilter):
 
 
 class HighPass2(TustinFilter):
-    """Second-order high-pass ``K s² / (s² + 2ζωs + ω²)`` (SPEC section 4, translational).
+    """Second-order high-pass ``K s² / (s² + 2ζωs + ω²)`` (docs/physics.md §4, translational).
 
     Tracking-loop realisation, :func:`high_pass_2`: ``x1`` [input units], ``x2`` [input/s].
     ``gain`` K [-], ``omega`` ω [rad/s] > 0, ``zeta`` ζ [-] > 0.
@@ -581,7 +581,7 @@ class HighPass2(TustinFilter):
 
 
 class LowPass2(TustinFilter):
-    """Second-order low-pass ``K ω² / (s² + 2ζωs + ω²)`` (SPEC section 4, residual tilt).
+    """Second-order low-pass ``K ω² / (s² + 2ζωs + ω²)`` (docs/physics.md §4, residual tilt).
 
     :func:`low_pass_2`: ``x1`` the low-passed input [input units], ``x2`` its rate.
     ``gain`` K [-], ``omega`` ω [rad/s] > 0, ``zeta`` ζ [-] > 0.
@@ -605,7 +605,7 @@ class TransferFunction(TustinFilter):
     convention), shape ``(m+1,)`` / ``(n+1,)`` shared by all channels or ``(C, m+1)`` /
     ``(C, n+1)`` per channel; ``m ≤ n``, ``n ≥ 1``. Realised in controllable canonical form
     (state ``x_i`` = the ``(i-1)``-th derivative of ``u / den(s)``), discretised as the module
-    docstring says. Used for the vestibular models (SPEC section 6).
+    docstring says. Used for the vestibular models (docs/physics.md §6).
     """
 
     def __init__(self, batch: int, channels: int, dt: float, num: ArrayLike,

@@ -1,4 +1,4 @@
-"""Frames and rotations (SPEC section 2; seed eqs. 4-8 and the reconstructed eq. 16).
+"""Frames and rotations (docs/physics.md §2; seed eqs. 4-8 and the reconstructed eq. 16).
 
 Conventions:
 - Body axes (aircraft and cab): x forward, y right, z down.
@@ -151,7 +151,7 @@ def rotation_matrix(euler: Array) -> Array:
         euler: ``(B, 3)`` (phi, theta, psi) [rad].
 
     Returns:
-        ``(B, 3, 3)`` T of seed eq. 8 / SPEC section 2 (A_i = T A_i,m).
+        ``(B, 3, 3)`` T of seed eq. 8 / docs/physics.md §2 (A_i = T A_i,m).
     """
     return _rotation_batch(c64(euler))
 
@@ -159,8 +159,8 @@ def rotation_matrix(euler: Array) -> Array:
 def body_rates_to_euler_rates(euler: Array, pqr: Array) -> Array:
     """Body rates (p, q, r) [rad/s, body axes] -> Euler rates (phi', theta', psi') [rad/s].
 
-    SPEC section 4: phi' = p + (q sin phi + r cos phi) tan theta, theta' = q cos phi - r sin phi,
-    psi' = (q sin phi + r cos phi) / cos theta. Singular at theta = +-90 deg, which no motion
+    docs/physics.md §4: phi' = p + (q sin phi + r cos phi) tan theta, theta' = q cos phi - r sin
+    phi, psi' = (q sin phi + r cos phi) / cos theta. Singular at theta = +-90 deg, which no motion
     base here reaches (pitch limits are a fraction of a radian).
     """
     euler = c64(euler)

@@ -1,9 +1,9 @@
 """Kinematics of the synergistic six-post motion system (SPMS), batched.
 
 Sources: seed section 4 (eqs. 8, 9, the reconstructed eq. 16) and Appendix A (eqs. A1-A7);
-SPEC sections 2 and 5.
+docs/physics.md §2 and §5.
 
-Frames and units (SPEC section 2):
+Frames and units (docs/physics.md §2):
 
 - ``pose`` is ``(B, 6)`` = (x_s, y_s, z_s [m, simulator frame S: x fwd, y right, z UP],
   phi, theta, psi [rad, Euler angles, yaw-pitch-roll order]). The neutral pose is zeros(6).
@@ -158,7 +158,7 @@ class Hexapod:
         for the positive, d <= 0 for the negative direction), and only where the leg leaves
         the stroke there: the larger root of |l_j| = L_max going positive, the smaller going
         negative; the smaller root of |l_j| = L_min going positive, the larger going negative.
-        For a pose inside the stroke this is exactly the seed's rule as SPEC section 5 states
+        For a pose inside the stroke this is exactly the seed's rule as docs/physics.md §5 states
         it (of the pair of real roots keep the ones ahead, the nearer if both): against L_max
         the roots have opposite signs; against L_min both lie on one side, and the nearer is
         the exit. Imaginary roots are ignored. The limit is the nearest kept root.

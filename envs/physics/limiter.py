@@ -1,4 +1,5 @@
-"""Command limiting of the SPMS emulation (seed section 5, Figure 10, Appendix B; SPEC section 5).
+"""Command limiting of the SPMS emulation (seed section 5, Figure 10, Appendix B;
+docs/physics.md §5).
 
 Per sim step, per axis, in this order (the caller, :mod:`.motion_base`, chains
 them):
@@ -169,7 +170,7 @@ def parabolic_velocity_limit(x: ArrayLike, v_cmd: ArrayLike, p_neg: ArrayLike,
                              p_pos: ArrayLike, v_l: ArrayLike, a_l: ArrayLike
                              ) -> tuple[Array, BoolArray]:
     """Position-velocity parabolic limiting of a velocity command (seed Appendix B, eqs.
-    B15-B21; SPEC section 5).
+    B15-B21; docs/physics.md §5).
 
     The envelope on the side the motion heads for (positive v_cmd: toward ``p_pos``; negative:
     toward ``p_neg``) is
@@ -227,7 +228,7 @@ def acceleration_limit(v_cmd: ArrayLike, v_prev: ArrayLike, a_l: ArrayLike, dt: 
 
 
 class StrokeGuard:
-    """Last-line stroke protection (beyond the seed; SPEC section 5, "Stroke guard").
+    """Last-line stroke protection (beyond the seed; docs/physics.md §5, "Stroke guard").
 
     Each axis's predicted limit assumes the other five stand still, so combined motion can
     still carry a leg out of [L_min, L_max]. :meth:`apply` checks the next pose by inverse

@@ -1,4 +1,4 @@
-"""Cue-fidelity metrics (SPEC section 6), shared by the reward and the evaluation.
+"""Cue-fidelity metrics (docs/physics.md §6), shared by the reward and the evaluation.
 
 Six perceived-cue channels, in this order: specific force x, y, z [m/s², body axes, static 1 g
 removed] and angular rate roll, pitch, yaw [rad/s, body axes]. Each error is normalised by its
@@ -123,7 +123,7 @@ class FidelityMetrics:
     false_cues: per-channel count of steps where the perceived sim cue is above threshold with
         the opposite sign of the perceived aircraft cue.
     envelope_hits, guard_activations, stroke_violations: counts of steps with at least one
-        event (SPEC section 5, "what limit hit means").
+        event (docs/physics.md §5, "what limit hit means").
     min_margin: minimum leg (or axis) margin over the interval [m]; negative = outside stroke.
     steps: number of sim steps summarised.
     """

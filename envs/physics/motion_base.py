@@ -1,5 +1,5 @@
 """Motion bases: command limiting, servo response and integration to the cab pose, and the
-cab's cues at the pilot's head (SPEC sections 3 and 5; seed sections 2, 5, Figure 10).
+cab's cues at the pilot's head (docs/physics.md §3 and §5; seed sections 2, 5, Figure 10).
 
 Two bases share one compiled step (:func:`base_step_1`):
 
@@ -21,7 +21,7 @@ bandwidth ``servo_bandwidth`` [rad/s], discretised exactly (ZOH): the FSAA is a 
 system (seed section 2). Position integrates the servo velocity (forward Euler, then the guard).
 
 Order of operations, and why: drift compensation is applied by the washout *before* limiting
-(SPEC section 4), so the limiter, not the washout, has the last word on velocity; a stroke-guard
+(docs/physics.md §4), so the limiter, not the washout, has the last word on velocity; a stroke-guard
 scale-back sets the servo velocity to the velocity actually flown, and the next acceleration
 limit starts from it.
 
@@ -451,7 +451,7 @@ def make_base(batch: int, sim: SimConfig, state: np.ndarray | None = None) -> Mo
 
 class CabCues:
     """The cab's cues at the pilot's head: specific force (gravity through the attitude) and
-    angular rate, in cab body axes (SPEC section 3): the records the core's compiled step
+    angular rate, in cab body axes (docs/physics.md §3): the records the core's compiled step
     advances (:func:`cab_cues_step_1`).
 
     ``state``: an array of ``batch`` :data:`CAB_CUES` records to work in; default: its own.

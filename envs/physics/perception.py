@@ -1,4 +1,4 @@
-"""Human vestibular perception models, batched (SPEC section 6).
+"""Human vestibular perception models, batched (docs/physics.md §6).
 
 Semicircular canals, per rotational axis (roll, pitch, yaw; Reid & Nahon 1985, Telban &
 Cardullo 2005)::

@@ -1,28 +1,28 @@
-"""The FSAA classical washout, batched (seed section 3 and Figure 5; SPEC sections 2-4).
+"""The FSAA classical washout, batched (seed section 3 and Figure 5; docs/physics.md §2-4).
 
 Input, per batch member and sim step: the aircraft's specific force ``f_ac`` [m/s², aircraft
 body axes, z down, gravity included: (0, 0, -g) at rest and level] and angular rate
 ``omega_ac`` = (p, q, r) [rad/s, body axes] at the pilot station, and the current cab pose
 (x_s, y_s, z_s [m, simulator frame S: x fwd, y right, z UP], phi, theta, psi [rad]).
 Output: the desired cab velocity commands (x', y', z' [m/s, frame S]; phi', theta', psi'
-[rad/s, Euler rates]) that go to the motion-base limiter (SPEC section 5).
+[rad/s, Euler rates]) that go to the motion-base limiter (docs/physics.md §5).
 
-The chain, one step (Figure 5; every choice the SPEC leaves open is marked *choice*):
+The chain, one step (Figure 5; every choice the seed leaves open is marked *choice*):
 
-1. Translational high-pass (SPEC 4): ``u = f_ac`` with gravity removed from z,
+1. Translational high-pass (docs/physics.md §4): ``u = f_ac`` with gravity removed from z,
    ``u_z = f_z + g`` (the z cue is the acceleration, not the 1 g the pilot always feels);
    ``a_hp,j = K_j s² / (s² + 2ζ_j ω_j s + ω_j²) u_j`` for j = x, y, z.
 2. Rotational high-pass: ``ω_hp = K_r s / (s + ω_r) ω_ac`` per body axis (first order, the
-   SPEC's default), then body rates -> Euler rates of the cab with the *measured cab
-   attitude* (:func:`frames.body_rates_to_euler_rates`; seed: "gimbal angle transformation
+   default of docs/physics.md §4.3), then body rates -> Euler rates of the cab with the *measured
+   cab attitude* (:func:`frames.body_rates_to_euler_rates`; seed: "gimbal angle transformation
    from aircraft body axes to simulator cab axes").
 3. Coordination (seed section 3: "the forward and side forces resulting from washed out high
    frequency rotational rates are subtracted from the high frequency translational cues"):
    the high-frequency (non-tilt) cab attitude ``ν = (φ_hp, θ_hp, ψ_hp)`` is kept as a state,
    and the static specific force it creates, ``c_x = g sin θ_hp``,
    ``c_y = −g sin φ_hp cos θ_hp`` (a cab at rest with pitch θ feels ``f_x = +g sin θ`` and
-   with roll φ feels ``f_y = −g sin φ cos θ``; SPEC 2, f = a − g), is subtracted from the
-   translational cue *through the same surge/sway high-pass* (unit gain, ω_j, ζ_j):
+   with roll φ feels ``f_y = −g sin φ cos θ``; docs/physics.md §2, f = a − g), is subtracted from
+   the translational cue *through the same surge/sway high-pass* (unit gain, ω_j, ζ_j):
    ``a_c,j = a_hp,j − HP2_j(c_j)``. *choice*: subtracting ``c_j`` after the high-pass, as a
    literal reading of "subtracted from the high frequency cue" allows, leaves its low
    frequencies in the integrators, and double integration walks the cab to its stops
@@ -32,22 +32,22 @@ The chain, one step (Figure 5; every choice the SPEC leaves open is marked *choi
    (seed section 3).
    *choice*: ``ν`` integrates the high-passed Euler rates *with the same leak k_p,r that the
    angular drift compensation applies to the cab*, ``ν' = ω_hp,Euler − k_p,r ν``, so that
-   ``ν`` is the non-tilt attitude the cab is actually commanded to (SPEC: "the non-tilt part
-   of the cab attitude"). A pure integral would not return to zero after a sustained rate
-   (a first-order high-pass on rate leaves a constant angle K r/ω_r) while the cab does, and
-   the coordination term would then push a constant false acceleration into the surge/sway
-   integrators for ever. *choice*: the exact static ``sin`` form rather than ``g θ``; the two
-   agree to 0.1 % below 3 deg.
-4. Washed-out velocity (SPEC 4): ``v_wo = ∫ a_c dt`` [m/s, aircraft body axes], then to frame
-   S: ``v_S = flip_z(T(cab attitude) v_wo)`` (SPEC 2: T takes body components to the z-down
-   fixed frame; S is z up).
-5. Translational drift compensation (SPEC 4, position feedback):
+   ``ν`` is the non-tilt attitude the cab is actually commanded to (docs/physics.md §4.5: "the
+   non-tilt part of the cab attitude"). A pure integral would not return to zero after a
+   sustained rate (a first-order high-pass on rate leaves a constant angle K r/ω_r) while the
+   cab does, and the coordination term would then push a constant false acceleration into the
+   surge/sway integrators for ever. *choice*: the exact static ``sin`` form rather than
+   ``g θ``; the two agree to 0.1 % below 3 deg.
+4. Washed-out velocity (docs/physics.md §4): ``v_wo = ∫ a_c dt`` [m/s, aircraft body axes], then
+   to frame S: ``v_S = flip_z(T(cab attitude) v_wo)`` (docs/physics.md §2: T takes body
+   components to the z-down fixed frame; S is z up).
+5. Translational drift compensation (docs/physics.md §4, position feedback):
    ``v_cmd,j = v_S,j − k_p,j x_s,j`` with the measured cab position [m, frame S].
    *Note*: the seed applies this after limiting ("the outgoing velocity is then
-   compensated"); here it is part of the washout command, as SPEC 4 writes it. A limiter that
-   wants the seed's order can add ``k_p x_s`` back before limiting.
-6. Residual tilt (SPEC 4, surge↔pitch and sway↔roll only): ``f_lp = K_t ω_t² / (s² + 2ζ_t
-   ω_t s + ω_t²) f_ac`` on the x and y components as given (at rest they are zero; gravity is
+   compensated"); here it is part of the washout command, as docs/physics.md §4 writes it. A
+   limiter that wants the seed's order can add ``k_p x_s`` back before limiting.
+6. Residual tilt (docs/physics.md §4, surge↔pitch and sway↔roll only): ``f_lp = K_t ω_t² / (s² +
+   2ζ_t ω_t s + ω_t²) f_ac`` on the x and y components as given (at rest they are zero; gravity is
    only in z); targets ``θ_tilt = asin(clip(f_lp,x / g, −1, 1))``,
    ``φ_tilt = −asin(clip(f_lp,y / g, −1, 1))`` (so that the tilted cab at rest feels
    ``+f_lp``); the tilt state follows its target at a rate limited to ``±tilt_rate_max``
@@ -68,7 +68,7 @@ over; the discrete coefficients of a parameter change are computed by the compil
 :func:`set_params_1`, once per change and only for the members that changed. At rest and level
 with the cab at neutral (f = (0, 0, −g), ω = 0), every command is exactly zero.
 
-Sources: seed (NASA-Ames, 1977) section 3 and Figure 5; SPEC sections 2-4; classical washout
+Sources: seed (NASA-Ames, 1977) section 3 and Figure 5; docs/physics.md §2-4; classical washout
 as in Reid & Nahon (1985, UTIAS Report 296).
 """
 
@@ -152,7 +152,7 @@ def body_to_s_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: floa
     """``flip_z(T(euler) v)``: body axes -> fixed frame (z down) -> frame S (z up), one member,
     from the cosines and sines of phi, theta, psi.
 
-    T = Rz(psi) Ry(theta) Rx(phi) of SPEC section 2 / :func:`frames.rotation_matrix`, applied as
+    T = Rz(psi) Ry(theta) Rx(phi) of docs/physics.md §2 / :func:`frames.rotation_matrix`, applied as
     three plane rotations (cheaper than forming T). Returns (x, y, z) in S.
     """
     y1 = cf * vy - sf * vz                       # roll about x
