@@ -52,7 +52,7 @@ from washout_gym.envs.physics.jit import (
     records,
     struct,
 )
-from washout_gym.envs.physics.kernels import CORE, CORE_MODEL, STEP, TRACE, TRACE_SIZE, interval_1
+from washout_gym.envs.physics.kernels import CORE, CORE_MODEL, STEP, TRACE, TRACE_SIZE, step_1
 from washout_gym.envs.physics.metrics import (
     CHANNELS,
     SUMS,
@@ -199,7 +199,11 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
         set_params_1(r.washout, cm.dt, e.params[:em.action.n_params])
     clear_1(e.interval)
     n = sim_steps_1(em, e)
-    interval_1(cm, r, bank, e.start + e.k, n, e.interval, trace, b, 0)
+    row0 = e.start + e.k
+    for j in range(n):
+        step_1(cm, r, bank, row0 + j, e.interval, trace, b, j)
+        # a per-member quantity the observation shows, updated every sim step (filters of
+        # the aircraft cues, say: a field of EPISODE and a signal), is advanced here
     e.k += n
     e.t_agent += 1
     merge_1(e.episode, e.interval)
