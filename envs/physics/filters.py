@@ -88,6 +88,8 @@ __all__ = [
     "TransferFunction",
     "batch_index",
     "filter_step",
+    "filter2_step",
+    "filter3_step",
     "discretise_1",
     "discretise_2",
 ]
@@ -113,34 +115,49 @@ class FilterBank(NamedTuple):
 def filter_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
     """One trapezoidal-rule step of one member's channel ``ch`` with input ``u`` at the new
     time [input units]: ``coef`` ``(n² + 2n + 1, C)``, ``xu`` ``(n + 1, C)`` advanced in place
-    (:class:`FilterBank` layout); returns ``y_k = c·x_k + d u_k``."""
+    (:class:`FilterBank` layout); returns ``y_k = c·x_k + d u_k``. Any order: the chain calls
+    the order's own kernel (:func:`filter2_step`, :func:`filter3_step`) directly."""
     n = xu.shape[0] - 1
+    if n == 2:
+        return filter2_step(coef, xu, ch, u)
+    if n == 3:
+        return filter3_step(coef, xu, ch, u)
     s = u + xu[n, ch]
-    if n == 2:  # the washout bank and the otoliths
-        x0, x1 = xu[0, ch], xu[1, ch]
-        y0 = coef[0, ch] * x0 + coef[1, ch] * x1 + coef[4, ch] * s
-        y1 = coef[2, ch] * x0 + coef[3, ch] * x1 + coef[5, ch] * s
-        xu[0, ch] = y0
-        xu[1, ch] = y1
-        xu[2, ch] = u
-        return coef[6, ch] * y0 + coef[7, ch] * y1 + coef[8, ch] * u
-    if n == 3:  # the canals: the general rule below, written out
-        x0, x1, x2 = xu[0, ch], xu[1, ch], xu[2, ch]
-        y0 = coef[0, ch] * x0 + coef[1, ch] * x1 + coef[2, ch] * x2 + coef[9, ch] * s
-        y1 = coef[3, ch] * x0 + coef[4, ch] * x1 + coef[5, ch] * x2 + coef[10, ch] * s
-        y2 = coef[6, ch] * x0 + coef[7, ch] * x1 + coef[8, ch] * x2 + coef[11, ch] * s
-        xu[0, ch] = y0
-        xu[1, ch] = y1
-        xu[2, ch] = y2
-        xu[3, ch] = u
-        return (coef[12, ch] * y0 + coef[13, ch] * y1 + coef[14, ch] * y2
-                + coef[15, ch] * u)
     if n == 1:
         y0 = coef[0, ch] * xu[0, ch] + coef[1, ch] * s
         xu[0, ch] = y0
         xu[1, ch] = u
         return coef[2, ch] * y0 + coef[3, ch] * u
     return _filter_step_n(coef, xu, ch, u, s)
+
+
+@numba.njit(cache=True)
+def filter2_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
+    """:func:`filter_step` of a 2nd-order channel (the washout bank, the otoliths)."""
+    s = u + xu[2, ch]
+    x0, x1 = xu[0, ch], xu[1, ch]
+    y0 = coef[0, ch] * x0 + coef[1, ch] * x1 + coef[4, ch] * s
+    y1 = coef[2, ch] * x0 + coef[3, ch] * x1 + coef[5, ch] * s
+    xu[0, ch] = y0
+    xu[1, ch] = y1
+    xu[2, ch] = u
+    return coef[6, ch] * y0 + coef[7, ch] * y1 + coef[8, ch] * u
+
+
+@numba.njit(cache=True)
+def filter3_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
+    """:func:`filter_step` of a 3rd-order channel (the canals): the general rule of
+    :func:`_filter_step_n`, written out."""
+    s = u + xu[3, ch]
+    x0, x1, x2 = xu[0, ch], xu[1, ch], xu[2, ch]
+    y0 = coef[0, ch] * x0 + coef[1, ch] * x1 + coef[2, ch] * x2 + coef[9, ch] * s
+    y1 = coef[3, ch] * x0 + coef[4, ch] * x1 + coef[5, ch] * x2 + coef[10, ch] * s
+    y2 = coef[6, ch] * x0 + coef[7, ch] * x1 + coef[8, ch] * x2 + coef[11, ch] * s
+    xu[0, ch] = y0
+    xu[1, ch] = y1
+    xu[2, ch] = y2
+    xu[3, ch] = u
+    return coef[12, ch] * y0 + coef[13, ch] * y1 + coef[14, ch] * y2 + coef[15, ch] * u
 
 
 @numba.njit(cache=True)

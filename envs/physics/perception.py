@@ -30,8 +30,8 @@ zero, so that a run started at rest has no spurious start-up transient of ``K g`
 Discretisation: Tustin on a controllable-canonical realisation
 (:class:`.filters.TransferFunction`), dt as given. A member's two banks are one typed record,
 :data:`VESTIBULAR`; one member's step of both models is the compiled :func:`vestibular_step_1`
-(:func:`filters.filter_step` per channel), which the core's compiled sim step calls and
-:meth:`VestibularModel.step` loops over a batch.
+(:func:`filters.filter2_step`, :func:`filters.filter3_step` per channel), which the core's
+compiled sim step calls and :meth:`VestibularModel.step` loops over a batch.
 """
 
 from __future__ import annotations
@@ -45,7 +45,8 @@ from washout_gym.envs.physics.filters import (
     IndexLike,
     TransferFunction,
     batch_index,
-    filter_step,
+    filter2_step,
+    filter3_step,
 )
 from washout_gym.envs.physics.jit import A2, B1, F8, Record, c64, records, struct
 from washout_gym.envs.units import G0
@@ -77,12 +78,12 @@ def vestibular_step_1(v: Record, g: float, remove_gravity: bool, f0: float, f1: 
         f1 = f1 + 0.0
         f2 = f2 + g
     oc, ox, cc, cx = v.oto_coef, v.oto_xu, v.can_coef, v.can_xu
-    out[col] = filter_step(oc, ox, 0, f0)
-    out[col + 1] = filter_step(oc, ox, 1, f1)
-    out[col + 2] = filter_step(oc, ox, 2, f2)
-    out[col + 3] = filter_step(cc, cx, 0, w0)
-    out[col + 4] = filter_step(cc, cx, 1, w1)
-    out[col + 5] = filter_step(cc, cx, 2, w2)
+    out[col] = filter2_step(oc, ox, 0, f0)
+    out[col + 1] = filter2_step(oc, ox, 1, f1)
+    out[col + 2] = filter2_step(oc, ox, 2, f2)
+    out[col + 3] = filter3_step(cc, cx, 0, w0)
+    out[col + 4] = filter3_step(cc, cx, 1, w1)
+    out[col + 5] = filter3_step(cc, cx, 2, w2)
 
 
 @numba.njit((_VESTIBULARS, F8, B1, A2, A2, A2), cache=True)

@@ -85,7 +85,7 @@ from washout_gym.envs.physics.filters import (
     IndexLike,
     batch_index,
     discretise_2,
-    filter_step,
+    filter2_step,
     member_indices,
 )
 from washout_gym.envs.physics.frames import euler_rates_cs
@@ -182,16 +182,16 @@ def washout_step_1(wo: Record, g: float, dt: float, f0: float, f1: float, f2: fl
     # the end of the last step (one sim step of delay)
     u8 = g * np.sin(st[_S_NU + 1])
     u9 = -g * np.sin(st[_S_NU]) * np.cos(st[_S_NU + 1])
-    y0 = filter_step(coef, xu, 0, f0)
-    y1 = filter_step(coef, xu, 1, f1)
-    y2 = filter_step(coef, xu, 2, f2 + g)           # gravity out of the heave cue
-    y3 = filter_step(coef, xu, 3, w0)
-    y4 = filter_step(coef, xu, 4, w1)
-    y5 = filter_step(coef, xu, 5, w2)
-    y6 = filter_step(coef, xu, 6, f0)
-    y7 = filter_step(coef, xu, 7, f1)
-    y8 = filter_step(coef, xu, 8, u8)
-    y9 = filter_step(coef, xu, 9, u9)
+    y0 = filter2_step(coef, xu, 0, f0)
+    y1 = filter2_step(coef, xu, 1, f1)
+    y2 = filter2_step(coef, xu, 2, f2 + g)           # gravity out of the heave cue
+    y3 = filter2_step(coef, xu, 3, w0)
+    y4 = filter2_step(coef, xu, 4, w1)
+    y5 = filter2_step(coef, xu, 5, w2)
+    y6 = filter2_step(coef, xu, 6, f0)
+    y7 = filter2_step(coef, xu, 7, f1)
+    y8 = filter2_step(coef, xu, 8, u8)
+    y9 = filter2_step(coef, xu, 9, u9)
     phi, theta, psi = pose[3], pose[4], pose[5]
     cf, sf, ct, st_ = trig[0], trig[1], trig[2], trig[3]
     # Rotational: high-passed Euler rates and the non-tilt attitude ν (leaky trapezoid).
