@@ -199,9 +199,9 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
         set_params_1(r.washout, cm.dt, e.params[:em.action.n_params])
     clear_1(e.interval)
     n = sim_steps_1(em, e)
-    row0 = e.start + e.k
+    last = e.start + e.length - 1     # a member stepped past its end holds the last sample
     for j in range(n):
-        step_1(cm, r, bank, row0 + j, e.interval, trace, b, j)
+        step_1(cm, r, bank, min(e.start + e.k + j, last), e.interval, trace, b, j)
         # a per-member quantity the observation shows, updated every sim step (filters of
         # the aircraft cues, say: a field of EPISODE and a signal), is advanced here
     e.k += n

@@ -96,7 +96,9 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     or an :class:`~washout_gym.envs.config.env.EnvConfig`; ``overrides`` replace top-level keys
     of the config (``sim``, ``scenarios``, ``reward``, ``action``, ``decision_interval``,
     ``static``, ``terminate_on``, ``max_episode_steps``, ``reference``); an unknown key is a
-    :class:`~washout_gym.envs.errors.ConfigError` naming the allowed ones.
+    :class:`~washout_gym.envs.errors.ConfigError` naming the allowed ones. ``sim={"threads": N}``
+    sets how many threads a large batch (the native vector env) is spread over; 0, the
+    default, takes ``$WASHOUT_GYM_THREADS``, else every core; results do not depend on it.
 
     ## Version History
 
