@@ -383,18 +383,24 @@ def _bracket(pose: Array, step: Array, lo: float, hi: float, first_ok: bool, kin
     return lo, hi, converged
 
 
+GUARD_SCRATCH = 75
+"""Length of :func:`guard_1`'s scratch [-]: T (9), two sets of leg vectors (18 each), legs and
+margins (12), three poses (6 each)."""
+
+
 @numba.njit(cache=True)
-def guard_1(pose: Array, step: Array, kin: Record, g: Record) -> bool:  # pragma: no cover
+def guard_1(pose: Array, step: Array, kin: Record, g: Record,
+            scratch: Array) -> bool:  # pragma: no cover - compiled
     """One member of :meth:`StrokeGuard.apply`: scales the step ``step`` ``(6,)`` of the pose
-    ``pose`` ``(6,)`` in place and returns whether the guard scaled it. Runs only for a step
-    that would leave the workspace (rare); its scratch is allocated here."""
-    T = np.empty((3, 3))
-    l0 = np.empty((6, 3))
-    l1 = np.empty((6, 3))
-    legs = np.empty(12)
-    tmp = np.empty(6)
-    p = np.empty(6)
-    rest = np.empty(6)
+    ``pose`` ``(6,)`` in place and returns whether the guard scaled it. ``scratch``
+    ``(GUARD_SCRATCH,)``: its work space (no allocation)."""
+    T = scratch[0:9].reshape((3, 3))
+    l0 = scratch[9:27].reshape((6, 3))
+    l1 = scratch[27:45].reshape((6, 3))
+    legs = scratch[45:57]
+    tmp = scratch[57:63]
+    p = scratch[63:69]
+    rest = scratch[69:75]
     ang = g.angle_limits
     _along(pose, step, 1.0, tmp)
     if _pose_margin_1(tmp, kin, ang, T, l0, legs) >= 0.0:
@@ -435,6 +441,7 @@ def _guard_batch(pose: Array, step: Array, kin: np.ndarray,
                  g: np.ndarray) -> BoolArray:  # pragma: no cover - compiled
     n = pose.shape[0]
     act = np.empty(n, dtype=np.bool_)
+    scratch = np.empty(GUARD_SCRATCH)
     for b in range(n):
-        act[b] = guard_1(pose[b], step[b], kin[0], g[0])
+        act[b] = guard_1(pose[b], step[b], kin[0], g[0], scratch)
     return act

@@ -55,6 +55,7 @@ from washout_gym.envs.physics.hexapod import (
 from washout_gym.envs.physics.jit import A2, I1, Record, records, struct
 from washout_gym.envs.physics.limiter import (
     AXIS_LIMITS,
+    GUARD_SCRATCH,
     GUARD_SETTINGS,
     VIOLATION_TOL,
     StrokeGuard,
@@ -87,13 +88,14 @@ BASE = struct([("pose", np.float64, (6,)), ("velocity", np.float64, (6,)),
                ("command", np.float64, (6,)), ("rotation", np.float64, (3, 3)),
                ("trig", np.float64, (6,)), ("legs_vec", np.float64, (6, 3)),
                ("legs", np.float64, (6,)), ("pose0", np.float64, (6,)),
-               ("step", np.float64, (6,)), ("len2", np.float64, (6,))])
+               ("step", np.float64, (6,)), ("len2", np.float64, (6,)),
+               ("guard_scratch", np.float64, (GUARD_SCRATCH,))])
 """One member's motion base (record type), advanced in place by :func:`base_step_1`. pose [m,
 rad; S frame]; velocity: the servo (actual) velocity [m/s, rad/s]; command: the last limited
 velocity command; rotation: T of the pose; trig: cos phi, sin phi, cos theta, sin theta, cos psi,
 sin psi of the pose; legs_vec: the pose's leg vectors [m, fixed frame]; legs: their lengths [m]
-(NaN on the FSAA); pose0, step, len2: scratch of a step (start pose, step [m, rad], squared leg
-lengths [m²])."""
+(NaN on the FSAA); pose0, step, len2, guard_scratch: work space of a step (start pose, step [m,
+rad], squared leg lengths [m²], the stroke guard's)."""
 
 CAB_CUES = struct([("prev_velocity", np.float64, (6,)), ("prev_rate", np.float64, (3,))])
 """One member's cab cues (record type): the servo velocity [m/s, rad/s] and body rate [rad/s,
@@ -222,7 +224,7 @@ def base_step_1(m: Record, s: Record, v_des: Array, vc: int, out: Array,
         pose_kinematics_1(m, s)
         low = margin_1(m, s, out, cm)
         if m.guard and not low >= 0.0:
-            guarded = guard_1(s.pose0, s.step, m.kinematics, m.guard_settings)
+            guarded = guard_1(s.pose0, s.step, m.kinematics, m.guard_settings, s.guard_scratch)
             _take_step(m, s, guarded)
             pose_kinematics_1(m, s)
             low = margin_1(m, s, out, cm)
