@@ -52,7 +52,15 @@ from washout_gym.envs.physics.jit import (
     records,
     struct,
 )
-from washout_gym.envs.physics.kernels import CORE, CORE_MODEL, STEP, TRACE, TRACE_SIZE, step_1
+from washout_gym.envs.physics.kernels import (
+    CORE,
+    CORE_MODEL,
+    STEP,
+    TRACE,
+    TRACE_SIZE,
+    step_1,
+    trace_1,
+)
 from washout_gym.envs.physics.metrics import (
     CHANNELS,
     SUMS,
@@ -200,10 +208,15 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
     clear_1(e.interval)
     n = sim_steps_1(em, e)
     last = e.start + e.length - 1     # a member stepped past its end holds the last sample
+    tracing = trace.shape[0] > 0
     for j in range(n):
-        step_1(cm, r, bank, min(e.start + e.k + j, last), e.interval, trace, b, j)
+        k = min(e.start + e.k + j, last)
+        step_1(cm, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5],
+               e.interval)
         # a per-member quantity the observation shows, updated every sim step (filters of
         # the aircraft cues, say: a field of EPISODE and a signal), is advanced here
+        if tracing:
+            trace_1(r, trace, b, j)
     e.k += n
     e.t_agent += 1
     merge_1(e.episode, e.interval)

@@ -133,31 +133,41 @@ def _min_margin(out: Array) -> float:  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def step_1(m: Record, r: Record, bank: Array, k: int, acc: Record, trace: Array, b: int,
-           t: int) -> None:  # pragma: no cover - compiled
-    """One sim step of one member (record ``r``) on the aircraft cues ``bank[k]`` (``f`` in
-    columns 0-2, ``w`` in 3-5), added to its sums ``acc``; with a non-empty ``trace``
-    ``(B, N, TRACE_SIZE)`` also copied to ``trace[b, t]``."""
+def step_1(m: Record, r: Record, f0: float, f1: float, f2: float, w0: float, w1: float,
+           w2: float, acc: Record) -> None:  # pragma: no cover - compiled
+    """One sim step of one member (record ``r``; :func:`sim_step_1`) added to its sums
+    ``acc`` (records and numbers only: no array reference to count in the hot loop)."""
     out = r.step
-    sim_step_1(m, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5])
+    sim_step_1(m, r, f0, f1, f2, w0, w1, w2)
     accumulate_1(acc, m.inv_thr, m.thr, out, _PAC, out, _PSIM, out[_ENV] != 0.0,
                  out[_GRD] != 0.0, out[_VIOL] != 0.0, _min_margin(out))
-    if trace.shape[0] > 0:
-        for i in range(out.shape[0]):
-            trace[b, t, i] = out[i]
-        for i in range(6):
-            trace[b, t, _TPOSE + i] = r.base.pose[i]
-            trace[b, t, _TVEL + i] = r.base.velocity[i]
-            trace[b, t, _TLEGS + i] = r.base.legs[i]
+
+
+@numba.njit(cache=True)
+def trace_1(r: Record, trace: Array, b: int, t: int) -> None:  # pragma: no cover
+    """Member ``b``'s latest sim step (record ``r``) into ``trace[b, t]`` (:data:`TRACE`)."""
+    out = r.step
+    for i in range(out.shape[0]):
+        trace[b, t, i] = out[i]
+    for i in range(6):
+        trace[b, t, _TPOSE + i] = r.base.pose[i]
+        trace[b, t, _TVEL + i] = r.base.velocity[i]
+        trace[b, t, _TLEGS + i] = r.base.legs[i]
 
 
 @numba.njit(cache=True)
 def interval_1(m: Record, r: Record, bank: Array, row0: int, n: int, acc: Record,
                trace: Array, b: int, t0: int) -> None:  # pragma: no cover - compiled
-    """``n`` sim steps of one member (:func:`step_1`) from bank row ``row0``, trace rows from
-    ``t0``."""
+    """``n`` sim steps of one member (:func:`step_1`) on the aircraft cues ``bank[row0 + j]``
+    (``f`` in columns 0-2, ``w`` in 3-5); with a non-empty ``trace`` ``(B, N, TRACE_SIZE)``,
+    step ``j`` is also copied to ``trace[b, t0 + j]``."""
+    tracing = trace.shape[0] > 0
     for j in range(n):
-        step_1(m, r, bank, row0 + j, acc, trace, b, t0 + j)
+        k = row0 + j
+        step_1(m, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5],
+               acc)
+        if tracing:
+            trace_1(r, trace, b, t0 + j)
 
 
 @numba.njit((_MODELS, _CORES, R2, I1, I1, _SUMS, A3, I8, I8, I8), cache=True, nogil=True)
