@@ -7,7 +7,7 @@ observation shows (:mod:`washout_gym.envs.observation`). :meth:`EpisodeBatch.ste
 validated batch of actions (:meth:`washout_gym.envs.action.ActionMap.validate`) and makes *one*
 compiled call, :func:`agent_step_members`, which for every member: takes the new parameters
 if its action changed (the washout's discretisation), runs the ``substeps`` sim steps with their
-fidelity sums (:func:`~washout_gym.envs.physics.kernels.interval_1`), adds the interval to the
+fidelity sums (:func:`~washout_gym.envs.physics.kernels.step_1` each), adds the interval to the
 episode, computes the reward terms (:func:`~washout_gym.envs.reward.reward_terms_1`),
 termination and truncation, the info values and the observation. Large batches run on several
 threads (``sim.threads``), with the same results.
