@@ -58,6 +58,7 @@ from washout_gym.envs.physics.kernels import (
     STEP,
     TRACE,
     TRACE_SIZE,
+    reset_1,
     step_1,
     trace_1,
 )
@@ -69,6 +70,7 @@ from washout_gym.envs.physics.metrics import (
     new_sums,
     summarise,
 )
+from washout_gym.envs.physics.motion_base import limits_1, margin_1
 from washout_gym.envs.physics.washout import set_params_1
 from washout_gym.envs.reward import REWARD, REWARD_TERMS, reward_record, reward_terms_1
 from washout_gym.envs.scenarios.bank import ScenarioBank
@@ -246,12 +248,33 @@ def agent_step_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.nd
                       obs[b], info[b], trace, b)
 
 
-@numba.njit((_CORES, _MODELS, _EPISODES, R2, I1), cache=True)
-def _signals_batch(cs: np.ndarray, em: np.ndarray, es: np.ndarray, bank: Array,
-                   members: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+@numba.njit((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, I1, I1, I1, I1), cache=True)
+def _reset_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarray,
+                   bank: Array, members: NDArray[np.int64], start: NDArray[np.int64],
+                   length: NDArray[np.int64],
+                   horizon: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+    """New episodes for ``members``: the chain at neutral and at rest
+    (:func:`~washout_gym.envs.physics.kernels.reset_1`) with the reference parameters, the
+    scenario rows ``start``, ``length``, the ``horizon``, zero sums, and the signals of the
+    first observation (with the limits a first step would use and the margins at neutral)."""
+    m, E = cm[0], em[0]
+    ref = E.action.reference[:E.action.n_params]
     for i in range(members.shape[0]):
-        b = members[i]
-        signals_1(em[0], cs[b], es[b], bank)
+        r, e = cs[members[i]], es[members[i]]
+        reset_1(m, r)
+        w = r.washout.params
+        for j in range(ref.shape[0]):
+            if not w[j] == ref[j]:        # NaN before the first episode
+                set_params_1(r.washout, m.dt, ref)
+                break
+        limits_1(m.base, r.base, r.step, _C_NEG, _C_POS)
+        margin_1(m.base, r.base, r.step, _C_MARG)
+        e.start, e.length, e.horizon = start[i], length[i], horizon[i]
+        e.k, e.t_agent, e.episode_return = 0, 0, 0.0
+        e.action[:] = 0.0
+        clear_1(e.interval)
+        clear_1(e.episode)
+        signals_1(E, r, e, bank)
 
 
 def scenario_pool(cfg: EnvConfig) -> list[str]:
@@ -409,25 +432,11 @@ class EpisodeBatch:
             bad = [names[int(i)] for i in np.flatnonzero(steps < 1)]
             raise ScenarioError(f"scenario(s) {bad} are shorter than one decision interval "
                                 f"({self.cfg.decision_interval:g} s)")
-        s = self.state
         self.scenario[idx] = sc
-        for key, value in (("start", self.bank.offsets[sc]), ("length", lengths), ("k", 0),
-                           ("t_agent", 0), ("horizon", 1 if self.cfg.static else steps),
-                           ("action", 0.0), ("episode_return", 0.0)):
-            s[key][idx] = value
-        for key in ("interval", "episode"):
-            s[key][idx] = new_sums(len(idx))
-        core = self.core
-        core.reset(idx)
-        core.set_params(self.cfg.reference_vector(), idx)
-        # the limits a first step would use and the margins at neutral, as a step reports them
-        neg, pos = core.base.position_limits()
-        margins = core.base.check()[0]
-        st = core.state["step"]
-        st[idx, STEP["limits_neg"]] = neg[idx]
-        st[idx, STEP["limits_pos"]] = pos[idx]
-        st[idx, STEP["margins"]] = margins[idx]
-        _signals_batch(core.state, self.model, s, self.bank.data, idx.astype(np.int64))
+        _reset_members(self.core.model, self.core.state, self.model, self.state,
+                       self.bank.data, idx.astype(np.int64), self.bank.offsets[sc],
+                       lengths.astype(np.int64),
+                       np.ones_like(steps) if self.cfg.static else steps.astype(np.int64))
         self._started[idx] = True
 
     def sim_steps_of_episode(self) -> NDArray[np.intp]:

@@ -38,6 +38,7 @@ from washout_gym.envs.physics.kernels import (
     TRACE,
     TRACE_SIZE,
     advance_members,
+    reset_members,
 )
 from washout_gym.envs.physics.metrics import FidelityAccumulator, FidelityMetrics, new_sums
 from washout_gym.envs.physics.motion_base import BaseStep, CabCues, MotionBase, make_base
@@ -117,6 +118,7 @@ class MotionCueingCore:
         m["base"], m["cues"] = self.base.model, self.cues.model
         m["inv_thr"], m["thr"] = 1.0 / self.thresholds, self.thresholds
         m["g"], m["dt"] = sim.g, sim.dt
+        m["oto_rest"], m["can_rest"] = self.perception_ac.rest
         self.model = m
         self.threads = threads(sim.threads)
         self._scratch = new_sums(batch)
@@ -134,13 +136,12 @@ class MotionCueingCore:
         self.washout.set_params(p, idx)
 
     def reset(self, idx: NDArray[np.bool_] | NDArray[np.intp] | None = None) -> None:
-        """Return members ``idx`` (all if None) to neutral, at rest, with filters at zero."""
-        self.washout.reset(idx)
-        self.base.reset(idx)
-        self.cues.reset(idx)
-        self.perception_ac.reset(idx)
-        self.perception_sim.reset(idx)
-        self.state["step"][slice(None) if idx is None else idx] = 0.0
+        """Return members ``idx`` (all if None) to neutral and at rest: washout states zero,
+        perception in its rest state (:func:`~.kernels.reset_1`); parameters stay."""
+        members = np.arange(self.batch, dtype=np.int64)
+        if idx is not None:
+            members = np.ascontiguousarray(members[idx])
+        reset_members(self.model, self.state, members)
 
     def advance(self, bank: Array, rows: NDArray[np.int64], steps: NDArray[np.int64],
                 sums: np.ndarray, trace: Array | None = None, trace_offset: int = 0) -> None:

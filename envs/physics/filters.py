@@ -525,7 +525,10 @@ class TustinFilter:
             return
         (u,) = self._broadcast(sel, slice(None), u0)
         # Equilibrium of x = M x + 2 N u: x = (I - M)^-1 2 N u, the continuous DC state.
-        M, N = self.M[sel], self.N[sel]
+        n = self.order
+        coef = self.bank.coef[sel]                                    # (nb, K, C)
+        M = np.moveaxis(coef[:, :n * n].reshape(len(coef), n, n, self.channels), -1, 1)
+        N = np.moveaxis(coef[:, n * n:n * n + n], -1, 1)
         xs = np.linalg.solve(np.eye(self.order) - M, (2.0 * N * u[..., None])[..., None])
         self.bank.xu[sel, :self.order] = np.moveaxis(xs[..., 0], -1, 1)
         self.bank.xu[sel, self.order] = u

@@ -37,6 +37,7 @@ from washout_gym.envs.physics.motion_base import (
     CAB_CUES_MODEL,
     base_step_1,
     cab_cues_step_1,
+    pose_kinematics_1,
 )
 from washout_gym.envs.physics.perception import VESTIBULAR, vestibular_step_1
 from washout_gym.envs.physics.washout import WASHOUT, washout_step_1
@@ -89,9 +90,11 @@ assert [STEP[k].start - _BASE for k in ("limits_pos", "margins", "envelope_hit",
 
 CORE_MODEL = struct([("base", BASE_MODEL), ("cues", CAB_CUES_MODEL),
                      ("inv_thr", np.float64, (6,)), ("thr", np.float64, (6,)),
-                     ("g", np.float64), ("dt", np.float64)])
+                     ("g", np.float64), ("dt", np.float64),
+                     ("oto_rest", np.float64, (3, 3)), ("can_rest", np.float64, (4, 3))])
 """The chain's constants (record type): the motion base's and the cab cues' records, the
-perception thresholds [m/s² x3, rad/s x3] with their inverses, g [m/s²], dt [s]."""
+perception thresholds [m/s² x3, rad/s x3] with their inverses, g [m/s²], dt [s], and the
+perception models' state at rest and level (the same for both sides and every member)."""
 
 CORE = struct([("washout", WASHOUT), ("base", BASE), ("cues", CAB_CUES),
                ("perception_ac", VESTIBULAR), ("perception_sim", VESTIBULAR),
@@ -117,6 +120,34 @@ def sim_step_1(m: Record, r: Record, f0: float, f1: float, f2: float, w0: float,
     vestibular_step_1(r.perception_sim, m.g, True, out[_FSIM], out[_FSIM + 1],
                       out[_FSIM + 2], out[_FSIM + 3], out[_FSIM + 4], out[_FSIM + 5], out,
                       _PSIM)
+
+
+@numba.njit(cache=True)
+def reset_1(m: Record, r: Record) -> None:  # pragma: no cover - compiled
+    """One member back to neutral, at rest: washout states zero (its parameters stay), the
+    base at the neutral pose with its kinematics, cab cues at rest, both perception models in
+    their rest state, the step record zero."""
+    r.washout.xu[:, :] = 0.0
+    r.washout.st[:] = 0.0
+    base = r.base
+    base.pose[:] = 0.0
+    base.velocity[:] = 0.0
+    base.command[:] = 0.0
+    pose_kinematics_1(m.base, base)
+    r.cues.prev_velocity[:] = 0.0
+    r.cues.prev_rate[:] = 0.0
+    for p in (r.perception_ac, r.perception_sim):
+        p.oto_xu[:, :] = m.oto_rest
+        p.can_xu[:, :] = m.can_rest
+    r.step[:] = 0.0
+
+
+@numba.njit((_MODELS, _CORES, I1), cache=True)
+def reset_members(m: np.ndarray, s: np.ndarray,
+                  members: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+    """:func:`reset_1` for ``members``."""
+    for i in range(members.shape[0]):
+        reset_1(m[0], s[members[i]])
 
 
 @numba.njit(cache=True)

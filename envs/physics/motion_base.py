@@ -270,13 +270,15 @@ def cab_cues_step_1(c: Record, cm: Record, s: Record, out: Array,
 _COLS = 21   # the batch API's output row: limits (12), margins (6), events (3)
 
 
-@numba.njit((_MODELS, _BASES, A2), cache=True)
-def _margins_batch(m: np.ndarray, s: np.ndarray, out: Array) -> None:  # pragma: no cover
-    """The limits a step from each pose would use, its margins and violation."""
-    for b in range(s.shape[0]):
-        limits_1(m[0], s[b], out[b], 0, 6)
-        low = margin_1(m[0], s[b], out[b], 12)
-        out[b, 20] = 1.0 if low < -VIOLATION_TOL else 0.0
+@numba.njit((_MODELS, _BASES, I1, A2), cache=True)
+def _margins_batch(m: np.ndarray, s: np.ndarray, members: NDArray[np.int64],
+                   out: Array) -> None:  # pragma: no cover - compiled
+    """The limits a step from each member's pose would use, its margins and violation."""
+    for i in range(members.shape[0]):
+        b = members[i]
+        limits_1(m[0], s[b], out[i], 0, 6)
+        low = margin_1(m[0], s[b], out[i], 12)
+        out[i, 20] = 1.0 if low < -VIOLATION_TOL else 0.0
 
 
 @numba.njit((_MODELS, _BASES, I1), cache=True)
@@ -387,27 +389,33 @@ class MotionBase:
         self.state["command"][sel] = 0.0
         self.set_pose(np.zeros(6), idx)
 
-    def position_limits(self, pose: Array | None = None) -> tuple[Array, Array]:
-        """``(neg, pos)`` ``(B, 6)``: the position limits a step from the current pose uses
-        [m, rad; S frame] (``pose``: None, or the current pose)."""
+    def position_limits(self, pose: Array | None = None,
+                        idx: Index = None) -> tuple[Array, Array]:
+        """``(neg, pos)`` ``(B, 6)`` (or of members ``idx``): the position limits a step from
+        the current pose uses [m, rad; S frame] (``pose``: None, or the current pose)."""
         self._only_current(pose)
-        out = self._limits_and_margins()
+        out = self._limits_and_margins(idx)
         return out[:, 0:6], out[:, 6:12]
 
-    def check(self, pose: Array | None = None) -> tuple[Array, NDArray[np.bool_], Array]:
-        """``(margins, violation, legs)`` of the current pose (``pose``: None, or the current
-        pose): ``(B, 6)`` margins [m or rad], ``(B,)`` violation, ``(B, 6)`` leg lengths [m]."""
+    def check(self, pose: Array | None = None,
+              idx: Index = None) -> tuple[Array, NDArray[np.bool_], Array]:
+        """``(margins, violation, legs)`` of the current pose (of members ``idx``; ``pose``:
+        None, or the current pose): margins [m or rad], violation, leg lengths [m]."""
         self._only_current(pose)
-        out = self._limits_and_margins()
-        return out[:, 12:18], out[:, 20] != 0.0, self.state["legs"].copy()
+        out = self._limits_and_margins(idx)
+        legs = self.state["legs"] if idx is None else self.state["legs"][idx]
+        return out[:, 12:18], out[:, 20] != 0.0, np.array(legs)
 
     def _only_current(self, pose: Array | None) -> None:
         if pose is not None and not np.array_equal(pose, self.state["pose"]):
             raise ValueError("only of the current pose: set_pose first")
 
-    def _limits_and_margins(self) -> Array:
-        out = np.zeros((self.batch, _COLS))
-        _margins_batch(self.model, self.state, out)
+    def _limits_and_margins(self, idx: Index) -> Array:
+        members = np.arange(self.batch, dtype=np.int64)
+        if idx is not None:
+            members = np.ascontiguousarray(members[idx])
+        out = np.zeros((members.size, _COLS))
+        _margins_batch(self.model, self.state, members, out)
         return out
 
 

@@ -148,6 +148,13 @@ class VestibularModel:
                              "order 3 (seed models)")
         self.state["oto_coef"] = self._otolith.bank.coef
         self.state["can_coef"] = self._canal.bank.coef
+        # the rest state (every member has the same models): computed once, copied on reset
+        f_rest = np.zeros(3) if self.remove_gravity else -self.g_vec
+        self._otolith.reset([0], u0=f_rest)
+        self._canal.reset([0], u0=np.zeros(3))
+        self.rest = (self._otolith.bank.xu[0].copy(), self._canal.bank.xu[0].copy())
+        """The state of both models at rest and level: ``(otolith xu (3, 3), canal xu
+        (4, 3))`` (the same for every member)."""
         self.thresholds: Array = np.array([*cfg.otolith_threshold, *cfg.canal_threshold],
                                           dtype=np.float64)
         self.thresholds.setflags(write=False)
@@ -163,6 +170,9 @@ class VestibularModel:
         "nothing felt" for any constant rate).
         """
         sel = batch_index(idx, self.batch)
+        if f0 is None and omega0 is None:
+            self.state["oto_xu"][sel], self.state["can_xu"][sel] = self.rest
+            return
         f = -self.g_vec if f0 is None else np.asarray(f0, dtype=np.float64)
         if self.remove_gravity:
             f = f + self.g_vec
