@@ -31,7 +31,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from washout_gym.envs.errors import ActionError
-from washout_gym.envs.physics.jit import A2, B1, F4_2, I1, M1, Record, records, struct
+from washout_gym.envs.physics.jit import A2, B1, F4_2, I1, M1, Record, kernel, records, struct
 
 if TYPE_CHECKING:
     from washout_gym.envs.config.washout import WashoutParams
@@ -98,7 +98,7 @@ reference and the spans ``ref - low``, ``high - ref`` in the mapping's space."""
 _MAPS = records(ACTION_MAP)
 
 
-@numba.njit(cache=True)
+@kernel()
 def map_actions(am: Record, a: Array, lin: Array, pre: Array) -> None:  # pragma: no cover
     """One member's actions ``a`` ``(d,)`` in the mapping's space: linear entries' values
     into ``lin[j]``, log entries' (before ``exp``) into ``pre[log_col[j]]``."""
@@ -111,7 +111,7 @@ def map_actions(am: Record, a: Array, lin: Array, pre: Array) -> None:  # pragma
             lin[j] = v
 
 
-@numba.njit(cache=True)
+@kernel()
 def params_of(am: Record, lin: Array, pre: Array, out: Array) -> None:  # pragma: no cover
     """One member's full parameter vector into ``out`` ``(P,)``: the reference with the
     exposed entries from ``lin`` (linear) and ``pre`` (log entries, exponentiated)."""
@@ -122,7 +122,7 @@ def params_of(am: Record, lin: Array, pre: Array, out: Array) -> None:  # pragma
 
 
 def _validate_kernel(dtype: numba.types.Type) -> Any:
-    @numba.njit((dtype, A2, numba.float64[:, :], I1, M1, B1, _MAPS, A2, A2), cache=True)
+    @kernel((dtype, A2, numba.float64[:, :], I1, M1, B1, _MAPS, A2, A2))
     def validate(a_in: Array, out: Array, prev: Array, clipped: NDArray[np.int64],
                  changed: NDArray[np.bool_], all_changed: bool, am: np.ndarray, lin: Array,
                  pre: Array) -> int:  # pragma: no cover - compiled

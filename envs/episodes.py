@@ -22,7 +22,6 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -48,6 +47,7 @@ from washout_gym.envs.physics.jit import (
     R2,
     Record,
     batch_threads,
+    kernel,
     parallel_members,
     records,
     struct,
@@ -133,7 +133,7 @@ _CORE_MODELS, _CORES = records(CORE_MODEL), records(CORE)
 _MODELS, _EPISODES = records(EPISODE_MODEL), records(EPISODE)
 
 
-@numba.njit(cache=True)
+@kernel()
 def sim_steps_1(em: Record, e: Record) -> int:  # pragma: no cover - compiled
     """Sim steps of a member's next agent step: ``substeps``, or (static) its episode."""
     if not em.static:
@@ -144,7 +144,7 @@ def sim_steps_1(em: Record, e: Record) -> int:  # pragma: no cover - compiled
     return n
 
 
-@numba.njit(cache=True)
+@kernel()
 def signals_1(em: Record, r: Record, e: Record, bank: Array) -> None:  # pragma: no cover
     """A member's signals (:data:`~washout_gym.envs.observation.SIGNALS`) from its state after
     an agent step (or a reset): its :data:`~washout_gym.envs.physics.kernels.CORE` record
@@ -171,7 +171,7 @@ def signals_1(em: Record, r: Record, e: Record, bank: Array) -> None:  # pragma:
         sig[_S_ACT + j] = e.action[j]
 
 
-@numba.njit(cache=True)
+@kernel()
 def _info_1(em: Record, e: Record, reward: float,
             info: Array) -> None:  # pragma: no cover - compiled
     """The info values, termination and truncation of a member's interval into ``info``."""
@@ -198,7 +198,7 @@ def _info_1(em: Record, e: Record, reward: float,
     info[_I_TRUNC] = 1.0 if (e.t_agent >= e.horizon and not term) else 0.0
 
 
-@numba.njit(cache=True)
+@kernel()
 def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
                   action: Array, changed: bool, lin: Array, pre: Array,
                   obs: NDArray[np.float32], info: Array, trace: Array,
@@ -232,8 +232,8 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
     observe_1(e.signals, em.obs, obs)
 
 
-@numba.njit((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, A2, M1, A2, A2, F4_2, A2, A3, I8,
-             I8), cache=True, nogil=True)
+@kernel((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, A2, M1, A2, A2, F4_2, A2, A3, I8,
+             I8), nogil=True)
 def agent_step_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarray,
                        bank: Array, action: Array, changed: NDArray[np.bool_], lin: Array,
                        pre: Array, obs: NDArray[np.float32], info: Array, trace: Array,
@@ -248,7 +248,7 @@ def agent_step_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.nd
                       obs[b], info[b], trace, b)
 
 
-@numba.njit((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, I1, I1, I1, I1), cache=True)
+@kernel((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, I1, I1, I1, I1))
 def _reset_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarray,
                    bank: Array, members: NDArray[np.int64], start: NDArray[np.int64],
                    length: NDArray[np.int64],

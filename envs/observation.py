@@ -22,13 +22,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.action import MAX_ACTIONS
-from washout_gym.envs.physics.jit import A2, F4_2, Record, records, struct
+from washout_gym.envs.physics.jit import A2, F4_2, Record, kernel, records, struct
 
 Array = NDArray[np.float64]
 
@@ -186,7 +185,7 @@ OBS_MAP = struct([("src", np.int64, (MAX_OBS,)), ("factor", np.float64, (MAX_OBS
 _OBS_MAPS = records(OBS_MAP)
 
 
-@numba.njit(cache=True)
+@kernel()
 def observe_1(sig: Array, om: Record, out: NDArray[np.float32]) -> None:  # pragma: no cover
     """One member's observation from its signals ``sig``: ``out[i] = clip(sig[src[i]] *
     factor[i], +-bound)`` as float32 (NaN stays NaN)."""
@@ -200,7 +199,7 @@ def observe_1(sig: Array, om: Record, out: NDArray[np.float32]) -> None:  # prag
         out[i] = np.float32(v)
 
 
-@numba.njit((A2, _OBS_MAPS, F4_2), cache=True)
+@kernel((A2, _OBS_MAPS, F4_2))
 def _observe_batch(sig: Array, om: np.ndarray,
                    out: NDArray[np.float32]) -> None:  # pragma: no cover - compiled
     for b in range(sig.shape[0]):

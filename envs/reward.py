@@ -15,12 +15,11 @@ at threshold all the time". The terms are computed per member in the env's compi
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import RewardWeights
-from washout_gym.envs.physics.jit import Record, numpy_sum_row, struct
+from washout_gym.envs.physics.jit import Record, kernel, numpy_sum_row, struct
 
 Array = NDArray[np.float64]
 
@@ -48,7 +47,7 @@ def reward_record(w: RewardWeights) -> np.ndarray:
     return r
 
 
-@numba.njit(cache=True)
+@kernel()
 def reward_terms_1(rm: Record, acc: Record, action: Array, prev: Array, d: int,
                    scratch: Array, out: Array, col: int) -> float:  # pragma: no cover
     """One member's terms of one interval (its running sums ``acc``, a

@@ -63,11 +63,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from washout_gym.envs.physics.jit import A2, A3, F8, I1, I8, c64
+from washout_gym.envs.physics.jit import A2, A3, F8, I1, I8, c64, kernel
 
 Array = NDArray[np.float64]
 IndexLike = int | Sequence[int] | NDArray[np.integer] | NDArray[np.bool_] | slice | None
@@ -111,7 +110,7 @@ class FilterBank(NamedTuple):
     xu: Array
 
 
-@numba.njit(cache=True)
+@kernel()
 def filter_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
     """One trapezoidal-rule step of one member's channel ``ch`` with input ``u`` at the new
     time [input units]: ``coef`` ``(n² + 2n + 1, C)``, ``xu`` ``(n + 1, C)`` advanced in place
@@ -131,7 +130,7 @@ def filter_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: 
     return _filter_step_n(coef, xu, ch, u, s)
 
 
-@numba.njit(cache=True)
+@kernel()
 def filter2_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
     """:func:`filter_step` of a 2nd-order channel (the washout bank, the otoliths)."""
     s = u + xu[2, ch]
@@ -144,7 +143,7 @@ def filter2_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma:
     return coef[6, ch] * y0 + coef[7, ch] * y1 + coef[8, ch] * u
 
 
-@numba.njit(cache=True)
+@kernel()
 def filter3_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
     """:func:`filter_step` of a 3rd-order channel (the canals): the general rule of
     :func:`_filter_step_n`, written out."""
@@ -160,7 +159,7 @@ def filter3_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma:
     return coef[12, ch] * y0 + coef[13, ch] * y1 + coef[14, ch] * y2 + coef[15, ch] * u
 
 
-@numba.njit(cache=True)
+@kernel()
 def _filter_step_n(coef: Array, xu: Array, ch: int, u: float,
                    s: float) -> float:  # pragma: no cover - compiled
     """:func:`filter_step` for orders above 3 (none in the chain: tests and analysis)."""
@@ -181,7 +180,7 @@ def _filter_step_n(coef: Array, xu: Array, ch: int, u: float,
     return acc + coef[k_d, ch] * u
 
 
-@numba.njit((A3, A3, A2), cache=True)
+@kernel((A3, A3, A2))
 def _step_batch(coef: Array, xu: Array, u: Array) -> Array:  # pragma: no cover - compiled
     nb, nc = u.shape
     y = np.empty((nb, nc))
@@ -192,7 +191,7 @@ def _step_batch(coef: Array, xu: Array, u: Array) -> Array:  # pragma: no cover 
     return y
 
 
-@numba.njit(cache=True)
+@kernel()
 def discretise_2(coef: Array, ch: int, a00: float, a01: float, a10: float, a11: float,
                  b0: float, b1: float, c0: float, c1: float, d: float,
                  h2: float) -> None:  # pragma: no cover - compiled
@@ -216,7 +215,7 @@ def discretise_2(coef: Array, ch: int, a00: float, a01: float, a10: float, a11: 
     coef[8, ch] = d
 
 
-@numba.njit(cache=True)
+@kernel()
 def discretise_1(coef: Array, ch: int, a00: float, b0: float, c0: float, d: float,
                  h2: float) -> None:  # pragma: no cover - compiled
     """Tustin coefficients of a 1st-order model into channel ``ch`` of one member's ``coef``
@@ -228,7 +227,7 @@ def discretise_1(coef: Array, ch: int, a00: float, b0: float, c0: float, d: floa
     coef[3, ch] = d
 
 
-@numba.njit((A3, I1, I8, A3, F8), cache=True)
+@kernel((A3, I1, I8, A3, F8))
 def _discretise_batch(coef: Array, members: NDArray[np.intp], ch0: int, v: Array,
                       h2: float) -> None:  # pragma: no cover - compiled
     """:func:`discretise_1` / :func:`discretise_2` for ``members`` and channels ``ch0 ..``;

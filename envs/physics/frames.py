@@ -16,16 +16,15 @@ write into a member's arrays (fields of its record, :data:`~.motion_base.BASE`).
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.physics.jit import A2, A3, F8, c64
+from washout_gym.envs.physics.jit import A2, A3, F8, c64, kernel
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-@numba.njit(cache=True)
+@kernel()
 def rotation_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float,
                 T: Array) -> None:  # pragma: no cover - compiled
     """Write T of seed eq. 8 (body -> fixed) into ``T`` ``(3, 3)``, from the cosines and sines
@@ -41,7 +40,7 @@ def rotation_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float
     T[2, 2] = cf * ct
 
 
-@numba.njit(cache=True)
+@kernel()
 def rotation_1(phi: float, theta: float, psi: float, T: Array,
                b: int) -> None:  # pragma: no cover - compiled
     """:func:`rotation_cs` from the angles [rad], into ``T[b]`` of a ``(B, 3, 3)`` array."""
@@ -49,7 +48,7 @@ def rotation_1(phi: float, theta: float, psi: float, T: Array,
                 np.sin(psi), T[b])
 
 
-@numba.njit(cache=True)
+@kernel()
 def euler_rates_1(phi: float, theta: float, p: float, q: float, r: float
                   ) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """One member's body rates (p, q, r) -> Euler rates [rad/s].
@@ -59,7 +58,7 @@ def euler_rates_1(phi: float, theta: float, p: float, q: float, r: float
     return euler_rates_cs(np.cos(phi), np.sin(phi), np.cos(theta), np.tan(theta), p, q, r)
 
 
-@numba.njit(cache=True)
+@kernel()
 def euler_rates_cs(cf: float, sf: float, ct: float, tt: float, p: float, q: float, r: float
                    ) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """:func:`euler_rates_1` from cos/sin of phi, cos/tan of theta (shared with a caller)."""
@@ -67,7 +66,7 @@ def euler_rates_cs(cf: float, sf: float, ct: float, tt: float, p: float, q: floa
     return p + qs_rc * tt, q * cf - r * sf, qs_rc / ct
 
 
-@numba.njit(cache=True)
+@kernel()
 def body_rates_1(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float
                  ) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """One member's Euler rates -> body rates (p, q, r) [rad/s].
@@ -78,14 +77,14 @@ def body_rates_1(phi: float, theta: float, dphi: float, dtheta: float, dpsi: flo
                          dpsi)
 
 
-@numba.njit(cache=True)
+@kernel()
 def body_rates_cs(cf: float, sf: float, ct: float, st: float, dphi: float, dtheta: float,
                   dpsi: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """:func:`body_rates_1` from cos/sin of phi and theta (shared with a caller)."""
     return dphi - dpsi * st, dtheta * cf + dpsi * sf * ct, -dtheta * sf + dpsi * cf * ct
 
 
-@numba.njit(cache=True)
+@kernel()
 def specific_force_1(T: Array, a0: float, a1: float, a2: float, w0: float, w1: float,
                      w2: float, al0: float, al1: float, al2: float, r: Array,
                      g: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
@@ -106,7 +105,7 @@ def specific_force_1(T: Array, a0: float, a1: float, a2: float, w0: float, w1: f
             (a0 * T[0, 2] + a1 * T[1, 2] + a2 * T[2, 2]) + c2)
 
 
-@numba.njit((A2,), cache=True)
+@kernel((A2,))
 def _rotation_batch(euler: Array) -> Array:  # pragma: no cover - compiled
     n = euler.shape[0]
     T = np.empty((n, 3, 3))
@@ -115,7 +114,7 @@ def _rotation_batch(euler: Array) -> Array:  # pragma: no cover - compiled
     return T
 
 
-@numba.njit((A2, A2), cache=True)
+@kernel((A2, A2))
 def _euler_rates_batch(euler: Array, pqr: Array) -> Array:  # pragma: no cover - compiled
     out = np.empty(pqr.shape)
     for b in range(pqr.shape[0]):
@@ -124,7 +123,7 @@ def _euler_rates_batch(euler: Array, pqr: Array) -> Array:  # pragma: no cover -
     return out
 
 
-@numba.njit((A2, A2), cache=True)
+@kernel((A2, A2))
 def _body_rates_batch(euler: Array, rates: Array) -> Array:  # pragma: no cover - compiled
     out = np.empty(rates.shape)
     for b in range(rates.shape[0]):
@@ -133,7 +132,7 @@ def _body_rates_batch(euler: Array, rates: Array) -> Array:  # pragma: no cover 
     return out
 
 
-@numba.njit((A3, A2, A2, A2, A2, F8), cache=True)
+@kernel((A3, A2, A2, A2, A2, F8))
 def _specific_force_batch(T: Array, a: Array, w: Array, al: Array, r: Array,
                           g: float) -> Array:  # pragma: no cover - compiled
     out = np.empty((a.shape[0], 3))

@@ -31,13 +31,12 @@ from __future__ import annotations
 
 from typing import Literal
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import HexapodGeometry, SPMSConfig
 from washout_gym.envs.physics.frames import rotation_1
-from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, Record, c64, records, struct
+from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, Record, c64, kernel, records, struct
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -258,7 +257,7 @@ def _method_is_seed(method: str) -> bool:
     raise ValueError(f"method must be one of {list(METHODS)}; got {method!r}")
 
 
-@numba.njit(cache=True)
+@kernel()
 def leg_vectors_1(pose: Array, T: Array, kin: Record, l: Array) -> None:  # pragma: no cover
     """One member of :meth:`Hexapod.leg_vectors`: writes l_i = T A_i,m - B_i + R into ``l``
     ``(6, 3)`` [m, fixed frame], from ``pose`` ``(6,)`` and its rotation ``T`` ``(3, 3)``."""
@@ -271,21 +270,21 @@ def leg_vectors_1(pose: Array, T: Array, kin: Record, l: Array) -> None:  # prag
         l[i, 2] = (T[2, 0] * u0 + T[2, 1] * u1 + T[2, 2] * u2) - lower[i, 2] + r2
 
 
-@numba.njit(cache=True)
+@kernel()
 def leg_lengths_1(l: Array, out: Array) -> None:  # pragma: no cover - compiled
     """|l_i| [m] of one member's leg vectors ``l`` ``(6, 3)`` into ``out`` ``(6,)``."""
     for i in range(6):
         out[i] = np.sqrt(l[i, 0] * l[i, 0] + l[i, 1] * l[i, 1] + l[i, 2] * l[i, 2])
 
 
-@numba.njit(cache=True)
+@kernel()
 def leg_margin(length: float, leg_min: float, leg_max: float) -> float:  # pragma: no cover
     """Distance [m] of a leg of ``length`` to the nearer stroke end, min(L - L_min,
     L_max - L): the one definition of "inside the stroke" (>= 0)."""
     return min(length - leg_min, leg_max - length)
 
 
-@numba.njit((A1, F8, F8), cache=True)
+@kernel((A1, F8, F8))
 def _leg_margins_flat(L: Array, leg_min: float, leg_max: float) -> Array:  # pragma: no cover
     out = np.empty(L.shape[0])
     for i in range(L.shape[0]):
@@ -293,7 +292,7 @@ def _leg_margins_flat(L: Array, leg_min: float, leg_max: float) -> Array:  # pra
     return out
 
 
-@numba.njit((A2, _KINEMATICS), cache=True)
+@kernel((A2, _KINEMATICS))
 def _leg_vectors_batch(pose: Array, kin: np.ndarray) -> Array:  # pragma: no cover - compiled
     n = pose.shape[0]
     l = np.empty((n, 6, 3))
@@ -304,7 +303,7 @@ def _leg_vectors_batch(pose: Array, kin: np.ndarray) -> Array:  # pragma: no cov
     return l
 
 
-@numba.njit(cache=True)
+@kernel()
 def _exit_upper(b: float, c: float) -> tuple[float, float]:  # pragma: no cover - compiled
     """Exits ``(neg, pos)`` [m] of one leg and axis against L_max, from d² + 2 b d + c = 0
     (c = |l|² - L_max²; :meth:`Hexapod.leg_limits`).
@@ -322,7 +321,7 @@ def _exit_upper(b: float, c: float) -> tuple[float, float]:  # pragma: no cover 
     return _exit_general(b, c, True)
 
 
-@numba.njit(cache=True)
+@kernel()
 def _exit_lower(b: float, c: float) -> tuple[float, float]:  # pragma: no cover - compiled
     """Exits ``(neg, pos)`` [m] of one leg and axis against L_min (c = |l|² - L_min²).
 
@@ -340,7 +339,7 @@ def _exit_lower(b: float, c: float) -> tuple[float, float]:  # pragma: no cover 
     return _exit_general(b, c, False)
 
 
-@numba.njit(cache=True)
+@kernel()
 def _exit_general(b: float, c: float, upper: bool) -> tuple[float, float]:  # pragma: no cover
     """Stroke-exit displacements ``(neg, pos)`` [m] along an axis from d² + 2 b d + c = 0, for
     any pose (also outside the stroke).
@@ -376,7 +375,7 @@ def _exit_general(b: float, c: float, upper: bool) -> tuple[float, float]:  # pr
     return neg, pos
 
 
-@numba.njit(cache=True)
+@kernel()
 def leg_limits_1(pose: Array, l: Array, seed: bool, kin: Record, closing: Array, out: Array,
                  col_neg: int, col_pos: int, len2: Array) -> None:  # pragma: no cover
     """One member of :meth:`Hexapod.leg_limits` / :meth:`Hexapod.predict_limits`.
@@ -411,7 +410,7 @@ def leg_limits_1(pose: Array, l: Array, seed: bool, kin: Record, closing: Array,
         out[col_pos + k] = min(pose[k] + d_pos, closing[k])
 
 
-@numba.njit((A2, A3, B1, _KINEMATICS, A1), cache=True)
+@kernel((A2, A3, B1, _KINEMATICS, A1))
 def _leg_limits_batch(pose: Array, l: Array, seed: bool, kin: np.ndarray,
                       closing: Array) -> tuple[Array, Array]:  # pragma: no cover - compiled
     n = pose.shape[0]

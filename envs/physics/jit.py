@@ -11,9 +11,10 @@ small per-concept functions, each taking its own record, and still run at the sp
 hand-fused loop. :func:`struct` builds a record type, :func:`records` the numba type of an
 array of them (any layout: a field of a larger record array is a strided view).
 
-Every kernel that Python calls is compiled *eagerly*, at import, for the one signature the
-package uses (C-contiguous, writable float64 arrays; read-only for the scenario bank), and
-cached on disk (``cache=True``): no compile ever happens later in a process, so a first step is
+Every kernel is declared with :func:`kernel` (numba's ``njit`` with numpy's error model);
+every kernel that Python calls is compiled *eagerly*, at import, for the one signature the
+package uses (C-contiguous, writable float64 arrays; read-only for the scenario bank; records),
+and cached on disk (``cache=True``): no compile ever happens later in a process, so a first step is
 not slow, and a process that sets ``NUMBA_DISABLE_JIT`` after importing the package (some RL
 libraries' tests do) does not compile anything under a half-disabled numba. Kernels called
 only from other kernels are compiled with their callers.
@@ -65,6 +66,14 @@ THREADS_ENV = "WASHOUT_GYM_THREADS"
 MIN_MEMBERS_PER_THREAD = 16
 """Below this many members per thread a batch runs on one thread: waking the pool costs more
 than the members' work (a few microseconds per member and agent step)."""
+
+
+def kernel(signature: Any = None, nogil: bool = False) -> Callable[[Callable[..., Any]], Any]:
+    """``numba.njit`` as every kernel of the package is compiled: cached on disk, eagerly for
+    ``signature`` if given, and with numpy's error model (a division by zero gives inf or NaN
+    as in numpy instead of a check and an exception on every division)."""
+    jit: Any = numba.njit
+    return jit(signature, cache=True, error_model="numpy", nogil=nogil)
 
 
 def struct(fields: list[tuple[Any, ...]]) -> np.dtype:
@@ -149,28 +158,28 @@ def _workers(n: int) -> ThreadPoolExecutor:
         return _pool
 
 
-def parallel_members(kernel: Callable[..., None], args: tuple, batch: int,
+def parallel_members(fn: Callable[..., None], args: tuple, batch: int,
                      n_threads: int) -> None:
-    """``kernel(*args, lo, hi)`` over ``[0, batch)`` split into ``n_threads`` contiguous
-    member ranges, run at once (the calling thread takes the first range). ``kernel`` must
-    release the GIL and touch only its members' rows."""
+    """``fn(*args, lo, hi)`` over ``[0, batch)`` split into ``n_threads`` contiguous member
+    ranges, run at once (the calling thread takes the first range). ``fn`` must release the
+    GIL and touch only its members' rows."""
     if n_threads <= 1:
-        kernel(*args, 0, batch)
+        fn(*args, 0, batch)
         return
     bounds = [batch * i // n_threads for i in range(n_threads + 1)]
     pool = _workers(n_threads - 1)
     # each thread gets its own view objects: numba counts references per object, so threads
     # sharing one would contend for its counter at every member
-    futures = [pool.submit(kernel, *_own_views(args), bounds[i], bounds[i + 1])
+    futures = [pool.submit(fn, *_own_views(args), bounds[i], bounds[i + 1])
                for i in range(1, n_threads)]
     try:
-        kernel(*args, bounds[0], bounds[1])
+        fn(*args, bounds[0], bounds[1])
     finally:
         for f in futures:
             f.result()
 
 
-@numba.njit(cache=True)
+@kernel()
 def numpy_sum_row(x: NDArray[np.float64], n: int) -> float:  # pragma: no cover - compiled
     """``x[:n].sum()`` in numpy's order (pairwise summation, as ``np.add.reduce`` does along
     a contiguous axis), so that a compiled reduction is bit-identical to numpy's.
@@ -202,7 +211,7 @@ def numpy_sum_row(x: NDArray[np.float64], n: int) -> float:  # pragma: no cover 
     return res
 
 
-@numba.njit(cache=True)
+@kernel()
 def nan_min(a: float, b: float) -> float:  # pragma: no cover - compiled
     """``np.minimum(a, b)``: the smaller, NaN if either is NaN."""
     if a != a or b != b:

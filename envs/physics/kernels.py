@@ -24,11 +24,10 @@ reductions across members).
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.physics.jit import A3, I1, I8, R2, Record, records, struct
+from washout_gym.envs.physics.jit import A3, I1, I8, R2, Record, kernel, records, struct
 from washout_gym.envs.physics.metrics import SUMS, accumulate_1
 from washout_gym.envs.physics.motion_base import (
     BASE,
@@ -105,7 +104,7 @@ sim step's outputs (:data:`STEP_COLUMNS`)."""
 _MODELS, _CORES, _SUMS = records(CORE_MODEL), records(CORE), records(SUMS)
 
 
-@numba.njit(cache=True)
+@kernel()
 def sim_step_1(m: Record, r: Record, f0: float, f1: float, f2: float, w0: float, w1: float,
                w2: float) -> None:  # pragma: no cover - compiled
     """One sim step of one member (its :data:`CORE` record ``r``; constants ``m``) with the
@@ -122,7 +121,7 @@ def sim_step_1(m: Record, r: Record, f0: float, f1: float, f2: float, w0: float,
                       _PSIM)
 
 
-@numba.njit(cache=True)
+@kernel()
 def reset_1(m: Record, r: Record) -> None:  # pragma: no cover - compiled
     """One member back to neutral, at rest: washout states zero (its parameters stay), the
     base at the neutral pose with its kinematics, cab cues at rest, both perception models in
@@ -142,7 +141,7 @@ def reset_1(m: Record, r: Record) -> None:  # pragma: no cover - compiled
     r.step[:] = 0.0
 
 
-@numba.njit((_MODELS, _CORES, I1), cache=True)
+@kernel((_MODELS, _CORES, I1))
 def reset_members(m: np.ndarray, s: np.ndarray,
                   members: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
     """:func:`reset_1` for ``members``."""
@@ -150,7 +149,7 @@ def reset_members(m: np.ndarray, s: np.ndarray,
         reset_1(m[0], s[members[i]])
 
 
-@numba.njit(cache=True)
+@kernel()
 def _min_margin(out: Array) -> float:  # pragma: no cover - compiled
     """The smallest of a step record's six margins (NaN if any is NaN, as numpy's min)."""
     m = out[_MARG]
@@ -163,7 +162,7 @@ def _min_margin(out: Array) -> float:  # pragma: no cover - compiled
     return m
 
 
-@numba.njit(cache=True)
+@kernel()
 def step_1(m: Record, r: Record, f0: float, f1: float, f2: float, w0: float, w1: float,
            w2: float, acc: Record) -> None:  # pragma: no cover - compiled
     """One sim step of one member (record ``r``; :func:`sim_step_1`) added to its sums
@@ -174,7 +173,7 @@ def step_1(m: Record, r: Record, f0: float, f1: float, f2: float, w0: float, w1:
                  out[_GRD] != 0.0, out[_VIOL] != 0.0, _min_margin(out))
 
 
-@numba.njit(cache=True)
+@kernel()
 def trace_1(r: Record, trace: Array, b: int, t: int) -> None:  # pragma: no cover
     """Member ``b``'s latest sim step (record ``r``) into ``trace[b, t]`` (:data:`TRACE`)."""
     out = r.step
@@ -186,7 +185,7 @@ def trace_1(r: Record, trace: Array, b: int, t: int) -> None:  # pragma: no cove
         trace[b, t, _TLEGS + i] = r.base.legs[i]
 
 
-@numba.njit(cache=True)
+@kernel()
 def interval_1(m: Record, r: Record, bank: Array, row0: int, n: int, acc: Record,
                trace: Array, b: int, t0: int) -> None:  # pragma: no cover - compiled
     """``n`` sim steps of one member (:func:`step_1`) on the aircraft cues ``bank[row0 + j]``
@@ -201,7 +200,7 @@ def interval_1(m: Record, r: Record, bank: Array, row0: int, n: int, acc: Record
             trace_1(r, trace, b, t0 + j)
 
 
-@numba.njit((_MODELS, _CORES, R2, I1, I1, _SUMS, A3, I8, I8, I8), cache=True, nogil=True)
+@kernel((_MODELS, _CORES, R2, I1, I1, _SUMS, A3, I8, I8, I8), nogil=True)
 def advance_members(m: np.ndarray, s: np.ndarray, bank: Array, rows: NDArray[np.int64],
                     steps: NDArray[np.int64], acc: np.ndarray, trace: Array, t0: int,
                     lo: int, hi: int) -> None:  # pragma: no cover - compiled

@@ -29,7 +29,6 @@ within its limit (:func:`axis_margin`).
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -42,7 +41,7 @@ from washout_gym.envs.physics.hexapod import (
     leg_margin,
     leg_vectors_1,
 )
-from washout_gym.envs.physics.jit import A1, A2, F8, Record, c64, records, struct
+from washout_gym.envs.physics.jit import A1, A2, F8, Record, c64, kernel, records, struct
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -73,7 +72,7 @@ _KINEMATICS = records(KINEMATICS)
 _GUARD = records(GUARD_SETTINGS)
 
 
-@numba.njit(cache=True)
+@kernel()
 def parabolic_limit_1(x: float, v_cmd: float, p_neg: float, p_pos: float, v_l: float,
                       a_l: float) -> float:  # pragma: no cover - compiled
     """One axis of :func:`parabolic_velocity_limit`: the limited command [m/s or rad/s].
@@ -88,7 +87,7 @@ def parabolic_limit_1(x: float, v_cmd: float, p_neg: float, p_pos: float, v_l: f
     return v_cmd  # NaN
 
 
-@numba.njit(cache=True)
+@kernel()
 def acceleration_limit_1(v_cmd: float, v_prev: float, a_l: float,
                          dt: float) -> float:  # pragma: no cover - compiled
     """One axis of :func:`acceleration_limit`: the limited command [m/s or rad/s]."""
@@ -96,14 +95,14 @@ def acceleration_limit_1(v_cmd: float, v_prev: float, a_l: float,
     return min(max(v_cmd, v_prev - dv), v_prev + dv)
 
 
-@numba.njit(cache=True)
+@kernel()
 def axis_margin(x: float, limit: float) -> float:  # pragma: no cover - compiled
     """Distance [m or rad] of a coordinate ``x`` to the nearer of its limits +-``limit``;
     negative = past it."""
     return limit - np.abs(x)
 
 
-@numba.njit(cache=True)
+@kernel()
 def workspace_margin(pose: Array, legs: Array, kin: Record, angle_limits: Array,
                      margins: Array, col: int) -> float:  # pragma: no cover - compiled
     """The smallest margin of one SPMS pose ``pose`` ``(6,)`` with leg lengths ``legs``
@@ -120,7 +119,7 @@ def workspace_margin(pose: Array, legs: Array, kin: Record, angle_limits: Array,
     return m
 
 
-@numba.njit((A1, A1, A1, A1, A1, A1), cache=True)
+@kernel((A1, A1, A1, A1, A1, A1))
 def _parabolic_flat(x: Array, v: Array, pn: Array, pp: Array, vl: Array,
                     al: Array) -> Array:  # pragma: no cover - compiled
     out = np.empty(x.size)
@@ -129,7 +128,7 @@ def _parabolic_flat(x: Array, v: Array, pn: Array, pp: Array, vl: Array,
     return out
 
 
-@numba.njit((A1, A1, A1, F8), cache=True)
+@kernel((A1, A1, A1, F8))
 def _acceleration_flat(v: Array, vp: Array, al: Array,
                        dt: float) -> Array:  # pragma: no cover - compiled
     out = np.empty(v.size)
@@ -289,7 +288,7 @@ class StrokeGuard:
         return out, act
 
 
-@numba.njit(cache=True)
+@kernel()
 def _pose_margin_1(p: Array, kin: Record, ang: Array, T: Array, l: Array,
                    legs: Array) -> float:  # pragma: no cover - compiled
     """:func:`workspace_margin` of the pose ``p`` ``(6,)`` after inverse kinematics into the
@@ -301,7 +300,7 @@ def _pose_margin_1(p: Array, kin: Record, ang: Array, T: Array, l: Array,
     return workspace_margin(p, legs, kin, ang, legs, 6)
 
 
-@numba.njit(cache=True)
+@kernel()
 def closed_form_alpha_1(p0: Array, st: Array, kin: Record, ang: Array, standoff: float,
                         T: Array, l0: Array, l1: Array,
                         tmp: Array) -> float:  # pragma: no cover - compiled
@@ -351,14 +350,14 @@ def closed_form_alpha_1(p0: Array, st: Array, kin: Record, ang: Array, standoff:
     return alpha * (1.0 - 1e-9)
 
 
-@numba.njit(cache=True)
+@kernel()
 def _along(pose: Array, step: Array, alpha: float, out: Array) -> None:  # pragma: no cover
     """``out = pose + alpha step`` (6 entries)."""
     for k in range(6):
         out[k] = pose[k] + alpha * step[k]
 
 
-@numba.njit(cache=True)
+@kernel()
 def _bracket(pose: Array, step: Array, lo: float, hi: float, first_ok: bool, kin: Record,
              g: Record, s: tuple) -> tuple[float, float, bool]:  # pragma: no cover
     """Up to three closed-form steps from ``lo`` over the rest of the step, each checked by
@@ -388,7 +387,7 @@ GUARD_SCRATCH = 75
 margins (12), three poses (6 each)."""
 
 
-@numba.njit(cache=True)
+@kernel()
 def guard_1(pose: Array, step: Array, kin: Record, g: Record,
             scratch: Array) -> bool:  # pragma: no cover - compiled
     """One member of :meth:`StrokeGuard.apply`: scales the step ``step`` ``(6,)`` of the pose
@@ -436,7 +435,7 @@ def guard_1(pose: Array, step: Array, kin: Record, g: Record,
     return True
 
 
-@numba.njit((A2, A2, _KINEMATICS, _GUARD), cache=True)
+@kernel((A2, A2, _KINEMATICS, _GUARD))
 def _guard_batch(pose: Array, step: Array, kin: np.ndarray,
                  g: np.ndarray) -> BoolArray:  # pragma: no cover - compiled
     n = pose.shape[0]

@@ -14,11 +14,21 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.physics.jit import A1, A2, M1, Record, c64, cbool, nan_min, records, struct
+from washout_gym.envs.physics.jit import (
+    A1,
+    A2,
+    M1,
+    Record,
+    c64,
+    cbool,
+    kernel,
+    nan_min,
+    records,
+    struct,
+)
 
 CHANNELS: tuple[str, ...] = ("fx", "fy", "fz", "p", "q", "r")
 """Perceived-cue channels: fx, fy, fz [m/s²], p, q, r [rad/s], pilot body axes."""
@@ -46,7 +56,7 @@ def new_sums(batch: int) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@kernel()
 def accumulate_1(acc: Record, inv_thr: Array, thr: Array, x: Array, xc: int, y: Array,
                  yc: int, envelope_hit: bool, guard: bool, violation: bool,
                  margin: float) -> None:  # pragma: no cover - compiled
@@ -75,7 +85,7 @@ def accumulate_1(acc: Record, inv_thr: Array, thr: Array, x: Array, xc: int, y: 
         acc.min_margin = margin
 
 
-@numba.njit(cache=True)
+@kernel()
 def merge_1(into: Record, other: Record) -> None:  # pragma: no cover - compiled
     """Add one member's sums ``other`` (an interval's) into ``into`` (an episode's)."""
     for k in range(N_SUMS):
@@ -86,7 +96,7 @@ def merge_1(into: Record, other: Record) -> None:  # pragma: no cover - compiled
     into.min_margin = nan_min(into.min_margin, other.min_margin)
 
 
-@numba.njit(cache=True)
+@kernel()
 def clear_1(acc: Record) -> None:  # pragma: no cover - compiled
     """Zero one member's sums (minimum margin +inf)."""
     for k in range(N_SUMS):
@@ -97,7 +107,7 @@ def clear_1(acc: Record) -> None:  # pragma: no cover - compiled
     acc.min_margin = np.inf
 
 
-@numba.njit((_SUMS, A1, A1, A2, A2, M1, M1, M1, A1, M1), cache=True)
+@kernel((_SUMS, A1, A1, A2, A2, M1, M1, M1, A1, M1))
 def _accumulate_batch(acc: np.ndarray, inv_thr: Array, thr: Array, pa: Array, ps: Array,
                       envelope_hit: NDArray[np.bool_], guard: NDArray[np.bool_],
                       violation: NDArray[np.bool_], margin: Array,

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -52,7 +51,7 @@ from washout_gym.envs.physics.hexapod import (
     leg_limits_1,
     leg_vectors_1,
 )
-from washout_gym.envs.physics.jit import A2, I1, Record, records, struct
+from washout_gym.envs.physics.jit import A2, I1, Record, kernel, records, struct
 from washout_gym.envs.physics.limiter import (
     AXIS_LIMITS,
     GUARD_SCRATCH,
@@ -107,7 +106,7 @@ CAB_CUES_MODEL = struct([("head", np.float64, (3,)), ("g", np.float64), ("dt", n
 _MODELS, _BASES = records(BASE_MODEL), records(BASE)
 
 
-@numba.njit(cache=True)
+@kernel()
 def pose_kinematics_1(m: Record, s: Record) -> None:  # pragma: no cover - compiled
     """The kinematics of a member's pose into its record: trig, rotation and, on the SPMS, leg
     vectors and lengths."""
@@ -124,7 +123,7 @@ def pose_kinematics_1(m: Record, s: Record) -> None:  # pragma: no cover - compi
             s.legs[i] = np.nan
 
 
-@numba.njit(cache=True)
+@kernel()
 def margin_1(m: Record, s: Record, out: Array, col: int) -> float:  # pragma: no cover
     """The margins of a member's pose into ``out[col:col + 6]`` — legs to the stroke [m]
     (SPMS, whose angles count in the returned value) or axes to the position limits [m, rad]
@@ -140,7 +139,7 @@ def margin_1(m: Record, s: Record, out: Array, col: int) -> float:  # pragma: no
     return lo
 
 
-@numba.njit(cache=True)
+@kernel()
 def limits_1(m: Record, s: Record, out: Array, cn: int, cp: int) -> None:  # pragma: no cover
     """The position limits a step from a member's pose uses, into ``out[cn:cn + 6]`` (neg)
     and ``out[cp:cp + 6]`` (pos) [m, rad; S frame]: translations predicted from the legs
@@ -154,7 +153,7 @@ def limits_1(m: Record, s: Record, out: Array, cn: int, cp: int) -> None:  # pra
             out[cp + a] = lim[a]
 
 
-@numba.njit(cache=True)
+@kernel()
 def _limit_axes(m: Record, s: Record, v_des: Array, vc: int, out: Array, cn: int,
                 cp: int) -> bool:  # pragma: no cover - compiled
     """Position limits (into ``out``), parabolic and acceleration limits, servo: the new
@@ -177,7 +176,7 @@ def _limit_axes(m: Record, s: Record, v_des: Array, vc: int, out: Array, cn: int
     return hit
 
 
-@numba.njit(cache=True)
+@kernel()
 def _take_step(m: Record, s: Record, scaled: bool) -> None:  # pragma: no cover - compiled
     """Pose := pose at the start + step; where the guard ``scaled`` it, the servo velocity and
     the command become the velocity actually flown."""
@@ -190,7 +189,7 @@ def _take_step(m: Record, s: Record, scaled: bool) -> None:  # pragma: no cover 
         s.pose[a] = s.pose0[a] + st
 
 
-@numba.njit(cache=True)
+@kernel()
 def _end_stop(m: Record, s: Record) -> bool:  # pragma: no cover - compiled
     """The FSAA's guard: the step is cut so that no axis passes its position limit."""
     p = m.limits.position
@@ -204,7 +203,7 @@ def _end_stop(m: Record, s: Record) -> bool:  # pragma: no cover - compiled
     return hit
 
 
-@numba.njit(cache=True)
+@kernel()
 def base_step_1(m: Record, s: Record, v_des: Array, vc: int, out: Array,
                 col: int) -> None:  # pragma: no cover - compiled
     """One sim step of one member (its :data:`BASE` record ``s``; constants ``m``) under the
@@ -239,7 +238,7 @@ def base_step_1(m: Record, s: Record, v_des: Array, vc: int, out: Array,
     out[ce + 2] = 1.0 if low < -VIOLATION_TOL else 0.0
 
 
-@numba.njit(cache=True)
+@kernel()
 def cab_cues_step_1(c: Record, cm: Record, s: Record, out: Array,
                     col: int) -> None:  # pragma: no cover - compiled
     """The cab's cues at the pilot's head for one member after its base step (:data:`BASE`
@@ -270,7 +269,7 @@ def cab_cues_step_1(c: Record, cm: Record, s: Record, out: Array,
 _COLS = 21   # the batch API's output row: limits (12), margins (6), events (3)
 
 
-@numba.njit((_MODELS, _BASES, I1, A2), cache=True)
+@kernel((_MODELS, _BASES, I1, A2))
 def _margins_batch(m: np.ndarray, s: np.ndarray, members: NDArray[np.int64],
                    out: Array) -> None:  # pragma: no cover - compiled
     """The limits a step from each member's pose would use, its margins and violation."""
@@ -281,7 +280,7 @@ def _margins_batch(m: np.ndarray, s: np.ndarray, members: NDArray[np.int64],
         out[i, 20] = 1.0 if low < -VIOLATION_TOL else 0.0
 
 
-@numba.njit((_MODELS, _BASES, I1), cache=True)
+@kernel((_MODELS, _BASES, I1))
 def _kinematics_batch(m: np.ndarray, s: np.ndarray,
                       members: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
     for i in range(members.shape[0]):

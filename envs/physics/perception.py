@@ -36,7 +36,6 @@ compiled sim step calls and :meth:`VestibularModel.step` loops over a batch.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -48,7 +47,7 @@ from washout_gym.envs.physics.filters import (
     filter2_step,
     filter3_step,
 )
-from washout_gym.envs.physics.jit import A2, B1, F8, Record, c64, records, struct
+from washout_gym.envs.physics.jit import A2, B1, F8, Record, c64, kernel, records, struct
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
@@ -65,7 +64,7 @@ canal bank (roll, pitch, yaw; order 3), each its coefficients and state in the
 _VESTIBULARS = records(VESTIBULAR)
 
 
-@numba.njit(cache=True)
+@kernel()
 def vestibular_step_1(v: Record, g: float, remove_gravity: bool, f0: float, f1: float,
                       f2: float, w0: float, w1: float, w2: float, out: Array,
                       col: int) -> None:  # pragma: no cover - compiled
@@ -86,7 +85,7 @@ def vestibular_step_1(v: Record, g: float, remove_gravity: bool, f0: float, f1: 
     out[col + 5] = filter3_step(cc, cx, 2, w2)
 
 
-@numba.njit((_VESTIBULARS, F8, B1, A2, A2, A2), cache=True)
+@kernel((_VESTIBULARS, F8, B1, A2, A2, A2))
 def _step_batch(v: np.ndarray, g: float, remove_gravity: bool, f: Array, w: Array,
                 out: Array) -> None:  # pragma: no cover - compiled
     for b in range(f.shape[0]):

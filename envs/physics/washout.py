@@ -76,7 +76,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -89,7 +88,7 @@ from washout_gym.envs.physics.filters import (
     member_indices,
 )
 from washout_gym.envs.physics.frames import euler_rates_cs
-from washout_gym.envs.physics.jit import A2, F8, I1, Record, c64, records, struct
+from washout_gym.envs.physics.jit import A2, F8, I1, Record, c64, kernel, records, struct
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
@@ -146,7 +145,7 @@ in force (:data:`config.PARAM_NAMES` order, SI).
 _WASHOUTS = records(WASHOUT)
 
 
-@numba.njit(cache=True)
+@kernel()
 def body_to_s_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float, vx: float,
                  vy: float, vz: float) -> tuple[float, float, float]:  # pragma: no cover
     """``flip_z(T(euler) v)``: body axes -> fixed frame (z down) -> frame S (z up), one member,
@@ -162,7 +161,7 @@ def body_to_s_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: floa
     return cp * x2 - sp * y1, sp * x2 + cp * y1, z_s   # yaw about z
 
 
-@numba.njit(cache=True)
+@kernel()
 def washout_step_1(wo: Record, g: float, dt: float, f0: float, f1: float, f2: float,
                    w0: float, w1: float, w2: float, pose: Array, trig: Array, out: Array,
                    col: int) -> None:  # pragma: no cover - compiled
@@ -212,7 +211,7 @@ def washout_step_1(wo: Record, g: float, dt: float, f0: float, f1: float, f2: fl
     out[col + 5] = r2 - k[_K_KPR + 2] * psi
 
 
-@numba.njit(cache=True)
+@kernel()
 def _integrate(st: Array, k: Array, i: int, rate: float, a_c: float,
                h2: float) -> float:  # pragma: no cover - compiled
     """Axis ``i`` of :func:`washout_step_1`: ν (leaky trapezoid of the high-passed Euler rate)
@@ -225,7 +224,7 @@ def _integrate(st: Array, k: Array, i: int, rate: float, a_c: float,
     return v_wo
 
 
-@numba.njit(cache=True)
+@kernel()
 def _tilt(st: Array, k: Array, i: int, ratio: float, angle: float, rate: float,
           tmin: float, tmax: float, dt: float, inv_dt: float) -> float:  # pragma: no cover
     """Tilt axis ``i`` (0 phi, 1 theta) of :func:`washout_step_1`: the rate-limited tilt
@@ -238,7 +237,7 @@ def _tilt(st: Array, k: Array, i: int, ratio: float, angle: float, rate: float,
     return (rate + tilt_rate) - k[_K_KPR + i] * (angle - tilt0)
 
 
-@numba.njit(cache=True)
+@kernel()
 def _hp2(c: Array, ch: int, K: float, w: float, z: float,
          h2: float) -> None:  # pragma: no cover - compiled
     """Channel ``ch`` := ``K s² / (s² + 2ζωs + ω²)`` (:func:`filters.high_pass_2`)."""
@@ -246,7 +245,7 @@ def _hp2(c: Array, ch: int, K: float, w: float, z: float,
     discretise_2(c, ch, -two_zw, 1.0, -w2, 0.0, two_zw, w2, -K + 0.0, 0.0, K + 0.0, h2)
 
 
-@numba.njit(cache=True)
+@kernel()
 def set_params_1(wo: Record, dt: float, p: Array) -> None:  # pragma: no cover - compiled
     """One member takes the parameters ``p`` ``(P,)`` (:data:`config.PARAM_NAMES` order, SI,
     valid): its discrete coefficients (the continuous sections of :mod:`.filters`,
@@ -275,14 +274,14 @@ def set_params_1(wo: Record, dt: float, p: Array) -> None:  # pragma: no cover -
         wo.params[i] = p[i]
 
 
-@numba.njit((_WASHOUTS, F8, I1, A2), cache=True)
+@kernel((_WASHOUTS, F8, I1, A2))
 def _set_params_batch(wo: np.ndarray, dt: float, members: NDArray[np.intp],
                       p: Array) -> None:  # pragma: no cover - compiled
     for i in range(members.shape[0]):
         set_params_1(wo[members[i]], dt, p[i])
 
 
-@numba.njit((_WASHOUTS, F8, F8, A2, A2, A2, A2), cache=True)
+@kernel((_WASHOUTS, F8, F8, A2, A2, A2, A2))
 def _step_batch(wo: np.ndarray, g: float, dt: float, f: Array, w: Array, pose: Array,
                 out: Array) -> None:  # pragma: no cover - compiled
     trig = np.empty(6)
