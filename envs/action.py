@@ -99,16 +99,17 @@ _MAPS = records(ACTION_MAP)
 
 
 @kernel()
-def map_actions(am: Record, a: Array, lin: Array, pre: Array) -> None:  # pragma: no cover
-    """One member's actions ``a`` ``(d,)`` in the mapping's space: linear entries' values
-    into ``lin[j]``, log entries' (before ``exp``) into ``pre[log_col[j]]``."""
+def map_actions(am: Record, a: Array, lin: Array, pre: Array,
+                b: int) -> None:  # pragma: no cover - compiled
+    """Member ``b``'s actions ``a[b]`` ``(d,)`` in the mapping's space: linear entries'
+    values into ``lin[b, j]``, log entries' (before ``exp``) into ``pre[b, log_col[j]]``."""
     for j in range(am.size):
-        x = a[j]
+        x = a[b, j]
         v = am.ref[j] + (x * am.down[j] if x < 0.0 else x * am.up[j])
         if am.log[j]:
-            pre[am.log_col[j]] = v
+            pre[b, am.log_col[j]] = v
         else:
-            lin[j] = v
+            lin[b, j] = v
 
 
 @kernel()
@@ -148,9 +149,10 @@ def _validate_kernel(dtype: numba.types.Type) -> Any:
             changed[b] = diff
         if bad:
             return bad
+        m = am[0]
         for b in range(a_in.shape[0]):
             if changed[b]:
-                map_actions(am[0], out[b], lin[b], pre[b])
+                map_actions(m, out, lin, pre, b)
         return 0
 
     return validate

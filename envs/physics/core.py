@@ -116,6 +116,7 @@ class MotionCueingCore:
         self.thresholds = np.asarray(self.perception_ac.thresholds, dtype=np.float64)
         m = np.zeros(1, dtype=CORE_MODEL)
         m["base"], m["cues"] = self.base.model, self.cues.model
+        m["perception"] = self.perception_ac.model
         m["inv_thr"], m["thr"] = 1.0 / self.thresholds, self.thresholds
         m["g"], m["dt"] = sim.g, sim.dt
         m["oto_rest"], m["can_rest"] = self.perception_ac.rest

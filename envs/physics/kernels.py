@@ -38,7 +38,7 @@ from washout_gym.envs.physics.motion_base import (
     cab_cues_step_1,
     pose_kinematics_1,
 )
-from washout_gym.envs.physics.perception import VESTIBULAR, vestibular_step_1
+from washout_gym.envs.physics.perception import VESTIBULAR, VESTIBULAR_MODEL, vestibular_step_1
 from washout_gym.envs.physics.washout import WASHOUT, washout_step_1
 
 Array = NDArray[np.float64]
@@ -88,12 +88,14 @@ assert [STEP[k].start - _BASE for k in ("limits_pos", "margins", "envelope_hit",
                                         "violation")] == [6, 12, 18, 19, 20]  # base_step_1
 
 CORE_MODEL = struct([("base", BASE_MODEL), ("cues", CAB_CUES_MODEL),
+                     ("perception", VESTIBULAR_MODEL),
                      ("inv_thr", np.float64, (6,)), ("thr", np.float64, (6,)),
                      ("g", np.float64), ("dt", np.float64),
                      ("oto_rest", np.float64, (3, 3)), ("can_rest", np.float64, (4, 3))])
-"""The chain's constants (record type): the motion base's and the cab cues' records, the
-perception thresholds [m/s² x3, rad/s x3] with their inverses, g [m/s²], dt [s], and the
-perception models' state at rest and level (the same for both sides and every member)."""
+"""The chain's constants (record type): the motion base's, the cab cues' and the perception
+models' records (the same models on both sides), the perception thresholds [m/s² x3, rad/s x3]
+with their inverses, g [m/s²], dt [s], and the perception models' state at rest and level
+(the same for both sides and every member)."""
 
 CORE = struct([("washout", WASHOUT), ("base", BASE), ("cues", CAB_CUES),
                ("perception_ac", VESTIBULAR), ("perception_sim", VESTIBULAR),
@@ -113,10 +115,11 @@ def sim_step_1(m: Record, r: Record, f0: float, f1: float, f2: float, w0: float,
     out, base = r.step, r.base
     washout_step_1(r.washout, m.g, m.dt, f0, f1, f2, w0, w1, w2, base.pose, base.trig, out,
                    _CMD)
-    vestibular_step_1(r.perception_ac, m.g, True, f0, f1, f2, w0, w1, w2, out, _PAC)
+    vestibular_step_1(r.perception_ac, m.perception, m.g, True, f0, f1, f2, w0, w1, w2, out,
+                      _PAC)
     base_step_1(m.base, base, out, _CMD, out, _BASE)
     cab_cues_step_1(r.cues, m.cues, base, out, _FSIM)
-    vestibular_step_1(r.perception_sim, m.g, True, out[_FSIM], out[_FSIM + 1],
+    vestibular_step_1(r.perception_sim, m.perception, m.g, True, out[_FSIM], out[_FSIM + 1],
                       out[_FSIM + 2], out[_FSIM + 3], out[_FSIM + 4], out[_FSIM + 5], out,
                       _PSIM)
 

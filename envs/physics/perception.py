@@ -52,31 +52,33 @@ from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-__all__ = ["VestibularModel", "VESTIBULAR", "canal_polynomials", "otolith_polynomials",
-           "vestibular_step_1"]
+__all__ = ["VestibularModel", "VESTIBULAR", "VESTIBULAR_MODEL", "canal_polynomials",
+           "otolith_polynomials", "vestibular_step_1"]
 
-VESTIBULAR = struct([("oto_coef", np.float64, (9, 3)), ("oto_xu", np.float64, (3, 3)),
-                     ("can_coef", np.float64, (16, 3)), ("can_xu", np.float64, (4, 3))])
-"""One member's vestibular models (record type): the otolith bank (x, y, z; order 2) and the
-canal bank (roll, pitch, yaw; order 3), each its coefficients and state in the
-:class:`~.filters.FilterBank` layout."""
+VESTIBULAR = struct([("oto_xu", np.float64, (3, 3)), ("can_xu", np.float64, (4, 3))])
+"""One member's vestibular models (record type): the state of the otolith bank (x, y, z;
+order 2) and of the canal bank (roll, pitch, yaw; order 3), :class:`~.filters.FilterBank`
+layout."""
 
-_VESTIBULARS = records(VESTIBULAR)
+VESTIBULAR_MODEL = struct([("oto_coef", np.float64, (9, 3)), ("can_coef", np.float64, (16, 3))])
+"""The vestibular models' discrete coefficients (record type; the same for every member)."""
+
+_VESTIBULARS, _VESTIBULAR_MODELS = records(VESTIBULAR), records(VESTIBULAR_MODEL)
 
 
 @kernel()
-def vestibular_step_1(v: Record, g: float, remove_gravity: bool, f0: float, f1: float,
-                      f2: float, w0: float, w1: float, w2: float, out: Array,
+def vestibular_step_1(v: Record, vm: Record, g: float, remove_gravity: bool, f0: float,
+                      f1: float, f2: float, w0: float, w1: float, w2: float, out: Array,
                       col: int) -> None:  # pragma: no cover - compiled
     """One step of both models of one member (its :data:`VESTIBULAR` record ``v``, advanced
-    in place): ``f`` [m/s², body axes, gravity included] and ``w`` [rad/s] in, plus (0, 0,
-    ``g``) on ``f`` when ``remove_gravity``; perceived (f_hat [m/s²], omega_hat [rad/s]) to
-    ``out[col:col + 6]``."""
+    in place; coefficients ``vm``, :data:`VESTIBULAR_MODEL`): ``f`` [m/s², body axes, gravity
+    included] and ``w`` [rad/s] in, plus (0, 0, ``g``) on ``f`` when ``remove_gravity``;
+    perceived (f_hat [m/s²], omega_hat [rad/s]) to ``out[col:col + 6]``."""
     if remove_gravity:
         f0 = f0 + 0.0
         f1 = f1 + 0.0
         f2 = f2 + g
-    oc, ox, cc, cx = v.oto_coef, v.oto_xu, v.can_coef, v.can_xu
+    oc, ox, cc, cx = vm.oto_coef, v.oto_xu, vm.can_coef, v.can_xu
     out[col] = filter2_step(oc, ox, 0, f0)
     out[col + 1] = filter2_step(oc, ox, 1, f1)
     out[col + 2] = filter2_step(oc, ox, 2, f2)
@@ -85,11 +87,11 @@ def vestibular_step_1(v: Record, g: float, remove_gravity: bool, f0: float, f1: 
     out[col + 5] = filter3_step(cc, cx, 2, w2)
 
 
-@kernel((_VESTIBULARS, F8, B1, A2, A2, A2))
-def _step_batch(v: np.ndarray, g: float, remove_gravity: bool, f: Array, w: Array,
-                out: Array) -> None:  # pragma: no cover - compiled
+@kernel((_VESTIBULARS, _VESTIBULAR_MODELS, F8, B1, A2, A2, A2))
+def _step_batch(v: np.ndarray, vm: np.ndarray, g: float, remove_gravity: bool, f: Array,
+                w: Array, out: Array) -> None:  # pragma: no cover - compiled
     for b in range(f.shape[0]):
-        vestibular_step_1(v[b], g, remove_gravity, f[b, 0], f[b, 1], f[b, 2], w[b, 0],
+        vestibular_step_1(v[b], vm[0], g, remove_gravity, f[b, 0], f[b, 1], f[b, 2], w[b, 0],
                           w[b, 1], w[b, 2], out[b], 0)
 
 
@@ -145,8 +147,10 @@ class VestibularModel:
         if self._otolith.order != 2 or self._canal.order != 3:
             raise ValueError("the otolith model must be of order 2 and the canal model of "
                              "order 3 (seed models)")
-        self.state["oto_coef"] = self._otolith.bank.coef
-        self.state["can_coef"] = self._canal.bank.coef
+        self.model = np.zeros(1, dtype=VESTIBULAR_MODEL)
+        """``(1,)`` the :data:`VESTIBULAR_MODEL` record (the coefficients of every member)."""
+        self.model["oto_coef"] = self._otolith.bank.coef[0]
+        self.model["can_coef"] = self._canal.bank.coef[0]
         # the rest state (every member has the same models): computed once, copied on reset
         f_rest = np.zeros(3) if self.remove_gravity else -self.g_vec
         self._otolith.reset([0], u0=f_rest)
@@ -190,5 +194,5 @@ class VestibularModel:
         if fi.shape != shape or w.shape != shape:
             raise ValueError(f"f and omega must have shape {shape}, got {fi.shape}, {w.shape}")
         out = np.empty((self.batch, 6))
-        _step_batch(self.state, self.g, self.remove_gravity, fi, w, out)
+        _step_batch(self.state, self.model, self.g, self.remove_gravity, fi, w, out)
         return out[:, :3], out[:, 3:]
