@@ -289,34 +289,31 @@ class StrokeGuard:
 
 
 @kernel()
-def _pose_margin_1(p: Array, kin: Record, ang: Array, T: Array, l: Array,
-                   legs: Array) -> float:  # pragma: no cover - compiled
-    """:func:`workspace_margin` of the pose ``p`` ``(6,)`` after inverse kinematics into the
-    scratch ``T`` ``(3, 3)``, ``l`` ``(6, 3)``, ``legs`` ``(12,)`` (margins in 6..11)."""
+def _legs_of(p: Array, kin: Record, T: Array, l: Array) -> None:  # pragma: no cover
+    """Inverse kinematics of the pose ``p`` ``(6,)``: its leg vectors into ``l`` ``(6, 3)``
+    (``T`` ``(3, 3)`` scratch)."""
     rotation_cs(np.cos(p[3]), np.sin(p[3]), np.cos(p[4]), np.sin(p[4]), np.cos(p[5]),
                 np.sin(p[5]), T)
     leg_vectors_1(p, T, kin, l)
+
+
+@kernel()
+def _margin_of(p: Array, l: Array, kin: Record, ang: Array,
+               legs: Array) -> float:  # pragma: no cover - compiled
+    """:func:`workspace_margin` of the pose ``p`` with leg vectors ``l`` (``legs`` ``(12,)``
+    scratch: lengths, then margins)."""
     leg_lengths_1(l, legs)
     return workspace_margin(p, legs, kin, ang, legs, 6)
 
 
 @kernel()
-def closed_form_alpha_1(p0: Array, st: Array, kin: Record, ang: Array, standoff: float,
-                        T: Array, l0: Array, l1: Array,
-                        tmp: Array) -> float:  # pragma: no cover - compiled
+def closed_form_alpha_1(p0: Array, st: Array, l0: Array, l1: Array, kin: Record, ang: Array,
+                        standoff: float) -> float:  # pragma: no cover - compiled
     """Largest fraction of the step ``st`` ``(6,)`` that keeps ``p0`` ``(6,)`` inside, each
-    leg vector taken linear along the step (exact for translations; the rotation of one sim
-    step curves the path to second order, which the ``standoff`` [m] absorbs and the caller
-    checks by inverse kinematics). Angles are linear in the step, so their limits are met
-    exactly. Scratch: ``T`` ``(3, 3)``, ``l0``, ``l1`` ``(6, 3)``, ``tmp`` ``(6,)``."""
-    rotation_cs(np.cos(p0[3]), np.sin(p0[3]), np.cos(p0[4]), np.sin(p0[4]), np.cos(p0[5]),
-                np.sin(p0[5]), T)
-    leg_vectors_1(p0, T, kin, l0)
-    for k in range(6):
-        tmp[k] = p0[k] + st[k]
-    rotation_cs(np.cos(tmp[3]), np.sin(tmp[3]), np.cos(tmp[4]), np.sin(tmp[4]),
-                np.cos(tmp[5]), np.sin(tmp[5]), T)
-    leg_vectors_1(tmp, T, kin, l1)
+    leg vector taken linear along the step from ``l0`` (of ``p0``) to ``l1`` (of
+    ``p0 + st``) — exact for translations; the rotation of one sim step curves the path to
+    second order, which the ``standoff`` [m] absorbs and the caller checks by inverse
+    kinematics. Angles are linear in the step, so their limits are met exactly."""
     lmax2 = (kin.leg_max - standoff) ** 2
     lmin2 = (kin.leg_min + standoff) ** 2
     alpha = 1.0
@@ -361,75 +358,84 @@ def _along(pose: Array, step: Array, alpha: float, out: Array) -> None:  # pragm
 def _bracket(pose: Array, step: Array, lo: float, hi: float, first_ok: bool, kin: Record,
              g: Record, s: tuple) -> tuple[float, float, bool]:  # pragma: no cover
     """Up to three closed-form steps from ``lo`` over the rest of the step, each checked by
-    inverse kinematics: ``(lo, hi, converged)``. ``s``: the scratch of :func:`guard_1`."""
-    T, l0, l1, legs, tmp, p, rest = s
+    inverse kinematics: ``(lo, hi, converged)``. ``s``: the scratch of :func:`guard_1`, whose
+    ``l_lo`` holds the leg vectors of ``pose + lo step`` on entry."""
+    T, l_lo, l1, l_t, legs, p, rest, q = s
     converged = False
     for _ in range(3):
         _along(pose, step, lo, p)
         for k in range(6):
             rest[k] = (1.0 - lo) * step[k]
-        more = closed_form_alpha_1(p, rest, kin, g.angle_limits, g.standoff, T, l0, l1,
-                                   tmp) * (1.0 - lo)
+        _along(p, rest, 1.0, q)
+        _legs_of(q, kin, T, l1)
+        more = closed_form_alpha_1(p, rest, l_lo, l1, kin, g.angle_limits,
+                                   g.standoff) * (1.0 - lo)
         converged = first_ok and more < 1e-7
         if converged:
             break
         trial = min(lo + more, hi)
         _along(pose, step, trial, p)
-        if _pose_margin_1(p, kin, g.angle_limits, T, l0, legs) >= 0.0:
+        _legs_of(p, kin, T, l_t)
+        if _margin_of(p, l_t, kin, g.angle_limits, legs) >= 0.0:
             lo = trial
+            l_lo[:, :] = l_t
         else:
             hi = trial
     return lo, hi, converged
 
 
-GUARD_SCRATCH = 75
-"""Length of :func:`guard_1`'s scratch [-]: T (9), two sets of leg vectors (18 each), legs and
-margins (12), three poses (6 each)."""
+GUARD_SCRATCH = 99
+"""Length of :func:`guard_1`'s scratch [-]: T (9), three sets of leg vectors (18 each), legs
+and margins (12), four poses (6 each)."""
 
 
 @kernel()
-def guard_1(pose: Array, step: Array, kin: Record, g: Record,
+def guard_1(pose: Array, step: Array, l_pose: Array, l_cand: Array, kin: Record, g: Record,
             scratch: Array) -> bool:  # pragma: no cover - compiled
-    """One member of :meth:`StrokeGuard.apply`: scales the step ``step`` ``(6,)`` of the pose
-    ``pose`` ``(6,)`` in place and returns whether the guard scaled it. ``scratch``
+    """One member of :meth:`StrokeGuard.apply` for a step known to leave the workspace:
+    scales the step ``step`` ``(6,)`` of the pose ``pose`` ``(6,)`` in place and returns
+    True. ``l_pose``, ``l_cand`` ``(6, 3)``: the leg vectors of ``pose`` and of
+    ``pose + step`` [m, fixed frame] (the motion base has them). ``scratch``
     ``(GUARD_SCRATCH,)``: its work space (no allocation)."""
     T = scratch[0:9].reshape((3, 3))
-    l0 = scratch[9:27].reshape((6, 3))
+    l_lo = scratch[9:27].reshape((6, 3))
     l1 = scratch[27:45].reshape((6, 3))
-    legs = scratch[45:57]
-    tmp = scratch[57:63]
-    p = scratch[63:69]
-    rest = scratch[69:75]
+    l_t = scratch[45:63].reshape((6, 3))
+    legs = scratch[63:75]
+    tmp = scratch[75:81]
+    p = scratch[81:87]
+    rest = scratch[87:93]
+    q = scratch[93:99]
     ang = g.angle_limits
-    _along(pose, step, 1.0, tmp)
-    if _pose_margin_1(tmp, kin, ang, T, l0, legs) >= 0.0:
-        return False
-    lo = closed_form_alpha_1(pose, step, kin, ang, g.standoff, T, l0, l1, tmp)
+    lo = closed_form_alpha_1(pose, step, l_pose, l_cand, kin, ang, g.standoff)
     hi = 1.0
     _along(pose, step, lo, p)
-    first_ok = _pose_margin_1(p, kin, ang, T, l0, legs) >= 0.0
+    _legs_of(p, kin, T, l_lo)
+    first_ok = _margin_of(p, l_lo, kin, ang, legs) >= 0.0
     if not first_ok:
         hi = lo
         lo = 0.0
+        l_lo[:, :] = l_pose
     lo, hi, converged = _bracket(pose, step, lo, hi, first_ok, kin, g,
-                                 (T, l0, l1, legs, tmp, p, rest))
+                                 (T, l_lo, l1, l_t, legs, p, rest, q))
     if not converged and hi - lo > 1e-7:
         a, c = lo, hi
         for _ in range(g.iterations):
             mid = 0.5 * (a + c)
             _along(pose, step, mid, p)
-            if _pose_margin_1(p, kin, ang, T, l0, legs) >= 0.0:
+            _legs_of(p, kin, T, l_t)
+            if _margin_of(p, l_t, kin, ang, legs) >= 0.0:
                 a = mid
             else:
                 c = mid
             if c - a < 1e-7:
                 break
         lo = a
-    m0 = _pose_margin_1(pose, kin, ang, T, l0, legs)
+    m0 = _margin_of(pose, l_pose, kin, ang, legs)
     scale = lo
     if m0 < 0.0:
         _along(pose, step, 1.0, tmp)
-        scale = 1.0 if _pose_margin_1(tmp, kin, ang, T, l0, legs) >= m0 else 0.0
+        scale = 1.0 if _margin_of(tmp, l_cand, kin, ang, legs) >= m0 else 0.0
     for k in range(6):
         step[k] = scale * step[k]
     return True
@@ -441,6 +447,16 @@ def _guard_batch(pose: Array, step: Array, kin: np.ndarray,
     n = pose.shape[0]
     act = np.empty(n, dtype=np.bool_)
     scratch = np.empty(GUARD_SCRATCH)
+    T = np.empty((3, 3))
+    l_pose = np.empty((6, 3))
+    l_cand = np.empty((6, 3))
+    cand = np.empty(6)
+    legs = np.empty(12)
     for b in range(n):
-        act[b] = guard_1(pose[b], step[b], kin[0], g[0], scratch)
+        _along(pose[b], step[b], 1.0, cand)
+        _legs_of(cand, kin[0], T, l_cand)
+        act[b] = not _margin_of(cand, l_cand, kin[0], g[0].angle_limits, legs) >= 0.0
+        if act[b]:
+            _legs_of(pose[b], kin[0], T, l_pose)
+            guard_1(pose[b], step[b], l_pose, l_cand, kin[0], g[0], scratch)
     return act

@@ -87,14 +87,15 @@ BASE = struct([("pose", np.float64, (6,)), ("velocity", np.float64, (6,)),
                ("command", np.float64, (6,)), ("rotation", np.float64, (3, 3)),
                ("trig", np.float64, (6,)), ("legs_vec", np.float64, (6, 3)),
                ("legs", np.float64, (6,)), ("pose0", np.float64, (6,)),
+               ("legs_vec0", np.float64, (6, 3)),
                ("step", np.float64, (6,)), ("len2", np.float64, (6,)),
                ("guard_scratch", np.float64, (GUARD_SCRATCH,))])
 """One member's motion base (record type), advanced in place by :func:`base_step_1`. pose [m,
 rad; S frame]; velocity: the servo (actual) velocity [m/s, rad/s]; command: the last limited
 velocity command; rotation: T of the pose; trig: cos phi, sin phi, cos theta, sin theta, cos psi,
 sin psi of the pose; legs_vec: the pose's leg vectors [m, fixed frame]; legs: their lengths [m]
-(NaN on the FSAA); pose0, step, len2, guard_scratch: work space of a step (start pose, step [m,
-rad], squared leg lengths [m²], the stroke guard's)."""
+(NaN on the FSAA); pose0, legs_vec0, step, len2, guard_scratch: work space of a step (start
+pose and its leg vectors, step [m, rad], squared leg lengths [m²], the stroke guard's)."""
 
 CAB_CUES = struct([("prev_velocity", np.float64, (6,)), ("prev_rate", np.float64, (3,))])
 """One member's cab cues (record type): the servo velocity [m/s, rad/s] and body rate [rad/s,
@@ -173,6 +174,8 @@ def _limit_axes(m: Record, s: Record, v_des: Array, vc: int, out: Array, cn: int
         s.velocity[a] = vs
         s.pose0[a] = s.pose[a]
         s.step[a] = vs * m.dt
+    if m.spms and m.guard:
+        s.legs_vec0[:, :] = s.legs_vec      # the start pose's, which the guard needs
     return hit
 
 
@@ -223,7 +226,8 @@ def base_step_1(m: Record, s: Record, v_des: Array, vc: int, out: Array,
         pose_kinematics_1(m, s)
         low = margin_1(m, s, out, cm)
         if m.guard and not low >= 0.0:
-            guarded = guard_1(s.pose0, s.step, m.kinematics, m.guard_settings, s.guard_scratch)
+            guarded = guard_1(s.pose0, s.step, s.legs_vec0, s.legs_vec, m.kinematics,
+                              m.guard_settings, s.guard_scratch)
             _take_step(m, s, guarded)
             pose_kinematics_1(m, s)
             low = margin_1(m, s, out, cm)
