@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -46,10 +47,9 @@ from washout_gym.envs.physics.jit import (
     M1,
     R2,
     Record,
-    batch_threads,
     kernel,
-    parallel_members,
     records,
+    run_members,
     struct,
 )
 from washout_gym.envs.physics.kernels import (
@@ -232,18 +232,34 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
     observe_1(e.signals, em.obs, obs)
 
 
-@kernel((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, A2, M1, A2, A2, F4_2, A2, A3, I8,
-             I8), nogil=True)
+_STEP = (_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, A2, M1, A2, A2, F4_2, A2, A3)
+
+
+@kernel(_STEP)
 def agent_step_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarray,
                        bank: Array, action: Array, changed: NDArray[np.bool_], lin: Array,
-                       pre: Array, obs: NDArray[np.float32], info: Array, trace: Array,
-                       lo: int, hi: int) -> None:  # pragma: no cover - compiled
-    """One agent step of members ``lo <= b < hi`` (module docstring): validated ``action``
-    ``(B, d)``, the members whose action ``changed`` and their mapped values ``lin``, ``pre``
+                       pre: Array, obs: NDArray[np.float32], info: Array,
+                       trace: Array) -> None:  # pragma: no cover - compiled
+    """One agent step of every member (module docstring): validated ``action`` ``(B, d)``,
+    the members whose action ``changed`` and their mapped values ``lin``, ``pre``
     (:meth:`~washout_gym.envs.action.ActionMap.validate`); writes ``obs`` ``(B, D)`` and
     ``info`` ``(B, len(INFO_COLUMNS))``; a non-empty ``trace`` ``(B, n, TRACE_SIZE)`` receives
-    the sim steps. Releases the GIL (:func:`~washout_gym.envs.physics.jit.parallel_members`)."""
-    for b in range(lo, hi):
+    the sim steps."""
+    for b in range(cs.shape[0]):
+        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, action[b], changed[b], lin[b], pre[b],
+                      obs[b], info[b], trace, b)
+
+
+@kernel((*_STEP, I8), parallel=True)
+def agent_step_members_parallel(cm: np.ndarray, cs: np.ndarray, em: np.ndarray,
+                                es: np.ndarray, bank: Array, action: Array,
+                                changed: NDArray[np.bool_], lin: Array, pre: Array,
+                                obs: NDArray[np.float32], info: Array, trace: Array,
+                                n_threads: int) -> None:  # pragma: no cover - compiled
+    """:func:`agent_step_members` with the members spread over numba's threads (as many
+    as :func:`~washout_gym.envs.physics.jit.run_members` sets; ``n_threads`` is for the
+    record)."""
+    for b in numba.prange(cs.shape[0]):
         _agent_step_1(cm[0], cs[b], em[0], es[b], bank, action[b], changed[b], lin[b], pre[b],
                       obs[b], info[b], trace, b)
 
@@ -472,10 +488,9 @@ class EpisodeBatch:
             n = int(self.sim_steps_of_episode().max()) if self.cfg.static else self.substeps
             trace, k0 = np.zeros((B, n, TRACE_SIZE)), s["k"].copy()
         cs = self.core
-        parallel_members(agent_step_members,
-                         (cs.model, cs.state, self.model, s, self.bank.data, v.action,
-                          v.changed, v.lin, v.pre, obs, info, trace),
-                         B, batch_threads(cs.threads, B))
+        run_members(agent_step_members, agent_step_members_parallel,
+                    (cs.model, cs.state, self.model, s, self.bank.data, v.action, v.changed,
+                     v.lin, v.pre, obs, info, trace), B, cs.threads)
         if k0 is not None:
             self._notify(k0, trace)
         out: dict[str, np.ndarray] = {k: info[:, i] for k, i in INFO_ITEMS}

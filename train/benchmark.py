@@ -203,14 +203,15 @@ def cores_free(n_threads: int, seconds: float = 0.5) -> float:
     """How much faster ``n_threads`` threads run a pure compute kernel than one thread, now
     (``n_threads`` on an idle machine; about 1 when the other cores are busy): the ceiling of
     any thread speedup measured in the same run."""
-    from washout_gym.envs.physics.jit import parallel_members
+    from washout_gym.envs.physics.jit import pool_size
 
-    x = np.zeros(max(n_threads, 1))
+    n_threads = max(1, min(n_threads, pool_size()))
+    x = np.zeros(n_threads)
     n = 1
 
     def spin_all(m: int, k: int) -> float:
         t0 = time.perf_counter()
-        parallel_members(_spin, (x, m), k, k)
+        _spin(x[:k], m, k)
         return time.perf_counter() - t0
 
     while spin_all(n, 1) < seconds / 4:
@@ -223,9 +224,10 @@ def cores_free(n_threads: int, seconds: float = 0.5) -> float:
 def _spin_kernel() -> Callable[..., None]:
     import numba
 
-    @numba.njit(nogil=True, cache=True)
-    def spin(x: np.ndarray, n: int, lo: int, hi: int) -> None:  # pragma: no cover
-        for i in range(lo, hi):
+    @numba.njit(parallel=True, cache=True)
+    def spin(x: np.ndarray, n: int, threads: int) -> None:  # pragma: no cover - compiled
+        numba.set_num_threads(threads)
+        for i in numba.prange(x.shape[0]):
             acc = 0.0
             for j in range(n * 100_000):
                 acc += np.sin(acc + j * 1e-9)

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PARAM_NAMES, SimConfig, WashoutParams
 from washout_gym.envs.physics.filters import IndexLike
-from washout_gym.envs.physics.jit import batch_threads, parallel_members, threads
+from washout_gym.envs.physics.jit import run_members, threads
 from washout_gym.envs.physics.kernels import (
     CORE,
     CORE_MODEL,
@@ -38,6 +38,7 @@ from washout_gym.envs.physics.kernels import (
     TRACE,
     TRACE_SIZE,
     advance_members,
+    advance_members_parallel,
     reset_members,
 )
 from washout_gym.envs.physics.metrics import FidelityAccumulator, FidelityMetrics, new_sums
@@ -151,11 +152,11 @@ class MotionCueingCore:
         omega [rad/s]), adding every step to ``sums`` (``(B,)`` :data:`~.metrics.SUMS`
         records); with ``trace`` ``(B, N,
         TRACE_SIZE)``, step ``j`` is written to ``trace[b, trace_offset + j]``. One compiled
-        call; members in parallel when the batch is large (:func:`~.jit.batch_threads`)."""
+        call; members in parallel when the batch is large (:func:`~.jit.run_members`)."""
         tr = _NO_TRACE if trace is None else trace
-        parallel_members(advance_members, (self.model, self.state, bank, rows, steps, sums,
-                                           tr, trace_offset),
-                         self.batch, batch_threads(self.threads, self.batch))
+        run_members(advance_members, advance_members_parallel,
+                    (self.model, self.state, bank, rows, steps, sums, tr, trace_offset),
+                    self.batch, self.threads)
 
     def run(self, f_ac: ArrayLike, omega_ac: ArrayLike, sums: np.ndarray | None = None,
             trace: bool = False) -> Array | None:

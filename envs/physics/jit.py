@@ -24,20 +24,26 @@ when a kernel it calls (in another module) does. After editing a kernel in a sou
 delete the caches (``find envs -name '*.nb[ic]' -delete``); an installed upgrade rewrites every
 file and so invalidates them all.
 
-Threads: a batch kernel releases the GIL (``nogil``) and takes a range of members, so
-:func:`parallel_members` runs disjoint ranges on up to :func:`threads` threads at once: the env
-config's ``sim.threads``, else the environment variable ``WASHOUT_GYM_THREADS``, else every
-core the process may use. (A thread pool rather than numba's ``prange``: parallel regions
-cannot take the typed records.) Members are independent and each is computed by the same
-sequential code, so the results do not depend on the thread count or the batch size.
+Threads: each batch kernel has a serial and a parallel form (numba's ``prange`` over members);
+:func:`run_members` takes the parallel one for a large batch, on up to :func:`threads`
+threads: the env config's ``sim.threads``, else the environment variable
+``WASHOUT_GYM_THREADS``, else every core the process may use (at most numba's
+``NUMBA_NUM_THREADS``). Members are independent and each is computed by the same sequential
+code, so the results do not depend on the thread count or the batch size.
+
+numba's threading layer: unless ``NUMBA_THREADING_LAYER`` says otherwise, the package asks for
+a fork-safe one (TBB if installed, else numba's own workqueue), not GNU OpenMP: OpenMP's
+threads spin at every barrier, which on a machine whose other cores are busy makes a parallel
+step many times slower than a serial one (measured: 6 ms against 0.3 ms for 64 members), and
+it is not safe across ``fork``. The workqueue layer must not be entered by two Python threads
+at once: a process stepping large batches from several threads should set ``sim.threads: 1``
+or ``NUMBA_THREADING_LAYER=omp``.
 """
 
 from __future__ import annotations
 
 import os
-import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any, TypeAlias
 
 import numba
@@ -60,6 +66,10 @@ I1 = numba.int64[::1]
 Record: TypeAlias = Any
 """A numpy structured record in compiled code (its fields are those of its dtype)."""
 
+if "NUMBA_THREADING_LAYER" not in os.environ:   # see the module docstring
+    _config: Any = numba.config
+    _config.THREADING_LAYER = "forksafe"
+
 THREADS_ENV = "WASHOUT_GYM_THREADS"
 """Environment variable with the default thread count of the batch kernels (0 or unset: all)."""
 
@@ -68,12 +78,13 @@ MIN_MEMBERS_PER_THREAD = 16
 than the members' work (a few microseconds per member and agent step)."""
 
 
-def kernel(signature: Any = None, nogil: bool = False) -> Callable[[Callable[..., Any]], Any]:
+def kernel(signature: Any = None, parallel: bool = False) -> Callable[[Callable[..., Any]], Any]:
     """``numba.njit`` as every kernel of the package is compiled: cached on disk, eagerly for
     ``signature`` if given, and with numpy's error model (a division by zero gives inf or NaN
-    as in numpy instead of a check and an exception on every division)."""
+    as in numpy instead of a check and an exception on every division); ``parallel`` for the
+    ``prange`` drivers."""
     jit: Any = numba.njit
-    return jit(signature, cache=True, error_model="numpy", nogil=nogil)
+    return jit(signature, cache=True, error_model="numpy", parallel=parallel)
 
 
 def struct(fields: list[tuple[Any, ...]]) -> np.dtype:
@@ -133,50 +144,27 @@ def threads(requested: int = 0) -> int:
 
 
 def batch_threads(n_threads: int, batch: int) -> int:
-    """Threads worth using for ``batch`` members (:data:`MIN_MEMBERS_PER_THREAD` each)."""
-    return max(1, min(n_threads, batch // MIN_MEMBERS_PER_THREAD))
+    """Threads worth using for ``batch`` members (:data:`MIN_MEMBERS_PER_THREAD` each), at most
+    numba's pool (``NUMBA_NUM_THREADS``)."""
+    return max(1, min(n_threads, batch // MIN_MEMBERS_PER_THREAD, pool_size()))
 
 
-def _own_views(args: tuple) -> tuple:
-    """``args`` with every array replaced by a fresh view of it (same data)."""
-    return tuple(a[...] if isinstance(a, np.ndarray) else a for a in args)
+def pool_size() -> int:
+    """numba's thread pool (``NUMBA_NUM_THREADS``, by default the cores)."""
+    config: Any = numba.config
+    return int(config.NUMBA_NUM_THREADS)
 
 
-_pool: ThreadPoolExecutor | None = None
-_pool_owner = (-1, 0)   # (pid, workers) of the pool: a forked child makes its own
-_pool_lock = threading.Lock()
-
-
-def _workers(n: int) -> ThreadPoolExecutor:
-    global _pool, _pool_owner
-    with _pool_lock:
-        if _pool is None or _pool_owner[0] != os.getpid() or _pool_owner[1] < n:
-            if _pool is not None and _pool_owner[0] == os.getpid():
-                _pool.shutdown(wait=False)
-            _pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="washout-gym")
-            _pool_owner = (os.getpid(), n)
-        return _pool
-
-
-def parallel_members(fn: Callable[..., None], args: tuple, batch: int,
-                     n_threads: int) -> None:
-    """``fn(*args, lo, hi)`` over ``[0, batch)`` split into ``n_threads`` contiguous member
-    ranges, run at once (the calling thread takes the first range). ``fn`` must release the
-    GIL and touch only its members' rows."""
-    if n_threads <= 1:
-        fn(*args, 0, batch)
-        return
-    bounds = [batch * i // n_threads for i in range(n_threads + 1)]
-    pool = _workers(n_threads - 1)
-    # each thread gets its own view objects: numba counts references per object, so threads
-    # sharing one would contend for its counter at every member
-    futures = [pool.submit(fn, *_own_views(args), bounds[i], bounds[i + 1])
-               for i in range(1, n_threads)]
-    try:
-        fn(*args, bounds[0], bounds[1])
-    finally:
-        for f in futures:
-            f.result()
+def run_members(serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
+                batch: int, n_threads: int) -> None:
+    """``serial(*args)`` on one thread, or ``parallel(*args, n)`` with its members spread over
+    ``n = batch_threads(n_threads, batch)`` threads (numba's ``prange``)."""
+    n = batch_threads(n_threads, batch)
+    if n > 1:
+        numba.set_num_threads(n)   # this thread's parallel launches (outside the kernel, which
+        parallel(*args, n)         # numba could then not cache)
+    else:
+        serial(*args)
 
 
 @kernel()

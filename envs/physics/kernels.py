@@ -19,11 +19,12 @@ records; the latest sim step's outputs of a member are its ``step`` field
 
 Determinism: members are independent and each is advanced by the same sequential code, so a
 member's result does not depend on the batch size or on the thread count (no fastmath, no
-reductions across members).
+reductions across members; the parallel drivers give each member to one thread).
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -203,12 +204,26 @@ def interval_1(m: Record, r: Record, bank: Array, row0: int, n: int, acc: Record
             trace_1(r, trace, b, t0 + j)
 
 
-@kernel((_MODELS, _CORES, R2, I1, I1, _SUMS, A3, I8, I8, I8), nogil=True)
+_ADVANCE = (_MODELS, _CORES, R2, I1, I1, _SUMS, A3, I8)
+
+
+@kernel(_ADVANCE)
 def advance_members(m: np.ndarray, s: np.ndarray, bank: Array, rows: NDArray[np.int64],
-                    steps: NDArray[np.int64], acc: np.ndarray, trace: Array, t0: int,
-                    lo: int, hi: int) -> None:  # pragma: no cover - compiled
-    """:func:`interval_1` for members ``lo <= b < hi``: ``steps[b]`` sim steps from bank row
-    ``rows[b]``. Releases the GIL, so disjoint member ranges run in parallel on threads
-    (:func:`~.jit.parallel_members`)."""
-    for b in range(lo, hi):
+                    steps: NDArray[np.int64], acc: np.ndarray, trace: Array,
+                    t0: int) -> None:  # pragma: no cover - compiled
+    """:func:`interval_1` for every member ``b``: ``steps[b]`` sim steps from bank row
+    ``rows[b]``, on one thread."""
+    for b in range(s.shape[0]):
+        interval_1(m[0], s[b], bank, rows[b], steps[b], acc[b], trace, b, t0)
+
+
+@kernel((*_ADVANCE, I8), parallel=True)
+def advance_members_parallel(m: np.ndarray, s: np.ndarray, bank: Array,
+                             rows: NDArray[np.int64], steps: NDArray[np.int64],
+                             acc: np.ndarray, trace: Array, t0: int,
+                             n_threads: int) -> None:  # pragma: no cover - compiled
+    """:func:`advance_members` with the members spread over numba's threads (as many
+    as :func:`~washout_gym.envs.physics.jit.run_members` sets; ``n_threads`` is for the
+    record)."""
+    for b in numba.prange(s.shape[0]):
         interval_1(m[0], s[b], bank, rows[b], steps[b], acc[b], trace, b, t0)
