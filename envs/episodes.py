@@ -516,7 +516,7 @@ class EpisodeBatch:
 
     def episode_metrics(self, i: int) -> dict[str, float]:
         """Member ``i``'s metrics of its whole episode so far, with ``episode_return``."""
-        row = summarise(self.state["episode"]).row(i)
+        row = summarise(self.state["episode"][i:i + 1]).row(0)
         row["episode_return"] = float(self.state["episode_return"][i])
         return row
 
