@@ -31,13 +31,13 @@ threads: the env config's ``sim.threads``, else the environment variable
 ``NUMBA_NUM_THREADS``). Members are independent and each is computed by the same sequential
 code, so the results do not depend on the thread count or the batch size.
 
-numba's threading layer: unless ``NUMBA_THREADING_LAYER`` says otherwise, the package asks for
-a fork-safe one (TBB if installed, else numba's own workqueue), not GNU OpenMP: OpenMP's
-threads spin at every barrier, which on a machine whose other cores are busy makes a parallel
-step many times slower than a serial one (measured: 6 ms against 0.3 ms for 64 members), and
-it is not safe across ``fork``. The workqueue layer must not be entered by two Python threads
-at once: a process stepping large batches from several threads should set ``sim.threads: 1``
-or ``NUMBA_THREADING_LAYER=omp``.
+numba picks its threading layer (TBB if installed, else OpenMP, else its own workqueue). On
+this project's machine that is GNU OpenMP, the fastest of the three when the cores are free;
+its threads spin at every barrier, so on a machine whose cores are busy a parallel step can be
+several times slower than a serial one (``washout-gym benchmark env`` shows both): there set ``sim.threads: 1`` (or ``WASHOUT_GYM_THREADS=1``). GNU OpenMP is not
+fork-safe: a process that forks after a parallel step and steps a large batch in the child
+should use ``NUMBA_THREADING_LAYER=workqueue`` (which in turn must not be entered by two Python
+threads at once).
 """
 
 from __future__ import annotations
@@ -65,10 +65,6 @@ I1 = numba.int64[::1]
 
 Record: TypeAlias = Any
 """A numpy structured record in compiled code (its fields are those of its dtype)."""
-
-if "NUMBA_THREADING_LAYER" not in os.environ:   # see the module docstring
-    _config: Any = numba.config
-    _config.THREADING_LAYER = "forksafe"
 
 THREADS_ENV = "WASHOUT_GYM_THREADS"
 """Environment variable with the default thread count of the batch kernels (0 or unset: all)."""
