@@ -210,8 +210,11 @@ def cores_free(n_threads: int, seconds: float = 0.5) -> float:
     n = 1
 
     def spin_all(m: int, k: int) -> float:
+        import numba
+
+        numba.set_num_threads(k)
         t0 = time.perf_counter()
-        _spin(x[:k], m, k)
+        _spin(x[:k], m)
         return time.perf_counter() - t0
 
     while spin_all(n, 1) < seconds / 4:
@@ -225,8 +228,7 @@ def _spin_kernel() -> Callable[..., None]:
     import numba
 
     @numba.njit(parallel=True, cache=True)
-    def spin(x: np.ndarray, n: int, threads: int) -> None:  # pragma: no cover - compiled
-        numba.set_num_threads(threads)
+    def spin(x: np.ndarray, n: int) -> None:  # pragma: no cover - compiled
         for i in numba.prange(x.shape[0]):
             acc = 0.0
             for j in range(n * 100_000):
