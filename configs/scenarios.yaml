@@ -4,10 +4,14 @@
 # input units: 1 kt = 0.514444 m/s, 1 ft = 0.3048 m).
 #
 # Split policy: whole families are held out (the OMCT test set, the sum-of-sines family, the
-# transport engine failure, the fighter class), and train families hold out some seeds too.
-# Validation seeds (model selection) are disjoint from training and held-out seeds.
+# transport engine failure, the f16, the A320 and the T-6 families), whole aircraft types are
+# held out (an aircraft with `split: heldout` flies in held-out families only: f16, A320,
+# T-6A), and train families hold out some seeds too. Validation seeds (model selection) are
+# disjoint from training and held-out seeds. The training families cover what is judged:
+# sines and multisines over 0.1-16 rad/s on every channel, Dryden turbulence at three
+# intensities and two flight conditions, and JSBSim manoeuvres of six aircraft types.
 name: default
-description: synthetic test signals, JSBSim manoeuvres (787-8, c172p, f16) and an example recording
+description: synthetic test signals, JSBSim manoeuvres (787-8, B747, MD-11, c172p, c182, A-4 for training; f16, A320, T-6A held out) and an example recording
 library_seed: 19770701          # the seed report's month; part of every synthetic rng
 synthetic_dt_s: 0.01            # sample period of synthetic scenarios [s]
 
@@ -44,6 +48,7 @@ aircraft:
   fighter:
     model: f16
     class: fighter
+    split: heldout                # a held-out type: flies in held-out families only
     engines: 1
     cruise: {altitude_ft: 10000, speed_kts: 350}
     low: {altitude_ft: 2000, speed_kts: 300}
@@ -51,6 +56,76 @@ aircraft:
     takeoff: {vr_kts: 150, v1_kts: 140, start_kts: 60, flaps_norm: 0.0,
               rotate_pitch_deg: 12, rotate_rate_deg_s: 3}
     gains: {roll: [2.0, 0.5], pitch: [3.0, 1.0], yaw: 10.0, heading: [3.0, 2.0],
+            altitude: [0.002, 0.02], speed: 0.05}
+  # -- more training types (checked: no sockets, nothing written, trims in each condition used)
+  heavy:
+    model: B747
+    class: transport
+    engines: 4
+    cruise: {altitude_ft: 10000, speed_kts: 250}
+    low: {altitude_ft: 1500, speed_kts: 200}
+    approach: {speed_kts: 140, flaps_norm: 0.6}   # full flaps trim nose-down at 140 kt
+    takeoff: {vr_kts: 160, v1_kts: 150, start_kts: 60, flaps_norm: 0.5,
+              rotate_pitch_deg: 12, rotate_rate_deg_s: 3}
+    gains: {roll: [2.0, 0.5], pitch: [3.0, 1.0], yaw: 3.0, heading: [4.0, 2.0],
+            altitude: [0.002, 0.02], speed: 0.05}
+  trijet:
+    model: MD11
+    class: transport
+    engines: 3
+    cruise: {altitude_ft: 10000, speed_kts: 250}
+    low: {altitude_ft: 1500, speed_kts: 200}
+    approach: {speed_kts: 145, flaps_norm: 0.6}
+    takeoff: {vr_kts: 160, v1_kts: 150, start_kts: 60, flaps_norm: 0.5,
+              rotate_pitch_deg: 12, rotate_rate_deg_s: 3}
+    gains: {roll: [2.0, 0.5], pitch: [3.0, 1.0], yaw: 3.0, heading: [4.0, 2.0],
+            altitude: [0.002, 0.02], speed: 0.05}
+  light_high_wing:
+    model: c182
+    class: light
+    engines: 1
+    cruise: {altitude_ft: 3000, speed_kts: 110}
+    low: {altitude_ft: 1500, speed_kts: 100}
+    approach: {speed_kts: 70, flaps_norm: 0.5}
+    takeoff: {vr_kts: 55, v1_kts: 50, start_kts: 20, flaps_norm: 0.0,
+              rotate_pitch_deg: 8, rotate_rate_deg_s: 3}
+    gains: {roll: [2.0, 0.5], pitch: [3.0, 1.0], yaw: 3.0, heading: [3.0, 2.0],
+            altitude: [0.002, 0.02], speed: 0.05}
+  attack:
+    model: A4
+    class: fighter
+    engines: 1
+    cruise: {altitude_ft: 10000, speed_kts: 350}
+    low: {altitude_ft: 2000, speed_kts: 300}
+    approach: {speed_kts: 140, flaps_norm: 1.0}
+    takeoff: {vr_kts: 130, v1_kts: 120, start_kts: 60, flaps_norm: 0.0,
+              rotate_pitch_deg: 12, rotate_rate_deg_s: 3}
+    gains: {roll: [2.0, 0.5], pitch: [3.0, 1.0], yaw: 3.0, heading: [3.0, 2.0],
+            altitude: [0.002, 0.02], speed: 0.05}
+  # -- held-out types (whole types never trained on, tuned on or used for selection)
+  narrowbody:
+    model: A320
+    class: transport
+    split: heldout
+    engines: 2
+    cruise: {altitude_ft: 10000, speed_kts: 250}
+    low: {altitude_ft: 1500, speed_kts: 200}
+    approach: {speed_kts: 160, flaps_norm: 1.0}   # trims robustly from 160 kt (not at 145)
+    takeoff: {vr_kts: 145, v1_kts: 140, start_kts: 60, flaps_norm: 0.5,
+              rotate_pitch_deg: 12, rotate_rate_deg_s: 3}
+    gains: {roll: [2.0, 0.5], pitch: [3.0, 1.0], yaw: 3.0, heading: [4.0, 2.0],
+            altitude: [0.002, 0.02], speed: 0.05}
+  trainer:
+    model: t6texan2
+    class: trainer
+    split: heldout
+    engines: 1
+    cruise: {altitude_ft: 8000, speed_kts: 200}
+    low: {altitude_ft: 1500, speed_kts: 160}
+    approach: {speed_kts: 90, flaps_norm: 0.5}
+    takeoff: {vr_kts: 85, v1_kts: 80, start_kts: 30, flaps_norm: 0.0,
+              rotate_pitch_deg: 8, rotate_rate_deg_s: 3}
+    gains: {roll: [2.0, 0.5], pitch: [3.0, 1.0], yaw: 3.0, heading: [3.0, 2.0],
             altitude: [0.002, 0.02], speed: 0.05}
 
 families:
@@ -61,7 +136,7 @@ families:
     split: train
     description: a smoothed step on one axis (0.05-0.3 g or 3-15 deg/s)
     variants: [surge, sway, heave, roll, pitch, yaw]
-    seeds: {train: [0], heldout: [1]}
+    seeds: {train: [0, 2], heldout: [1]}
     params: {duration_s: 30, onset_s: [2, 8], rise_s: 0.25,
              amplitude_g: [0.05, 0.3], amplitude_deg_s: [3, 15]}
   pulses:
@@ -70,18 +145,55 @@ families:
     split: train
     description: a smoothed pulse on one axis, 1-5 s wide
     variants: [surge, sway, heave, roll, pitch, yaw]
-    seeds: {train: [0], validation: [1]}
+    seeds: {train: [0, 2], validation: [1]}
     params: {duration_s: 30, onset_s: [2, 8], rise_s: 0.25, width_s: [1, 5],
              amplitude_g: [0.05, 0.3], amplitude_deg_s: [3, 20]}
-  sines:
+  # sines on every channel over the OMCT range 0.1-16 rad/s, in three bands so that every band
+  # is covered whatever the seeds draw; rotational amplitudes shrink at low frequency (an
+  # attitude of a few degrees, as the OMCT signals)
+  sines_low:
     source: synthetic
     generator: sines
     split: train
-    description: one faded sinusoid on one axis, 0.2-6 rad/s
+    description: one faded sinusoid on one axis, 0.1-0.6 rad/s
     variants: [surge, sway, heave, roll, pitch, yaw]
-    seeds: {train: [0], validation: [1]}
-    params: {duration_s: 40, omega_rad_s: [0.2, 6.0], fade_s: 2.0,
+    seeds: {train: [0, 1, 2], validation: [3]}
+    params: {duration_s: 60, omega_rad_s: [0.1, 0.6], fade_s: 3.0,
+             amplitude_g: [0.03, 0.15], amplitude_deg_s: [0.5, 3]}
+  sines:         # the middle band (the family name other code and tests know)
+    source: synthetic
+    generator: sines
+    split: train
+    description: one faded sinusoid on one axis, 0.6-3.5 rad/s
+    variants: [surge, sway, heave, roll, pitch, yaw]
+    seeds: {train: [0, 1, 2], validation: [3]}
+    params: {duration_s: 40, omega_rad_s: [0.6, 3.5], fade_s: 2.0,
+             amplitude_g: [0.05, 0.2], amplitude_deg_s: [2, 8]}
+  sines_high:
+    source: synthetic
+    generator: sines
+    split: train
+    description: one faded sinusoid on one axis, 3.5-16 rad/s
+    variants: [surge, sway, heave, roll, pitch, yaw]
+    seeds: {train: [0, 1, 2], validation: [3]}
+    params: {duration_s: 30, omega_rad_s: [3.5, 16.0], fade_s: 1.0,
              amplitude_g: [0.05, 0.2], amplitude_deg_s: [3, 10]}
+  multisines:
+    source: synthetic
+    generator: multisine
+    split: train
+    description: sum of 5 sines per axis over 0.1-16 rad/s, on one axis or an axis group
+    variants: [surge, sway, heave, roll, pitch, yaw, longitudinal, lateral]
+    seeds: {train: [0, 1, 2], validation: [3]}
+    params:
+      duration_s: 60
+      components: 5
+      omega_rad_s: [0.1, 16.0]
+      fade_s: 2.0
+      rms_g: 0.08
+      rms_deg_s: 3.0
+      groups: {surge: [surge], sway: [sway], heave: [heave], roll: [roll], pitch: [pitch],
+               yaw: [yaw], longitudinal: [surge, heave, pitch], lateral: [sway, roll, yaw]}
   multisine:
     source: synthetic
     generator: multisine
@@ -102,8 +214,8 @@ families:
     generator: dryden
     split: train
     description: Dryden turbulence (MIL-HDBK-1797) at 300 m, quasi-static gust response
-    variants: [light, moderate]
-    seeds: {train: [0, 1], validation: [2], heldout: [3]}
+    variants: [light, moderate, severe]
+    seeds: {train: [0, 1, 4, 5], validation: [2], heldout: [3]}
     params:
       duration_s: 40
       altitude_m: 300.0
@@ -111,7 +223,22 @@ families:
       wingspan_m: 60.0
       gust_sensitivity_1_s: [0.03, 0.15, 0.6]   # K_z ~ rho V S C_L_alpha / (2 m), transport
       rate_gain: 1.0
-      w20_m_s: {light: 7.7, moderate: 15.4}     # 15 and 30 kt at 20 ft
+      w20_m_s: {light: 7.7, moderate: 15.4, severe: 23.1}   # 15, 30 and 45 kt at 20 ft
+  dryden_low:
+    source: synthetic
+    generator: dryden
+    split: train
+    description: Dryden turbulence at 100 m and 45 m/s, a light aircraft's gust response
+    variants: [light, moderate, severe]
+    seeds: {train: [0, 1], validation: [2]}
+    params:
+      duration_s: 40
+      altitude_m: 100.0
+      airspeed_m_s: 45.0
+      wingspan_m: 11.0
+      gust_sensitivity_1_s: [0.05, 0.25, 1.0]   # a light wing loading: larger K_z
+      rate_gain: 1.0
+      w20_m_s: {light: 7.7, moderate: 15.4, severe: 23.1}
   omct:
     source: synthetic
     generator: omct
@@ -191,10 +318,86 @@ families:
     source: jsbsim
     aircraft: fighter
     split: heldout
-    description: f16 turn, go-around and turbulence (a whole aircraft class held out)
+    description: f16 turn, go-around and turbulence (a held-out type; the A-4 trains the class)
     seeds: [0]
     manoeuvres:
       turn: {duration_s: 40, condition: cruise, entry_s: [2, 4], bank_deg: [40, 60],
              roll_rate_deg_s: 15.0, hold_s: [10, 15]}
       go_around: {duration_s: 30, start_agl_ft: 1000, initiate_s: [3, 6], pitch_up_deg: [8, 12]}
       turbulence: {duration_s: 40, condition: low, w20_kts: [15, 25], severity: [3, 4]}
+  # ---------------------------------------------------------------- JSBSim, more types -------
+  heavy_b747:
+    source: jsbsim
+    aircraft: heavy
+    split: train
+    # its landing trims, but the scripted flare touches down at over 4 g: left out
+    description: B747 takeoff, turn, go-around and turbulence
+    seeds: {train: [0, 1], validation: [2]}
+    manoeuvres:
+      takeoff: {duration_s: 40, headwind_kts: [0, 15], vr_offset_kts: [-5, 5]}
+      turn: {duration_s: 45, condition: cruise, entry_s: [2, 6], bank_deg: [15, 30],
+             roll_rate_deg_s: 5.0, hold_s: [8, 20]}
+      go_around: {duration_s: 40, start_agl_ft: 1000, initiate_s: [3, 8], pitch_up_deg: [8, 12]}
+      turbulence: {duration_s: 40, condition: low, w20_kts: [10, 40], severity: [2, 5]}
+  trijet_md11:
+    source: jsbsim
+    aircraft: trijet
+    split: train
+    description: MD-11 takeoff, turn, go-around and turbulence
+    seeds: {train: [0, 1], validation: [2]}
+    manoeuvres:
+      takeoff: {duration_s: 40, headwind_kts: [0, 15], vr_offset_kts: [-5, 5]}
+      turn: {duration_s: 45, condition: cruise, entry_s: [2, 6], bank_deg: [15, 30],
+             roll_rate_deg_s: 5.0, hold_s: [8, 20]}
+      go_around: {duration_s: 40, start_agl_ft: 1000, initiate_s: [3, 8], pitch_up_deg: [8, 12]}
+      turbulence: {duration_s: 40, condition: low, w20_kts: [10, 40], severity: [2, 5]}
+  light_c182:
+    source: jsbsim
+    aircraft: light_high_wing
+    split: train
+    description: c182 turn and turbulence
+    seeds: {train: [0, 1], validation: [2]}
+    manoeuvres:
+      turn: {duration_s: 40, condition: cruise, entry_s: [2, 5], bank_deg: [20, 35],
+             roll_rate_deg_s: 8.0, hold_s: [8, 15]}
+      turbulence: {duration_s: 40, condition: low, w20_kts: [10, 35], severity: [2, 5]}
+  attack_a4:
+    source: jsbsim
+    aircraft: attack
+    split: train
+    # its landing touches down at 3.8 g in the scripted flare: left out
+    description: A-4 takeoff, turn, go-around and turbulence
+    seeds: {train: [0, 1], validation: [2]}
+    manoeuvres:
+      takeoff: {duration_s: 35, headwind_kts: [0, 15], vr_offset_kts: [-5, 5]}
+      turn: {duration_s: 40, condition: cruise, entry_s: [2, 4], bank_deg: [40, 60],
+             roll_rate_deg_s: 15.0, hold_s: [10, 15]}
+      go_around: {duration_s: 30, start_agl_ft: 1000, initiate_s: [3, 6], pitch_up_deg: [8, 12]}
+      turbulence: {duration_s: 40, condition: low, w20_kts: [10, 35], severity: [2, 5]}
+  # ---------------------------------------------------------------- JSBSim, held-out types ---
+  narrowbody_a320:
+    source: jsbsim
+    aircraft: narrowbody
+    split: heldout
+    description: A320 takeoff, turn, go-around, landing and turbulence (a held-out type)
+    seeds: [0, 1]
+    manoeuvres:
+      takeoff: {duration_s: 40, headwind_kts: [0, 15], vr_offset_kts: [-5, 5]}
+      turn: {duration_s: 45, condition: cruise, entry_s: [2, 6], bank_deg: [15, 30],
+             roll_rate_deg_s: 5.0, hold_s: [8, 20]}
+      go_around: {duration_s: 40, start_agl_ft: 1000, initiate_s: [3, 8], pitch_up_deg: [8, 12]}
+      landing: {duration_s: 40, start_agl_ft: 250, flare_agl_ft: [80, 100],
+                flare_pitch_deg: [3, 5]}
+      turbulence: {duration_s: 40, condition: low, w20_kts: [15, 35], severity: [3, 5]}
+  trainer_t6:
+    source: jsbsim
+    aircraft: trainer
+    split: heldout
+    description: T-6A takeoff, turn, go-around and turbulence (a held-out type and class)
+    seeds: [0, 1]
+    manoeuvres:
+      takeoff: {duration_s: 35, headwind_kts: [0, 15], vr_offset_kts: [-5, 5]}
+      turn: {duration_s: 40, condition: cruise, entry_s: [2, 5], bank_deg: [30, 45],
+             roll_rate_deg_s: 10.0, hold_s: [8, 15]}
+      go_around: {duration_s: 35, start_agl_ft: 800, initiate_s: [3, 6], pitch_up_deg: [8, 12]}
+      turbulence: {duration_s: 40, condition: low, w20_kts: [15, 30], severity: [3, 4]}

@@ -21,9 +21,14 @@ def lib(tmp_path_factory) -> ScenarioLibrary:
     return ScenarioLibrary.from_config(cache_dir=tmp_path_factory.getbasetemp() / "sc-cache")
 
 
-@pytest.mark.parametrize("aircraft", ["transport", "light", "fighter"])
+def _configured_aircraft() -> list[str]:
+    return list(ScenarioLibrary.from_config().aircraft)
+
+
+@pytest.mark.parametrize("aircraft", _configured_aircraft())
 def test_trimmed_level_flight_is_one_g_down(lib: ScenarioLibrary, aircraft: str, tmp_path,
                                            monkeypatch) -> None:
+    """Every configured aircraft trims in level cruise (a trim failure is an error)."""
     monkeypatch.chdir(tmp_path)
     sc = jsb.fly(lib.aircraft[aircraft], "level", {"duration_s": 5.0, "condition": "cruise"},
                  0, name="level", family="test")
@@ -74,8 +79,9 @@ def test_manoeuvre_signatures(lib: ScenarioLibrary) -> None:
         e = lib.entry(name)
         if e.source == "jsbsim":
             sc = lib.get(name)
-            # JSBSim gear: a short touchdown spike (3-4.5 g for ~50 ms) on the 787-8
-            assert np.max(np.abs(sc.specific_force)) < 5 * G0
+            # JSBSim gear: a short touchdown spike (3-4.5 g for ~50 ms) on the 787-8; the
+            # other types' landings are left out where the scripted flare lands harder
+            assert np.max(np.abs(sc.specific_force)) < 5 * G0, name
             assert 20.0 <= sc.duration_s <= 60.0
 
 
@@ -102,6 +108,22 @@ def test_deterministic_in_process_and_in_another_process(lib: ScenarioLibrary,
     child = json.loads(out.stdout.strip().splitlines()[-1])
     assert child["fly"] == a.digest()
     assert child["synthetic"] == lib.get("dryden-moderate-s1").digest()
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="sockets are counted in /proc")
+@pytest.mark.parametrize("aircraft", _configured_aircraft())
+def test_configured_models_open_no_sockets_and_write_no_files(lib: ScenarioLibrary,
+                                                               aircraft: str) -> None:
+    sockets, files = jsb.model_side_effects(lib.aircraft[aircraft].model)
+    assert sockets == 0 and files == []
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="sockets are counted in /proc")
+def test_side_effect_check_finds_the_refused_models() -> None:
+    sockets, _ = jsb.model_side_effects("737")
+    assert sockets and sockets > 0
+    assert jsb.model_side_effects("c172x")[1] == ["JSBout172B.csv"]
+    assert jsb.model_side_effects("global5000")[1] == ["global5000.csv"]
 
 
 def test_refused_models_and_trim_failure(lib: ScenarioLibrary) -> None:

@@ -24,7 +24,7 @@ def test_names_sorted_and_partitioned(lib: ScenarioLibrary) -> None:
     assert all_ == sorted(all_) and tr == sorted(tr)
     assert set(tr) | set(va) | set(ho) == set(all_)
     assert not (set(tr) & set(va)) and not (set(tr) & set(ho)) and not (set(va) & set(ho))
-    assert 40 <= len(all_) <= 160 and len(va) > 0
+    assert 40 <= len(all_) <= 500 and len(va) > 0
     for n in va:
         assert lib.families()[lib.entry(n).family].split == "train"
 
@@ -52,6 +52,68 @@ def test_heldout_families_and_seeds_as_configured(lib: ScenarioLibrary) -> None:
         splits = {lib.split_of(n) for n in fam.names}
         assert fam.split == "heldout" and splits == {"heldout"} or "train" in splits or \
             fam.source == "file"
+
+
+def test_heldout_never_in_train_or_validation(lib: ScenarioLibrary) -> None:
+    """Disjoint by construction: no held-out family, held-out aircraft type (JSBSim model) or
+    held-out (family, seed) appears in the train or validation split."""
+    seen = set(lib.names("train")) | set(lib.names("validation"))
+    held = lib.names("heldout")
+    fams = lib.families()
+    held_fams = {f for f, v in fams.items() if v.split == "heldout"}
+    assert not {lib.entry(n).family for n in seen} & held_fams
+    held_models = {ac.model for ac in lib.aircraft.values() if ac.heldout}
+    seen_models = {lib.aircraft[lib.entry(n).generator].model for n in seen
+                   if lib.entry(n).source == "jsbsim"}
+    assert not held_models & seen_models
+    # at least two held-out types besides today's fighter, one of them a transport, each
+    # flown through several manoeuvres in its own held-out families
+    new_types = [ac for ac in lib.aircraft.values() if ac.heldout and ac.model != "f16"]
+    assert len(new_types) >= 2 and "transport" in {ac.aircraft_class for ac in new_types}
+    assert {ac.aircraft_class for ac in new_types} - {"transport"}
+    for ac in new_types:
+        theirs = [n for n in held if lib.entry(n).source == "jsbsim"
+                  and lib.entry(n).generator == ac.key]
+        assert len({lib.entry(n).variant for n in theirs}) >= 3, ac.model
+        assert {fams[lib.entry(n).family].split for n in theirs} == {"heldout"}
+    # (family, seed, variant) of a held-out scenario never trains
+    key = {(lib.entry(n).family, lib.entry(n).seed, lib.entry(n).variant) for n in held}
+    assert not key & {(lib.entry(n).family, lib.entry(n).seed, lib.entry(n).variant)
+                      for n in seen}
+    # today's held-out families and seeds stay held out
+    for n in ("steps-roll-s1", "dryden-light-s3", "dryden-moderate-s3", "transport_turn-s3",
+              "light_aircraft-turn-s1", "multisine-lateral-s0", "omct-roll-k-5",
+              "fighter-turn-s0", "transport_engine_failure-s0", "recording-example"):
+        assert lib.split_of(n) == "heldout", n
+
+
+def test_training_covers_the_judged_range(lib: ScenarioLibrary) -> None:
+    """Sines and multisines over 0.1-16 rad/s on every channel, turbulence at three intensities
+    and several JSBSim types, all in training families."""
+    from washout_gym.envs.scenarios import synthetic as syn
+
+    train = lib.names("train")
+    sines = [n for n in train if lib.entry(n).generator == "sines"]
+    for axis in syn.AXES:
+        # the bands of the sine families tile 0.1-16 rad/s, with several draws in each
+        bands = sorted({lib.entry(n).params.omega_rad_s for n in sines
+                        if lib.entry(n).variant == axis})
+        assert bands[0][0] <= 0.1 and bands[-1][1] >= 16.0, axis
+        assert all(a[1] >= b[0] for a, b in zip(bands, bands[1:])), bands
+        for lo, hi in bands:
+            om = [lib.get(n).params["omega_rad_s"] for n in sines
+                  if lib.entry(n).variant == axis and lib.entry(n).params.omega_rad_s == (lo, hi)]
+            assert len(om) >= 3 and all(lo <= w <= hi for w in om)
+    multi = [lib.get(n) for n in train if lib.entry(n).generator == "multisine"]
+    for axis in syn.AXES:
+        om = [w for sc in multi for a, c in sc.params["components"].items() if a == axis
+              for w in c["omega_rad_s"]]
+        assert min(om) < 0.2 and max(om) > 10.0, axis
+    w20 = {lib.get(n).params["w20_m_s"] for n in train if lib.entry(n).generator == "dryden"}
+    assert len(w20) >= 3
+    models = {lib.aircraft[lib.entry(n).generator].model for n in train
+              if lib.entry(n).source == "jsbsim"}
+    assert len(models) >= 6
 
 
 def test_split_view_refuses_other_splits(lib: ScenarioLibrary) -> None:
@@ -153,6 +215,11 @@ def _write(tmp_path, mutate) -> str:
     (lambda d: d["families"]["transport_turn"]["manoeuvres"]["turn"].pop("bank_deg"),
      "bank_deg"),
     (lambda d: d["aircraft"]["transport"].update(model="737"), "sockets"),
+    (lambda d: d["aircraft"]["transport"].update(model="global5000"), "CSV"),
+    (lambda d: d["families"]["transport_turn"].update(aircraft="narrowbody"),
+     "held-out type"),
+    (lambda d: d["aircraft"]["heavy"].update(model="A320"), "held-out type"),
+    (lambda d: d["aircraft"]["heavy"].update(split="test"), "aircraft.heavy.split"),
 ])
 def test_config_errors_name_the_key(tmp_path, mutate, match: str) -> None:
     with pytest.raises(ConfigError, match=match):

@@ -56,8 +56,11 @@ def test_steps_and_pulses_amplitude(lib: ScenarioLibrary) -> None:
             assert 20.0 <= sc.duration_s <= 60.0
 
 
-def test_sines_frequency_and_amplitude(lib: ScenarioLibrary) -> None:
-    for name in _family(lib, "sines"):
+@pytest.mark.parametrize("fam, band", [("sines_low", (0.1, 0.6)), ("sines", (0.6, 3.5)),
+                                       ("sines_high", (3.5, 16.0))])
+def test_sines_frequency_and_amplitude(lib: ScenarioLibrary, fam: str,
+                                       band: tuple[float, float]) -> None:
+    for name in _family(lib, fam):
         sc = lib.get(name)
         p = sc.params
         sig = _signal(sc, p["axis"])
@@ -67,11 +70,13 @@ def test_sines_frequency_and_amplitude(lib: ScenarioLibrary) -> None:
                              np.cos(p["omega_rad_s"] * sc.t[mid])])
         coef, *_ = np.linalg.lstsq(X, sig[mid], rcond=None)
         assert math.hypot(*coef) == pytest.approx(abs(p["amplitude_si"]), rel=1e-9)
-        assert 0.2 <= p["omega_rad_s"] <= 6.0
+        assert band[0] <= p["omega_rad_s"] <= band[1]
+        _others_quiet(sc, p["axis"])
 
 
-def test_multisine_rms_and_lines(lib: ScenarioLibrary) -> None:
-    for name in _family(lib, "multisine"):
+@pytest.mark.parametrize("fam", ["multisine", "multisines"])
+def test_multisine_rms_and_lines(lib: ScenarioLibrary, fam: str) -> None:
+    for name in _family(lib, fam):
         sc = lib.get(name)
         comps = sc.params["components"]
         for axis, c in comps.items():
@@ -151,8 +156,9 @@ def test_dryden_spectrum_matches_psd() -> None:
         assert abs(np.mean(np.log(ratio))) < 0.2, comp
 
 
-def test_dryden_family_intensity(lib: ScenarioLibrary) -> None:
-    for name in _family(lib, "dryden"):
+@pytest.mark.parametrize("fam", ["dryden", "dryden_low"])
+def test_dryden_family_intensity(lib: ScenarioLibrary, fam: str) -> None:
+    for name in _family(lib, fam):
         sc = lib.get(name)
         p = sc.params
         assert p["scales"]["sigma_w_m_s"] == pytest.approx(0.1 * p["w20_m_s"])

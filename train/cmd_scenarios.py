@@ -11,7 +11,7 @@ Common options: ``--config`` (default the shipped ``scenarios.yaml``) and ``--ca
 
 The shipped example recording is made with::
 
-    washout-gym scenarios export transport_turn-s0 configs/recordings/example.csv \\
+    washout-gym scenarios export transport_turn-s3 configs/recordings/example.csv \\
         --dt 0.1 --digits 7 --as-recording --rename recording-example
 """
 

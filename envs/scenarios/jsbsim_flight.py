@@ -25,8 +25,10 @@ rate, touchdown, roll-out; JSBSim's gear gives a short touchdown spike, about 3 
 ``turbulence`` (JSBSim's MIL-spec turbulence, ``atmosphere/turb-type`` = 3, seeded).
 
 Safety: every flight runs inside a temporary working directory (nothing is written to the
-caller's cwd); the models used (787-8, c172p, f16 by default) open no sockets (the bundled 737
-does; c172x writes a CSV: both refused). A trim failure draws a new initial speed (within 3 %)
+caller's cwd); every model of the shipped library opens no sockets and writes no files
+(:func:`model_side_effects`, checked by a test for each configured aircraft); the bundled 737
+opens sockets, c172x and global5000 write CSV files: all three are refused
+(:data:`REFUSED_MODELS`). A trim failure draws a new initial speed (within 3 %)
 up to ``TRIM_ATTEMPTS`` times, then raises :class:`ScenarioError`.
 """
 
@@ -38,6 +40,7 @@ import os
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -54,7 +57,12 @@ TRIM_ATTEMPTS = 4
 GROUND_SETTLE_STEPS = 120
 FLARE_GAIN = 0.15
 """Flare: pitch command [rad] per m/s of sink-rate error."""
-REFUSED_MODELS = {"737": "opens TCP/UDP sockets on load", "c172x": "writes a CSV into the cwd"}
+REFUSED_MODELS = {"737": "opens TCP/UDP sockets once it runs",
+                  "c172x": "writes a CSV into the cwd",
+                  "global5000": "writes a CSV into the cwd"}
+"""Bundled models that must not be flown, and why (found by :func:`model_side_effects`)."""
+
+AIRCRAFT_CLASSES: tuple[str, ...] = ("transport", "light", "fighter", "trainer")
 
 MANOEUVRES: dict[str, dict[str, tuple[str, float, float]]] = {
     # key -> (kind, lo, hi); kind "float" (a number), "range" ([lo, hi], drawn uniformly),
@@ -111,7 +119,11 @@ class Gains:
 
 @dataclass(frozen=True)
 class AircraftProfile:
-    """One aircraft: JSBSim model name, class, conditions, takeoff and approach data, gains."""
+    """One aircraft: JSBSim model name, class, conditions, takeoff and approach data, gains.
+
+    ``heldout``: a held-out type (``split: heldout`` in the config), which the library lets
+    fly in held-out families only. It does not change a flight, so it is not part of the
+    cache key."""
 
     key: str
     model: str
@@ -128,6 +140,7 @@ class AircraftProfile:
     rotate_rate_deg_s: float
     engines: int
     gains: Gains
+    heldout: bool = False
 
 
 def read_profile(key: str, r: Reader) -> AircraftProfile:
@@ -144,7 +157,8 @@ def read_profile(key: str, r: Reader) -> AircraftProfile:
         c.finish()
         return out
 
-    cls = r.choice("class", ["transport", "light", "fighter"])
+    cls = r.choice("class", list(AIRCRAFT_CLASSES))
+    heldout = r.choice("split", ["train", "heldout"], default="train") == "heldout"
     cruise, low = cond("cruise"), cond("low")
     a = r.sub("approach")
     approach_kts = a.float("speed_kts", 10.0, 300.0)
@@ -166,7 +180,7 @@ def read_profile(key: str, r: Reader) -> AircraftProfile:
     engines = r.int("engines", 1, 8)
     r.finish()
     return AircraftProfile(key, model, cls, cruise, low, approach_kts, approach_flaps, vr, v1,
-                           start, flaps, rp, rr, engines, gains)
+                           start, flaps, rp, rr, engines, gains, heldout)
 
 
 def read_manoeuvre_params(manoeuvre: str, r: Reader) -> dict[str, Any]:
@@ -226,6 +240,46 @@ def _new_fdm(model: str) -> Any:
     if not fdm.load_model(model):
         raise ScenarioError(f"JSBSim could not load the bundled aircraft {model!r}")
     return fdm
+
+
+def model_side_effects(model: str, steps: int = 240) -> tuple[int | None, list[str]]:
+    """What loading and flying ``model`` does besides flying: ``(sockets, files)``, the number
+    of network sockets the process holds open after ``steps`` JSBSim steps from an in-flight
+    initial condition (None where ``/proc/self/fd`` cannot be read, i.e. not on Linux), and the
+    files it wrote into its (temporary) working directory. Both must be empty for a model the
+    library flies: a model's ``<output>`` elements open sockets or write CSV files only once it
+    runs, so a load alone shows nothing."""
+
+    def sockets() -> int | None:
+        try:
+            fds = os.listdir("/proc/self/fd")
+        except OSError:
+            return None
+        n = 0
+        for fd in fds:
+            with contextlib.suppress(OSError):
+                n += os.readlink(f"/proc/self/fd/{fd}").startswith("socket:")
+        return n
+
+    old = os.getcwd()
+    with tempfile.TemporaryDirectory(prefix="washout-gym-jsbsim-check-") as tmp:
+        os.chdir(tmp)
+        try:
+            before = sockets()
+            fdm = _new_fdm(model)
+            fdm["ic/h-agl-ft"] = 3000.0
+            fdm["ic/vc-kts"] = 150.0
+            fdm.run_ic()
+            for _ in range(steps):
+                fdm.run()
+            after = sockets()
+            files = sorted(str(Path(root, f).relative_to(tmp))
+                           for root, _, fs in os.walk(tmp) for f in fs)
+            del fdm
+        finally:
+            os.chdir(old)
+    opened = None if before is None or after is None else after - before
+    return opened, files
 
 
 def jsbsim_version() -> str:

@@ -7,11 +7,13 @@ with one manoeuvre) or ``<family>-<manoeuvre>-s<seed>`` (an aircraft-class famil
 manoeuvres), and the given name of a recording.
 
 Splits (all in the config, none in code): a family is ``train`` or ``heldout``. Every scenario of
-a held-out family is held out; a train family lists its seeds per split, ``train``,
-``validation`` (model selection; reported as split ``train`` with ``validation: true``) and
-``heldout``. ``names("train")`` excludes the validation scenarios. :meth:`ScenarioLibrary.subset`
-gives a view that refuses any scenario outside its split, which is how training, tuning and
-validation code is kept off the held-out set.
+a held-out family is held out. An aircraft profile with ``split: heldout`` is a held-out type:
+only held-out families may fly it, and no training profile may use its model. A train family
+lists its seeds per split, ``train``, ``validation`` (model selection; reported as split
+``train`` with ``validation: true``) and ``heldout``. ``names("train")`` excludes the validation
+scenarios. Tuning and training refuse held-out scenarios when their configs are read
+(:func:`washout_gym.train.run_config.check_not_heldout`); :meth:`ScenarioLibrary.subset` gives a
+view that refuses any scenario outside its split.
 
 Randomness: the generator of a synthetic scenario is ``numpy.random.default_rng`` of a
 ``SeedSequence`` of (library seed, CRC-32 of the family, of the variant, the seed): stable across
@@ -148,6 +150,7 @@ class ScenarioLibrary:
         ac_r = r.sub("aircraft")
         aircraft = {k: jsb.read_profile(k, ac_r.sub(k)) for k in list(ac_r._data)}
         ac_r.finish()
+        _check_heldout_types(aircraft, src)
         lib = cls(src, seed, dt, min_dur, ScenarioCache(cache_dir), aircraft)
         fam_r = r.sub("families")
         for fname in list(fam_r._data):
@@ -215,6 +218,10 @@ class ScenarioLibrary:
             ac = r.str("aircraft")
             if ac not in self.aircraft:
                 raise r.error("aircraft", ac, f"one of the aircraft {sorted(self.aircraft)}")
+            if self.aircraft[ac].heldout and split != "heldout":
+                raise r.error("aircraft", ac, f"an aircraft that is not a held-out type ({ac!r}, "
+                                              f"model {self.aircraft[ac].model}, has split: "
+                                              f"heldout, so it flies in held-out families only)")
             gen = ac
             m_r = r.sub("manoeuvres")
             specs = {m: jsb.read_manoeuvre_params(m, m_r.sub(m)) if m in jsb.MANOEUVRES
@@ -349,9 +356,22 @@ class ScenarioLibrary:
 
 
 def _profile_dict(ac: jsb.AircraftProfile) -> dict[str, Any]:
+    """The profile as a cache-key part: every field that changes a flight (not ``heldout``)."""
     from dataclasses import asdict
 
-    return asdict(ac)
+    d = asdict(ac)
+    d.pop("heldout")
+    return d
+
+
+def _check_heldout_types(aircraft: Mapping[str, jsb.AircraftProfile], src: str) -> None:
+    """A held-out type's JSBSim model may not also be flown under a training profile."""
+    held = {ac.model: k for k, ac in aircraft.items() if ac.heldout}
+    for k, ac in aircraft.items():
+        if not ac.heldout and ac.model in held:
+            raise ConfigError(f"{src}: key 'aircraft.{k}': model {ac.model!r} is the held-out "
+                              f"type of 'aircraft.{held[ac.model]}'; a held-out type may not "
+                              f"be flown by a training profile")
 
 
 class SplitView:
