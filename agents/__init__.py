@@ -2,6 +2,9 @@
 
 * :class:`~washout_gym.agents.reference.ReferenceAgent` - the reference drive (a = 0);
 * :class:`~washout_gym.agents.static.StaticAgent` - a tuned static vector (``washout-gym tune``);
+* :class:`~washout_gym.agents.static.StillAgent` - the cab held still (anchor ``still``);
+* :class:`~washout_gym.agents.static.OracleAgent` - a vector per scenario, tuned on it (anchor
+  ``oracle``, an upper bound);
 * :class:`~washout_gym.agents.sb3.SB3Agent` - trained PPO / SAC / TD3 models.
 
 :func:`load_agent` turns a command-line spec (``reference``, ``tuned:PATH``, ``ppo:PATH``,
@@ -12,11 +15,13 @@ from __future__ import annotations
 
 from washout_gym.agents.base import Agent
 from washout_gym.agents.reference import ReferenceAgent
-from washout_gym.agents.static import StaticAgent
+from washout_gym.agents.static import OracleAgent, StaticAgent, StillAgent
 from washout_gym.envs.errors import CheckpointError
 
-AGENT_KINDS: tuple[str, ...] = ("reference", "tuned", "static", "ppo", "sac", "td3")
-"""Kinds accepted by :func:`load_agent` (``tuned`` and ``static`` are the same thing)."""
+AGENT_KINDS: tuple[str, ...] = ("reference", "still", "tuned", "static", "oracle", "ppo",
+                                "sac", "td3")
+"""Kinds accepted by :func:`load_agent` (``tuned`` and ``static`` are the same thing;
+``reference`` and ``still`` take no path)."""
 
 
 def parse_agent_spec(spec: str) -> tuple[str, str, str | None]:
@@ -31,10 +36,10 @@ def parse_agent_spec(spec: str) -> tuple[str, str, str | None]:
         raise CheckpointError(f"agent spec {spec!r}: unknown kind {kind!r}; allowed: "
                               f"{list(AGENT_KINDS)} (e.g. 'reference', 'tuned:PATH', "
                               f"'ppo:PATH', 'name=sac:PATH')")
-    if kind == "reference":
+    if kind in ("reference", "still"):
         if path:
-            raise CheckpointError(f"agent spec {spec!r}: the reference drive takes no path")
-        return name or "reference", kind, None
+            raise CheckpointError(f"agent spec {spec!r}: {kind!r} takes no path")
+        return name or kind, kind, None
     if not path:
         raise CheckpointError(f"agent spec {spec!r}: kind {kind!r} needs a path "
                               f"('{kind}:PATH')")
@@ -46,13 +51,17 @@ def load_agent(spec: str) -> Agent:
     name, kind, path = parse_agent_spec(spec)
     if kind == "reference":
         return ReferenceAgent(name)
+    if kind == "still":
+        return StillAgent(name)
     assert path is not None
     if kind in ("tuned", "static"):
         return StaticAgent.load(path, name=name)
+    if kind == "oracle":
+        return OracleAgent.load(path, name=name)
     from washout_gym.agents.sb3 import SB3Agent
 
     return SB3Agent.load(path, name=name, algo=kind)
 
 
-__all__ = ["AGENT_KINDS", "Agent", "ReferenceAgent", "StaticAgent", "load_agent",
-           "parse_agent_spec"]
+__all__ = ["AGENT_KINDS", "Agent", "OracleAgent", "ReferenceAgent", "StaticAgent",
+           "StillAgent", "load_agent", "parse_agent_spec"]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +67,17 @@ class Agent(ABC):
                 f"agent {self.name!r} was made for the action set {list(self.action_names)} "
                 f"but the environment {cfg.name!r} exposes {list(names)}")
         self.n_actions = len(names)
+
+    def env_overrides(self, base: EnvConfig) -> dict[str, Any]:
+        """Env-config overrides this agent needs on top of the evaluation's env ``base``
+        (default none; the still cab widens the gains' action ranges down to 0)."""
+        return {}
+
+    def set_scenarios(self, names: Sequence[str]) -> None:
+        """Told, before an evaluation's episodes, which scenario each batch member flies.
+        Ignored by every agent but the per-scenario oracle (an upper bound, which is allowed
+        to know)."""
+        del names
 
     # ------------------------------------------------------------------------------------
     @abstractmethod

@@ -1,11 +1,19 @@
-"""A static parameter vector: one action for the whole flight (the tuner's output).
+"""Static parameter vectors: one action for the whole flight.
 
-File format (JSON, written by ``washout-gym tune``)::
+* :class:`StaticAgent` -- the tuner's output, one vector for every scenario. File format
+  (JSON, written by ``washout-gym tune``)::
 
     {"format": "washout-gym/agent", "kind": "static", "name": ...,
      "action_names": [...], "action": [...],          # normalised, in [-1, 1]
      "params": {name: value, ...},                    # the same vector in SI units
      "train_score": ..., "env": {"config": ..., "overrides": {...}}, "tuner": {...}}
+
+* :class:`StillAgent` -- the anchor ``still``: the cab held still (every washout gain 0, no
+  tilt), the floor any cueing must beat. No file.
+* :class:`OracleAgent` -- the anchor ``oracle``: one vector per scenario, tuned on that
+  scenario itself (an upper bound, not a result; written by ``washout-gym tune --oracle``,
+  see :mod:`washout_gym.train.oracle`). It acts only after the evaluation has told it which
+  scenario each batch member flies (:meth:`~washout_gym.agents.base.Agent.set_scenarios`).
 """
 
 from __future__ import annotations
@@ -19,7 +27,15 @@ from numpy.typing import NDArray
 
 from washout_gym.agents.base import AGENT_FORMAT, Agent, read_agent_json
 from washout_gym.agents.io import atomic_write_json
+from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.errors import CheckpointError
+
+ORACLE_FORMAT = "washout-gym/oracle"
+"""The ``format`` field of an oracle file."""
+
+STILL_GAINS: tuple[str, ...] = ("gain_x", "gain_y", "gain_z", "gain_roll", "gain_pitch",
+                                "gain_yaw", "gain_tilt")
+"""The washout gains the still cab sets to 0 (every path from the aircraft cues to the cab)."""
 
 
 class StaticAgent(Agent):
@@ -86,3 +102,116 @@ class StaticAgent(Agent):
                        env_spec=data.get("env"), extra=extra)
         except (KeyError, TypeError) as exc:
             raise CheckpointError(f"static agent file {str(p)!r} lacks a field: {exc}") from exc
+
+
+class StillAgent(Agent):
+    """The cab held still: every washout gain of :data:`STILL_GAINS` at 0, no tilt.
+
+    The env's action ranges do not reach a gain of 0, so this agent widens the range of each
+    gain down to 0 (:meth:`env_overrides`, applied by the evaluation) and acts -1 on the
+    gains, 0 (the reference value) on every other exposed parameter."""
+
+    kind = "still"
+
+    def __init__(self, name: str | None = None) -> None:
+        super().__init__(name)
+        self._action: NDArray[np.float32] | None = None
+
+    def env_overrides(self, base: EnvConfig) -> dict[str, Any]:
+        ranges = {p.name: {"low": p.low, "high": p.high, "log": p.log} for p in base.action}
+        for g in STILL_GAINS:
+            ref = base.reference[g]
+            hi = ranges.get(g, {}).get("high", ref)
+            ranges[g] = {"low": 0.0, "high": hi if hi > 0.0 else 1.0, "log": False}
+        return {"action": ranges}
+
+    def bind(self, cfg: EnvConfig) -> None:
+        super().bind(cfg)
+        names = [p.name for p in cfg.action]
+        missing = [g for g in STILL_GAINS if g not in names]
+        bad = [p.name for p in cfg.action if p.name in STILL_GAINS and p.low != 0.0]
+        if missing or bad:
+            raise CheckpointError(f"the still agent needs every gain exposed with a range down "
+                                  f"to 0 (its env_overrides); missing {missing}, not reaching "
+                                  f"0: {bad}")
+        self._action = np.array([-1.0 if n in STILL_GAINS else 0.0 for n in names],
+                                dtype=np.float32)
+
+    def _act(self, obs: NDArray[np.float32], deterministic: bool) -> NDArray[np.float32]:
+        if self._action is None:
+            raise RuntimeError("StillAgent: call bind(env_config) before predict()")
+        return np.broadcast_to(self._action, (obs.shape[0], self._action.size)).copy()
+
+    def save(self, path: str | Path) -> Path:
+        return atomic_write_json(path, {"format": AGENT_FORMAT, "kind": self.kind,
+                                        "name": self.name})
+
+    @classmethod
+    def load(cls, path: str | Path, name: str | None = None) -> StillAgent:
+        _, data = read_agent_json(path, cls.kind, "still agent file")
+        return cls(name or data.get("name"))
+
+
+class OracleAgent(Agent):
+    """One static vector per scenario (an upper bound; module docstring).
+
+    Args:
+        vectors: scenario name -> ``(d,)`` normalised action in [-1, 1].
+        action_names: the exposed parameters, in order.
+        env_spec: the env the oracle was tuned for.
+        data: the whole oracle file (keys, tuner settings), kept for staleness checks.
+    """
+
+    kind = "oracle"
+
+    def __init__(self, vectors: dict[str, Any], action_names: tuple[str, ...],
+                 name: str | None = None, env_spec: dict[str, Any] | None = None,
+                 data: dict[str, Any] | None = None) -> None:
+        super().__init__(name, tuple(action_names), env_spec)
+        self.vectors = {}
+        for n, v in vectors.items():
+            a = np.asarray(v, dtype=np.float64).reshape(-1)
+            if a.shape != (len(action_names),) or not np.isfinite(a).all() or \
+                    (np.abs(a) > 1.0 + 1e-9).any():
+                raise CheckpointError(f"oracle: the vector of scenario {n!r} must have "
+                                      f"{len(action_names)} finite entries in [-1, 1]")
+            self.vectors[n] = np.clip(a, -1.0, 1.0).astype(np.float32)
+        self.data = dict(data or {})
+        self._batch: NDArray[np.float32] | None = None
+
+    def set_scenarios(self, names: Any) -> None:
+        missing = [n for n in names if n not in self.vectors]
+        if missing:
+            raise CheckpointError(
+                f"oracle {self.name!r} has no vector for scenario(s) {missing[:5]}"
+                f"{' ...' if len(missing) > 5 else ''} ({len(missing)} of {len(names)}); "
+                f"build it for these scenarios with `washout-gym tune --oracle`")
+        self._batch = np.stack([self.vectors[n] for n in names])
+
+    def _act(self, obs: NDArray[np.float32], deterministic: bool) -> NDArray[np.float32]:
+        if self._batch is None or self._batch.shape[0] != obs.shape[0]:
+            raise RuntimeError("OracleAgent: call set_scenarios(names) with one scenario "
+                               "per observation row before predict()")
+        return self._batch.copy()
+
+    def save(self, path: str | Path) -> Path:
+        data = dict(self.data)
+        data.update({"format": ORACLE_FORMAT, "kind": self.kind, "name": self.name,
+                     "action_names": list(self.action_names or ()), "env": self.env_spec})
+        scen = dict(data.get("scenarios", {}))
+        for n, v in self.vectors.items():
+            scen[n] = {**scen.get(n, {}), "action": [float(x) for x in v]}
+        data["scenarios"] = scen
+        return atomic_write_json(path, data)
+
+    @classmethod
+    def load(cls, path: str | Path, name: str | None = None) -> OracleAgent:
+        p, data = read_agent_json(path, cls.kind, "oracle file",
+                                  " (expected 'kind': 'oracle', written by `washout-gym tune "
+                                  "--oracle`)")
+        try:
+            vectors = {n: e["action"] for n, e in data["scenarios"].items()}
+            return cls(vectors, tuple(data["action_names"]), name=name or data.get("name"),
+                       env_spec=data.get("env"), data=data)
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise CheckpointError(f"oracle file {str(p)!r} lacks a field: {exc}") from exc

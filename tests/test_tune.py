@@ -66,3 +66,63 @@ def test_washout_yaml_is_the_tuned_vector(tmp_path: Path) -> None:
     tuned = env.action_to_params(agent.action[None])[0]
     res = load_env_config("env/spms.yaml", reference=str(tmp_path / "t" / "washout.yaml"))
     assert np.allclose(res.action_to_params(np.zeros((1, len(res.action))))[0], tuned)
+
+
+def test_headline_objective(tmp_path: Path) -> None:
+    env = {"config": "env/spms_static.yaml",
+           "overrides": {"scenarios": {"names": ["steps-surge-s0", "sines-roll-s0"]},
+                         "max_episode_steps": 30}}
+    cfg = read_tune_config({"env": env, "objective": "headline", "budget": 9,
+                            "population": 4, "output": str(tmp_path / "h")})
+    res = run_tuning(cfg, progress=False)
+    agent = StaticAgent.load(tmp_path / "h" / "best.json")
+    assert agent.extra["objective"] == "headline"
+    # score = minus the macro mean log-ratio: 0 for the reference, never worse than it
+    assert res.reference_score == 0.0 and res.best_score >= 0.0
+
+
+def test_bank_per_family_from_training_only(tmp_path: Path) -> None:
+    import json
+
+    names = ["steps-surge-s0", "steps-roll-s0", "sines-roll-s0"]
+    env = {"config": "env/spms_static.yaml",
+           "overrides": {"scenarios": {"names": names}, "max_episode_steps": 30}}
+    cfg = read_tune_config({"env": env, "bank": "family", "objective": "headline",
+                            "budget": 5, "population": 4, "output": str(tmp_path / "b")})
+    res = run_tuning(cfg, progress=False)
+    bank = json.loads(res.agent_path.read_text())
+    assert res.agent_path.name == "bank.json" and bank["kind"] == "bank"
+    assert bank["context"] == "family"
+    vec = {v["label"]: v for v in bank["vectors"]}
+    assert set(vec) == {"steps", "sines"}
+    assert vec["steps"]["scenarios"] == ["steps-surge-s0", "steps-roll-s0"]
+    assert len(vec["sines"]["action"]) == len(bank["action_names"])
+    assert vec["sines"]["train_score"] >= vec["sines"]["reference_score"] == 0.0
+    # the sines vector is scored on the sines family's validation scenarios, never held out
+    val = vec["sines"]["validation"]
+    assert val["scenarios"] and all("-s3" in n for n in val["scenarios"])
+    with pytest.raises(ConfigError, match="held-out"):
+        read_tune_config({**cfg.to_dict(), "env": {
+            "config": "env/spms_static.yaml",
+            "overrides": {"scenarios": {"names": ["omct-roll-k+0"]}}}})
+
+
+def test_channel_band_contexts() -> None:
+    from washout_gym.envs.config.env import load_env_config
+    from washout_gym.train.tuning import contexts_of
+
+    cfg = load_env_config("env/spms_static.yaml")
+    names = ["steps-roll-s0", "sines_high-surge-s0", "sines_low-heave-s0", "sines-yaw-s0"]
+    assert contexts_of(cfg, names, "channel-band") == ["p:low", "fx:high", "fz:low", "r:mid"]
+
+
+def test_length_buckets_cover_every_index() -> None:
+    import numpy as np
+
+    from washout_gym.train.tuning import length_buckets
+
+    lengths = np.array([100, 6000, 100, 2000, 6000, 100])
+    b = length_buckets(lengths, fixed=1.0)
+    assert sorted(int(i) for g in b for i in g) == list(range(6))
+    assert len(b) == 3  # cheap to split at 1 member of fixed cost
+    assert len(length_buckets(lengths, fixed=1e6)) == 1  # never worth it

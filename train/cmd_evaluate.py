@@ -10,10 +10,13 @@ import sys
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--agents", nargs="+", required=True, metavar="SPEC",
-                        help="agents as [NAME=]KIND[:PATH], KIND in reference, tuned (static), "
-                             "ppo, sac, td3; PATH a tuner best.json, an SB3 .zip or a run "
-                             "folder (its best.zip). E.g. reference tuned:runs/tune/spms/best.json "
-                             "ppo:runs/train/ppo")
+                        help="agents as [NAME=]KIND[:PATH], KIND in reference, still, tuned "
+                             "(static), oracle, ppo, sac, td3; PATH a tuner best.json, an "
+                             "oracle file (tune --oracle), an SB3 .zip or a run folder (its "
+                             "best.zip). The reference drive is always evaluated; anchors are "
+                             "named reference, still..., tuned..., oracle... E.g. still "
+                             "tuned:runs/tune/spms/best.json oracle:docs/results/agents/"
+                             "oracle.json ppo:runs/train/ppo")
     parser.add_argument("--split", default="heldout",
                         choices=["heldout", "validation", "train", "all"],
                         help="scenario split to evaluate on (default %(default)s)")
@@ -32,15 +35,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from washout_gym.train import report
     from washout_gym.train.evaluation import evaluate
 
     res = evaluate(args.agents, split=args.split, scenarios=args.scenarios, seeds=args.seeds,
-                   env_config=args.config, output=args.output,
-                   plot_scenario=args.plot_scenario, plots=not args.no_plots,
-                   progress=not args.no_progress,
+                   env_config=args.config, plot_scenario=args.plot_scenario,
+                   plots=not args.no_plots, progress=not args.no_progress,
                    command="washout-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])
                    if sys.argv and sys.argv[0].endswith("washout-gym") else None)
-    print(f"report: {res['report']}")
-    print(res["headline"])
+    paths = report.write(res, args.output, plots=not args.no_plots)
+    print(f"report: {paths['report']}")
+    print(paths["headline"])
     return 0
 

@@ -1,28 +1,42 @@
-"""``washout-gym experiment``: the whole comparison end to end.
+"""``washout-gym experiment``: the whole comparison end to end, into one results folder.
 
-1. static tuning (CMA-ES, ``--tune-config``) on the training scenarios;
-2. training (``--train-config``) once per seed of ``--seeds``;
-3. evaluation of the reference drive, the tuned vector and every trained model on the
-   ``--split`` (held-out by default) scenarios, writing ``--output`` (report.md, results.csv,
-   plots), then printing the report's path and headline table.
+1. static tuning (CMA-ES, ``--tune-config``) on the training scenarios -> the ``tuned``
+   anchor;
+2. training (``--train-config``, none by default) once per seed of ``--seeds``, runs named
+   ``<config stem>_s<seed>``;
+3. the per-scenario ``oracle`` on the evaluated split (an upper bound;
+   :mod:`washout_gym.train.oracle`), reusing every up-to-date entry of the agents folder's
+   ``oracle.json`` and of ``--oracle-cache`` files;
+4. evaluation of the anchors (``still``, ``reference``, ``tuned``, ``oracle``) and every
+   trained model on the ``--split`` (held-out by default) scenarios, writing ``--output``
+   (report.md, CSVs, plots).
 
-``make demo`` and ``make experiment`` are this command with different configs.
+The evaluated agents are copied into ``--agents-dir`` (default ``<output>/agents``: the tuned
+vector as ``tuned.json``, the oracle as ``oracle.json``, each trained model's checkpoint,
+statistics and env as a folder) and listed, one ``[NAME=]KIND[:PATH]`` spec per line with
+paths relative to the working directory (run it from the repository root), in
+``<output>/agents.txt``, so that ``washout-gym evaluate --agents $(cat <output>/agents.txt)``
+re-evaluates them. ``make experiment`` and ``make demo`` are this command.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import shlex
+import shutil
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tune-config", default="tune/spms.yaml")
-    parser.add_argument("--train-config", nargs="+", default=["train/ppo.yaml"],
-                        help="one or more train configs; each is trained once per seed, its "
-                             "runs named <config stem>_s<seed>")
+    parser.add_argument("--train-config", nargs="*", default=[],
+                        help="train configs (none by default: anchors only); each is trained "
+                             "once per seed, its runs named <config stem>_s<seed>")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0],
                         help="training seeds (one run each)")
     parser.add_argument("--total-timesteps", type=int, default=None,
@@ -32,62 +46,158 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--runs", default="runs/experiment",
                         help="folder of the tuner output and the training runs")
     parser.add_argument("--output", default="results/experiment", help="results folder")
+    parser.add_argument("--agents-dir", default=None,
+                        help="where the evaluated agents are copied (default <output>/agents)")
     parser.add_argument("--split", default="heldout", choices=["heldout", "validation"])
+    parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
+                        help="evaluate (and build the oracle on) these scenarios instead of "
+                             "the split")
     parser.add_argument("--eval-seeds", nargs="+", type=int, default=[0])
+    parser.add_argument("--env-config", default="env/spms.yaml",
+                        help="the env every agent is evaluated in (default %(default)s)")
+    parser.add_argument("--oracle-budget", type=int, default=None,
+                        help="oracle CMA-ES evaluations per scenario (default 240)")
+    parser.add_argument("--oracle-cache", nargs="*", default=[], metavar="ORACLE_JSON",
+                        help="other oracle files whose up-to-date entries are reused (e.g. "
+                             "docs/results/agents/oracle.json)")
+    parser.add_argument("--no-oracle", action="store_true",
+                        help="leave the oracle anchor out (no headroom column)")
     parser.add_argument("--skip-existing", action="store_true",
                         help="reuse a finished tuner output / training run found in --runs")
+    parser.add_argument("--no-plots", action="store_true", help="skip the plots")
     parser.add_argument("--no-progress", action="store_true")
 
 
-def run(args: argparse.Namespace) -> int:
-    from washout_gym.train.evaluation import evaluate
-    from washout_gym.train.training import read_train_config, train
+def _rel(p: Path) -> str:
+    return os.path.relpath(p, Path.cwd())
+
+
+def _copy_sb3_run(run_dir: Path, dest: Path) -> Path:
+    """A trained run's checkpoint (best.zip, else last.zip), its VecNormalize statistics and
+    env.json into ``dest``; a washout file the env names as its ``reference`` (a residual
+    learner's tuned set) is copied too and env.json made to point at the copy."""
+    from washout_gym.agents.sb3 import resolve_checkpoint, vecnormalize_path
+
+    ckpt = resolve_checkpoint(run_dir)
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(ckpt, dest / "best.zip")
+    vn = vecnormalize_path(ckpt)
+    if vn.is_file():
+        shutil.copyfile(vn, vecnormalize_path(dest / "best.zip"))
+    side = run_dir / "env.json"
+    if side.is_file():
+        meta = json.loads(side.read_text(encoding="utf-8"))
+        ov: dict[str, Any] = (meta.get("env") or {}).get("overrides") or {}
+        ref = ov.get("reference")
+        if isinstance(ref, str) and Path(ref).is_file():
+            shutil.copyfile(ref, dest / "reference_washout.yaml")
+            ov["reference"] = _rel(dest / "reference_washout.yaml")
+        from washout_gym.agents.io import atomic_write_json
+
+        atomic_write_json(dest / "env.json", meta)
+    return dest
+
+
+def _tune(args: argparse.Namespace, runs: Path, agents_dir: Path, progress: bool) -> Path:
     from washout_gym.train.tuning import read_tune_config, run_tuning
 
-    t0 = time.perf_counter()
-    runs = Path(args.runs)
-    progress = not args.no_progress
     tune_cfg = read_tune_config(args.tune_config, output=str(runs / "tuned"),
                                 budget=args.tune_budget)
     best_json = runs / "tuned" / "best.json"
     if not (args.skip_existing and best_json.is_file()):
-        print(f"[1/3] static tuning ({tune_cfg.budget} evaluations) -> {best_json}",
-              flush=True)
+        print(f"[1/4] static tuning ({tune_cfg.budget} evaluations, objective "
+              f"{tune_cfg.objective}) -> {best_json}", flush=True)
         res = run_tuning(tune_cfg, progress=progress)
         if res.interrupted:
-            return 130
+            raise KeyboardInterrupt
         print(f"      training score {res.best_score:.5g} (reference {res.reference_score:.5g})"
               f", {res.seconds:.0f} s", flush=True)
     if not (runs / "tuned" / "washout.yaml").is_file():
         from washout_gym.train.cmd_tune import _export
 
         _export(str(best_json))
-    agents = ["reference", f"tuned=tuned:{best_json}"]
+    dest = agents_dir / "tuned.json"
+    shutil.copyfile(best_json, dest)
+    return dest
+
+
+def run(args: argparse.Namespace) -> int:
+    from washout_gym.train import report
+    from washout_gym.train.evaluation import evaluate
+    from washout_gym.train.run_config import EnvSpec
+
+    t0 = time.perf_counter()
+    runs = Path(args.runs)
+    out = Path(args.output)
+    agents_dir = Path(args.agents_dir) if args.agents_dir else out / "agents"
+    agents_dir.mkdir(parents=True, exist_ok=True)
+    progress = not args.no_progress
+    try:
+        tuned = _tune(args, runs, agents_dir, progress)
+    except KeyboardInterrupt:
+        return 130
+    specs = ["still", "reference", f"tuned=tuned:{_rel(tuned)}"]
     for train_config in args.train_config:
-        stem = Path(train_config).stem
-        for seed in args.seeds:
-            cfg = read_train_config(train_config, seed=seed,
-                                    output=str(runs / f"{stem}_s{seed}"),
-                                    total_timesteps=args.total_timesteps)
-            done = (Path(cfg.output) / "best.zip").is_file() and \
-                (Path(cfg.output) / "state.json").is_file()
-            if not (args.skip_existing and done):
-                print(f"[2/3] training {stem} seed {seed} ({cfg.total_timesteps} steps) -> "
-                      f"{cfg.output}", flush=True)
-                tr = train(cfg, progress=progress)
-                if tr.interrupted:
-                    return 130
-                print(f"      {tr.steps_per_second:.0f} steps/s, {tr.seconds:.0f} s; best "
-                      f"validation return {tr.best_score:.5g} at step {tr.best_step}",
-                      flush=True)
-            agents.append(f"{stem}_s{seed}={cfg.algo}:{cfg.output}")
-    print(f"[3/3] evaluating {len(agents)} agents on the {args.split} split -> {args.output}",
+        spec = _train(args, train_config, runs, agents_dir, progress)
+        if spec is None:
+            return 130
+        specs.extend(spec)
+    env = EnvSpec(args.env_config)
+    if not args.no_oracle:
+        from washout_gym.envs.scenarios import ScenarioLibrary
+        from washout_gym.train.oracle import OracleConfig, build_oracle
+
+        names = args.scenarios or ScenarioLibrary.from_config(
+            env.build().scenario_config).names(args.split)
+        tuner = OracleConfig(**({"budget": args.oracle_budget} if args.oracle_budget else {}))
+        print(f"[3/4] oracle on the {len(names)} evaluated scenarios ({tuner.budget} "
+              f"evaluations each) -> {agents_dir / 'oracle.json'}", flush=True)
+        o = build_oracle(env, names, agents_dir / "oracle.json", tuner,
+                         caches=args.oracle_cache, progress=progress)
+        print(f"      {len(o.tuned)} tuned in {o.seconds:.0f} s, {len(o.reused)} up to date",
+              flush=True)
+        if o.interrupted:
+            return 130
+        specs.append(f"oracle=oracle:{_rel(o.path)}")
+    print(f"[4/4] evaluating {len(specs)} agents on the {args.split} split -> {out}",
           flush=True)
     command = "washout-gym experiment " + " ".join(shlex.quote(a) for a in sys.argv[2:]) \
         if len(sys.argv) > 1 and sys.argv[1] == "experiment" else None
-    ev = evaluate(agents, split=args.split, seeds=args.eval_seeds, output=args.output,
-                  progress=progress, command=command)
-    print(f"\nreport: {ev['report']}  ({time.perf_counter() - t0:.0f} s in all)")
-    print(ev["headline"])
+    res = evaluate(specs, split=args.split, scenarios=args.scenarios, seeds=args.eval_seeds,
+                   env_config=env, plots=not args.no_plots, progress=progress,
+                   command=command)
+    paths = report.write(res, out, plots=not args.no_plots)
+    from washout_gym.agents.io import atomic_write_text
+
+    atomic_write_text(out / "agents.txt", "\n".join(specs) + "\n")
+    print(f"\nreport: {paths['report']}  ({time.perf_counter() - t0:.0f} s in all)")
+    print(f"agents: {out / 'agents.txt'} (washout-gym evaluate --agents $(cat "
+          f"{out / 'agents.txt'}))")
+    print(paths["headline"])
     return 0
 
+
+def _train(args: argparse.Namespace, train_config: str, runs: Path, agents_dir: Path,
+           progress: bool) -> list[str] | None:
+    """Train ``train_config`` once per seed; the specs of the copied models (None when
+    interrupted)."""
+    from washout_gym.train.training import read_train_config, train
+
+    stem = Path(train_config).stem
+    specs = []
+    for seed in args.seeds:
+        cfg = read_train_config(train_config, seed=seed, output=str(runs / f"{stem}_s{seed}"),
+                                total_timesteps=args.total_timesteps)
+        done = (Path(cfg.output) / "best.zip").is_file() and \
+            (Path(cfg.output) / "state.json").is_file()
+        if not (args.skip_existing and done):
+            print(f"[2/4] training {stem} seed {seed} ({cfg.total_timesteps} steps) -> "
+                  f"{cfg.output}", flush=True)
+            tr = train(cfg, progress=progress)
+            if tr.interrupted:
+                return None
+            print(f"      {tr.steps_per_second:.0f} steps/s, {tr.seconds:.0f} s; best "
+                  f"validation score {tr.best_score:.5g} at step {tr.best_step}", flush=True)
+        dest = _copy_sb3_run(Path(cfg.output), agents_dir / f"{stem}_s{seed}")
+        specs.append(f"{stem}_s{seed}={cfg.algo}:{_rel(dest)}")
+    return specs

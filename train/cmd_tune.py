@@ -1,20 +1,48 @@
-"""``washout-gym tune``: CMA-ES static tuning of the washout on the training scenarios."""
+"""``washout-gym tune``: CMA-ES static tuning of the washout on the training scenarios.
+
+    washout-gym tune [--config tune/spms.yaml] [--objective headline] [--budget N]
+    washout-gym tune --bank family|channel-band      # K vectors, one per context -> bank.json
+    washout-gym tune --oracle heldout --output docs/results/agents/oracle.json
+                                                     # the per-scenario upper bound
+    washout-gym tune --export-washout BEST_JSON      # the tuned set as a washout file
+"""
 
 from __future__ import annotations
 
 import argparse
 
-from washout_gym.train.tuning import read_tune_config, run_tuning
+from washout_gym.train.tuning import BANK_CONTEXTS, OBJECTIVES, read_tune_config, run_tuning
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default="tune/spms.yaml",
                         help="tune config (a path or a shipped name under configs/; default "
                              "%(default)s)")
-    parser.add_argument("--output", default=None, help="output folder (overrides the config)")
+    parser.add_argument("--output", default=None,
+                        help="output folder (overrides the config); with --oracle, the "
+                             "oracle file")
     parser.add_argument("--budget", type=int, default=None,
-                        help="objective evaluations (overrides the config)")
+                        help="objective evaluations per vector (overrides the config; with "
+                             "--oracle, per scenario, default 240)")
     parser.add_argument("--seed", type=int, default=None, help="CMA-ES seed (overrides)")
+    parser.add_argument("--objective", choices=list(OBJECTIVES), default=None,
+                        help="return: mean episode return; headline: the evaluation's macro "
+                             "mean log-ratio vs the reference (overrides the config)")
+    parser.add_argument("--bank", choices=list(BANK_CONTEXTS), default=None,
+                        help="tune one vector per family or per dominant channel and band of "
+                             "the TRAINING scenarios, written as one bank.json")
+    parser.add_argument("--oracle", default=None, metavar="SPLIT",
+                        choices=["heldout", "validation", "train", "all"],
+                        help="build the per-scenario oracle (an upper bound, tuned on the "
+                             "scenarios of SPLIT themselves) as an oracle agent file")
+    parser.add_argument("--env-config", default="env/spms.yaml",
+                        help="with --oracle: the env the evaluation runs (the oracle tunes "
+                             "its static twin; default %(default)s)")
+    parser.add_argument("--population", type=int, default=None,
+                        help="candidates per generation (overrides; --oracle default 8)")
+    parser.add_argument("--cache", nargs="*", default=[], metavar="ORACLE_JSON",
+                        help="with --oracle: other oracle files whose up-to-date entries are "
+                             "reused")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--export-washout", default=None, metavar="BEST_JSON",
                         help="no tuning: write washout.yaml (the tuned set as a washout "
@@ -25,20 +53,51 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.export_washout:
         return _export(args.export_washout)
+    if args.oracle:
+        return _oracle(args)
     cfg = read_tune_config(args.config, output=args.output, budget=args.budget,
-                           seed=args.seed)
+                           seed=args.seed, objective=args.objective, bank=args.bank,
+                           population=args.population)
     res = run_tuning(cfg, progress=not args.no_progress)
-    gain = (res.best_score - res.reference_score) / abs(res.reference_score) \
-        if res.reference_score else float("nan")
-    print(f"tuned static vector: {res.agent_path}")
-    print(f"  training score (mean episode return): {res.best_score:.6g} "
-          f"(reference drive {res.reference_score:.6g}, {100 * gain:+.1f} %)")
-    print(f"  evaluations: {res.history[-1]['evaluations']}, {res.seconds:.1f} s; history: "
-          f"{res.agent_path.parent / 'history.csv'}")
+    if cfg.bank != "none":
+        print(f"bank of static vectors ({cfg.bank}): {res.agent_path}")
+        print(f"  {res.seconds:.1f} s; history: {res.agent_path.parent / 'history.csv'}")
+    else:
+        gain = (res.best_score - res.reference_score) / abs(res.reference_score) \
+            if res.reference_score else float("nan")
+        what = "mean episode return" if cfg.objective == "return" else \
+            "minus the headline log-ratio"
+        print(f"tuned static vector: {res.agent_path}")
+        print(f"  training score ({what}): {res.best_score:.6g} (reference drive "
+              f"{res.reference_score:.6g}, {100 * gain:+.1f} %)")
+        print(f"  evaluations: {res.history[-1]['evaluations'] if res.history else 1}, "
+              f"{res.seconds:.1f} s; history: {res.agent_path.parent / 'history.csv'}")
     if res.interrupted:
-        print("interrupted: the best vector so far was saved")
+        print("interrupted: the best vectors so far were saved")
         return 130
     return 0
+
+
+def _oracle(args: argparse.Namespace) -> int:
+    from washout_gym.envs.scenarios import ScenarioLibrary
+    from washout_gym.train.oracle import OracleConfig, build_oracle
+    from washout_gym.train.run_config import EnvSpec
+
+    spec = EnvSpec(args.env_config)
+    lib = ScenarioLibrary.from_config(spec.build().scenario_config)
+    names = lib.names(args.oracle)
+    defaults = OracleConfig()
+    tuner = OracleConfig(budget=args.budget or defaults.budget,
+                         population=args.population or defaults.population,
+                         seed=defaults.seed if args.seed is None else args.seed)
+    out = args.output or f"runs/oracle/{args.oracle}.json"
+    res = build_oracle(spec, names, out, tuner, caches=args.cache,
+                       progress=not args.no_progress)
+    print(f"oracle (an upper bound, tuned on the {args.oracle} scenarios themselves): "
+          f"{res.path}")
+    print(f"  {len(res.tuned)} scenarios tuned ({tuner.budget} evaluations each, population "
+          f"{tuner.population}) in {res.seconds:.1f} s, {len(res.reused)} up to date")
+    return 130 if res.interrupted else 0
 
 
 def _export(best_json: str) -> int:

@@ -1,71 +1,118 @@
-"""Evaluation: every agent on the same scenarios and reset seeds, one results table.
+"""Evaluation: every agent on the same scenarios and reset seeds, one result object.
 
-All agents run through the native vector env (one member per scenario, ``reset(seed=seed,
+Episodes run through the native vector env (one member per scenario, ``reset(seed=seed,
 options={"scenario": names})``), which is :class:`~washout_gym.envs.episodes.EpisodeBatch`
 like the single env, so the numbers equal the single env's (tested). Each agent runs in the
-evaluation's env config (physics, perception, reward); only its exposed action set, if it was
-trained on a different one, is taken from the agent.
+evaluation's env config (physics, perception, reward); only what gives its actions their
+meaning is taken from the agent (its exposed action set, if it was trained on a different
+one, and the reference set a residual learner acts around).
 
-Per episode, the row holds every metric of SPEC section 6 (from
-:meth:`EpisodeBatch.episode_metrics`) plus ``false_cues`` (all channels), ``workspace_use``
-(1 - minimum leg margin / the neutral pose's margin) and, for OMCT scenarios, the gain and
-phase of the simulator's motion over the aircraft's on the input channel at the test
-frequency (a single-bin DFT over the steady part, the second half of the record).
+Per episode, a row holds every metric of SPEC section 6 (from
+:meth:`EpisodeBatch.episode_metrics`) plus ``false_cues`` (all channels) and ``workspace_use``
+(1 - minimum leg margin / the neutral pose's margin). The washout parameters in force at every
+agent step are recorded; the time histories that the OMCT analysis (:mod:`.omct`) and the plots
+need are made by replaying that parameter schedule through the physics core
+(:func:`washout_gym.envs.physics.core.simulate`), which reproduces the env's episode exactly
+(checked on every replayed episode, and by a test). Nothing patches the physics.
+
+Anchors: every evaluation includes the reference drive (added if not asked for), and the
+report treats four kinds of agent as anchors, named so that no bound can be mistaken for a
+learned agent: ``reference`` (the reference drive), ``still...`` (the cab held still),
+``tuned...`` (a static vector tuned on the training split) and ``oracle...`` (one vector per
+scenario, tuned on the evaluated scenarios themselves: an upper bound, not a result). These
+name prefixes are reserved for those kinds.
 """
 
 from __future__ import annotations
 
 import math
-import re
+import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from washout_gym.agents.base import Agent
 from washout_gym.envs.config.env import EnvConfig
-from washout_gym.envs.physics.metrics import CHANNELS
+from washout_gym.envs.errors import ConfigError, ScenarioError
+from washout_gym.envs.physics.metrics import CHANNELS, FidelityAccumulator
+from washout_gym.train.headline import pooled_name
+from washout_gym.train.omct import OMCTInput, omct_input, omct_response
 from washout_gym.train.run_config import EnvSpec
 
-OMCT_CHANNELS: dict[str, int] = {"surge": 0, "sway": 1, "heave": 2, "roll": 3, "pitch": 4,
-                                 "yaw": 5}
-"""OMCT input channel -> cue index (fx, fy, fz, p, q, r)."""
+ROLES: dict[str, str] = {"reference": "reference", "still": "still", "tuned": "tuned",
+                         "static": "tuned", "oracle": "oracle"}
+"""Agent kind -> anchor role (the name prefix an anchor of that kind must carry). Other kinds
+(trained policies) have the role ``learned``; a static vector not named ``tuned...`` has the
+role ``static``."""
 
-_OMCT_NAME = re.compile(r"-(surge|sway|heave|roll|pitch|yaw)-k([+-]?\d+)$")
-
-
-def omct_info(name: str, family: str) -> tuple[str, float] | None:
-    """(channel, omega [rad/s]) of an OMCT scenario name, else None."""
-    if "omct" not in family.lower():
-        return None
-    m = _OMCT_NAME.search(name)
-    if m is None:
-        return None
-    return m.group(1), float(10.0 ** (int(m.group(2)) / 5.0))
+ANCHOR_ORDER: tuple[str, ...] = ("still", "reference", "tuned", "oracle")
+"""Order of the anchor rows in a report."""
 
 
-def agent_env_config(agent: Agent, base: EnvSpec, names: Sequence[str]) -> EnvConfig:
+class EvaluationWarning(UserWarning):
+    """Something about an evaluation that its report also states (a stale oracle, a replay
+    that differs from the env)."""
+
+
+@dataclass(frozen=True)
+class AgentInfo:
+    """One evaluated agent: its name (results.csv's ``agent``), kind, role (``reference``,
+    ``still``, ``tuned``, ``oracle``, ``static`` or ``learned``), the name it is pooled
+    under (``<name>`` for ``<name>_s<seed>``) and the spec it was loaded from."""
+
+    name: str
+    kind: str
+    role: str
+    pooled: str
+    spec: str
+
+    @property
+    def anchor(self) -> bool:
+        return self.role in ANCHOR_ORDER
+
+
+def role_of(name: str, kind: str) -> str:
+    """The role of an agent named ``name`` of ``kind``; a :class:`ConfigError` when the name
+    does not fit (an anchor kind without its prefix, or a reserved prefix on another kind)."""
+    role = ROLES.get(kind, "learned")
+    if kind in ("reference", "still", "oracle") and not name.startswith(role):
+        raise ConfigError(f"agent {name!r} of kind {kind!r} must be named {role}...: anchor "
+                          f"rows carry their kind in their name")
+    if kind in ("tuned", "static"):
+        return "tuned" if name.startswith("tuned") else "static"
+    for prefix in ANCHOR_ORDER:
+        if name.startswith(prefix) and role != prefix:
+            raise ConfigError(f"agent {name!r} (kind {kind!r}): names starting with "
+                              f"{prefix!r} are reserved for the {prefix} anchor; rename it "
+                              f"(NAME=KIND:PATH)")
+    return role
+
+
+def agent_env_config(agent: Agent, base: EnvSpec, names: Sequence[str],
+                     scenario_config: str | None = None) -> EnvConfig:
     """The env an agent is evaluated in: ``base`` (physics, perception, reward) with the
-    scenarios ``names``, and what gives the agent's actions their meaning taken from the
-    agent's own env spec: its exposed action set (when it differs) and its ``reference``
-    parameter set (a residual learner around a tuned set). The reference drive and static
-    vectors use ``base``'s."""
-    more: dict[str, Any] = {"scenarios": {"names": list(names)}}
+    scenarios ``names`` (of ``scenario_config`` if given), plus what gives the agent's
+    actions their meaning: its own exposed action set (when it differs from ``base``'s, in
+    names or ranges), the ``reference`` set its env maps a = 0 to (a residual learner's
+    tuned set), and the agent's own
+    :meth:`~washout_gym.agents.base.Agent.env_overrides` (the still cab's gain ranges)."""
+    scen: dict[str, Any] = {"names": list(names)}
+    if scenario_config is not None:
+        scen["config"] = scenario_config
+    more: dict[str, Any] = {"scenarios": scen}
     base_cfg = base.build()
-    if agent.kind in ("reference", "static") or agent.env_spec is None:
-        if agent.action_names is not None and \
-                tuple(agent.action_names) != tuple(p.name for p in base_cfg.action) \
-                and agent.env_spec is not None:
-            more["action"] = _action_override(EnvSpec.from_dict(agent.env_spec).build())
-        return base.build(**more)
-    own = EnvSpec.from_dict(agent.env_spec).build()
-    if tuple(p.name for p in own.action) != tuple(p.name for p in base_cfg.action):
-        more["action"] = _action_override(own)
-    ref = (agent.env_spec.get("overrides") or {}).get("reference")
-    if ref is not None:
-        more["reference"] = ref
+    if agent.env_spec is not None:
+        own = EnvSpec.from_dict(agent.env_spec).build()
+        if own.action != base_cfg.action:
+            more["action"] = _action_override(own)
+        ref = (agent.env_spec.get("overrides") or {}).get("reference")
+        if ref is not None:
+            more["reference"] = ref
+    more.update(agent.env_overrides(base_cfg))
     return base.build(**more)
 
 
@@ -73,98 +120,60 @@ def _action_override(cfg: EnvConfig) -> dict[str, Any]:
     return {p.name: {"low": p.low, "high": p.high, "log": p.log} for p in cfg.action}
 
 
-class _Probe:
-    """Wraps the core's step to accumulate OMCT DFT sums and (optionally) full traces."""
-
-    def __init__(self, batch: Any, omct: list[tuple[int, float] | None], trace: bool) -> None:
-        self.batch = batch
-        core = batch.core
-        self.core = core
-        self._step = core.step
-        self.dt = batch.cfg.sim.dt
-        b = batch.batch
-        self.lengths = batch.sim_steps_of_episode().copy()
-        self.n = np.zeros(b, dtype=np.intp)
-        self.omega = np.array([o[1] if o else 0.0 for o in omct])
-        self.has = np.array([o is not None for o in omct])
-        self.sums = {k: np.zeros((b, 6), dtype=np.complex128) for k in ("ac", "sim")}
-        self.means = {k: np.zeros((b, 6)) for k in ("ac", "sim")}
-        self.esum = np.zeros(b, dtype=np.complex128)
-        self.count = np.zeros(b)
-        self.trace = trace
-        self.rows: list[dict[str, np.ndarray]] = []
-        core.step = self.step
-
-    def step(self, f_ac: np.ndarray, w_ac: np.ndarray) -> Any:
-        s = self._step(f_ac, w_ac)
-        live = self.n < self.lengths
-        if self.has.any():
-            use = live & self.has & (self.n >= self.lengths // 2)
-            if use.any():
-                t = self.n * self.dt
-                e = np.where(use, np.exp(-1j * self.omega * t), 0.0)
-                ac = np.concatenate([f_ac, w_ac], axis=1)
-                sim = np.concatenate([s.f_sim, s.omega_sim], axis=1)
-                w = use.astype(np.float64)[:, None]
-                self.sums["ac"] += ac * e[:, None]
-                self.sums["sim"] += sim * e[:, None]
-                self.means["ac"] += ac * w
-                self.means["sim"] += sim * w
-                self.esum += e
-                self.count += use
-        if self.trace:
-            self.rows.append({
-                "live": live.copy(), "t": self.n * self.dt,
-                "f_ac": f_ac.copy(), "w_ac": w_ac.copy(),
-                "f_sim": s.f_sim.copy(), "w_sim": s.omega_sim.copy(),
-                "perceived_ac": s.perceived_ac.copy(), "perceived_sim": s.perceived_sim.copy(),
-                "legs": s.base.legs.copy(), "pose": s.base.pose.copy(),
-                "params": self.core.params.copy()})
-        self.n += 1
-        return s
-
-    def omct_result(self, i: int, channel: int) -> tuple[float, float]:
-        """(gain [-], phase [deg]) of sim over aircraft on ``channel`` for member i."""
-        c = max(self.count[i], 1.0)
-        ac = self.sums["ac"][i, channel] - self.means["ac"][i, channel] / c * self.esum[i]
-        sim = self.sums["sim"][i, channel] - self.means["sim"][i, channel] / c * self.esum[i]
-        if abs(ac) == 0.0:
-            return math.nan, math.nan
-        h = sim / ac
-        return float(abs(h)), float(np.degrees(np.angle(h)))
-
-    def close(self) -> None:
-        self.core.step = self._step
+# ---------------------------------------------------------------------------------------------
+# Episodes and their replay
+# ---------------------------------------------------------------------------------------------
 
 
 @dataclass
 class Trace:
-    """Sim-step time histories of one episode (arrays over time, first axis)."""
+    """Sim-step time histories of one episode (arrays over time, first axis), from a replay.
+
+    t [s]; f_ac, w_ac: aircraft cues [m/s², rad/s; aircraft body axes, pilot station]; f_sim,
+    w_sim: cab cues at the pilot's head [m/s², rad/s; cab body axes]; perceived_ac,
+    perceived_sim ``(N, 6)`` (metrics.CHANNELS); legs [m]; pose (S frame); params ``(N, P)``
+    the washout parameters in force (PARAM_NAMES order); envelope_hit, guard, violation
+    ``(N,)`` event flags."""
 
     scenario: str
     agent: str
-    t: np.ndarray
-    f_ac: np.ndarray
-    w_ac: np.ndarray
-    f_sim: np.ndarray
-    w_sim: np.ndarray
-    perceived_ac: np.ndarray
-    perceived_sim: np.ndarray
-    legs: np.ndarray
-    pose: np.ndarray
-    params: np.ndarray
+    t: NDArray[np.float64]
+    f_ac: NDArray[np.float64]
+    w_ac: NDArray[np.float64]
+    f_sim: NDArray[np.float64]
+    w_sim: NDArray[np.float64]
+    perceived_ac: NDArray[np.float64]
+    perceived_sim: NDArray[np.float64]
+    legs: NDArray[np.float64]
+    pose: NDArray[np.float64]
+    params: NDArray[np.float64]
+    envelope_hit: NDArray[np.bool_]
+    guard: NDArray[np.bool_]
+    violation: NDArray[np.bool_]
 
 
-def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int = 0,
-                 families: dict[str, str] | None = None, trace: bool = False,
-                 progress: bool = False, deterministic: bool = True
-                 ) -> list[dict[str, Any]] | tuple[list[dict[str, Any]], list[Trace]]:
+@dataclass
+class EpisodeRun:
+    """One agent's episodes on ``names`` from one reset seed: the result rows (in ``names``
+    order) and, per episode, the washout parameters in force at each agent step
+    ``(steps, P)``; ``cfg`` is the env they ran in, ``f``/``w`` the aircraft cues each
+    member read (sim steps, ``(N_i, 3)``)."""
+
+    agent: str
+    cfg: EnvConfig
+    names: list[str]
+    seed: int
+    rows: list[dict[str, Any]]
+    schedules: list[NDArray[np.float64]]
+    f: list[NDArray[np.float64]]
+    w: list[NDArray[np.float64]]
+
+
+def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int = 0,
+              families: dict[str, str] | None = None, progress: bool = False,
+              deterministic: bool = True) -> EpisodeRun:
     """Run ``agent`` once on each scenario of ``names`` (one vector-env member each) from
-    ``reset(seed=seed, options={"scenario": names})``. ``env_cfg`` must pool ``names``.
-
-    Returns one row per scenario (see the module docstring); with ``trace``, also the
-    :class:`Trace` of every episode.
-    """
+    ``reset(seed=seed, options={"scenario": names})``; ``env_cfg`` must pool ``names``."""
     from tqdm import tqdm
 
     from washout_gym.envs.vector_env import WashoutTuningVectorEnv
@@ -172,22 +181,24 @@ def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: i
     names = list(names)
     env = WashoutTuningVectorEnv(len(names), env_cfg)
     agent.bind(env_cfg)
+    agent.set_scenarios(names)
     obs, _ = env.reset(seed=seed, options={"scenario": names})
     batch = env.batch
     fam = families or {}
-    omct = [omct_info(n, fam.get(n, "")) for n in names]
-    probe = _Probe(batch, [(OMCT_CHANNELS[o[0]], o[1]) if o else None for o in omct], trace)
     base = batch.core.base
     neutral_margin = base.check(base.pose)[0].min(axis=1)
+    lengths = batch.sim_steps_of_episode().copy()
+    offsets = batch.bank.offsets[batch.scenario].copy()
     rows: list[dict[str, Any] | None] = [None] * len(names)
     done = np.zeros(len(names), dtype=bool)
-    steps_max = int(batch.horizon.max())
-    bar = tqdm(total=steps_max, desc=f"eval {agent.name}", unit="step", leave=False,
-               disable=not progress, dynamic_ncols=True)
+    params: list[NDArray[np.float64]] = []
+    bar = tqdm(total=int(batch.horizon.max()), desc=f"eval {agent.name}", unit="step",
+               leave=False, disable=not progress, dynamic_ncols=True)
     try:
         while not done.all():
             a, _ = agent.predict(obs, deterministic=deterministic)
             obs, _, term, trunc, _ = env.step(a)
+            params.append(batch.core.params.copy())  # in force during this agent step
             ended = (term | trunc) & ~done
             for i in (int(j) for j in np.flatnonzero(ended)):
                 m = batch.episode_metrics(i)
@@ -199,158 +210,281 @@ def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: i
                 nm = float(neutral_margin[i])
                 row["workspace_use"] = 1.0 - m["min_margin"] / nm if nm > 0 else math.nan
                 row["terminated"] = bool(term[i])
-                oi = omct[i]
-                if oi is not None:
-                    ch, om = oi
-                    g, ph = probe.omct_result(i, OMCT_CHANNELS[ch])
-                    row.update({"omct_channel": ch, "omct_omega": om, "omct_gain": g,
-                                "omct_phase_deg": ph})
                 rows[i] = row
             done |= ended
             bar.update(1)
     finally:
         bar.close()
-        probe.close()
-    out = [r for r in rows if r is not None]
-    if not trace:
-        return out
-    traces = []
-    for k, n in enumerate(names):
-        L = int(probe.lengths[k])
-        rs = probe.rows[:L]
+    sched = np.stack(params)  # (T, B, P)
+    steps = [int(r["steps"]) // env_cfg.substeps if r else 0 for r in rows]
+    bank = batch.bank
+    return EpisodeRun(agent.name, env_cfg, names, seed, [r for r in rows if r is not None],
+                      [sched[:steps[i], i].copy() for i in range(len(names))],
+                      [bank.f[offsets[i]:offsets[i] + lengths[i]] for i in range(len(names))],
+                      [bank.w[offsets[i]:offsets[i] + lengths[i]] for i in range(len(names))])
 
-        def col(key: str, i: int = k, rs: list[dict[str, np.ndarray]] = rs) -> np.ndarray:
-            return np.array([r[key][i] for r in rs])
 
-        traces.append(Trace(n, agent.name, col("t"), col("f_ac"), col("w_ac"), col("f_sim"),
-                            col("w_sim"), col("perceived_ac"), col("perceived_sim"),
-                            col("legs"), col("pose"), col("params")))
-    return out, traces
+def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int = 0,
+                 families: dict[str, str] | None = None, progress: bool = False,
+                 deterministic: bool = True) -> list[dict[str, Any]]:
+    """The result rows of :func:`run_batch` (one per scenario of ``names``)."""
+    return run_batch(agent, env_cfg, names, seed, families, progress, deterministic).rows
+
+
+def replay(run: EpisodeRun, members: Sequence[int]) -> list[Trace]:
+    """Time histories of the episodes ``members`` of ``run``: their parameter schedules
+    replayed through a fresh physics core (``simulate(core, f, w, reset=True,
+    params=...)``), episodes of equal length in one batch."""
+    from washout_gym.envs.physics.core import MotionCueingCore, simulate
+
+    cfg = run.cfg
+    sub = cfg.substeps
+    out: dict[int, Trace] = {}
+    by_len: dict[int, list[int]] = {}
+    for i in members:
+        by_len.setdefault(run.schedules[i].shape[0] * sub, []).append(int(i))
+    for n, group in by_len.items():
+        if n == 0:
+            continue
+        f = np.stack([run.f[i][:n] for i in group])
+        w = np.stack([run.w[i][:n] for i in group])
+        p = np.stack([np.repeat(run.schedules[i], sub, axis=0) for i in group])
+        core = MotionCueingCore(len(group), cfg.sim, cfg.reference)
+        res = simulate(core, f, w, reset=True, params=p)
+        for j, i in enumerate(group):
+            out[i] = Trace(run.names[i], run.agent, res.t.copy(), f[j], w[j], res.f_sim[j],
+                           res.omega_sim[j], res.perceived_ac[j], res.perceived_sim[j],
+                           res.legs[j], res.pose[j], p[j], res.envelope_hit[j], res.guard[j],
+                           res.violation[j])
+    return [out[int(i)] for i in members if int(i) in out]
+
+
+def replay_metrics(trace: Trace, cfg: EnvConfig) -> dict[str, float]:
+    """The episode metrics of a replayed episode, summed as the env sums them (one interval
+    accumulator per agent step, merged into the episode's), so that they equal the env's
+    :meth:`EpisodeBatch.episode_metrics` bit for bit. ``min_margin`` is the leg margin
+    (SPMS; nan for another base, whose margins are not in a trace)."""
+    p = cfg.sim.perception
+    thr = np.array([*p.otolith_threshold, *p.canal_threshold])
+    episode = FidelityAccumulator(1, thr)
+    interval = FidelityAccumulator(1, thr)
+    if np.isfinite(trace.legs).all():
+        g = cfg.sim.spms.geometry
+        margin = np.minimum(trace.legs - g.leg_min, g.leg_max - trace.legs).min(axis=1)
+    else:
+        margin = np.full(trace.t.size, np.nan)
+    sub = cfg.substeps
+    for k in range(trace.t.size):
+        if k % sub == 0:
+            interval.reset()
+        interval.update(trace.perceived_ac[k:k + 1], trace.perceived_sim[k:k + 1],
+                        trace.envelope_hit[k:k + 1], trace.guard[k:k + 1],
+                        trace.violation[k:k + 1], margin[k:k + 1])
+        if k % sub == sub - 1:
+            episode.merge(interval)
+    return episode.summary().row(0)
 
 
 # ---------------------------------------------------------------------------------------------
-# The evaluation command
+# The evaluation
 # ---------------------------------------------------------------------------------------------
 
 
-def evaluate(agent_specs: Sequence[str], split: str = "heldout",
-             scenarios: Sequence[str] | None = None, seeds: Sequence[int] = (0,),
-             env_config: str | EnvSpec = "env/spms.yaml", output: str | Path = "results/eval",
-             plot_scenario: str | None = None, plots: bool = True, progress: bool = True,
-             command: str | None = None) -> dict[str, Any]:
-    """Run every agent on the same scenarios and seeds; write ``results.csv``,
-    ``report.md`` and the plots into ``output``. Returns paths and the headline table."""
-    import torch
-    from tqdm import tqdm
+@dataclass(frozen=True)
+class EvaluationResult:
+    """Everything an evaluation produced (written by :func:`washout_gym.train.report.write`).
 
-    from washout_gym.agents import load_agent, parse_agent_spec
-    from washout_gym.agents.io import atomic_write_csv, atomic_write_json, atomic_write_text
-    from washout_gym.envs.errors import ConfigError, ScenarioError
-    from washout_gym.envs.scenarios import ScenarioLibrary
-    from washout_gym.train import plots as P
-    from washout_gym.train.report import headline_table, render_report
+    rows: one per agent x scenario x seed (see the module docstring), agent names as given;
+    omct: one per agent x seed x OMCT scenario (channel, omega, k and the responses of
+    :func:`washout_gym.train.omct.omct_response`); agents: in evaluation order;
+    scenarios, families (scenario -> family), split (a split name or ``explicit``), seeds,
+    env (the env config every agent ran in); traces: one per agent on ``plot_scenario``
+    (first seed) and the env config each agent ran in (``configs``); notes: what the report
+    must state (stale oracle entries, replay mismatches); command: how to reproduce."""
 
-    torch.set_num_threads(1)
-    spec = env_config if isinstance(env_config, EnvSpec) else EnvSpec(str(env_config))
-    base = spec.build()
-    lib = ScenarioLibrary.from_config(base.scenario_config)
+    rows: tuple[dict[str, Any], ...]
+    omct: tuple[dict[str, Any], ...]
+    agents: tuple[AgentInfo, ...]
+    scenarios: tuple[str, ...]
+    families: dict[str, str]
+    split: str
+    seeds: tuple[int, ...]
+    env: str
+    command: str
+    plot_scenario: str | None = None
+    traces: tuple[Trace, ...] = ()
+    configs: dict[str, EnvConfig] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+    scenario_config: str | None = None
+
+    def agent(self, name: str) -> AgentInfo:
+        for a in self.agents:
+            if a.name == name:
+                return a
+        raise KeyError(name)
+
+
+def _scenario_names(lib: Any, split: str, scenarios: Sequence[str] | None
+                    ) -> tuple[list[str], str]:
     if scenarios:
         names = list(dict.fromkeys(scenarios))
         unknown = [n for n in names if n not in lib]
         if unknown:
             raise ScenarioError(f"unknown scenario(s) {unknown}; see `washout-gym scenarios "
                                 f"list`")
-        split_label = "explicit"
-    else:
-        names = list(lib.names(split))
-        split_label = split
+        return names, "explicit"
+    names = list(lib.names(split))
     if not names:
         raise ScenarioError(f"split {split!r} has no scenarios")
-    families = {n: lib.entry(n).family for n in names}
+    return names, split
+
+
+def load_agents(agent_specs: Sequence[str]) -> tuple[list[Agent], list[AgentInfo]]:
+    """Load the agents of ``agent_specs`` (``[NAME=]KIND[:PATH]``), the reference drive
+    first if not among them; their :class:`AgentInfo` (names checked, see :func:`role_of`)."""
+    from washout_gym.agents import load_agent, parse_agent_spec
+
+    specs = list(agent_specs)
+    parsed = [parse_agent_spec(s) for s in specs]
+    if not any(k == "reference" and n == "reference" for n, k, _ in parsed):
+        if any(n == "reference" for n, _, _ in parsed):
+            raise ConfigError("the name 'reference' belongs to the reference drive")
+        specs.insert(0, "reference")
+        parsed.insert(0, ("reference", "reference", None))
     seen: set[str] = set()
-    for s in agent_specs:
-        nm = parse_agent_spec(s)[0]
-        if nm in seen:
-            raise ConfigError(f"two agents are named {nm!r}; name them NAME=KIND:PATH")
-        seen.add(nm)
-    agents = [load_agent(s) for s in agent_specs]
-    out = Path(output)
-    out.mkdir(parents=True, exist_ok=True)
+    infos = []
+    for s, (name, kind, _) in zip(specs, parsed):
+        if name in seen:
+            raise ConfigError(f"two agents are named {name!r}; name them NAME=KIND:PATH")
+        seen.add(name)
+        role = role_of(name, kind)
+        infos.append(AgentInfo(name, kind, role, name if role in ANCHOR_ORDER
+                               else pooled_name(name), s))
+    return [load_agent(s) for s in specs], infos
+
+
+def evaluate(agent_specs: Sequence[str], split: str = "heldout",
+             scenarios: Sequence[str] | None = None, seeds: Sequence[int] = (0,),
+             env_config: str | EnvSpec = "env/spms.yaml",
+             scenario_config: str | None = None, plot_scenario: str | None = None,
+             plots: bool = True, progress: bool = True,
+             command: str | None = None) -> EvaluationResult:
+    """Run every agent on the same scenarios and seeds (module docstring).
+
+    ``scenarios`` (names) or ``split`` pick the episodes from the library of
+    ``scenario_config`` (default: the env config's); ``plots``: also replay one scenario per
+    agent for the time-history plots (``plot_scenario``, default the first non-OMCT one)."""
+    import torch
+    from tqdm import tqdm
+
+    from washout_gym.envs.scenarios import ScenarioLibrary
+
+    torch.set_num_threads(1)
+    spec = env_config if isinstance(env_config, EnvSpec) else EnvSpec(str(env_config))
+    base = spec.build()
+    lib = ScenarioLibrary.from_config(scenario_config or base.scenario_config)
+    names, split_label = _scenario_names(lib, split, scenarios)
+    families = {n: lib.entry(n).family for n in names}
+    inputs = {n: omct_input(lib.get(n).params) for n in names}
+    if plots and plot_scenario is None:
+        plain = [n for n in names if inputs[n] is None]
+        plot_scenario = (plain or names)[0]
+    elif plot_scenario is not None and plot_scenario not in names:
+        raise ScenarioError(f"--plot-scenario {plot_scenario!r} is not among the evaluated "
+                            f"scenarios")
+    agents, infos = load_agents(agent_specs)
+    notes = list(_oracle_notes(agents, spec, names, scenario_config))
     rows: list[dict[str, Any]] = []
+    omct_rows: list[dict[str, Any]] = []
+    traces: list[Trace] = []
+    configs: dict[str, EnvConfig] = {}
     jobs = [(a, s) for a in agents for s in seeds]
     bar = tqdm(jobs, desc="evaluate", unit="agent-seed", disable=not progress,
                dynamic_ncols=True)
     for agent, seed in bar:
         bar.set_postfix(agent=agent.name, seed=seed)
-        cfg = agent_env_config(agent, spec, names)
-        res = run_episodes(agent, cfg, names, seed=int(seed), families=families,
-                           progress=progress)
-        assert isinstance(res, list)
-        rows.extend(res)
+        cfg = agent_env_config(agent, spec, names, scenario_config)
+        configs[agent.name] = cfg
+        run = run_batch(agent, cfg, names, seed=int(seed), families=families,
+                        progress=progress)
+        rows.extend(run.rows)
+        members = [i for i, n in enumerate(names) if inputs[n] is not None]
+        want_plot = plots and seed == seeds[0] and plot_scenario is not None
+        if want_plot:
+            members.append(names.index(plot_scenario))  # type: ignore[arg-type]
+        replayed = replay(run, list(dict.fromkeys(members)))
+        notes += _check_replay(run, replayed)
+        for tr in replayed:
+            inp = inputs[tr.scenario]
+            if inp is not None:
+                omct_rows.append(_omct_row(agent.name, int(seed), families[tr.scenario],
+                                           tr, inp))
+            if want_plot and tr.scenario == plot_scenario:
+                traces.append(tr)
     bar.close()
-    atomic_write_csv(out / "results.csv", rows, _columns(rows))
-    plot_files: list[str] = []
-    if plots:
-        plot_files = _make_plots(agents, spec, names, families, rows, out, plot_scenario,
-                                 int(seeds[0]), P)
-    meta = {"agents": [a.name for a in agents], "split": split_label,
-            "n_scenarios": len(names), "seeds": list(seeds), "env": spec.config,
-            "command": command or "washout-gym evaluate --agents " + " ".join(agent_specs) +
-            (f" --split {split}" if not scenarios else " --scenarios " + " ".join(names)) +
-            " --seeds " + " ".join(str(s) for s in seeds) + f" --output {output}"}
-    report = render_report(rows, meta, plot_files)
-    atomic_write_text(out / "report.md", report)
-    atomic_write_json(out / "meta.json", meta)
-    return {"report": out / "report.md", "csv": out / "results.csv", "rows": rows,
-            "headline": headline_table(rows), "plots": plot_files}
+    cmd = command or ("washout-gym evaluate --agents " + " ".join(agent_specs) +
+                      (f" --split {split}" if not scenarios else " --scenarios " +
+                       " ".join(names)) + " --seeds " + " ".join(str(s) for s in seeds))
+    for n in notes:
+        warnings.warn(n, EvaluationWarning, stacklevel=2)
+    return EvaluationResult(tuple(rows), tuple(omct_rows), tuple(infos), tuple(names),
+                            families, split_label, tuple(int(s) for s in seeds), spec.config,
+                            cmd, plot_scenario, tuple(traces), configs, tuple(notes),
+                            scenario_config)
 
 
-def _columns(rows: list[dict[str, Any]]) -> list[str]:
-    first = ["agent", "kind", "scenario", "family", "seed", "perceived_error_rms",
-             "envelope_hits", "guard_activations", "stroke_violations", "false_cues",
-             "episode_return", "workspace_use", "min_margin"]
-    rest: dict[str, None] = {}
-    for r in rows:
-        for k in r:
-            if k not in first:
-                rest.setdefault(k, None)
-    return first + list(rest)
+def _omct_row(agent: str, seed: int, family: str, tr: Trace, inp: OMCTInput
+              ) -> dict[str, Any]:
+    return {"agent": agent, "seed": seed, "scenario": tr.scenario, "family": family,
+            "channel": inp.channel, "k": inp.k, "omega_rad_s": inp.omega,
+            **omct_response(tr, inp)}
 
 
-def _make_plots(agents: list[Agent], spec: EnvSpec, names: list[str],
-                families: dict[str, str], rows: list[dict[str, Any]], out: Path,
-                plot_scenario: str | None, seed: int, P: Any) -> list[str]:
-    from washout_gym.envs.errors import ScenarioError
-
-    if plot_scenario is None:
-        plain = [n for n in names if omct_info(n, families.get(n, "")) is None]
-        plot_scenario = (plain or names)[0]
-    elif plot_scenario not in names:
-        raise ScenarioError(f"--plot-scenario {plot_scenario!r} is not among the evaluated "
-                            f"scenarios")
-    traces: list[Trace] = []
-    cfgs: dict[str, EnvConfig] = {}
-    for agent in agents:
-        cfg = agent_env_config(agent, spec, [plot_scenario])
-        cfgs[agent.name] = cfg
-        res = run_episodes(agent, cfg, [plot_scenario], seed=seed, families=families,
-                           trace=True)
-        assert isinstance(res, tuple)
-        traces.append(res[1][0])
-    files = [P.plot_cues(traces, out / "cues.png").name]
-    legs = P.plot_legs(traces, cfgs[agents[0].name], out / "legs.png")
-    if legs is not None:
-        files.append(legs.name)
-    for agent, tr in zip(agents, traces):
-        if agent.kind not in ("reference",):
-            files.append(P.plot_params(tr, cfgs[agent.name],
-                                       out / f"params_{_slug(agent.name)}.png").name)
-    for agent in agents:
-        p = P.plot_omct(rows, agent.name, out / f"omct_{_slug(agent.name)}.png")
-        if p is not None:
-            files.append(p.name)
-    return files
+_COMPARED = ("perceived_error_rms", "envelope_hits", "guard_activations", "stroke_violations",
+             "steps")
 
 
-def _slug(name: str) -> str:
+def _check_replay(run: EpisodeRun, traces: Sequence[Trace]) -> list[str]:
+    """A note for every replayed episode whose metrics differ from the env's."""
+    by = {r["scenario"]: r for r in run.rows}
+    out = []
+    for tr in traces:
+        m = replay_metrics(tr, run.cfg)
+        bad = [k for k in _COMPARED if m[k] != by[tr.scenario][k]]
+        if bad:
+            out.append(f"replay of {run.agent} on {tr.scenario} (seed {run.seed}) differs from "
+                       f"the env in {bad}: its OMCT numbers and plots are not of the "
+                       f"evaluated episode")
+    return out
+
+
+def _oracle_notes(agents: Sequence[Agent], spec: EnvSpec, names: Sequence[str],
+                  scenario_config: str | None) -> list[str]:
+    """A note for each oracle whose entries are stale for this env and these scenarios."""
+    from washout_gym.agents.static import OracleAgent
+    from washout_gym.train.oracle import stale_scenarios
+
+    out = []
+    for a in agents:
+        if isinstance(a, OracleAgent):
+            cfg = spec.build(scenarios={"config": scenario_config} if scenario_config else {})
+            stale = stale_scenarios(a.data, cfg, [n for n in names if n in a.vectors])
+            if stale:
+                out.append(f"{a.name}: {len(stale)} of {len(names)} entries were tuned for "
+                           f"another env, physics code or scenario content (e.g. "
+                           f"{stale[:3]}); there it is not an upper bound. Rebuild it with "
+                           f"`washout-gym tune --oracle`")
+    return out
+
+
+def slug(name: str) -> str:
+    """A file-name-safe form of an agent name."""
+    import re
+
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+
+
+def output_path(output: str | Path) -> Path:
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    return out

@@ -1,5 +1,9 @@
 """Evaluation plots (PNG, written atomically): perceived cues, leg lengths against the stroke,
-washout parameters over time, OMCT-style gain/phase."""
+washout parameters over time, and the OMCT plot (gain and phase against frequency per
+channel, one line per agent).
+
+Inputs are an evaluation's replayed :class:`~washout_gym.train.evaluation.Trace` objects and
+its OMCT rows; this module imports the evaluation's types, never the other way round."""
 
 from __future__ import annotations
 
@@ -13,7 +17,8 @@ import numpy as np
 from washout_gym.agents.io import atomic_save_figure
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.physics.metrics import CHANNELS
-from washout_gym.train.evaluation import OMCT_CHANNELS, Trace
+from washout_gym.train.evaluation import Trace
+from washout_gym.train.omct import CHANNEL_INDEX
 
 _UNITS = ("m/s²", "m/s²", "m/s²", "deg/s", "deg/s", "deg/s")
 
@@ -64,8 +69,8 @@ def plot_legs(traces: Sequence[Trace], cfg: EnvConfig, path: Path) -> Path | Non
         for v in (g.leg_min, g.leg_max):
             ax.axhline(v, color="r", ls="--", lw=1.2)
         ax.set_ylabel("leg length [m]")
-        ax.set_title(f"{tr.agent}: min margin {min(tr.legs.min() - g.leg_min, g.leg_max - tr.legs.max()):.3f} m",  # noqa: E501
-                     fontsize=9)
+        margin = min(tr.legs.min() - g.leg_min, g.leg_max - tr.legs.max())
+        ax.set_title(f"{tr.agent}: min margin {margin:.3f} m", fontsize=9)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7, ncol=6, loc="upper right")
     axes[-1, 0].set_xlabel(f"time [s] ({traces[0].scenario}; red: stroke limits)")
@@ -104,30 +109,38 @@ def plot_params(trace: Trace, cfg: EnvConfig, path: Path) -> Path:
     return path
 
 
-def plot_omct(rows: Sequence[dict[str, Any]], agent: str, path: Path) -> Path | None:
-    """OMCT-style gain and phase of the simulator's motion over the aircraft's, per input
-    channel, against the test frequency."""
-    rs = [r for r in rows if r["agent"] == agent and r.get("omct_channel")]
-    if not rs:
+def plot_omct(points: Sequence[dict[str, Any]], agents: Sequence[str], response: str,
+              path: Path, title: str) -> Path | None:
+    """The OMCT plot: gain (top) and phase (bottom) of ``response`` (``cue``, ``perceived``
+    or ``error``, see :mod:`washout_gym.train.omct`) against frequency, one column per input
+    channel, one line per agent. ``points``: rows with ``agent``, ``channel``,
+    ``omega_rad_s``, ``<response>_gain`` and ``<response>_phase_deg``."""
+    if not points:
         return None
     plt = _plt()
-    fig, (ag, ap) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
-    for ch in OMCT_CHANNELS:
-        pts = sorted((r["omct_omega"], r["omct_gain"], r["omct_phase_deg"]) for r in rs
-                     if r["omct_channel"] == ch)
-        if not pts:
-            continue
-        w, g, p = (np.array(v) for v in zip(*pts))
-        ag.plot(w, g, marker="o", ms=3, label=ch)
-        ap.plot(w, p, marker="o", ms=3, label=ch)
-    ag.set_xscale("log")
-    ag.set_ylabel("gain sim / aircraft [-]")
-    ap.set_ylabel("phase [deg]")
-    ap.set_xlabel("frequency ω [rad/s]")
-    ag.set_title(f"OMCT-style frequency response: {agent}")
-    for ax in (ag, ap):
-        ax.grid(alpha=0.3, which="both")
-    ag.legend(fontsize=8, ncol=3)
+    channels = [c for c in CHANNEL_INDEX if any(p["channel"] == c for p in points)]
+    fig, axes = plt.subplots(2, len(channels), figsize=(3.1 * len(channels), 5.6),
+                             sharex=True, squeeze=False)
+    for j, ch in enumerate(channels):
+        for name in agents:
+            pts = sorted((p["omega_rad_s"], p[f"{response}_gain"], p[f"{response}_phase_deg"])
+                         for p in points if p["agent"] == name and p["channel"] == ch)
+            if not pts:
+                continue
+            w, g, ph = (np.array(v) for v in zip(*pts))
+            axes[0, j].plot(w, g, marker="o", ms=3, lw=1.2, label=name)
+            axes[1, j].plot(w, ph, marker="o", ms=3, lw=1.2, label=name)
+        axes[0, j].set_title(ch)
+        axes[0, j].set_xscale("log")
+        axes[0, j].set_xlim(0.07, 25.0)  # the OMCT range, 0.1-15.8 rad/s
+        axes[1, j].set_xlabel("ω [rad/s]")
+        for ax in axes[:, j]:
+            ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("gain [-]")
+    axes[1, 0].set_ylabel("phase [deg]")
+    axes[0, -1].legend(fontsize=7, loc="best")
+    fig.suptitle(title)
+    fig.tight_layout()
     atomic_save_figure(fig, path)
     plt.close(fig)
     return path

@@ -1,39 +1,180 @@
-"""Summary statistics and the Markdown report of an evaluation (``report.md``)."""
+"""The results folder of an evaluation: CSV tables, ``report.md``, ``meta.json`` and plots.
+
+:func:`write` takes an :class:`~washout_gym.train.evaluation.EvaluationResult` and writes
+(atomically):
+
+* ``results.csv`` -- one row per agent x scenario x seed (``agent`` as evaluated, ``pooled``
+  the name it is reported under, ``role``, ``family``, every metric, and ``log_ratio`` =
+  log(perceived-error RMS / the reference's on the same episode));
+* ``summary.csv`` -- per reported agent: the headline and episode mean with their intervals,
+  the headroom closed, limit events;
+* ``families.csv`` -- per reported agent and family: the same per family;
+* ``omct.csv`` -- per reported agent, OMCT channel and frequency: gain and phase of the cab's
+  cue, the perceived cue and the perceived error (averaged as complex ratios over seeds);
+* ``report.md`` and the PNG plots; ``meta.json`` (agents, split, seeds, env, command).
+
+Agents named ``<name>_s<seed>`` are reported pooled over their seeds as ``<name>``
+(:mod:`washout_gym.train.headline`), each seed also in its own table.
+"""
 
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from washout_gym.agents.io import atomic_write_csv, atomic_write_json, atomic_write_text
 from washout_gym.envs.physics.metrics import CHANNELS
+from washout_gym.train.evaluation import ANCHOR_ORDER, EvaluationResult, slug
+from washout_gym.train.headline import (
+    BOOTSTRAP_RESAMPLES,
+    BOOTSTRAP_SEED,
+    HeadlineSummary,
+    log_ratio,
+    summarize,
+)
+from washout_gym.train.omct import CHANNEL_INDEX, RESPONSES
 
-HEADLINE: tuple[str, ...] = ("perceived_error_rms", "envelope_hits", "guard_activations",
-                             "stroke_violations", "false_cues", "workspace_use",
-                             "episode_return")
-"""Columns of the headline table (besides the relative change of perceived-error RMS)."""
+ID_COLUMNS = ("agent", "pooled", "role", "kind", "scenario", "family", "seed", "terminated")
 
-ID_COLUMNS = ("agent", "kind", "scenario", "family", "seed", "terminated", "omct_channel")
+FIRST_COLUMNS = ("agent", "pooled", "role", "kind", "scenario", "family", "seed",
+                 "perceived_error_rms", "log_ratio", "envelope_hits", "guard_activations",
+                 "stroke_violations", "false_cues", "episode_return", "workspace_use",
+                 "min_margin")
 
-# two-sided 95 % Student t quantiles, df = 1..30 (beyond: the normal 1.96)
-_T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
-        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
-        2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+ROLE_LABEL = {"still": "anchor: cab still (all gains 0, no tilt)",
+              "reference": "anchor: the reference drive",
+              "tuned": "anchor: static vector tuned on the training split",
+              "oracle": "UPPER BOUND: a vector per scenario, tuned on these scenarios",
+              "static": "static vector", "learned": "learned"}
 
 
 def mean_ci(x: Sequence[float]) -> tuple[float, float, int]:
-    """(mean, half-width of the 95 % t confidence interval, n) of the finite values."""
+    """(mean, half-width of the 95 % normal-approximation interval, n) of the finite
+    values (for the secondary metrics; the headline has its bootstrap)."""
     a = np.asarray([v for v in x if v is not None and math.isfinite(v)], dtype=np.float64)
     n = a.size
     if n == 0:
         return math.nan, math.nan, 0
     if n == 1:
         return float(a[0]), math.nan, 1
-    t = _T95[n - 2] if n - 1 <= len(_T95) else 1.96
-    return float(a.mean()), float(t * a.std(ddof=1) / math.sqrt(n)), n
+    return float(a.mean()), float(1.96 * a.std(ddof=1) / math.sqrt(n)), n
+
+
+def _fmt(m: float, h: float = math.nan) -> str:
+    if not math.isfinite(m):
+        return "n/a"
+    s = f"{m:.4g}"
+    return s if not math.isfinite(h) else f"{s} ± {h:.2g}"
+
+
+def _pct(x: float) -> str:
+    return "n/a" if not math.isfinite(x) else f"{100 * x:.0f} %"
+
+
+class Groups:
+    """The reported agents of a result: pooled names in report order (anchors first, in
+    :data:`ANCHOR_ORDER`, then the rest as evaluated), their rows, roles and members."""
+
+    def __init__(self, result: EvaluationResult) -> None:
+        self.result = result
+        order: dict[str, None] = {}
+        for role in ANCHOR_ORDER:
+            for a in result.agents:
+                if a.role == role:
+                    order.setdefault(a.pooled, None)
+        for a in result.agents:
+            order.setdefault(a.pooled, None)
+        self.names = list(order)
+        self.members = {p: [a.name for a in result.agents if a.pooled == p] for p in self.names}
+        self.role = {a.pooled: a.role for a in result.agents}
+        by_agent: dict[str, list[dict[str, Any]]] = {}
+        for r in result.rows:
+            by_agent.setdefault(r["agent"], []).append(r)
+        self.by_agent = by_agent
+        self.rows = {p: [r for m in self.members[p] for r in by_agent.get(m, [])]
+                     for p in self.names}
+
+    def label(self, pooled: str) -> str:
+        n = len(self.members[pooled])
+        return pooled if n == 1 and self.members[pooled][0] == pooled else \
+            f"{pooled} ({n} seed{'s' if n > 1 else ''})"
+
+
+def summaries(result: EvaluationResult, groups: Groups | None = None
+              ) -> dict[str, HeadlineSummary]:
+    """The headline summary of every reported agent (pooled) against the reference."""
+    g = groups or Groups(result)
+    ref = g.rows["reference"]
+    return {p: summarize(p, g.rows[p], ref) for p in g.names}
+
+
+def _oracle(g: Groups, summ: dict[str, HeadlineSummary]) -> HeadlineSummary | None:
+    names = [p for p in g.names if g.role[p] == "oracle"]
+    return summ[names[0]] if names else None
+
+
+def headline_table(result: EvaluationResult, summ: dict[str, HeadlineSummary] | None = None,
+                   groups: Groups | None = None) -> str:
+    """The Markdown headline table (one row per reported agent)."""
+    g = groups or Groups(result)
+    summ = summ or summaries(result, g)
+    oracle = _oracle(g, summ)
+    head = ["agent", "role", "episodes", "headline: macro mean log-ratio vs reference",
+            "episode mean vs reference", "perceived error RMS (mean)",
+            "headroom closed (log / mean)", "stroke violations", "guard activations",
+            "false cues"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for p in g.names:
+        s, rs = summ[p], g.rows[p]
+        ref = p == "reference"
+        hl, hm = s.headroom(oracle) if oracle is not None and not ref else (math.nan, math.nan)
+        lines.append("| " + " | ".join([
+            f"**{g.label(p)}**" if g.role[p] == "learned" else g.label(p),
+            ROLE_LABEL[g.role[p]], str(s.episodes),
+            "—" if ref else s.headline.text(), "—" if ref else s.episode_mean.text(),
+            _fmt(*mean_ci([r["perceived_error_rms"] for r in rs])[:2]),
+            "—" if ref or g.role[p] == "oracle" else f"{_pct(hl)} / {_pct(hm)}",
+            str(int(sum(r["stroke_violations"] for r in rs))),
+            _fmt(*mean_ci([r["guard_activations"] for r in rs])[:2]),
+            _fmt(*mean_ci([r["false_cues"] for r in rs])[:2])]) + " |")
+    return "\n".join(lines)
+
+
+def family_table(result: EvaluationResult, summ: dict[str, HeadlineSummary],
+                 groups: Groups) -> str:
+    """Per family (rows) and reported agent (columns): the family's mean log-ratio as a
+    change vs the reference, with its interval; the reference's mean error beside."""
+    g = groups
+    others = [p for p in g.names if p != "reference"]
+    ref = summ["reference"]
+    lines = ["| family | episodes | reference error | " + " | ".join(
+        g.label(p) for p in others) + " |", "|---|---|---|" + "---|" * len(others)]
+    for fc in ref.per_family:
+        cells = []
+        for p in others:
+            f = {x.family: x for x in summ[p].per_family}.get(fc.family)
+            cells.append("n/a" if f is None else f.headline.text())
+        lines.append(f"| {fc.family} | {fc.episodes} | {fc.reference_error:.4g} | " +
+                     " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def seed_table(result: EvaluationResult, groups: Groups) -> str | None:
+    """Each seed of a pooled agent on its own (None when no agent has several)."""
+    pooled = [p for p in groups.names if len(groups.members[p]) > 1]
+    if not pooled:
+        return None
+    ref = groups.rows["reference"]
+    lines = ["| agent | pooled as | headline | episode mean |", "|---|---|---|---|"]
+    for p in pooled:
+        for m in groups.members[p]:
+            s = summarize(m, groups.by_agent[m], ref)
+            lines.append(f"| {m} | {p} | {s.headline.text()} | {s.episode_mean.text()} |")
+    return "\n".join(lines)
 
 
 def metric_columns(rows: Sequence[dict[str, Any]]) -> list[str]:
@@ -45,112 +186,220 @@ def metric_columns(rows: Sequence[dict[str, Any]]) -> list[str]:
     return list(cols)
 
 
-def _fmt(m: float, h: float) -> str:
-    if not math.isfinite(m):
-        return "n/a"
-    s = f"{m:.4g}"
-    return s if not math.isfinite(h) else f"{s} ± {h:.2g}"
-
-
-def groups_of(rows: Sequence[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
-    """Rows per agent, in first-seen order; plus a pooled group ``<stem> (all N seeds)`` for
-    agents named ``<stem>_s<seed>`` (one training config run with several seeds)."""
-    out: dict[str, list[dict[str, Any]]] = {}
-    for r in rows:
-        out.setdefault(r["agent"], []).append(r)
-    series: dict[str, list[str]] = {}
-    for name in out:
-        series.setdefault(re.sub(r"_s\d+$", "", name), []).append(name)
-    for stem, names in series.items():
-        if len(names) > 1:
-            out[f"{stem} (all {len(names)} seeds)"] = [r for n in names for r in out[n]]
-    return out
-
-
-def relative_change(rows: list[dict[str, Any]], ref: list[dict[str, Any]],
-                    key: str = "perceived_error_rms") -> tuple[float, float, float]:
-    """(change of the mean, mean of the paired per-episode change, its CI half-width), as
-    fractions: (agent - reference) / reference, pairing episodes by (scenario, seed)."""
-    rm = mean_ci([r[key] for r in ref])[0]
-    am = mean_ci([r[key] for r in rows])[0]
-    by = {(r["scenario"], r["seed"]): r[key] for r in ref}
-    paired = [r[key] / by[(r["scenario"], r["seed"])] - 1.0 for r in rows
-              if (r["scenario"], r["seed"]) in by and by[(r["scenario"], r["seed"])] > 0]
-    pm, ph, _ = mean_ci(paired)
-    return (am / rm - 1.0 if rm else math.nan), pm, ph
-
-
-def headline_table(rows: Sequence[dict[str, Any]], reference: str = "reference") -> str:
-    """The Markdown headline table: per agent, mean ± 95 % CI of :data:`HEADLINE` and the
-    relative change of perceived-error RMS against the reference drive."""
-    groups = groups_of(rows)
-    ref = groups.get(reference, [])
-    head = ["agent", "episodes", "perceived error RMS", "change vs reference (of mean)",
-            "change vs reference (paired)", "envelope hits", "guard activations",
-            "stroke violations (total)", "false cues", "workspace use", "episode return"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for name, rs in groups.items():
-        cells = [name, str(len(rs))]
-        m, h, _ = mean_ci([r["perceived_error_rms"] for r in rs])
-        cells.append(_fmt(m, h))
-        if ref:
-            dm, pm, ph = relative_change(rs, ref)
-            cells += [f"{100 * dm:+.1f} %",
-                      f"{100 * pm:+.1f} %" + (f" ± {100 * ph:.1f}" if math.isfinite(ph) else "")]
-        else:
-            cells += ["n/a", "n/a"]
-        for key in ("envelope_hits", "guard_activations"):
-            cells.append(_fmt(*mean_ci([r[key] for r in rs])[:2]))
-        cells.append(f"{int(sum(r['stroke_violations'] for r in rs))}")
-        for key in ("false_cues", "workspace_use", "episode_return"):
-            cells.append(_fmt(*mean_ci([r[key] for r in rs])[:2]))
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def full_table(rows: Sequence[dict[str, Any]]) -> str:
-    """Every metric (rows) by agent (columns): mean ± 95 % CI half-width."""
-    groups = groups_of(rows)
-    cols = [c for c in metric_columns(rows) if c not in ("seed", "omct_omega", "omct_gain",
-                                                          "omct_phase_deg")]
-    lines = ["| metric | " + " | ".join(groups) + " |", "|---|" + "---|" * len(groups)]
+def full_table(result: EvaluationResult, groups: Groups) -> str:
+    """Every metric (rows) by reported agent (columns): mean ± 95 % half-width."""
+    g = groups
+    cols = metric_columns(result.rows)
+    lines = ["| metric | " + " | ".join(g.label(p) for p in g.names) + " |",
+             "|---|" + "---|" * len(g.names)]
     for c in cols:
-        cells = [_fmt(*mean_ci([r.get(c, math.nan) for r in rs])[:2]) for rs in groups.values()]
+        if c == "seed":
+            continue
+        cells = [_fmt(*mean_ci([r.get(c, math.nan) for r in g.rows[p]])[:2]) for p in g.names]
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def family_table(rows: Sequence[dict[str, Any]]) -> str:
-    """Mean perceived-error RMS per scenario family (rows) and agent (columns)."""
-    agents = list(dict.fromkeys(r["agent"] for r in rows))
-    fams = list(dict.fromkeys(r["family"] for r in rows))
-    lines = ["| family | episodes | " + " | ".join(agents) + " |",
-             "|---|---|" + "---|" * len(agents)]
-    for f in fams:
-        n = len([r for r in rows if r["family"] == f and r["agent"] == agents[0]])
-        cells = [f"{mean_ci([r['perceived_error_rms'] for r in rows if r['family'] == f and r['agent'] == a])[0]:.4g}"  # noqa: E501
-                 for a in agents]
-        lines.append(f"| {f} | {n} | " + " | ".join(cells) + " |")
+def omct_points(result: EvaluationResult, groups: Groups) -> list[dict[str, Any]]:
+    """OMCT responses per reported agent, channel and frequency: the complex ratios averaged
+    over the agent's seeds and evaluation seeds."""
+    member_of = {m: p for p in groups.names for m in groups.members[p]}
+    acc: dict[tuple[str, str, int], list[dict[str, Any]]] = {}
+    for r in result.omct:
+        acc.setdefault((member_of[r["agent"]], r["channel"], r["k"]), []).append(r)
+    out = []
+    for p in groups.names:
+        for (q, ch, k), rs in sorted(((key, v) for key, v in acc.items() if key[0] == p),
+                                     key=lambda kv: (CHANNEL_INDEX[kv[0][1]],
+                                                     kv[0][2])):
+            row: dict[str, Any] = {"agent": q, "channel": ch, "k": k,
+                                   "omega_rad_s": rs[0]["omega_rad_s"], "n": len(rs)}
+            for name in RESPONSES:
+                h = np.mean([x[f"{name}_gain"] * np.exp(1j * np.radians(
+                    np.nan_to_num(x[f"{name}_phase_deg"]))) for x in rs])
+                row[f"{name}_gain"] = float(abs(h))
+                row[f"{name}_phase_deg"] = (float(np.degrees(np.angle(h))) if abs(h) > 1e-12
+                                            else math.nan)
+            out.append(row)
+    return out
+
+
+
+def omct_table(points: Sequence[dict[str, Any]], agents: Sequence[str]) -> str:
+    """Markdown: per channel and frequency, each agent's perceived-cue gain / phase and
+    perceived-error gain / phase."""
+    head = ["channel", "ω [rad/s]"]
+    for a in agents:
+        head += [f"{a}: perceived gain / phase", f"{a}: error gain / phase"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    keys = sorted({(p["channel"], p["k"]) for p in points},
+                  key=lambda x: (CHANNEL_INDEX[x[0]], x[1]))
+    by = {(p["agent"], p["channel"], p["k"]): p for p in points}
+    for ch, k in keys:
+        om = next(p["omega_rad_s"] for p in points if p["channel"] == ch and p["k"] == k)
+        cells = [ch, f"{om:.3g}"]
+        for a in agents:
+            p = by.get((a, ch, k))
+            cells += (["n/a", "n/a"] if p is None else
+                      [_gain_phase(p["perceived_gain"], p["perceived_phase_deg"]),
+                       _gain_phase(p["error_gain"], p["error_phase_deg"])])
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def render_report(rows: Sequence[dict[str, Any]], meta: dict[str, Any],
-                  plots: Sequence[str]) -> str:
+def _gain_phase(g: float, ph: float) -> str:
+    return f"{g:.2f} / " + ("—" if not math.isfinite(ph) else f"{ph:+.0f}°")
+
+
+def _result_rows(result: EvaluationResult, groups: Groups) -> list[dict[str, Any]]:
+    info = {a.name: a for a in result.agents}
+    ref = {(r["scenario"], r["seed"]): r["perceived_error_rms"]
+           for r in groups.by_agent["reference"]}
+    out = []
+    for r in result.rows:
+        a = info[r["agent"]]
+        e, er = r["perceived_error_rms"], ref.get((r["scenario"], r["seed"]), math.nan)
+        lr = float(log_ratio(e, er)) if math.isfinite(er) else math.nan
+        out.append({**r, "pooled": a.pooled, "role": a.role, "log_ratio": lr})
+    return out
+
+
+def _columns(rows: Sequence[dict[str, Any]]) -> list[str]:
+    rest: dict[str, None] = {}
+    for r in rows:
+        for k in r:
+            if k not in FIRST_COLUMNS:
+                rest.setdefault(k, None)
+    return list(FIRST_COLUMNS) + list(rest)
+
+
+def _summary_rows(groups: Groups, summ: dict[str, HeadlineSummary]) -> list[dict[str, Any]]:
+    oracle = _oracle(groups, summ)
+    out = []
+    for p in groups.names:
+        s, rs = summ[p], groups.rows[p]
+        hl, hm = s.headroom(oracle)
+        out.append({
+            "agent": p, "role": groups.role[p], "members": " ".join(groups.members[p]),
+            "episodes": s.episodes, "families": s.families,
+            "headline": s.headline.value, "headline_low": s.headline.low,
+            "headline_high": s.headline.high, "headline_log": s.headline.log,
+            "episode_mean": s.episode_mean.value, "episode_mean_low": s.episode_mean.low,
+            "episode_mean_high": s.episode_mean.high, "perceived_error_rms": s.error,
+            "reference_perceived_error_rms": s.reference_error,
+            "headroom_closed_log": hl, "headroom_closed_mean": hm,
+            "stroke_violations": int(sum(r["stroke_violations"] for r in rs)),
+            "guard_activations_mean": mean_ci([r["guard_activations"] for r in rs])[0],
+            "false_cues_mean": mean_ci([r["false_cues"] for r in rs])[0]})
+    return out
+
+
+def _family_rows(groups: Groups, summ: dict[str, HeadlineSummary]) -> list[dict[str, Any]]:
+    return [{"agent": p, "family": f.family, "episodes": f.episodes,
+             "perceived_error_rms": f.error, "reference_perceived_error_rms": f.reference_error,
+             "headline": f.headline.value, "headline_low": f.headline.low,
+             "headline_high": f.headline.high, "episode_mean": f.episode_mean.value,
+             "episode_mean_low": f.episode_mean.low, "episode_mean_high": f.episode_mean.high}
+            for p in groups.names for f in summ[p].per_family]
+
+
+def write_plots(result: EvaluationResult, groups: Groups, points: Sequence[dict[str, Any]],
+                out: Path) -> list[str]:
+    """The PNG plots into ``out``; returns their file names."""
+    from washout_gym.train import plots
+
+    files: list[str] = []
+    if result.traces:
+        traces = list(result.traces)
+        files.append(plots.plot_cues(traces, out / "cues.png").name)
+        legs = plots.plot_legs(traces, result.configs[traces[0].agent], out / "legs.png")
+        if legs is not None:
+            files.append(legs.name)
+        role = {a.name: a.role for a in result.agents}
+        for tr in traces:
+            if role[tr.agent] not in ("reference", "still"):
+                files.append(plots.plot_params(tr, result.configs[tr.agent],
+                                               out / f"params_{slug(tr.agent)}.png").name)
+    for response, title in (("perceived", "OMCT: perceived cab cue / perceived aircraft cue"),
+                            ("error", "OMCT: perceived error / perceived aircraft cue"),
+                            ("cue", "OMCT: cab motion cue / aircraft cue")):
+        name = "omct.png" if response == "perceived" else f"omct_{response}.png"
+        p = plots.plot_omct(points, groups.names, response, out / name, title)
+        if p is not None:
+            files.append(p.name)
+    return files
+
+
+def render(result: EvaluationResult, summ: dict[str, HeadlineSummary], groups: Groups,
+           points: Sequence[dict[str, Any]], plots: Sequence[str]) -> str:
     """The whole ``report.md``."""
-    out = [f"# Evaluation: {', '.join(meta['agents'])}", ""]
-    out.append(f"Split **{meta['split']}** ({meta['n_scenarios']} scenarios) x reset seeds "
-               f"{meta['seeds']}; env config `{meta['env']}`; every agent ran on the same "
-               f"scenarios and seeds. Means with 95 % confidence intervals (Student t over "
-               f"episodes). Perceived-error RMS is threshold-normalised (1 = just noticeable), "
-               f"the RMS over the six channels {list(CHANNELS)}; change vs reference is "
-               f"(agent - reference) / reference, of the means and paired per episode. "
-               f"Envelope hits and guard activations are counts of sim steps per episode; "
-               f"workspace use is 1 - minimum leg margin / neutral margin.")
-    out += ["", f"Command: `{meta['command']}`", "", "## Headline", "",
-            headline_table(rows), "", "## Perceived-error RMS by scenario family", "",
-            family_table(rows), "", "## Every metric", "", full_table(rows), ""]
+    r = result
+    n_fam = len(dict.fromkeys(r.families[n] for n in r.scenarios))
+    out = [f"# Evaluation: {', '.join(groups.label(p) for p in groups.names)}", "",
+           f"Split **{r.split}**: {len(r.scenarios)} scenarios in {n_fam} families, reset "
+           f"seeds {list(r.seeds)}, env config `{r.env}`; every agent flew the same episodes.",
+           "", f"Command: `{r.command}`", ""]
+    if r.notes:
+        out += ["**Notes:**", ""] + [f"- {n}" for n in r.notes] + [""]
+    out += ["## Headline", "", headline_table(r, summ, groups), "",
+            "**headline**: the macro-average over families of the mean per-episode log-ratio "
+            "of perceived-error RMS, agent over reference on the same episode, shown as "
+            "exp(.) - 1 (every family weighs the same). **episode mean**: mean error over "
+            "all episodes, as a change vs the reference's. Brackets: 95 % bootstrap "
+            f"intervals ({BOOTSTRAP_RESAMPLES} resamples of episodes within each family, "
+            f"numpy seed {BOOTSTRAP_SEED}). **headroom closed** = (reference - agent) / "
+            "(reference - oracle), on the headline's log scale / on the episode mean. The "
+            "oracle is tuned on the evaluated scenarios themselves: an upper bound on static "
+            "tuning, not a result. Perceived-error RMS is threshold-normalised (1 = just "
+            f"noticeable), the RMS over the channels {list(CHANNELS)}. Stroke violations: "
+            "total sim steps; guard activations and false cues: mean sim steps per episode.",
+            "", "## By scenario family", "",
+            "Change of the family's mean log-ratio vs the reference (exp(.) - 1, 95 % "
+            "bootstrap interval within the family); reference error: the reference's mean "
+            "perceived-error RMS in the family.", "", family_table(r, summ, groups), ""]
+    seeds = seed_table(r, groups)
+    if seeds:
+        out += ["## Each training seed", "", seeds, ""]
+    if points:
+        out += ["## OMCT", "",
+                "Per input channel and test frequency (ICAO 9625 OMCT sinusoids), the "
+                "cab-to-aircraft response on that channel: perceived cab cue over perceived "
+                "aircraft cue, and perceived error over perceived aircraft cue (gain [-] / "
+                "phase, negative = lag), least-squares fits over the second half of each "
+                "record; [omct.csv](omct.csv) also holds the cab's physical cue response "
+                "(the classic OMCT quantity).", "",
+                omct_table(points, groups.names), ""]
+    out += ["## Every metric", "", full_table(r, groups), ""]
     if plots:
-        out += ["## Plots", ""]
-        out += [f"![{p}]({p})" for p in plots]
-        out.append("")
+        out += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
     return "\n".join(out)
+
+
+def write(result: EvaluationResult, output: str | Path, plots: bool = True
+          ) -> dict[str, Any]:
+    """Write the results folder (module docstring); returns the paths and the headline
+    table (Markdown)."""
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    groups = Groups(result)
+    summ = summaries(result, groups)
+    rows = _result_rows(result, groups)
+    atomic_write_csv(out / "results.csv", rows, _columns(rows))
+    atomic_write_csv(out / "summary.csv", _summary_rows(groups, summ))
+    atomic_write_csv(out / "families.csv", _family_rows(groups, summ))
+    points = omct_points(result, groups)
+    if points:
+        atomic_write_csv(out / "omct.csv", points)
+    files = write_plots(result, groups, points, out) if plots else []
+    atomic_write_text(out / "report.md", render(result, summ, groups, points, files))
+    meta = {"agents": [{"name": a.name, "kind": a.kind, "role": a.role, "pooled": a.pooled,
+                        "spec": a.spec} for a in result.agents],
+            "split": result.split, "n_scenarios": len(result.scenarios),
+            "families": sorted(set(result.families.values())), "seeds": list(result.seeds),
+            "env": result.env, "scenario_config": result.scenario_config,
+            "command": result.command, "notes": list(result.notes),
+            "bootstrap": {"resamples": BOOTSTRAP_RESAMPLES, "seed": BOOTSTRAP_SEED}}
+    atomic_write_json(out / "meta.json", meta)
+    return {"report": out / "report.md", "csv": out / "results.csv",
+            "summary": out / "summary.csv", "plots": files,
+            "headline": headline_table(result, summ, groups), "summaries": summ}

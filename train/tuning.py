@@ -1,16 +1,33 @@
 """Static tuning: CMA-ES over the static action vector (SPEC section 9, the strongest non-RL
-baseline).
+baseline), as one vector, as a bank of vectors per context, and (see
+:mod:`washout_gym.train.oracle`) per scenario.
 
-The objective of a candidate vector ``a`` in [-1, 1]^d is its mean episode return over the
-training scenarios in the static env variant (one action per scenario; the return is minus
-the weighted perceived-error cost and limit penalties). A whole CMA-ES population is scored
-at once on the native vector env: ``population x scenarios`` members, one step each.
+A candidate vector ``a`` in [-1, 1]^d is scored in the static env variant (one action per
+scenario, held for the whole episode) on a group of scenarios, by one of two objectives:
+
+* ``return`` -- the mean episode return over the group (minus the weighted perceived-error
+  cost and limit penalties of the env's reward);
+* ``headline`` -- the evaluation's headline metric (:mod:`washout_gym.train.headline`): the
+  macro-average over the group's scenario families of the mean log-ratio of the candidate's
+  perceived-error RMS to the reference drive's (a = 0) on the same scenario; a candidate with
+  a stroke violation anywhere is pushed out by :data:`VIOLATION_PENALTY` per scenario share.
+
+Several independent CMA-ES problems (one per group) run in lockstep: each generation, every
+problem's whole population is scored in one batch, ``sum over problems of population x group
+size`` members of the vector env, grouped into a few envs by episode length
+(:class:`StaticScorer`) so that short scenarios do not wait for the longest. One problem over
+all training scenarios is ``washout-gym tune``; one problem per context (family, or dominant
+channel and frequency band) is the **bank** (``tune --bank family|channel-band``), written as
+one JSON file, built from training scenarios only, each vector scored on its context's
+validation scenarios for information; one problem per scenario is the oracle.
 
 Config (``configs/tune/*.yaml``), read strictly::
 
     env: {config: env/spms_static.yaml, overrides: {}}
+    objective: return    # return | headline
+    bank: none           # none | family | channel-band
     seed: 0              # CMA-ES seed
-    budget: 240          # objective evaluations (candidate vectors) in all
+    budget: 240          # objective evaluations (candidate vectors) per problem
     population: 12       # candidates per generation
     sigma0: 0.3          # initial step size, in action units
     output: runs/tune/spms
@@ -20,17 +37,44 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from washout_gym.agents.io import atomic_save_figure, atomic_write_csv, atomic_write_yaml
+from washout_gym.agents.io import (
+    atomic_save_figure,
+    atomic_write_csv,
+    atomic_write_json,
+    atomic_write_yaml,
+)
 from washout_gym.agents.static import StaticAgent
-from washout_gym.envs.config import Reader, load_yaml
+from washout_gym.envs.config import PARAM_INDEX, Reader, load_yaml
 from washout_gym.envs.config.env import EnvConfig
+from washout_gym.envs.errors import ConfigError
+from washout_gym.train.headline import macro_log_ratio
 from washout_gym.train.run_config import EnvSpec, read_env_spec
+
+Array = NDArray[np.float64]
+
+OBJECTIVES: tuple[str, ...] = ("return", "headline")
+"""What a candidate vector is scored by (module docstring)."""
+
+BANK_CONTEXTS: tuple[str, ...] = ("family", "channel-band")
+"""How the bank groups the training scenarios: by family, or by :func:`scenario_context`."""
+
+BANK_FORMAT = "washout-gym/bank"
+"""The ``format`` field of a bank file."""
+
+VIOLATION_PENALTY = 10.0
+"""Headline objective: added per share of a group's scenarios with a stroke violation (a log
+ratio of 10 is a factor e^10: such a candidate never wins)."""
+
+BAND_EDGES_RAD_S: tuple[float, float] = (0.5, 3.0)
+"""Frequency bands of :func:`scenario_context`: low < 0.5 <= mid < 3.0 <= high [rad/s]."""
 
 
 @dataclass(frozen=True)
@@ -38,6 +82,8 @@ class TuneConfig:
     """A tuning run (see the module docstring for the file format)."""
 
     env: EnvSpec = field(default_factory=lambda: EnvSpec("env/spms_static.yaml"))
+    objective: str = "return"
+    bank: str = "none"
     seed: int = 0
     budget: int = 240
     population: int = 12
@@ -64,6 +110,8 @@ def read_tune_config(path: str | Path | dict[str, Any], **overrides: Any) -> Tun
     env = read_env_spec(r.sub("env"), "env/spms_static.yaml")
     cfg = TuneConfig(
         env=env,
+        objective=r.choice("objective", list(OBJECTIVES), default="return"),
+        bank=r.choice("bank", ["none", *BANK_CONTEXTS], default="none"),
         seed=r.int("seed", 0, 2**31 - 1, default=0),
         budget=r.int("budget", 2, 10**7),
         population=r.int("population", 2, 10**4, default=12),
@@ -78,145 +126,462 @@ def read_tune_config(path: str | Path | dict[str, Any], **overrides: Any) -> Tun
     return cfg
 
 
-class StaticObjective:
-    """Mean episode return of candidate action vectors on the training scenarios, scored in
-    one batch on the native vector env (``population x scenarios`` members, one step)."""
+# ---------------------------------------------------------------------------------------------
+# Scoring (scenario, vector) pairs in the static env
+# ---------------------------------------------------------------------------------------------
 
-    def __init__(self, env_cfg: EnvConfig, population: int) -> None:
-        from washout_gym.envs.episodes import scenario_pool
+STAT_KEYS: tuple[str, ...] = ("reward", "perceived_error_rms", "guard_activations",
+                              "envelope_hits", "stroke_violations")
+"""Per-pair results of :meth:`StaticScorer.__call__` (the reward is the episode return)."""
+
+_STEP_COST_MEMBERS = 32.0
+"""The fixed cost of one batched sim step in members' worth (measured: ~33 µs per step plus
+~1.1 µs per member at batch 100-400), for choosing the length buckets."""
+
+
+def episode_sim_steps(cfg: EnvConfig, names: Sequence[str]) -> NDArray[np.intp]:
+    """Sim steps of each scenario's (static) episode in ``cfg``: the whole scenario in whole
+    decision intervals, capped at ``max_episode_steps`` intervals."""
+    from washout_gym.envs.episodes import ScenarioBank
+
+    bank = ScenarioBank(cfg.scenario_config, cfg.sim.dt)
+    bank.ensure(list(dict.fromkeys(names)))
+    n = np.array([bank.lengths[bank.index[s]] for s in names], dtype=np.intp)
+    n = n // cfg.substeps * cfg.substeps
+    if cfg.max_episode_steps:
+        n = np.minimum(n, cfg.max_episode_steps * cfg.substeps)
+    return n
+
+
+def length_buckets(lengths: NDArray[np.intp], fixed: float = _STEP_COST_MEMBERS
+                   ) -> list[NDArray[np.intp]]:
+    """Indices of ``lengths`` split into groups that minimise the batched cost
+    sum_b max(length in b) x (fixed + members of b), over contiguous runs of the sorted
+    lengths (dynamic programming)."""
+    order = np.argsort(lengths, kind="stable")
+    vals, counts = np.unique(lengths[order], return_counts=True)
+    k = len(vals)
+    cum = np.concatenate([[0], np.cumsum(counts)])
+    best = np.full(k + 1, np.inf)
+    best[0] = 0.0
+    cut = np.zeros(k + 1, dtype=np.intp)
+    for j in range(1, k + 1):
+        for i in range(j):
+            c = best[i] + float(vals[j - 1]) * (fixed + float(cum[j] - cum[i]))
+            if c < best[j]:
+                best[j], cut[j] = c, i
+    out = []
+    j = k
+    while j > 0:
+        i = int(cut[j])
+        out.append(order[cum[i]:cum[j]])
+        j = i
+    return out[::-1]
+
+
+class StaticScorer:
+    """Scores a fixed list of scenarios, each with its own action vector per call, in the
+    static env ``cfg`` (one vector env per length bucket, each sized to its bucket).
+
+    Args:
+        cfg: a static env config (its scenarios pool is ignored; ``names`` are flown).
+        names: the scenario of every pair (repeats allowed: one per candidate).
+    """
+
+    def __init__(self, cfg: EnvConfig, names: Sequence[str]) -> None:
         from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 
-        self.cfg = env_cfg
-        self.names = scenario_pool(env_cfg)
-        self.population = population
-        self.n = population * len(self.names)
-        self.env = WashoutTuningVectorEnv(self.n, env_cfg)
-        self.d = len(env_cfg.action)
+        if not cfg.static:
+            raise ConfigError(f"env {cfg.name!r}: scoring static vectors needs a static env "
+                              f"variant (static: true)")
+        self.cfg = cfg
+        self.names = list(names)
+        self.d = len(cfg.action)
+        pool = list(dict.fromkeys(self.names))
+        run_cfg = load_scenarios(cfg, pool)
+        self.buckets = length_buckets(episode_sim_steps(cfg, self.names))
+        self.envs = [WashoutTuningVectorEnv(len(b), run_cfg) for b in self.buckets]
 
-    def __call__(self, candidates: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """``(population, d)`` candidates -> mean returns ``(population,)`` and per-candidate
-        means of perceived_error_rms / guard_activations / envelope_hits."""
-        cand = np.asarray(candidates, dtype=np.float64)
-        p = cand.shape[0]
-        if p > self.population:
-            raise ValueError(f"{p} candidates for an objective sized for {self.population}")
-        s = len(self.names)
-        actions = np.zeros((self.n, self.d))
-        actions[: p * s] = np.repeat(cand, s, axis=0)
-        self.env.reset(seed=0, options={"scenario": self.names * self.population})
-        _, reward, _, _, info = self.env.step(actions)
-        ret = reward[: p * s].reshape(p, s).mean(axis=1)
-        stats = {k: np.asarray(info[k][: p * s], dtype=np.float64).reshape(p, s).mean(axis=1)
-                 for k in ("perceived_error_rms", "guard_activations", "envelope_hits")}
-        return ret, stats
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def __call__(self, actions: Array) -> dict[str, Array]:
+        """``(len(names), d)`` actions -> per-pair :data:`STAT_KEYS` arrays."""
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (len(self.names), self.d):
+            raise ValueError(f"need actions of shape {(len(self.names), self.d)}, got "
+                             f"{a.shape}")
+        out = {k: np.zeros(len(self.names)) for k in STAT_KEYS}
+        for idx, env in zip(self.buckets, self.envs):
+            env.reset(seed=0, options={"scenario": [self.names[i] for i in idx]})
+            _, reward, _, _, info = env.step(a[idx])
+            out["reward"][idx] = reward
+            for k in STAT_KEYS[1:]:
+                out[k][idx] = np.asarray(info[k], dtype=np.float64)
+        return out
+
+
+def load_scenarios(cfg: EnvConfig, names: Sequence[str]) -> EnvConfig:
+    """``cfg`` with its scenario pool set to ``names`` (same physics and action set)."""
+    from dataclasses import replace
+
+    return replace(cfg, scenario_names=tuple(names))
+
+
+# ---------------------------------------------------------------------------------------------
+# Lockstep CMA-ES
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One CMA-ES problem: a vector for the scenarios ``names`` (families alongside)."""
+
+    label: str
+    names: tuple[str, ...]
+    families: tuple[str, ...]
+
+
+@dataclass
+class ProblemResult:
+    """Best vector of one problem: ``action`` (normalised), its objective ``score`` (lower is
+    better), the reference's score, per-scenario stats of the best and of the reference, the
+    evaluations spent and whether CMA-ES stopped on its own."""
+
+    problem: Problem
+    action: Array
+    score: float
+    reference_score: float
+    stats: dict[str, Array]
+    reference_stats: dict[str, Array]
+    evaluations: int
+    converged: bool
+
+
+def objective_values(objective: str, stats: dict[str, Array], ref_error: Array,
+                     families: Sequence[str]) -> Array:
+    """Objective (lower is better) of each candidate row: ``stats`` arrays ``(P, S)`` over
+    the problem's scenarios, ``ref_error`` ``(S,)`` the reference's perceived-error RMS."""
+    if objective == "return":
+        return -stats["reward"].mean(axis=1)
+    h = macro_log_ratio(stats["perceived_error_rms"], ref_error, families)
+    return h + VIOLATION_PENALTY * (stats["stroke_violations"] > 0).mean(axis=1)
+
+
+def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, budget: int,
+                  population: int, sigma0: float, seed: int, progress: bool = True,
+                  desc: str = "CMA-ES") -> tuple[list[ProblemResult], list[dict[str, Any]],
+                                                 bool]:
+    """Run one CMA-ES per problem in lockstep (module docstring). Returns the results, the
+    history (one row per generation and problem) and whether it was interrupted (Ctrl-C: the
+    best vectors so far are returned)."""
+    import cma
+    from tqdm import tqdm
+
+    if objective not in OBJECTIVES:
+        raise ConfigError(f"unknown objective {objective!r}; allowed: {list(OBJECTIVES)}")
+    d = len(cfg.action)
+    t0 = time.perf_counter()
+    unique = list(dict.fromkeys(n for p in problems for n in p.names))
+    ref_stats_all = StaticScorer(cfg, unique)(np.zeros((len(unique), d)))
+    pos = {n: i for i, n in enumerate(unique)}
+    ref_stats = [{k: v[[pos[n] for n in p.names]] for k, v in ref_stats_all.items()}
+                 for p in problems]
+    ref_err = [s["perceived_error_rms"] for s in ref_stats]
+    ref_score = [float(objective_values(objective, {k: v[None] for k, v in s.items()},
+                                        e, p.families)[0])
+                 for s, e, p in zip(ref_stats, ref_err, problems)]
+    layout = [(g, c, n) for g, p in enumerate(problems) for c in range(population)
+              for n in p.names]
+    scorer = StaticScorer(cfg, [n for _, _, n in layout])
+    start = np.cumsum([0] + [population * len(p.names) for p in problems])
+    strategies = [cma.CMAEvolutionStrategy(np.zeros(d), sigma0, {
+        "bounds": [-1.0, 1.0], "popsize": population, "seed": seed + 1 + g, "verbose": -9,
+        "maxfevals": budget}) for g in range(len(problems))]
+    best = [np.zeros(d) for _ in problems]
+    best_score = list(ref_score)
+    best_stats = [dict(s) for s in ref_stats]
+    evals = [1] * len(problems)
+    history: list[dict[str, Any]] = []
+    interrupted = False
+    generations = int(math.ceil(max(budget - 1, 0) / population))
+    bar = tqdm(total=generations, desc=desc, unit="gen", disable=not progress,
+               dynamic_ncols=True)
+    try:
+        for gen in range(1, generations + 1):
+            live = [g for g, es in enumerate(strategies) if not es.stop()]
+            if not live:
+                break
+            asked: dict[int, list[Any]] = {g: strategies[g].ask() for g in live}
+            actions = np.zeros((len(layout), d))
+            for g, p in enumerate(problems):
+                cand = (np.clip(np.array(asked[g]), -1.0, 1.0) if g in asked
+                        else np.repeat(best[g][None], population, axis=0))
+                block = np.repeat(cand, len(p.names), axis=0)
+                actions[start[g]:start[g + 1]] = block
+            stats = scorer(actions)
+            for g in live:
+                p = problems[g]
+                sl = slice(start[g], start[g + 1])
+                st = {k: v[sl].reshape(population, len(p.names)) for k, v in stats.items()}
+                scores = objective_values(objective, st, ref_err[g], p.families)
+                strategies[g].tell(asked[g], list(scores))
+                evals[g] += population
+                j = int(np.argmin(scores))
+                if scores[j] < best_score[g]:
+                    best_score[g] = float(scores[j])
+                    best[g] = np.clip(np.array(asked[g][j]), -1.0, 1.0)
+                    best_stats[g] = {k: v[j].copy() for k, v in st.items()}
+                history.append({
+                    "problem": p.label, "generation": gen, "evaluations": evals[g],
+                    "best_score": best_score[g], "generation_best": float(scores[j]),
+                    "generation_mean": float(scores.mean()),
+                    "reference_score": ref_score[g], "sigma": float(strategies[g].sigma),
+                    "seconds": time.perf_counter() - t0})
+            bar.update(1)
+            if len(problems) == 1:
+                bar.set_postfix(best=f"{best_score[0]:.4g}", ref=f"{ref_score[0]:.4g}")
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+    results = [ProblemResult(p, best[g], best_score[g], ref_score[g], best_stats[g],
+                             ref_stats[g], evals[g], bool(strategies[g].stop()))
+               for g, p in enumerate(problems)]
+    return results, history, interrupted
+
+
+# ---------------------------------------------------------------------------------------------
+# One vector on all training scenarios (washout-gym tune)
+# ---------------------------------------------------------------------------------------------
 
 
 @dataclass
 class TuneResult:
     """best: the best vector found (normalised actions); best_score: its mean training
-    return; reference_score: the reference drive's (a = 0); history: one row per generation."""
+    return (objective ``return``) or minus its headline log-ratio (``headline``), so that
+    higher is better for both; reference_score: the reference drive's (a = 0); history: one
+    row per generation."""
 
     best: np.ndarray
     best_score: float
     reference_score: float
-    history: list[dict[str, float]]
+    history: list[dict[str, Any]]
     interrupted: bool
     agent_path: Path
     seconds: float
 
 
-def run_tuning(cfg: TuneConfig, progress: bool = True) -> TuneResult:
-    """Run CMA-ES and write ``best.json``, ``history.csv``, ``convergence.png`` and the
-    resolved ``config.yaml`` into ``cfg.output`` (atomically, also when interrupted)."""
-    import cma
-    from tqdm import tqdm
+def _families(cfg: EnvConfig, names: Sequence[str]) -> tuple[str, ...]:
+    from washout_gym.envs.scenarios import ScenarioLibrary
+
+    lib = ScenarioLibrary.from_config(cfg.scenario_config)
+    return tuple(lib.entry(n).family for n in names)
+
+
+def _start(cfg: TuneConfig) -> tuple[Path, EnvConfig, list[str]]:
+    """The output folder (with the resolved ``config.yaml`` written), the env config and the
+    scenarios of a tuning run."""
+    from washout_gym.envs.episodes import scenario_pool
 
     out = Path(cfg.output)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_yaml(out / "config.yaml", cfg.to_dict(),
                       header=f"# resolved tune config (from {cfg.source})\n")
     env_cfg = cfg.env.build()
-    objective = StaticObjective(env_cfg, cfg.population)
-    d = objective.d
-    t0 = time.perf_counter()
-    ref_ret, _ = objective(np.zeros((1, d)))
-    reference_score = float(ref_ret[0])
-    es = cma.CMAEvolutionStrategy(np.zeros(d), cfg.sigma0, {
-        "bounds": [-1.0, 1.0], "popsize": cfg.population, "seed": cfg.seed + 1,
-        "verbose": -9, "maxfevals": cfg.budget})
-    best = np.zeros(d)
-    best_score = reference_score
-    history: list[dict[str, float]] = [{
-        "generation": 0, "evaluations": 1, "best_score": best_score,
-        "generation_best": reference_score, "generation_mean": reference_score,
-        "sigma": cfg.sigma0, "best_perceived_error_rms": math.nan, "seconds": 0.0}]
-    evals = 1
-    interrupted = False
-    bar = tqdm(total=cfg.budget, desc="CMA-ES", unit="eval", disable=not progress,
-               dynamic_ncols=True)
-    bar.update(1)
-    try:
-        gen = 0
-        while evals < cfg.budget and not es.stop():
-            xs = es.ask()
-            cand = np.clip(np.array(xs), -1.0, 1.0)
-            scores, stats = objective(cand)
-            es.tell(xs, list(-scores))
-            gen += 1
-            evals += len(xs)
-            j = int(np.argmax(scores))
-            if scores[j] > best_score:
-                best_score = float(scores[j])
-                best = cand[j].copy()
-            history.append({
-                "generation": gen, "evaluations": evals, "best_score": best_score,
-                "generation_best": float(scores[j]), "generation_mean": float(scores.mean()),
-                "sigma": float(es.sigma),
-                "best_perceived_error_rms": float(stats["perceived_error_rms"][j]),
-                "seconds": time.perf_counter() - t0})
-            bar.update(len(xs))
-            bar.set_postfix(best=f"{best_score:.4g}", ref=f"{reference_score:.4g}")
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        bar.close()
-    params = env_cfg.action_to_params(best[None])[0]
-    from washout_gym.envs.config import PARAM_INDEX
+    return out, env_cfg, scenario_pool(env_cfg)
 
+
+def run_tuning(cfg: TuneConfig, progress: bool = True) -> TuneResult:
+    """Run CMA-ES and write ``best.json``, ``washout.yaml``, ``history.csv``,
+    ``convergence.png`` and the resolved ``config.yaml`` into ``cfg.output`` (atomically,
+    also when interrupted). With ``cfg.bank`` set, tunes a bank instead (:func:`run_bank`)
+    and returns the result of its first vector (its file is ``bank.json``)."""
+    if cfg.bank != "none":
+        return run_bank(cfg, progress=progress)
+    out, env_cfg, names = _start(cfg)
+    t0 = time.perf_counter()
+    problem = Problem("all", tuple(names), _families(env_cfg, names))
+    (res,), history, interrupted = tune_lockstep(env_cfg, [problem], cfg.objective,
+                                                 cfg.budget, cfg.population, cfg.sigma0,
+                                                 cfg.seed, progress)
+    sign = -1.0  # scores are minimised; the result reports "higher is better"
+    params = env_cfg.action_to_params(res.action[None])[0]
     agent = StaticAgent(
-        best, tuple(p.name for p in env_cfg.action), name="tuned",
+        res.action, tuple(p.name for p in env_cfg.action), name="tuned",
         params={p.name: float(params[PARAM_INDEX[p.name]]) for p in env_cfg.action},
-        train_score=best_score, env_spec=cfg.env.to_dict(),
-        extra={"reference_score": reference_score,
-               "training_scenarios": list(objective.names),
+        train_score=sign * res.score, env_spec=cfg.env.to_dict(),
+        extra={"reference_score": sign * res.reference_score, "objective": cfg.objective,
+               "training_scenarios": list(names),
                "tuner": {"method": "CMA-ES (cma)", "seed": cfg.seed, "budget": cfg.budget,
                          "population": cfg.population, "sigma0": cfg.sigma0,
-                         "evaluations": evals, "interrupted": interrupted}})
+                         "evaluations": res.evaluations, "interrupted": interrupted}})
     agent_path = agent.save(out / "best.json")
     write_washout_yaml(env_cfg, params, out / "washout.yaml",
-                       f"CMA-ES static tuning ({cfg.source}), training score {best_score:.6g}")
+                       f"CMA-ES static tuning ({cfg.source}), training score "
+                       f"{sign * res.score:.6g}")
     atomic_write_csv(out / "history.csv", history)
-    plot_convergence(history, reference_score, out / "convergence.png")
-    return TuneResult(best, best_score, reference_score, history, interrupted, agent_path,
-                      time.perf_counter() - t0)
+    plot_convergence(history, out / "convergence.png", cfg.objective)
+    return TuneResult(res.action, sign * res.score, sign * res.reference_score, history,
+                      interrupted, agent_path, time.perf_counter() - t0)
 
 
-def plot_convergence(history: list[dict[str, float]], reference_score: float,
-                     path: Path) -> None:
-    """Best-so-far and per-generation scores against evaluations."""
+# ---------------------------------------------------------------------------------------------
+# Bank of vectors per context
+# ---------------------------------------------------------------------------------------------
+
+
+def scenario_context(scenario: Any, thresholds: Sequence[float],
+                     edges: tuple[float, float] = BAND_EDGES_RAD_S) -> str:
+    """The channel-band context of a scenario, ``'<channel>:<band>'`` (e.g. ``'roll:mid'``):
+    the channel (fx, fy, fz, p, q, r) whose deviation from the first sample, divided by its
+    perception threshold, has the largest RMS, and the band (low/mid/high, :data:`edges`) of
+    that deviation's spectral centroid (the power-weighted mean of log frequency over
+    0.05-30 rad/s, Hann window)."""
+    from washout_gym.envs.physics.metrics import CHANNELS
+
+    sig = np.concatenate([scenario.specific_force, scenario.angular_rate], axis=1)
+    dev = (sig - sig[0]) / np.asarray(thresholds, dtype=np.float64)
+    c = int(np.argmax(np.sqrt((dev**2).mean(axis=0))))
+    x = dev[:, c] - dev[:, c].mean()
+    spec = np.abs(np.fft.rfft(x * np.hanning(x.size))) ** 2
+    om = 2.0 * np.pi * np.fft.rfftfreq(x.size, scenario.dt)
+    sel = (om >= 0.05) & (om <= 30.0)
+    if spec[sel].sum() <= 0.0:
+        band = "low"
+    else:
+        centroid = math.exp(float((spec[sel] * np.log(om[sel])).sum() / spec[sel].sum()))
+        band = "low" if centroid < edges[0] else "mid" if centroid < edges[1] else "high"
+    return f"{CHANNELS[c]}:{band}"
+
+
+def contexts_of(cfg: EnvConfig, names: Sequence[str], context: str) -> list[str]:
+    """The context label of each scenario: its family, or :func:`scenario_context`."""
+    if context == "family":
+        return list(_families(cfg, names))
+    if context != "channel-band":
+        raise ConfigError(f"unknown bank context {context!r}; allowed: {list(BANK_CONTEXTS)}")
+    from washout_gym.envs.scenarios import ScenarioLibrary
+
+    lib = ScenarioLibrary.from_config(cfg.scenario_config)
+    p = cfg.sim.perception
+    thr = (*p.otolith_threshold, *p.canal_threshold)
+    return [scenario_context(lib.get(n), thr) for n in names]
+
+
+def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
+    """Tune one vector per context of ``cfg.bank`` on the TRAINING scenarios (lockstep
+    CMA-ES, ``cfg.budget`` evaluations per vector) and write ``bank.json`` (each vector's
+    label, action, SI parameters, the scenarios it was tuned on, its training and reference
+    scores, and its headline on the context's validation scenarios), ``history.csv`` and the
+    resolved ``config.yaml`` into ``cfg.output``."""
+    from washout_gym.envs.scenarios import ScenarioLibrary
+
+    out, env_cfg, names = _start(cfg)
+    lib = ScenarioLibrary.from_config(env_cfg.scenario_config)
+    held = [n for n in names if lib.split_of(n) == "heldout"]
+    if held:
+        raise ConfigError(f"bank tuning: held-out scenario(s) {held[:5]} in the pool; a bank "
+                          f"is tuned on training scenarios only")
+    t0 = time.perf_counter()
+    labels = contexts_of(env_cfg, names, cfg.bank)
+    groups: dict[str, list[str]] = {}
+    for n, lab in zip(names, labels):
+        groups.setdefault(lab, []).append(n)
+    fam = dict(zip(names, _families(env_cfg, names)))
+    problems = [Problem(lab, tuple(ns), tuple(fam[n] for n in ns)) for lab, ns in
+                sorted(groups.items())]
+    results, history, interrupted = tune_lockstep(
+        env_cfg, problems, cfg.objective, cfg.budget, cfg.population, cfg.sigma0, cfg.seed,
+        progress, desc=f"CMA-ES bank ({len(problems)} vectors)")
+    validation = _bank_validation(cfg, env_cfg, lib, results)
+    names_a = [p.name for p in env_cfg.action]
+    vectors = []
+    for r, val in zip(results, validation):
+        params = env_cfg.action_to_params(r.action[None])[0]
+        vectors.append({
+            "label": r.problem.label, "action": [float(x) for x in r.action],
+            "params": {n: float(params[PARAM_INDEX[n]]) for n in names_a},
+            "scenarios": list(r.problem.names),
+            "train_score": -r.score, "reference_score": -r.reference_score,
+            "train_perceived_error_rms": float(r.stats["perceived_error_rms"].mean()),
+            "reference_perceived_error_rms": float(
+                r.reference_stats["perceived_error_rms"].mean()),
+            "evaluations": r.evaluations, "validation": val})
+    bank = {"format": BANK_FORMAT, "kind": "bank", "context": cfg.bank,
+            "objective": cfg.objective, "action_names": names_a, "env": cfg.env.to_dict(),
+            "vectors": vectors,
+            "tuner": {"method": "CMA-ES (cma), one per context, lockstep", "seed": cfg.seed,
+                      "budget_per_vector": cfg.budget, "population": cfg.population,
+                      "sigma0": cfg.sigma0, "interrupted": interrupted,
+                      "seconds": time.perf_counter() - t0}}
+    path = atomic_write_json(out / "bank.json", bank)
+    atomic_write_csv(out / "history.csv", history)
+    first = results[0]
+    return TuneResult(first.action, -first.score, -first.reference_score, history,
+                      interrupted, path, time.perf_counter() - t0)
+
+
+def _bank_validation(cfg: TuneConfig, env_cfg: EnvConfig, lib: Any,
+                     results: list[ProblemResult]) -> list[dict[str, Any] | None]:
+    """Each bank vector's headline (``exp(H) - 1``) on the validation scenarios of its own
+    context, against the reference drive (None where the context has none)."""
+    val = lib.names("validation")
+    if not val:
+        return [None] * len(results)
+    labels = contexts_of(env_cfg, val, cfg.bank)
+    fam = _families(env_cfg, val)
+    pairs = [(k, n) for k, r in enumerate(results) for n, lab in zip(val, labels)
+             if lab == r.problem.label]
+    if not pairs:
+        return [None] * len(results)
+    d = len(env_cfg.action)
+    names = [n for _, n in pairs]
+    scorer = StaticScorer(env_cfg, names + names)
+    acts = np.concatenate([np.array([results[k].action for k, _ in pairs]),
+                           np.zeros((len(pairs), d))])
+    stats = scorer(acts)
+    err, ref = stats["perceived_error_rms"][:len(pairs)], stats["perceived_error_rms"][len(pairs):]
+    famof = dict(zip(val, fam))
+    out: list[dict[str, Any] | None] = []
+    for k in range(len(results)):
+        sel = [i for i, (kk, _) in enumerate(pairs) if kk == k]
+        if not sel:
+            out.append(None)
+            continue
+        h = float(macro_log_ratio(err[sel], ref[sel], [famof[names[i]] for i in sel]))
+        out.append({"scenarios": [names[i] for i in sel], "headline": math.expm1(h),
+                    "perceived_error_rms": float(err[sel].mean()),
+                    "reference_perceived_error_rms": float(ref[sel].mean())})
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Outputs
+# ---------------------------------------------------------------------------------------------
+
+
+def plot_convergence(history: list[dict[str, Any]], path: Path, objective: str = "return"
+                     ) -> None:
+    """Best-so-far and per-generation objective against evaluations (one problem)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ev = [h["evaluations"] for h in history]
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
-    ax.plot(ev, [-h["best_score"] for h in history], label="best so far", lw=2)
-    ax.plot(ev, [-h["generation_mean"] for h in history], label="generation mean", alpha=0.6)
-    ax.axhline(-reference_score, color="k", ls="--", lw=1, label="reference drive (a = 0)")
+    if history:
+        ev = [h["evaluations"] for h in history]
+        ax.plot(ev, [h["best_score"] for h in history], label="best so far", lw=2)
+        ax.plot(ev, [h["generation_mean"] for h in history], label="generation mean",
+                alpha=0.6)
+        ax.axhline(history[0]["reference_score"], color="k", ls="--", lw=1,
+                   label="reference drive (a = 0)")
     ax.set_xlabel("objective evaluations (candidate vectors)")
-    ax.set_ylabel("cost = - mean episode return")
-    ax.set_yscale("symlog", linthresh=1e-3)
+    ax.set_ylabel("cost = - mean episode return" if objective == "return"
+                  else "headline: macro mean log-ratio vs reference")
+    if objective == "return":
+        ax.set_yscale("symlog", linthresh=1e-3)
     ax.set_title("CMA-ES static tuning on the training scenarios")
     ax.grid(alpha=0.3)
     ax.legend()
@@ -228,7 +593,6 @@ def write_washout_yaml(env_cfg: EnvConfig, params: np.ndarray, path: Path, note:
     """The full parameter vector ``params`` (PARAM_NAMES order) as a washout parameter file
     (the format of ``configs/washout/*.yaml``), so an env config can use the tuned set as its
     ``reference`` (then a = 0 is the tuned vector and a learner acts residually around it)."""
-    from washout_gym.envs.config import PARAM_INDEX
     from washout_gym.envs.units import DEG
 
     def v(name: str) -> float:
@@ -246,3 +610,4 @@ def write_washout_yaml(env_cfg: EnvConfig, params: np.ndarray, path: Path, note:
                  "rate_limit_deg_s": v("tilt_rate_max") / DEG},
     }
     return atomic_write_yaml(path, data, header=f"# {note}\n")
+

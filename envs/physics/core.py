@@ -177,15 +177,23 @@ class SimulationResult:
 
 
 def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array,
-             reset: bool = True) -> SimulationResult:
+             reset: bool = True, params: Array | None = None) -> SimulationResult:
     """Run recordings through the core. f_ac, omega_ac: ``(B, N, 3)`` or ``(N, 3)`` sampled at
-    ``core.dt`` (aircraft body axes, pilot station)."""
+    ``core.dt`` (aircraft body axes, pilot station).
+
+    ``params``: the washout parameters per sim step, ``(B, N, P)`` in :data:`PARAM_NAMES`
+    order (a schedule, e.g. an agent's decisions held over their intervals); they are set with
+    :meth:`MotionCueingCore.set_params` before each sim step at which they change. None: the
+    core's parameters as they are, for the whole run."""
     if f_ac.ndim == 2:
         f_ac = np.broadcast_to(f_ac, (core.batch, *f_ac.shape))
         omega_ac = np.broadcast_to(omega_ac, (core.batch, *omega_ac.shape))
     B, N, _ = f_ac.shape
     if B != core.batch:
         raise ValueError(f"recordings have batch {B}, the core {core.batch}")
+    if params is not None and params.shape != (B, N, len(PARAM_NAMES)):
+        raise ValueError(f"params must have shape ({B}, {N}, {len(PARAM_NAMES)}), got "
+                         f"{params.shape}")
     if reset:
         core.reset()
     acc = FidelityAccumulator(B, core.thresholds)
@@ -194,6 +202,9 @@ def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array,
                                                 ("perceived_ac", 6), ("perceived_sim", 6))}
     flags = {k: np.empty((B, N), dtype=bool) for k in ("envelope_hit", "guard", "violation")}
     for k in range(N):
+        if params is not None and (k == 0 or not np.array_equal(params[:, k],
+                                                                params[:, k - 1])):
+            core.set_params(params[:, k])
         s = core.step(f_ac[:, k], omega_ac[:, k])
         b = s.base
         acc.update(s.perceived_ac, s.perceived_sim, b.envelope_hit, b.guard, b.violation,

@@ -1,0 +1,67 @@
+"""The per-scenario oracle: a bound on every scenario, its content-keyed cache, its agent."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from washout_gym.agents import load_agent
+from washout_gym.envs.errors import CheckpointError
+from washout_gym.train.oracle import (
+    OracleConfig,
+    build_oracle,
+    code_digest,
+    env_digest,
+    stale_scenarios,
+)
+from washout_gym.train.run_config import EnvSpec
+
+SCEN = ["steps-roll-s1", "omct-heave-k+2"]
+SPEC = EnvSpec("env/spms.yaml", {"max_episode_steps": 40})
+TINY = OracleConfig(budget=9, population=4)
+
+
+def test_oracle_bounds_caches_and_acts(tmp_path: Path) -> None:
+    out = tmp_path / "oracle.json"
+    res = build_oracle(SPEC, SCEN, out, TINY, progress=False)
+    assert sorted(res.tuned) == sorted(SCEN) and not res.reused
+    data = json.loads(out.read_text())
+    assert data["kind"] == "oracle" and "UPPER BOUND" in data["note"]
+    for n in SCEN:
+        e = data["scenarios"][n]
+        assert e["perceived_error_rms"] <= e["reference_perceived_error_rms"]
+        assert len(e["action"]) == len(data["action_names"])
+    # the same request again: everything from the file, nothing tuned
+    again = build_oracle(SPEC, SCEN, out, TINY, progress=False)
+    assert not again.tuned and sorted(again.reused) == sorted(SCEN)
+    # another file can serve as a cache; a new scenario is tuned alone
+    more = build_oracle(SPEC, [*SCEN, "pulses-yaw-s1"], tmp_path / "b.json", TINY,
+                        caches=[out], progress=False)
+    assert more.tuned == ["pulses-yaw-s1"]
+    # another env (horizon) makes every entry stale
+    other = SPEC.build(max_episode_steps=41)
+    assert env_digest(other) != env_digest(SPEC.build())
+    assert sorted(stale_scenarios(data, other, SCEN)) == sorted(SCEN)
+    assert stale_scenarios(data, SPEC.build(), SCEN) == []
+    assert env_digest(SPEC.build(static=True)) == env_digest(SPEC.build())
+    assert len(code_digest()) == 64
+    # the agent acts per scenario, and only once told which
+    agent = load_agent(f"oracle:{out}")
+    agent.bind(SPEC.build())
+    with pytest.raises(RuntimeError, match="set_scenarios"):
+        agent.predict(np.zeros((2, 5)))
+    agent.set_scenarios(SCEN[::-1])
+    a, _ = agent.predict(np.zeros((2, 5)))
+    np.testing.assert_allclose(a[0], data["scenarios"][SCEN[1]]["action"], rtol=1e-6)
+    with pytest.raises(CheckpointError, match="no vector for scenario"):
+        agent.set_scenarios(["steps-yaw-s0"])
+
+
+def test_oracle_is_not_a_static_vector(tmp_path: Path) -> None:
+    out = tmp_path / "oracle.json"
+    build_oracle(SPEC, SCEN[:1], out, TINY, progress=False)
+    with pytest.raises(CheckpointError, match="not a static agent"):
+        load_agent(f"tuned:{out}")

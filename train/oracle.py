@@ -1,0 +1,226 @@
+"""The per-scenario oracle: one static vector tuned on each EVALUATED scenario itself.
+
+It is an upper bound on what static tuning can reach on those scenarios, never a result: a
+report shows it as an anchor row named ``oracle...``, and each agent's share of the headroom
+between the reference drive and it (:mod:`washout_gym.train.headline`). It is the one place
+where held-out scenarios are tuned on; nothing made here may reach training, tuning or
+checkpoint selection (an oracle file is an ``oracle`` agent, not a ``static`` vector, so no
+env config can take it as its reference set).
+
+How: CMA-ES per scenario, all scenarios in lockstep through the batched static env
+(:func:`washout_gym.train.tuning.tune_lockstep`, one member per scenario x candidate), on
+the headline objective, which for one scenario is the log of its perceived-error RMS (a
+stroke violation disqualifies a candidate). Budget (the defaults, :class:`OracleConfig`):
+240 evaluations per scenario, population 8, initial step 0.3 from the reference set (a = 0);
+the reference is a candidate, so the oracle is never worse than it.
+
+Cache: the oracle file (JSON) is its own cache. Every scenario's entry carries a key, the
+SHA-256 of what the entry depends on: the env's physics and action mapping
+(:func:`env_digest`), the scenario's content (:meth:`Scenario.digest`), the physics code
+(:func:`code_digest`) and the tuner settings. Rebuilding tunes only the scenarios whose key is
+missing or stale (also taking entries from other oracle files given as caches), so the
+committed ``docs/results/agents/oracle.json`` lets ``make experiment`` and ``evaluate`` reuse
+it until the physics, the env or a scenario changes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, is_dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from washout_gym.agents.io import atomic_write_json
+from washout_gym.agents.static import ORACLE_FORMAT
+from washout_gym.envs.config import PARAM_INDEX
+from washout_gym.envs.config.env import EnvConfig
+from washout_gym.envs.errors import CheckpointError
+from washout_gym.train.run_config import EnvSpec
+from washout_gym.train.tuning import Problem, tune_lockstep
+
+
+@dataclass(frozen=True)
+class OracleConfig:
+    """Per-scenario CMA-ES settings: evaluations per scenario, population, initial step size
+    [action units], CMA-ES seed."""
+
+    budget: int = 240
+    population: int = 8
+    sigma0: float = 0.3
+    seed: int = 0
+
+
+def _canon(x: Any) -> Any:
+    """A JSON-able, order-stable form of configuration data (dataclasses, arrays, tuples)."""
+    if is_dataclass(x) and not isinstance(x, type):
+        return _canon(asdict(x))
+    if isinstance(x, dict):
+        return {str(k): _canon(v) for k, v in sorted(x.items())}
+    if isinstance(x, (list, tuple)):
+        return [_canon(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _canon(x.tolist())
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def _sha(data: Any) -> str:
+    text = json.dumps(_canon(data), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def env_digest(cfg: EnvConfig) -> str:
+    """SHA-256 of what decides a constant-parameter episode's outcome in ``cfg``: the sim
+    configuration (base, limits, perception, dt, ...), the reference parameter set, the
+    action mapping, the decision interval (an episode is whole intervals) and the horizon
+    cap. The same for an env and its static twin, so an oracle tuned in the static variant
+    is checked against the dynamic env it is evaluated in."""
+    return _sha({"sim": cfg.sim, "reference": cfg.reference.values, "action": cfg.action,
+                 "substeps": cfg.substeps, "max_episode_steps": cfg.max_episode_steps})
+
+
+def code_digest() -> str:
+    """SHA-256 of the source of the physics and of the episode runner (the package's
+    ``envs/physics/``, ``envs/config/`` and ``envs/episodes.py``): a changed model changes
+    every oracle key."""
+    import washout_gym.envs as envs
+
+    root = Path(envs.__file__).parent
+    files = sorted([*root.glob("physics/**/*.py"), *root.glob("config/*.py"),
+                    root / "episodes.py"])
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def entry_key(env: str, code: str, scenario_digest: str, tuner: OracleConfig) -> str:
+    """The cache key of one scenario's entry (module docstring)."""
+    return _sha({"env": env, "code": code, "scenario": scenario_digest,
+                 "tuner": asdict(tuner), "objective": "headline"})
+
+
+@dataclass
+class OracleResult:
+    """path: the oracle file; tuned / reused: scenario names tuned now / taken from a cache;
+    seconds: time spent; interrupted: Ctrl-C (the file holds what was done)."""
+
+    path: Path
+    tuned: list[str]
+    reused: list[str]
+    seconds: float
+    interrupted: bool
+
+
+def _read(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise CheckpointError(f"oracle file {str(path)!r} is unreadable: {exc}") from exc
+    if not isinstance(data, dict) or data.get("kind") != "oracle":
+        raise CheckpointError(f"{str(path)!r} is not an oracle file (expected 'kind': "
+                              f"'oracle', written by `washout-gym tune --oracle`)")
+    return data
+
+
+def scenario_keys(spec: EnvSpec, names: Sequence[str], tuner: OracleConfig) -> dict[str, str]:
+    """The cache key of each scenario in the env of ``spec``."""
+    from washout_gym.envs.scenarios import ScenarioLibrary
+
+    cfg = spec.build()
+    lib = ScenarioLibrary.from_config(cfg.scenario_config)
+    env, code = env_digest(cfg), code_digest()
+    return {n: entry_key(env, code, lib.get(n).digest(), tuner) for n in names}
+
+
+def stale_scenarios(data: dict[str, Any], cfg: EnvConfig, names: Sequence[str]) -> list[str]:
+    """Scenarios among ``names`` for which the oracle ``data`` (an oracle file's content) is
+    not a bound in ``cfg``: no entry, or an entry whose key no longer matches (another env,
+    scenario content, physics code or tuner)."""
+    from washout_gym.envs.scenarios import ScenarioLibrary
+
+    tuner = OracleConfig(**data.get("tuner_settings", {}))
+    lib = ScenarioLibrary.from_config(cfg.scenario_config)
+    env, code = env_digest(cfg), code_digest()
+    entries = data.get("scenarios", {})
+    return [n for n in names if n not in entries or entries[n].get("key") !=
+            entry_key(env, code, lib.get(n).digest(), tuner)]
+
+
+def build_oracle(spec: EnvSpec, names: Sequence[str], output: str | Path,
+                 tuner: OracleConfig = OracleConfig(), caches: Sequence[str | Path] = (),
+                 progress: bool = True) -> OracleResult:
+    """Make (or bring up to date) the oracle file ``output`` for the scenarios ``names`` in
+    the env of ``spec`` (the env the evaluation runs; the oracle tunes its static twin).
+    Entries whose key matches are taken from ``output`` itself or from ``caches``; the rest
+    are tuned (module docstring)."""
+    out = Path(output)
+    names = list(dict.fromkeys(names))
+    keys = scenario_keys(spec, names, tuner)
+    known: dict[str, dict[str, Any]] = {}
+    for src in [out, *map(Path, caches)]:
+        if src.is_file():
+            for n, e in _read(src).get("scenarios", {}).items():
+                if n in keys and e.get("key") == keys[n] and n not in known:
+                    known[n] = e
+    kept = dict(_read(out).get("scenarios", {})) if out.is_file() else {}
+    todo = [n for n in names if n not in known]
+    cfg = spec.build()
+    static_cfg = spec.build(static=True)
+    t0 = time.perf_counter()
+    interrupted = False
+    if todo:
+        from washout_gym.envs.scenarios import ScenarioLibrary
+
+        lib = ScenarioLibrary.from_config(cfg.scenario_config)
+        problems = [Problem(n, (n,), (lib.entry(n).family,)) for n in todo]
+        results, _, interrupted = tune_lockstep(
+            static_cfg, problems, "headline", tuner.budget, tuner.population, tuner.sigma0,
+            tuner.seed, progress, desc=f"oracle CMA-ES ({len(todo)} scenarios)")
+        for r in results:
+            params = static_cfg.action_to_params(r.action[None])[0]
+            known[r.problem.label] = {
+                "key": keys[r.problem.label],
+                "action": [float(x) for x in r.action],
+                "params": {p.name: float(params[PARAM_INDEX[p.name]]) for p in cfg.action},
+                "perceived_error_rms": float(r.stats["perceived_error_rms"][0]),
+                "reference_perceived_error_rms": float(
+                    r.reference_stats["perceived_error_rms"][0]),
+                "guard_activations": float(r.stats["guard_activations"][0]),
+                "evaluations": r.evaluations, "converged": r.converged}
+    seconds = time.perf_counter() - t0
+    kept.update(known)
+    data = {
+        "format": ORACLE_FORMAT, "kind": "oracle", "name": "oracle",
+        "note": "UPPER BOUND: one static vector per scenario, tuned on that scenario itself "
+                "(held-out scenarios included); not a result, never a training input",
+        "action_names": [p.name for p in cfg.action], "env": spec.to_dict(),
+        "env_digest": env_digest(cfg), "code_digest": code_digest(),
+        "tuner": {"method": "CMA-ES (cma) per scenario, in lockstep through the batched "
+                            "static env", "objective": "log perceived-error RMS",
+                  "budget_per_scenario": tuner.budget, "population": tuner.population,
+                  "sigma0": tuner.sigma0, "seed": tuner.seed,
+                  "last_run": {"tuned": len(todo), "reused": len(names) - len(todo),
+                               "seconds": round(seconds, 1), "interrupted": interrupted}},
+        "tuner_settings": asdict(tuner),
+        "scenarios": {n: kept[n] for n in sorted(kept)},
+    }
+    atomic_write_json(out, data)
+    return OracleResult(out, todo, [n for n in names if n not in todo], seconds, interrupted)
+
+
+def mean_change(data: dict[str, Any], names: Sequence[str]) -> float:
+    """The oracle's change of the mean perceived error vs the reference over ``names``
+    (as tuned, in the static env)."""
+    e = [data["scenarios"][n] for n in names]
+    a = sum(x["perceived_error_rms"] for x in e)
+    r = sum(x["reference_perceived_error_rms"] for x in e)
+    return a / r - 1.0 if r > 0 else math.nan
