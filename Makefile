@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo experiment test test-slow soak test-interop test-rllib lint type bench clean
+.PHONY: venv demo experiment heldout-recordings test test-slow soak test-interop test-rllib lint type bench clean
 
 venv: $(STAMP)
 
@@ -67,20 +67,28 @@ bench: venv
 	$(VENV)/bin/washout-gym benchmark core
 
 # The first command of the README: scenario library, static tuning (small budget), PPO on a
-# ~10-minute budget, evaluation of reference vs tuned vs PPO on the held-out split; prints the
-# report's path and headline table.
+# ~10-minute budget, evaluation of the anchors (still, reference, tuned, oracle) and PPO on the
+# held-out split; prints the report's path and headline table. The oracle is taken from the
+# committed docs/results/agents/oracle.json while it is up to date (else tuned, minutes).
 demo: venv
 	$(VENV)/bin/washout-gym scenarios build
 	$(VENV)/bin/washout-gym experiment --tune-config tune/demo.yaml \
-	    --train-config train/ppo_demo.yaml --seeds 0 --runs runs/demo --output results/demo
+	    --train-config train/ppo_demo.yaml --seeds 0 --runs runs/demo --output results/demo \
+	    --oracle-cache docs/results/agents/oracle.json
 
-# The documented full experiment (docs/results/): PPO residual around the tuned set and plain
-# PPO, 3 seeds each; the committed report and plots come from this target.
+# The documented experiment (docs/results/): the anchors on the held-out split -- the still
+# cab, the reference drive, the static vector tuned on the training split and the per-scenario
+# oracle (reused from docs/results/agents/oracle.json while its keys match) -- written with the
+# agents it evaluated (docs/results/agents/, listed in docs/results/agents.txt).
 experiment: venv
 	$(VENV)/bin/washout-gym scenarios build
-	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml \
-	    --train-config train/ppo_residual.yaml train/ppo.yaml --seeds 0 1 2 \
-	    --total-timesteps 200000 --runs runs/experiment --output docs/results --no-progress
+	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml --runs runs/experiment \
+	    --output docs/results --no-progress
+
+# Recordings of the held-out aircraft types that the library does not contain
+# (configs/recordings/heldout_types/, from configs/recordings/heldout_types.yaml).
+heldout-recordings: venv
+	$(PY) -m washout_gym.train.heldout_recordings
 
 clean:
 	rm -rf $(VENV) build *.egg-info

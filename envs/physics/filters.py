@@ -275,14 +275,25 @@ class TustinFilter:
         # Discrete coefficients in one array (the kernel's layout, :func:`tustin_step`); M, N,
         # c, d are views of it: M (n, n, B, C), N and c (n, B, C), d (B, C).
         self._coef = np.zeros((n * n + 2 * n + 1, *shape))
+        # State x_0 .. x_{n-1} and the previous input, one array (n + 1, B, C), in place.
+        self._xu = np.zeros((n + 1, *shape))
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        """M, N, c, d as views of ``_coef``; X, u_prev as views of ``_xu``."""
+        n, shape = self.order, self._shape
         self._M = self._coef[:n * n].reshape(n, n, *shape)
         self._N = self._coef[n * n:n * n + n]
         self._c = self._coef[n * n + n:n * n + 2 * n]
         self._d = self._coef[n * n + 2 * n]
-        # State x_0 .. x_{n-1} and the previous input, one array (n + 1, B, C), in place.
-        self._xu = np.zeros((n + 1, *shape))
         self._X = self._xu[:n]
         self._u_prev = self._xu[n]
+
+    def __setstate__(self, state: dict) -> None:
+        # pickle copies views as separate arrays: bind them to the packed arrays again, or
+        # the kernel (which writes the packed arrays) and the views would drift apart
+        self.__dict__.update(state)
+        self._bind_views()
 
     # -- coefficients --------------------------------------------------------------------------
 

@@ -286,22 +286,32 @@ class FSAAWashout:
         # Coefficients and state beyond the filter bank, packed for the kernel (views below).
         self._k = np.zeros((B, _N_COEF))
         self._st = np.zeros((B, _N_STATE))
+        self._bind_views()
+        self._nu_a[:] = 1.0
+        if params is None:
+            from washout_gym.envs.config import load_washout
+            params = load_washout().vector()
+        self.set_params(params)
+
+    def _bind_views(self) -> None:
+        """The named coefficient and state views of the packed ``_k`` and ``_st``."""
         self._kp_t = self._k[:, _K_KPT:_K_KPT + 3]          # [1/s]
         self._kp_r = self._k[:, _K_KPR:_K_KPR + 3]          # [1/s]
         self._tilt_max = self._k[:, _K_TMAX:_K_TMAX + 1]    # [rad/s]
         self._tilt_min = self._k[:, _K_TMIN:_K_TMIN + 1]    # -tilt_max [rad/s]
         self._nu_a = self._k[:, _K_NUA:_K_NUA + 3]          # leaky-trapezoid coefficients of ν
         self._nu_b = self._k[:, _K_NUB:_K_NUB + 3]          # [-], [s]
-        self._nu_a[:] = 1.0
         self._nu = self._st[:, _S_NU:_S_NU + 3]             # non-tilt Euler angles ν [rad]
         self._rate_hp_prev = self._st[:, _S_RATE:_S_RATE + 3]   # previous HP Euler rates
         self._v_wo = self._st[:, _S_VWO:_S_VWO + 3]         # washed-out velocity [m/s, body]
         self._a_prev = self._st[:, _S_APREV:_S_APREV + 3]   # previous a_c [m/s², body axes]
         self._tilt = self._st[:, _S_TILT:_S_TILT + 2]       # (phi_tilt, theta_tilt) [rad]
-        if params is None:
-            from washout_gym.envs.config import load_washout
-            params = load_washout().vector()
-        self.set_params(params)
+
+    def __setstate__(self, state: dict) -> None:
+        # pickle copies views as separate arrays: bind them to the packed arrays again, or
+        # the kernel (which writes the packed arrays) and the views would drift apart
+        self.__dict__.update(state)
+        self._bind_views()
 
     @property
     def params(self) -> Array:
