@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo experiment heldout-recordings test test-slow soak test-interop test-rllib lint type bench clean
+.PHONY: venv demo experiment recordings test test-slow soak test-interop test-rllib lint type bench clean
 
 venv: $(STAMP)
 
@@ -85,10 +85,11 @@ experiment: venv
 	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml --runs runs/experiment \
 	    --output docs/results --no-progress
 
-# Recordings of the held-out aircraft types that the library does not contain
-# (configs/recordings/heldout_types/, from configs/recordings/heldout_types.yaml).
-heldout-recordings: venv
-	$(PY) -m washout_gym.train.heldout_recordings
+# Recordings flown in JSBSim that the library does not contain: the held-out aircraft types'
+# flights (configs/recordings/heldout_types/, from heldout_types.yaml) and the shipped example
+# (configs/recordings/example.csv, from example.yaml).
+recordings: venv
+	$(PY) -m washout_gym.train.fly_recordings
 
 clean:
 	rm -rf $(VENV) build *.egg-info

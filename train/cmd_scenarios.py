@@ -9,10 +9,10 @@
 Common options: ``--config`` (default the shipped ``scenarios.yaml``) and ``--cache-dir``
 (default ``$WASHOUT_GYM_CACHE`` or the user cache folder).
 
-The shipped example recording is made with::
+A library scenario is written as a recording with, e.g.::
 
-    washout-gym scenarios export transport_turn-s3 configs/recordings/example.csv \\
-        --dt 0.1 --digits 7 --as-recording --rename recording-example
+    washout-gym scenarios export transport_turn-s3 my_turn.csv \\
+        --dt 0.1 --digits 7 --as-recording --rename my-turn
 """
 
 from __future__ import annotations

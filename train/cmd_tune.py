@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from washout_gym.train.tuning import BANK_CONTEXTS, OBJECTIVES, read_tune_config, run_tuning
 
@@ -63,13 +64,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"bank of static vectors ({cfg.bank}): {res.agent_path}")
         print(f"  {res.seconds:.1f} s; history: {res.agent_path.parent / 'history.csv'}")
     else:
-        gain = (res.best_score - res.reference_score) / abs(res.reference_score) \
-            if res.reference_score else float("nan")
-        what = "mean episode return" if cfg.objective == "return" else \
-            "minus the headline log-ratio"
         print(f"tuned static vector: {res.agent_path}")
-        print(f"  training score ({what}): {res.best_score:.6g} (reference drive "
-              f"{res.reference_score:.6g}, {100 * gain:+.1f} %)")
+        if cfg.objective == "return":
+            gain = (res.best_score - res.reference_score) / abs(res.reference_score) \
+                if res.reference_score else float("nan")
+            print(f"  training score (mean episode return): {res.best_score:.6g} (reference "
+                  f"drive {res.reference_score:.6g}, {100 * gain:+.1f} %)")
+        else:
+            print(f"  training headline (macro mean log-ratio vs the reference drive): "
+                  f"{-res.best_score:.4f}, i.e. {100 * math.expm1(-res.best_score):+.1f} %")
         print(f"  evaluations: {res.history[-1]['evaluations'] if res.history else 1}, "
               f"{res.seconds:.1f} s; history: {res.agent_path.parent / 'history.csv'}")
     if res.interrupted:
