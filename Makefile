@@ -74,6 +74,7 @@ demo: venv
 	$(VENV)/bin/washout-gym scenarios build
 	$(VENV)/bin/washout-gym experiment --tune-config tune/demo.yaml \
 	    --train-config train/ppo_demo.yaml --seeds 0 --runs runs/demo --output results/demo \
+	    --oracle-start docs/results/agents/tuned.json \
 	    --oracle-cache docs/results/agents/oracle.json
 
 # The documented experiment (docs/results/): the anchors on the held-out split -- the still

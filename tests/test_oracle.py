@@ -65,3 +65,21 @@ def test_oracle_is_not_a_static_vector(tmp_path: Path) -> None:
     build_oracle(SPEC, SCEN[:1], out, TINY, progress=False)
     with pytest.raises(CheckpointError, match="not a static agent"):
         load_agent(f"tuned:{out}")
+
+
+def test_oracle_never_worse_than_its_start(tmp_path: Path) -> None:
+    from washout_gym.train.tuning import StaticScorer
+
+    cfg = SPEC.build(static=True)
+    start = np.linspace(-0.6, 0.6, len(cfg.action))
+    tuner = OracleConfig(budget=6, population=4, starts=(tuple(start),))
+    out = tmp_path / "o.json"
+    build_oracle(SPEC, SCEN, out, tuner, progress=False)
+    data = json.loads(out.read_text())
+    err = StaticScorer(cfg, SCEN)(np.repeat(start[None], len(SCEN), axis=0))
+    for n, e in zip(SCEN, err["perceived_error_rms"]):
+        assert data["scenarios"][n]["perceived_error_rms"] <= e
+    # the start is part of the key: another start makes the entries stale
+    assert stale_scenarios(data, SPEC.build(), SCEN) == []
+    data["tuner_settings"]["starts"] = [[0.0] * len(cfg.action)]
+    assert sorted(stale_scenarios(data, SPEC.build(), SCEN)) == sorted(SCEN)

@@ -5,8 +5,9 @@
 2. training (``--train-config``, none by default) once per seed of ``--seeds``, runs named
    ``<config stem>_s<seed>``;
 3. the per-scenario ``oracle`` on the evaluated split (an upper bound;
-   :mod:`washout_gym.train.oracle`), reusing every up-to-date entry of the agents folder's
-   ``oracle.json`` and of ``--oracle-cache`` files;
+   :mod:`washout_gym.train.oracle`; each scenario's search starts from the better of the
+   reference and the tuned vector, so it bounds both), reusing every up-to-date entry of the
+   agents folder's ``oracle.json`` and of ``--oracle-cache`` files;
 4. evaluation of the anchors (``still``, ``reference``, ``tuned``, ``oracle``) and every
    trained model on the ``--split`` (held-out by default) scenarios, writing ``--output``
    (report.md, CSVs, plots).
@@ -60,6 +61,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--oracle-cache", nargs="*", default=[], metavar="ORACLE_JSON",
                         help="other oracle files whose up-to-date entries are reused (e.g. "
                              "docs/results/agents/oracle.json)")
+    parser.add_argument("--oracle-start", nargs="*", default=None, metavar="BEST_JSON",
+                        help="static vectors every oracle search starts from if better than "
+                             "the reference (default: this run's tuned vector)")
     parser.add_argument("--no-oracle", action="store_true",
                         help="leave the oracle anchor out (no headroom column)")
     parser.add_argument("--skip-existing", action="store_true",
@@ -145,11 +149,14 @@ def run(args: argparse.Namespace) -> int:
     env = EnvSpec(args.env_config)
     if not args.no_oracle:
         from washout_gym.envs.scenarios import ScenarioLibrary
-        from washout_gym.train.oracle import OracleConfig, build_oracle
+        from washout_gym.train.oracle import OracleConfig, build_oracle, start_vectors
 
         names = args.scenarios or ScenarioLibrary.from_config(
             env.build().scenario_config).names(args.split)
-        tuner = OracleConfig(**({"budget": args.oracle_budget} if args.oracle_budget else {}))
+        starts = start_vectors(args.oracle_start if args.oracle_start is not None
+                               else [tuned], [p.name for p in env.build().action])
+        tuner = OracleConfig(**({"budget": args.oracle_budget} if args.oracle_budget else {}),
+                             starts=starts)
         print(f"[3/4] oracle on the {len(names)} evaluated scenarios ({tuner.budget} "
               f"evaluations each) -> {agents_dir / 'oracle.json'}", flush=True)
         o = build_oracle(env, names, agents_dir / "oracle.json", tuner,

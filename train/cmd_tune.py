@@ -41,6 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "its static twin; default %(default)s)")
     parser.add_argument("--population", type=int, default=None,
                         help="candidates per generation (overrides; --oracle default 8)")
+    parser.add_argument("--start", nargs="*", default=[], metavar="BEST_JSON",
+                        help="with --oracle: static vectors (tune outputs) each scenario's "
+                             "search starts from if better than the reference (the oracle is "
+                             "then never worse than them)")
     parser.add_argument("--cache", nargs="*", default=[], metavar="ORACLE_JSON",
                         help="with --oracle: other oracle files whose up-to-date entries are "
                              "reused")
@@ -83,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _oracle(args: argparse.Namespace) -> int:
     from washout_gym.envs.scenarios import ScenarioLibrary
-    from washout_gym.train.oracle import OracleConfig, build_oracle
+    from washout_gym.train.oracle import OracleConfig, build_oracle, start_vectors
     from washout_gym.train.run_config import EnvSpec
 
     spec = EnvSpec(args.env_config)
@@ -92,7 +96,9 @@ def _oracle(args: argparse.Namespace) -> int:
     defaults = OracleConfig()
     tuner = OracleConfig(budget=args.budget or defaults.budget,
                          population=args.population or defaults.population,
-                         seed=defaults.seed if args.seed is None else args.seed)
+                         seed=defaults.seed if args.seed is None else args.seed,
+                         starts=start_vectors(args.start,
+                                              [p.name for p in spec.build().action]))
     out = args.output or f"runs/oracle/{args.oracle}.json"
     res = build_oracle(spec, names, out, tuner, caches=args.cache,
                        progress=not args.no_progress)

@@ -29,7 +29,6 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -317,12 +316,6 @@ class EvaluationResult:
     notes: tuple[str, ...] = ()
     scenario_config: str | None = None
 
-    def agent(self, name: str) -> AgentInfo:
-        for a in self.agents:
-            if a.name == name:
-                return a
-        raise KeyError(name)
-
 
 def _scenario_names(lib: Any, split: str, scenarios: Sequence[str] | None
                     ) -> tuple[list[str], str]:
@@ -483,8 +476,3 @@ def slug(name: str) -> str:
 
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
-
-def output_path(output: str | Path) -> Path:
-    out = Path(output)
-    out.mkdir(parents=True, exist_ok=True)
-    return out

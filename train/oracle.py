@@ -11,8 +11,10 @@ How: CMA-ES per scenario, all scenarios in lockstep through the batched static e
 (:func:`washout_gym.train.tuning.tune_lockstep`, one member per scenario x candidate), on
 the headline objective, which for one scenario is the log of its perceived-error RMS (a
 stroke violation disqualifies a candidate). Budget (the defaults, :class:`OracleConfig`):
-240 evaluations per scenario, population 8, initial step 0.3 from the reference set (a = 0);
-the reference is a candidate, so the oracle is never worse than it.
+240 evaluations per scenario, population 8, initial step 0.3. The reference set (a = 0) and
+the ``starts`` vectors (``make experiment`` gives the tuned vector) are candidates first and
+CMA-ES starts from the best of them, so the oracle is never worse than any of them on any
+scenario: a bound on those anchors by construction.
 
 Cache: the oracle file (JSON) is its own cache. Every scenario's entry carries a key, the
 SHA-256 of what the entry depends on: the env's physics and action mapping
@@ -48,12 +50,14 @@ from washout_gym.train.tuning import Problem, tune_lockstep
 @dataclass(frozen=True)
 class OracleConfig:
     """Per-scenario CMA-ES settings: evaluations per scenario, population, initial step size
-    [action units], CMA-ES seed."""
+    [action units], CMA-ES seed, and start candidates (normalised action vectors, e.g. the
+    tuned vector; part of every entry's key)."""
 
     budget: int = 240
     population: int = 8
     sigma0: float = 0.3
     seed: int = 0
+    starts: tuple[tuple[float, ...], ...] = ()
 
 
 def _canon(x: Any) -> Any:
@@ -147,7 +151,9 @@ def stale_scenarios(data: dict[str, Any], cfg: EnvConfig, names: Sequence[str]) 
     scenario content, physics code or tuner)."""
     from washout_gym.envs.scenarios import ScenarioLibrary
 
-    tuner = OracleConfig(**data.get("tuner_settings", {}))
+    ts = dict(data.get("tuner_settings", {}))
+    ts["starts"] = tuple(tuple(x) for x in ts.get("starts", ()))
+    tuner = OracleConfig(**ts)
     lib = ScenarioLibrary.from_config(cfg.scenario_config)
     env, code = env_digest(cfg), code_digest()
     entries = data.get("scenarios", {})
@@ -184,7 +190,8 @@ def build_oracle(spec: EnvSpec, names: Sequence[str], output: str | Path,
         problems = [Problem(n, (n,), (lib.entry(n).family,)) for n in todo]
         results, _, interrupted = tune_lockstep(
             static_cfg, problems, "headline", tuner.budget, tuner.population, tuner.sigma0,
-            tuner.seed, progress, desc=f"oracle CMA-ES ({len(todo)} scenarios)")
+            tuner.seed, progress, desc=f"oracle CMA-ES ({len(todo)} scenarios)",
+            starts=[np.asarray(x) for x in tuner.starts])
         for r in results:
             params = static_cfg.action_to_params(r.action[None])[0]
             known[r.problem.label] = {
@@ -208,6 +215,7 @@ def build_oracle(spec: EnvSpec, names: Sequence[str], output: str | Path,
                             "static env", "objective": "log perceived-error RMS",
                   "budget_per_scenario": tuner.budget, "population": tuner.population,
                   "sigma0": tuner.sigma0, "seed": tuner.seed,
+                  "starts": "the reference (a = 0) and the vectors of tuner_settings.starts",
                   "last_run": {"tuned": len(todo), "reused": len(names) - len(todo),
                                "seconds": round(seconds, 1), "interrupted": interrupted}},
         "tuner_settings": asdict(tuner),
@@ -224,3 +232,19 @@ def mean_change(data: dict[str, Any], names: Sequence[str]) -> float:
     a = sum(x["perceived_error_rms"] for x in e)
     r = sum(x["reference_perceived_error_rms"] for x in e)
     return a / r - 1.0 if r > 0 else math.nan
+
+
+def start_vectors(paths: Sequence[str | Path], action_names: Sequence[str]
+                  ) -> tuple[tuple[float, ...], ...]:
+    """The actions of static agent files (``tune`` outputs) as oracle start candidates; a
+    :class:`CheckpointError` if one was made for another action set."""
+    from washout_gym.agents.static import StaticAgent
+
+    out = []
+    for p in paths:
+        a = StaticAgent.load(p)
+        if tuple(a.action_names or ()) != tuple(action_names):
+            raise CheckpointError(f"{p}: a vector for {list(a.action_names or ())}, the oracle "
+                                  f"tunes {list(action_names)}")
+        out.append(tuple(float(x) for x in a.action))
+    return tuple(out)

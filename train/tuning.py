@@ -270,11 +270,15 @@ def objective_values(objective: str, stats: dict[str, Array], ref_error: Array,
 
 def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, budget: int,
                   population: int, sigma0: float, seed: int, progress: bool = True,
-                  desc: str = "CMA-ES") -> tuple[list[ProblemResult], list[dict[str, Any]],
-                                                 bool]:
+                  desc: str = "CMA-ES", starts: Sequence[Array] = ()
+                  ) -> tuple[list[ProblemResult], list[dict[str, Any]], bool]:
     """Run one CMA-ES per problem in lockstep (module docstring). Returns the results, the
     history (one row per generation and problem) and whether it was interrupted (Ctrl-C: the
-    best vectors so far are returned)."""
+    best vectors so far are returned).
+
+    Every problem first scores the reference (a = 0) and each vector of ``starts``; its
+    CMA-ES starts from the best of them (so the result is never worse than any), with
+    ``sigma0``. These count against ``budget``."""
     import cma
     from tqdm import tqdm
 
@@ -291,20 +295,29 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
     ref_score = [float(objective_values(objective, {k: v[None] for k, v in s.items()},
                                         e, p.families)[0])
                  for s, e, p in zip(ref_stats, ref_err, problems)]
+    best = [np.zeros(d) for _ in problems]
+    best_score = list(ref_score)
+    best_stats = [dict(s) for s in ref_stats]
+    for x in starts:
+        x = np.clip(np.asarray(x, dtype=np.float64).reshape(d), -1.0, 1.0)
+        st_all = StaticScorer(cfg, unique)(np.repeat(x[None], len(unique), axis=0))
+        for g, p in enumerate(problems):
+            st = {k: v[[pos[n] for n in p.names]] for k, v in st_all.items()}
+            sc = float(objective_values(objective, {k: v[None] for k, v in st.items()},
+                                        ref_err[g], p.families)[0])
+            if sc < best_score[g]:
+                best[g], best_score[g], best_stats[g] = x.copy(), sc, st
     layout = [(g, c, n) for g, p in enumerate(problems) for c in range(population)
               for n in p.names]
     scorer = StaticScorer(cfg, [n for _, _, n in layout])
     start = np.cumsum([0] + [population * len(p.names) for p in problems])
-    strategies = [cma.CMAEvolutionStrategy(np.zeros(d), sigma0, {
+    strategies = [cma.CMAEvolutionStrategy(best[g].copy(), sigma0, {
         "bounds": [-1.0, 1.0], "popsize": population, "seed": seed + 1 + g, "verbose": -9,
-        "maxfevals": budget}) for g in range(len(problems))]
-    best = [np.zeros(d) for _ in problems]
-    best_score = list(ref_score)
-    best_stats = [dict(s) for s in ref_stats]
-    evals = [1] * len(problems)
+        "maxfevals": budget - len(starts)}) for g in range(len(problems))]
+    evals = [1 + len(starts)] * len(problems)
     history: list[dict[str, Any]] = []
     interrupted = False
-    generations = int(math.ceil(max(budget - 1, 0) / population))
+    generations = int(math.ceil(max(budget - 1 - len(starts), 0) / population))
     bar = tqdm(total=generations, desc=desc, unit="gen", disable=not progress,
                dynamic_ncols=True)
     try:
