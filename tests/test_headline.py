@@ -78,3 +78,9 @@ def test_headroom_closed_and_zero_errors() -> None:
     z = {"z": ("Z", 0.0)}
     s = summarize("x", _rows("x", z), _rows("reference", z))
     assert s.headline.value == 0.0 and ERROR_FLOOR > 0
+
+
+def test_summary_values_are_python_floats() -> None:
+    s = summarize("x", _rows("x", REF), _rows("reference", REF))
+    for c in (s.headline, s.episode_mean):
+        assert all(type(v) is float for v in (c.value, c.low, c.high))

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shlex
 import shutil
@@ -114,8 +115,12 @@ def _tune(args: argparse.Namespace, runs: Path, agents_dir: Path, progress: bool
         res = run_tuning(tune_cfg, progress=progress)
         if res.interrupted:
             raise KeyboardInterrupt
-        print(f"      training score {res.best_score:.5g} (reference {res.reference_score:.5g})"
-              f", {res.seconds:.0f} s", flush=True)
+        if tune_cfg.objective == "headline":
+            print(f"      training headline {100 * math.expm1(-res.best_score):+.1f} % vs the "
+                  f"reference, {res.seconds:.0f} s", flush=True)
+        else:
+            print(f"      training score {res.best_score:.5g} (reference "
+                  f"{res.reference_score:.5g}), {res.seconds:.0f} s", flush=True)
     if not (runs / "tuned" / "washout.yaml").is_file():
         from washout_gym.train.cmd_tune import _export
 

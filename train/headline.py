@@ -195,7 +195,7 @@ def _ratio(a: float, r: float) -> float:
 
 
 def _change(values: NDArray[np.float64], point: float, log: bool) -> Change:
-    lo, hi = np.percentile(values, [2.5, 97.5])
+    lo, hi = (float(x) for x in np.percentile(values, [2.5, 97.5]))
     if log:
         return Change(math.expm1(point), math.expm1(lo), math.expm1(hi), point)
     return Change(point - 1.0, lo - 1.0, hi - 1.0)
