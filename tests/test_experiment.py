@@ -13,7 +13,7 @@ from washout_gym.train.cli import main
 SCEN = ["steps-pitch-s1", "omct-sway-k+1"]
 
 
-def test_experiment_anchors_and_agents_txt(tmp_path: Path, monkeypatch, capsys) -> None:
+def test_experiment_anchors_and_agents_txt(tmp_path: Path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "tune.yaml").write_text(yaml.safe_dump({
         "env": {"config": "env/spms_static.yaml",
@@ -30,12 +30,9 @@ def test_experiment_anchors_and_agents_txt(tmp_path: Path, monkeypatch, capsys) 
     assert {r["agent"] for r in rows} == {"still", "reference", "tuned", "oracle"}
     assert len(rows) == 4 * len(SCEN)
     assert (tmp_path / "res" / "report.md").is_file()
-    capsys.readouterr()
-    # the committed list re-evaluates the same agents; the oracle is reused, not retuned
+    # the committed list re-evaluates the same agents
     assert main(["evaluate", "--agents", *specs, "--scenarios", *SCEN, "--output", "again",
                  "--no-progress", "--no-plots"]) == 0
     again = {(r["agent"], r["scenario"]): r["perceived_error_rms"]
              for r in csv.DictReader((tmp_path / "again" / "results.csv").open())}
     assert again == {(r["agent"], r["scenario"]): r["perceived_error_rms"] for r in rows}
-    assert main([*args, "--skip-existing"]) == 0
-    assert "0 tuned" in capsys.readouterr().out

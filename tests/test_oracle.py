@@ -83,3 +83,16 @@ def test_oracle_never_worse_than_its_start(tmp_path: Path) -> None:
     assert stale_scenarios(data, SPEC.build(), SCEN) == []
     data["tuner_settings"]["starts"] = [[0.0] * len(cfg.action)]
     assert sorted(stale_scenarios(data, SPEC.build(), SCEN)) == sorted(SCEN)
+
+
+def test_tune_oracle_command(tmp_path: Path, capsys) -> None:
+    from washout_gym.train.cli import main
+
+    out = tmp_path / "o.json"
+    args = ["tune", "--oracle", "heldout", "--scenarios", "steps-roll-s1", "--budget", "5",
+            "--population", "4", "--output", str(out), "--no-progress"]
+    assert main(args) == 0
+    assert "1 scenarios tuned" in capsys.readouterr().out
+    assert main(args) == 0
+    assert "0 scenarios tuned" in capsys.readouterr().out
+    assert list(json.loads(out.read_text())["scenarios"]) == ["steps-roll-s1"]

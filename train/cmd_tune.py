@@ -36,6 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         choices=["heldout", "validation", "train", "all"],
                         help="build the per-scenario oracle (an upper bound, tuned on the "
                              "scenarios of SPLIT themselves) as an oracle agent file")
+    parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
+                        help="with --oracle: these scenarios instead of the split")
+    parser.add_argument("--scenario-config", default=None, metavar="CONFIG",
+                        help="with --oracle: the scenario library (default: the env "
+                             "config's), e.g. one holding your recordings")
     parser.add_argument("--env-config", default="env/spms.yaml",
                         help="with --oracle: the env the evaluation runs (the oracle tunes "
                              "its static twin; default %(default)s)")
@@ -90,9 +95,10 @@ def _oracle(args: argparse.Namespace) -> int:
     from washout_gym.train.oracle import OracleConfig, build_oracle, start_vectors
     from washout_gym.train.run_config import EnvSpec
 
-    spec = EnvSpec(args.env_config)
+    spec = EnvSpec(args.env_config, {"scenarios": {"config": args.scenario_config}}
+                   if args.scenario_config else {})
     lib = ScenarioLibrary.from_config(spec.build().scenario_config)
-    names = lib.names(args.oracle)
+    names = args.scenarios or lib.names(args.oracle)
     defaults = OracleConfig()
     tuner = OracleConfig(budget=args.budget or defaults.budget,
                          population=args.population or defaults.population,

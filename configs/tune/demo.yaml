@@ -2,6 +2,7 @@
 env:
   config: env/spms_static.yaml
   overrides: {max_episode_steps: 200}   # each scenario's first 20 s: a quick demo
+objective: headline   # the evaluation's headline (tune/spms.yaml)
 seed: 0
 budget: 96
 population: 8
