@@ -179,6 +179,9 @@ def build_oracle(spec: EnvSpec, names: Sequence[str], output: str | Path,
                     known[n] = e
     kept = dict(_read(out).get("scenarios", {})) if out.is_file() else {}
     todo = [n for n in names if n not in known]
+    if not todo and all(kept.get(n, {}).get("key") == keys[n] for n in names):
+        # everything asked for is up to date in the file itself: leave it as it is
+        return OracleResult(out, [], names, 0.0, False)
     cfg = spec.build()
     static_cfg = spec.build(static=True)
     t0 = time.perf_counter()

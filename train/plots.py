@@ -128,6 +128,8 @@ def plot_omct(points: Sequence[dict[str, Any]], agents: Sequence[str], response:
             if not pts:
                 continue
             w, g, ph = (np.array(v) for v in zip(*pts))
+            ok = np.isfinite(ph)  # unwrapped along frequency, so a lag reads as one curve
+            ph[ok] = np.degrees(np.unwrap(np.radians(ph[ok])))
             axes[0, j].plot(w, g, marker="o", ms=3, lw=1.2, label=name)
             axes[1, j].plot(w, ph, marker="o", ms=3, lw=1.2, label=name)
         axes[0, j].set_title(ch)
@@ -137,7 +139,7 @@ def plot_omct(points: Sequence[dict[str, Any]], agents: Sequence[str], response:
         for ax in axes[:, j]:
             ax.grid(alpha=0.3, which="both")
     axes[0, 0].set_ylabel("gain [-]")
-    axes[1, 0].set_ylabel("phase [deg]")
+    axes[1, 0].set_ylabel("phase [deg, unwrapped]")
     axes[0, -1].legend(fontsize=7, loc="best")
     fig.suptitle(title)
     fig.tight_layout()
