@@ -1,4 +1,4 @@
-# Scenario library of washout-gym (SPEC section 7; envs/scenarios/library.py).
+# Scenario library of washout-gym (docs/physics.md §7; envs/scenarios/library.py).
 # Every number here is data: generator parameters, seeds and the train / validation /
 # held-out split. Units are in the key names (SI unless a key says kts or ft, JSBSim's own
 # input units: 1 kt = 0.514444 m/s, 1 ft = 0.3048 m).

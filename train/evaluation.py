@@ -7,7 +7,7 @@ evaluation's env config (physics, perception, reward); only what gives its actio
 meaning is taken from the agent (its exposed action set, if it was trained on a different
 one, and the reference set a residual learner acts around).
 
-Per episode, a row holds every metric of SPEC section 6 (from
+Per episode, a row holds every metric of docs/physics.md §6 (from
 :meth:`EpisodeBatch.episode_metrics`) plus ``false_cues`` (all channels) and ``workspace_use``
 (1 - minimum leg margin / the neutral pose's margin). The washout parameters in force at every
 agent step are recorded; the time histories that the OMCT analysis (:mod:`.omct`) and the plots

@@ -1,4 +1,4 @@
-"""Static tuning: CMA-ES over the static action vector (SPEC section 9, the strongest non-RL
+"""Static tuning: CMA-ES over the static action vector (docs/physics.md §9, the strongest non-RL
 baseline), as one vector, as a bank of vectors per context, and (see
 :mod:`washout_gym.train.oracle`) per scenario.
 

@@ -1,4 +1,4 @@
-"""Scripted manoeuvres flown headless in JSBSim (SPEC section 7, second source).
+"""Scripted manoeuvres flown headless in JSBSim (docs/physics.md §7, second source).
 
 A flight is: a fresh ``FGFDMExec(None)`` (bundled aircraft data, offline; a fresh instance per
 flight is bit-for-bit deterministic, reset-and-retrim is not), initial conditions, a trim, then

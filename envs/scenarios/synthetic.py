@@ -1,4 +1,4 @@
-"""Synthetic, seeded test signals at the pilot station (SPEC section 7, first source).
+"""Synthetic, seeded test signals at the pilot station (docs/physics.md §7, first source).
 
 Every generator takes a ``numpy.random.Generator`` (randomness comes only from it), a variant
 (an axis, a group of axes, or an OMCT channel and frequency) and its family's parameters from
