@@ -17,7 +17,7 @@ from washout_gym.train.run_config import EnvSpec
 
 EXAMPLE = config_root() / "recordings" / "example.csv"
 REPO = Path(__file__).resolve().parents[1]
-TUNED = REPO / "docs" / "results" / "tuned" / "best.json"
+TUNED = REPO / "docs" / "results" / "agents" / "tuned.json"
 
 
 

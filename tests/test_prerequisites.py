@@ -12,7 +12,17 @@ from washout_gym.train.cli import main
 from washout_gym.train.training import read_train_config
 
 REPO = Path(__file__).resolve().parents[1]
-TUNED = REPO / "docs" / "results" / "tuned"
+AGENT = REPO / "docs" / "results" / "agents" / "tuned.json"
+
+
+@pytest.fixture()
+def tuned_folder(tmp_path: Path) -> Path:
+    """A tuner folder (best.json + washout.yaml) made from the committed tuned set."""
+    folder = tmp_path / "tuned"
+    folder.mkdir()
+    (folder / "best.json").write_bytes(AGENT.read_bytes())
+    assert main(["tune", "--export-washout", str(folder / "best.json")]) == 0
+    return folder
 
 
 def error_of(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
@@ -36,11 +46,12 @@ def test_residual_config_without_a_tuned_set(tmp_path: Path, monkeypatch: pytest
     assert not (tmp_path / "runs").exists()
 
 
-def test_reference_option_from_any_directory(tmp_path: Path,
+def test_reference_option_from_any_directory(tmp_path: Path, tuned_folder: Path,
                                              monkeypatch: pytest.MonkeyPatch) -> None:
     """``--reference`` takes a washout.yaml, a best.json or a tuner folder; the config then
     holds the absolute path, so it reads the same from anywhere."""
     monkeypatch.chdir(tmp_path)
+    TUNED = tuned_folder
     want = (TUNED / "washout.yaml").resolve()
     for given in (TUNED / "washout.yaml", TUNED / "best.json", TUNED):
         ref = pre.tuned_washout_file(given)
@@ -50,7 +61,7 @@ def test_reference_option_from_any_directory(tmp_path: Path,
         assert cfg.env.overrides["reference"] == str(want)
         assert cfg.env.build().reference.name == "tuned-static"
     with pytest.raises(pre.MissingPrerequisite, match="--export-washout"):
-        pre.tuned_washout_file(REPO / "docs" / "results" / "training")
+        pre.tuned_washout_file(REPO / "docs" / "results" / "agents")
     with pytest.raises(pre.MissingPrerequisite, match="does not exist.*washout-gym tune"):
         pre.tuned_washout_file(tmp_path / "nothing.yaml")
 

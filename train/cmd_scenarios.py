@@ -11,10 +11,10 @@ Common options, before or after the action: ``--config`` (default the shipped
 folder). The work is in :mod:`washout_gym.train.scenario_report` (rows, summaries, plots) and
 :mod:`washout_gym.train.scenario_files` (import into a config, export).
 
-The shipped example recording is made with::
+A library scenario is written as a recording with, e.g.::
 
-    washout-gym scenarios export transport_turn-s0 configs/recordings/example.csv \\
-        --dt 0.1 --digits 7 --as-recording --rename recording-example
+    washout-gym scenarios export transport_turn-s3 my_turn.csv \\
+        --dt 0.1 --digits 7 --as-recording --rename my-turn
 """
 
 from __future__ import annotations
