@@ -14,6 +14,7 @@ from washout_gym.agents.base import Agent
 from washout_gym.agents.reference import ReferenceAgent
 from washout_gym.agents.static import StaticAgent
 from washout_gym.envs.errors import CheckpointError
+from washout_gym.envs.text import check_name, quote
 
 AGENT_KINDS: tuple[str, ...] = ("reference", "tuned", "static", "ppo", "sac", "td3")
 """Kinds accepted by :func:`load_agent` (``tuned`` and ``static`` are the same thing)."""
@@ -21,37 +22,45 @@ AGENT_KINDS: tuple[str, ...] = ("reference", "tuned", "static", "ppo", "sac", "t
 
 def parse_agent_spec(spec: str) -> tuple[str, str, str | None]:
     """``[NAME=]KIND[:PATH]`` -> (name, kind, path)."""
+    if not isinstance(spec, str):
+        raise CheckpointError(f"agent spec must be a string, got {quote(spec)}")
     name = None
     body = spec
     if "=" in spec.split(":", 1)[0]:
         name, body = spec.split("=", 1)
+        try:
+            check_name(name, "agent name")
+        except ValueError as exc:
+            raise CheckpointError(f"agent spec {quote(spec)}: {exc}") from None
     kind, _, path = body.partition(":")
     kind = kind.strip().lower()
     if kind not in AGENT_KINDS:
-        raise CheckpointError(f"agent spec {spec!r}: unknown kind {kind!r}; allowed: "
+        raise CheckpointError(f"agent spec {quote(spec)}: unknown kind {quote(kind)}; allowed: "
                               f"{list(AGENT_KINDS)} (e.g. 'reference', 'tuned:PATH', "
                               f"'ppo:PATH', 'name=sac:PATH')")
     if kind == "reference":
         if path:
-            raise CheckpointError(f"agent spec {spec!r}: the reference drive takes no path")
+            raise CheckpointError(f"agent spec {quote(spec)}: the reference drive takes no path")
         return name or "reference", kind, None
     if not path:
-        raise CheckpointError(f"agent spec {spec!r}: kind {kind!r} needs a path "
+        raise CheckpointError(f"agent spec {quote(spec)}: kind {kind!r} needs a path "
                               f"('{kind}:PATH')")
     return name or kind, kind, path
 
 
-def load_agent(spec: str) -> Agent:
-    """Load an agent from ``[NAME=]KIND[:PATH]`` (see :data:`AGENT_KINDS`)."""
+def load_agent(spec: str, trust_checkpoint: bool = False) -> Agent:
+    """Load an agent from ``[NAME=]KIND[:PATH]`` (see :data:`AGENT_KINDS`). Nothing in the
+    file runs as code; ``trust_checkpoint`` allows pickled content (an older run's
+    statistics, SB3 fields that cannot be rebuilt as data) for files you trust like code."""
     name, kind, path = parse_agent_spec(spec)
     if kind == "reference":
         return ReferenceAgent(name)
     assert path is not None
     if kind in ("tuned", "static"):
-        return StaticAgent.load(path, name=name)
+        return StaticAgent.load(path, name=name, trust=trust_checkpoint)
     from washout_gym.agents.sb3 import SB3Agent
 
-    return SB3Agent.load(path, name=name, algo=kind)
+    return SB3Agent.load(path, name=name, algo=kind, trust=trust_checkpoint)
 
 
 __all__ = ["AGENT_KINDS", "Agent", "ReferenceAgent", "StaticAgent", "load_agent",

@@ -15,7 +15,6 @@ on; None = whatever the evaluation uses).
 
 from __future__ import annotations
 
-import json
 from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,8 @@ from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.errors import CheckpointError
+from washout_gym.envs.reading import read_json
+from washout_gym.envs.text import check_name, quote
 
 AGENT_FORMAT = "washout-gym/agent"
 """The ``format`` field of the JSON agent files (reference and static agents)."""
@@ -38,7 +39,10 @@ class Agent(ABC):
     def __init__(self, name: str | None = None,
                  action_names: tuple[str, ...] | None = None,
                  env_spec: dict[str, Any] | None = None) -> None:
-        self.name = name or self.kind
+        try:
+            self.name = check_name(name or self.kind, "agent name")
+        except ValueError as exc:
+            raise CheckpointError(str(exc)) from None
         self.action_names = action_names
         self.env_spec = env_spec
 
@@ -98,9 +102,10 @@ def read_agent_json(path: str | Path, kind: str, what: str, hint: str = "") -> t
     ``kind``."""
     p = require_file(path, what)
     try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise CheckpointError(f"{what} {str(p)!r} is unreadable: {exc}") from exc
+        data = read_json(p, what, CheckpointError)
+    except CheckpointError as exc:
+        raise CheckpointError(f"{what} {str(p)!r} is unreadable: {exc}") from None
     if not isinstance(data, dict) or data.get("kind") != kind:
-        raise CheckpointError(f"{str(p)!r} is not a {what}{hint}")
+        got = data.get("kind") if isinstance(data, dict) else type(data).__name__
+        raise CheckpointError(f"{str(p)!r} is not a {what}{hint} (kind {quote(got)})")
     return p, data

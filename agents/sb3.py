@@ -1,15 +1,15 @@
 """Trained Stable-Baselines3 policies (PPO, SAC, TD3) as agents.
 
-A checkpoint is an SB3 ``.zip`` (``model.save``). Next to it the training run writes
-``env.json`` (the env config the model was trained on) and, when VecNormalize was used,
-``<stem>_vecnormalize.pkl`` (its running statistics; observations are normalised with them
-at predict time if observation normalisation was on).
+A checkpoint is one ``.zip`` (:mod:`washout_gym.agents.checkpoint`): the SB3 model plus, when
+VecNormalize was used, its running statistics as arrays (observations are normalised with them
+at predict time if observation normalisation was on). Loading it runs no code from the file.
+Next to it the training run writes ``env.json`` (the env config the model was trained on, with
+paths relative to the run folder and the SHA-256 of every file it names,
+:mod:`washout_gym.agents.provenance`).
 """
 
 from __future__ import annotations
 
-import json
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -17,11 +17,23 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.agents.base import Agent, require_file
-from washout_gym.agents.io import atomic_pickle_save, atomic_save_model, atomic_write_json
+from washout_gym.agents.checkpoint import (
+    NormalizationStats,
+    legacy_stats,
+    load_model,
+    save_checkpoint,
+)
+from washout_gym.agents.provenance import portable_env_spec, verified_env_spec
 from washout_gym.envs.errors import CheckpointError
+from washout_gym.envs.io import atomic_write_json
+from washout_gym.envs.reading import read_json
+from washout_gym.envs.text import quote
 
 ALGORITHMS: tuple[str, ...] = ("ppo", "sac", "td3")
 """SB3 algorithms the project trains and loads."""
+
+RUN_ENV_FORMAT = "washout-gym/run-env/1"
+"""The ``format`` of a run's ``env.json``."""
 
 
 def algorithm_class(algo: str) -> Any:
@@ -30,14 +42,8 @@ def algorithm_class(algo: str) -> Any:
 
     classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
     if algo not in classes:
-        raise CheckpointError(f"unknown algorithm {algo!r}; allowed: {list(ALGORITHMS)}")
+        raise CheckpointError(f"unknown algorithm {quote(algo)}; allowed: {list(ALGORITHMS)}")
     return classes[algo]
-
-
-def vecnormalize_path(checkpoint: str | Path) -> Path:
-    """Where the VecNormalize statistics of ``checkpoint`` live."""
-    p = Path(checkpoint)
-    return p.with_name(f"{p.stem}_vecnormalize.pkl")
 
 
 def resolve_checkpoint(path: str | Path) -> Path:
@@ -52,70 +58,74 @@ def resolve_checkpoint(path: str | Path) -> Path:
     return require_file(p, "checkpoint")
 
 
+def write_run_env(folder: Path, algo: str, action_names: list[str] | tuple[str, ...],
+                  env_spec: dict[str, Any]) -> Path:
+    """Write ``folder/env.json``: algorithm, action names and the env spec (portable paths
+    and hashes)."""
+    return atomic_write_json(folder / "env.json", {
+        "format": RUN_ENV_FORMAT, "algo": algo, "action_names": list(action_names),
+        "env": portable_env_spec(env_spec, folder)})
+
+
+def read_run_env(folder: Path, trust: bool = False) -> tuple[tuple[str, ...] | None,
+                                                             dict[str, Any] | None]:
+    """``(action_names, env_spec)`` of ``folder/env.json`` (paths resolved and hashes checked),
+    ``(None, None)`` if there is none."""
+    side = folder / "env.json"
+    if not side.is_file():
+        return None, None
+    meta = read_json(side, "run metadata", CheckpointError)
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{side}: must be a JSON object")
+    names = meta.get("action_names") or ()
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise CheckpointError(f"{side}: 'action_names' must be a list of names, got "
+                              f"{quote(names)}")
+    return tuple(names) or None, verified_env_spec(meta.get("env"), folder, str(side), trust)
+
+
 class SB3Agent(Agent):
     """A trained SB3 model acting through ``model.predict``.
 
     Args:
         model: the loaded SB3 algorithm.
         algo: "ppo", "sac" or "td3".
-        vecnormalize: VecNormalize whose observation statistics apply at predict time (None:
+        stats: normalisation statistics whose observation part applies at predict time (None:
             the raw observation).
     """
 
     def __init__(self, model: Any, algo: str, name: str | None = None,
                  action_names: tuple[str, ...] | None = None,
-                 env_spec: dict[str, Any] | None = None, vecnormalize: Any = None) -> None:
+                 env_spec: dict[str, Any] | None = None,
+                 stats: NormalizationStats | None = None) -> None:
         self.kind = algo
         super().__init__(name or algo, action_names, env_spec)
         self.model = model
         self.algo = algo
-        self.vecnormalize = vecnormalize
+        self.stats = stats
 
     def _act(self, obs: NDArray[np.float32], deterministic: bool) -> NDArray[np.float32]:
-        if self.vecnormalize is not None and self.vecnormalize.norm_obs:
-            obs = self.vecnormalize.normalize_obs(obs)
+        if self.stats is not None:
+            obs = self.stats.normalize_obs(obs)
         a, _ = self.model.predict(obs, deterministic=deterministic)
         return np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0)
 
     def save(self, path: str | Path) -> Path:
         p = Path(path)
-        atomic_save_model(self.model, p)
-        if self.vecnormalize is not None:
-            atomic_pickle_save(self.vecnormalize, vecnormalize_path(p))
+        save_checkpoint(self.model, p, self.stats)
         if self.env_spec is not None:
-            atomic_write_json(p.parent / "env.json", {
-                "algo": self.algo, "action_names": list(self.action_names or ()),
-                "env": self.env_spec})
+            write_run_env(p.parent, self.algo, self.action_names or (), self.env_spec)
         return p
 
     @classmethod
-    def load(cls, path: str | Path, name: str | None = None, algo: str = "ppo"
-             ) -> SB3Agent:
-        cls_ = algorithm_class(algo)
+    def load(cls, path: str | Path, name: str | None = None, algo: str = "ppo",
+             trust: bool = False) -> SB3Agent:
+        """Load a checkpoint (a ``.zip`` or a run folder) without running code from it;
+        ``trust``: allow pickled content (see :mod:`washout_gym.agents.checkpoint`)."""
+        algorithm_class(algo)
         p = resolve_checkpoint(path)
-        try:
-            model = cls_.load(p, device="cpu")
-        except Exception as exc:  # SB3 raises zipfile/pickle/KeyError/... on a bad file
-            raise CheckpointError(f"checkpoint {str(p)!r} could not be loaded as "
-                                  f"{algo.upper()}: {type(exc).__name__}: {exc}") from exc
-        vn = None
-        vpath = vecnormalize_path(p)
-        if vpath.is_file():
-            try:
-                with open(vpath, "rb") as fh:
-                    vn = pickle.load(fh)
-            except Exception as exc:
-                raise CheckpointError(f"VecNormalize statistics {str(vpath)!r} are "
-                                      f"unreadable: {exc}") from exc
-        action_names = None
-        env_spec = None
-        side = p.parent / "env.json"
-        if side.is_file():
-            try:
-                meta = json.loads(side.read_text(encoding="utf-8"))
-            except (OSError, ValueError) as exc:
-                raise CheckpointError(f"{str(side)!r} is unreadable: {exc}") from exc
-            action_names = tuple(meta.get("action_names") or ()) or None
-            env_spec = meta.get("env")
+        model, contents = load_model(p, algo, trust=trust)
+        stats = contents.stats if contents.stats is not None else legacy_stats(p, trust)
+        action_names, env_spec = read_run_env(p.parent, trust)
         return cls(model, algo, name=name, action_names=action_names, env_spec=env_spec,
-                   vecnormalize=vn)
+                   stats=stats)

@@ -202,7 +202,7 @@ def test_bad_config_files(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="top level must be a mapping"):
         load_env_config(tmp_path / "d.yaml")
     (tmp_path / "e.yaml").write_bytes(b"\xff\xfe\x00garbage")
-    with pytest.raises(ConfigError, match="cannot read|not valid"):
+    with pytest.raises(ConfigError, match="cannot read|not valid|not UTF-8"):
         load_env_config(tmp_path / "e.yaml")
     (tmp_path / "f.yaml").write_text("", encoding="utf-8")
     with pytest.raises(ConfigError, match="mapping"):
@@ -282,7 +282,7 @@ def test_a_good_recording_reads(tmp_path: Path) -> None:
     ("deg_as_rad.csv", HEADER + _rows(p=600.0), r"implausible.*p"),
     # mis-unit: force in ft/s² declared as g (-32.2 g)
     ("ft_as_g.csv", HEADER.replace("_m_s2", "_g") + _rows(fz=-32.174), r"implausible"),
-    ("binary.csv", "\x00\x01\x02garbage\xff", r"cannot read|unknown column|empty|header"),
+    ("binary.csv", "\x00\x01\x02garbage\xff", r"not UTF-8"),
 ])
 def test_bad_recordings_raise_scenario_error(tmp_path: Path, name: str, content: str,
                                              match: str) -> None:
@@ -357,10 +357,10 @@ def test_missing_and_corrupt_checkpoints(tmp_path: Path) -> None:
     with pytest.raises(CheckpointError, match="no checkpoint"):
         load_agent(f"ppo:{tmp_path}")
     (tmp_path / "corrupt.zip").write_bytes(b"PK\x03\x04not really a zip")
-    with pytest.raises(CheckpointError, match="could not be loaded"):
+    with pytest.raises(CheckpointError, match="corrupt.zip: not a readable checkpoint"):
         load_agent(f"ppo:{tmp_path / 'corrupt.zip'}")
     (tmp_path / "empty.zip").write_bytes(b"")
-    with pytest.raises(CheckpointError, match="could not be loaded"):
+    with pytest.raises(CheckpointError, match="empty.zip: not a readable checkpoint"):
         load_agent(f"sac:{tmp_path / 'empty.zip'}")
     (tmp_path / "tuned.json").write_text("{not json", encoding="utf-8")
     with pytest.raises(CheckpointError, match="unreadable"):
@@ -382,7 +382,7 @@ def test_resume_from_corrupt_checkpoint(tmp_path: Path) -> None:
         "algo": "ppo", "total_timesteps": 32, "n_envs": 2, "output": str(run),
         "env": {"config": "env/spms.yaml", "overrides": TINY},
         "hyperparameters": {"n_steps": 16, "batch_size": 32}})
-    with pytest.raises(CheckpointError, match="could not be loaded"):
+    with pytest.raises(CheckpointError, match="last.zip: not a Stable-Baselines3 checkpoint"):
         train(cfg, resume=True, progress=False)
 
 

@@ -1,6 +1,11 @@
 """Interruptions: ``washout-gym train`` killed with SIGINT and with SIGKILL at random (seeded)
 points. The last checkpoint loads, ``--resume`` continues the step count, and no results file
-(config, state, eval CSV, checkpoints, VecNormalize statistics) is ever half-written.
+(config, state, eval CSV, checkpoints with their VecNormalize statistics) is ever half-written.
+
+SIGINT used to fail now and then (3 of 60 runs of this test in a loop) when it landed while the
+compiled physics (numba) was being called: the KeyboardInterrupt raised inside the dispatcher came out as a ``SystemError``
+that ended the run without a checkpoint. Training now turns the signal into a flag that stops
+the run between two env steps (train/training.py), so the test runs without any retry.
 
 Plus a stress test of the atomic writers themselves: a writer process SIGKILLed at random
 moments while rewriting large CSV/JSON/YAML files never leaves a partial file behind.
@@ -11,7 +16,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import pickle
 import random
 import signal
 import subprocess
@@ -71,8 +75,10 @@ def wait_for(path: Path, proc: subprocess.Popen[str], timeout: float = 240.0) ->
         time.sleep(0.05)
 
 
-def check_results_complete(run: Path) -> dict[str, Any]:
-    """Every results file in the run folder parses completely; returns state.json."""
+def check_results_complete(run: Path, killed: bool = False) -> dict[str, Any]:
+    """Every results file in the run folder parses completely; returns state.json. Unless the
+    run was just SIGKILLed, no temporary file is left either (a killed run's are removed when
+    the next run starts)."""
     from stable_baselines3 import PPO
 
     assert yaml.safe_load((run / "config.yaml").read_text())["algo"] == "ppo"
@@ -83,16 +89,18 @@ def check_results_complete(run: Path) -> dict[str, Any]:
         with open(run / "eval.csv", newline="") as fh:
             rows = list(csv.DictReader(fh))
         assert rows and all(None not in r and "" not in r.values() for r in rows)
+    from washout_gym.agents.checkpoint import read_checkpoint
+
     for stem in ("last", "best"):
         z = run / f"{stem}.zip"
         if z.is_file():
             with zipfile.ZipFile(z) as zf:
                 assert zf.testzip() is None
             assert PPO.load(z, device="cpu").num_timesteps > 0
-        vn = run / f"{stem}_vecnormalize.pkl"
-        if vn.is_file():
-            with open(vn, "rb") as fh:
-                pickle.load(fh)
+            # model and normalisation statistics are one file: always of the same step
+            assert read_checkpoint(z).stats is not None
+    if not killed:
+        assert not list(run.glob(".*.tmp-*")), list(run.iterdir())
     return state
 
 
@@ -127,7 +135,7 @@ def _kill_and_resume(folder: Path, sig: signal.Signals, rng: random.Random) -> N
         assert "--resume" in out, out
     else:
         assert proc.returncode == -signal.SIGKILL
-    state = check_results_complete(run)
+    state = check_results_complete(run, killed=sig == signal.SIGKILL)
     ckpt = PPO.load(run / "last.zip", device="cpu").num_timesteps
     assert ckpt > 0
     if sig == signal.SIGINT:
@@ -141,17 +149,7 @@ def _kill_and_resume(folder: Path, sig: signal.Signals, rng: random.Random) -> N
 @pytest.mark.parametrize("sig, seed", [(signal.SIGINT, 1), (signal.SIGKILL, 2)],
                          ids=["SIGINT", "SIGKILL"])
 def test_killed_training_resumes(tmp_path: Path, sig: signal.Signals, seed: int) -> None:
-    rng = random.Random(seed)
-    try:
-        _kill_and_resume(tmp_path / "a", sig, rng)
-    except AssertionError as first:
-        # KNOWN ISSUE: the SIGINT case failed once in 3 full-suite runs on a loaded machine
-        # (not reproduced in isolation; cause not found). One more kill point is tried, and
-        # the test fails if that one fails too; the first failure is reported as a warning.
-        import warnings
-
-        warnings.warn(f"kill-and-resume failed at the first kill point: {first}", stacklevel=1)
-        _kill_and_resume(tmp_path / "b", sig, rng)
+    _kill_and_resume(tmp_path / "a", sig, random.Random(seed))
 
 
 def test_sigkill_before_first_checkpoint_then_resume_is_a_clear_error(tmp_path: Path) -> None:

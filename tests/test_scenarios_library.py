@@ -54,23 +54,6 @@ def test_heldout_families_and_seeds_as_configured(lib: ScenarioLibrary) -> None:
             fam.source == "file"
 
 
-def test_split_view_refuses_other_splits(lib: ScenarioLibrary) -> None:
-    train = lib.subset("train")
-    held = lib.names("heldout")[0]
-    with pytest.raises(ScenarioError, match="heldout"):
-        train.get(held)
-    with pytest.raises(ScenarioError):
-        lib.subset("train").get(lib.names("validation")[0])
-    both = lib.subset("train+validation")
-    assert len(both) == len(lib.names("train")) + len(lib.names("validation"))
-    with pytest.raises(ScenarioError):
-        lib.subset("train+heldout")
-    import numpy as np
-
-    sc = train.sample(np.random.default_rng(0))
-    assert lib.split_of(sc.name) == "train"
-
-
 def test_unknown_name_lists_close_matches(lib: ScenarioLibrary) -> None:
     with pytest.raises(ScenarioError, match="steps-roll-s0.*scenarios list"):
         lib.get("steps-rol-s0")

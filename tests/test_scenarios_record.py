@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from washout_gym.envs.errors import ScenarioError
-from washout_gym.envs.scenarios import Scenario
+from washout_gym.envs.scenarios import Scenario, read_recording
 from washout_gym.envs.units import G0
 
 
@@ -69,7 +69,7 @@ def test_npz_round_trip_exact(tmp_path, extras: bool) -> None:
 @pytest.mark.parametrize("extras", [True, False])
 def test_csv_round_trip_exact(tmp_path, extras: bool) -> None:
     sc = make(n=2101, extras=extras)  # 21 s: long enough for the default episode minimum
-    back = Scenario.from_csv(sc.to_csv(tmp_path / "s.csv"))
+    back = read_recording(sc.to_csv(tmp_path / "s.csv"))
     assert back.identical(sc)
 
 

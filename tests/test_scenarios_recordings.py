@@ -35,14 +35,16 @@ def test_example_file_imports() -> None:
 
 
 def test_declared_units_converted(tmp_path) -> None:
-    data = [[i * 100.0, 1.0, 0.0, -1.0, 10.0, 0.0, 0.0, 5.0, 0.0, 0.0] for i in range(300)]
+    # rolling at 1 deg/s from phi = 5 deg (attitude and rates must agree)
+    data = [[i * 100.0, 1.0, 0.0, -1.0, 1.0, 0.0, 0.0, 5.0 + 0.1 * i, 0.0, 0.0]
+            for i in range(300)]
     p = write(tmp_path, data, "t_ms,fx_ft_s2,fy_g,fz_g,p_deg_s,q_deg_s,r_deg_s,"
                               "phi_deg,theta_deg,psi_deg", "# name: unitsy\n# family: mine\n")
     sc = read_recording(p)
     assert sc.name == "unitsy" and sc.family == "mine"
     assert sc.dt == pytest.approx(0.1)
     assert sc.specific_force[0] == pytest.approx([FT, 0.0, -G0])
-    assert sc.angular_rate[0, 0] == pytest.approx(10 * DEG)
+    assert sc.angular_rate[0, 0] == pytest.approx(1 * DEG)
     assert sc.attitude[0, 0] == pytest.approx(5 * DEG)
 
 

@@ -34,9 +34,14 @@ def test_tiny_training_run_gives_loadable_model(tmp_path: Path) -> None:
     res = train(read_train_config(tiny(tmp_path / "run")), progress=False)
     run = tmp_path / "run"
     assert res.num_timesteps >= 128 and not res.interrupted
-    for f in ("last.zip", "best.zip", "best_vecnormalize.pkl", "config.yaml", "env.json",
-              "state.json", "eval.csv"):
+    for f in ("last.zip", "best.zip", "config.yaml", "env.json", "state.json", "eval.csv"):
         assert (run / f).is_file(), f
+    import zipfile
+
+    # the normalisation statistics travel inside each checkpoint, as arrays (no pickle)
+    with zipfile.ZipFile(run / "best.zip") as zf:
+        assert "washout_gym/vecnormalize/ret_var.npy" in zf.namelist()
+    assert not list(run.glob("*.pkl"))
     assert any((run / "tb").rglob("events.*"))
     agent = load_agent(f"ppo:{run}")
     assert agent.action_names is not None and len(agent.action_names) == 15

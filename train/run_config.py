@@ -3,66 +3,111 @@
 An ``env`` block names an env config and constructor overrides::
 
     env:
-      config: env/spms.yaml     # shipped name or path
+      config: env/spms.yaml     # a shipped name (pkg:env/spms.yaml) or a path
       overrides: {}             # top-level env keys (sim, reward, action, scenarios, ...)
 
-It is read strictly and validated by building the :class:`EnvConfig` once, so a mistake shows
-when the config is loaded, not halfway through a run.
+Paths in it (``config``, and the file-valued overrides such as ``reference``) are relative to
+the file the block is written in (:mod:`washout_gym.envs.config.paths`). It is read strictly and
+validated by building the :class:`EnvConfig` once, so a mistake shows when the config is
+loaded, not halfway through a run.
+
+Held-out protection: :func:`check_not_heldout` refuses an env whose scenario pool touches the
+held-out split; it runs when a tune or train config is read and again when a run starts.
 """
 
 from __future__ import annotations
 
 import copy
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from washout_gym.envs.config import Reader
-from washout_gym.envs.config.env import EnvConfig, load_env_config
+from washout_gym.envs.config.env import (
+    SCENARIO_SPLITS,
+    EnvConfig,
+    canonical_paths,
+    load_env_config,
+    map_paths,
+    merge_overrides,
+)
+from washout_gym.envs.config.paths import PKG, portable_path, resolve_path
 from washout_gym.envs.errors import ConfigError
 
 TRAINING_SPLITS = ("train", "validation")
 """Splits a tuner or a learner may look at. ``heldout`` is for the final evaluation only."""
 
+assert set(TRAINING_SPLITS) < set(SCENARIO_SPLITS)
+
 
 @dataclass(frozen=True)
 class EnvSpec:
-    """An env config name/path plus constructor overrides (JSON/YAML-able)."""
+    """An env config name/path plus constructor overrides (JSON/YAML-able). Paths are as
+    the working directory sees them (:func:`read_env_spec` writes them canonically:
+    ``pkg:NAME`` or absolute)."""
 
-    config: str = "env/spms.yaml"
+    config: str = "pkg:env/spms.yaml"
     overrides: dict[str, Any] = field(default_factory=dict)
+    _built: dict[str, EnvConfig] = field(default_factory=dict, compare=False, repr=False)
 
     def build(self, **more: Any) -> EnvConfig:
-        """The EnvConfig with ``overrides`` and then ``more`` applied (dict keys ``sim``,
-        ``reward`` and ``scenarios`` merge one level deep)."""
-        ov = copy.deepcopy(self.overrides)
-        for k, v in more.items():
-            if k in ("sim", "reward", "scenarios") and isinstance(v, dict) and \
-                    isinstance(ov.get(k), dict):
-                ov[k] = {**ov[k], **v}
-            else:
-                ov[k] = v
-        return load_env_config(self.config, **ov)
+        """The EnvConfig with ``overrides`` and then ``more`` applied (mappings under
+        ``sim``, ``reward`` and ``scenarios`` merge one level deep). Built once per distinct
+        ``more`` (the YAML files are read once)."""
+        key = json.dumps(more, sort_keys=True, default=str)
+        cfg = self._built.get(key)
+        if cfg is None:
+            cfg = load_env_config(self.config, **merge_overrides(self.overrides, more))
+            self._built[key] = cfg
+        return cfg
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"config": self.config, "overrides": copy.deepcopy(self.overrides)}
+    def to_dict(self, relative_to: Path | None = None) -> dict[str, Any]:
+        """``{"config", "overrides"}``; with ``relative_to`` (the folder of the file it is
+        written into), every path as that file should name it (``pkg:NAME`` or relative)."""
+        if relative_to is None:
+            return {"config": self.config, "overrides": copy.deepcopy(self.overrides)}
+
+        def rel(_key: str, value: str) -> str:
+            return portable_path(resolve_path(value), relative_to)
+
+        return {"config": rel("config", self.config),
+                "overrides": map_paths(self.overrides, rel)}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> EnvSpec:
         if not data:
             return cls()
-        return cls(str(data.get("config", "env/spms.yaml")), dict(data.get("overrides") or {}))
+        return cls(str(data.get("config", "pkg:env/spms.yaml")),
+                   dict(data.get("overrides") or {}))
 
 
-def read_env_spec(r: Reader, default_config: str) -> EnvSpec:
-    """Read an ``env`` block (see the module docstring) and check it builds."""
-    config = r.str("config", default=default_config)
+def read_env_spec(r: Reader, default_config: str,
+                  extra_overrides: dict[str, Any] | None = None) -> EnvSpec:
+    """Read an ``env`` block (see the module docstring) and check it builds and stays off the
+    held-out split. ``default_config`` is a shipped name. ``extra_overrides`` (paths relative to
+    the working directory) apply on top of the block's, e.g. the tuned reference set that
+    ``washout-gym experiment`` supplies to a config with ``reference_from_tuning: true``."""
+    default = default_config if default_config.startswith(PKG) else PKG + default_config
+    config = r.path("config", default=default, what="env config")
     overrides = r.raw("overrides", default={}) or {}
     if not isinstance(overrides, dict):
         raise r.error("overrides", overrides, "a mapping of env config keys to values")
+    from_tuning = r.bool("reference_from_tuning", default=False)
     r.finish()
-    spec = EnvSpec(config, dict(overrides))
+    overrides = canonical_paths(overrides, r.base, f"{r.source}: key '{r.prefix}overrides'")
+    if extra_overrides:
+        overrides = merge_overrides(overrides, canonical_paths(extra_overrides, None,
+                                                               "env overrides"))
+    if from_tuning and "reference" not in overrides:
+        raise ConfigError(f"{r.source}: key '{r.prefix}reference_from_tuning': this config "
+                          f"acts around a tuned parameter set, but none was given; run it "
+                          f"through `washout-gym experiment` (which supplies its tuner's "
+                          f"washout.yaml) or set '{r.prefix}overrides.reference' to a washout "
+                          f"parameter file (`washout-gym tune` writes one)")
+    spec = EnvSpec(config, overrides)
     cfg = spec.build()
-    check_not_heldout(cfg, f"{r.source}: key '{r.prefix}'")
+    check_not_heldout(cfg, f"{r.source}: key '{r.prefix.rstrip('.')}'")
     return spec
 
 
@@ -91,3 +136,7 @@ def split_names(scenario_config: str, split: str) -> list[str]:
     from washout_gym.envs.scenarios import ScenarioLibrary
 
     return list(ScenarioLibrary.from_config(scenario_config).names(split))
+
+
+__all__ = ["TRAINING_SPLITS", "EnvSpec", "check_not_heldout", "heldout_names",
+           "read_env_spec", "split_names"]

@@ -8,44 +8,73 @@ architecture and activation are data, never code strings::
     seed: 0
     total_timesteps: 200000        # env steps (agent decisions), all members together
     n_envs: 8                      # members of the native batch
-    env: {config: env/spms.yaml, overrides: {}}
+    env: {config: env/spms.yaml, overrides: {}}   # paths relative to this file
     policy: {net_arch: [64, 64], activation: tanh, log_std_init: -1.0}
     hyperparameters: {learning_rate: 3.0e-4, n_steps: 256, ...}
     normalize_reward: true         # VecNormalize on the reward only (observations are
                                    # already normalised by the env)
     evaluation: {split: validation, every_steps: 20000, max_scenarios: 0}
     checkpoint_every_steps: 20000
-    output: runs/train/ppo
+    output: runs/train/ppo         # relative to the working directory
 
-The run folder holds ``config.yaml`` (the resolved config: ``washout-gym train --config
-RUN/config.yaml`` reproduces the run), ``env.json``, ``last.zip`` / ``best.zip`` (plus their
-``*_vecnormalize.pkl``), ``state.json`` (step count, best validation score), ``eval.csv``
-(validation history) and ``tb/`` (TensorBoard).
+The run folder holds ``config.yaml`` (the resolved config, its input paths relative to the run
+folder: ``washout-gym train --config RUN/config.yaml`` reproduces the run), ``env.json`` (the
+env spec with the SHA-256 of every file it names), ``last.zip`` / ``best.zip`` (each one atomic
+file: the model, its VecNormalize statistics as arrays and, for ``last`` of SAC / TD3, the
+replay buffer; :mod:`washout_gym.agents.checkpoint`), ``state.json`` (step count, best
+validation score), ``eval.csv`` (validation history) and ``tb/`` (TensorBoard).
+
+Ctrl-C (SIGINT) or SIGTERM during a run does not raise an exception at whatever point the
+program happens to be (inside the compiled physics, a save, an optimiser step): the signal sets
+a flag, training stops at the next env step, ``last.zip`` is saved and the run reports itself
+interrupted. A second Ctrl-C aborts at once. One run at a time per run folder (a lock);
+temporary files left by a killed run are removed when the next one starts.
+
+Held-out protection: the env's scenario pool and the validation split are checked when the
+config is read and again when the run starts (:func:`~washout_gym.train.run_config.check_not_heldout`).
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
 import math
+import signal
+import threading
 import time
-from dataclasses import asdict, dataclass, field
+from collections.abc import Iterator
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from washout_gym.agents.io import (
-    atomic_path,
-    atomic_pickle_save,
-    atomic_save_model,
+from washout_gym.agents.checkpoint import (
+    NormalizationStats,
+    activation_class,
+    legacy_stats,
+    load_model,
+    load_replay_buffer,
+    read_checkpoint,
+    save_checkpoint,
+)
+from washout_gym.agents.sb3 import ALGORITHMS, SB3Agent, algorithm_class, write_run_env
+from washout_gym.envs.config import Reader, load_yaml
+from washout_gym.envs.config.paths import portable_path, resolve_path
+from washout_gym.envs.errors import CheckpointError, ConfigError
+from washout_gym.envs.io import (
     atomic_write_csv,
     atomic_write_json,
     atomic_write_yaml,
+    exclusive_lock,
+    remove_stale_temps,
 )
-from washout_gym.agents.sb3 import ALGORITHMS, SB3Agent, algorithm_class, vecnormalize_path
-from washout_gym.envs.config import Reader, load_yaml
-from washout_gym.envs.errors import CheckpointError, ConfigError
-from washout_gym.train.run_config import TRAINING_SPLITS, EnvSpec, read_env_spec
+from washout_gym.envs.reading import read_json
+from washout_gym.train.run_config import (
+    TRAINING_SPLITS,
+    EnvSpec,
+    check_not_heldout,
+    read_env_spec,
+)
 
 # (kind, low, high): kind in float | int | bool | float_or_auto
 _COMMON: dict[str, tuple[str, float, float]] = {
@@ -114,16 +143,28 @@ class TrainConfig:
     output: str
     source: str = "<mapping>"
 
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["env"] = self.env.to_dict()
-        d.pop("source")
+    def to_dict(self, relative_to: Path | None = None) -> dict[str, Any]:
+        """The config as data; ``relative_to``: the folder of the file it is written into
+        (the env block's paths become relative to it)."""
+        d: dict[str, Any] = {}
+        for f in fields(self):
+            if f.name == "source":
+                continue
+            v = getattr(self, f.name)
+            if f.name == "env":
+                v = v.to_dict(relative_to)
+            elif f.name == "evaluation":
+                v = {g.name: getattr(v, g.name) for g in fields(v)}
+            d[f.name] = v
         return d
 
 
-def read_train_config(path: str | Path | dict[str, Any], **overrides: Any) -> TrainConfig:
+def read_train_config(path: str | Path | dict[str, Any],
+                      env_overrides: dict[str, Any] | None = None,
+                      **overrides: Any) -> TrainConfig:
     """Read a train config file (or mapping) strictly; ``overrides`` replace top-level keys
-    (None values ignored)."""
+    (None values ignored); ``env_overrides`` apply on top of the env block's overrides (paths
+    relative to the working directory)."""
     if isinstance(path, dict):
         data, src = dict(path), "<train config mapping>"
     else:
@@ -134,7 +175,7 @@ def read_train_config(path: str | Path | dict[str, Any], **overrides: Any) -> Tr
     seed = r.int("seed", 0, 2**31 - 1, default=0)
     total = r.int("total_timesteps", 1, 10**10)
     n_envs = r.int("n_envs", 1, 4096, default=8)
-    env = read_env_spec(r.sub("env"), "env/spms.yaml")
+    env = read_env_spec(r.sub("env"), "env/spms.yaml", env_overrides)
     if env.build().static:
         raise r.error("env.config", env.config, "a dynamic (non-static) env config for "
                       "online tuning; the static variant is for `washout-gym tune`")
@@ -158,7 +199,7 @@ def read_train_config(path: str | Path | dict[str, Any], **overrides: Any) -> Tr
 def _read_policy(r: Reader, algo: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     allowed = POLICY_KEYS[algo]
-    unknown = [k for k in r._data if k not in allowed]
+    unknown = [k for k in r.keys() if k not in allowed]
     if unknown:
         raise ConfigError(f"{r.source}: unknown policy key(s) {unknown} for {algo}; allowed: "
                           f"{list(allowed)}")
@@ -186,7 +227,7 @@ def _read_policy(r: Reader, algo: str) -> dict[str, Any]:
 
 def _read_hyper(r: Reader, algo: str) -> dict[str, Any]:
     table = HYPERPARAMETERS[algo]
-    unknown = [k for k in r._data if k not in table]
+    unknown = [k for k in r.keys() if k not in table]
     if unknown:
         raise ConfigError(f"{r.source}: unknown {algo.upper()} hyperparameter(s) "
                           f"{['hyperparameters.' + k for k in unknown]}; allowed: "
@@ -213,13 +254,20 @@ def _read_hyper(r: Reader, algo: str) -> dict[str, Any]:
 
 def policy_kwargs(policy: dict[str, Any]) -> dict[str, Any]:
     """SB3 ``policy_kwargs`` from the validated data (activation name -> torch class)."""
-    import torch.nn as nn
-
-    acts = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU,
-            "silu": nn.SiLU}
     out = dict(policy)
     if "activation" in out:
-        out["activation_fn"] = acts[out.pop("activation")]
+        out["activation_fn"] = activation_class(out.pop("activation"))
+    return out
+
+
+def _load_settings(cfg: TrainConfig, n_actions: int) -> dict[str, Any]:
+    """Values of pickled SB3 fields the config knows (for a safe ``--resume`` load)."""
+    kw = _sb3_kwargs(cfg, n_actions)
+    out = {k: kw[k] for k in ("train_freq", "action_noise", "clip_range") if k in kw}
+    if cfg.policy:
+        out["policy_kwargs"] = policy_kwargs(cfg.policy)
+    if cfg.algo in ("sac", "td3"):
+        out.setdefault("train_freq", 1)
     return out
 
 
@@ -252,7 +300,7 @@ class TrainResult:
     evaluations: list[dict[str, float]] = field(default_factory=list)
 
 
-def _build_env(cfg: TrainConfig, run_dir: Path, resume_from: Path | None) -> Any:
+def _build_env(cfg: TrainConfig, stats: NormalizationStats | None) -> Any:
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from washout_gym.envs.sb3_vec_env import WashoutSB3VecEnv
@@ -262,10 +310,8 @@ def _build_env(cfg: TrainConfig, run_dir: Path, resume_from: Path | None) -> Any
     venv.seed(cfg.seed)
     venv = VecMonitor(venv)
     if cfg.normalize_reward:
-        stats = vecnormalize_path(resume_from) if resume_from is not None else None
-        if stats is not None and stats.is_file():
-            venv = VecNormalize.load(str(stats), venv)
-            venv.training = True
+        if stats is not None:
+            venv = stats.wrap(venv, training=True)
         else:
             venv = VecNormalize(venv, norm_obs=False, norm_reward=True,
                                 gamma=float(cfg.hyperparameters.get("gamma", 0.99)))
@@ -273,7 +319,8 @@ def _build_env(cfg: TrainConfig, run_dir: Path, resume_from: Path | None) -> Any
 
 
 class _Checkpointer:
-    """Atomic checkpoints of a model (+ VecNormalize stats, + replay buffer off-policy)."""
+    """Checkpoints of a model: one atomic zip with the VecNormalize statistics (and, for
+    ``last`` off-policy, the replay buffer)."""
 
     def __init__(self, run_dir: Path, algo: str, venv: Any) -> None:
         self.run_dir = run_dir
@@ -283,18 +330,45 @@ class _Checkpointer:
     def save(self, model: Any, stem: str) -> Path:
         from stable_baselines3.common.vec_env import VecNormalize
 
-        path = self.run_dir / f"{stem}.zip"
-        atomic_save_model(model, path)
-        if isinstance(self.venv, VecNormalize):
-            atomic_pickle_save(self.venv, vecnormalize_path(path))
-        if stem == "last" and self.algo in ("sac", "td3"):
-            with atomic_path(self.run_dir / "replay_buffer.pkl") as tmp:
-                model.save_replay_buffer(tmp)
-        return path
+        stats = NormalizationStats.of(self.venv) if isinstance(self.venv, VecNormalize) \
+            else None
+        return save_checkpoint(model, self.run_dir / f"{stem}.zip", stats,
+                               replay_buffer=stem == "last" and self.algo in ("sac", "td3"))
+
+
+class _StopRequest:
+    """SIGINT / SIGTERM while a run is in progress set :attr:`signum` (the training loop
+    stops at its next env step) instead of raising at an arbitrary point; a second one
+    aborts with KeyboardInterrupt. Handlers are installed in the main thread only."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.signum is not None:
+            self.restore()
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator[_StopRequest]:
+        if threading.current_thread() is threading.main_thread():
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._previous[s] = signal.signal(s, self._handle)
+        try:
+            yield self
+        finally:
+            self.restore()
+
+    def restore(self) -> None:
+        for s, h in self._previous.items():
+            signal.signal(s, h)
+        self._previous.clear()
 
 
 def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: dict[str, Any],
-                   progress: bool) -> Any:
+                   progress: bool, stop: _StopRequest) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
 
@@ -317,6 +391,8 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
             self.ep_err: list[float] = []
 
         def _on_step(self) -> bool:
+            if stop.signum is not None:
+                return False  # Ctrl-C / SIGTERM: stop here, between two env steps
             self.bar.update(self.training_env.num_envs)
             for info in self.locals.get("infos", []):
                 em = info.get("episode_metrics")
@@ -385,64 +461,93 @@ def _validation_names(cfg: TrainConfig) -> list[str]:
     return names
 
 
-def train(cfg: TrainConfig, resume: bool = False, progress: bool = True) -> TrainResult:
+def train(cfg: TrainConfig, resume: bool = False, progress: bool = True,
+          trust_checkpoint: bool = False) -> TrainResult:
     """Train (or, with ``resume``, continue from ``last.zip`` with the step count kept).
 
-    Ctrl-C (KeyboardInterrupt) during learning saves ``last.zip`` and returns with
-    ``interrupted = True``.
+    Ctrl-C (SIGINT) or SIGTERM stops the run at the next env step, saves ``last.zip`` and
+    returns with ``interrupted = True`` (see the module docstring). ``trust_checkpoint``: allow
+    resuming from an older run's pickled statistics / replay buffer.
     """
+    run_dir = Path(cfg.output)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with exclusive_lock(run_dir / ".lock", blocking=False) as held:
+        if held is None:
+            raise CheckpointError(f"run folder {str(run_dir)!r} is in use by another training "
+                                  f"(its lock file .lock is held); wait for it or choose "
+                                  f"another output")
+        stop = _StopRequest()
+        with stop.installed():
+            return _train(cfg, run_dir, resume, progress, trust_checkpoint, stop)
+
+
+def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust: bool,
+           stop: _StopRequest) -> TrainResult:
     import torch
     from stable_baselines3.common.utils import set_random_seed
 
     torch.set_num_threads(1)
-    run_dir = Path(cfg.output)
+    remove_stale_temps(run_dir, min_age_s=0.0)  # we hold the run folder's lock
     last = run_dir / "last.zip"
     if resume and not last.is_file():
         raise CheckpointError(f"--resume: no checkpoint {str(last)!r} to resume from")
-    run_dir.mkdir(parents=True, exist_ok=True)
     if not resume:
-        for stale in ("best.zip", "last.zip", "state.json", "eval.csv"):
+        for stale in ("best.zip", "last.zip", "state.json", "eval.csv",
+                      "best_vecnormalize.pkl", "last_vecnormalize.pkl", "replay_buffer.pkl"):
             (run_dir / stale).unlink(missing_ok=True)
-    atomic_write_yaml(run_dir / "config.yaml", cfg.to_dict(),
-                      header=f"# resolved training config (from {cfg.source}); reproduce "
-                             f"with: washout-gym train --config <this file>\n")
     env_cfg = cfg.env.build()
+    check_not_heldout(env_cfg, f"{cfg.source}: key 'env'")
+    if cfg.evaluation.split not in TRAINING_SPLITS:
+        raise ConfigError(f"{cfg.source}: key 'evaluation.split': value "
+                          f"{cfg.evaluation.split!r} is not allowed; expected one of "
+                          f"{list(TRAINING_SPLITS)} (held-out scenarios never select a model)")
+    source = cfg.source if cfg.source.startswith("<") else \
+        portable_path(resolve_path(cfg.source), run_dir)
+    atomic_write_yaml(run_dir / "config.yaml", cfg.to_dict(relative_to=run_dir),
+                      header=f"# resolved training config (from {source}); reproduce with: "
+                             f"washout-gym train --config <this file>\n")
     action_names = [p.name for p in env_cfg.action]
-    atomic_write_json(run_dir / "env.json", {"algo": cfg.algo, "action_names": action_names,
-                                            "env": cfg.env.to_dict()})
+    write_run_env(run_dir, cfg.algo, action_names, cfg.env.to_dict())
     set_random_seed(cfg.seed)
-    venv = _build_env(cfg, run_dir, last if resume else None)
-    cls = algorithm_class(cfg.algo)
     state: dict[str, Any] = {}
+    contents = None
     if resume:
-        try:
-            model = cls.load(last, env=venv, device="cpu", tensorboard_log=str(run_dir / "tb"))
-        except Exception as exc:
-            raise CheckpointError(f"checkpoint {str(last)!r} could not be loaded: "
-                                  f"{type(exc).__name__}: {exc}") from exc
-        rb = run_dir / "replay_buffer.pkl"
-        if cfg.algo in ("sac", "td3") and rb.is_file():
-            model.load_replay_buffer(rb)
+        contents = read_checkpoint(last)
+        stats = contents.stats if contents.stats is not None else \
+            legacy_stats(last, trust) if cfg.normalize_reward else None
+    else:
+        stats = None
+    venv = _build_env(cfg, stats)
+    if resume:
+        model, contents = load_model(last, cfg.algo, env=venv, trust=trust,
+                                     settings=_load_settings(cfg, len(action_names)),
+                                     tensorboard_log=str(run_dir / "tb"))
+        if cfg.algo in ("sac", "td3"):
+            _restore_replay_buffer(model, contents, run_dir, trust)
         sp = run_dir / "state.json"
         if sp.is_file():
-            state = json.loads(sp.read_text(encoding="utf-8"))
+            state = read_json(sp, "training state", CheckpointError)
+            if not isinstance(state, dict):
+                raise CheckpointError(f"{sp}: must be a JSON object")
     else:
-        model = cls("MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0,
-                    tensorboard_log=str(run_dir / "tb"),
-                    policy_kwargs=policy_kwargs(cfg.policy) or None,
-                    **_sb3_kwargs(cfg, len(action_names)))
+        model = algorithm_class(cfg.algo)(
+            "MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0,
+            tensorboard_log=str(run_dir / "tb"),
+            policy_kwargs=policy_kwargs(cfg.policy) or None,
+            **_sb3_kwargs(cfg, len(action_names)))
     ckpt = _Checkpointer(run_dir, cfg.algo, venv)
-    callback = _make_callback(cfg, run_dir, ckpt, state, progress)
+    callback = _make_callback(cfg, run_dir, ckpt, state, progress, stop)
     start_steps = int(model.num_timesteps)
     remaining = cfg.total_timesteps - start_steps
     t0 = time.perf_counter()
     interrupted = False
-    if remaining > 0:
+    if remaining > 0 and stop.signum is None:
         try:
             model.learn(remaining, callback=callback, reset_num_timesteps=not resume,
                         tb_log_name="run", progress_bar=False)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # a second Ctrl-C
             interrupted = True
+    interrupted = interrupted or stop.signum is not None
     seconds = time.perf_counter() - t0
     ckpt.save(model, "last")
     if "best_score" not in state and not interrupted:
@@ -457,3 +562,19 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True) -> Trai
                        int(state.get("best_step", -1)), interrupted, seconds,
                        done / seconds if seconds > 0 else math.nan,
                        list(state.get("evaluations", [])))
+
+
+def _restore_replay_buffer(model: Any, contents: Any, run_dir: Path, trust: bool) -> None:
+    """The replay buffer of ``last.zip``, or an older run's ``replay_buffer.pkl`` (a pickle:
+    only with ``trust``)."""
+    if contents.has_replay_buffer:
+        load_replay_buffer(model, contents)
+        return
+    pkl = run_dir / "replay_buffer.pkl"
+    if pkl.is_file():
+        if not trust:
+            raise CheckpointError(f"{pkl}: a replay buffer stored as a Python pickle (an older "
+                                  f"washout-gym), which runs code from the file when loaded; "
+                                  f"refused. Resume with trust_checkpoint=True only if you "
+                                  f"trust the file")
+        model.load_replay_buffer(pkl)

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from washout_gym.envs.config.paths import canonical_path, resolve_path
 from washout_gym.envs.config.reader import Reader, load_yaml
 from washout_gym.envs.config.sim import SimConfig, read_sim_config
 from washout_gym.envs.config.washout import (
@@ -26,7 +28,13 @@ from washout_gym.envs.config.washout import (
 )
 from washout_gym.envs.errors import ConfigError, UnknownOverrideError
 
-SPLITS = ("train", "validation", "heldout", "all")
+SCENARIO_SPLITS: tuple[str, ...] = ("train", "validation", "heldout")
+"""The splits a scenario belongs to (``validation``: seeds of training families kept for model
+selection; ``heldout``: for the final evaluation only)."""
+
+SPLITS: tuple[str, ...] = (*SCENARIO_SPLITS, "all")
+"""The splits a scenario pool may be drawn from (``all``: every scenario)."""
+
 TERMINATION_EVENTS = ("stroke_violation", "guard_activation")
 
 
@@ -93,6 +101,9 @@ class EnvConfig:
     reward: RewardWeights
     terminate_on: tuple[str, ...]
     max_episode_steps: int
+    raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    """The data the config was read from (file plus overrides, paths canonical), so that
+    further overrides apply to it (:func:`load_env_config`). Not part of equality."""
 
     @property
     def substeps(self) -> int:
@@ -115,48 +126,88 @@ OVERRIDE_KEYS = ("sim", "reference", "decision_interval", "static", "scenarios",
                  "reward", "terminate_on", "max_episode_steps", "name", "description")
 """Keys a constructor override may set (the top-level keys of an env config file)."""
 
+MERGED_KEYS = ("sim", "reward", "scenarios")
+"""Override keys whose mappings merge one level deep into the config's (the others replace)."""
 
-def _merge(base: dict[str, Any], overrides: dict[str, Any], source: str) -> dict[str, Any]:
-    out = copy.deepcopy(base)
+PATH_KEYS: tuple[tuple[str, ...], ...] = (("reference",), ("sim", "spms"), ("sim", "fsaa"),
+                                          ("sim", "perception"), ("scenarios", "config"))
+"""Keys of an env config (and of its overrides) that name files to read."""
+
+
+def merge_overrides(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``overrides`` applied: a mapping under a :data:`MERGED_KEYS` key merges
+    one level deep, anything else replaces. The one merge of env overrides."""
+    out = copy.deepcopy(dict(base))
     for k, v in overrides.items():
+        if k in MERGED_KEYS and isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = {**out[k], **copy.deepcopy(dict(v))}
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def map_paths(data: Mapping[str, Any], fn: Callable[[str, str], str]) -> dict[str, Any]:
+    """A copy of env config data (or overrides) with ``fn(dotted_key, value)`` applied to every
+    string under a :data:`PATH_KEYS` key (other values, also malformed ones, are left for the
+    reader to report)."""
+    out = copy.deepcopy(dict(data))
+    for keys in PATH_KEYS:
+        holder: Any = out
+        for k in keys[:-1]:
+            holder = holder.get(k) if isinstance(holder, dict) else None
+        if isinstance(holder, dict) and isinstance(holder.get(keys[-1]), str):
+            holder[keys[-1]] = fn(".".join(keys), holder[keys[-1]])
+    return out
+
+
+def canonical_paths(data: Mapping[str, Any], base: Path | None, source: str) -> dict[str, Any]:
+    """``data`` with every path resolved against ``base`` (None: the working directory) and
+    written canonically (``pkg:NAME`` or absolute), so it reads the same from anywhere."""
+    def fn(key: str, value: str) -> str:
+        return canonical_path(resolve_path(value, base, where=f"{source}: key '{key}'"))
+    return map_paths(data, fn)
+
+
+def _check_override_keys(overrides: Mapping[str, Any]) -> None:
+    for k in overrides:
         if k not in OVERRIDE_KEYS:
             raise UnknownOverrideError(
                 f"unknown environment override {k!r} (got an unexpected keyword argument "
                 f"{k!r}); allowed: {sorted(OVERRIDE_KEYS)} (and render_mode)")
-        if k in ("sim", "reward", "scenarios") and isinstance(v, dict) and \
-                isinstance(out.get(k), dict):
-            out[k] = {**out[k], **v}
-        else:
-            out[k] = v
-    return out
 
 
 def load_env_config(config: str | Path | dict[str, Any] | EnvConfig | None = None,
                     **overrides: Any) -> EnvConfig:
-    """Read an env config (a path, a shipped name like ``env/spms.yaml``, a mapping, or None
-    for the default) and apply ``overrides``."""
+    """Read an env config (a path or a shipped name like ``env/spms.yaml``, a mapping, an
+    :class:`EnvConfig`, or None for the default ``pkg:env/spms.yaml``) and apply
+    ``overrides`` (paths in them are relative to the working directory; paths in a mapping
+    too)."""
+    _check_override_keys(overrides)
     if isinstance(config, EnvConfig):
         if not overrides:
             return config
-        config = config.source
-    if config is None:
-        config = "env/spms.yaml"
-    if isinstance(config, dict):
-        data, src = dict(config), "<env config mapping>"
+        data, src = dict(config.raw), config.source
+    elif isinstance(config, dict):
+        data, src = canonical_paths(config, None, "<env config mapping>"), "<env config mapping>"
     else:
-        data, src = load_yaml(config)
+        path = "pkg:env/spms.yaml" if config is None else config
+        raw_data, src = load_yaml(path)
+        data = canonical_paths(raw_data, resolve_path(src).parent, src)
     if overrides:
-        data = _merge(data, overrides, src)
-        src = f"{src} (with overrides {sorted(overrides)})"
+        data = merge_overrides(data, canonical_paths(overrides, None, "override"))
+        src = f"{src[:-1]}, then {sorted(overrides)})" if src.endswith(")") and \
+            " (with overrides " in src else f"{src} (with overrides {sorted(overrides)})"
     return read_env_config(data, src)
 
 
 def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
-    r = Reader(data, src)
+    """An :class:`EnvConfig` from data whose paths are canonical (:func:`canonical_paths`)."""
+    raw = copy.deepcopy(data)
+    r = Reader(data, src, base=None)
     name = r.str("name")
     r.str("description", default="")
     sim = read_sim_config(r.sub("sim"))
-    reference = load_washout(r.str("reference"))
+    reference = load_washout(r.path("reference"))
     decision = r.float("decision_interval", sim.dt, 100.0)
     n_sub = decision / sim.dt
     if abs(n_sub - round(n_sub)) > 1e-6:
@@ -164,7 +215,7 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
                       f"a whole multiple of sim.dt = {sim.dt:g} s")
     static = r.bool("static")
     sc = r.sub("scenarios")
-    scenario_config = sc.str("config", default="scenarios.yaml")
+    scenario_config = sc.path("config", default="pkg:scenarios.yaml")
     split = sc.choice("split", SPLITS, default="train")
     names = sc.raw("names", default=[])
     if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
@@ -172,7 +223,7 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
     sc.finish()
     ar = r.sub("action")
     params = []
-    for pname in list(ar._data):
+    for pname in ar.keys():
         if pname not in PARAM_INDEX:
             raise ar.error(pname, pname, f"a washout parameter name, one of {list(PARAM_NAMES)}")
         pr = ar.sub(pname)
@@ -210,4 +261,4 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
     max_steps = r.int("max_episode_steps", 0, default=0)
     r.finish()
     return EnvConfig(name, src, sim, reference, decision, static, scenario_config, split,
-                     tuple(names), tuple(params), reward, tuple(term), max_steps)
+                     tuple(names), tuple(params), reward, tuple(term), max_steps, raw)

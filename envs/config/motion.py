@@ -44,7 +44,7 @@ def _read_axis_limits(r: Reader, length_scale: float) -> AxisLimits:
     return AxisLimits(**vals)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class HexapodGeometry:
     """Six-post geometry (seed Table 3), SI.
 
@@ -52,6 +52,9 @@ class HexapodGeometry:
     lower: ``(6, 3)`` lower attach points B_i [m, fixed frame: x fwd, y right, z down].
     leg_min, leg_max: actuator length limits [m]. neutral_height: z* [m], the height of the
     moving-frame origin above the fixed-frame origin at neutral.
+
+    The arrays are read-only copies; two geometries are equal when every number is, and a
+    geometry hashes by its numbers (so the configs holding it compare and hash too).
     """
 
     upper: np.ndarray
@@ -59,6 +62,27 @@ class HexapodGeometry:
     leg_min: float
     leg_max: float
     neutral_height: float
+
+    def __post_init__(self) -> None:
+        for name in ("upper", "lower"):
+            a = np.array(getattr(self, name), dtype=np.float64, copy=True)
+            if a.shape != (6, 3):
+                raise ConfigError(f"HexapodGeometry.{name} must have shape (6, 3), got "
+                                  f"{a.shape}")
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+
+    def _key(self) -> tuple[bytes, bytes, float, float, float]:
+        return (self.upper.tobytes(), self.lower.tobytes(), float(self.leg_min),
+                float(self.leg_max), float(self.neutral_height))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, HexapodGeometry):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
 
     def neutral_leg_lengths(self) -> np.ndarray:
         """Leg lengths [m] at the neutral pose (R = (0, 0, -z*), T = I)."""
@@ -91,7 +115,7 @@ def _length_scale(r: Reader) -> float:
     return LENGTH_UNITS[unit]
 
 
-def load_spms(path: str | Path = "spms.yaml") -> SPMSConfig:
+def load_spms(path: str | Path = "pkg:spms.yaml") -> SPMSConfig:
     data, src = load_yaml(path)
     r = Reader(data, src)
     name = r.str("name")
@@ -121,7 +145,7 @@ def load_spms(path: str | Path = "spms.yaml") -> SPMSConfig:
     return SPMSConfig(name, geom, limits, src)
 
 
-def load_fsaa(path: str | Path = "fsaa.yaml") -> FSAAConfig:
+def load_fsaa(path: str | Path = "pkg:fsaa.yaml") -> FSAAConfig:
     data, src = load_yaml(path)
     r = Reader(data, src)
     name = r.str("name")

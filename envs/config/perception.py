@@ -32,7 +32,7 @@ class PerceptionConfig:
     source: str = ""
 
 
-def load_perception(path: str | Path = "perception.yaml") -> PerceptionConfig:
+def load_perception(path: str | Path = "pkg:perception.yaml") -> PerceptionConfig:
     data, src = load_yaml(path)
     r = Reader(data, src)
     name = r.str("name")

@@ -1,8 +1,11 @@
-"""Reading YAML strictly: the shipped configs folder, path resolution, and :class:`Reader`.
+"""Reading YAML strictly: loading a config file and :class:`Reader`.
 
-Every YAML file in ``configs/`` is read through :class:`Reader`, which rejects unknown keys,
-missing keys, wrong types and out-of-range values with a :class:`ConfigError` that names the
-file, the key, the value and what is allowed. The loaders of the sibling modules turn the files
+Every YAML file of washout-gym is read through :func:`load_yaml` (bounded and strict:
+:mod:`washout_gym.envs.reading`) and then :class:`Reader`, which rejects unknown keys, missing
+keys, wrong types and out-of-range values with a :class:`ConfigError` that names the file, the
+key, the value (quoted short, :func:`~washout_gym.envs.text.quote`) and what is allowed. Paths
+written in a file are resolved by the rule of :mod:`washout_gym.envs.config.paths` (relative to
+that file; ``pkg:NAME`` for a shipped config). The loaders of the sibling modules turn the files
 into frozen, typed config objects whose quantities are SI.
 """
 
@@ -10,47 +13,38 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from importlib import resources
 from pathlib import Path
 from typing import Any, TypeAlias
 
 import numpy as np
-import yaml
 
+from washout_gym.envs.config.paths import (  # noqa: F401 - config_root re-exported
+    canonical_path,
+    config_root,
+    resolve_path,
+    source_base,
+)
 from washout_gym.envs.errors import ConfigError
+from washout_gym.envs.reading import parse_yaml, read_text
+from washout_gym.envs.text import escape_controls, quote
 
 
-def config_root() -> Path:
-    """The folder of the shipped configs (package data ``washout_gym.configs``)."""
-    return Path(str(resources.files("washout_gym.configs")))
+def resolve_config_path(path: str | Path, base: Path | None = None) -> Path:
+    """The config file ``path`` names (see :mod:`washout_gym.envs.config.paths`)."""
+    return resolve_path(path, base)
 
 
-def resolve_config_path(path: str | Path) -> Path:
-    """A user path as given, else a path relative to the shipped ``configs/`` folder."""
-    p = Path(path)
-    if p.is_file():
-        return p
-    shipped = config_root() / p
-    if shipped.is_file():
-        return shipped
-    raise ConfigError(f"config file {str(path)!r} not found (neither as given nor under "
-                      f"the shipped configs folder {config_root()})")
-
-
-def load_yaml(path: str | Path) -> tuple[dict[str, Any], str]:
-    """Read a YAML mapping. Returns ``(data, source_name)``."""
-    p = resolve_config_path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-        data = yaml.safe_load(text)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read config file: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML: {exc}") from exc
+def load_yaml(path: str | Path, base: Path | None = None) -> tuple[dict[str, Any], str]:
+    """Read a YAML mapping (``path`` resolved against ``base``, None: the working directory).
+    Returns ``(data, source)``, source the canonical name of the file (``pkg:NAME`` for a
+    shipped config, else its absolute path)."""
+    p = resolve_config_path(path, base)
+    src = canonical_path(p)
+    data = parse_yaml(read_text(p, "config file", ConfigError, config=True), src, ConfigError)
     if not isinstance(data, dict):
-        raise ConfigError(f"{p}: the top level must be a mapping of keys to values, "
+        raise ConfigError(f"{src}: the top level must be a mapping of keys to values, "
                           f"got {type(data).__name__}")
-    return data, str(p)
+    return data, src
 
 
 # The Reader's accessors are named after the types they read, which shadows the builtins in
@@ -69,25 +63,31 @@ class Reader:
     allowed.
     """
 
-    def __init__(self, data: Any, source: _Str, prefix: _Str = "") -> None:
+    def __init__(self, data: Any, source: _Str, prefix: _Str = "",
+                 base: Path | None = None) -> None:
         if not isinstance(data, Mapping):
             where = prefix.rstrip(".") or "<top level>"
             raise ConfigError(f"{source}: key '{where}': expected a mapping, "
-                              f"got {type(data).__name__} {data!r}")
+                              f"got {type(data).__name__} {quote(data)}")
         self._data = dict(data)
         self._seen: set[str] = set()
         self.source = source
         self.prefix = prefix
+        self.base = base if base is not None else source_base(source)
 
     def _key(self, key: _Str) -> _Str:
         return f"{self.prefix}{key}"
 
     def error(self, key: _Str, value: Any, allowed: _Str) -> ConfigError:
-        return ConfigError(f"{self.source}: key '{self._key(key)}': value {value!r} is not "
+        return ConfigError(f"{self.source}: key '{self._key(key)}': value {quote(value)} is not "
                            f"allowed; expected {allowed}")
 
     def has(self, key: _Str) -> _Bool:
         return key in self._data
+
+    def keys(self) -> list[_Str]:
+        """The keys not read yet, in file order."""
+        return list(self._data)
 
     def raw(self, key: _Str, default: Any = ...) -> Any:
         if key not in self._data:
@@ -98,11 +98,23 @@ class Reader:
         return self._data.pop(key)
 
     def sub(self, key: _Str) -> Reader:
-        return Reader(self.raw(key), self.source, f"{self._key(key)}.")
+        return Reader(self.raw(key), self.source, f"{self._key(key)}.", self.base)
+
+    def _missing(self, key: _Str, default: Any) -> _Bool:
+        """True when ``key`` is absent and ``default`` is given: the accessor then returns the
+        default as it is (a default is the code's value, not the file's, and is not
+        validated: ``default=""`` for an optional description means "none")."""
+        if key in self._data:
+            return False
+        if default is ...:
+            raise ConfigError(f"{self.source}: missing key '{self._key(key)}'")
+        return True
 
     def float(self, key: _Str, lo: _Float = -math.inf, hi: _Float = math.inf, *,
               lo_open: _Bool = False, hi_open: _Bool = False, default: Any = ...) -> _Float:
-        v = self.raw(key, default)
+        if self._missing(key, default):
+            return default  # type: ignore[no-any-return]
+        v = self.raw(key)
         return self.check_float(key, v, lo, hi, lo_open=lo_open, hi_open=hi_open)
 
     def check_float(self, key: _Str, v: Any, lo: _Float = -math.inf, hi: _Float = math.inf, *,
@@ -118,7 +130,9 @@ class Reader:
         return x
 
     def int(self, key: _Str, lo: _Int = -(2**62), hi: _Int = 2**62, default: Any = ...) -> _Int:
-        v = self.raw(key, default)
+        if self._missing(key, default):
+            return default  # type: ignore[no-any-return]
+        v = self.raw(key)
         if isinstance(v, bool) or not isinstance(v, int):
             raise self.error(key, v, f"an integer in [{lo}, {hi}]")
         if v < lo or v > hi:
@@ -126,26 +140,51 @@ class Reader:
         return int(v)
 
     def bool(self, key: _Str, default: Any = ...) -> _Bool:
-        v = self.raw(key, default)
+        if self._missing(key, default):
+            return default  # type: ignore[no-any-return]
+        v = self.raw(key)
         if not isinstance(v, bool):
             raise self.error(key, v, "true or false")
         return v
 
     def str(self, key: _Str, default: Any = ...) -> _Str:
-        v = self.raw(key, default)
+        if self._missing(key, default):
+            return default  # type: ignore[no-any-return]
+        v = self.raw(key)
         if not isinstance(v, str) or not v:
             raise self.error(key, v, "a non-empty string")
+        bad = sorted({c for c in v if escape_controls(c) != c and c not in "\t\n\r"})
+        if bad:
+            raise self.error(key, v, f"text without control characters (found "
+                                     f"{[escape_controls(c) for c in bad]}, e.g. an ANSI "
+                                     f"escape sequence)")
         return v
 
+    def path(self, key: _Str, default: Any = ..., what: _Str = "config file") -> _Str:
+        """A path to a file to read, resolved by the path rule against the folder of this
+        file (:mod:`washout_gym.envs.config.paths`); returns its canonical name (``pkg:NAME``
+        or an absolute path). A missing key gives ``default`` resolved the same way."""
+        if self._missing(key, default):
+            v = default
+        else:
+            v = self.str(key)
+        p = resolve_path(v, self.base, what=what,
+                         where=f"{self.source}: key '{self._key(key)}'")
+        return canonical_path(p)
+
     def choice(self, key: _Str, choices: Sequence[_Str], default: Any = ...) -> _Str:
-        v = self.raw(key, default)
+        if self._missing(key, default):
+            return default  # type: ignore[no-any-return]
+        v = self.raw(key)
         if v not in choices:
             raise self.error(key, v, f"one of {list(choices)}")
         return str(v)
 
     def vector(self, key: _Str, n: _Int, lo: _Float = -math.inf, hi: _Float = math.inf, *,
                lo_open: _Bool = False, default: Any = ...) -> tuple[_Float, ...]:
-        v = self.raw(key, default)
+        if self._missing(key, default):
+            return tuple(default)
+        v = self.raw(key)
         if not isinstance(v, (list, tuple)) or len(v) != n:
             raise self.error(key, v, f"a list of {n} numbers")
         return tuple(self.check_float(f"{key}[{i}]", x, lo, hi, lo_open=lo_open)
@@ -165,11 +204,11 @@ class Reader:
 
     def finish(self) -> None:
         if self._data:
-            unknown = sorted(self._data)
+            unknown = sorted(self._data, key=str)
             allowed = sorted(self._seen)
             raise ConfigError(f"{self.source}: unknown key(s) "
-                              f"{[self._key(k) for k in unknown]}; allowed here: "
-                              f"{[self._key(k) for k in allowed]}")
+                              f"{quote([self._key(str(k)) for k in unknown], 400)}; allowed "
+                              f"here: {[self._key(k) for k in allowed]}")
 
 
 def _range_text(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:

@@ -47,9 +47,9 @@ def read_sim_config(r: Reader) -> SimConfig:
                  default=d["servo_bandwidth"].default)
     head = r.vector("pilot_head_m", 3, -10.0, 10.0, default=[0.0, 0.0, -1.0])
     g = r.float("g", 0.0, 100.0, default=G0)
-    spms = load_spms(r.str("spms", default="spms.yaml"))
-    fsaa = load_fsaa(r.str("fsaa", default="fsaa.yaml"))
-    perception = load_perception(r.str("perception", default="perception.yaml"))
+    spms = load_spms(r.path("spms", default="pkg:spms.yaml"))
+    fsaa = load_fsaa(r.path("fsaa", default="pkg:fsaa.yaml"))
+    perception = load_perception(r.path("perception", default="pkg:perception.yaml"))
     r.finish()
     return SimConfig(dt, base, method, guard, bw, (head[0], head[1], head[2]), g,
                      spms, fsaa, perception)

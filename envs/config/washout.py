@@ -73,7 +73,7 @@ class WashoutParams:
         return WashoutParams(self.name, tuple(vals), self.source)
 
 
-def load_washout(path: str | Path = "washout/reference_spms.yaml") -> WashoutParams:
+def load_washout(path: str | Path = "pkg:washout/reference_spms.yaml") -> WashoutParams:
     data, src = load_yaml(path)
     r = Reader(data, src)
     name = r.str("name")

@@ -11,12 +11,7 @@ Quick use::
 """
 
 from washout_gym.envs.scenarios.cache import GENERATOR_VERSION, ScenarioCache, default_cache_dir
-from washout_gym.envs.scenarios.library import (
-    SPLITS,
-    ScenarioLibrary,
-    SplitView,
-    default_library,
-)
+from washout_gym.envs.scenarios.library import SPLITS, ScenarioLibrary, default_library
 from washout_gym.envs.scenarios.record import SOURCES, Scenario
 from washout_gym.envs.scenarios.recordings import read_recording
 
@@ -27,7 +22,6 @@ __all__ = [
     "Scenario",
     "ScenarioCache",
     "ScenarioLibrary",
-    "SplitView",
     "default_cache_dir",
     "default_library",
     "read_recording",

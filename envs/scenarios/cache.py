@@ -4,13 +4,20 @@ Location: ``cache_dir`` if given, else ``$WASHOUT_GYM_CACHE``, else
 ``platformdirs.user_cache_dir("washout-gym")``; entries live under ``<root>/scenarios/``.
 The key hashes everything that determines a trace: aircraft profile, manoeuvre, drawn
 parameters, seed, the jsbsim package version and :data:`GENERATOR_VERSION` (bump it whenever
-the flight scripts change). Entries are scenario NPZ files written atomically (temp file +
-``os.replace``) with a digest that is verified on load; a damaged entry is regenerated with a
-warning, never returned.
+the flight scripts change). Entries are scenario NPZ files written atomically
+(:mod:`washout_gym.envs.io`) with a digest that is verified on load, and like every scenario
+they pass the plausibility checks; a damaged entry is regenerated with a warning, never
+returned.
+
+Concurrent use: making an entry holds an exclusive lock on ``<entry>.lock`` (``flock``), and
+the entry is looked up again once the lock is held, so two processes building the same library
+(two ``washout-gym scenarios build``) never fly the same scenario twice: the second waits for
+the first and loads its result. A lock dies with its process, so a killed build blocks nobody.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -20,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from washout_gym.envs.errors import ScenarioError
+from washout_gym.envs.io import exclusive_lock
 from washout_gym.envs.scenarios.record import Scenario
 
 GENERATOR_VERSION = "jsbsim-flight/2"
@@ -65,25 +73,40 @@ class ScenarioCache:
     def get_or_make(self, name: str, parts: Mapping[str, Any],
                     make: Callable[[], Scenario]) -> Scenario:
         """The cached scenario for ``parts`` or, on a miss or a damaged entry, ``make()``
-        (then stored)."""
+        (then stored). Making holds the entry's lock (see the module docstring)."""
         key = cache_key(parts)
         p = self.path(name, key)
-        if p.exists():
+        sc = self._load(p, name, key)
+        if sc is not None:
+            return sc
+        with contextlib.ExitStack() as stack:
             try:
-                sc = Scenario.from_npz(p)
-                if sc.params.get("cache_key") != key or sc.name != name:
-                    raise ScenarioError(f"{p}: entry does not match its key")
-                self.hits += 1
-                return sc
-            except ScenarioError as exc:
-                warnings.warn(f"scenario cache: damaged entry regenerated ({exc})",
+                stack.enter_context(exclusive_lock(p.with_suffix(".lock")))
+                sc = self._load(p, name, key)  # made by another process while we waited
+                if sc is not None:
+                    return sc
+            except OSError:  # a read-only cache folder: make without the lock
+                pass
+            self.misses += 1
+            sc = make()
+            sc = sc.replace(params={**sc.params, "cache_key": key})
+            try:
+                sc.to_npz(p)
+            except OSError as exc:
+                warnings.warn(f"scenario cache: cannot write {p} ({exc}); continuing uncached",
                               CacheWarning, stacklevel=2)
-        self.misses += 1
-        sc = make()
-        sc = sc.replace(params={**sc.params, "cache_key": key})
+            return sc
+
+    def _load(self, p: Path, name: str, key: str) -> Scenario | None:
+        if not p.exists():
+            return None
         try:
-            sc.to_npz(p)
-        except OSError as exc:
-            warnings.warn(f"scenario cache: cannot write {p} ({exc}); continuing uncached",
-                          CacheWarning, stacklevel=2)
+            sc = Scenario.from_npz(p)
+            if sc.params.get("cache_key") != key or sc.name != name:
+                raise ScenarioError(f"{p}: entry does not match its key")
+        except ScenarioError as exc:
+            warnings.warn(f"scenario cache: damaged entry regenerated ({exc})",
+                          CacheWarning, stacklevel=3)
+            return None
+        self.hits += 1
         return sc

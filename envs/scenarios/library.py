@@ -9,9 +9,10 @@ manoeuvres), and the given name of a recording.
 Splits (all in the config, none in code): a family is ``train`` or ``heldout``. Every scenario of
 a held-out family is held out; a train family lists its seeds per split, ``train``,
 ``validation`` (model selection; reported as split ``train`` with ``validation: true``) and
-``heldout``. ``names("train")`` excludes the validation scenarios. :meth:`ScenarioLibrary.subset`
-gives a view that refuses any scenario outside its split, which is how training, tuning and
-validation code is kept off the held-out set.
+``heldout``. ``names("train")`` excludes the validation scenarios. Training and tuning are kept
+off the held-out set where their configs are read and where a run starts
+(:func:`washout_gym.train.run_config.check_not_heldout`); model selection uses the validation
+split only.
 
 Randomness: the generator of a synthetic scenario is ``numpy.random.default_rng`` of a
 ``SeedSequence`` of (library seed, CRC-32 of the family, of the variant, the seed): stable across
@@ -30,7 +31,10 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.config import Reader, load_yaml
+from washout_gym.envs.config.env import SCENARIO_SPLITS, SPLITS
+from washout_gym.envs.config.paths import resolve_path
 from washout_gym.envs.errors import ConfigError, ScenarioError
+from washout_gym.envs.text import quote
 from washout_gym.envs.scenarios import dryden as dryden_mod
 from washout_gym.envs.scenarios import jsbsim_flight as jsb
 from washout_gym.envs.scenarios import synthetic as syn
@@ -38,7 +42,6 @@ from washout_gym.envs.scenarios.cache import ScenarioCache
 from washout_gym.envs.scenarios.record import Scenario
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S, read_recording
 
-SPLITS: tuple[str, ...] = ("train", "validation", "heldout", "all")
 SYNTHETIC_GENERATORS: tuple[str, ...] = (*syn.GENERATORS, "dryden")
 
 
@@ -92,8 +95,7 @@ def _read_seeds(r: Reader, split: str) -> dict[str, list[int]]:
                                         "them held out)")
         return {"train": [], "validation": [], "heldout": ints("seeds", raw)}
     s = Reader(raw, r.source, f"{r.prefix}seeds.")
-    out = {k: ints(f"seeds.{k}", s.raw(k, default=[])) for k in ("train", "validation",
-                                                                 "heldout")}
+    out = {k: ints(f"seeds.{k}", s.raw(k, default=[])) for k in SCENARIO_SPLITS}
     s.finish()
     if not out["train"]:
         raise r.error("seeds.train", out["train"], "at least one training seed")
@@ -127,7 +129,7 @@ class ScenarioLibrary:
     # -- construction -----------------------------------------------------------------------
 
     @classmethod
-    def from_config(cls, path: str | Path = "scenarios.yaml",
+    def from_config(cls, path: str | Path = "pkg:scenarios.yaml",
                     cache_dir: str | Path | None = None, *,
                     include_recordings: bool = True) -> ScenarioLibrary:
         """Read the library config (strict; errors name file, key, value, allowed).
@@ -146,20 +148,17 @@ class ScenarioLibrary:
         if not isinstance(files, list):
             raise rec.error("files", files, "a list of {path, split[, name, family]}")
         ac_r = r.sub("aircraft")
-        aircraft = {k: jsb.read_profile(k, ac_r.sub(k)) for k in list(ac_r._data)}
+        aircraft = {k: jsb.read_profile(k, ac_r.sub(k)) for k in ac_r.keys()}
         ac_r.finish()
         lib = cls(src, seed, dt, min_dur, ScenarioCache(cache_dir), aircraft)
         fam_r = r.sub("families")
-        for fname in list(fam_r._data):
+        for fname in fam_r.keys():
             lib._add_family(fname, fam_r.sub(fname))
         fam_r.finish()
-        base = Path(src).parent
         for i, item in enumerate(files):
-            it = Reader(item, src, f"recordings.files[{i}].")
-            p = Path(it.str("path"))
-            if not p.is_absolute():
-                p = base / p
-            split = it.choice("split", ["train", "validation", "heldout"])
+            it = Reader(item, src, f"recordings.files[{i}].", r.base)
+            p = Path(resolve_path(it.path("path", what="recording")))
+            split = it.choice("split", SCENARIO_SPLITS)
             name = it.str("name") if it.has("name") else None
             family = it.str("family", default="recordings")
             it.finish()
@@ -218,7 +217,7 @@ class ScenarioLibrary:
             gen = ac
             m_r = r.sub("manoeuvres")
             specs = {m: jsb.read_manoeuvre_params(m, m_r.sub(m)) if m in jsb.MANOEUVRES
-                     else jsb.read_manoeuvre_params(m, m_r) for m in list(m_r._data)}
+                     else jsb.read_manoeuvre_params(m, m_r) for m in m_r.keys()}
             m_r.finish()
             if not specs:
                 raise r.error("manoeuvres", {}, f"at least one of {sorted(jsb.MANOEUVRES)}")
@@ -232,7 +231,7 @@ class ScenarioLibrary:
         names = []
         single = source == "jsbsim" and len(variants) == 1
         for v in variants:
-            for split in ("train", "validation", "heldout"):
+            for split in SCENARIO_SPLITS:
                 for s in seeds[split]:
                     name = f"{fname}-s{s}" if single else f"{fname}-{v}-s{s}"
                     p = params[v] if source == "jsbsim" else params
@@ -244,9 +243,9 @@ class ScenarioLibrary:
                  family: str = "recordings") -> str:
         """Validate a recording now and add it under ``name`` (default: its ``# name:`` or
         file stem) to ``split``. Returns the name."""
-        if split not in ("train", "validation", "heldout"):
-            raise ScenarioError(f"add_file: split {split!r} is not one of "
-                                f"['train', 'validation', 'heldout']")
+        if split not in SCENARIO_SPLITS:
+            raise ScenarioError(f"add_file: split {quote(split)} is not one of "
+                                f"{list(SCENARIO_SPLITS)}")
         sc = read_recording(path, min_duration_s=self.min_duration_s, name=name, family=family)
         e = Entry(sc.name, sc.family, sc.source, split, "file", "", None, None, Path(path))
         if sc.name in self._entries:
@@ -295,10 +294,6 @@ class ScenarioLibrary:
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
-
-    def subset(self, split: str) -> SplitView:
-        """A view of one split that refuses every other scenario (see :class:`SplitView`)."""
-        return SplitView(self, split)
 
     # -- building ---------------------------------------------------------------------------
 
@@ -352,43 +347,6 @@ def _profile_dict(ac: jsb.AircraftProfile) -> dict[str, Any]:
     from dataclasses import asdict
 
     return asdict(ac)
-
-
-class SplitView:
-    """One split of a library. ``get`` of a scenario outside the split raises
-    :class:`ScenarioError`, so code handed the ``train`` view cannot touch held-out data.
-    ``split`` may be ``train``, ``validation``, ``heldout``, or ``train+validation``."""
-
-    def __init__(self, library: ScenarioLibrary, split: str) -> None:
-        parts = split.split("+")
-        for p in parts:
-            if p not in ("train", "validation", "heldout"):
-                raise ScenarioError(f"unknown split {split!r}; allowed: train, validation, "
-                                    f"heldout, train+validation")
-        if "heldout" in parts and len(parts) > 1:
-            raise ScenarioError("the held-out split cannot be mixed with another")
-        self.library = library
-        self.split = split
-        self._names = sorted(n for p in parts for n in library.names(p))
-
-    def names(self) -> list[str]:
-        return list(self._names)
-
-    def __len__(self) -> int:
-        return len(self._names)
-
-    def get(self, name: str) -> Scenario:
-        if name not in self._names:
-            real = self.library.split_of(name)
-            raise ScenarioError(f"scenario {name!r} is in split {real!r}, not available in "
-                                f"the {self.split!r} view")
-        return self.library.get(name)
-
-    def sample(self, rng: np.random.Generator) -> Scenario:
-        """A uniformly drawn scenario of this split."""
-        if not self._names:
-            raise ScenarioError(f"the {self.split!r} split is empty")
-        return self.get(self._names[int(rng.integers(len(self._names)))])
 
 
 _DEFAULT: ScenarioLibrary | None = None

@@ -19,10 +19,17 @@ field                   shape      unit and frame
 plus ``name``, ``family``, ``source`` (``"synthetic"``, ``"jsbsim"`` or ``"file"``) and
 ``params``, the parameters that made it (JSON-compatible values).
 
+Every scenario, however it is made (in code, from a recording, from a scenario NPZ, from the
+cache), passes the same checks when it is constructed: its structure here, its plausibility as
+aircraft motion in SI units in :mod:`washout_gym.envs.scenarios.validation` (explicit
+allowances in ``params["plausibility"]``), and its name and family are printable names
+(:func:`washout_gym.envs.text.check_name`).
+
 Files: :meth:`Scenario.to_npz` / :meth:`Scenario.from_npz` (exact, with a SHA-256 digest that is
-checked on load) and :meth:`Scenario.to_csv` / :meth:`Scenario.from_csv` (the recording format of
-``docs/recordings.md``, SI columns written with 17 significant digits, so the round trip is exact
-too).
+checked on load; members checked by name, type and declared size before they are read) and
+:meth:`Scenario.to_csv` (the recording format of ``docs/recordings.md``, SI columns written with
+17 significant digits, so reading it back with
+:func:`~washout_gym.envs.scenarios.recordings.read_recording` is exact too).
 """
 
 from __future__ import annotations
@@ -30,9 +37,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
-import tempfile
-import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +47,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.errors import ScenarioError
+from washout_gym.envs.io import atomic_write_bytes
+from washout_gym.envs.reading import (
+    current_limits,
+    nesting_depth,
+    npy_member_names,
+    open_archive,
+    parse_json,
+    read_npy,
+)
+from washout_gym.envs.scenarios.validation import ImplausibleScenario, check_plausible, limits_of
+from washout_gym.envs.text import check_name, quote
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
@@ -57,14 +72,21 @@ _TIME_RTOL = 1e-6
 """Allowed relative deviation of a sample interval from the mean one on a 'uniform' grid."""
 
 
-def _freeze_params(params: Mapping[str, Any]) -> Mapping[str, Any]:
+def _freeze_params(params: Mapping[str, Any], where: str) -> Mapping[str, Any]:
     """A read-only, JSON-normalised copy of ``params`` (tuples become lists, numpy scalars
-    become Python numbers), so that what is saved is what is held."""
+    become Python numbers), so that what is saved is what is held. Nesting and size are
+    bounded like any JSON washout-gym reads."""
+    if not isinstance(params, Mapping):
+        raise ScenarioError(f"{where}: params must be a mapping, got {quote(params)}")
+    lim = current_limits()
+    if nesting_depth(params, lim.json_depth + 1) > lim.json_depth:
+        raise ScenarioError(f"{where}: params nested more than {lim.json_depth} levels deep")
     try:
-        text = json.dumps(params, sort_keys=True, default=_json_default)
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"scenario params must be JSON-compatible: {exc}") from exc
-    return MappingProxyType(json.loads(text))
+        text = json.dumps(params, sort_keys=True, default=_json_default, allow_nan=False)
+    except (TypeError, ValueError, RecursionError) as exc:
+        raise ScenarioError(f"{where}: params must be JSON-compatible (finite numbers, "
+                            f"strings, lists, mappings with string keys): {exc}") from None
+    return MappingProxyType(parse_json(text, f"{where}: params", ScenarioError))
 
 
 def _json_default(o: Any) -> Any:
@@ -108,17 +130,21 @@ class Scenario:
     params: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ScenarioError(f"scenario name must be a non-empty string, got {self.name!r}")
+        try:
+            check_name(self.name, "scenario name")
+            check_name(self.family, f"scenario {self.name!r}: family")
+        except ValueError as exc:
+            raise ScenarioError(str(exc)) from None
         if self.source not in SOURCES:
-            raise ScenarioError(f"scenario {self.name!r}: source {self.source!r} is not one of "
-                                f"{list(SOURCES)}")
+            raise ScenarioError(f"scenario {self.name!r}: source {quote(self.source)} is not "
+                                f"one of {list(SOURCES)}")
         t = _as_array("t", self.t, (), None)
         n = t.shape[0]
         if n < 2:
             raise ScenarioError(f"scenario {self.name!r}: needs at least 2 samples, got {n}")
         if t[0] != 0.0:
-            raise ScenarioError(f"scenario {self.name!r}: t must start at 0 s, starts at {t[0]!r}")
+            raise ScenarioError(f"scenario {self.name!r}: t must start at 0 s, starts at "
+                                f"{quote(t[0])}")
         steps = np.diff(t)
         if np.any(steps <= 0.0):
             raise ScenarioError(f"scenario {self.name!r}: t is not strictly increasing at "
@@ -136,7 +162,15 @@ class Scenario:
             v = getattr(self, opt)
             if v is not None:
                 object.__setattr__(self, opt, _as_array(opt, v, (3,), n))
-        object.__setattr__(self, "params", _freeze_params(self.params))
+        where = f"scenario {self.name!r}"
+        object.__setattr__(self, "params", _freeze_params(self.params, where))
+        limits = limits_of(self.params, where)
+        try:
+            check_plausible(self.t, self.specific_force, self.angular_rate, self.angular_accel,
+                            self.attitude, limits)
+        except ImplausibleScenario as exc:
+            raise ImplausibleScenario(f"{where}: {exc}", exc.check, exc.field, exc.axis,
+                                      exc.sample) from None
 
     # -- basic properties --------------------------------------------------------------------
 
@@ -249,68 +283,81 @@ class Scenario:
 
     @classmethod
     def from_npz(cls, path: str | Path) -> Scenario:
-        """Read a file written by :meth:`to_npz`; a damaged or altered file raises
-        :class:`ScenarioError` (the digest is verified)."""
+        """Read a file written by :meth:`to_npz`; a damaged, altered, oversized or foreign
+        file raises :class:`ScenarioError` (members are checked by name, type and declared
+        size before they are read; the digest is verified)."""
         p = Path(path)
-        try:
-            with np.load(p, allow_pickle=False) as z:
-                files = set(z.files)
-                if "meta" not in files:
-                    raise ScenarioError(f"{p}: not a washout-gym scenario NPZ (no 'meta' entry; "
-                                        f"for a recording use `washout-gym scenarios import`)")
-                meta = json.loads(str(z["meta"]))
-                data = {k: np.array(z[k]) for k in files if k != "meta"}
-        except ScenarioError:
-            raise
-        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-            raise ScenarioError(f"{p}: cannot read scenario NPZ (damaged or truncated file?): "
-                                f"{exc}") from exc
-        if meta.get("format") != NPZ_FORMAT:
-            raise ScenarioError(f"{p}: unknown scenario format {meta.get('format')!r}, "
-                                f"expected {NPZ_FORMAT!r}")
+        allowed = npy_member_names(
+            lambda n: None if n in NPZ_MEMBERS else f"a scenario NPZ holds only {list(NPZ_MEMBERS)}")
+        with open_archive(p, "scenario NPZ", ScenarioError, allowed) as zf:
+            members = {n[:-4] for n in zf.namelist()}
+            if "meta" not in members:
+                raise ScenarioError(f"{p}: not a washout-gym scenario NPZ (no 'meta' entry; for "
+                                    f"a recording use `washout-gym scenarios import`)")
+            if zf.getinfo("meta.npy").file_size > current_limits().config_bytes:
+                raise ScenarioError(f"{p}: the 'meta' entry is larger than the "
+                                    f"{current_limits().config_bytes} bytes allowed")
+            meta_arr = read_npy(zf, "meta.npy", str(p), ScenarioError, kinds="U")
+            data = {k: read_npy(zf, f"{k}.npy", str(p), ScenarioError, kinds="f")
+                    for k in members if k != "meta"}
+        meta = parse_json(str(meta_arr.reshape(()).item()) if meta_arr.size == 1 else "",
+                          f"{p}: entry 'meta'", ScenarioError)
+        if not isinstance(meta, dict) or meta.get("format") != NPZ_FORMAT:
+            fmt = meta.get("format") if isinstance(meta, dict) else None
+            raise ScenarioError(f"{p}: unknown scenario format {quote(fmt)}, expected "
+                                f"{NPZ_FORMAT!r}")
         try:
             sc = cls(meta["name"], meta["family"], meta["source"], data["t"],
                      data["specific_force"], data["angular_rate"], data.get("angular_accel"),
                      data.get("attitude"), meta["params"])
         except KeyError as exc:
-            raise ScenarioError(f"{p}: scenario NPZ lacks entry {exc}") from exc
+            raise ScenarioError(f"{p}: scenario NPZ lacks entry {exc}") from None
+        except ScenarioError as exc:
+            raise type(exc)(f"{p}: {exc}") from None
         if sc.digest() != meta.get("digest"):
             raise ScenarioError(f"{p}: digest mismatch, the file is damaged or was altered")
         return sc
 
     def to_csv(self, path: str | Path, *, digits: int = 17) -> Path:
-        """Write the scenario in the recording format (``docs/recordings.md``): ``#`` header
-        lines with name, family, source and params, then SI columns ``t_s, fx_m_s2, fy_m_s2,
-        fz_m_s2, p_rad_s, q_rad_s, r_rad_s`` and, when present, ``pdot_rad_s2 ...`` and
-        ``phi_rad, theta_rad, psi_rad``. ``digits`` significant digits (17: exact)."""
-        from washout_gym.envs.scenarios.recordings import scenario_to_csv_text
+        """Write the scenario in the recording format (``docs/recordings.md``), atomically:
+        ``#`` header lines with name, family, source and params, then the SI columns
+        :data:`SI_COLUMNS` (the optional groups when present). ``digits`` significant digits
+        (17: exact; read it back with
+        :func:`~washout_gym.envs.scenarios.recordings.read_recording`)."""
+        names, data = self.si_columns()
+        out = [
+            "# washout-gym aircraft-motion recording (format: docs/recordings.md)",
+            "# specific force at the pilot station, body axes x fwd y right z down, gravity "
+            "included",
+            f"# name: {self.name}",
+            f"# family: {self.family}",
+            f"# source: {self.source}",
+            f"# params: {json.dumps(dict(self.params), sort_keys=True)}",
+            ",".join(names),
+        ]
+        fmt = f"%.{digits}g"
+        out.extend(",".join(fmt % v for v in row) for row in data)
+        return atomic_write_bytes(Path(path), ("\n".join(out) + "\n").encode("utf-8"))
 
-        text = scenario_to_csv_text(self, digits=digits)
-        return atomic_write_bytes(Path(path), text.encode("utf-8"))
+    def si_columns(self) -> tuple[list[str], np.ndarray]:
+        """The recording-format SI column names and the ``(N, C)`` data of this scenario."""
+        names = list(SI_COLUMNS["required"])
+        parts = [self.t[:, None], self.specific_force, self.angular_rate]
+        for group in ("angular_accel", "attitude"):
+            v = getattr(self, group)
+            if v is not None:
+                names += SI_COLUMNS[group]
+                parts.append(v)
+        return names, np.concatenate(parts, axis=1)
 
-    @classmethod
-    def from_csv(cls, path: str | Path, *, min_duration_s: float = 0.0) -> Scenario:
-        """Read a CSV in the recording format, validated (errors name file, row and column)."""
-        from washout_gym.envs.scenarios.recordings import read_recording
 
-        return read_recording(path, min_duration_s=min_duration_s)
+NPZ_MEMBERS: tuple[str, ...] = ("meta", "t", "specific_force", "angular_rate", "angular_accel",
+                                "attitude")
+"""The entries of a scenario NPZ file."""
 
-
-def atomic_write_bytes(path: Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically: a temp file in the same folder, fsync, then
-    :func:`os.replace`, so a reader never sees a half-written file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+SI_COLUMNS: dict[str, tuple[str, ...]] = {
+    "required": ("t_s", "fx_m_s2", "fy_m_s2", "fz_m_s2", "p_rad_s", "q_rad_s", "r_rad_s"),
+    "angular_accel": ("pdot_rad_s2", "qdot_rad_s2", "rdot_rad_s2"),
+    "attitude": ("phi_rad", "theta_rad", "psi_rad"),
+}
+"""The recording-format columns a scenario is written with (SI units)."""

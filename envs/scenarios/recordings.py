@@ -16,23 +16,25 @@ quantity                     meaning (body axes x fwd, y right, units allowed
                              (optional, all three or none)
 ===========================  ===============================  =================================
 
-CSV: ``#`` lines before the header are comments; ``# name: ...``, ``# family: ...``,
-``# source: ...`` and ``# params: {json}`` set the scenario's metadata. NPZ: one 1-D array per
-column, keyed by the column name (or a file written by :meth:`Scenario.to_npz`).
+CSV: UTF-8 (a byte-order mark is dropped); ``#`` lines are comments; before the header,
+``# name: ...``, ``# family: ...``, ``# source: ...`` and ``# params: {json}`` set the
+scenario's metadata. NPZ: one 1-D real array per column, keyed by the column name (or a file
+written by :meth:`Scenario.to_npz`). Both are read within :mod:`washout_gym.envs.reading`'s
+limits (file size, line length, archive members checked by name, type and declared size before
+they are read, JSON nesting).
 
 Validation errors (:class:`ScenarioError`) name the file, the line (CSV, 1-based, as an editor
 shows it) or sample (NPZ), and the column: empty or truncated file, missing or unknown column,
 unknown unit, a value that is not a number or not finite, time not strictly increasing or not
-regular (an interval more than 1 % from the median), a magnitude beyond plausibility (|f| per
-axis > 10 g, |rate| > 10 rad/s, |angular accel| > 100 rad/s², |theta| > 90 deg), gravity missing
-(mean fz above -0.2 g: a z-up or gravity-free file), or a record shorter than an episode.
+regular (an interval more than 1 % from the median), a record shorter than an episode, and
+every plausibility check of :mod:`washout_gym.envs.scenarios.validation` (sample period,
+specific force peak and median, gravity, rates, angles, consistency of attitude, rates and
+angular accelerations), the same checks any :class:`Scenario` passes.
 """
 
 from __future__ import annotations
 
-import json
-import math
-import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,7 +42,22 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.errors import ScenarioError
+from washout_gym.envs.reading import (
+    current_limits,
+    iter_lines,
+    npy_member_names,
+    open_archive,
+    parse_json,
+    read_npy,
+)
 from washout_gym.envs.scenarios.record import SOURCES, Scenario
+from washout_gym.envs.scenarios.validation import (
+    PARAMS_KEY,
+    ImplausibleScenario,
+    check_time,
+    limits_of,
+)
+from washout_gym.envs.text import check_name, number, quote
 from washout_gym.envs.units import DEG, FT, G0
 
 UNITS: dict[str, dict[str, float]] = {
@@ -57,14 +74,9 @@ OPTIONAL_GROUPS: dict[str, tuple[str, str, str]] = {
     "angular_accel": ("pdot", "qdot", "rdot"),
     "attitude": ("phi", "theta", "psi"),
 }
-
-LIMITS: dict[str, float] = {
-    **{q: 10.0 * G0 for q in ("fx", "fy", "fz")},          # [m/s²]  10 g
-    **{q: 10.0 for q in ("p", "q", "r")},                  # [rad/s] ~573 deg/s
-    **{q: 100.0 for q in ("pdot", "qdot", "rdot")},        # [rad/s²]
-    "theta": math.pi / 2 + 1e-6,                           # [rad]
-}
-"""Plausibility bound per quantity [SI]; beyond it the recording is rejected."""
+FIELD_QUANTITIES: dict[str, tuple[str, str, str]] = {
+    "specific_force": ("fx", "fy", "fz"), "angular_rate": ("p", "q", "r"), **OPTIONAL_GROUPS}
+"""Scenario field -> the quantities of its three columns."""
 
 DEFAULT_MIN_DURATION_S = 20.0
 """Shortest record accepted by default [s]: one episode is one scenario (SPEC section 8)."""
@@ -90,12 +102,12 @@ def parse_column(name: str, where: str) -> Column:
     clean = name.strip()
     qty, _, unit = clean.partition("_")
     if qty not in UNITS:
-        raise ScenarioError(f"{where}: unknown column {clean!r}; allowed columns are "
+        raise ScenarioError(f"{where}: unknown column {quote(clean)}; allowed columns are "
                             f"<quantity>_<unit> with quantity one of {list(UNITS)} "
                             f"(see docs/recordings.md)")
     if unit not in UNITS[qty]:
-        raise ScenarioError(f"{where}: column {clean!r}: unknown unit {unit!r} for {qty!r}; "
-                            f"allowed: {[f'{qty}_{u}' for u in UNITS[qty]]}")
+        raise ScenarioError(f"{where}: column {quote(clean)}: unknown unit {quote(unit)} for "
+                            f"{qty!r}; allowed: {[f'{qty}_{u}' for u in UNITS[qty]]}")
     return Column(clean, qty, unit, UNITS[qty][unit])
 
 
@@ -105,13 +117,16 @@ def parse_column(name: str, where: str) -> Column:
 
 
 def read_recording(path: str | Path, *, min_duration_s: float = DEFAULT_MIN_DURATION_S,
-                   name: str | None = None, family: str | None = None) -> Scenario:
+                   name: str | None = None, family: str | None = None,
+                   plausibility: Mapping[str, Any] | None = None) -> Scenario:
     """Read and validate a recording (``.csv`` or ``.npz``) into a :class:`Scenario` in SI.
 
     ``name`` / ``family`` override the file's metadata (defaults: the ``# name:`` header or the
     file stem; family ``recordings``). A time axis that does not start at 0 is shifted (the
     offset goes to ``params['t0_s']``); one that is regular to 1 % but not to 1e-6 is put on the
-    exact grid of its mean interval.
+    exact grid of its mean interval. ``plausibility``: explicit allowances for checks of
+    :mod:`~washout_gym.envs.scenarios.validation` this flight really fails (kept in the
+    scenario's ``params``). A scenario NPZ (:meth:`Scenario.to_npz`) passes the same checks.
     """
     p = Path(path)
     if not p.is_file():
@@ -122,35 +137,37 @@ def read_recording(path: str | Path, *, min_duration_s: float = DEFAULT_MIN_DURA
     elif suffix == ".npz":
         sc = _maybe_scenario_npz(p)
         if sc is not None:
-            return sc
+            return _scenario_npz_as_recording(p, sc, min_duration_s, name, family,
+                                              plausibility)
         cols, data, lines, meta = _read_npz_columns(p)
     else:
-        raise ScenarioError(f"{p}: unknown recording type {suffix!r}; allowed: .csv, .npz")
-    return _validate(p, cols, data, lines, meta, min_duration_s, name, family)
+        raise ScenarioError(f"{p}: unknown recording type {quote(suffix)}; allowed: .csv, "
+                            f".npz")
+    return _validate(p, cols, data, lines, meta, min_duration_s, name, family, plausibility)
 
 
 def _read_csv(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, dict[str, Any]]:
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{p}: cannot read recording: {exc}") from exc
-    if not text.strip():
-        raise ScenarioError(f"{p}: the file is empty (expected a header line such as "
-                            f"'t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s')")
     meta: dict[str, Any] = {}
     header: list[str] | None = None
     header_line = 0
     rows: list[list[float]] = []
     row_lines: list[int] = []
     cols: list[Column] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
+    max_rows = current_limits().samples
+    seen_text = False
+    for lineno, raw in iter_lines(p, "recording", ScenarioError):
         line = raw.strip()
         if not line:
             continue
-        if header is None and line.startswith("#"):
+        seen_text = True
+        if line.startswith("#"):
             key, sep, value = line[1:].partition(":")
             key = key.strip()
             if sep and key in META_KEYS:
+                if header is not None:
+                    raise ScenarioError(f"{p}: line {lineno}: metadata line '# {key}:' after "
+                                        f"the header (line {header_line}); allowed: metadata "
+                                        f"before the header, plain '#' comments anywhere")
                 meta[key] = _meta_value(p, lineno, key, value.strip())
             continue
         fields = [f.strip() for f in line.split(",")]
@@ -167,10 +184,16 @@ def _read_csv(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, dict[str, 
             try:
                 vals.append(float(f))
             except ValueError:
-                raise ScenarioError(f"{p}: line {lineno}, column {col.name!r}: value {f!r} is "
-                                    f"not a number") from None
+                raise ScenarioError(f"{p}: line {lineno}, column {col.name!r}: value "
+                                    f"{quote(f)} is not a number") from None
         rows.append(vals)
         row_lines.append(lineno)
+        if len(rows) > max_rows:
+            raise ScenarioError(f"{p}: more than {max_rows} rows (limit 'samples' of "
+                                f"washout_gym.envs.reading)")
+    if not seen_text:
+        raise ScenarioError(f"{p}: the file is empty (expected a header line such as "
+                            f"'t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s')")
     if header is None:
         raise ScenarioError(f"{p}: no header line found (only comments)")
     if not rows:
@@ -179,41 +202,72 @@ def _read_csv(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, dict[str, 
 
 
 def _meta_value(p: Path, lineno: int, key: str, value: str) -> Any:
+    where = f"{p}: line {lineno}"
     if key == "params":
-        try:
-            v = json.loads(value)
-        except json.JSONDecodeError as exc:
-            raise ScenarioError(f"{p}: line {lineno}: '# params:' must be a JSON object: "
-                                f"{exc}") from exc
+        v = parse_json(value, f"{where}: '# params:'", ScenarioError)
         if not isinstance(v, dict):
-            raise ScenarioError(f"{p}: line {lineno}: '# params:' must be a JSON object")
+            raise ScenarioError(f"{where}: '# params:' must be a JSON object, got "
+                                f"{quote(v)}")
         return v
     if key == "source" and value not in SOURCES:
-        raise ScenarioError(f"{p}: line {lineno}: '# source: {value}' is not one of "
+        raise ScenarioError(f"{where}: '# source: {quote(value)}' is not one of "
                             f"{list(SOURCES)}")
     if not value:
-        raise ScenarioError(f"{p}: line {lineno}: '# {key}:' has no value")
+        raise ScenarioError(f"{where}: '# {key}:' has no value")
+    try:
+        check_name(value, f"'# {key}:'")
+    except ValueError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
     return value
 
 
+def _npz_names(p: Path) -> set[str]:
+    allowed = npy_member_names(lambda n: None)
+    with open_archive(p, "NPZ recording", ScenarioError, allowed) as zf:
+        return {n[:-4] for n in zf.namelist()}
+
+
 def _maybe_scenario_npz(p: Path) -> Scenario | None:
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            is_scenario = "meta" in z.files
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise ScenarioError(f"{p}: not a readable NPZ file (empty or truncated?): {exc}") from exc
-    return Scenario.from_npz(p) if is_scenario else None
+    return Scenario.from_npz(p) if "meta" in _npz_names(p) else None
+
+
+def _scenario_npz_as_recording(p: Path, sc: Scenario, min_duration_s: float,
+                               name: str | None, family: str | None,
+                               plausibility: Mapping[str, Any] | None) -> Scenario:
+    """A scenario NPZ read as a recording: the recording's own checks too (duration), and
+    the caller's name, family and allowances."""
+    changes: dict[str, Any] = {}
+    if name:
+        changes["name"] = name
+    if family:
+        changes["family"] = family
+    if plausibility:
+        changes["params"] = {**sc.params, PARAMS_KEY: {**(sc.params.get(PARAMS_KEY) or {}),
+                                                       **plausibility}}
+    if changes:
+        try:
+            sc = sc.replace(**changes)
+        except ScenarioError as exc:
+            raise type(exc)(f"{p}: {exc}") from None
+    if sc.duration_s < min_duration_s:
+        raise ScenarioError(f"{p}: the record lasts {number(sc.duration_s)} s ({sc.n} "
+                            f"samples), too short to fill an episode; at least "
+                            f"{number(min_duration_s)} s needed")
+    return sc
 
 
 def _read_npz_columns(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, dict[str, Any]]:
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            arrays = {k: np.asarray(z[k]) for k in z.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise ScenarioError(f"{p}: not a readable NPZ file (empty or truncated?): {exc}") from exc
-    if not arrays:
-        raise ScenarioError(f"{p}: the NPZ file holds no arrays")
-    cols = [parse_column(k, str(p)) for k in arrays]
+    def allowed(name: str) -> str | None:
+        parse_column(name, str(p))  # raises naming the column and what is allowed
+        return None
+
+    with open_archive(p, "NPZ recording", ScenarioError, npy_member_names(allowed)) as zf:
+        names = [n[:-4] for n in zf.namelist()]
+        if not names:
+            raise ScenarioError(f"{p}: the NPZ file holds no arrays")
+        cols = [parse_column(k, str(p)) for k in names]
+        arrays = {k: read_npy(zf, f"{k}.npy", str(p), ScenarioError, kinds="iuf")
+                  for k in names}
     lengths = {k: a.shape for k, a in arrays.items()}
     n = None
     for k, a in arrays.items():
@@ -224,8 +278,9 @@ def _read_npz_columns(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, di
         elif a.shape[0] != n:
             raise ScenarioError(f"{p}: columns have different lengths {lengths} "
                                 f"(truncated file?)")
-        if not np.issubdtype(a.dtype, np.number):
-            raise ScenarioError(f"{p}: column {k!r} is not numeric (dtype {a.dtype})")
+    if n is not None and n > current_limits().samples:
+        raise ScenarioError(f"{p}: more than {current_limits().samples} samples (limit "
+                            f"'samples' of washout_gym.envs.reading)")
     data = np.stack([arrays[c.name].astype(np.float64) for c in cols], axis=1)
     # NPZ rows are reported as samples (0-based); there are no line numbers
     return cols, data, -np.arange(data.shape[0]) - 1, {}
@@ -238,7 +293,7 @@ def _where(p: Path, lines: np.ndarray, i: int) -> str:
 
 def _validate(p: Path, cols: list[Column], data: np.ndarray, lines: np.ndarray,
               meta: dict[str, Any], min_duration_s: float, name: str | None,
-              family: str | None) -> Scenario:
+              family: str | None, plausibility: Mapping[str, Any] | None) -> Scenario:
     by_qty: dict[str, int] = {}
     for j, c in enumerate(cols):
         if c.quantity in by_qty:
@@ -262,104 +317,90 @@ def _validate(p: Path, cols: list[Column], data: np.ndarray, lines: np.ndarray,
     if bad.any():
         i, j = (int(v) for v in np.argwhere(bad)[0])
         raise ScenarioError(f"{_where(p, lines, i)}, column {cols[j].name!r}: value "
-                            f"{data[i, j]!r} is not finite")
+                            f"{number(data[i, j])} is not finite")
     si = data * np.array([c.scale for c in cols])
     n = si.shape[0]
     t = si[:, by_qty["t"]]
     tc = cols[by_qty["t"]].name
     if n < 2:
         raise ScenarioError(f"{p}: only {n} sample; too short for an episode of at least "
-                            f"{min_duration_s:g} s")
+                            f"{number(min_duration_s)} s")
     steps = np.diff(t)
     nonmono = np.flatnonzero(steps <= 0.0)
     if nonmono.size:
         i = int(nonmono[0]) + 1
-        raise ScenarioError(f"{_where(p, lines, i)}, column {tc!r}: time {data[i, by_qty['t']]!r}"
-                            f" does not increase (previous {data[i - 1, by_qty['t']]!r}); time "
-                            f"must be strictly increasing")
+        raise ScenarioError(f"{_where(p, lines, i)}, column {tc!r}: time "
+                            f"{number(data[i, by_qty['t']])} does not increase (previous "
+                            f"{number(data[i - 1, by_qty['t']])}); time must be strictly "
+                            f"increasing")
     med = float(np.median(steps))
     irregular = np.flatnonzero(np.abs(steps - med) > IRREGULAR_RTOL * med)
     if irregular.size:
         i = int(irregular[0]) + 1
         raise ScenarioError(f"{_where(p, lines, i)}, column {tc!r}: irregular time step "
-                            f"{steps[i - 1]:.6g} s (median {med:.6g} s); the sample period must "
-                            f"be constant to {IRREGULAR_RTOL:.0%} (resample the file first)")
-    for q, lim in LIMITS.items():
-        if q not in by_qty:
-            continue
-        col = si[:, by_qty[q]]
-        over = np.flatnonzero(np.abs(col) > lim)
-        if over.size:
-            i = int(over[0])
-            c = cols[by_qty[q]]
-            raise ScenarioError(f"{_where(p, lines, i)}, column {c.name!r}: value "
-                                f"{data[i, by_qty[q]]!r} ({col[i]:.6g} in SI) is implausible; "
-                                f"allowed |{q}| <= {lim / c.scale:.6g} {c.unit}")
+                            f"{number(steps[i - 1])} s (median {number(med)} s); the sample "
+                            f"period must be constant to {IRREGULAR_RTOL:.0%} (resample the "
+                            f"file first)")
+    params = dict(meta.get("params", {}))
+    if plausibility:
+        params[PARAMS_KEY] = {**(params.get(PARAMS_KEY) or {}), **plausibility}
+    try:  # the sample period before the duration: a unit mix-up explains a "short" record
+        check_time(t, limits_of(params, str(p)))
+    except ImplausibleScenario as exc:
+        raise ImplausibleScenario(f"{p}: column {tc!r}: implausible: {exc}", exc.check) \
+            from None
     duration = float(t[-1] - t[0])
     if duration < min_duration_s:
-        raise ScenarioError(f"{p}: the record lasts {duration:.6g} s ({n} samples), too short "
-                            f"to fill an episode; at least {min_duration_s:g} s needed")
-    fz_mean = float(np.mean(si[:, by_qty["fz"]]))
-    if fz_mean > -0.2 * G0:
-        c = cols[by_qty["fz"]]
-        raise ScenarioError(f"{p}: column {c.name!r}: mean fz is {fz_mean:.4g} m/s²; specific "
-                            f"force must include gravity in z-down body axes (level flight gives "
-                            f"fz = -9.81 m/s²). Convert a z-up or gravity-free recording first")
+        raise ScenarioError(f"{p}: the record lasts {number(duration)} s ({n} samples), too "
+                            f"short to fill an episode; at least {number(min_duration_s)} s "
+                            f"needed")
     t0 = float(t[0])
     t = t - t0
     span = t[-1] / (n - 1)
     if np.max(np.abs(np.diff(t) - span)) > 1e-6 * span:
         t = np.arange(n, dtype=np.float64) * span
-    params = dict(meta.get("params", {}))
     if t0 != 0.0:
         params["t0_s"] = t0
 
     def trio(qs: tuple[str, ...]) -> np.ndarray:
         return np.stack([si[:, by_qty[q]] for q in qs], axis=1)
 
-    return Scenario(
-        name=name or meta.get("name") or p.stem,
-        family=family or meta.get("family") or "recordings",
-        source=meta.get("source", "file"),
-        t=t,
-        specific_force=trio(("fx", "fy", "fz")),
-        angular_rate=trio(("p", "q", "r")),
-        angular_accel=trio(OPTIONAL_GROUPS["angular_accel"]) if groups["angular_accel"] else None,
-        attitude=trio(OPTIONAL_GROUPS["attitude"]) if groups["attitude"] else None,
-        params=params,
-    )
+    try:
+        return Scenario(
+            name=name or meta.get("name") or p.stem,
+            family=family or meta.get("family") or "recordings",
+            source=meta.get("source", "file"),
+            t=t,
+            specific_force=trio(("fx", "fy", "fz")),
+            angular_rate=trio(("p", "q", "r")),
+            angular_accel=trio(OPTIONAL_GROUPS["angular_accel"]) if groups["angular_accel"]
+            else None,
+            attitude=trio(OPTIONAL_GROUPS["attitude"]) if groups["attitude"] else None,
+            params=params,
+        )
+    except ImplausibleScenario as exc:
+        raise _locate(p, exc, cols, data, lines, by_qty) from None
+    except ScenarioError as exc:
+        raise ScenarioError(f"{p}: {exc}") from None
 
 
-# ---------------------------------------------------------------------------------------------
-# Writing
-# ---------------------------------------------------------------------------------------------
-
-
-def scenario_columns(sc: Scenario) -> tuple[list[str], np.ndarray]:
-    """The SI column names and the ``(N, C)`` data of a scenario, recording format."""
-    names = ["t_s", "fx_m_s2", "fy_m_s2", "fz_m_s2", "p_rad_s", "q_rad_s", "r_rad_s"]
-    parts = [sc.t[:, None], sc.specific_force, sc.angular_rate]
-    if sc.angular_accel is not None:
-        names += ["pdot_rad_s2", "qdot_rad_s2", "rdot_rad_s2"]
-        parts.append(sc.angular_accel)
-    if sc.attitude is not None:
-        names += ["phi_rad", "theta_rad", "psi_rad"]
-        parts.append(sc.attitude)
-    return names, np.concatenate(parts, axis=1)
-
-
-def scenario_to_csv_text(sc: Scenario, *, digits: int = 17) -> str:
-    """The recording-format CSV text of ``sc`` (17 significant digits: exact round trip)."""
-    names, data = scenario_columns(sc)
-    out = [
-        "# washout-gym aircraft-motion recording (format: docs/recordings.md)",
-        "# specific force at the pilot station, body axes x fwd y right z down, gravity included",
-        f"# name: {sc.name}",
-        f"# family: {sc.family}",
-        f"# source: {sc.source}",
-        f"# params: {json.dumps(dict(sc.params), sort_keys=True)}",
-        ",".join(names),
-    ]
-    fmt = f"%.{digits}g"
-    out.extend(",".join(fmt % v for v in row) for row in data)
-    return "\n".join(out) + "\n"
+def _locate(p: Path, exc: ImplausibleScenario, cols: list[Column], data: np.ndarray,
+            lines: np.ndarray, by_qty: dict[str, int]) -> ScenarioError:
+    """The plausibility error of a recording, located at its line (sample) and column, with
+    the value as the file has it."""
+    detail = str(exc).split(": ", 1)[1] if ": " in str(exc) else str(exc)
+    if exc.field in FIELD_QUANTITIES and exc.axis is not None:
+        j = by_qty[FIELD_QUANTITIES[exc.field][exc.axis]]
+        c = cols[j]
+        if exc.sample is not None:
+            i = exc.sample
+            return ImplausibleScenario(
+                f"{_where(p, lines, i)}, column {c.name!r}: value {number(data[i, j])} "
+                f"{c.unit} is implausible: {detail}", exc.check, exc.field, exc.axis, i)
+        return ImplausibleScenario(f"{p}: column {c.name!r}: implausible: {detail}",
+                                   exc.check, exc.field, exc.axis)
+    if exc.field in FIELD_QUANTITIES:
+        names = [cols[by_qty[q]].name for q in FIELD_QUANTITIES[exc.field] if q in by_qty]
+        return ImplausibleScenario(f"{p}: columns {names}: implausible: {detail}", exc.check,
+                                   exc.field)
+    return ImplausibleScenario(f"{p}: implausible: {detail}", exc.check)
