@@ -8,7 +8,7 @@ from washout_gym.envs.errors import ConfigError, ScenarioError, WashoutGymError
 
 __all__ = ["ConfigError", "ScenarioError", "WashoutGymError"]
 
-from washout_gym.envs.registration import ENV_IDS, register_envs  # noqa: E402
+from washout_gym.envs.registration import ENV_IDS, EnvHorizon, register_envs  # noqa: E402
 
 register_envs()
-__all__ += ["ENV_IDS"]
+__all__ += ["ENV_IDS", "EnvHorizon"]

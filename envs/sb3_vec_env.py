@@ -15,6 +15,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import EpisodeBatch
+from washout_gym.envs.reset_options import scenario_option
 
 
 class WashoutSB3VecEnv(VecEnv):
@@ -46,8 +47,9 @@ class WashoutSB3VecEnv(VecEnv):
         idx = np.arange(self.num_envs)
         names = self._pick(idx)
         for i, opt in enumerate(self._options):
-            if opt.get("scenario"):
-                names[i] = opt["scenario"]
+            name = scenario_option(opt or None)
+            if name is not None:
+                names[i] = name
         self._reset_seeds()
         self._reset_options()
         self.batch.reset_members(idx, names)

@@ -17,7 +17,8 @@ from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import EpisodeBatch
-from washout_gym.envs.errors import ConfigError, ScenarioError
+from washout_gym.envs.errors import ConfigError
+from washout_gym.envs.reset_options import scenario_options
 
 
 class WashoutTuningVectorEnv(VectorEnv):
@@ -77,21 +78,7 @@ class WashoutTuningVectorEnv(VectorEnv):
                 raise ConfigError(f"reset(seed=list) needs {self.num_envs} seeds, got "
                                   f"{len(seeds)}")
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        options = dict(options or {})
-        name = options.pop("scenario", None)
-        if options:
-            raise ScenarioError(f"unknown reset option(s) {sorted(options)}; allowed: "
-                                f"['scenario']")
-        names: list[str | None] | None
-        if name is None:
-            names = None
-        elif isinstance(name, str):
-            names = [name] * self.num_envs
-        else:
-            names = list(name)
-            if len(names) != self.num_envs:
-                raise ScenarioError(f"reset option 'scenario' as a list needs {self.num_envs} "
-                                    f"names, got {len(names)}")
+        names = scenario_options(options, self.num_envs)
         idx = np.arange(self.num_envs)
         picked = self._pick(idx, names)
         self.batch.reset_members(idx, picked)

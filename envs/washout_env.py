@@ -6,6 +6,7 @@ lives in :mod:`washout_gym.envs.physics.core` and below.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
@@ -14,7 +15,7 @@ from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import EpisodeBatch
-from washout_gym.envs.errors import ScenarioError
+from washout_gym.envs.reset_options import scenario_option
 
 
 class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -83,6 +84,9 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     violation, which the stroke guard makes impossible unless it is switched off).
     Truncation at the end of the scenario (or ``max_episode_steps``), inside the env, so a
     library that builds the class directly, without ``TimeLimit``, still gets finite episodes.
+    ``gym.make(id, max_episode_steps=N)`` is Gymnasium's ``TimeLimit``, outside the env (no
+    ``episode_metrics`` at the step it truncates); wrap the made env in
+    :class:`~washout_gym.envs.registration.EnvHorizon` to make N this horizon instead.
     In the static variant (``static: true``) one action sets the parameters for the whole
     scenario and the episode is one step long; that step *terminates* (a one-step, bandit-like
     episode has no future to bootstrap from).
@@ -120,6 +124,20 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._needs_reset = True
         self._history: list[np.ndarray] = []
 
+    def cap_horizon(self, steps: int) -> None:
+        """Cap episodes at ``steps`` agent steps from the next reset on (the smaller of this
+        and the config's ``max_episode_steps``); how ``gym.make(id, max_episode_steps=N)``
+        reaches the env (:class:`~washout_gym.envs.registration.EnvHorizon`)."""
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            from washout_gym.envs.errors import ConfigError
+
+            raise ConfigError(f"max_episode_steps must be a positive integer, got {steps!r}")
+        own = self.cfg.max_episode_steps
+        cap = steps if own == 0 else min(own, steps)
+        if cap != own:
+            self.cfg = replace(self.cfg, max_episode_steps=cap)
+            self.batch.cfg = self.cfg
+
     @property
     def scenario_names(self) -> list[str]:
         """The pool of scenarios episodes are drawn from."""
@@ -133,15 +151,9 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        options = dict(options or {})
-        name = options.pop("scenario", None)
-        if options:
-            raise ScenarioError(f"unknown reset option(s) {sorted(options)}; allowed: "
-                                f"['scenario']")
+        name = scenario_option(options)
         if name is None:
             name = self.batch.pool[int(self.np_random.integers(len(self.batch.pool)))]
-        elif not isinstance(name, str):
-            raise ScenarioError(f"reset option 'scenario' must be a scenario name, got {name!r}")
         self.batch.reset_members(np.array([0]), [name])
         self._needs_reset = False
         self._history = []

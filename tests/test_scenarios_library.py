@@ -88,7 +88,7 @@ def test_cache_corruption_regenerated(tmp_path) -> None:
     sc = a.get(name)
     assert a.cache.misses == 1
     files = list((tmp_path / "scenarios").glob("fighter-turn-s0-*.npz"))
-    assert len(files) == 1 and not list((tmp_path / "scenarios").glob("*.tmp"))
+    assert len(files) == 1 and not list((tmp_path / "scenarios").glob(".*.tmp-*"))
     b = ScenarioLibrary.from_config(cache_dir=tmp_path)
     assert b.get(name).identical(sc) and b.cache.hits == 1
     raw = bytearray(files[0].read_bytes())

@@ -29,6 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "non-OMCT one evaluated)")
     parser.add_argument("--no-plots", action="store_true", help="skip the plots")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument("--trust-checkpoint", action="store_true",
+                        help="allow pickled content in the agent files (an older run's "
+                             "statistics, SB3 fields that cannot be read as data): it runs "
+                             "code from the files, so only for files you trust like code")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     res = evaluate(args.agents, split=args.split, scenarios=args.scenarios, seeds=args.seeds,
                    env_config=args.config, output=args.output,
                    plot_scenario=args.plot_scenario, plots=not args.no_plots,
-                   progress=not args.no_progress,
+                   progress=not args.no_progress, trust_checkpoint=args.trust_checkpoint,
                    command="washout-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])
                    if sys.argv and sys.argv[0].endswith("washout-gym") else None)
     print(f"report: {res['report']}")

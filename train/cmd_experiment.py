@@ -67,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         stem = Path(train_config).stem
         for seed in args.seeds:
             cfg = read_train_config(train_config, seed=seed,
+                                    tuned_reference=str(runs / "tuned" / "washout.yaml"),
                                     output=str(runs / f"{stem}_s{seed}"),
                                     total_timesteps=args.total_timesteps)
             done = (Path(cfg.output) / "best.zip").is_file() and \

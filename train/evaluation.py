@@ -237,9 +237,11 @@ def evaluate(agent_specs: Sequence[str], split: str = "heldout",
              scenarios: Sequence[str] | None = None, seeds: Sequence[int] = (0,),
              env_config: str | EnvSpec = "env/spms.yaml", output: str | Path = "results/eval",
              plot_scenario: str | None = None, plots: bool = True, progress: bool = True,
-             command: str | None = None) -> dict[str, Any]:
+             command: str | None = None, trust_checkpoint: bool = False) -> dict[str, Any]:
     """Run every agent on the same scenarios and seeds; write ``results.csv``,
-    ``report.md`` and the plots into ``output``. Returns paths and the headline table."""
+    ``report.md`` and the plots into ``output``. Returns paths and the headline table.
+    ``trust_checkpoint``: allow pickled content in agent files (see
+    :func:`washout_gym.agents.load_agent`)."""
     import torch
     from tqdm import tqdm
 
@@ -273,7 +275,7 @@ def evaluate(agent_specs: Sequence[str], split: str = "heldout",
         if nm in seen:
             raise ConfigError(f"two agents are named {nm!r}; name them NAME=KIND:PATH")
         seen.add(nm)
-    agents = [load_agent(s) for s in agent_specs]
+    agents = [load_agent(s, trust_checkpoint=trust_checkpoint) for s in agent_specs]
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []

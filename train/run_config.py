@@ -49,17 +49,21 @@ class EnvSpec:
 
     config: str = "pkg:env/spms.yaml"
     overrides: dict[str, Any] = field(default_factory=dict)
-    _built: dict[str, EnvConfig] = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        # built configs by their extra overrides: not a field (not compared, not serialised)
+        object.__setattr__(self, "_built", {})
 
     def build(self, **more: Any) -> EnvConfig:
         """The EnvConfig with ``overrides`` and then ``more`` applied (mappings under
         ``sim``, ``reward`` and ``scenarios`` merge one level deep). Built once per distinct
         ``more`` (the YAML files are read once)."""
         key = json.dumps(more, sort_keys=True, default=str)
-        cfg = self._built.get(key)
+        built: dict[str, EnvConfig] = self._built  # type: ignore[attr-defined]
+        cfg = built.get(key)
         if cfg is None:
             cfg = load_env_config(self.config, **merge_overrides(self.overrides, more))
-            self._built[key] = cfg
+            built[key] = cfg
         return cfg
 
     def to_dict(self, relative_to: Path | None = None) -> dict[str, Any]:
@@ -82,12 +86,14 @@ class EnvSpec:
                    dict(data.get("overrides") or {}))
 
 
-def read_env_spec(r: Reader, default_config: str,
-                  extra_overrides: dict[str, Any] | None = None) -> EnvSpec:
+def read_env_spec(r: Reader, default_config: str, tuned_reference: str | None = None
+                  ) -> EnvSpec:
     """Read an ``env`` block (see the module docstring) and check it builds and stays off the
-    held-out split. ``default_config`` is a shipped name. ``extra_overrides`` (paths relative to
-    the working directory) apply on top of the block's, e.g. the tuned reference set that
-    ``washout-gym experiment`` supplies to a config with ``reference_from_tuning: true``."""
+    held-out split. ``default_config`` is a shipped name. A block with
+    ``reference_from_tuning: true`` acts around a tuned parameter set: ``tuned_reference`` (a
+    washout parameter file, relative to the working directory; ``washout-gym experiment``
+    passes its tuner's ``washout.yaml``) becomes its ``reference``, else the block's own
+    ``overrides.reference`` is required."""
     default = default_config if default_config.startswith(PKG) else PKG + default_config
     config = r.path("config", default=default, what="env config")
     overrides = r.raw("overrides", default={}) or {}
@@ -96,10 +102,10 @@ def read_env_spec(r: Reader, default_config: str,
     from_tuning = r.bool("reference_from_tuning", default=False)
     r.finish()
     overrides = canonical_paths(overrides, r.base, f"{r.source}: key '{r.prefix}overrides'")
-    if extra_overrides:
-        overrides = merge_overrides(overrides, canonical_paths(extra_overrides, None,
-                                                               "env overrides"))
-    if from_tuning and "reference" not in overrides:
+    if from_tuning and tuned_reference is not None:
+        overrides = merge_overrides(overrides, canonical_paths(
+            {"reference": tuned_reference}, None, "the tuned reference"))
+    elif from_tuning and "reference" not in overrides:
         raise ConfigError(f"{r.source}: key '{r.prefix}reference_from_tuning': this config "
                           f"acts around a tuned parameter set, but none was given; run it "
                           f"through `washout-gym experiment` (which supplies its tuner's "

@@ -159,12 +159,12 @@ class TrainConfig:
         return d
 
 
-def read_train_config(path: str | Path | dict[str, Any],
-                      env_overrides: dict[str, Any] | None = None,
+def read_train_config(path: str | Path | dict[str, Any], tuned_reference: str | None = None,
                       **overrides: Any) -> TrainConfig:
     """Read a train config file (or mapping) strictly; ``overrides`` replace top-level keys
-    (None values ignored); ``env_overrides`` apply on top of the env block's overrides (paths
-    relative to the working directory)."""
+    (None values ignored); ``tuned_reference``: the washout parameter file a config with
+    ``env.reference_from_tuning: true`` acts around (see
+    :func:`~washout_gym.train.run_config.read_env_spec`)."""
     if isinstance(path, dict):
         data, src = dict(path), "<train config mapping>"
     else:
@@ -175,7 +175,7 @@ def read_train_config(path: str | Path | dict[str, Any],
     seed = r.int("seed", 0, 2**31 - 1, default=0)
     total = r.int("total_timesteps", 1, 10**10)
     n_envs = r.int("n_envs", 1, 4096, default=8)
-    env = read_env_spec(r.sub("env"), "env/spms.yaml", env_overrides)
+    env = read_env_spec(r.sub("env"), "env/spms.yaml", tuned_reference)
     if env.build().static:
         raise r.error("env.config", env.config, "a dynamic (non-static) env config for "
                       "online tuning; the static variant is for `washout-gym tune`")

@@ -7,7 +7,11 @@ total_timesteps: 600000
 n_envs: 64
 env:
   config: env/spms.yaml
-  overrides: {reference: runs/experiment/tuned/washout.yaml}
+  # the reference (a = 0) is the tuned set: `washout-gym experiment` passes its tuner's
+  # washout.yaml; to train this config on its own, set overrides: {reference: PATH} (a path
+  # relative to this file) in a copy of it
+  reference_from_tuning: true
+  overrides: {}
 policy:
   net_arch: {pi: [128, 128], vf: [128, 128]}
   activation: tanh
