@@ -117,13 +117,14 @@ class NormalizationStats:
     @classmethod
     def of(cls, vn: Any) -> NormalizationStats:
         """The statistics of a ``VecNormalize``."""
-        obs = getattr(vn, "obs_rms", None)
-        has_obs = obs is not None and hasattr(obs, "mean")
+        obs: Any = getattr(vn, "obs_rms", None)
+        if obs is not None and not hasattr(obs, "mean"):
+            obs = None  # a dict of statistics (Dict observation spaces): not used here
         return cls(bool(vn.norm_obs), bool(vn.norm_reward), float(vn.clip_obs),
                    float(vn.clip_reward), float(vn.gamma), float(vn.epsilon),
-                   np.array(obs.mean, dtype=np.float64) if has_obs else None,
-                   np.array(obs.var, dtype=np.float64) if has_obs else None,
-                   float(obs.count) if has_obs else 0.0,
+                   None if obs is None else np.array(obs.mean, dtype=np.float64),
+                   None if obs is None else np.array(obs.var, dtype=np.float64),
+                   0.0 if obs is None else float(obs.count),
                    np.array(vn.ret_rms.mean, dtype=np.float64),
                    np.array(vn.ret_rms.var, dtype=np.float64), float(vn.ret_rms.count),
                    np.array(vn.returns, dtype=np.float64))
@@ -132,10 +133,11 @@ class NormalizationStats:
         """A ``VecNormalize`` around ``venv`` with these statistics."""
         from stable_baselines3.common.vec_env import VecNormalize
 
-        vn = VecNormalize(venv, training=training, norm_obs=self.norm_obs,
-                          norm_reward=self.norm_reward, clip_obs=self.clip_obs,
-                          clip_reward=self.clip_reward, gamma=self.gamma, epsilon=self.epsilon)
-        if self.norm_obs and self.obs_mean is not None:
+        vn: Any = VecNormalize(venv, training=training, norm_obs=self.norm_obs,
+                               norm_reward=self.norm_reward, clip_obs=self.clip_obs,
+                               clip_reward=self.clip_reward, gamma=self.gamma,
+                               epsilon=self.epsilon)
+        if self.norm_obs and self.obs_mean is not None and self.obs_var is not None:
             if vn.obs_rms.mean.shape != self.obs_mean.shape:
                 raise CheckpointError(f"normalisation statistics are for observations of "
                                       f"shape {self.obs_mean.shape}, the env has "
@@ -217,9 +219,9 @@ def save_checkpoint(model: Any, path: str | Path, stats: NormalizationStats | No
                 rb = model.replay_buffer
                 meta["replay_buffer"] = {"pos": int(rb.pos), "full": bool(rb.full)}
                 for name in REPLAY_FIELDS:
-                    a = getattr(rb, name, None)
-                    if a is not None:
-                        _write_npy(zf, f"{PREFIX}replay_buffer/{name}.npy", a, stored=True)
+                    buf = getattr(rb, name, None)
+                    if buf is not None:
+                        _write_npy(zf, f"{PREFIX}replay_buffer/{name}.npy", buf, stored=True)
             zf.writestr(f"{PREFIX}checkpoint.json", json.dumps(meta, indent=1))
     return target
 
@@ -287,9 +289,9 @@ def read_checkpoint(path: str | Path) -> CheckpointContents:
                                                 CheckpointError), p),
                               f"{p}: member '{PREFIX}checkpoint.json'", CheckpointError)
             if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+                fmt = meta.get("format") if isinstance(meta, dict) else meta
                 raise CheckpointError(f"{p}: unknown washout-gym checkpoint format "
-                                      f"{quote(meta.get('format') if isinstance(meta, dict) else meta)}; "
-                                      f"expected {FORMAT!r}")
+                                      f"{quote(fmt)}; expected {FORMAT!r}")
         stats = None
         if "vecnormalize" in meta:
             arrays = {f: read_npy(zf, f"{PREFIX}vecnormalize/{f}.npy", str(p), CheckpointError,
@@ -406,7 +408,8 @@ def _rebuild(contents: CheckpointContents, algo: str, settings: Mapping[str, Any
             sigma = _array_text(summary.get("_sigma"), _action_dim(data))
             ok = mu is not None and sigma is not None and \
                 data[key].get(":type:", "").endswith(".NormalActionNoise'>")
-            value = NormalActionNoise(mu, sigma) if ok else None
+            value = NormalActionNoise(mu, sigma) if ok and mu is not None and \
+                sigma is not None else None
         elif key in ("ep_info_buffer", "ep_success_buffer", "_last_obs", "_last_original_obs",
                      "_last_episode_starts", "lr_schedule", "rollout_buffer_class",
                      "replay_buffer_class"):

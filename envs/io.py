@@ -91,7 +91,7 @@ def remove_stale_temps(folder: str | Path, target_name: str | None = None,
     the folder's own lock, so no writer can be starting there). Returns what was removed."""
     folder = Path(folder)
     pattern = f".{target_name}{TEMP_MARK}*" if target_name else f".*{TEMP_MARK}*"
-    removed = []
+    removed: list[Path] = []
     now = time.time()
     try:
         candidates = list(folder.glob(pattern))

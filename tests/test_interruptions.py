@@ -3,9 +3,10 @@ points. The last checkpoint loads, ``--resume`` continues the step count, and no
 (config, state, eval CSV, checkpoints with their VecNormalize statistics) is ever half-written.
 
 SIGINT used to fail now and then (3 of 60 runs of this test in a loop) when it landed while the
-compiled physics (numba) was being called: the KeyboardInterrupt raised inside the dispatcher came out as a ``SystemError``
-that ended the run without a checkpoint. Training now turns the signal into a flag that stops
-the run between two env steps (train/training.py), so the test runs without any retry.
+compiled physics (numba) was being called: the KeyboardInterrupt raised inside the dispatcher
+came out as a ``SystemError`` that ended the run without a checkpoint. Training now turns the
+signal into a flag that stops the run between two env steps (train/training.py), so the test
+runs without any retry.
 
 Plus a stress test of the atomic writers themselves: a writer process SIGKILLed at random
 moments while rewriting large CSV/JSON/YAML files never leaves a partial file behind.

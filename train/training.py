@@ -31,7 +31,8 @@ interrupted. A second Ctrl-C aborts at once. One run at a time per run folder (a
 temporary files left by a killed run are removed when the next one starts.
 
 Held-out protection: the env's scenario pool and the validation split are checked when the
-config is read and again when the run starts (:func:`~washout_gym.train.run_config.check_not_heldout`).
+config is read and again when the run starts
+(:func:`~washout_gym.train.run_config.check_not_heldout`).
 """
 
 from __future__ import annotations
@@ -263,7 +264,8 @@ def policy_kwargs(policy: dict[str, Any]) -> dict[str, Any]:
 def _load_settings(cfg: TrainConfig, n_actions: int) -> dict[str, Any]:
     """Values of pickled SB3 fields the config knows (for a safe ``--resume`` load)."""
     kw = _sb3_kwargs(cfg, n_actions)
-    out = {k: kw[k] for k in ("train_freq", "action_noise", "clip_range") if k in kw}
+    out: dict[str, Any] = {k: kw[k] for k in ("train_freq", "action_noise", "clip_range")
+                           if k in kw}
     if cfg.policy:
         out["policy_kwargs"] = policy_kwargs(cfg.policy)
     if cfg.algo in ("sac", "td3"):

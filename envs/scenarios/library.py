@@ -34,13 +34,13 @@ from washout_gym.envs.config import Reader, load_yaml
 from washout_gym.envs.config.env import SCENARIO_SPLITS, SPLITS
 from washout_gym.envs.config.paths import resolve_path
 from washout_gym.envs.errors import ConfigError, ScenarioError
-from washout_gym.envs.text import quote
 from washout_gym.envs.scenarios import dryden as dryden_mod
 from washout_gym.envs.scenarios import jsbsim_flight as jsb
 from washout_gym.envs.scenarios import synthetic as syn
 from washout_gym.envs.scenarios.cache import ScenarioCache
 from washout_gym.envs.scenarios.record import Scenario
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S, read_recording
+from washout_gym.envs.text import quote
 
 SYNTHETIC_GENERATORS: tuple[str, ...] = (*syn.GENERATORS, "dryden")
 

@@ -287,8 +287,8 @@ class Scenario:
         file raises :class:`ScenarioError` (members are checked by name, type and declared
         size before they are read; the digest is verified)."""
         p = Path(path)
-        allowed = npy_member_names(
-            lambda n: None if n in NPZ_MEMBERS else f"a scenario NPZ holds only {list(NPZ_MEMBERS)}")
+        allowed = npy_member_names(lambda n: None if n in NPZ_MEMBERS else
+                                   f"a scenario NPZ holds only {list(NPZ_MEMBERS)}")
         with open_archive(p, "scenario NPZ", ScenarioError, allowed) as zf:
             members = {n[:-4] for n in zf.namelist()}
             if "meta" not in members:
