@@ -135,7 +135,7 @@ def check_file(path: str | Path, what: str, error: ErrorType, max_bytes: int,
     try:
         st = p.stat()
     except FileNotFoundError:
-        raise error(f"{p}: {what} not found") from None
+        raise error(f"{p}: cannot read {what}: file not found") from None
     except OSError as exc:
         raise error(f"{p}: cannot read {what}: {exc.strerror or exc}") from None
     import stat as stat_mod

@@ -28,6 +28,8 @@ import numpy as np
 from washout_gym.envs.config import load_spms
 from washout_gym.envs.errors import InputError
 from washout_gym.envs.physics.hexapod import METHODS, Hexapod
+from washout_gym.envs.reading import read_text
+from washout_gym.envs.text import quote
 
 HEADER = ("x", "y", "z", "phi", "theta", "psi")
 """The CSV header, exactly (units: m, m, m, rad, rad, rad; frame S)."""
@@ -49,9 +51,9 @@ def _number(text: str, where: str, name: str) -> float:
     try:
         v = float(text)
     except ValueError:
-        raise InputError(f"{where}: {name} = {text!r} is not a number") from None
+        raise InputError(f"{where}: {name} = {quote(text)} is not a number") from None
     if not math.isfinite(v):
-        raise InputError(f"{where}: {name} = {text!r} is not a finite number")
+        raise InputError(f"{where}: {name} = {quote(text)} is not a finite number")
     return v
 
 
@@ -69,10 +71,7 @@ def read_poses_csv(path: str | Path) -> tuple[np.ndarray, list[str]]:
     file and the line.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: cannot read the pose file: {exc}") from exc
+    text = read_text(p, "pose file", InputError)  # bounded size and line length, BOM dropped
     rows = list(csv.reader(text.splitlines()))
     numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
     if not numbered:
@@ -80,14 +79,14 @@ def read_poses_csv(path: str | Path) -> tuple[np.ndarray, list[str]]:
                          f"and one pose per row")
     line, header = numbered[0]
     if tuple(c.strip() for c in header) != HEADER:
-        raise InputError(f"{p}: line {line}: header {','.join(header)!r} is not allowed; "
+        raise InputError(f"{p}: line {line}: header {quote(','.join(header))} is not allowed; "
                          f"expected exactly {','.join(HEADER)!r}")
     poses: list[list[float]] = []
     labels: list[str] = []
     for line, row in numbered[1:]:
         where = f"{p}: line {line}"
         if len(row) != 6:
-            raise InputError(f"{where}: {len(row)} columns ({','.join(row)!r}); expected 6 "
+            raise InputError(f"{where}: {len(row)} columns ({quote(','.join(row))}); expected 6 "
                              f"({','.join(HEADER)})")
         poses.append([_number(c.strip(), where, n) for c, n in zip(row, HEADER)])
         labels.append(where)
