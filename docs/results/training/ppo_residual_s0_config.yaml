@@ -1,12 +1,12 @@
-# resolved training config (from /work/main/configs/train/ppo_residual.yaml); reproduce with: washout-gym train --config <this file>
+# resolved training config (from pkg:train/ppo_residual.yaml); reproduce with: washout-gym train --config <this file>
 algo: ppo
 seed: 0
 total_timesteps: 200000
 n_envs: 64
 env:
-  config: env/spms.yaml
+  config: pkg:env/spms.yaml
   overrides:
-    reference: runs/experiment/tuned/washout.yaml
+    reference: ../tuned/washout.yaml
 policy:
   net_arch:
     pi:

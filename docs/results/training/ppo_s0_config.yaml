@@ -1,10 +1,10 @@
-# resolved training config (from /work/main/configs/train/ppo.yaml); reproduce with: washout-gym train --config <this file>
+# resolved training config (from pkg:train/ppo.yaml); reproduce with: washout-gym train --config <this file>
 algo: ppo
 seed: 0
 total_timesteps: 200000
 n_envs: 64
 env:
-  config: env/spms.yaml
+  config: pkg:env/spms.yaml
   overrides: {}
 policy:
   net_arch:

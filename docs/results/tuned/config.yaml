@@ -1,6 +1,6 @@
-# resolved tune config (from /work/main/configs/tune/spms.yaml)
+# resolved tune config (from pkg:tune/spms.yaml)
 env:
-  config: env/spms_static.yaml
+  config: pkg:env/spms_static.yaml
   overrides:
     max_episode_steps: 300
 seed: 0

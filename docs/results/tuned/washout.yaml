@@ -1,6 +1,6 @@
-# CMA-ES static tuning (/work/main/configs/tune/spms.yaml), training score -0.460432
+# CMA-ES static tuning (pkg:tune/spms.yaml), training score -0.460432
 name: tuned-static
-description: CMA-ES static tuning (/work/main/configs/tune/spms.yaml), training score
+description: CMA-ES static tuning (pkg:tune/spms.yaml), training score
   -0.460432
 translational:
   x:
