@@ -82,6 +82,13 @@ def verified_env_spec(spec: Any, folder: Path, where: str, trust: bool = False
     config = spec.get("config") or "pkg:env/spms.yaml"
     overrides = spec.get("overrides") or {}
     files = spec.get("files")
+    if files is None and not trust:
+        named = [str(config), *_paths_in(overrides)]
+        if any(not n.startswith(PKG) and not _is_shipped_name(n, folder) for n in named):
+            raise CheckpointError(
+                f"{where}: the env spec names file(s) {named} without content hashes (written "
+                f"by an older washout-gym), so a moved or substituted file cannot be detected; "
+                f"refused. Re-save the agent, or pass --trust-checkpoint / trust=True")
     try:
         resolved_config = resolve_path(config, folder, what="env config",
                                        error=CheckpointError, where=f"{where}: 'env.config'")
@@ -90,13 +97,6 @@ def verified_env_spec(spec: Any, folder: Path, where: str, trust: bool = False
         raise CheckpointError(f"{exc} (moved since the agent was saved?)") from None
     out = {"config": canonical_path(resolved_config), "overrides": canon}
     if files is None:
-        named = [str(config), *_paths_in(overrides)]
-        if not trust and any(not n.startswith(PKG) and not _is_shipped_name(n, folder)
-                             for n in named):
-            raise CheckpointError(
-                f"{where}: the env spec names file(s) {named} without content hashes (written "
-                f"by an older washout-gym), so a moved or substituted file cannot be detected; "
-                f"refused. Re-save the agent, or pass --trust-checkpoint / trust=True")
         return out
     if not isinstance(files, dict):
         raise CheckpointError(f"{where}: 'env.files' must be a mapping, got {quote(files)}")

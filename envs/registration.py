@@ -29,10 +29,10 @@ ENTRY_POINT = "washout_gym.envs.washout_env:WashoutTuningEnv"
 VECTOR_ENTRY_POINT = "washout_gym.envs.vector_env:WashoutTuningVectorEnv"
 
 VARIANTS: dict[str, tuple[str, str]] = {
-    "SPMSWashout-v0": ("env/spms.yaml",
+    "SPMSWashout-v0": ("pkg:env/spms.yaml",
                        "the seed's scheme: FSAA washout driving the emulated SPMS (default)"),
-    "FSAAWashout-v0": ("env/fsaa.yaml", "the FSAA on its own provisional limits (Table 1)"),
-    "SPMSWashoutStatic-v0": ("env/spms_static.yaml",
+    "FSAAWashout-v0": ("pkg:env/fsaa.yaml", "the FSAA on its own provisional limits (Table 1)"),
+    "SPMSWashoutStatic-v0": ("pkg:env/spms_static.yaml",
                              "static tuning: one action per scenario, one step per episode"),
 }
 """Registered ids -> (shipped env config, what it is)."""
