@@ -56,7 +56,12 @@ from washout_gym.envs.reading import (
     parse_json,
     read_npy,
 )
-from washout_gym.envs.scenarios.validation import ImplausibleScenario, check_plausible, limits_of
+from washout_gym.envs.scenarios.validation import (
+    ImplausibleScenario,
+    check_plausible,
+    limits_of,
+    with_prefix,
+)
 from washout_gym.envs.text import check_name, quote
 from washout_gym.envs.units import G0
 
@@ -169,8 +174,7 @@ class Scenario:
             check_plausible(self.t, self.specific_force, self.angular_rate, self.angular_accel,
                             self.attitude, limits)
         except ImplausibleScenario as exc:
-            raise ImplausibleScenario(f"{where}: {exc}", exc.check, exc.field, exc.axis,
-                                      exc.sample) from None
+            raise with_prefix(exc, where) from None
 
     # -- basic properties --------------------------------------------------------------------
 
@@ -313,7 +317,7 @@ class Scenario:
         except KeyError as exc:
             raise ScenarioError(f"{p}: scenario NPZ lacks entry {exc}") from None
         except ScenarioError as exc:
-            raise type(exc)(f"{p}: {exc}") from None
+            raise with_prefix(exc, str(p)) from None
         if sc.digest() != meta.get("digest"):
             raise ScenarioError(f"{p}: digest mismatch, the file is damaged or was altered")
         return sc

@@ -56,6 +56,7 @@ from washout_gym.envs.scenarios.validation import (
     ImplausibleScenario,
     check_time,
     limits_of,
+    with_prefix,
 )
 from washout_gym.envs.text import check_name, number, quote
 from washout_gym.envs.units import DEG, FT, G0
@@ -248,7 +249,7 @@ def _scenario_npz_as_recording(p: Path, sc: Scenario, min_duration_s: float,
         try:
             sc = sc.replace(**changes)
         except ScenarioError as exc:
-            raise type(exc)(f"{p}: {exc}") from None
+            raise with_prefix(exc, str(p)) from None
     if sc.duration_s < min_duration_s:
         raise ScenarioError(f"{p}: the record lasts {number(sc.duration_s)} s ({sc.n} "
                             f"samples), too short to fill an episode; at least "

@@ -122,13 +122,21 @@ class ImplausibleScenario(ScenarioError):
     and ``sample`` locate the value when it is one value (None otherwise), so a recording's
     reader can name the file's line and column."""
 
-    def __init__(self, message: str, check: str, field: str | None = None,
+    def __init__(self, message: str, check: str = "", field: str | None = None,
                  axis: int | None = None, sample: int | None = None) -> None:
         super().__init__(message)
         self.check = check
         self.field = field
         self.axis = axis
         self.sample = sample
+
+
+def with_prefix(exc: ScenarioError, prefix: str) -> ScenarioError:
+    """``exc`` again, its message prefixed (``"<file>: ..."``), its details kept."""
+    if isinstance(exc, ImplausibleScenario):
+        return ImplausibleScenario(f"{prefix}: {exc}", exc.check, exc.field, exc.axis,
+                                   exc.sample)
+    return ScenarioError(f"{prefix}: {exc}")
 
 
 def _allow_hint(check: str) -> str:
