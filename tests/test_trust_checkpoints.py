@@ -228,3 +228,10 @@ def test_off_policy_replay_buffer_inside_last_checkpoint(tmp_path: Path) -> None
     more = read_train_config({**cfg.to_dict(), "total_timesteps": 64})
     res = train(more, resume=True, progress=False)
     assert res.num_timesteps >= 64 and pos > 0
+
+
+def test_agent_names_are_printable() -> None:
+    with pytest.raises(CheckpointError, match=r"control character.*\\x1b"):
+        load_agent("\x1b[2Jwipe=reference")
+    with pytest.raises(CheckpointError, match="agent name"):
+        SB3Agent(None, "ppo", name="\x1b]0;title\x07")

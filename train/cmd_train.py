@@ -19,12 +19,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="total env steps (overrides the config)")
     parser.add_argument("--seed", type=int, default=None, help="seed (overrides the config)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--trust-checkpoint", action="store_true",
+                        help="--resume from an older run's pickled statistics / replay buffer "
+                             "(a pickle runs code from the file: only for files you trust)")
 
 
 def run(args: argparse.Namespace) -> int:
     cfg = read_train_config(args.config, output=args.output,
                             total_timesteps=args.total_timesteps, seed=args.seed)
-    res = train(cfg, resume=args.resume, progress=not args.no_progress)
+    res = train(cfg, resume=args.resume, progress=not args.no_progress,
+                trust_checkpoint=args.trust_checkpoint)
     print(f"run folder: {res.run_dir}")
     print(f"  steps: {res.num_timesteps} ({res.steps_per_second:.0f} steps/s this session, "
           f"{res.seconds:.0f} s)")

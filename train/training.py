@@ -577,6 +577,6 @@ def _restore_replay_buffer(model: Any, contents: Any, run_dir: Path, trust: bool
         if not trust:
             raise CheckpointError(f"{pkl}: a replay buffer stored as a Python pickle (an older "
                                   f"washout-gym), which runs code from the file when loaded; "
-                                  f"refused. Resume with trust_checkpoint=True only if you "
-                                  f"trust the file")
+                                  f"refused. Resume with --trust-checkpoint "
+                                  f"(trust_checkpoint=True) only if you trust the file")
         model.load_replay_buffer(pkl)

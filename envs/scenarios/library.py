@@ -40,7 +40,7 @@ from washout_gym.envs.scenarios import synthetic as syn
 from washout_gym.envs.scenarios.cache import ScenarioCache
 from washout_gym.envs.scenarios.record import Scenario
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S, read_recording
-from washout_gym.envs.text import quote
+from washout_gym.envs.text import check_name, quote
 
 SYNTHETIC_GENERATORS: tuple[str, ...] = (*syn.GENERATORS, "dryden")
 
@@ -169,14 +169,18 @@ class ScenarioLibrary:
         return lib
 
     def _add(self, e: Entry) -> None:
+        try:
+            check_name(e.name, "scenario name")
+        except ValueError as exc:
+            raise ConfigError(f"{self.source}: family {quote(e.family)}: {exc}") from None
         if e.name in self._entries:
             raise ConfigError(f"{self.source}: scenario name {e.name!r} is defined twice "
                               f"(families {self._entries[e.name].family!r} and {e.family!r})")
         self._entries[e.name] = e
 
     def _add_family(self, fname: str, r: Reader) -> None:
-        if not fname.replace("_", "").isalnum():
-            raise ConfigError(f"{self.source}: family name {fname!r}: use letters, digits and "
+        if not isinstance(fname, str) or not fname.replace("_", "").isalnum():
+            raise ConfigError(f"{self.source}: family name {quote(fname)}: use letters, digits and "
                               f"'_' only")
         source = r.choice("source", ["synthetic", "jsbsim"])
         split = r.choice("split", ["train", "heldout"])

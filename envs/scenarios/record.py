@@ -248,7 +248,8 @@ class Scenario:
         sample, by linear interpolation of every channel. Psi is unwrapped already, so angles
         interpolate without jumps."""
         if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0.0):
-            raise ScenarioError(f"resample: dt must be a positive number of seconds, got {dt!r}")
+            raise ScenarioError(f"resample: dt must be a positive number of seconds, got "
+                                f"{quote(dt)}")
         if dt == self.dt:
             return self
         m = int(np.floor(self.duration_s / dt * (1.0 + 1e-12))) + 1
