@@ -43,24 +43,27 @@ MiB = 2**20
 class ReadLimits:
     """What reading one file may cost.
 
-    file_bytes: size of a data file (recording, NPZ, checkpoint) [bytes];
-    config_bytes: size of a YAML / JSON config or metadata file [bytes];
+    file_bytes: size of a text data file (a CSV recording, a pose file) [bytes];
+    config_bytes: size of a YAML / JSON config or metadata file or member [bytes];
     line_chars: length of one text line [characters];
     json_depth: nesting of JSON values (objects and arrays);
     yaml_values: values a YAML document expands to (aliases counted as often as used);
-    array_bytes: declared size of one array in an archive [bytes];
+    archive_bytes: size of an archive (NPZ, checkpoint zip) on disk, and the declared size of
+        all its members together [bytes];
+    array_bytes: declared size of one member of an archive [bytes];
     archive_members: members of one archive;
-    samples: rows of one recording.
+    samples: samples (rows) of one recording.
     """
 
-    file_bytes: int = 512 * MiB
+    file_bytes: int = 256 * MiB
     config_bytes: int = 8 * MiB
     line_chars: int = 100_000
     json_depth: int = 64
     yaml_values: int = 1_000_000
-    array_bytes: int = 1024 * MiB
+    archive_bytes: int = 4096 * MiB
+    array_bytes: int = 2048 * MiB
     archive_members: int = 256
-    samples: int = 50_000_000
+    samples: int = 10_000_000
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -135,9 +138,10 @@ def check_file(path: str | Path, what: str, error: ErrorType, max_bytes: int,
     try:
         st = p.stat()
     except FileNotFoundError:
-        raise error(f"{p}: cannot read {what}: file not found") from None
-    except OSError as exc:
-        raise error(f"{p}: cannot read {what}: {exc.strerror or exc}") from None
+        raise error(f"{quote(str(p))}: cannot read {what}: file not found") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL character in the path
+        raise error(f"{quote(str(p))}: cannot read {what}: "
+                    f"{getattr(exc, 'strerror', None) or exc}") from None
     import stat as stat_mod
 
     if not stat_mod.S_ISREG(st.st_mode):
@@ -256,9 +260,13 @@ def parse_json(text: str, where: str, error: ErrorType) -> Any:
     except RecursionError:
         raise error(f"{where}: JSON nested more than {lim.json_depth} levels deep "
                     f"{_hint('json_depth')}") from None
+    except WashoutGymError:
+        raise
     except json.JSONDecodeError as exc:
         raise error(f"{where}: not valid JSON: {exc.msg} at line {exc.lineno} column "
                     f"{exc.colno}") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise error(f"{where}: not valid JSON: {quote(str(exc))}") from None
     depth = nesting_depth(value, lim.json_depth + 1)
     if depth > lim.json_depth:
         raise error(f"{where}: JSON nested more than {lim.json_depth} levels deep "
@@ -359,8 +367,12 @@ def parse_yaml(text: str, where: str, error: ErrorType) -> Any:
         data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
     except RecursionError:
         raise error(f"{where}: YAML nested too deeply to read") from None
+    except WashoutGymError:
+        raise
     except yaml.YAMLError as exc:
         raise error(f"{where}: not valid YAML: {_yaml_message(exc)}") from None
+    except (ValueError, TypeError, OverflowError) as exc:  # e.g. a 10,000-digit integer
+        raise error(f"{where}: not valid YAML: {quote(str(exc))}") from None
     if expanded_size(data, lim.yaml_values) > lim.yaml_values:
         raise error(f"{where}: the YAML document expands to more than {lim.yaml_values} "
                     f"values (aliases counted as often as they are used, or a structure that "
@@ -387,7 +399,7 @@ def open_archive(path: str | Path, what: str, error: ErrorType,
     (member name -> None if allowed, else the reason it is not), before anything is
     decompressed."""
     lim = current_limits()
-    p = check_file(path, what, error, lim.file_bytes, "file_bytes")
+    p = check_file(path, what, error, lim.archive_bytes, "archive_bytes")
     try:
         zf = zipfile.ZipFile(p)
     except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
@@ -398,6 +410,15 @@ def open_archive(path: str | Path, what: str, error: ErrorType,
         if len(infos) > lim.archive_members:
             raise error(f"{p}: {what} has {len(infos)} members, more than the "
                         f"{lim.archive_members} allowed {_hint('archive_members')}")
+        names = [info.filename for info in infos]
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise error(f"{p}: {what} has member(s) {quote(dup)} more than once (which one "
+                        f"is meant?)")
+        total = sum(info.file_size for info in infos)
+        if total > lim.archive_bytes:
+            raise error(f"{p}: {what} declares {total} bytes of content, more than the "
+                        f"{lim.archive_bytes} allowed {_hint('archive_bytes')}")
         for info in infos:
             reason = allowed(info.filename)
             if reason is not None:

@@ -235,3 +235,24 @@ def test_agent_names_are_printable() -> None:
         load_agent("\x1b[2Jwipe=reference")
     with pytest.raises(CheckpointError, match="agent name"):
         SB3Agent(None, "ppo", name="\x1b]0;title\x07")
+
+
+@pytest.mark.filterwarnings("ignore:Detected pickle protocol", "ignore:Duplicate name")
+def test_weights_are_read_without_pickle(run_dir: Path, tmp_path: Path) -> None:
+    marker = tmp_path / "marker"
+    run = _copy_run(run_dir, tmp_path)
+    with zipfile.ZipFile(run_dir / "best.zip") as zin, \
+            zipfile.ZipFile(run / "best.zip", "w") as zout:
+        for info in zin.infolist():
+            raw = zin.read(info.filename)
+            if info.filename == "policy.pth":
+                raw = pickle.dumps(Payload(marker))  # a pickle where tensors belong
+            zout.writestr(info.filename, raw)
+    with pytest.raises(CheckpointError, match="could not be loaded"):
+        load_agent(f"ppo:{run}")
+    assert not marker.exists()
+    # an archive naming a member twice is refused (which copy would be read?)
+    with zipfile.ZipFile(run / "best.zip", "a") as zf:
+        zf.writestr("data", b"{}")
+    with pytest.raises(CheckpointError, match="more than once"):
+        read_checkpoint(run / "best.zip")

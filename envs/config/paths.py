@@ -105,8 +105,8 @@ def resolve_path(path: str | Path, base: Path | None = None, *, what: str = "con
         return p
     folder = base if base is not None else Path.cwd()
     local = folder / p
-    where_local = f"relative to {folder}" if base is not None else \
-        f"relative to the working directory {folder}"
+    where_local = f"relative to {quote(str(folder))}" if base is not None else \
+        f"relative to the working directory {quote(str(folder))}"
     explicit = text.startswith(("./", "../", ".\\", "..\\"))
     if explicit:
         if not local.is_file():
@@ -116,15 +116,16 @@ def resolve_path(path: str | Path, base: Path | None = None, *, what: str = "con
     has_local = local.is_file()
     has_shipped = shipped_name(shipped) is not None and shipped.is_file()
     if has_local and has_shipped and not _same(local, shipped):
-        raise error(f"{lead}{what} {quote(text)} is ambiguous: both {local} ({where_local}) "
+        raise error(f"{lead}{what} {quote(text)} is ambiguous: both {quote(str(local))} "
+                    f"({where_local}) "
                     f"and the shipped config pkg:{p.as_posix()} exist; write "
                     f"'./{p.as_posix()}' for the first or 'pkg:{p.as_posix()}' for the second")
     if has_local:
         return local
     if has_shipped:
         return shipped
-    raise error(f"{lead}{what} {quote(text)} not found: neither {local} ({where_local}) nor "
-                f"a shipped config pkg:{p.as_posix()} exists")
+    raise error(f"{lead}{what} {quote(text)} not found: neither {quote(str(local))} "
+                f"({where_local}) nor a shipped config {quote(PKG + p.as_posix())} exists")
 
 
 def _same(a: Path, b: Path) -> bool:

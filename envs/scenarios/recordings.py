@@ -151,8 +151,11 @@ def _read_csv(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, dict[str, 
     meta: dict[str, Any] = {}
     header: list[str] | None = None
     header_line = 0
-    rows: list[list[float]] = []
+    rows: list[list[float]] = []  # the current chunk; full chunks become arrays
     row_lines: list[int] = []
+    chunks: list[np.ndarray] = []
+    line_chunks: list[np.ndarray] = []
+    count = 0
     cols: list[Column] = []
     max_rows = current_limits().samples
     seen_text = False
@@ -189,17 +192,28 @@ def _read_csv(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, dict[str, 
                                     f"{quote(f)} is not a number") from None
         rows.append(vals)
         row_lines.append(lineno)
-        if len(rows) > max_rows:
+        count += 1
+        if count > max_rows:
             raise ScenarioError(f"{p}: more than {max_rows} rows (limit 'samples' of "
                                 f"washout_gym.envs.reading)")
+        if len(rows) >= _CHUNK_ROWS:  # 8 bytes a value, not a Python float object
+            chunks.append(np.array(rows, dtype=np.float64))
+            line_chunks.append(np.array(row_lines, dtype=np.int64))
+            rows, row_lines = [], []
     if not seen_text:
         raise ScenarioError(f"{p}: the file is empty (expected a header line such as "
                             f"'t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s')")
     if header is None:
         raise ScenarioError(f"{p}: no header line found (only comments)")
-    if not rows:
+    if not count:
         raise ScenarioError(f"{p}: header but no data rows (empty or truncated file)")
-    return cols, np.array(rows, dtype=np.float64), np.array(row_lines), meta
+    if rows:
+        chunks.append(np.array(rows, dtype=np.float64))
+        line_chunks.append(np.array(row_lines, dtype=np.int64))
+    return cols, np.concatenate(chunks), np.concatenate(line_chunks), meta
+
+
+_CHUNK_ROWS = 65536
 
 
 def _meta_value(p: Path, lineno: int, key: str, value: str) -> Any:
@@ -267,6 +281,13 @@ def _read_npz_columns(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, di
         if not names:
             raise ScenarioError(f"{p}: the NPZ file holds no arrays")
         cols = [parse_column(k, str(p)) for k in names]
+        cap = current_limits().samples * 8 + 4096  # a column of float64 samples and a header
+        for k in names:
+            if zf.getinfo(f"{k}.npy").file_size > cap:
+                raise ScenarioError(f"{p}: column {quote(k)} declares "
+                                    f"{zf.getinfo(f'{k}.npy').file_size} bytes, more than "
+                                    f"{current_limits().samples} samples (limit 'samples' of "
+                                    f"washout_gym.envs.reading)")
         arrays = {k: read_npy(zf, f"{k}.npy", str(p), ScenarioError, kinds="iuf")
                   for k in names}
     lengths = {k: a.shape for k, a in arrays.items()}
