@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import glob
 import io
 import json
 import os
@@ -90,7 +91,8 @@ def remove_stale_temps(folder: str | Path, target_name: str | None = None,
     writer is gone: unlocked and older than ``min_age_s`` (0 is safe for a caller that holds
     the folder's own lock, so no writer can be starting there). Returns what was removed."""
     folder = Path(folder)
-    pattern = f".{target_name}{TEMP_MARK}*" if target_name else f".*{TEMP_MARK}*"
+    pattern = f".{glob.escape(target_name)}{TEMP_MARK}*" if target_name else \
+        f".*{TEMP_MARK}*"
     removed: list[Path] = []
     now = time.time()
     try:

@@ -142,8 +142,9 @@ def _kill_and_resume(folder: Path, sig: signal.Signals, rng: random.Random) -> N
     if sig == signal.SIGINT:
         assert state["interrupted"] and state["num_timesteps"] == ckpt, (state, ckpt, out)
     else:
-        # after a SIGKILL, state.json may lag the checkpoint by at most the last write
-        assert state.get("num_timesteps", 0) <= ckpt
+        # after a SIGKILL, state.json may lag last.zip (it is written after it), never lead
+        # it (it once did, when a validation wrote it between two checkpoints)
+        assert state.get("num_timesteps", 0) <= ckpt, (state, ckpt)
     _resume_and_check(run, ckpt, total=ckpt + 64)
 
 

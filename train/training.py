@@ -404,10 +404,10 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
                                             em["perceived_error_rms"])
                     self.logger.record_mean("rollout/ep_guard_activations",
                                             em["guard_activations"])
-            if self.num_timesteps - self.last_eval >= cfg.evaluation.every_steps:
-                self.evaluate()
             if self.num_timesteps - self.last_ckpt >= cfg.checkpoint_every_steps:
                 self.checkpoint()
+            if self.num_timesteps - self.last_eval >= cfg.evaluation.every_steps:
+                self.evaluate()
             return True
 
         def evaluate(self) -> None:
@@ -436,10 +436,12 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
         def checkpoint(self) -> None:
             ckpt.save(self.model, "last")
             self.last_ckpt = self.num_timesteps
+            state["num_timesteps"] = int(self.num_timesteps)  # the step of last.zip
             self.write_state()
 
         def write_state(self) -> None:
-            state["num_timesteps"] = int(self.num_timesteps)
+            """state.json; its ``num_timesteps`` is always that of ``last.zip`` (written only
+            after it), so after a kill it never claims more than the checkpoint holds."""
             atomic_write_json(run_dir / "state.json", state)
 
         def _on_training_end(self) -> None:
