@@ -61,7 +61,7 @@ class ReadLimits:
     json_depth: int = 64
     yaml_values: int = 1_000_000
     archive_bytes: int = 4096 * MiB
-    array_bytes: int = 2048 * MiB
+    array_bytes: int = 1024 * MiB
     archive_members: int = 256
     samples: int = 10_000_000
 

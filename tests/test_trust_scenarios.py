@@ -112,6 +112,8 @@ def test_scenario_npz_passes_the_same_checks(tmp_path: Path, monkeypatch) -> Non
         read_recording(paths["zup"])
     with pytest.raises(ScenarioError, match="big.npz.*peak_specific_force_g"):
         Scenario.from_npz(paths["big"])
+    with read_limits(samples=100), pytest.raises(ScenarioError, match="entry .* samples"):
+        Scenario.from_npz(good.to_npz(tmp_path / "long.npz"))
     # and code cannot construct them either
     with pytest.raises(ImplausibleScenario, match="peak_rate_rad_s"):
         good.replace(angular_rate=a["w"] * 0 + [20.0, 0, 0])

@@ -299,9 +299,16 @@ class Scenario:
             if "meta" not in members:
                 raise ScenarioError(f"{p}: not a washout-gym scenario NPZ (no 'meta' entry; for "
                                     f"a recording use `washout-gym scenarios import`)")
-            if zf.getinfo("meta.npy").file_size > current_limits().config_bytes:
+            lim = current_limits()
+            if zf.getinfo("meta.npy").file_size > lim.config_bytes:
                 raise ScenarioError(f"{p}: the 'meta' entry is larger than the "
-                                    f"{current_limits().config_bytes} bytes allowed")
+                                    f"{lim.config_bytes} bytes allowed")
+            for k in members - {"meta"}:  # at most `samples` rows of 3 float64 each
+                size = zf.getinfo(f"{k}.npy").file_size
+                if size > lim.samples * 24 + 4096:
+                    raise ScenarioError(f"{p}: entry {k!r} declares {size} bytes, more than "
+                                        f"{lim.samples} samples (limit 'samples' of "
+                                        f"washout_gym.envs.reading)")
             meta_arr = read_npy(zf, "meta.npy", str(p), ScenarioError, kinds="U")
             data = {k: read_npy(zf, f"{k}.npy", str(p), ScenarioError, kinds="f")
                     for k in members if k != "meta"}
