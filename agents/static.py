@@ -26,9 +26,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.agents.base import AGENT_FORMAT, Agent, read_agent_json
-from washout_gym.agents.io import atomic_write_json
+from washout_gym.agents.provenance import portable_env_spec, verified_env_spec
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.errors import CheckpointError
+from washout_gym.envs.io import atomic_write_json
+from washout_gym.envs.text import quote
 
 ORACLE_FORMAT = "washout-gym/oracle"
 """The ``format`` field of an oracle file."""
@@ -63,7 +65,7 @@ class StaticAgent(Agent):
                                   f"{len(self.action_names or ())} action names")
         if not np.isfinite(a).all() or (np.abs(a) > 1.0 + 1e-9).any():
             raise CheckpointError("static agent: every action entry must be finite and in "
-                                  f"[-1, 1], got {a.tolist()}")
+                                  f"[-1, 1], got {quote(a.tolist(), 400)}")
         self.action = np.clip(a, -1.0, 1.0)
         self.params = dict(params or {})
         self.train_score = train_score
@@ -73,23 +75,30 @@ class StaticAgent(Agent):
         return np.broadcast_to(self.action.astype(np.float32),
                                (obs.shape[0], self.action.size)).copy()
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, folder: Path | None = None) -> dict[str, Any]:
+        """The agent file's content; ``folder``: where it is written (its env spec's paths
+        become relative to it, with hashes, :mod:`washout_gym.agents.provenance`)."""
+        env = self.env_spec
+        if env is not None and folder is not None:
+            env = portable_env_spec(env, folder)
         return {
             "format": AGENT_FORMAT, "kind": self.kind, "name": self.name,
             "action_names": list(self.action_names or ()),
             "action": [float(x) for x in self.action],
             "params": {k: float(v) for k, v in self.params.items()},
             "train_score": None if self.train_score is None else float(self.train_score),
-            "env": self.env_spec, **self.extra,
+            "env": env, **self.extra,
         }
 
     def save(self, path: str | Path) -> Path:
-        return atomic_write_json(path, self.to_dict())
+        return atomic_write_json(path, self.to_dict(Path(path).parent))
 
     @classmethod
-    def load(cls, path: str | Path, name: str | None = None) -> StaticAgent:
+    def load(cls, path: str | Path, name: str | None = None, trust: bool = False
+             ) -> StaticAgent:
         p, data = read_agent_json(path, cls.kind, "static agent file",
                                   " (expected 'kind': 'static', written by `washout-gym tune`)")
+        env = verified_env_spec(data.get("env"), p.parent, str(p), trust)
         try:
             extra = {k: v for k, v in data.items() if k not in
                      ("format", "kind", "name", "action_names", "action", "params",
@@ -99,7 +108,7 @@ class StaticAgent(Agent):
                        name=name or data.get("name"), params=data.get("params"),
                        train_score=None if score is None or not math.isfinite(score)
                        else float(score),
-                       env_spec=data.get("env"), extra=extra)
+                       env_spec=env, extra=extra)
         except (KeyError, TypeError) as exc:
             raise CheckpointError(f"static agent file {str(p)!r} lacks a field: {exc}") from exc
 
@@ -196,8 +205,11 @@ class OracleAgent(Agent):
 
     def save(self, path: str | Path) -> Path:
         data = dict(self.data)
+        env = self.env_spec
+        if env is not None:
+            env = portable_env_spec(env, Path(path).parent)
         data.update({"format": ORACLE_FORMAT, "kind": self.kind, "name": self.name,
-                     "action_names": list(self.action_names or ()), "env": self.env_spec})
+                     "action_names": list(self.action_names or ()), "env": env})
         scen = dict(data.get("scenarios", {}))
         for n, v in self.vectors.items():
             scen[n] = {**scen.get(n, {}), "action": [float(x) for x in v]}
@@ -205,13 +217,15 @@ class OracleAgent(Agent):
         return atomic_write_json(path, data)
 
     @classmethod
-    def load(cls, path: str | Path, name: str | None = None) -> OracleAgent:
+    def load(cls, path: str | Path, name: str | None = None, trust: bool = False
+             ) -> OracleAgent:
         p, data = read_agent_json(path, cls.kind, "oracle file",
                                   " (expected 'kind': 'oracle', written by `washout-gym tune "
                                   "--oracle`)")
+        env = verified_env_spec(data.get("env"), p.parent, str(p), trust)
         try:
             vectors = {n: e["action"] for n, e in data["scenarios"].items()}
             return cls(vectors, tuple(data["action_names"]), name=name or data.get("name"),
-                       env_spec=data.get("env"), data=data)
+                       env_spec=env, data=data)
         except (KeyError, TypeError, AttributeError) as exc:
             raise CheckpointError(f"oracle file {str(p)!r} lacks a field: {exc}") from exc

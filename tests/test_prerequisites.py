@@ -37,11 +37,28 @@ def test_residual_config_without_a_tuned_set(tmp_path: Path, monkeypatch: pytest
                                              capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.chdir(tmp_path)   # a directory without runs/
     err = error_of(capsys, ["train", "--config", "train/ppo_residual.yaml"])
-    for needle in ("ppo_residual.yaml: key 'env.overrides.reference'",
-                   "'runs/experiment/tuned/washout.yaml'",
-                   str(tmp_path / "runs/experiment/tuned/washout.yaml"),
-                   "`washout-gym tune --config tune/spms.yaml --output runs/experiment/tuned`",
-                   "--export-washout", "--reference"):
+    for needle in ("ppo_residual.yaml: key 'env.reference_from_tuning'",
+                   "`washout-gym tune --config tune/spms.yaml`", "washout-gym experiment",
+                   "--reference", "env.overrides.reference"):
+        assert needle in err, err
+    assert not (tmp_path / "runs").exists()
+
+
+def test_missing_reference_names_the_key_and_the_command(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """A config whose ``env.overrides.reference`` names a tuned set that is not there."""
+    monkeypatch.chdir(tmp_path)
+    cfg = tmp_path / "residual.yaml"
+    import yaml
+
+    data = yaml.safe_load((REPO / "configs" / "train" / "ppo_residual.yaml").read_text())
+    data["env"] = {"config": "pkg:env/spms.yaml",
+                   "overrides": {"reference": "runs/experiment/tuned/washout.yaml"}}
+    cfg.write_text(yaml.safe_dump(data))
+    err = error_of(capsys, ["train", "--config", str(cfg)])
+    for needle in ("key 'env.overrides.reference'", "'runs/experiment/tuned/washout.yaml'",
+                   "washout-gym tune --config tune/spms.yaml"):
         assert needle in err, err
     assert not (tmp_path / "runs").exists()
 

@@ -116,23 +116,6 @@ def test_training_covers_the_judged_range(lib: ScenarioLibrary) -> None:
     assert len(models) >= 6
 
 
-def test_split_view_refuses_other_splits(lib: ScenarioLibrary) -> None:
-    train = lib.subset("train")
-    held = lib.names("heldout")[0]
-    with pytest.raises(ScenarioError, match="heldout"):
-        train.get(held)
-    with pytest.raises(ScenarioError):
-        lib.subset("train").get(lib.names("validation")[0])
-    both = lib.subset("train+validation")
-    assert len(both) == len(lib.names("train")) + len(lib.names("validation"))
-    with pytest.raises(ScenarioError):
-        lib.subset("train+heldout")
-    import numpy as np
-
-    sc = train.sample(np.random.default_rng(0))
-    assert lib.split_of(sc.name) == "train"
-
-
 def test_unknown_name_lists_close_matches(lib: ScenarioLibrary) -> None:
     with pytest.raises(ScenarioError, match="steps-roll-s0.*scenarios list"):
         lib.get("steps-rol-s0")
@@ -170,7 +153,7 @@ def test_cache_corruption_regenerated(tmp_path) -> None:
     sc = a.get(name)
     assert a.cache.misses == 1
     files = list((tmp_path / "scenarios").glob("fighter-turn-s0-*.npz"))
-    assert len(files) == 1 and not list((tmp_path / "scenarios").glob("*.tmp"))
+    assert len(files) == 1 and not list((tmp_path / "scenarios").glob(".*.tmp-*"))
     b = ScenarioLibrary.from_config(cache_dir=tmp_path)
     assert b.get(name).identical(sc) and b.cache.hits == 1
     raw = bytearray(files[0].read_bytes())

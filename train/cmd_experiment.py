@@ -199,7 +199,9 @@ def _train(args: argparse.Namespace, train_config: str, runs: Path, agents_dir: 
     stem = Path(train_config).stem
     specs = []
     for seed in args.seeds:
-        cfg = read_train_config(train_config, seed=seed, output=str(runs / f"{stem}_s{seed}"),
+        cfg = read_train_config(train_config, seed=seed,
+                                tuned_reference=str(runs / "tuned" / "washout.yaml"),
+                                output=str(runs / f"{stem}_s{seed}"),
                                 total_timesteps=args.total_timesteps)
         done = (Path(cfg.output) / "best.zip").is_file() and \
             (Path(cfg.output) / "state.json").is_file()

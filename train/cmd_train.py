@@ -23,6 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "a washout.yaml, or a tuner's best.json / output folder (its "
                              "washout.yaml); relative to the working directory")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--trust-checkpoint", action="store_true",
+                        help="--resume from an older run's pickled statistics / replay buffer "
+                             "(a pickle runs code from the file: only for files you trust)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
     if args.resume:
         require_checkpoint(cfg.output, f"washout-gym train --config {args.config}"
                            + (f" --output {args.output}" if args.output else ""))
-    res = train(cfg, resume=args.resume, progress=not args.no_progress)
+    res = train(cfg, resume=args.resume, progress=not args.no_progress,
+                trust_checkpoint=args.trust_checkpoint)
     print(f"run folder: {res.run_dir}")
     print(f"  steps: {res.num_timesteps} ({res.steps_per_second:.0f} steps/s this session, "
           f"{res.seconds:.0f} s)")

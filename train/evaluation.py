@@ -318,7 +318,8 @@ class EvaluationResult:
     scenario_config: str | None = None
 
 
-def load_agents(agent_specs: Sequence[str]) -> tuple[list[Agent], list[AgentInfo]]:
+def load_agents(agent_specs: Sequence[str], trust_checkpoint: bool = False
+                ) -> tuple[list[Agent], list[AgentInfo]]:
     """Load the agents of ``agent_specs`` (``[NAME=]KIND[:PATH]``), the reference drive
     first if not among them; their :class:`AgentInfo` (names checked, see :func:`role_of`)."""
     from washout_gym.agents import load_agent, parse_agent_spec
@@ -339,7 +340,7 @@ def load_agents(agent_specs: Sequence[str]) -> tuple[list[Agent], list[AgentInfo
         role = role_of(name, kind)
         infos.append(AgentInfo(name, kind, role, name if role in ANCHOR_ORDER
                                else pooled_name(name), s))
-    return [load_agent(s) for s in specs], infos
+    return [load_agent(s, trust_checkpoint=trust_checkpoint) for s in specs], infos
 
 
 def evaluate(agent_specs: Sequence[str], split: str | None = None,
@@ -348,7 +349,7 @@ def evaluate(agent_specs: Sequence[str], split: str | None = None,
              scenario_config: str | None = None, plot_scenario: str | None = None,
              plots: bool = True, progress: bool = True,
              command: str | None = None, recordings: Sequence[str | Path] = (),
-             output: str | Path = ".") -> EvaluationResult:
+             output: str | Path = ".", trust_checkpoint: bool = False) -> EvaluationResult:
     """Run every agent on the same scenarios and seeds (module docstring).
 
     The episodes are those of ``split``, the names ``scenarios`` and the recording files
@@ -356,7 +357,8 @@ def evaluate(agent_specs: Sequence[str], split: str | None = None,
     none of them, the held-out split), from the library of ``scenario_config`` (default: the
     env config's); recordings reach the envs through a scenarios config written into
     ``output``. ``plots``: also replay one scenario per agent for the time-history plots
-    (``plot_scenario``, default the first non-OMCT one)."""
+    (``plot_scenario``, default the first non-OMCT one). ``trust_checkpoint``: allow pickled
+    content in agent files (see :func:`washout_gym.agents.load_agent`)."""
     import torch
 
     from washout_gym.envs.progress import Progress
@@ -380,7 +382,7 @@ def evaluate(agent_specs: Sequence[str], split: str | None = None,
     elif plot_scenario is not None and plot_scenario not in names:
         raise ScenarioError(f"--plot-scenario {plot_scenario!r} is not among the evaluated "
                             f"scenarios")
-    agents, infos = load_agents(agent_specs)
+    agents, infos = load_agents(agent_specs, trust_checkpoint)
     notes = list(_oracle_notes(agents, spec, names, scenario_config))
     rows: list[dict[str, Any]] = []
     omct_rows: list[dict[str, Any]] = []

@@ -80,29 +80,34 @@ def train_command_for(folder: str | Path) -> str:
     return f"washout-gym train --config {DEFAULT_TRAIN_CONFIG} --output {f.as_posix()}"
 
 
-def _looked_for(value: str | Path, shipped: bool = False) -> str:
+def _looked_for(value: str | Path, shipped: bool = False, base: Path | None = None) -> str:
     p = Path(value)
     if p.is_absolute():
         text = f"looked for {p}"
+    elif base is not None:
+        text = f"looked for {base / p}, relative to the file that names it"
     else:
         text = f"looked for {Path.cwd() / p}, relative to the working directory"
     return text + (" and in the shipped configs" if shipped else "")
 
 
-def require_reference(value: str | Path, where: str) -> None:
+def require_reference(value: str | Path, where: str, base: Path | None = None) -> None:
     """A :class:`MissingPrerequisite` unless the washout parameter file ``value`` (an env
-    block's ``overrides.reference``, named by ``where``) can be found."""
-    from washout_gym.envs.config import resolve_config_path
+    block's ``overrides.reference``, named by ``where``, written in a file in folder ``base``;
+    None: given on the command line) can be found under the path rule
+    (:mod:`washout_gym.envs.config.paths`)."""
+    from washout_gym.envs.config.paths import resolve_path
 
     try:
-        resolve_config_path(value)
+        resolve_path(value, base)
     except ConfigError as exc:
         p = _norm(value)
         made = tune_command_for(p if p.name == "washout.yaml" else p.parent / "washout.yaml")
         raise MissingPrerequisite(
             f"{where} refers to the washout parameter file {str(value)!r} (the tuned set "
             f"that a = 0 stands for), which does not exist "
-            f"({_looked_for(value, shipped=True)}). It is written by a static tuning run: "
+            f"({_looked_for(value, shipped=True, base=base)}). It is written by a static "
+            f"tuning run: "
             f"`{made}` (`washout-gym tune --export-washout BEST_JSON` makes it from an "
             f"existing tuner output). Run that first, or give "
             f"the tuned set kept elsewhere with `washout-gym train --reference "

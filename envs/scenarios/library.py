@@ -11,9 +11,9 @@ a held-out family is held out. An aircraft profile with ``split: heldout`` is a 
 only held-out families may fly it, and no training profile may use its model. A train family
 lists its seeds per split, ``train``, ``validation`` (model selection; reported as split
 ``train`` with ``validation: true``) and ``heldout``. ``names("train")`` excludes the validation
-scenarios. Tuning and training refuse held-out scenarios when their configs are read
-(:func:`washout_gym.train.run_config.check_not_heldout`); :meth:`ScenarioLibrary.subset` gives a
-view that refuses any scenario outside its split.
+scenarios. Training and tuning are kept off the held-out set where their configs are read and
+where a run starts (:func:`washout_gym.train.run_config.check_not_heldout`); model selection
+uses the validation split only.
 
 Randomness: the generator of a synthetic scenario is ``numpy.random.default_rng`` of a
 ``SeedSequence`` of (library seed, CRC-32 of the family, of the variant, the seed): stable across
@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.config import Reader, load_yaml
+from washout_gym.envs.config.env import SCENARIO_SPLITS, SPLITS
+from washout_gym.envs.config.paths import resolve_path
 from washout_gym.envs.errors import ConfigError, ScenarioError
 from washout_gym.envs.scenarios import dryden as dryden_mod
 from washout_gym.envs.scenarios import jsbsim_flight as jsb
@@ -39,8 +41,8 @@ from washout_gym.envs.scenarios import synthetic as syn
 from washout_gym.envs.scenarios.cache import ScenarioCache
 from washout_gym.envs.scenarios.record import Scenario
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S, read_recording
+from washout_gym.envs.text import check_name, quote
 
-SPLITS: tuple[str, ...] = ("train", "validation", "heldout", "all")
 SYNTHETIC_GENERATORS: tuple[str, ...] = (*syn.GENERATORS, "dryden")
 
 
@@ -94,8 +96,7 @@ def _read_seeds(r: Reader, split: str) -> dict[str, list[int]]:
                                         "them held out)")
         return {"train": [], "validation": [], "heldout": ints("seeds", raw)}
     s = Reader(raw, r.source, f"{r.prefix}seeds.")
-    out = {k: ints(f"seeds.{k}", s.raw(k, default=[])) for k in ("train", "validation",
-                                                                 "heldout")}
+    out = {k: ints(f"seeds.{k}", s.raw(k, default=[])) for k in SCENARIO_SPLITS}
     s.finish()
     if not out["train"]:
         raise r.error("seeds.train", out["train"], "at least one training seed")
@@ -129,7 +130,7 @@ class ScenarioLibrary:
     # -- construction -----------------------------------------------------------------------
 
     @classmethod
-    def from_config(cls, path: str | Path = "scenarios.yaml",
+    def from_config(cls, path: str | Path = "pkg:scenarios.yaml",
                     cache_dir: str | Path | None = None, *,
                     include_recordings: bool = True) -> ScenarioLibrary:
         """Read the library config (strict; errors name file, key, value, allowed).
@@ -148,21 +149,18 @@ class ScenarioLibrary:
         if not isinstance(files, list):
             raise rec.error("files", files, "a list of {path, split[, name, family]}")
         ac_r = r.sub("aircraft")
-        aircraft = {k: jsb.read_profile(k, ac_r.sub(k)) for k in list(ac_r._data)}
+        aircraft = {k: jsb.read_profile(k, ac_r.sub(k)) for k in ac_r.keys()}
         ac_r.finish()
         _check_heldout_types(aircraft, src)
         lib = cls(src, seed, dt, min_dur, ScenarioCache(cache_dir), aircraft)
         fam_r = r.sub("families")
-        for fname in list(fam_r._data):
+        for fname in fam_r.keys():
             lib._add_family(fname, fam_r.sub(fname))
         fam_r.finish()
-        base = Path(src).parent
         for i, item in enumerate(files):
-            it = Reader(item, src, f"recordings.files[{i}].")
-            p = Path(it.str("path"))
-            if not p.is_absolute():
-                p = base / p
-            split = it.choice("split", ["train", "validation", "heldout"])
+            it = Reader(item, src, f"recordings.files[{i}].", r.base)
+            p = Path(resolve_path(it.path("path", what="recording")))
+            split = it.choice("split", SCENARIO_SPLITS)
             name = it.str("name") if it.has("name") else None
             # without a family key the file's own '# family:' header counts (else recordings)
             family = it.str("family") if it.has("family") else None
@@ -174,14 +172,18 @@ class ScenarioLibrary:
         return lib
 
     def _add(self, e: Entry) -> None:
+        try:
+            check_name(e.name, "scenario name")
+        except ValueError as exc:
+            raise ConfigError(f"{self.source}: family {quote(e.family)}: {exc}") from None
         if e.name in self._entries:
             raise ConfigError(f"{self.source}: scenario name {e.name!r} is defined twice "
                               f"(families {self._entries[e.name].family!r} and {e.family!r})")
         self._entries[e.name] = e
 
     def _add_family(self, fname: str, r: Reader) -> None:
-        if not fname.replace("_", "").isalnum():
-            raise ConfigError(f"{self.source}: family name {fname!r}: use letters, digits and "
+        if not isinstance(fname, str) or not fname.replace("_", "").isalnum():
+            raise ConfigError(f"{self.source}: family name {quote(fname)}: use letters, digits and "
                               f"'_' only")
         source = r.choice("source", ["synthetic", "jsbsim"])
         split = r.choice("split", ["train", "heldout"])
@@ -226,7 +228,7 @@ class ScenarioLibrary:
             gen = ac
             m_r = r.sub("manoeuvres")
             specs = {m: jsb.read_manoeuvre_params(m, m_r.sub(m)) if m in jsb.MANOEUVRES
-                     else jsb.read_manoeuvre_params(m, m_r) for m in list(m_r._data)}
+                     else jsb.read_manoeuvre_params(m, m_r) for m in m_r.keys()}
             m_r.finish()
             if not specs:
                 raise r.error("manoeuvres", {}, f"at least one of {sorted(jsb.MANOEUVRES)}")
@@ -240,7 +242,7 @@ class ScenarioLibrary:
         names = []
         single = source == "jsbsim" and len(variants) == 1
         for v in variants:
-            for split in ("train", "validation", "heldout"):
+            for split in SCENARIO_SPLITS:
                 for s in seeds[split]:
                     name = f"{fname}-s{s}" if single else f"{fname}-{v}-s{s}"
                     p = params[v] if source == "jsbsim" else params
@@ -253,9 +255,9 @@ class ScenarioLibrary:
         """Validate a recording now and add it under ``name`` (default: its ``# name:`` or
         file stem) to ``split``, in ``family`` (default: its ``# family:``, else
         ``recordings``). Returns the name."""
-        if split not in ("train", "validation", "heldout"):
-            raise ScenarioError(f"add_file: split {split!r} is not one of "
-                                f"['train', 'validation', 'heldout']")
+        if split not in SCENARIO_SPLITS:
+            raise ScenarioError(f"add_file: split {quote(split)} is not one of "
+                                f"{list(SCENARIO_SPLITS)}")
         sc = read_recording(path, min_duration_s=self.min_duration_s, name=name, family=family)
         e = Entry(sc.name, sc.family, sc.source, split, "file", "", None, None, Path(path))
         if sc.name in self._entries:
@@ -304,10 +306,6 @@ class ScenarioLibrary:
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
-
-    def subset(self, split: str) -> SplitView:
-        """A view of one split that refuses every other scenario (see :class:`SplitView`)."""
-        return SplitView(self, split)
 
     # -- building ---------------------------------------------------------------------------
 
@@ -369,43 +367,6 @@ def _check_heldout_types(aircraft: Mapping[str, jsb.AircraftProfile], src: str) 
             raise ConfigError(f"{src}: key 'aircraft.{k}': model {ac.model!r} is the held-out "
                               f"type of 'aircraft.{held[ac.model]}'; a held-out type may not "
                               f"be flown by a training profile")
-
-
-class SplitView:
-    """One split of a library. ``get`` of a scenario outside the split raises
-    :class:`ScenarioError`, so code handed the ``train`` view cannot touch held-out data.
-    ``split`` may be ``train``, ``validation``, ``heldout``, or ``train+validation``."""
-
-    def __init__(self, library: ScenarioLibrary, split: str) -> None:
-        parts = split.split("+")
-        for p in parts:
-            if p not in ("train", "validation", "heldout"):
-                raise ScenarioError(f"unknown split {split!r}; allowed: train, validation, "
-                                    f"heldout, train+validation")
-        if "heldout" in parts and len(parts) > 1:
-            raise ScenarioError("the held-out split cannot be mixed with another")
-        self.library = library
-        self.split = split
-        self._names = sorted(n for p in parts for n in library.names(p))
-
-    def names(self) -> list[str]:
-        return list(self._names)
-
-    def __len__(self) -> int:
-        return len(self._names)
-
-    def get(self, name: str) -> Scenario:
-        if name not in self._names:
-            real = self.library.split_of(name)
-            raise ScenarioError(f"scenario {name!r} is in split {real!r}, not available in "
-                                f"the {self.split!r} view")
-        return self.library.get(name)
-
-    def sample(self, rng: np.random.Generator) -> Scenario:
-        """A uniformly drawn scenario of this split."""
-        if not self._names:
-            raise ScenarioError(f"the {self.split!r} split is empty")
-        return self.get(self._names[int(rng.integers(len(self._names)))])
 
 
 _DEFAULT: ScenarioLibrary | None = None
