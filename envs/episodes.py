@@ -355,7 +355,7 @@ class EpisodeBatch:
     """B episodes advanced together on one :class:`MotionCueingCore`."""
 
     def __init__(self, cfg: EnvConfig, batch: int) -> None:
-        self.cfg = cfg
+        self._cfg = cfg
         self.batch = batch
         self.substeps = cfg.substeps
         self.core = MotionCueingCore(batch, cfg.sim, cfg.reference)
@@ -389,6 +389,17 @@ class EpisodeBatch:
         self._started = np.zeros(batch, dtype=bool)
         self._observers: list[Callable[[SimSteps], None]] = []
         self._no_trace = np.zeros((0, 0, TRACE_SIZE))
+
+    @property
+    def cfg(self) -> EnvConfig:
+        """The env config. Assigning one changes the horizon cap (``max_episode_steps``) the
+        compiled step uses from the next reset on; the rest is fixed at construction."""
+        return self._cfg
+
+    @cfg.setter
+    def cfg(self, cfg: EnvConfig) -> None:
+        self._cfg = cfg
+        self.model["max_steps"] = int(cfg.max_episode_steps)
 
     # -- per-member views -----------------------------------------------------------------
 

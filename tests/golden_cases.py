@@ -62,6 +62,12 @@ def _active_window(f: np.ndarray, w: np.ndarray, g: float) -> int:
     return int(np.argmax(score))
 
 
+STRESS_ALLOWANCES = {"median_specific_force_g": [0.0, 10.0], "peak_specific_force_g": 20.0,
+                     "peak_rate_rad_s": 30.0, "rms_rate_rad_s": 10.0, "mean_fz_g": 10.0}
+"""The windows are amplified beyond a flight's plausibility on purpose (a stress test of the
+physics): the scenario checks' explicit allowances for them."""
+
+
 def make_inputs(dt: float = 0.01) -> dict[str, np.ndarray]:
     """The five input windows from the shipped library, amplified (:data:`AMPLIFY`): ``f``
     ``(5, WINDOW, 3)`` [m/s², body axes, gravity included], ``w`` ``(5, WINDOW, 3)`` [rad/s],
@@ -89,7 +95,8 @@ def write_scenario_config(folder: Path, f: np.ndarray, w: np.ndarray, dt: float 
              "synthetic_dt_s: 0.01", "recordings:", "  min_duration_s: 1.0", "  files:"]
     for i, n in enumerate(SCENARIOS):
         t = np.arange(f.shape[1], dtype=np.float64) * dt
-        sc = Scenario(n, "golden", "file", t, f[i].astype(np.float64), w[i].astype(np.float64))
+        sc = Scenario(n, "golden", "file", t, f[i].astype(np.float64), w[i].astype(np.float64),
+                      params={"plausibility": STRESS_ALLOWANCES})
         sc.to_npz(folder / f"{n}.npz")
         lines.append(f"    - {{path: {n}.npz, name: {n}, split: train}}")
     lines += ["aircraft: {}", "families: {}"]

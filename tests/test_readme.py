@@ -72,7 +72,7 @@ def test_recipe_train_and_compare(tmp_path: Path) -> None:
     assert (tmp_path / "runs" / "recipe" / "ppo" / "best.zip").is_file()
     for f in ("report.md", "cues.png", "legs.png", "params_tuned.png", "params_ppo.png"):
         assert (res / f).is_file(), f
-    assert "| ppo |" in out
+    assert "| **ppo** | learned |" in out
 
 
 def test_recipe_my_own_flight(tmp_path: Path) -> None:

@@ -149,9 +149,7 @@ def test_import_into_the_shipped_layout_keeps_comments(renamed_recording, tmp_pa
 
     cfg = tmp_path / "scenarios.yaml"
     original = (config_root() / "scenarios.yaml").read_text()
-    cfg.write_text(original)
-    (tmp_path / "recordings").mkdir()
-    (tmp_path / "recordings" / "example.csv").write_text(EXAMPLE.read_text())
+    cfg.write_text(original)   # its recordings/example.csv now names the shipped file
     rec = renamed_recording(tmp_path, "my-flight")
     res = import_recording(rec, cfg)
     new = cfg.read_text()

@@ -11,10 +11,13 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--agents", nargs="+", required=True, metavar="SPEC",
-                        help="agents as [NAME=]KIND[:PATH], KIND in reference, tuned (static), "
-                             "ppo, sac, td3; PATH a tuner best.json, an SB3 .zip or a run "
-                             "folder (its best.zip). E.g. reference tuned:runs/tune/spms/best.json "
-                             "ppo:runs/train/ppo")
+                        help="agents as [NAME=]KIND[:PATH], KIND in reference, still, tuned "
+                             "(static), oracle, ppo, sac, td3; PATH a tuner best.json, an "
+                             "oracle file (tune --oracle), an SB3 .zip or a run folder (its "
+                             "best.zip). The reference drive is always evaluated; anchors are "
+                             "named reference, still..., tuned..., oracle... E.g. still "
+                             "tuned:runs/tune/spms/best.json oracle:docs/results/agents/"
+                             "oracle.json ppo:runs/train/ppo")
     parser.add_argument("--split", default=None,
                         choices=["heldout", "validation", "train", "all"],
                         help="scenario split to evaluate on (default heldout, unless "
@@ -39,9 +42,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "non-OMCT one evaluated)")
     parser.add_argument("--no-plots", action="store_true", help="skip the plots")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument("--trust-checkpoint", action="store_true",
+                        help="allow pickled content in the agent files (an older run's "
+                             "statistics, SB3 fields that cannot be read as data): it runs "
+                             "code from the files, so only for files you trust like code")
 
 
 def run(args: argparse.Namespace) -> int:
+    from washout_gym.train import report
     from washout_gym.train.evaluation import evaluate
     from washout_gym.train.prerequisites import require_agent_files
     from washout_gym.train.run_config import EnvSpec
@@ -55,10 +63,11 @@ def run(args: argparse.Namespace) -> int:
     res = evaluate(args.agents, split=args.split, scenarios=args.scenarios, seeds=args.seeds,
                    env_config=env_config, output=args.output, recordings=args.recordings,
                    plot_scenario=args.plot_scenario, plots=not args.no_plots,
-                   progress=not args.no_progress,
+                   progress=not args.no_progress, trust_checkpoint=args.trust_checkpoint,
                    command="washout-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])
                    if sys.argv and sys.argv[0].endswith("washout-gym") else None)
-    print(f"report: {res['report']}")
-    print(res["headline"])
+    paths = report.write(res, args.output, plots=not args.no_plots)
+    print(f"report: {paths['report']}")
+    print(paths["headline"])
     return 0
 

@@ -18,7 +18,6 @@ the library reads them. A recording is validated by the recordings loader
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +25,7 @@ from typing import Any
 
 import yaml
 
+from washout_gym.envs.config.paths import portable_path, resolve_path, source_base
 from washout_gym.envs.errors import ConfigError, ScenarioError
 from washout_gym.envs.scenarios import Scenario, ScenarioLibrary, read_recording
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S
@@ -62,7 +62,9 @@ class ImportResult:
 
 
 def _relative(path: Path, folder: Path) -> str:
-    return Path(os.path.relpath(path.resolve(), folder.resolve())).as_posix()
+    """How ``path`` is written in a file in ``folder``: the path rule's portable form
+    (``pkg:NAME`` for a shipped file, else relative to ``folder``)."""
+    return portable_path(path, folder)
 
 
 def _flow(entry: dict[str, str]) -> str:
@@ -127,7 +129,7 @@ def import_recording(file: str | Path, into: str | Path, split: str = "heldout",
 def _write_checked(target: Path, text: str, name: str) -> None:
     """Write ``text`` over ``target`` atomically once it loads as a library holding ``name``
     (relative paths resolve the same: the temporary file is in the same folder)."""
-    from washout_gym.agents.io import atomic_path
+    from washout_gym.envs.io import atomic_path
 
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
@@ -239,8 +241,8 @@ def library_with_recordings(base_config: str, files: Sequence[str | Path], folde
     library already lists is flown as its entry; a name the base library already has, or two
     files of one name, is a :class:`ScenarioError`.
     """
-    from washout_gym.agents.io import atomic_path
     from washout_gym.envs.config import load_yaml
+    from washout_gym.envs.io import atomic_path
 
     if not files:
         raise ScenarioError("no recording files given")
@@ -249,13 +251,13 @@ def library_with_recordings(base_config: str, files: Sequence[str | Path], folde
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     target = out / "scenarios.yaml"
-    base_dir = Path(src).parent
+    base_dir = source_base(src)
     rec = dict(data.get("recordings") or {})
     entries = []
     for item in rec.get("files") or []:
         moved = dict(item)
-        p = Path(str(moved["path"]))
-        moved["path"] = _relative(p if p.is_absolute() else base_dir / p, out)
+        moved["path"] = _relative(resolve_path(str(moved["path"]), base_dir, what="recording",
+                                               error=ScenarioError, where=src), out)
         entries.append(moved)
     names: list[str] = []
     families: dict[str, str] = {}

@@ -34,10 +34,11 @@ code, so the results do not depend on the thread count or the batch size.
 numba picks its threading layer (TBB if installed, else OpenMP, else its own workqueue). On
 this project's machine that is GNU OpenMP, the fastest of the three when the cores are free;
 its threads spin at every barrier, so on a machine whose cores are busy a parallel step can be
-several times slower than a serial one (``washout-gym benchmark env`` shows both): there set ``sim.threads: 1`` (or ``WASHOUT_GYM_THREADS=1``). GNU OpenMP is not
-fork-safe: a process that forks after a parallel step and steps a large batch in the child
-should use ``NUMBA_THREADING_LAYER=workqueue`` (which in turn must not be entered by two Python
-threads at once).
+several times slower than a serial one (``washout-gym benchmark env`` shows both): there set
+``sim.threads: 1`` (or ``WASHOUT_GYM_THREADS=1``). GNU OpenMP is not fork-safe: a process that
+forks after a parallel step and steps a large batch in the child should use
+``NUMBA_THREADING_LAYER=workqueue`` (which in turn must not be entered by two Python threads at
+once).
 """
 
 from __future__ import annotations

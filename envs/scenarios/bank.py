@@ -115,6 +115,16 @@ class ScenarioBank:
         self.data = data
         self.mapped = path
 
+    @property
+    def f(self) -> Array:
+        """``(M, 3)`` specific force of every sample [m/s^2] (a read-only view of ``data``)."""
+        return self.data[:, :3]
+
+    @property
+    def w(self) -> Array:
+        """``(M, 3)`` angular rate of every sample [rad/s] (a read-only view of ``data``)."""
+        return self.data[:, 3:]
+
     def rows(self, name: str) -> Array:
         """The ``(n, 6)`` samples of scenario ``name`` (a read-only view)."""
         i = self.index[name]
