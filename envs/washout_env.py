@@ -14,8 +14,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
-from washout_gym.envs.episodes import EpisodeBatch
+from washout_gym.envs.episodes import INFO_COLUMNS, INFO_ITEMS, EpisodeBatch
 from washout_gym.envs.reset_options import scenario_option
+
+_REWARD, _TERM, _TRUNC = (INFO_COLUMNS.index(k) for k in ("reward", "terminated", "truncated"))
 
 
 class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -23,14 +25,14 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Description
 
     A pilot flies a manoeuvre (a *scenario*: pilot-station specific force and body rates of an
-    aircraft, SPEC section 7). The FSAA classical washout of the 1977 NASA-Ames report (seed
+    aircraft, docs/physics.md §7). The FSAA classical washout of the 1977 NASA-Ames report (seed
     section 3) turns it into motion commands for a simulator cab; the commands are limited by
     the emulated synergistic six-post motion system (seed section 5: limits predicted from the
     leg lengths, parabolic velocity envelope, acceleration limits, plus a stroke guard), or by
     the FSAA's own limits in the ``FSAAWashout-v0`` variant. The agent sets the washout's
     gains, break frequencies and residual-tilt settings every ``decision_interval`` (0.1 s by
     default; the physics runs at 0.01 s). It is rewarded for making what the pilot would
-    perceive in the simulator (semicircular canals and otoliths, SPEC section 6) match what
+    perceive in the simulator (semicircular canals and otoliths, docs/physics.md §6) match what
     they would perceive in the aircraft, without hitting the motion base's limits.
 
     ## Action Space
@@ -98,7 +100,9 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     or an :class:`~washout_gym.envs.config.env.EnvConfig`; ``overrides`` replace top-level keys
     of the config (``sim``, ``scenarios``, ``reward``, ``action``, ``decision_interval``,
     ``static``, ``terminate_on``, ``max_episode_steps``, ``reference``); an unknown key is a
-    :class:`~washout_gym.envs.errors.ConfigError` naming the allowed ones.
+    :class:`~washout_gym.envs.errors.ConfigError` naming the allowed ones. ``sim={"threads": N}``
+    sets how many threads a large batch (the native vector env) is spread over; 0, the
+    default, takes ``$WASHOUT_GYM_THREADS``, else every core; results do not depend on it.
 
     ## Version History
 
@@ -169,12 +173,11 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         # a batch of one; a str or None goes through unwrapped so the error message names it
         batched = action if action is None or isinstance(action, (str, bytes)) else \
             np.asarray(action)[None]
-        a, clipped = self.batch.validate_actions(batched)
-        out = self.batch.step(a, clipped)
-        terminated = bool(out.terminated[0])
-        truncated = bool(out.truncated[0])
-        info: dict[str, Any] = {k: (float(v[0]) if v.dtype.kind == "f" else int(v[0]))
-                                for k, v in out.info.items()}
+        out = self.batch.step(self.batch.validate_actions(batched))
+        row = out.info_rows[0].tolist()
+        terminated, truncated = row[_TERM] != 0.0, row[_TRUNC] != 0.0
+        info: dict[str, Any] = {k: row[i] for k, i in INFO_ITEMS}
+        info["clipped_actions"] = int(out.clipped[0])
         info["scenario"] = self.scenario
         if self.render_mode is not None:
             self._history.append(self._trace_row())
@@ -183,7 +186,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._needs_reset = True
         if self.render_mode == "human":
             self.render()
-        return out.obs[0], float(out.reward[0]), terminated, truncated, info
+        return out.obs[0], row[_REWARD], terminated, truncated, info
 
     def _trace_row(self) -> np.ndarray:
         b = self.batch

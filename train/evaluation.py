@@ -234,7 +234,7 @@ def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: i
 def replay(run: EpisodeRun, members: Sequence[int]) -> list[Trace]:
     """Time histories of the episodes ``members`` of ``run``: their parameter schedules
     replayed through a fresh physics core (``simulate(core, f, w, reset=True,
-    params=...)``), episodes of equal length in one batch."""
+    params=..., params_every=substeps)``), episodes of equal length in one batch."""
     from washout_gym.envs.physics.core import MotionCueingCore, simulate
 
     cfg = run.cfg
@@ -250,7 +250,8 @@ def replay(run: EpisodeRun, members: Sequence[int]) -> list[Trace]:
         w = np.stack([run.w[i][:n] for i in group])
         p = np.stack([np.repeat(run.schedules[i], sub, axis=0) for i in group])
         core = MotionCueingCore(len(group), cfg.sim, cfg.reference)
-        res = simulate(core, f, w, reset=True, params=p)
+        sched = np.stack([run.schedules[i] for i in group])  # (B, agent steps, P)
+        res = simulate(core, f, w, reset=True, params=sched, params_every=sub)
         for j, i in enumerate(group):
             out[i] = Trace(run.names[i], run.agent, res.t.copy(), f[j], w[j], res.f_sim[j],
                            res.omega_sim[j], res.perceived_ac[j], res.perceived_sim[j],

@@ -11,17 +11,21 @@ from washout_gym.envs.units import G0
 
 LIMIT_METHODS = ("exact", "seed")
 BASES = ("spms", "fsaa")
+MAX_THREADS = 1024
+"""Upper bound of ``sim.threads`` (more than numba has is capped at numba's count)."""
 
 
 @dataclass(frozen=True)
 class SimConfig:
-    """How one sim step of the chain (SPEC section 3) is run.
+    """How one sim step of the chain (docs/physics.md §3) is run.
 
     dt: sim step [s]. base: 'spms' (SPMS emulated on the FSAA, the seed's scheme) or 'fsaa'
     (the FSAA on its own limits). limit_method: 'exact' (all legs) or 'seed' (longest and
     shortest leg). stroke_guard: scale a step back so no leg leaves its stroke.
     servo_bandwidth: first-order velocity-loop bandwidth [rad/s]. pilot_head: the pilot's head
     relative to the moving-frame origin [m, cab body axes, z down]. g: gravity [m/s²].
+    threads: threads the compiled step may spread a large batch over; 0 (the default) =
+    ``$WASHOUT_GYM_THREADS`` if set, else every core numba sees (results do not depend on it).
     """
 
     dt: float = 0.01
@@ -34,6 +38,7 @@ class SimConfig:
     spms: SPMSConfig = field(default_factory=lambda: load_spms())
     fsaa: FSAAConfig = field(default_factory=lambda: load_fsaa())
     perception: PerceptionConfig = field(default_factory=lambda: load_perception())
+    threads: int = 0
 
 
 def read_sim_config(r: Reader) -> SimConfig:
@@ -50,6 +55,7 @@ def read_sim_config(r: Reader) -> SimConfig:
     spms = load_spms(r.path("spms", default="pkg:spms.yaml"))
     fsaa = load_fsaa(r.path("fsaa", default="pkg:fsaa.yaml"))
     perception = load_perception(r.path("perception", default="pkg:perception.yaml"))
+    threads = r.int("threads", 0, MAX_THREADS, default=d["threads"].default)
     r.finish()
     return SimConfig(dt, base, method, guard, bw, (head[0], head[1], head[2]), g,
-                     spms, fsaa, perception)
+                     spms, fsaa, perception, threads)

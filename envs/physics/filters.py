@@ -1,7 +1,7 @@
 """Batched discrete-time linear filters whose coefficients may change between steps.
 
-These are the building blocks of the FSAA washout (SPEC section 4; seed section 3, Figure 5)
-and of the vestibular perception models (SPEC section 6).
+These are the building blocks of the FSAA washout (docs/physics.md §4; seed section 3, Figure 5)
+and of the vestibular perception models (docs/physics.md §6).
 
 Batch layout
 ------------
@@ -48,22 +48,25 @@ error is below 0.1 % in frequency up to 10 rad/s, with no phase lag (ZOH would a
 sample of lag, 2.9 deg at 10 rad/s). Because ``x_k`` is the continuous state at ``t_k``, a
 coefficient change only recomputes ``M, N, c, d``; these are computed in
 :meth:`set_coefficients` (closed form for n ≤ 2), never per step. The per-step path is one
-compiled kernel, :func:`tustin_step` (numba), looping over batch, channels and states inside
-compiled code: the per-member arithmetic is a handful of multiply-adds, and numpy's per-call
-overhead on ``(B, C)`` arrays would dominate it. The kernel is also called from the fused
-sim-step kernels of the washout and the perception models, so there is one implementation.
+compiled per-channel kernel, :func:`filter_step` (numba), which the compiled sim step of the
+washout and the perception models calls member by member, channel by channel, and which
+:meth:`TustinFilter.step` loops over a batch; the closed-form discretisation is compiled
+likewise (:func:`discretise_2`, :func:`discretise_1`), for the washout's parameter changes and
+for :meth:`TustinFilter.set_continuous`: one implementation of each.
+
+State and coefficients are one typed record, :class:`FilterBank` (member-major arrays: a
+member's numbers are contiguous), which the compiled code takes and advances in place.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from washout_gym.envs.physics.jit import A2, A3, c64
+from washout_gym.envs.physics.jit import A2, A3, F8, I1, I8, c64, kernel
 
 Array = NDArray[np.float64]
 IndexLike = int | Sequence[int] | NDArray[np.integer] | NDArray[np.bool_] | slice | None
@@ -71,6 +74,7 @@ IndexLike = int | Sequence[int] | NDArray[np.integer] | NDArray[np.bool_] | slic
 
 __all__ = [
     "ContinuousSS",
+    "FilterBank",
     "TustinFilter",
     "high_pass_1",
     "high_pass_2",
@@ -82,59 +86,161 @@ __all__ = [
     "LowPass2",
     "TransferFunction",
     "batch_index",
-    "tustin_step",
+    "filter_step",
+    "filter2_step",
+    "filter3_step",
+    "discretise_1",
+    "discretise_2",
 ]
 
 
-@numba.njit((A3, A3, A2), cache=True)
-def tustin_step(coef: Array, xu: Array, u: Array) -> Array:  # pragma: no cover - compiled
-    """One trapezoidal-rule step of a filter bank, in place (module docstring); returns ``y``.
+class FilterBank(NamedTuple):
+    """Coefficients and state of ``B × C`` SISO filters of order ``n`` (Tustin, module doc).
 
-    Args:
-        coef: ``(n² + 2n + 1, B, C)`` discrete coefficients: ``M`` row-major (``n²`` planes),
-            then ``N`` (n), ``c`` (n), ``d`` (1).
-        xu: ``(n + 1, B, C)`` state ``x_0 .. x_{n-1}`` [physical units of the realisation] and
-            the previous input ``u_{k-1}`` [input units]; advanced in place.
-        u: ``(B, C)`` input at the new time [input units].
+    coef: ``(B, n² + 2n + 1, C)`` discrete coefficients per member and channel: ``M``
+        row-major (``n²`` rows), then ``N`` (n), ``c`` (n), ``d`` (1).
+    xu: ``(B, n + 1, C)`` the state ``x_0 .. x_{n-1}`` [physical units of the realisation] and
+        the previous input ``u_{k-1}`` [input units]; advanced in place.
 
-    Returns:
-        ``(B, C)`` the output ``y_k = c·x_k + d u_k`` (a new array).
+    A member's ``(coef[b], xu[b])`` is what the compiled step takes (:func:`filter_step`); a
+    record of another module holds its own pair of such fields.
     """
+
+    coef: Array
+    xu: Array
+
+
+@kernel()
+def filter_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
+    """One trapezoidal-rule step of one member's channel ``ch`` with input ``u`` at the new
+    time [input units]: ``coef`` ``(n² + 2n + 1, C)``, ``xu`` ``(n + 1, C)`` advanced in place
+    (:class:`FilterBank` layout); returns ``y_k = c·x_k + d u_k``. Any order: the chain calls
+    the order's own kernel (:func:`filter2_step`, :func:`filter3_step`) directly."""
     n = xu.shape[0] - 1
-    nb, nc = u.shape
+    if n == 2:
+        return filter2_step(coef, xu, ch, u)
+    if n == 3:
+        return filter3_step(coef, xu, ch, u)
+    s = u + xu[n, ch]
+    if n == 1:
+        y0 = coef[0, ch] * xu[0, ch] + coef[1, ch] * s
+        xu[0, ch] = y0
+        xu[1, ch] = u
+        return coef[2, ch] * y0 + coef[3, ch] * u
+    return _filter_step_n(coef, xu, ch, u, s)
+
+
+@kernel()
+def filter2_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
+    """:func:`filter_step` of a 2nd-order channel (the washout bank, the otoliths)."""
+    s = u + xu[2, ch]
+    x0, x1 = xu[0, ch], xu[1, ch]
+    y0 = coef[0, ch] * x0 + coef[1, ch] * x1 + coef[4, ch] * s
+    y1 = coef[2, ch] * x0 + coef[3, ch] * x1 + coef[5, ch] * s
+    xu[0, ch] = y0
+    xu[1, ch] = y1
+    xu[2, ch] = u
+    return coef[6, ch] * y0 + coef[7, ch] * y1 + coef[8, ch] * u
+
+
+@kernel()
+def filter3_step(coef: Array, xu: Array, ch: int, u: float) -> float:  # pragma: no cover
+    """:func:`filter_step` of a 3rd-order channel (the canals): the general rule of
+    :func:`_filter_step_n`, written out."""
+    s = u + xu[3, ch]
+    x0, x1, x2 = xu[0, ch], xu[1, ch], xu[2, ch]
+    y0 = coef[0, ch] * x0 + coef[1, ch] * x1 + coef[2, ch] * x2 + coef[9, ch] * s
+    y1 = coef[3, ch] * x0 + coef[4, ch] * x1 + coef[5, ch] * x2 + coef[10, ch] * s
+    y2 = coef[6, ch] * x0 + coef[7, ch] * x1 + coef[8, ch] * x2 + coef[11, ch] * s
+    xu[0, ch] = y0
+    xu[1, ch] = y1
+    xu[2, ch] = y2
+    xu[3, ch] = u
+    return coef[12, ch] * y0 + coef[13, ch] * y1 + coef[14, ch] * y2 + coef[15, ch] * u
+
+
+@kernel()
+def _filter_step_n(coef: Array, xu: Array, ch: int, u: float,
+                   s: float) -> float:  # pragma: no cover - compiled
+    """:func:`filter_step` for orders above 3 (none in the chain: tests and analysis)."""
+    n = xu.shape[0] - 1
     k_n, k_c, k_d = n * n, n * n + n, n * n + 2 * n
-    y = np.empty((nb, nc))
-    if n == 2:  # the washout bank and the otoliths: written out (no inner loops)
-        for b in range(nb):
-            for ch in range(nc):
-                uk = u[b, ch]
-                s = uk + xu[2, b, ch]
-                x0, x1 = xu[0, b, ch], xu[1, b, ch]
-                y0 = coef[0, b, ch] * x0 + coef[1, b, ch] * x1 + coef[4, b, ch] * s
-                y1 = coef[2, b, ch] * x0 + coef[3, b, ch] * x1 + coef[5, b, ch] * s
-                y[b, ch] = coef[6, b, ch] * y0 + coef[7, b, ch] * y1 + coef[8, b, ch] * uk
-                xu[0, b, ch] = y0
-                xu[1, b, ch] = y1
-                xu[2, b, ch] = uk
-        return y
     xn = np.empty(n)
+    for i in range(n):
+        acc = coef[i * n, ch] * xu[0, ch]
+        for j in range(1, n):
+            acc += coef[i * n + j, ch] * xu[j, ch]
+        xn[i] = acc + coef[k_n + i, ch] * s
+    acc = coef[k_c, ch] * xn[0]
+    for i in range(1, n):
+        acc += coef[k_c + i, ch] * xn[i]
+    for i in range(n):
+        xu[i, ch] = xn[i]
+    xu[n, ch] = u
+    return acc + coef[k_d, ch] * u
+
+
+@kernel((A3, A3, A2))
+def _step_batch(coef: Array, xu: Array, u: Array) -> Array:  # pragma: no cover - compiled
+    nb, nc = u.shape
+    y = np.empty((nb, nc))
     for b in range(nb):
+        cb, xb = coef[b], xu[b]
         for ch in range(nc):
-            uk = u[b, ch]
-            s = uk + xu[n, b, ch]
-            for i in range(n):
-                acc = coef[i * n, b, ch] * xu[0, b, ch]
-                for j in range(1, n):
-                    acc += coef[i * n + j, b, ch] * xu[j, b, ch]
-                xn[i] = acc + coef[k_n + i, b, ch] * s
-            acc = coef[k_c, b, ch] * xn[0]
-            for i in range(1, n):
-                acc += coef[k_c + i, b, ch] * xn[i]
-            y[b, ch] = acc + coef[k_d, b, ch] * uk
-            for i in range(n):
-                xu[i, b, ch] = xn[i]
-            xu[n, b, ch] = uk
+            y[b, ch] = filter_step(cb, xb, ch, u[b, ch])
     return y
+
+
+@kernel()
+def discretise_2(coef: Array, ch: int, a00: float, a01: float, a10: float, a11: float,
+                 b0: float, b1: float, c0: float, c1: float, d: float,
+                 h2: float) -> None:  # pragma: no cover - compiled
+    """Tustin coefficients of a 2nd-order model ``x' = A x + b u``, ``y = c·x + d u`` into
+    channel ``ch`` of one member's ``coef`` ``(9, C)`` (closed form of ``M = P^-1 Q``,
+    ``N = P^-1 b h/2``, ``P = I − A h/2``, ``Q = I + A h/2``; ``h2`` = dt/2 [s])."""
+    p00, p01 = 1.0 - h2 * a00, -h2 * a01
+    p10, p11 = -h2 * a10, 1.0 - h2 * a11
+    q00, q01 = 1.0 + h2 * a00, h2 * a01
+    q10, q11 = h2 * a10, 1.0 + h2 * a11
+    det = p00 * p11 - p01 * p10
+    i00, i01, i10, i11 = p11 / det, -p01 / det, -p10 / det, p00 / det
+    coef[0, ch] = i00 * q00 + i01 * q10
+    coef[1, ch] = i00 * q01 + i01 * q11
+    coef[2, ch] = i10 * q00 + i11 * q10
+    coef[3, ch] = i10 * q01 + i11 * q11
+    coef[4, ch] = h2 * (i00 * b0 + i01 * b1)
+    coef[5, ch] = h2 * (i10 * b0 + i11 * b1)
+    coef[6, ch] = c0
+    coef[7, ch] = c1
+    coef[8, ch] = d
+
+
+@kernel()
+def discretise_1(coef: Array, ch: int, a00: float, b0: float, c0: float, d: float,
+                 h2: float) -> None:  # pragma: no cover - compiled
+    """Tustin coefficients of a 1st-order model into channel ``ch`` of one member's ``coef``
+    ``(4, C)`` (:func:`discretise_2`)."""
+    p = 1.0 - h2 * a00
+    coef[0, ch] = (1.0 + h2 * a00) / p
+    coef[1, ch] = h2 * b0 / p
+    coef[2, ch] = c0
+    coef[3, ch] = d
+
+
+@kernel((A3, I1, I8, A3, F8))
+def _discretise_batch(coef: Array, members: NDArray[np.intp], ch0: int, v: Array,
+                      h2: float) -> None:  # pragma: no cover - compiled
+    """:func:`discretise_1` / :func:`discretise_2` for ``members`` and channels ``ch0 ..``;
+    ``v`` ``(n² + 2n + 1, len(members), nc)``: A row-major, b, c, d per element."""
+    n = 2 if v.shape[0] == 9 else 1
+    for i in range(members.shape[0]):
+        cb = coef[members[i]]
+        for j in range(v.shape[2]):
+            if n == 2:
+                discretise_2(cb, ch0 + j, v[0, i, j], v[1, i, j], v[2, i, j], v[3, i, j],
+                             v[4, i, j], v[5, i, j], v[6, i, j], v[7, i, j], v[8, i, j], h2)
+            else:
+                discretise_1(cb, ch0 + j, v[0, i, j], v[1, i, j], v[2, i, j], v[3, i, j], h2)
 
 
 def batch_index(idx: IndexLike, batch: int) -> slice | NDArray[np.intp]:
@@ -154,6 +260,14 @@ def batch_index(idx: IndexLike, batch: int) -> slice | NDArray[np.intp]:
     if a.size and (a.min() < -batch or a.max() >= batch):
         raise ValueError(f"batch index {a.tolist()} out of range for batch {batch}")
     return a
+
+
+def member_indices(idx: IndexLike, batch: int) -> NDArray[np.intp]:
+    """A batch selection as an int64 array of member indices in [0, batch)."""
+    sel = batch_index(idx, batch)
+    if isinstance(sel, slice):
+        return np.arange(batch, dtype=np.int64)[sel]
+    return np.ascontiguousarray(sel % batch, dtype=np.int64)
 
 
 class ContinuousSS(NamedTuple):
@@ -259,6 +373,9 @@ class TustinFilter:
     The general engine: any realisation of order ``n`` per (member, channel), set with
     :meth:`set_continuous` (channel groups may hold different section types: a filter bank).
     Units: whatever the input is in; states as documented by the realisation; ``dt`` [s].
+
+    Attributes:
+        bank: the :class:`FilterBank` record (coefficients and state, updated in place).
     """
 
     def __init__(self, batch: int, channels: int, order: int, dt: float) -> None:
@@ -270,32 +387,37 @@ class TustinFilter:
         self.channels = int(channels)
         self.order = int(order)
         self.dt = float(dt)
-        n, shape = self.order, (self.batch, self.channels)
-        self._shape = shape
-        # Discrete coefficients in one array (the kernel's layout, :func:`tustin_step`); M, N,
-        # c, d are views of it: M (n, n, B, C), N and c (n, B, C), d (B, C).
-        self._coef = np.zeros((n * n + 2 * n + 1, *shape))
-        # State x_0 .. x_{n-1} and the previous input, one array (n + 1, B, C), in place.
-        self._xu = np.zeros((n + 1, *shape))
-        self._bind_views()
-
-    def _bind_views(self) -> None:
-        """M, N, c, d as views of ``_coef``; X, u_prev as views of ``_xu``."""
-        n, shape = self.order, self._shape
-        self._M = self._coef[:n * n].reshape(n, n, *shape)
-        self._N = self._coef[n * n:n * n + n]
-        self._c = self._coef[n * n + n:n * n + 2 * n]
-        self._d = self._coef[n * n + 2 * n]
-        self._X = self._xu[:n]
-        self._u_prev = self._xu[n]
-
-    def __setstate__(self, state: dict) -> None:
-        # pickle copies views as separate arrays: bind them to the packed arrays again, or
-        # the kernel (which writes the packed arrays) and the views would drift apart
-        self.__dict__.update(state)
-        self._bind_views()
+        n = self.order
+        self._shape = (self.batch, self.channels)
+        self.bank = FilterBank(np.zeros((self.batch, n * n + 2 * n + 1, self.channels)),
+                               np.zeros((self.batch, n + 1, self.channels)))
 
     # -- coefficients --------------------------------------------------------------------------
+
+    @property
+    def M(self) -> Array:
+        """``(B, C, n, n)`` a copy of the discrete state matrices."""
+        n = self.order
+        m = self.bank.coef[:, :n * n].reshape(self.batch, n, n, self.channels)
+        return np.moveaxis(m, -1, 1).copy()
+
+    @property
+    def N(self) -> Array:
+        """``(B, C, n)`` a copy of the discrete input vectors (times ``u_{k-1} + u_k``)."""
+        n = self.order
+        return np.moveaxis(self.bank.coef[:, n * n:n * n + n], -1, 1).copy()
+
+    @property
+    def c(self) -> Array:
+        """``(B, C, n)`` a copy of the output vectors."""
+        n = self.order
+        return np.moveaxis(self.bank.coef[:, n * n + n:n * n + 2 * n], -1, 1).copy()
+
+    @property
+    def d(self) -> Array:
+        """``(B, C)`` a copy of the feed-through."""
+        n = self.order
+        return self.bank.coef[:, n * n + 2 * n].copy()
 
     def _broadcast(self, sel: slice | NDArray[np.intp], channels: slice,
                    *values: ArrayLike) -> list[Array]:
@@ -318,15 +440,17 @@ class TustinFilter:
         """Discretise ``ss`` (order :attr:`order`) for members ``idx`` and a channel slice.
 
         The state carries over unchanged: only the discrete matrices are recomputed (here,
-        never in :meth:`step`). Closed form for n ≤ 2, ``numpy.linalg.solve`` above.
-        Raises ValueError (and changes nothing) if a coefficient is not finite.
+        never in :meth:`step`). Closed form for n ≤ 2 (compiled, :func:`discretise_2`),
+        ``numpy.linalg.solve`` above. Raises ValueError (and changes nothing) if a coefficient
+        is not finite.
         """
         n = self.order
         if len(ss.b) != n or len(ss.A) != n or len(ss.c) != n:
             raise ValueError(f"model of order {len(ss.b)} given to a filter of order {n}")
-        sel = batch_index(idx, self.batch)
-        nb = len(range(self.batch)[sel]) if isinstance(sel, slice) else len(sel)
-        nc = len(range(self.channels)[channels])
+        members = member_indices(idx, self.batch)
+        nb = members.shape[0]
+        chs = np.arange(self.channels)[channels]
+        nc = chs.shape[0]
         vals = [np.asarray(v, dtype=np.float64) for row in ss.A for v in row]
         vals += [np.asarray(v, dtype=np.float64) for v in (*ss.b, *ss.c, ss.d)]
         # One check for all: a sum is finite only if every term is (coefficients are O(1)),
@@ -337,63 +461,55 @@ class TustinFilter:
                              f"({nb}, {nc})")
         if not np.isfinite(total).all():
             raise ValueError("filter coefficients must be finite")
-        A = [vals[i * n:(i + 1) * n] for i in range(n)]
-        b, c, d = vals[n * n:n * n + n], vals[n * n + n:n * n + 2 * n], vals[-1]
+        if nc == 0 or nb == 0:
+            return
+        if n <= 2 and np.array_equal(chs, np.arange(chs[0], chs[0] + nc)):
+            v = np.ascontiguousarray(np.stack([np.broadcast_to(x, (nb, nc)) for x in vals]))
+            _discretise_batch(self.bank.coef, members, int(chs[0]), v, 0.5 * self.dt)
+            return
+        self._set_general(vals, members, chs)
+
+    def _set_general(self, vals: list[Array], members: NDArray[np.intp],
+                     chs: NDArray[np.intp]) -> None:
+        """:meth:`set_continuous` by ``numpy.linalg.solve`` (orders above 2)."""
+        n = self.order
+        nb, nc = members.shape[0], chs.shape[0]
+        full = (nb, nc)
+        A = [[np.broadcast_to(vals[i * n + j], full) for j in range(n)] for i in range(n)]
+        b = [np.broadcast_to(x, full) for x in vals[n * n:n * n + n]]
+        Am = np.moveaxis(np.array(A), (0, 1), (-2, -1))                   # (nb, nc, n, n)
+        bm = np.moveaxis(np.array(b), 0, -1)[..., None]                   # (nb, nc, n, 1)
         h2 = 0.5 * self.dt
-        ix: tuple[Any, Any] = (sel, channels)
-        if isinstance(sel, np.ndarray):
-            ix = (sel[:, None], np.arange(self.channels)[channels][None, :])
-        if n == 1:
-            p = 1.0 - h2 * A[0][0]
-            self._M[0, 0][ix] = (1.0 + h2 * A[0][0]) / p
-            self._N[0][ix] = h2 * b[0] / p
-        elif n == 2:
-            p00, p01 = 1.0 - h2 * A[0][0], -h2 * A[0][1]
-            p10, p11 = -h2 * A[1][0], 1.0 - h2 * A[1][1]
-            q00, q01 = 1.0 + h2 * A[0][0], h2 * A[0][1]
-            q10, q11 = h2 * A[1][0], 1.0 + h2 * A[1][1]
-            det = p00 * p11 - p01 * p10
-            i00, i01, i10, i11 = p11 / det, -p01 / det, -p10 / det, p00 / det
-            self._M[0, 0][ix] = i00 * q00 + i01 * q10
-            self._M[0, 1][ix] = i00 * q01 + i01 * q11
-            self._M[1, 0][ix] = i10 * q00 + i11 * q10
-            self._M[1, 1][ix] = i10 * q01 + i11 * q11
-            self._N[0][ix] = h2 * (i00 * b[0] + i01 * b[1])
-            self._N[1][ix] = h2 * (i10 * b[0] + i11 * b[1])
-        else:
-            full = (nb, nc)
-            Am = np.moveaxis(np.array([[np.broadcast_to(a, full) for a in row] for row in A]),
-                             (0, 1), (-2, -1))                     # (nb, nc, n, n)
-            bm = np.moveaxis(np.array([np.broadcast_to(x, full) for x in b]), 0, -1)[..., None]
-            eye = np.eye(n)
-            P = eye - h2 * Am
-            M = np.linalg.solve(P, eye + h2 * Am)
-            N = np.linalg.solve(P, h2 * bm)[..., 0]
-            for i in range(n):
-                self._N[i][ix] = N[..., i]
-                for j in range(n):
-                    self._M[i, j][ix] = M[..., i, j]
-        for i in range(n):
-            self._c[i][ix] = c[i]
-        self._d[ix] = d
+        eye = np.eye(n)
+        P = eye - h2 * Am
+        M = np.linalg.solve(P, eye + h2 * Am)
+        N = np.linalg.solve(P, h2 * bm)[..., 0]
+        ix = (members[:, None], slice(None), chs[None, :])
+        blocks = [M.reshape(nb, nc, n * n), N,
+                  np.moveaxis(np.array([np.broadcast_to(x, full)
+                                        for x in vals[n * n + n:n * n + 2 * n]]), 0, -1),
+                  np.broadcast_to(vals[-1], full)[..., None]]
+        coef = np.concatenate(blocks, axis=-1)                           # (nb, nc, K)
+        self.bank.coef[ix[0], :, ix[2]] = coef
 
     # -- state ---------------------------------------------------------------------------------
 
     @property
     def state(self) -> Array:
         """A copy of the state ``(B, C, n)`` (physical states of the realisation)."""
-        return np.moveaxis(self._X, 0, -1).copy()
+        return np.moveaxis(self.bank.xu[:, :self.order], 1, -1).copy()
 
     @property
     def u_prev(self) -> Array:
         """A copy of the previous input ``(B, C)`` (part of the trapezoidal-rule state)."""
-        return self._u_prev.copy()
+        return self.bank.xu[:, self.order].copy()
 
     def set_state(self, x: ArrayLike, u_prev: ArrayLike) -> None:
         """Overwrite the state: ``x`` broadcastable to ``(B, C, n)``, ``u_prev`` to ``(B, C)``."""
         xs = np.broadcast_to(np.asarray(x, dtype=np.float64), (*self._shape, self.order))
-        self._X[...] = np.moveaxis(xs, -1, 0)
-        self._u_prev[...] = np.broadcast_to(np.asarray(u_prev, dtype=np.float64), self._shape)
+        self.bank.xu[:, :self.order] = np.moveaxis(xs, -1, 1)
+        self.bank.xu[:, self.order] = np.broadcast_to(np.asarray(u_prev, dtype=np.float64),
+                                                      self._shape)
 
     def reset(self, idx: IndexLike = None, u0: ArrayLike | None = None) -> None:
         """Reset batch members ``idx`` (None = all; int, int index array or bool mask).
@@ -404,16 +520,17 @@ class TustinFilter:
         """
         sel = batch_index(idx, self.batch)
         if u0 is None:
-            self._X[:, sel] = 0.0
-            self._u_prev[sel] = 0.0
+            self.bank.xu[sel] = 0.0
             return
         (u,) = self._broadcast(sel, slice(None), u0)
         # Equilibrium of x = M x + 2 N u: x = (I - M)^-1 2 N u, the continuous DC state.
-        M = np.moveaxis(self._M[:, :, sel], (0, 1), (-2, -1))
-        N = np.moveaxis(self._N[:, sel], 0, -1)
+        n = self.order
+        coef = self.bank.coef[sel]                                    # (nb, K, C)
+        M = np.moveaxis(coef[:, :n * n].reshape(len(coef), n, n, self.channels), -1, 1)
+        N = np.moveaxis(coef[:, n * n:n * n + n], -1, 1)
         xs = np.linalg.solve(np.eye(self.order) - M, (2.0 * N * u[..., None])[..., None])
-        self._X[:, sel] = np.moveaxis(xs[..., 0], -1, 0)
-        self._u_prev[sel] = u
+        self.bank.xu[sel, :self.order] = np.moveaxis(xs[..., 0], -1, 1)
+        self.bank.xu[sel, self.order] = u
 
     # -- stepping ------------------------------------------------------------------------------
 
@@ -421,12 +538,12 @@ class TustinFilter:
         """Advance one step with input ``u`` ``(B, C)`` (at the new time); return ``y`` ``(B, C)``.
 
         ``u`` is copied (the filter keeps its values as the previous input); ``y`` is a new
-        array. Compiled: :func:`tustin_step`.
+        array. Compiled: :func:`filter_step`.
         """
         uc = c64(u)
         if uc.shape != self._shape:
             raise ValueError(f"input must have shape {self._shape}, got {uc.shape}")
-        return tustin_step(self._coef, self._xu, uc)
+        return _step_batch(self.bank.coef, self.bank.xu, uc)
 
     # -- analysis ------------------------------------------------------------------------------
 
@@ -438,19 +555,17 @@ class TustinFilter:
         """
         w = np.atleast_1d(np.asarray(omega, dtype=np.float64))
         z = np.exp(1j * w * self.dt)                                 # (W,)
-        M = np.moveaxis(self._M, (0, 1), (-2, -1))                   # (B, C, n, n)
-        N = np.moveaxis(self._N, 0, -1)                              # (B, C, n)
-        c = np.moveaxis(self._c, 0, -1)
+        M, N, c = self.M, self.N, self.c                             # (B, C, n, n), (B, C, n)
         eye = np.eye(self.order)
         Zi = z[:, None, None, None, None] * eye - M[None]            # (W, B, C, n, n)
         rhs = (N[None] * (z + 1.0)[:, None, None, None])[..., None]
         X = np.linalg.solve(Zi, rhs)[..., 0]                         # (W, B, C, n)
-        H = np.einsum("bcn,wbcn->wbc", c, X) + self._d[None]
+        H = np.einsum("bcn,wbcn->wbc", c, X) + self.d[None]
         return np.moveaxis(H, 0, -1)
 
 
 class HighPass1(TustinFilter):
-    """First-order high-pass ``K s / (s + ω)`` (SPEC section 4, rotational channels).
+    """First-order high-pass ``K s / (s + ω)`` (docs/physics.md §4, rotational channels).
 
     State ``x`` [input units], the low-frequency part of the input; see :func:`high_pass_1`.
     ``gain`` K [-], ``omega`` ω [rad/s] > 0.
@@ -467,7 +582,7 @@ class HighPass1(TustinFilter):
 
 
 class HighPass2(TustinFilter):
-    """Second-order high-pass ``K s² / (s² + 2ζωs + ω²)`` (SPEC section 4, translational).
+    """Second-order high-pass ``K s² / (s² + 2ζωs + ω²)`` (docs/physics.md §4, translational).
 
     Tracking-loop realisation, :func:`high_pass_2`: ``x1`` [input units], ``x2`` [input/s].
     ``gain`` K [-], ``omega`` ω [rad/s] > 0, ``zeta`` ζ [-] > 0.
@@ -485,7 +600,7 @@ class HighPass2(TustinFilter):
 
 
 class LowPass2(TustinFilter):
-    """Second-order low-pass ``K ω² / (s² + 2ζωs + ω²)`` (SPEC section 4, residual tilt).
+    """Second-order low-pass ``K ω² / (s² + 2ζωs + ω²)`` (docs/physics.md §4, residual tilt).
 
     :func:`low_pass_2`: ``x1`` the low-passed input [input units], ``x2`` its rate.
     ``gain`` K [-], ``omega`` ω [rad/s] > 0, ``zeta`` ζ [-] > 0.
@@ -509,7 +624,7 @@ class TransferFunction(TustinFilter):
     convention), shape ``(m+1,)`` / ``(n+1,)`` shared by all channels or ``(C, m+1)`` /
     ``(C, n+1)`` per channel; ``m ≤ n``, ``n ≥ 1``. Realised in controllable canonical form
     (state ``x_i`` = the ``(i-1)``-th derivative of ``u / den(s)``), discretised as the module
-    docstring says. Used for the vestibular models (SPEC section 6).
+    docstring says. Used for the vestibular models (docs/physics.md §6).
     """
 
     def __init__(self, batch: int, channels: int, dt: float, num: ArrayLike,

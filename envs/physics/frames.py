@@ -1,4 +1,4 @@
-"""Frames and rotations (SPEC section 2; seed eqs. 4-8 and the reconstructed eq. 16).
+"""Frames and rotations (docs/physics.md §2; seed eqs. 4-8 and the reconstructed eq. 16).
 
 Conventions:
 - Body axes (aircraft and cab): x forward, y right, z down.
@@ -7,32 +7,28 @@ Conventions:
 - Simulator position frame S (seed): x forward, y right, z UP (left-handed).
 - Euler angles (phi, theta, psi) [rad], yaw-pitch-roll order.
 
-Every function is batched: arrays carry a leading batch axis ``(B, ...)``. Each one is a thin
-wrapper over a per-member compiled (numba) helper (``*_1``) that the fused sim-step kernels of
-the washout, the motion base and the cab cues call directly: one implementation of each formula.
+Every public function is batched: arrays carry a leading batch axis ``(B, ...)``. Each one is a
+thin wrapper over a per-member compiled (numba) helper that the compiled sim step of the
+washout, the motion base and the cab cues calls directly: one implementation of each formula.
+The helpers take scalars (or cosines and sines the caller has already computed, ``*_cs``) and
+write into a member's arrays (fields of its record, :data:`~.motion_base.BASE`).
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.physics.jit import A2, A3, F8, c64
+from washout_gym.envs.physics.jit import A2, A3, F8, c64, kernel
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-S_TO_FIXED = np.array([1.0, 1.0, -1.0])
-"""Sign flip between the simulator frame S (z up) and the fixed / body frames (z down)."""
-
-
-@numba.njit(cache=True)
-def rotation_1(phi: float, theta: float, psi: float, T: Array) -> None:  # pragma: no cover
-    """Write T of seed eq. 8 (body -> fixed) for one member into ``T`` ``(3, 3)``; angles [rad]."""
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
+@kernel()
+def rotation_cs(cf: float, sf: float, ct: float, st: float, cp: float, sp: float,
+                T: Array) -> None:  # pragma: no cover - compiled
+    """Write T of seed eq. 8 (body -> fixed) into ``T`` ``(3, 3)``, from the cosines and sines
+    of phi, theta, psi."""
     T[0, 0] = ct * cp
     T[0, 1] = sf * st * cp - cf * sp
     T[0, 2] = cf * st * cp + sf * sp
@@ -44,7 +40,15 @@ def rotation_1(phi: float, theta: float, psi: float, T: Array) -> None:  # pragm
     T[2, 2] = cf * ct
 
 
-@numba.njit(cache=True)
+@kernel()
+def rotation_1(phi: float, theta: float, psi: float, T: Array,
+               b: int) -> None:  # pragma: no cover - compiled
+    """:func:`rotation_cs` from the angles [rad], into ``T[b]`` of a ``(B, 3, 3)`` array."""
+    rotation_cs(np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi),
+                np.sin(psi), T[b])
+
+
+@kernel()
 def euler_rates_1(phi: float, theta: float, p: float, q: float, r: float
                   ) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """One member's body rates (p, q, r) -> Euler rates [rad/s].
@@ -54,7 +58,7 @@ def euler_rates_1(phi: float, theta: float, p: float, q: float, r: float
     return euler_rates_cs(np.cos(phi), np.sin(phi), np.cos(theta), np.tan(theta), p, q, r)
 
 
-@numba.njit(cache=True)
+@kernel()
 def euler_rates_cs(cf: float, sf: float, ct: float, tt: float, p: float, q: float, r: float
                    ) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """:func:`euler_rates_1` from cos/sin of phi, cos/tan of theta (shared with a caller)."""
@@ -62,49 +66,55 @@ def euler_rates_cs(cf: float, sf: float, ct: float, tt: float, p: float, q: floa
     return p + qs_rc * tt, q * cf - r * sf, qs_rc / ct
 
 
-@numba.njit(cache=True)
+@kernel()
 def body_rates_1(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float
                  ) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """One member's Euler rates -> body rates (p, q, r) [rad/s].
 
     :func:`euler_rates_to_body_rates`; angles [rad].
     """
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
+    return body_rates_cs(np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), dphi, dtheta,
+                         dpsi)
+
+
+@kernel()
+def body_rates_cs(cf: float, sf: float, ct: float, st: float, dphi: float, dtheta: float,
+                  dpsi: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """:func:`body_rates_1` from cos/sin of phi and theta (shared with a caller)."""
     return dphi - dpsi * st, dtheta * cf + dpsi * sf * ct, -dtheta * sf + dpsi * cf * ct
 
 
-@numba.njit(cache=True)
-def specific_force_1(T: Array, a: Array, w: Array, al: Array, r: Array, g: float,
-                     out: Array) -> None:  # pragma: no cover - compiled
-    """One member of :func:`specific_force_at_point`, written into ``out`` ``(3,)``.
-
-    ``T`` (3, 3) body -> fixed; ``a`` fixed-frame acceleration [m/s², z down]; ``w``, ``al``
-    body rate [rad/s] and angular acceleration [rad/s²]; ``r`` the point [m, body axes].
-    """
-    a0, a1, a2 = a[0], a[1], a[2] - g
+@kernel()
+def specific_force_1(T: Array, a0: float, a1: float, a2: float, w0: float, w1: float,
+                     w2: float, al0: float, al1: float, al2: float, r: Array,
+                     g: float) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """One member of :func:`specific_force_at_point`: ``T`` ``(3, 3)`` body -> fixed; ``a``
+    the fixed-frame acceleration [m/s², z down]; ``w``, ``al`` body rate [rad/s] and angular
+    acceleration [rad/s²]; ``r`` ``(3,)`` the point [m, body axes]. Returns f [m/s², body
+    axes]."""
+    a2 = a2 - g
     # omega x r, then alpha x r + omega x (omega x r)
-    wr0 = w[1] * r[2] - w[2] * r[1]
-    wr1 = w[2] * r[0] - w[0] * r[2]
-    wr2 = w[0] * r[1] - w[1] * r[0]
-    c0 = (al[1] * r[2] - al[2] * r[1]) + (w[1] * wr2 - w[2] * wr1)
-    c1 = (al[2] * r[0] - al[0] * r[2]) + (w[2] * wr0 - w[0] * wr2)
-    c2 = (al[0] * r[1] - al[1] * r[0]) + (w[0] * wr1 - w[1] * wr0)
-    out[0] = (a0 * T[0, 0] + a1 * T[1, 0] + a2 * T[2, 0]) + c0
-    out[1] = (a0 * T[0, 1] + a1 * T[1, 1] + a2 * T[2, 1]) + c1
-    out[2] = (a0 * T[0, 2] + a1 * T[1, 2] + a2 * T[2, 2]) + c2
+    wr0 = w1 * r[2] - w2 * r[1]
+    wr1 = w2 * r[0] - w0 * r[2]
+    wr2 = w0 * r[1] - w1 * r[0]
+    c0 = (al1 * r[2] - al2 * r[1]) + (w1 * wr2 - w2 * wr1)
+    c1 = (al2 * r[0] - al0 * r[2]) + (w2 * wr0 - w0 * wr2)
+    c2 = (al0 * r[1] - al1 * r[0]) + (w0 * wr1 - w1 * wr0)
+    return ((a0 * T[0, 0] + a1 * T[1, 0] + a2 * T[2, 0]) + c0,
+            (a0 * T[0, 1] + a1 * T[1, 1] + a2 * T[2, 1]) + c1,
+            (a0 * T[0, 2] + a1 * T[1, 2] + a2 * T[2, 2]) + c2)
 
 
-@numba.njit((A2,), cache=True)
+@kernel((A2,))
 def _rotation_batch(euler: Array) -> Array:  # pragma: no cover - compiled
     n = euler.shape[0]
     T = np.empty((n, 3, 3))
     for b in range(n):
-        rotation_1(euler[b, 0], euler[b, 1], euler[b, 2], T[b])
+        rotation_1(euler[b, 0], euler[b, 1], euler[b, 2], T, b)
     return T
 
 
-@numba.njit((A2, A2), cache=True)
+@kernel((A2, A2))
 def _euler_rates_batch(euler: Array, pqr: Array) -> Array:  # pragma: no cover - compiled
     out = np.empty(pqr.shape)
     for b in range(pqr.shape[0]):
@@ -113,7 +123,7 @@ def _euler_rates_batch(euler: Array, pqr: Array) -> Array:  # pragma: no cover -
     return out
 
 
-@numba.njit((A2, A2), cache=True)
+@kernel((A2, A2))
 def _body_rates_batch(euler: Array, rates: Array) -> Array:  # pragma: no cover - compiled
     out = np.empty(rates.shape)
     for b in range(rates.shape[0]):
@@ -122,12 +132,14 @@ def _body_rates_batch(euler: Array, rates: Array) -> Array:  # pragma: no cover 
     return out
 
 
-@numba.njit((A3, A2, A2, A2, A2, F8), cache=True)
+@kernel((A3, A2, A2, A2, A2, F8))
 def _specific_force_batch(T: Array, a: Array, w: Array, al: Array, r: Array,
                           g: float) -> Array:  # pragma: no cover - compiled
     out = np.empty((a.shape[0], 3))
     for b in range(a.shape[0]):
-        specific_force_1(T[b], a[b], w[b], al[b], r[b], g, out[b])
+        out[b, 0], out[b, 1], out[b, 2] = specific_force_1(
+            T[b], a[b, 0], a[b, 1], a[b, 2], w[b, 0], w[b, 1], w[b, 2], al[b, 0], al[b, 1],
+            al[b, 2], r[b], g)
     return out
 
 
@@ -138,7 +150,7 @@ def rotation_matrix(euler: Array) -> Array:
         euler: ``(B, 3)`` (phi, theta, psi) [rad].
 
     Returns:
-        ``(B, 3, 3)`` T of seed eq. 8 / SPEC section 2 (A_i = T A_i,m).
+        ``(B, 3, 3)`` T of seed eq. 8 / docs/physics.md §2 (A_i = T A_i,m).
     """
     return _rotation_batch(c64(euler))
 
@@ -146,8 +158,8 @@ def rotation_matrix(euler: Array) -> Array:
 def body_rates_to_euler_rates(euler: Array, pqr: Array) -> Array:
     """Body rates (p, q, r) [rad/s, body axes] -> Euler rates (phi', theta', psi') [rad/s].
 
-    SPEC section 4: phi' = p + (q sin phi + r cos phi) tan theta, theta' = q cos phi - r sin phi,
-    psi' = (q sin phi + r cos phi) / cos theta. Singular at theta = +-90 deg, which no motion
+    docs/physics.md §4: phi' = p + (q sin phi + r cos phi) tan theta, theta' = q cos phi - r sin
+    phi, psi' = (q sin phi + r cos phi) / cos theta. Singular at theta = +-90 deg, which no motion
     base here reaches (pitch limits are a fraction of a radian).
     """
     euler = c64(euler)

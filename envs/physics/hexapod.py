@@ -1,9 +1,9 @@
 """Kinematics of the synergistic six-post motion system (SPMS), batched.
 
 Sources: seed section 4 (eqs. 8, 9, the reconstructed eq. 16) and Appendix A (eqs. A1-A7);
-SPEC sections 2 and 5.
+docs/physics.md §2 and §5.
 
-Frames and units (SPEC section 2):
+Frames and units (docs/physics.md §2):
 
 - ``pose`` is ``(B, 6)`` = (x_s, y_s, z_s [m, simulator frame S: x fwd, y right, z UP],
   phi, theta, psi [rad, Euler angles, yaw-pitch-roll order]). The neutral pose is zeros(6).
@@ -21,20 +21,22 @@ that the geometry allows is asymmetric. ``washout-gym seed-check`` computes and 
 Every per-step function takes and returns arrays with a leading batch axis B; the per-step ones
 (:meth:`Hexapod.leg_vectors`, :meth:`Hexapod.leg_limits`) call per-member compiled (numba)
 helpers (:func:`leg_vectors_1`, :func:`leg_limits_1`) in a compiled loop over the batch (no
-Python loop over members, legs or axes); the motion base's fused step calls the same helpers.
+Python loop over members, legs or axes); the motion base's compiled step calls the same
+helpers on a member's fields (:data:`~.motion_base.BASE` records). The geometry is one typed
+record, :data:`KINEMATICS`, and "a leg inside its stroke" has one definition,
+:func:`leg_margin` (margin >= 0).
 """
 
 from __future__ import annotations
 
 from typing import Literal
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import HexapodGeometry, SPMSConfig
 from washout_gym.envs.physics.frames import rotation_1
-from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, I8, c64
+from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, Record, c64, kernel, records, struct
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -46,7 +48,18 @@ default of the project) and 'seed' (seed Appendix A: the longest leg against L_m
 shortest against L_min)."""
 
 S_SIGN = np.array([1.0, 1.0, -1.0])
-"""dR/ds_k for the translational axes: R = (x_s, y_s, -(z_s + z*)) (seed eq. 16)."""
+"""dR/ds_k for the translational axes: R = (x_s, y_s, -(z_s + z*)) (seed eq. 16); also the
+sign flip between the simulator frame S (z up) and the fixed frame (z down)."""
+
+
+KINEMATICS = struct([("upper", np.float64, (6, 3)), ("lower", np.float64, (6, 3)),
+                     ("neutral_height", np.float64), ("leg_min", np.float64),
+                     ("leg_max", np.float64), ("lmin2", np.float64), ("lmax2", np.float64)])
+"""The hexapod's geometry as the compiled code takes it (record type; SI, seed Table 3):
+upper A_i,m [m, moving frame], lower B_i [m, fixed frame], z* [m], the stroke ends [m] and their
+squares [m²]."""
+
+_KINEMATICS = records(KINEMATICS)
 
 
 class Hexapod:
@@ -79,9 +92,12 @@ class Hexapod:
         if not np.all(np.isfinite(p)) or np.any(p <= 0.0):
             raise ValueError(f"position_limits must be 3 finite positive numbers [m]; got {p}")
         self.position_limits = c64(p)
-        # Constants of the hot path, computed once.
-        self._lmin2 = self.leg_min ** 2
-        self._lmax2 = self.leg_max ** 2
+        k = np.zeros(1, dtype=KINEMATICS)
+        k["upper"], k["lower"], k["neutral_height"] = self.upper, self.lower, self.neutral_height
+        k["leg_min"], k["leg_max"] = self.leg_min, self.leg_max
+        k["lmin2"], k["lmax2"] = self.leg_min ** 2, self.leg_max ** 2
+        self.kinematics = k
+        """``(1,)`` the :data:`KINEMATICS` record."""
 
     @classmethod
     def from_config(cls, spms: SPMSConfig) -> Hexapod:
@@ -92,22 +108,16 @@ class Hexapod:
     # Inverse kinematics (seed eq. 9 / A1)
     # -----------------------------------------------------------------------------------------
 
-    def leg_vectors(self, pose: Array, T: Array | None = None) -> Array:
+    def leg_vectors(self, pose: Array) -> Array:
         """Leg vectors l_i = T A_i,m - B_i + R (seed eq. 9).
 
         Args:
             pose: ``(B, 6)`` (x_s, y_s, z_s [m, S frame, z up], phi, theta, psi [rad]).
-            T: ``(B, 3, 3)`` the pose's rotation matrix if the caller has it already
-                (:func:`frames.rotation_matrix` of ``pose[:, 3:]``).
 
         Returns:
             ``(B, 6, 3)`` l_i [m, fixed frame, z down], leg axis 1, component axis 2.
         """
-        pose = c64(pose)
-        if T is None:
-            return _leg_vectors_batch(pose, self.upper, self.lower, self.neutral_height)
-        T = c64(T)
-        return _leg_vectors_given_t(pose, T, self.upper, self.lower, self.neutral_height)
+        return _leg_vectors_batch(c64(pose), self.kinematics)
 
     def leg_lengths(self, pose: Array) -> Array:
         """Leg lengths |l_i| [m], ``(B, 6)``, of poses ``(B, 6)`` (seed eqs. 9 and A1)."""
@@ -115,15 +125,15 @@ class Hexapod:
         return np.sqrt((l * l).sum(axis=2))
 
     def margins(self, lengths: Array) -> Array:
-        """Distance of each leg to the nearer stroke end, min(L - L_min, L_max - L) [m],
-        ``(B, 6)``; negative = outside the stroke."""
-        lengths = np.asarray(lengths, dtype=np.float64)
-        return np.minimum(lengths - self.leg_min, self.leg_max - lengths)
+        """Distance of each leg to the nearer stroke end, min(L - L_min, L_max - L) [m]
+        (:func:`leg_margin`), shape of ``lengths``; negative = outside the stroke."""
+        L = c64(lengths)
+        return _leg_margins_flat(L.ravel(), self.leg_min, self.leg_max).reshape(L.shape)
 
     def in_stroke(self, lengths: Array) -> BoolArray:
-        """``(B,)`` True where every leg length ``(B, 6)`` [m] lies in [L_min, L_max]."""
-        lengths = np.asarray(lengths, dtype=np.float64)
-        return np.all((lengths >= self.leg_min) & (lengths <= self.leg_max), axis=-1)
+        """``(B,)`` True where every leg length ``(B, 6)`` [m] lies in [L_min, L_max]
+        (every :func:`leg_margin` >= 0)."""
+        return np.all(self.margins(lengths) >= 0.0, axis=-1)
 
     # -----------------------------------------------------------------------------------------
     # Position-limit prediction (seed Appendix A)
@@ -147,7 +157,7 @@ class Hexapod:
         for the positive, d <= 0 for the negative direction), and only where the leg leaves
         the stroke there: the larger root of |l_j| = L_max going positive, the smaller going
         negative; the smaller root of |l_j| = L_min going positive, the larger going negative.
-        For a pose inside the stroke this is exactly the seed's rule as SPEC section 5 states
+        For a pose inside the stroke this is exactly the seed's rule as docs/physics.md §5 states
         it (of the pair of real roots keep the ones ahead, the nearer if both): against L_max
         the roots have opposite signs; against L_min both lie on one side, and the nearer is
         the exit. Imaginary roots are ignored. The limit is the nearest kept root.
@@ -169,8 +179,7 @@ class Hexapod:
         pose = c64(pose)
         seed = _method_is_seed(method)
         l = self.leg_vectors(pose) if legs is None else c64(legs)
-        inf = np.full(3, np.inf)
-        return _leg_limits_batch(pose, l, seed, self._lmin2, self._lmax2, inf)
+        return _leg_limits_batch(pose, l, seed, self.kinematics, np.full(3, np.inf))
 
     def predict_limits(self, pose: Array, method: LimitMethod | str = "exact",
                        legs: Array | None = None) -> tuple[Array, Array]:
@@ -190,7 +199,7 @@ class Hexapod:
         pose = c64(pose)
         seed = _method_is_seed(method)
         l = self.leg_vectors(pose) if legs is None else c64(legs)
-        return _leg_limits_batch(pose, l, seed, self._lmin2, self._lmax2, self.position_limits)
+        return _leg_limits_batch(pose, l, seed, self.kinematics, self.position_limits)
 
     # -----------------------------------------------------------------------------------------
     # Forward kinematics (diagnostics and tests)
@@ -248,12 +257,12 @@ def _method_is_seed(method: str) -> bool:
     raise ValueError(f"method must be one of {list(METHODS)}; got {method!r}")
 
 
-@numba.njit(cache=True)
-def leg_vectors_1(pose: Array, T: Array, upper: Array, lower: Array, neutral_height: float,
-                  l: Array) -> None:  # pragma: no cover - compiled
+@kernel()
+def leg_vectors_1(pose: Array, T: Array, kin: Record, l: Array) -> None:  # pragma: no cover
     """One member of :meth:`Hexapod.leg_vectors`: writes l_i = T A_i,m - B_i + R into ``l``
-    ``(6, 3)`` [m, fixed frame], from ``pose`` ``(6,)`` and its ``T`` ``(3, 3)``."""
-    r0, r1, r2 = pose[0], pose[1], -pose[2] - neutral_height    # R (seed eq. 16)
+    ``(6, 3)`` [m, fixed frame], from ``pose`` ``(6,)`` and its rotation ``T`` ``(3, 3)``."""
+    upper, lower = kin.upper, kin.lower
+    r0, r1, r2 = pose[0], pose[1], -pose[2] - kin.neutral_height   # R (seed eq. 16)
     for i in range(6):
         u0, u1, u2 = upper[i, 0], upper[i, 1], upper[i, 2]
         l[i, 0] = (T[0, 0] * u0 + T[0, 1] * u1 + T[0, 2] * u2) - lower[i, 0] + r0
@@ -261,36 +270,40 @@ def leg_vectors_1(pose: Array, T: Array, upper: Array, lower: Array, neutral_hei
         l[i, 2] = (T[2, 0] * u0 + T[2, 1] * u1 + T[2, 2] * u2) - lower[i, 2] + r2
 
 
-@numba.njit(cache=True)
+@kernel()
 def leg_lengths_1(l: Array, out: Array) -> None:  # pragma: no cover - compiled
-    """|l_i| [m] of one member's leg vectors ``(6, 3)`` into ``out`` ``(6,)``."""
+    """|l_i| [m] of one member's leg vectors ``l`` ``(6, 3)`` into ``out`` ``(6,)``."""
     for i in range(6):
         out[i] = np.sqrt(l[i, 0] * l[i, 0] + l[i, 1] * l[i, 1] + l[i, 2] * l[i, 2])
 
 
-@numba.njit((A2, A2, A2, F8), cache=True)
-def _leg_vectors_batch(pose: Array, upper: Array, lower: Array,
-                       neutral_height: float) -> Array:  # pragma: no cover - compiled
+@kernel()
+def leg_margin(length: float, leg_min: float, leg_max: float) -> float:  # pragma: no cover
+    """Distance [m] of a leg of ``length`` to the nearer stroke end, min(L - L_min,
+    L_max - L): the one definition of "inside the stroke" (>= 0)."""
+    return min(length - leg_min, leg_max - length)
+
+
+@kernel((A1, F8, F8))
+def _leg_margins_flat(L: Array, leg_min: float, leg_max: float) -> Array:  # pragma: no cover
+    out = np.empty(L.shape[0])
+    for i in range(L.shape[0]):
+        out[i] = leg_margin(L[i], leg_min, leg_max)
+    return out
+
+
+@kernel((A2, _KINEMATICS))
+def _leg_vectors_batch(pose: Array, kin: np.ndarray) -> Array:  # pragma: no cover - compiled
     n = pose.shape[0]
     l = np.empty((n, 6, 3))
-    T = np.empty((3, 3))
+    T = np.empty((1, 3, 3))
     for b in range(n):
-        rotation_1(pose[b, 3], pose[b, 4], pose[b, 5], T)
-        leg_vectors_1(pose[b], T, upper, lower, neutral_height, l[b])
+        rotation_1(pose[b, 3], pose[b, 4], pose[b, 5], T, 0)
+        leg_vectors_1(pose[b], T[0], kin[0], l[b])
     return l
 
 
-@numba.njit((A2, A3, A2, A2, F8), cache=True)
-def _leg_vectors_given_t(pose: Array, T: Array, upper: Array, lower: Array,
-                         neutral_height: float) -> Array:  # pragma: no cover - compiled
-    n = pose.shape[0]
-    l = np.empty((n, 6, 3))
-    for b in range(n):
-        leg_vectors_1(pose[b], T[b], upper, lower, neutral_height, l[b])
-    return l
-
-
-@numba.njit(cache=True)
+@kernel()
 def _exit_upper(b: float, c: float) -> tuple[float, float]:  # pragma: no cover - compiled
     """Exits ``(neg, pos)`` [m] of one leg and axis against L_max, from d² + 2 b d + c = 0
     (c = |l|² - L_max²; :meth:`Hexapod.leg_limits`).
@@ -308,7 +321,7 @@ def _exit_upper(b: float, c: float) -> tuple[float, float]:  # pragma: no cover 
     return _exit_general(b, c, True)
 
 
-@numba.njit(cache=True)
+@kernel()
 def _exit_lower(b: float, c: float) -> tuple[float, float]:  # pragma: no cover - compiled
     """Exits ``(neg, pos)`` [m] of one leg and axis against L_min (c = |l|² - L_min²).
 
@@ -326,7 +339,7 @@ def _exit_lower(b: float, c: float) -> tuple[float, float]:  # pragma: no cover 
     return _exit_general(b, c, False)
 
 
-@numba.njit(cache=True)
+@kernel()
 def _exit_general(b: float, c: float, upper: bool) -> tuple[float, float]:  # pragma: no cover
     """Stroke-exit displacements ``(neg, pos)`` [m] along an axis from d² + 2 b d + c = 0, for
     any pose (also outside the stroke).
@@ -362,71 +375,19 @@ def _exit_general(b: float, c: float, upper: bool) -> tuple[float, float]:  # pr
     return neg, pos
 
 
-@numba.njit((A1, A1, I8), cache=True)
-def _exits_flat(b: Array, c: Array, kind: int) -> tuple[Array, Array]:  # pragma: no cover
-    neg = np.empty(b.size)
-    pos = np.empty(b.size)
-    for i in range(b.size):
-        if kind == 0:
-            neg[i], pos[i] = _exit_upper(b[i], c[i])
-        elif kind == 1:
-            neg[i], pos[i] = _exit_lower(b[i], c[i])
-        else:
-            neg[i], pos[i] = _exit_general(b[i], c[i], kind == 2)
-    return neg, pos
-
-
-def _exits_array(b: Array, c: Array, kind: int) -> tuple[Array, Array]:
-    b = np.asarray(b, dtype=np.float64)
-    c = np.asarray(c, dtype=np.float64)
-    shape = np.broadcast_shapes(b.shape, c.shape)
-    neg, pos = _exits_flat(np.array(np.broadcast_to(b, shape), order="C").ravel(),
-                           np.array(np.broadcast_to(c, shape), order="C").ravel(), kind)
-    return neg.reshape(shape), pos.reshape(shape)
-
-
-def _exits_inside(b_max: Array, c_max: Array, b_min: Array, c_min: Array
-                  ) -> tuple[Array, Array, Array, Array]:
-    """Exits against both stroke ends for legs strictly inside the stroke (c_max < 0 < c_min),
-    elementwise over broadcast arrays (:func:`_exit_upper`, :func:`_exit_lower`; the per-step
-    path calls those per member).
-
-    Returns:
-        ``(neg_max, pos_max, neg_min, pos_min)`` [m], shapes of ``b_max`` / ``b_min``.
-    """
-    neg_max, pos_max = _exits_array(b_max, c_max, 0)
-    neg_min, pos_min = _exits_array(b_min, c_min, 1)
-    return neg_max, pos_max, neg_min, pos_min
-
-
-def _exits(b: Array, c: Array, *, upper: bool) -> tuple[Array, Array]:
-    """Stroke-exit displacements along an axis, both directions, from d^2 + 2 b d + c = 0, for
-    any pose (:func:`_exit_general` elementwise).
-
-    Args:
-        b: ``(B, n, 3)`` half the linear coefficient [m] (n legs, 3 axes).
-        c: ``(B, n, 1)`` |l|^2 - L^2 [m^2] at the current pose.
-        upper: True for the L_max end, False for the L_min end.
-
-    Returns:
-        ``(neg, pos)``, each ``(B, n, 3)`` [m] (see :meth:`Hexapod.leg_limits`).
-    """
-    return _exits_array(b, c, 2 if upper else 3)
-
-
-@numba.njit(cache=True)
-def leg_limits_1(pose: Array, l: Array, seed: bool, lmin2: float, lmax2: float,
-                 closing: Array, neg: Array, pos: Array,
-                 len2: Array) -> None:  # pragma: no cover - compiled
+@kernel()
+def leg_limits_1(pose: Array, l: Array, seed: bool, kin: Record, closing: Array, out: Array,
+                 col_neg: int, col_pos: int, len2: Array) -> None:  # pragma: no cover
     """One member of :meth:`Hexapod.leg_limits` / :meth:`Hexapod.predict_limits`.
 
     ``pose`` ``(6,)``, its leg vectors ``l`` ``(6, 3)`` [m, fixed frame]; ``seed``: the seed's
     method (longest leg against L_max, shortest against L_min) instead of the exact one;
-    ``lmin2``, ``lmax2``: squared stroke ends [m²]; ``closing`` ``(3,)`` [m]: the absolute
-    limits that close the result (+inf for none). Writes the x_s, y_s, z_s coordinates at which
-    each axis stops into ``neg`` and ``pos`` ``(3,)`` [m, S frame]. ``len2`` ``(6,)``:
-    scratch for the squared leg lengths [m²] (allocated once by the caller, not per member).
+    ``closing`` ``(>= 3,)`` [m]: the absolute limits that close the result (+inf for none).
+    Writes the x_s, y_s, z_s coordinates at which each axis stops into ``out[col_neg + k]``
+    and ``out[col_pos + k]`` [m, S frame]. ``len2`` ``(>= 6,)``: scratch for the squared leg
+    lengths [m²].
     """
+    lmin2, lmax2 = kin.lmin2, kin.lmax2
     for i in range(6):
         len2[i] = l[i, 0] * l[i, 0] + l[i, 1] * l[i, 1] + l[i, 2] * l[i, 2]
     j_hi, j_lo = 0, 0                       # longest (eq. A2) and shortest (eq. A6) leg
@@ -445,17 +406,16 @@ def leg_limits_1(pose: Array, l: Array, seed: bool, lmin2: float, lmax2: float,
             if not seed or i == j_lo:
                 nn, pn = _exit_lower(sign * l[i, k], len2[i] - lmin2)
                 d_neg, d_pos = max(d_neg, nn), min(d_pos, pn)
-        neg[k] = max(pose[k] + d_neg, -closing[k])
-        pos[k] = min(pose[k] + d_pos, closing[k])
+        out[col_neg + k] = max(pose[k] + d_neg, -closing[k])
+        out[col_pos + k] = min(pose[k] + d_pos, closing[k])
 
 
-@numba.njit((A2, A3, B1, F8, F8, A1), cache=True)
-def _leg_limits_batch(pose: Array, l: Array, seed: bool, lmin2: float, lmax2: float,
+@kernel((A2, A3, B1, _KINEMATICS, A1))
+def _leg_limits_batch(pose: Array, l: Array, seed: bool, kin: np.ndarray,
                       closing: Array) -> tuple[Array, Array]:  # pragma: no cover - compiled
     n = pose.shape[0]
-    neg = np.empty((n, 3))
-    pos = np.empty((n, 3))
+    out = np.empty((n, 6))
     len2 = np.empty(6)
     for b in range(n):
-        leg_limits_1(pose[b], l[b], seed, lmin2, lmax2, closing, neg[b], pos[b], len2)
-    return neg, pos
+        leg_limits_1(pose[b], l[b], seed, kin[0], closing, out[b], 0, 3, len2)
+    return out[:, :3].copy(), out[:, 3:].copy()

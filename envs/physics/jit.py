@@ -1,22 +1,55 @@
-"""Plumbing of the compiled (numba) kernels: argument types and argument normalisation.
+"""Plumbing of the compiled (numba) kernels: argument types, typed records, argument
+normalisation, numpy's summation order, and the thread count.
 
-Every kernel that Python calls is compiled *eagerly*, at import, for the one signature the
-package uses (C-contiguous, writable float64 arrays), and cached on disk (``cache=True``): no
-compile ever happens later in a process, so a first step is not slow, and a process that sets
-``NUMBA_DISABLE_JIT`` after importing the package (some RL libraries' tests do) does not
-compile anything under a half-disabled numba. Kernels called only from other kernels are
-compiled with their callers.
+Typed records: each concept's per-member state and its constants are numpy *structured*
+records (a ``numpy.dtype`` with named, typed fields, e.g. :data:`~.washout.WASHOUT`), and a
+batch is an array of them; the whole chain's state is one nested record per member
+(:data:`~.kernels.CORE`), each module's part a field of it. numba passes a record to compiled
+code as a pointer and reads its fields (and the arrays inside them) without the reference
+counting that arrays and tuples of arrays cost at every call, so the chain can be one set of
+small per-concept functions, each taking its own record, and still run at the speed of one
+hand-fused loop. :func:`struct` builds a record type, :func:`records` the numba type of an
+array of them (any layout: a field of a larger record array is a strided view).
+
+Every kernel is declared with :func:`kernel` (numba's ``njit`` with numpy's error model);
+every kernel that Python calls is compiled *eagerly*, at import, for the one signature the
+package uses (C-contiguous, writable float64 arrays; read-only for the scenario bank; records),
+and cached on disk (``cache=True``): no compile ever happens later in a process, so a first step is
+not slow, and a process that sets ``NUMBA_DISABLE_JIT`` after importing the package (some RL
+libraries' tests do) does not compile anything under a half-disabled numba. Kernels called
+only from other kernels are compiled with their callers.
 
 Caveat of numba's on-disk cache: an entry is invalidated when the *defining* file changes, not
 when a kernel it calls (in another module) does. After editing a kernel in a source checkout,
 delete the caches (``find envs -name '*.nb[ic]' -delete``); an installed upgrade rewrites every
 file and so invalidates them all.
+
+Threads: each batch kernel has a serial and a parallel form (numba's ``prange`` over members);
+:func:`run_members` takes the parallel one for a large batch, on up to :func:`threads`
+threads: the env config's ``sim.threads``, else the environment variable
+``WASHOUT_GYM_THREADS``, else every core the process may use (at most numba's
+``NUMBA_NUM_THREADS``). Members are independent and each is computed by the same sequential
+code, so the results do not depend on the thread count or the batch size.
+
+numba picks its threading layer (TBB if installed, else OpenMP, else its own workqueue). On
+this project's machine that is GNU OpenMP, the fastest of the three when the cores are free;
+its threads spin at every barrier, so on a machine whose cores are busy a parallel step can be
+several times slower than a serial one (``washout-gym benchmark env`` shows both): there set
+``sim.threads: 1`` (or ``WASHOUT_GYM_THREADS=1``). GNU OpenMP is not fork-safe: a process that
+forks after a parallel step and steps a large batch in the child should use
+``NUMBA_THREADING_LAYER=workqueue`` (which in turn must not be entered by two Python threads at
+once).
 """
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
+from typing import Any, TypeAlias
+
 import numba
 import numpy as np
+from numba import types
 from numpy.typing import ArrayLike, NDArray
 
 F8 = numba.float64
@@ -25,7 +58,45 @@ I8 = numba.int64
 A1 = numba.float64[::1]
 A2 = numba.float64[:, ::1]
 A3 = numba.float64[:, :, ::1]
+R2 = types.Array(types.float64, 2, "C", readonly=True)
+"""A read-only C-contiguous ``(M, k)`` float64 array (the scenario bank, possibly mapped)."""
+F4_2 = numba.float32[:, ::1]
 M1 = numba.boolean[::1]
+I1 = numba.int64[::1]
+
+Record: TypeAlias = Any
+"""A numpy structured record in compiled code (its fields are those of its dtype)."""
+
+THREADS_ENV = "WASHOUT_GYM_THREADS"
+"""Environment variable with the default thread count of the batch kernels (0 or unset: all)."""
+
+MIN_MEMBERS_PER_THREAD = 16
+"""Below this many members per thread a batch runs on one thread: waking the pool costs more
+than the members' work (a few microseconds per member and agent step)."""
+
+
+def kernel(signature: Any = None, parallel: bool = False) -> Callable[[Callable[..., Any]], Any]:
+    """``numba.njit`` as every kernel of the package is compiled: cached on disk, eagerly for
+    ``signature`` if given, and with numpy's error model (a division by zero gives inf or NaN
+    as in numpy instead of a check and an exception on every division); ``parallel`` for the
+    ``prange`` drivers."""
+    jit: Any = numba.njit
+    return jit(signature, cache=True, error_model="numpy", parallel=parallel)
+
+
+def struct(fields: list[tuple[Any, ...]]) -> np.dtype:
+    """A record type (aligned numpy structured dtype) of ``fields`` ``(name, dtype[, shape])``."""
+    return np.dtype(fields, align=True)
+
+
+def records(dtype: np.dtype) -> types.Array:
+    """The numba type of a 1-D array of ``dtype`` records, any layout."""
+    return types.Array(numba.from_dtype(dtype), 1, "A")
+
+
+def new_records(dtype: np.dtype, n: int = 1) -> np.ndarray:
+    """``n`` zeroed records of ``dtype``."""
+    return np.zeros(n, dtype=dtype)
 
 
 def c64(a: ArrayLike) -> NDArray[np.float64]:
@@ -43,3 +114,91 @@ def cbool(a: ArrayLike) -> NDArray[np.bool_]:
             and a.flags.writeable):
         return a
     return np.array(a, dtype=np.bool_, order="C")
+
+
+def cores() -> int:
+    """The number of cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def threads(requested: int = 0) -> int:
+    """The thread count of the batch kernels: ``requested`` if > 0, else
+    ``$WASHOUT_GYM_THREADS`` if set and > 0, else :func:`cores`."""
+    n = int(requested)
+    if n <= 0:
+        raw = os.environ.get(THREADS_ENV, "").strip()
+        try:
+            n = int(raw) if raw else 0
+        except ValueError:
+            from washout_gym.envs.errors import ConfigError
+
+            raise ConfigError(f"${THREADS_ENV} must be a whole number of threads (0: all "
+                              f"cores), got {raw!r}") from None
+    return cores() if n <= 0 else n
+
+
+def batch_threads(n_threads: int, batch: int) -> int:
+    """Threads worth using for ``batch`` members (:data:`MIN_MEMBERS_PER_THREAD` each), at most
+    numba's pool (``NUMBA_NUM_THREADS``)."""
+    return max(1, min(n_threads, batch // MIN_MEMBERS_PER_THREAD, pool_size()))
+
+
+def pool_size() -> int:
+    """numba's thread pool (``NUMBA_NUM_THREADS``, by default the cores)."""
+    config: Any = numba.config
+    return int(config.NUMBA_NUM_THREADS)
+
+
+def run_members(serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
+                batch: int, n_threads: int) -> None:
+    """``serial(*args)`` on one thread, or ``parallel(*args, n)`` with its members spread over
+    ``n = batch_threads(n_threads, batch)`` threads (numba's ``prange``)."""
+    n = batch_threads(n_threads, batch)
+    if n > 1:
+        numba.set_num_threads(n)   # this thread's parallel launches (outside the kernel, which
+        parallel(*args, n)         # numba could then not cache)
+    else:
+        serial(*args)
+
+
+@kernel()
+def numpy_sum_row(x: NDArray[np.float64], n: int) -> float:  # pragma: no cover - compiled
+    """``x[:n].sum()`` in numpy's order (pairwise summation, as ``np.add.reduce`` does along
+    a contiguous axis), so that a compiled reduction is bit-identical to numpy's.
+
+    numpy adds fewer than 8 numbers one by one; 8 to 127 in eight interleaved partial sums,
+    combined pairwise, then the remainder one by one. ``n`` must be below 128 (the kernels'
+    reductions are over channels and action entries).
+    """
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += x[i]
+        return res
+    r0, r1, r2, r3 = x[0], x[1], x[2], x[3]
+    r4, r5, r6, r7 = x[4], x[5], x[6], x[7]
+    m = n - n % 8
+    for i in range(8, m, 8):
+        r0 += x[i]
+        r1 += x[i + 1]
+        r2 += x[i + 2]
+        r3 += x[i + 3]
+        r4 += x[i + 4]
+        r5 += x[i + 5]
+        r6 += x[i + 6]
+        r7 += x[i + 7]
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(m, n):
+        res += x[i]
+    return res
+
+
+@kernel()
+def nan_min(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """``np.minimum(a, b)``: the smaller, NaN if either is NaN."""
+    if a != a or b != b:
+        return np.nan
+    return a if a <= b else b

@@ -1,11 +1,13 @@
-"""Command limiting of the SPMS emulation (seed section 5, Figure 10, Appendix B; SPEC section 5).
+"""Command limiting of the SPMS emulation (seed section 5, Figure 10, Appendix B;
+docs/physics.md §5).
 
 Per sim step, per axis, in this order (the caller, :mod:`.motion_base`, chains
 them):
 
 1. position limits: translational ones predicted from the leg lengths
-   (:meth:`Hexapod.predict_limits <washout_gym.envs.physics.hexapod.Hexapod.predict_limits>`, seed
-   Appendix A), angular ones fixed (seed Table 2) -- :class:`SPMSLimits`;
+   (:func:`~washout_gym.envs.physics.hexapod.leg_limits_1`, seed Appendix A), angular ones
+   fixed (seed Table 2) -- assembled by the motion base's step
+   (:meth:`~washout_gym.envs.physics.motion_base.MotionBase.position_limits`);
 2. position-velocity parabolic limiting (seed Appendix B) -- :func:`parabolic_velocity_limit`;
 3. acceleration limiting with the lower of the two bases' acceleration limits (seed section 5)
    -- :func:`acceleration_limit`, :func:`lower_acceleration_limits`;
@@ -17,45 +19,75 @@ y right, z UP], roll, pitch, yaw [rad, rad/s, rad/s²; Euler angles phi, theta, 
 rates], or anything broadcastable to that (e.g. ``(6,)`` limits).
 
 Each rule is one per-axis compiled (numba) function (:func:`parabolic_limit_1`,
-:func:`acceleration_limit_1`, :func:`inside_1`); the public functions apply it elementwise over
-broadcast arrays, and the motion base's fused step calls it directly (one implementation).
+:func:`acceleration_limit_1`, :func:`axis_margin`); the public functions apply it elementwise
+over broadcast arrays, and the motion base's compiled step calls it directly (one
+implementation). The limits are one typed record, :data:`AXIS_LIMITS`; the stroke guard's
+settings another, :data:`GUARD_SETTINGS`. :func:`workspace_margin` is the one test of "inside":
+every leg in its stroke (:func:`~washout_gym.envs.physics.hexapod.leg_margin`) and every angle
+within its limit (:func:`axis_margin`).
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import AxisLimits
-from washout_gym.envs.physics.frames import rotation_1
-from washout_gym.envs.physics.hexapod import Hexapod, LimitMethod, leg_lengths_1, leg_vectors_1
-from washout_gym.envs.physics.jit import A1, A2, F8, I8, c64
+from washout_gym.envs.physics.frames import rotation_cs
+from washout_gym.envs.physics.hexapod import (
+    KINEMATICS,
+    Hexapod,
+    leg_lengths_1,
+    leg_margin,
+    leg_vectors_1,
+)
+from washout_gym.envs.physics.jit import A1, A2, F8, Record, c64, kernel, records, struct
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 GUARD_ITERATIONS = 20
+"""Bisection steps of :class:`StrokeGuard`: 2^-20 < 1e-6, the precision of the scale factor."""
 
 GUARD_STANDOFF = 1e-5
 """How far inside the stroke ends the guard's closed form aims [m] (10 µm): it absorbs the
 curvature of one sim step's rotation, so the first estimate is almost always inside."""
-"""Bisection steps of :class:`StrokeGuard`: 2^-20 < 1e-6, the precision of the scale factor."""
+
+VIOLATION_TOL = 1e-9
+"""A leg or axis counts as out of its limit when it is past it by more than this [m or rad]:
+a difference below it is rounding, not a violation."""
 
 
-@numba.njit(cache=True)
+AXIS_LIMITS = struct([("position", np.float64, (6,)), ("velocity", np.float64, (6,)),
+                      ("acceleration", np.float64, (6,))])
+"""Per-axis limits of a motion base (record type): x, y, z [m, m/s, m/s²; S frame], phi,
+theta, psi [rad, rad/s, rad/s²]; position limits are absolute (+-)."""
+
+GUARD_SETTINGS = struct([("angle_limits", np.float64, (3,)), ("standoff", np.float64),
+                         ("iterations", np.int64)])
+"""The stroke guard's settings (record type): +- phi, theta, psi limits [rad], the standoff
+[m] (:data:`GUARD_STANDOFF`), bisection iterations."""
+
+_KINEMATICS = records(KINEMATICS)
+_GUARD = records(GUARD_SETTINGS)
+
+
+@kernel()
 def parabolic_limit_1(x: float, v_cmd: float, p_neg: float, p_pos: float, v_l: float,
                       a_l: float) -> float:  # pragma: no cover - compiled
-    """One axis of :func:`parabolic_velocity_limit`: the limited command [m/s or rad/s]."""
+    """One axis of :func:`parabolic_velocity_limit`: the limited command [m/s or rad/s].
+
+    ``min(max(v_cmd, -v_neg), v_pos)`` with both envelopes >= 0 needs only the envelope of the
+    side the command heads for, so only that one is computed (one square root, not two)."""
     two_a = 2.0 * a_l
-    room_pos = max(p_pos - x, 0.0)
-    room_neg = max(x - p_neg, 0.0)
-    v_pos = min(v_l, np.sqrt(two_a * room_pos))
-    v_neg = min(v_l, np.sqrt(two_a * room_neg))
-    return min(max(v_cmd, -v_neg), v_pos)
+    if v_cmd >= 0.0:
+        return min(v_cmd, min(v_l, np.sqrt(two_a * max(p_pos - x, 0.0))))
+    if v_cmd < 0.0:
+        return max(v_cmd, -min(v_l, np.sqrt(two_a * max(x - p_neg, 0.0))))
+    return v_cmd  # NaN
 
 
-@numba.njit(cache=True)
+@kernel()
 def acceleration_limit_1(v_cmd: float, v_prev: float, a_l: float,
                          dt: float) -> float:  # pragma: no cover - compiled
     """One axis of :func:`acceleration_limit`: the limited command [m/s or rad/s]."""
@@ -63,21 +95,31 @@ def acceleration_limit_1(v_cmd: float, v_prev: float, a_l: float,
     return min(max(v_cmd, v_prev - dv), v_prev + dv)
 
 
-@numba.njit(cache=True)
-def inside_1(pose: Array, legs: Array, leg_min: float, leg_max: float,
-             angle_limits: Array) -> bool:  # pragma: no cover - compiled
-    """One member of :meth:`StrokeGuard.inside`: every leg length ``(6,)`` [m] in
-    [leg_min, leg_max] and every angle of ``pose`` ``(6,)`` within ``angle_limits`` [rad]."""
+@kernel()
+def axis_margin(x: float, limit: float) -> float:  # pragma: no cover - compiled
+    """Distance [m or rad] of a coordinate ``x`` to the nearer of its limits +-``limit``;
+    negative = past it."""
+    return limit - np.abs(x)
+
+
+@kernel()
+def workspace_margin(pose: Array, legs: Array, kin: Record, angle_limits: Array,
+                     margins: Array, col: int) -> float:  # pragma: no cover - compiled
+    """The smallest margin of one SPMS pose ``pose`` ``(6,)`` with leg lengths ``legs``
+    ``(6,)`` [m]: to the stroke ends (:func:`~.hexapod.leg_margin`) [m] and to the angular
+    limits ``angle_limits`` ``(3,)`` (:func:`axis_margin`) [rad]; >= 0 is inside. The six leg
+    margins go to ``margins[col + i]``."""
+    m = np.inf
     for i in range(6):
-        if not (legs[i] >= leg_min and legs[i] <= leg_max):
-            return False
+        mi = leg_margin(legs[i], kin.leg_min, kin.leg_max)
+        margins[col + i] = mi
+        m = min(m, mi)
     for k in range(3):
-        if not (np.abs(pose[3 + k]) <= angle_limits[k]):
-            return False
-    return True
+        m = min(m, axis_margin(pose[3 + k], angle_limits[k]))
+    return m
 
 
-@numba.njit((A1, A1, A1, A1, A1, A1), cache=True)
+@kernel((A1, A1, A1, A1, A1, A1))
 def _parabolic_flat(x: Array, v: Array, pn: Array, pp: Array, vl: Array,
                     al: Array) -> Array:  # pragma: no cover - compiled
     out = np.empty(x.size)
@@ -86,21 +128,12 @@ def _parabolic_flat(x: Array, v: Array, pn: Array, pp: Array, vl: Array,
     return out
 
 
-@numba.njit((A1, A1, A1, F8), cache=True)
+@kernel((A1, A1, A1, F8))
 def _acceleration_flat(v: Array, vp: Array, al: Array,
                        dt: float) -> Array:  # pragma: no cover - compiled
     out = np.empty(v.size)
     for i in range(v.size):
         out[i] = acceleration_limit_1(v[i], vp[i], al[i], dt)
-    return out
-
-
-@numba.njit((A2, A2, F8, F8, A1), cache=True)
-def _inside_batch(pose: Array, legs: Array, leg_min: float, leg_max: float,
-                  angle_limits: Array) -> NDArray[np.bool_]:  # pragma: no cover - compiled
-    out = np.empty(pose.shape[0], dtype=np.bool_)
-    for b in range(pose.shape[0]):
-        out[b] = inside_1(pose[b], legs[b], leg_min, leg_max, angle_limits)
     return out
 
 
@@ -136,7 +169,7 @@ def parabolic_velocity_limit(x: ArrayLike, v_cmd: ArrayLike, p_neg: ArrayLike,
                              p_pos: ArrayLike, v_l: ArrayLike, a_l: ArrayLike
                              ) -> tuple[Array, BoolArray]:
     """Position-velocity parabolic limiting of a velocity command (seed Appendix B, eqs.
-    B15-B21; SPEC section 5).
+    B15-B21; docs/physics.md §5).
 
     The envelope on the side the motion heads for (positive v_cmd: toward ``p_pos``; negative:
     toward ``p_neg``) is
@@ -193,39 +226,8 @@ def acceleration_limit(v_cmd: ArrayLike, v_prev: ArrayLike, a_l: ArrayLike, dt: 
     return v, v != v_.reshape(shape)
 
 
-class SPMSLimits:
-    """Per-axis position limits of the SPMS emulation, ``(B, 6)`` (seed section 5, Figure 10).
-
-    Translations: predicted from the current pose by ``hexapod.predict_limits(pose, method)``
-    (seed Appendix A; Table 2 included). Rotations: fixed +-Table 2 (the seed makes no
-    prediction for them).
-
-    Args:
-        hexapod: the kinematics. limits: the SPMS axis limits (seed Table 2), SI.
-        method: 'exact' (default) or 'seed'.
-    """
-
-    def __init__(self, hexapod: Hexapod, limits: AxisLimits,
-                 method: LimitMethod | str = "exact") -> None:
-        self.hexapod = hexapod
-        self.method = method
-        self.angular = np.asarray(limits.position[3:], dtype=np.float64)   # (3,) [rad]
-
-    def __call__(self, pose: Array) -> tuple[Array, Array]:
-        """``(neg, pos)``, each ``(B, 6)`` [m, S frame; rad], for poses ``(B, 6)``."""
-        tneg, tpos = self.hexapod.predict_limits(pose, self.method)
-        n = tneg.shape[0]
-        neg = np.empty((n, 6))
-        pos = np.empty((n, 6))
-        neg[:, :3] = tneg
-        pos[:, :3] = tpos
-        neg[:, 3:] = -self.angular
-        pos[:, 3:] = self.angular
-        return neg, pos
-
-
 class StrokeGuard:
-    """Last-line stroke protection (beyond the seed; SPEC section 5, "Stroke guard").
+    """Last-line stroke protection (beyond the seed; docs/physics.md §5, "Stroke guard").
 
     Each axis's predicted limit assumes the other five stand still, so combined motion can
     still carry a leg out of [L_min, L_max]. :meth:`apply` checks the next pose by inverse
@@ -238,6 +240,9 @@ class StrokeGuard:
     Args:
         hexapod: the kinematics whose stroke is guarded.
         angle_limits: ``(3,)`` +- limits of phi, theta, psi [rad]; None = legs only.
+
+    Attributes:
+        settings: ``(1,)`` the :data:`GUARD_SETTINGS` record the compiled step takes.
     """
 
     def __init__(self, hexapod: Hexapod, iterations: int = GUARD_ITERATIONS,
@@ -246,13 +251,10 @@ class StrokeGuard:
         self.iterations = int(iterations)
         self.angle_limits = (np.full(3, np.inf) if angle_limits is None
                              else c64(angle_limits))
-
-    def inside(self, pose: Array, lengths: Array | None = None) -> BoolArray:
-        """``(B,)`` True where every leg is in its stroke and every angle inside its limit."""
-        hx = self.hexapod
-        pose = c64(pose)
-        legs = hx.leg_lengths(pose) if lengths is None else lengths
-        return _inside_batch(pose, c64(legs), hx.leg_min, hx.leg_max, self.angle_limits)
+        self.settings = np.zeros(1, dtype=GUARD_SETTINGS)
+        self.settings["angle_limits"] = self.angle_limits
+        self.settings["standoff"] = GUARD_STANDOFF
+        self.settings["iterations"] = self.iterations
 
     def apply(self, pose: Array, step: Array) -> tuple[Array, BoolArray]:
         """Scale ``step`` so that ``pose + step`` keeps every leg in its stroke (and every
@@ -281,46 +283,39 @@ class StrokeGuard:
             ``step`` where not activated), and ``(B,)`` True where ``pose + step`` would have
             put a leg out of its stroke.
         """
-        hx = self.hexapod
-        return _guard_batch(c64(pose), c64(step), hx.upper, hx.lower, hx.neutral_height,
-                            hx.leg_min, hx.leg_max, self.angle_limits, GUARD_STANDOFF,
-                            self.iterations)
+        out = np.array(c64(step))
+        act = _guard_batch(c64(pose), out, self.hexapod.kinematics, self.settings)
+        return out, act
 
 
-@numba.njit(cache=True)
-def _pose_margin_1(pose: Array, upper: Array, lower: Array, z_star: float, leg_min: float,
-                   leg_max: float, ang: Array, T: Array, l: Array,
-                   legs: Array) -> float:  # pragma: no cover - compiled
-    """Smallest margin of one pose ``(6,)``: to the stroke ends [m] and to the angular limits
-    [rad] (negative = outside). T, l, legs: scratch ``(3, 3)``, ``(6, 3)``, ``(6,)``."""
-    rotation_1(pose[3], pose[4], pose[5], T)
-    leg_vectors_1(pose, T, upper, lower, z_star, l)
+@kernel()
+def _legs_of(p: Array, kin: Record, T: Array, l: Array) -> None:  # pragma: no cover
+    """Inverse kinematics of the pose ``p`` ``(6,)``: its leg vectors into ``l`` ``(6, 3)``
+    (``T`` ``(3, 3)`` scratch)."""
+    rotation_cs(np.cos(p[3]), np.sin(p[3]), np.cos(p[4]), np.sin(p[4]), np.cos(p[5]),
+                np.sin(p[5]), T)
+    leg_vectors_1(p, T, kin, l)
+
+
+@kernel()
+def _margin_of(p: Array, l: Array, kin: Record, ang: Array,
+               legs: Array) -> float:  # pragma: no cover - compiled
+    """:func:`workspace_margin` of the pose ``p`` with leg vectors ``l`` (``legs`` ``(12,)``
+    scratch: lengths, then margins)."""
     leg_lengths_1(l, legs)
-    m = np.inf
-    for i in range(6):
-        m = min(m, legs[i] - leg_min, leg_max - legs[i])
-    for k in range(3):
-        m = min(m, ang[k] - np.abs(pose[3 + k]))
-    return m
+    return workspace_margin(p, legs, kin, ang, legs, 6)
 
 
-@numba.njit(cache=True)
-def closed_form_alpha_1(p0: Array, st: Array, upper: Array, lower: Array, z_star: float,
-                        leg_min: float, leg_max: float, ang: Array, standoff: float,
-                        T: Array, l0: Array, l1: Array,
-                        tmp: Array) -> float:  # pragma: no cover - compiled
-    """Largest fraction of the step ``st`` that keeps ``p0`` inside, each leg vector taken
-    linear along the step (exact for translations; the rotation of one sim step curves the
-    path to second order, which the ``standoff`` [m] absorbs and the caller checks by inverse
-    kinematics). Angles are linear in the step, so their limits are met exactly."""
-    rotation_1(p0[3], p0[4], p0[5], T)
-    leg_vectors_1(p0, T, upper, lower, z_star, l0)
-    for k in range(6):
-        tmp[k] = p0[k] + st[k]
-    rotation_1(tmp[3], tmp[4], tmp[5], T)
-    leg_vectors_1(tmp, T, upper, lower, z_star, l1)
-    lmax2 = (leg_max - standoff) ** 2
-    lmin2 = (leg_min + standoff) ** 2
+@kernel()
+def closed_form_alpha_1(p0: Array, st: Array, l0: Array, l1: Array, kin: Record, ang: Array,
+                        standoff: float) -> float:  # pragma: no cover - compiled
+    """Largest fraction of the step ``st`` ``(6,)`` that keeps ``p0`` ``(6,)`` inside, each
+    leg vector taken linear along the step from ``l0`` (of ``p0``) to ``l1`` (of
+    ``p0 + st``) — exact for translations; the rotation of one sim step curves the path to
+    second order, which the ``standoff`` [m] absorbs and the caller checks by inverse
+    kinematics. Angles are linear in the step, so their limits are met exactly."""
+    lmax2 = (kin.leg_max - standoff) ** 2
+    lmin2 = (kin.leg_min + standoff) ** 2
     alpha = 1.0
     for i in range(6):
         d0 = l1[i, 0] - l0[i, 0]
@@ -352,87 +347,116 @@ def closed_form_alpha_1(p0: Array, st: Array, upper: Array, lower: Array, z_star
     return alpha * (1.0 - 1e-9)
 
 
-@numba.njit(cache=True)
-def guard_1(pose: Array, step: Array, upper: Array, lower: Array, z_star: float,
-            leg_min: float, leg_max: float, ang: Array, standoff: float, iterations: int,
-            out: Array) -> bool:  # pragma: no cover - compiled
-    """One member of :meth:`StrokeGuard.apply`: writes the step to take into ``out`` ``(6,)``
-    and returns whether the guard scaled it."""
-    T = np.empty((3, 3))
-    l0 = np.empty((6, 3))
-    l1 = np.empty((6, 3))
-    legs = np.empty(6)
-    tmp = np.empty(6)
-    p = np.empty(6)
-    rest = np.empty(6)
+@kernel()
+def _along(pose: Array, step: Array, alpha: float, out: Array) -> None:  # pragma: no cover
+    """``out = pose + alpha step`` (6 entries)."""
     for k in range(6):
-        tmp[k] = pose[k] + step[k]
-    if _pose_margin_1(tmp, upper, lower, z_star, leg_min, leg_max, ang, T, l0, legs) >= 0.0:
-        for k in range(6):
-            out[k] = step[k]
-        return False
-    lo = closed_form_alpha_1(pose, step, upper, lower, z_star, leg_min, leg_max, ang,
-                             standoff, T, l0, l1, tmp)
-    hi = 1.0
-    for k in range(6):
-        p[k] = pose[k] + lo * step[k]
-    first_ok = _pose_margin_1(p, upper, lower, z_star, leg_min, leg_max, ang, T, l0,
-                              legs) >= 0.0
-    if not first_ok:
-        hi = lo
-        lo = 0.0
+        out[k] = pose[k] + alpha * step[k]
+
+
+@kernel()
+def _bracket(pose: Array, step: Array, lo: float, hi: float, first_ok: bool, kin: Record,
+             g: Record, s: tuple) -> tuple[float, float, bool]:  # pragma: no cover
+    """Up to three closed-form steps from ``lo`` over the rest of the step, each checked by
+    inverse kinematics: ``(lo, hi, converged)``. ``s``: the scratch of :func:`guard_1`, whose
+    ``l_lo`` holds the leg vectors of ``pose + lo step`` on entry."""
+    T, l_lo, l1, l_t, legs, p, rest, q = s
     converged = False
     for _ in range(3):
+        _along(pose, step, lo, p)
         for k in range(6):
-            p[k] = pose[k] + lo * step[k]
             rest[k] = (1.0 - lo) * step[k]
-        more = closed_form_alpha_1(p, rest, upper, lower, z_star, leg_min, leg_max, ang,
-                                   standoff, T, l0, l1, tmp) * (1.0 - lo)
+        _along(p, rest, 1.0, q)
+        _legs_of(q, kin, T, l1)
+        more = closed_form_alpha_1(p, rest, l_lo, l1, kin, g.angle_limits,
+                                   g.standoff) * (1.0 - lo)
         converged = first_ok and more < 1e-7
         if converged:
             break
         trial = min(lo + more, hi)
-        for k in range(6):
-            p[k] = pose[k] + trial * step[k]
-        if _pose_margin_1(p, upper, lower, z_star, leg_min, leg_max, ang, T, l0, legs) >= 0.0:
+        _along(pose, step, trial, p)
+        _legs_of(p, kin, T, l_t)
+        if _margin_of(p, l_t, kin, g.angle_limits, legs) >= 0.0:
             lo = trial
+            l_lo[:, :] = l_t
         else:
             hi = trial
+    return lo, hi, converged
+
+
+GUARD_SCRATCH = 99
+"""Length of :func:`guard_1`'s scratch [-]: T (9), three sets of leg vectors (18 each), legs
+and margins (12), four poses (6 each)."""
+
+
+@kernel()
+def guard_1(pose: Array, step: Array, l_pose: Array, l_cand: Array, kin: Record, g: Record,
+            scratch: Array) -> bool:  # pragma: no cover - compiled
+    """One member of :meth:`StrokeGuard.apply` for a step known to leave the workspace:
+    scales the step ``step`` ``(6,)`` of the pose ``pose`` ``(6,)`` in place and returns
+    True. ``l_pose``, ``l_cand`` ``(6, 3)``: the leg vectors of ``pose`` and of
+    ``pose + step`` [m, fixed frame] (the motion base has them). ``scratch``
+    ``(GUARD_SCRATCH,)``: its work space (no allocation)."""
+    T = scratch[0:9].reshape((3, 3))
+    l_lo = scratch[9:27].reshape((6, 3))
+    l1 = scratch[27:45].reshape((6, 3))
+    l_t = scratch[45:63].reshape((6, 3))
+    legs = scratch[63:75]
+    tmp = scratch[75:81]
+    p = scratch[81:87]
+    rest = scratch[87:93]
+    q = scratch[93:99]
+    ang = g.angle_limits
+    lo = closed_form_alpha_1(pose, step, l_pose, l_cand, kin, ang, g.standoff)
+    hi = 1.0
+    _along(pose, step, lo, p)
+    _legs_of(p, kin, T, l_lo)
+    first_ok = _margin_of(p, l_lo, kin, ang, legs) >= 0.0
+    if not first_ok:
+        hi = lo
+        lo = 0.0
+        l_lo[:, :] = l_pose
+    lo, hi, converged = _bracket(pose, step, lo, hi, first_ok, kin, g,
+                                 (T, l_lo, l1, l_t, legs, p, rest, q))
     if not converged and hi - lo > 1e-7:
-        a, b = lo, hi
-        for _ in range(iterations):
-            mid = 0.5 * (a + b)
-            for k in range(6):
-                p[k] = pose[k] + mid * step[k]
-            if _pose_margin_1(p, upper, lower, z_star, leg_min, leg_max, ang, T, l0,
-                              legs) >= 0.0:
+        a, c = lo, hi
+        for _ in range(g.iterations):
+            mid = 0.5 * (a + c)
+            _along(pose, step, mid, p)
+            _legs_of(p, kin, T, l_t)
+            if _margin_of(p, l_t, kin, ang, legs) >= 0.0:
                 a = mid
             else:
-                b = mid
-            if b - a < 1e-7:
+                c = mid
+            if c - a < 1e-7:
                 break
         lo = a
-    m0 = _pose_margin_1(pose, upper, lower, z_star, leg_min, leg_max, ang, T, l0, legs)
+    m0 = _margin_of(pose, l_pose, kin, ang, legs)
+    scale = lo
     if m0 < 0.0:
-        for k in range(6):
-            tmp[k] = pose[k] + step[k]
-        m1 = _pose_margin_1(tmp, upper, lower, z_star, leg_min, leg_max, ang, T, l0, legs)
-        scale = 1.0 if m1 >= m0 else 0.0
-    else:
-        scale = lo
+        _along(pose, step, 1.0, tmp)
+        scale = 1.0 if _margin_of(tmp, l_cand, kin, ang, legs) >= m0 else 0.0
     for k in range(6):
-        out[k] = scale * step[k]
+        step[k] = scale * step[k]
     return True
 
 
-@numba.njit((A2, A2, A2, A2, F8, F8, F8, A1, F8, I8), cache=True)
-def _guard_batch(pose: Array, step: Array, upper: Array, lower: Array, z_star: float,
-                 leg_min: float, leg_max: float, ang: Array, standoff: float,
-                 iterations: int) -> tuple[Array, BoolArray]:  # pragma: no cover - compiled
+@kernel((A2, A2, _KINEMATICS, _GUARD))
+def _guard_batch(pose: Array, step: Array, kin: np.ndarray,
+                 g: np.ndarray) -> BoolArray:  # pragma: no cover - compiled
     n = pose.shape[0]
-    out = np.empty((n, 6))
     act = np.empty(n, dtype=np.bool_)
+    scratch = np.empty(GUARD_SCRATCH)
+    T = np.empty((3, 3))
+    l_pose = np.empty((6, 3))
+    l_cand = np.empty((6, 3))
+    cand = np.empty(6)
+    legs = np.empty(12)
     for b in range(n):
-        act[b] = guard_1(pose[b], step[b], upper, lower, z_star, leg_min, leg_max, ang,
-                         standoff, iterations, out[b])
-    return out, act
+        _along(pose[b], step[b], 1.0, cand)
+        _legs_of(cand, kin[0], T, l_cand)
+        act[b] = not _margin_of(cand, l_cand, kin[0], g[0].angle_limits, legs) >= 0.0
+        if act[b]:
+            _legs_of(pose[b], kin[0], T, l_pose)
+            guard_1(pose[b], step[b], l_pose, l_cand, kin[0], g[0], scratch)
+    return act

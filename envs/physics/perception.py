@@ -1,4 +1,4 @@
-"""Human vestibular perception models, batched (SPEC section 6).
+"""Human vestibular perception models, batched (docs/physics.md §6).
 
 Semicircular canals, per rotational axis (roll, pitch, yaw; Reid & Nahon 1985, Telban &
 Cardullo 2005)::
@@ -28,43 +28,71 @@ Initial state (*choice*): :meth:`VestibularModel.reset` puts both models in thei
 for a subject at rest and level (canals at zero; otoliths at the constant rest input), not at
 zero, so that a run started at rest has no spurious start-up transient of ``K g`` in z.
 Discretisation: Tustin on a controllable-canonical realisation
-(:class:`.filters.TransferFunction`), dt as given; the step of both models is one
-compiled kernel, :func:`vestibular_step` (numba, :func:`filters.tustin_step`).
+(:class:`.filters.TransferFunction`), dt as given. A member's two banks are one typed record,
+:data:`VESTIBULAR`; one member's step of both models is the compiled :func:`vestibular_step_1`
+(:func:`filters.filter2_step`, :func:`filters.filter3_step` per channel), which the core's
+compiled sim step calls and :meth:`VestibularModel.step` loops over a batch.
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PerceptionConfig
-from washout_gym.envs.physics.filters import IndexLike, TransferFunction, batch_index, tustin_step
-from washout_gym.envs.physics.jit import A1, A2, A3, B1, c64
+from washout_gym.envs.physics.filters import (
+    IndexLike,
+    TransferFunction,
+    batch_index,
+    filter2_step,
+    filter3_step,
+)
+from washout_gym.envs.physics.jit import A2, B1, F8, Record, c64, kernel, records, struct
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-__all__ = ["VestibularModel", "canal_polynomials", "otolith_polynomials", "vestibular_step"]
+__all__ = ["VestibularModel", "VESTIBULAR", "VESTIBULAR_MODEL", "canal_polynomials",
+           "otolith_polynomials", "vestibular_step_1"]
+
+VESTIBULAR = struct([("oto_xu", np.float64, (3, 3)), ("can_xu", np.float64, (4, 3))])
+"""One member's vestibular models (record type): the state of the otolith bank (x, y, z;
+order 2) and of the canal bank (roll, pitch, yaw; order 3), :class:`~.filters.FilterBank`
+layout."""
+
+VESTIBULAR_MODEL = struct([("oto_coef", np.float64, (9, 3)), ("can_coef", np.float64, (16, 3))])
+"""The vestibular models' discrete coefficients (record type; the same for every member)."""
+
+_VESTIBULARS, _VESTIBULAR_MODELS = records(VESTIBULAR), records(VESTIBULAR_MODEL)
 
 
-@numba.njit((A3, A3, A3, A3, A2, A2, A1, B1), cache=True)
-def vestibular_step(oto_coef: Array, oto_xu: Array, can_coef: Array, can_xu: Array,
-                    f: Array, omega: Array, g_vec: Array,
-                    remove_gravity: bool) -> tuple[Array, Array]:  # pragma: no cover
-    """One step of the otolith and canal banks (:meth:`VestibularModel.step`), in place.
-
-    ``f`` ``(B, 3)`` [m/s², body axes, gravity included]; ``omega`` ``(B, 3)`` [rad/s];
-    ``g_vec`` (0, 0, g) [m/s²], added to ``f`` when ``remove_gravity``. Returns new
-    ``(f_hat (B, 3) [m/s²], omega_hat (B, 3) [rad/s])``.
-    """
+@kernel()
+def vestibular_step_1(v: Record, vm: Record, g: float, remove_gravity: bool, f0: float,
+                      f1: float, f2: float, w0: float, w1: float, w2: float, out: Array,
+                      col: int) -> None:  # pragma: no cover - compiled
+    """One step of both models of one member (its :data:`VESTIBULAR` record ``v``, advanced
+    in place; coefficients ``vm``, :data:`VESTIBULAR_MODEL`): ``f`` [m/s², body axes, gravity
+    included] and ``w`` [rad/s] in, plus (0, 0, ``g``) on ``f`` when ``remove_gravity``;
+    perceived (f_hat [m/s²], omega_hat [rad/s]) to ``out[col:col + 6]``."""
     if remove_gravity:
-        fi = np.empty(f.shape)
-        for b in range(f.shape[0]):
-            for i in range(3):
-                fi[b, i] = f[b, i] + g_vec[i]
-        return tustin_step(oto_coef, oto_xu, fi), tustin_step(can_coef, can_xu, omega)
-    return tustin_step(oto_coef, oto_xu, f), tustin_step(can_coef, can_xu, omega)
+        f0 = f0 + 0.0
+        f1 = f1 + 0.0
+        f2 = f2 + g
+    oc, ox, cc, cx = vm.oto_coef, v.oto_xu, vm.can_coef, v.can_xu
+    out[col] = filter2_step(oc, ox, 0, f0)
+    out[col + 1] = filter2_step(oc, ox, 1, f1)
+    out[col + 2] = filter2_step(oc, ox, 2, f2)
+    out[col + 3] = filter3_step(cc, cx, 0, w0)
+    out[col + 4] = filter3_step(cc, cx, 1, w1)
+    out[col + 5] = filter3_step(cc, cx, 2, w2)
+
+
+@kernel((_VESTIBULARS, _VESTIBULAR_MODELS, F8, B1, A2, A2, A2))
+def _step_batch(v: np.ndarray, vm: np.ndarray, g: float, remove_gravity: bool, f: Array,
+                w: Array, out: Array) -> None:  # pragma: no cover - compiled
+    for b in range(f.shape[0]):
+        vestibular_step_1(v[b], vm[0], g, remove_gravity, f[b, 0], f[b, 1], f[b, 2], w[b, 0],
+                          w[b, 1], w[b, 2], out[b], 0)
 
 
 def canal_polynomials(cfg: PerceptionConfig) -> tuple[Array, Array]:
@@ -93,14 +121,18 @@ class VestibularModel:
         dt: sim step [s].
         remove_gravity: feed the otoliths ``f + (0, 0, g)`` instead of ``f`` (module doc).
         g: gravity [m/s²].
+        state: an array of ``batch`` :data:`VESTIBULAR` records to work in (a field of a larger
+            record, e.g. the core's); default: its own.
 
     Attributes:
         thresholds: ``(6,)`` perception thresholds: otoliths x, y, z [m/s²], then canals
             roll, pitch, yaw [rad/s] (from ``cfg``), in the order of ``(f_hat, omega_hat)``.
+        state: the ``(B,)`` :data:`VESTIBULAR` records the compiled step takes.
     """
 
     def __init__(self, cfg: PerceptionConfig, batch: int, dt: float, *,
-                 remove_gravity: bool = False, g: float = G0) -> None:
+                 remove_gravity: bool = False, g: float = G0,
+                 state: np.ndarray | None = None) -> None:
         self.cfg = cfg
         self.batch, self.dt, self.g = int(batch), float(dt), float(g)
         self.remove_gravity = bool(remove_gravity)
@@ -108,16 +140,28 @@ class VestibularModel:
         on, od = otolith_polynomials(cfg)
         self._canal = TransferFunction(self.batch, 3, self.dt, cn, cd)
         self._otolith = TransferFunction(self.batch, 3, self.dt, on, od)
-        self._g_vec = np.array([0.0, 0.0, self.g])
+        self.g_vec = np.array([0.0, 0.0, self.g])
+        self.state = np.zeros(self.batch, dtype=VESTIBULAR) if state is None else state
+        if self.state.shape != (self.batch,) or self.state.dtype != VESTIBULAR:
+            raise ValueError(f"state must be ({self.batch},) records of VESTIBULAR")
+        if self._otolith.order != 2 or self._canal.order != 3:
+            raise ValueError("the otolith model must be of order 2 and the canal model of "
+                             "order 3 (seed models)")
+        self.model = np.zeros(1, dtype=VESTIBULAR_MODEL)
+        """``(1,)`` the :data:`VESTIBULAR_MODEL` record (the coefficients of every member)."""
+        self.model["oto_coef"] = self._otolith.bank.coef[0]
+        self.model["can_coef"] = self._canal.bank.coef[0]
+        # the rest state (every member has the same models): computed once, copied on reset
+        f_rest = np.zeros(3) if self.remove_gravity else -self.g_vec
+        self._otolith.reset([0], u0=f_rest)
+        self._canal.reset([0], u0=np.zeros(3))
+        self.rest = (self._otolith.bank.xu[0].copy(), self._canal.bank.xu[0].copy())
+        """The state of both models at rest and level: ``(otolith xu (3, 3), canal xu
+        (4, 3))`` (the same for every member)."""
         self.thresholds: Array = np.array([*cfg.otolith_threshold, *cfg.canal_threshold],
                                           dtype=np.float64)
         self.thresholds.setflags(write=False)
         self.reset()
-
-    @property
-    def rest_specific_force(self) -> Array:
-        """``(3,)`` the otolith input of a subject at rest and level [m/s², body axes]."""
-        return np.zeros(3) if self.remove_gravity else -self._g_vec
 
     def reset(self, idx: IndexLike = None, f0: ArrayLike | None = None,
               omega0: ArrayLike | None = None) -> None:
@@ -129,11 +173,16 @@ class VestibularModel:
         "nothing felt" for any constant rate).
         """
         sel = batch_index(idx, self.batch)
-        f = -self._g_vec if f0 is None else np.asarray(f0, dtype=np.float64)
+        if f0 is None and omega0 is None:
+            self.state["oto_xu"][sel], self.state["can_xu"][sel] = self.rest
+            return
+        f = -self.g_vec if f0 is None else np.asarray(f0, dtype=np.float64)
         if self.remove_gravity:
-            f = f + self._g_vec
+            f = f + self.g_vec
         self._otolith.reset(sel, u0=f)
         self._canal.reset(sel, u0=np.zeros(3) if omega0 is None else omega0)
+        self.state["oto_xu"][sel] = self._otolith.bank.xu[sel]
+        self.state["can_xu"][sel] = self._canal.bank.xu[sel]
 
     def step(self, f: ArrayLike, omega: ArrayLike) -> tuple[Array, Array]:
         """One step: ``f`` ``(B, 3)`` [m/s², body axes, z down, gravity included] and
@@ -144,8 +193,6 @@ class VestibularModel:
         shape = (self.batch, 3)
         if fi.shape != shape or w.shape != shape:
             raise ValueError(f"f and omega must have shape {shape}, got {fi.shape}, {w.shape}")
-        return vestibular_step(*self.kernel_args(), fi, w, self._g_vec, self.remove_gravity)
-
-    def kernel_args(self) -> tuple[Array, Array, Array, Array]:
-        """The banks' coefficients and states, in :func:`vestibular_step`'s order."""
-        return self._otolith._coef, self._otolith._xu, self._canal._coef, self._canal._xu
+        out = np.empty((self.batch, 6))
+        _step_batch(self.state, self.model, self.g, self.remove_gravity, fi, w, out)
+        return out[:, :3], out[:, 3:]

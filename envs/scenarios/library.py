@@ -165,7 +165,10 @@ class ScenarioLibrary:
             # without a family key the file's own '# family:' header counts (else recordings)
             family = it.str("family") if it.has("family") else None
             it.finish()
-            if include_recordings:
+            known = family if family is not None else _csv_family(p)
+            if include_recordings and name is not None and known is not None:
+                lib._add_recording(p, split, name, known)   # read on first use
+            elif include_recordings:
                 lib.add_file(p, split=split, name=name, family=family)
         rec.finish()
         r.finish()
@@ -265,14 +268,24 @@ class ScenarioLibrary:
                                 f"name=...")
         self._entries[sc.name] = e
         self._built[sc.name] = sc
-        fam = self._families.get(sc.family)
-        if fam is None:
-            self._families[sc.family] = Family(sc.family, "file", split, "file",
-                                               "users' recordings", (sc.name,))
-        else:
-            self._families[sc.family] = Family(fam.name, fam.source, fam.split, fam.generator,
-                                               fam.description, (*fam.names, sc.name))
+        self._add_to_file_family(sc.family, split, sc.name)
         return sc.name
+
+    def _add_recording(self, path: Path, split: str, name: str, family: str) -> None:
+        """A named recording of the config, registered without reading it: it is read and
+        validated when first built (:meth:`get`), so a library (and an env) that never draws
+        it never pays for it."""
+        self._add(Entry(name, family, "file", split, "file", "", None, None, path))
+        self._add_to_file_family(family, split, name)
+
+    def _add_to_file_family(self, family: str, split: str, name: str) -> None:
+        fam = self._families.get(family)
+        if fam is None:
+            self._families[family] = Family(family, "file", split, "file", "users' recordings",
+                                            (name,))
+        else:
+            self._families[family] = Family(fam.name, fam.source, fam.split, fam.generator,
+                                            fam.description, (*fam.names, name))
 
     # -- queries ----------------------------------------------------------------------------
 
@@ -348,6 +361,28 @@ class ScenarioLibrary:
 
         return {n: self.get(n) for n in track(self.names(split), "scenarios", "scenarios",
                                               enabled=progress, leave=False)}
+
+
+def _csv_family(path: Path) -> str | None:
+    """The family a CSV recording's ``# family:`` header gives (``recordings`` without one),
+    read from the comment lines before its header only; None for another kind of file or one
+    that cannot be read (it is then read whole, which reports the problem)."""
+    if path.suffix.lower() != ".csv":
+        return None
+    try:
+        with path.open(encoding="utf-8") as fh:
+            for raw in fh:
+                line = raw.strip()
+                if not line:
+                    continue
+                if not line.startswith("#"):
+                    break
+                key, sep, value = line[1:].partition(":")
+                if sep and key.strip() == "family" and value.strip():
+                    return value.strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    return "recordings"
 
 
 def _profile_dict(ac: jsb.AircraftProfile) -> dict[str, Any]:
