@@ -41,13 +41,20 @@ AMPLIFY = 3.0           # the windows' cues (minus upright 1 g) x 3: limiter and
 AGENT_STEPS = 24        # > WINDOW / substeps: every member truncates and autoresets
 CORE_EVERY = 10         # sim steps per parameter change / stored sample of the core cases
 
+# The golden trajectories were recorded on main 5ce6bad, before the exact translational
+# scheme existed: every case pins the seed's scheme it was recorded with.
+_SEED = {"translational_scheme": "seed"}
 CASES: dict[str, tuple[str, dict[str, Any]]] = {
-    "spms_exact_guard": ("env/spms.yaml", {"limit_method": "exact", "stroke_guard": True}),
-    "spms_exact_noguard": ("env/spms.yaml", {"limit_method": "exact", "stroke_guard": False}),
-    "spms_seed_guard": ("env/spms.yaml", {"limit_method": "seed", "stroke_guard": True}),
-    "spms_seed_noguard": ("env/spms.yaml", {"limit_method": "seed", "stroke_guard": False}),
-    "fsaa_guard": ("env/fsaa.yaml", {"stroke_guard": True}),
-    "fsaa_noguard": ("env/fsaa.yaml", {"stroke_guard": False}),
+    "spms_exact_guard": ("env/spms.yaml", {"limit_method": "exact", "stroke_guard": True,
+                                           **_SEED}),
+    "spms_exact_noguard": ("env/spms.yaml", {"limit_method": "exact", "stroke_guard": False,
+                                             **_SEED}),
+    "spms_seed_guard": ("env/spms.yaml", {"limit_method": "seed", "stroke_guard": True,
+                                          **_SEED}),
+    "spms_seed_noguard": ("env/spms.yaml", {"limit_method": "seed", "stroke_guard": False,
+                                            **_SEED}),
+    "fsaa_guard": ("env/fsaa.yaml", {"stroke_guard": True, **_SEED}),
+    "fsaa_noguard": ("env/fsaa.yaml", {"stroke_guard": False, **_SEED}),
 }
 SINGLE = {"spms_exact_guard": "dryden-moderate-s0", "spms_seed_noguard": "transport_turn-s0",
           "fsaa_guard": "steps-sway-s0"}

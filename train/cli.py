@@ -19,6 +19,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                    "leg lengths, margins and predicted limits of SPMS poses"),
     "seed-check": ("washout_gym.train.cmd_seed_check",
                    "what the seed report's numbers imply, computed"),
+    "identity": ("washout_gym.train.cmd_identity",
+                 "the washout's identity check: unlimited cab, pass-through parameters"),
     "benchmark": ("washout_gym.train.cmd_benchmark",
                   "throughput of the physics core / environments against CartPole"),
     "scenarios": ("washout_gym.train.cmd_scenarios",

@@ -10,6 +10,7 @@ sim:
   servo_bandwidth: 50.0    # velocity-loop bandwidth [rad/s]
   pilot_head_m: [0.0, 0.0, -1.0]   # pilot's head above the moving-frame origin [m, body axes]
   threads: 0               # threads for large batches (0: $WASHOUT_GYM_THREADS, else all cores)
+  translational_scheme: exact   # exact (fixed frame, head point; docs/physics.md §4.7) | seed
 reference: washout/reference_fsaa.yaml
 decision_interval: 0.1     # agent step [s]; the action is held in between
 static: false              # true: one action sets the parameters for the whole scenario

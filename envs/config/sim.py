@@ -10,6 +10,9 @@ from washout_gym.envs.config.reader import Reader
 from washout_gym.envs.units import G0
 
 LIMIT_METHODS = ("exact", "seed")
+TRANSLATIONAL_SCHEMES = ("exact", "seed")
+"""The washout's translational schemes (docs/physics.md §4.7): ``exact`` (the default) and the
+seed's small-angle ``seed`` scheme."""
 BASES = ("spms", "fsaa")
 MAX_THREADS = 1024
 """Upper bound of ``sim.threads`` (more than numba has is capped at numba's count)."""
@@ -26,6 +29,10 @@ class SimConfig:
     relative to the moving-frame origin [m, cab body axes, z down]. g: gravity [m/s²].
     threads: threads the compiled step may spread a large batch over; 0 (the default) =
     ``$WASHOUT_GYM_THREADS`` if set, else every core numba sees (results do not depend on it).
+    translational_scheme: 'exact' (specific force to the fixed frame with the cab attitude,
+    gravity added there, high-passed and integrated there, for the pilot's head; the default)
+    or 'seed' (the seed's small-angle scheme: gravity removed in body z, body-axis
+    accelerations integrated before rotating); docs/physics.md §4.7.
     """
 
     dt: float = 0.01
@@ -39,6 +46,7 @@ class SimConfig:
     fsaa: FSAAConfig = field(default_factory=lambda: load_fsaa())
     perception: PerceptionConfig = field(default_factory=lambda: load_perception())
     threads: int = 0
+    translational_scheme: str = "exact"
 
 
 def read_sim_config(r: Reader) -> SimConfig:
@@ -56,6 +64,8 @@ def read_sim_config(r: Reader) -> SimConfig:
     fsaa = load_fsaa(r.str("fsaa", default="fsaa.yaml"))
     perception = load_perception(r.str("perception", default="perception.yaml"))
     threads = r.int("threads", 0, MAX_THREADS, default=d["threads"].default)
+    scheme = r.choice("translational_scheme", TRANSLATIONAL_SCHEMES,
+                      default=d["translational_scheme"].default)
     r.finish()
     return SimConfig(dt, base, method, guard, bw, (head[0], head[1], head[2]), g,
-                     spms, fsaa, perception, threads)
+                     spms, fsaa, perception, threads, scheme)

@@ -105,7 +105,8 @@ class MotionCueingCore:
         self.dt = sim.dt
         self.state = np.zeros(batch, dtype=CORE)
         st = self.state
-        self.washout = FSAAWashout(batch, sim.dt, sim.g, state=st["washout"])
+        self.washout = FSAAWashout(batch, sim.dt, sim.g, state=st["washout"],
+                                   scheme=sim.translational_scheme, head=sim.pilot_head)
         self.base: MotionBase = make_base(batch, sim, st["base"])
         self.cues = CabCues(batch, sim, st["cues"])
         self.perception_ac = VestibularModel(sim.perception, batch, sim.dt, remove_gravity=True,

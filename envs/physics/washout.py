@@ -87,13 +87,13 @@ from washout_gym.envs.physics.filters import (
     filter2_step,
     member_indices,
 )
-from washout_gym.envs.physics.frames import euler_rates_cs
+from washout_gym.envs.physics.frames import body_rates_cs, euler_rates_cs
 from washout_gym.envs.physics.jit import A2, F8, I1, Record, c64, kernel, records, struct
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
 
-__all__ = ["FSAAWashout", "WashoutCommand", "WASHOUT", "N_PARAMS", "washout_step_1",
+__all__ = ["FSAAWashout", "WashoutCommand", "WASHOUT", "SCHEMES", "N_PARAMS", "washout_step_1",
            "set_params_1"]
 
 N_PARAMS = len(PARAM_NAMES)
@@ -130,16 +130,28 @@ _S_NU, _S_RATE, _S_VWO, _S_APREV, _S_TILT, _N_STATE = 0, 3, 6, 9, 12, 14
 _K_KPT, _K_KPR, _K_TMAX, _K_TMIN, _K_NUA, _K_NUB, _N_COEF = 0, 3, 6, 7, 8, 11, 14
 
 
+SCHEMES: tuple[str, ...] = ("exact", "seed")
+"""The translational schemes (module docstring, docs/physics.md §4.7): ``exact`` (specific
+force to the fixed frame with the cab attitude, gravity added there, high-passed and integrated
+there, for the pilot's head) and ``seed`` (the seed's small-angle scheme: gravity removed in
+body z, body-axis accelerations high-passed and integrated, then rotated)."""
+
+_EXACT, _SEED = 0, 1
+
 WASHOUT = struct([("coef", np.float64, (9, _N_CH)), ("xu", np.float64, (3, _N_CH)),
                   ("st", np.float64, (_N_STATE,)), ("k", np.float64, (_N_COEF,)),
-                  ("params", np.float64, (N_PARAMS,))])
+                  ("params", np.float64, (N_PARAMS,)), ("scheme", np.int64),
+                  ("head", np.float64, (3,))])
 """One member's washout (record type).
 
 coef, xu: the filter bank of all 10 channels (:class:`~.filters.FilterBank` layout, order 2).
-st: ν [rad], previous high-passed Euler rates [rad/s], v_wo [m/s, body axes], previous a_c
-[m/s², body axes], tilt (phi, theta) [rad]; advanced in place. k: k_p,t [1/s], k_p,r [1/s],
-+-tilt_rate_max [rad/s], the leaky-trapezoid coefficients of ν [-, s]. params: the parameters
-in force (:data:`config.PARAM_NAMES` order, SI).
+st: ν [rad], previous high-passed Euler rates [rad/s], v_wo [m/s; seed: aircraft body axes,
+exact: frame S], previous a_c [m/s², the same axes], tilt (phi, theta) [rad]; advanced in
+place. k: k_p,t [1/s], k_p,r [1/s], +-tilt_rate_max [rad/s], the leaky-trapezoid coefficients
+of ν [-, s]. params: the parameters in force (:data:`config.PARAM_NAMES` order, SI). scheme:
+the translational scheme (index into :data:`SCHEMES`). head: the pilot's head relative to the
+moving-frame origin [m, cab body axes] (the exact scheme's cue point). scheme and head are
+constants: a reset keeps them.
 """
 
 _WASHOUTS = records(WASHOUT)
@@ -177,13 +189,28 @@ def washout_step_1(wo: Record, g: float, dt: float, f0: float, f1: float, f2: fl
     h2 = 0.5 * dt
     inv_dt = 1.0 / dt
     inv_g = 1.0 / g
-    # coordination input: the static specific force of the non-tilt attitude ν reached at
-    # the end of the last step (one sim step of delay)
-    u8 = g * np.sin(st[_S_NU + 1])
-    u9 = -g * np.sin(st[_S_NU]) * np.cos(st[_S_NU + 1])
-    y0 = filter2_step(coef, xu, 0, f0)
-    y1 = filter2_step(coef, xu, 1, f1)
-    y2 = filter2_step(coef, xu, 2, f2 + g)           # gravity out of the heave cue
+    phi, theta, psi = pose[3], pose[4], pose[5]
+    cf, sf, ct, st_, cp, sp = trig[0], trig[1], trig[2], trig[3], trig[4], trig[5]
+    exact = wo.scheme == _EXACT
+    if exact:
+        # the scaled cue f_s = f_rest + K (f_ac - f_rest), f_rest = (0, 0, -g) the upright
+        # 1 g [aircraft body axes], and the acceleration the pilot's head must have to feel
+        # it in the cab's attitude, a = T f_s + (0, 0, g) [fixed frame, z down], in frame S
+        prm = wo.params
+        u0, u1, u2 = body_to_s_cs(cf, sf, ct, st_, cp, sp, prm[_GX] * f0, prm[_GX + 1] * f1,
+                                  prm[_GX + 2] * (f2 + g) - g)
+        u2 -= g
+        u8 = 0.0   # no coordination term: the cab attitude is in T already
+        u9 = 0.0
+    else:
+        u0, u1, u2 = f0, f1, f2 + g                   # gravity out of the heave cue
+        # coordination input: the static specific force of the non-tilt attitude ν reached
+        # at the end of the last step (one sim step of delay)
+        u8 = g * np.sin(st[_S_NU + 1])
+        u9 = -g * np.sin(st[_S_NU]) * np.cos(st[_S_NU + 1])
+    y0 = filter2_step(coef, xu, 0, u0)
+    y1 = filter2_step(coef, xu, 1, u1)
+    y2 = filter2_step(coef, xu, 2, u2)
     y3 = filter2_step(coef, xu, 3, w0)
     y4 = filter2_step(coef, xu, 4, w1)
     y5 = filter2_step(coef, xu, 5, w2)
@@ -191,24 +218,36 @@ def washout_step_1(wo: Record, g: float, dt: float, f0: float, f1: float, f2: fl
     y7 = filter2_step(coef, xu, 7, f1)
     y8 = filter2_step(coef, xu, 8, u8)
     y9 = filter2_step(coef, xu, 9, u9)
-    phi, theta, psi = pose[3], pose[4], pose[5]
-    cf, sf, ct, st_ = trig[0], trig[1], trig[2], trig[3]
     # Rotational: high-passed Euler rates and the non-tilt attitude ν (leaky trapezoid).
     r0, r1, r2 = euler_rates_cs(cf, sf, ct, np.tan(theta), y3, y4, y5)
-    # Coordination: remove the high-passed specific force of the non-tilt attitude.
+    # Washed-out velocity; seed: coordination removes the high-passed specific force of the
+    # non-tilt attitude (y8, y9 are zero in the exact scheme).
     v0 = _integrate(st, k, 0, r0, y0 - y8, h2)
     v1 = _integrate(st, k, 1, r1, y1 - y9, h2)
     v2 = _integrate(st, k, 2, r2, y2, h2)
-    # Body axes -> fixed frame (T) -> S (z up); drift compensation.
-    vx, vy, vz = body_to_s_cs(cf, sf, ct, st_, trig[4], trig[5], v0, v1, v2)
+    # Residual tilt, (phi, theta) order: phi from -f_y, theta from +f_x; rate limited.
+    tmin, tmax = k[_K_TMIN], k[_K_TMAX]
+    dphi = _tilt(st, k, 0, y7 * -inv_g, phi, r0, tmin, tmax, dt, inv_dt)
+    dtheta = _tilt(st, k, 1, y6 * inv_g, theta, r1, tmin, tmax, dt, inv_dt)
+    dpsi = r2 - k[_K_KPR + 2] * psi
+    out[col + 3] = dphi
+    out[col + 4] = dtheta
+    out[col + 5] = dpsi
+    if exact:
+        # v is the head's velocity [m/s, S]; the origin's is v - T (omega x head), omega the
+        # cab body rate the rotational command asks for
+        p, q, r = body_rates_cs(cf, sf, ct, st_, dphi, dtheta, dpsi)
+        h = wo.head
+        lx, ly, lz = body_to_s_cs(cf, sf, ct, st_, cp, sp, q * h[2] - r * h[1],
+                                  r * h[0] - p * h[2], p * h[1] - q * h[0])
+        vx, vy, vz = v0 - lx, v1 - ly, v2 - lz
+    else:
+        # Body axes -> fixed frame (T) -> S (z up)
+        vx, vy, vz = body_to_s_cs(cf, sf, ct, st_, cp, sp, v0, v1, v2)
+    # Drift compensation.
     out[col] = vx - k[_K_KPT] * pose[0]
     out[col + 1] = vy - k[_K_KPT + 1] * pose[1]
     out[col + 2] = vz - k[_K_KPT + 2] * pose[2]
-    # Residual tilt, (phi, theta) order: phi from -f_y, theta from +f_x; rate limited.
-    tmin, tmax = k[_K_TMIN], k[_K_TMAX]
-    out[col + 3] = _tilt(st, k, 0, y7 * -inv_g, phi, r0, tmin, tmax, dt, inv_dt)
-    out[col + 4] = _tilt(st, k, 1, y6 * inv_g, theta, r1, tmin, tmax, dt, inv_dt)
-    out[col + 5] = r2 - k[_K_KPR + 2] * psi
 
 
 @kernel()
@@ -253,8 +292,10 @@ def set_params_1(wo: Record, dt: float, p: Array) -> None:  # pragma: no cover -
     state carries over."""
     c, k = wo.coef, wo.k
     h2 = 0.5 * dt
+    # the exact scheme scales the cue before rotating it (washout_step_1): unit-gain filters
+    exact = wo.scheme == _EXACT
     for j in range(3):
-        _hp2(c, j, p[_GX + j], p[_WX + j], p[_ZX + j], h2)
+        _hp2(c, j, 1.0 if exact else p[_GX + j], p[_WX + j], p[_ZX + j], h2)
         K, w = p[_GR + j] + 0.0, p[_WR + j]          # HP1, padded to order 2
         discretise_2(c, 3 + j, -w, 0.0, 0.0, -1.0, w, 0.0, -K, 0.0, K, h2)
         k[_K_KPT + j] = p[_KX + j]
@@ -327,13 +368,18 @@ class FSAAWashout:
 
         state: an array of ``batch`` :data:`WASHOUT` records to work in (a field of a larger
             record, e.g. the core's); default: its own.
+        scheme: the translational scheme, one of :data:`SCHEMES` (default ``exact``).
+        head: the pilot's head relative to the moving-frame origin [m, cab body axes, z down]
+            (the exact scheme's cue point).
 
     Attributes:
         state: the ``(B,)`` :data:`WASHOUT` records the compiled step takes.
     """
 
     def __init__(self, batch: int, dt: float, g: float = G0,
-                 params: ArrayLike | None = None, state: np.ndarray | None = None) -> None:
+                 params: ArrayLike | None = None, state: np.ndarray | None = None,
+                 scheme: str = "exact",
+                 head: ArrayLike = (0.0, 0.0, -1.0)) -> None:
         if batch < 1:
             raise ValueError(f"batch must be >= 1, got {batch}")
         if not (np.isfinite(dt) and dt > 0):
@@ -347,6 +393,15 @@ class FSAAWashout:
         self.state[:] = np.zeros((), dtype=WASHOUT)
         self.state["k"][:, _K_NUA:_K_NUA + 3] = 1.0
         self.state["params"] = np.nan
+        if scheme not in SCHEMES:
+            raise ValueError(f"unknown translational scheme {scheme!r}; allowed: "
+                             f"{list(SCHEMES)}")
+        self.scheme = scheme
+        self.state["scheme"] = SCHEMES.index(scheme)
+        hd = np.asarray(head, dtype=np.float64)
+        if hd.shape != (3,) or not np.isfinite(hd).all():
+            raise ValueError(f"head must be 3 finite numbers [m, cab body axes], got {head!r}")
+        self.state["head"] = hd
         if params is None:
             from washout_gym.envs.config import load_washout
             params = load_washout().vector()
