@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pytest
 
 from washout_gym.envs.config import SimConfig, load_washout
 from washout_gym.envs.physics.core import MotionCueingCore, simulate
@@ -36,14 +39,19 @@ def test_batch_members_are_independent() -> None:
         np.testing.assert_array_equal(big.perceived_sim[i], one.perceived_sim[0])
 
 
-def test_surge_pulse_gives_a_same_sign_onset_cue() -> None:
+@pytest.mark.parametrize("scheme", ["exact", "seed"])
+def test_surge_pulse_gives_a_same_sign_onset_cue(scheme: str) -> None:
     n = 400
     f = np.zeros((1, n, 3))
     f[..., 2] = -G0
     f[0, 50:150, 0] = 0.2 * G0
-    res = simulate(MotionCueingCore(1, SIM, load_washout()), f, np.zeros((1, n, 3)))
+    sim = dataclasses.replace(SIM, translational_scheme=scheme)
+    res = simulate(MotionCueingCore(1, sim, load_washout()), f, np.zeros((1, n, 3)))
     assert res.f_sim[0, 60:70, 0].mean() > 0.1  # onset cue in the right direction [m/s²]
-    assert res.metrics.correlation[0, 0] > 0.3
+    # the exact scheme's translational channel also sees the residual tilt (the cab attitude
+    # is in its transformation), so the two only add up where the high-pass stops: a smaller
+    # total cue in this 1 s pulse than the seed's, where they overlap
+    assert res.metrics.correlation[0, 0] > (0.2 if scheme == "exact" else 0.5)
 
 
 def test_results_do_not_depend_on_threads_or_batch_size() -> None:
