@@ -64,13 +64,14 @@ class Agent(ABC):
 
     def bind(self, cfg: EnvConfig) -> None:
         """Check that this agent can act in the env described by ``cfg`` (same exposed
-        parameters in the same order); raises :class:`CheckpointError` otherwise."""
+        parameters in the same order); raises :class:`CheckpointError` otherwise. Its action
+        size is the env's (one weight per vector of an action bank)."""
         names = tuple(p.name for p in cfg.action)
         if self.action_names is not None and tuple(self.action_names) != names:
             raise CheckpointError(
                 f"agent {self.name!r} was made for the action set {list(self.action_names)} "
                 f"but the environment {cfg.name!r} exposes {list(names)}")
-        self.n_actions = len(names)
+        self.n_actions = cfg.action_size
 
     def env_overrides(self, base: EnvConfig) -> dict[str, Any]:
         """Env-config overrides this agent needs on top of the evaluation's env ``base``

@@ -38,8 +38,8 @@ if TYPE_CHECKING:
 
 Array = NDArray[np.float64]
 
-__all__ = ["ActionParameter", "ActionMap", "ACTION_MAP", "MAX_ACTIONS", "action_space",
-           "map_actions", "params_of"]
+__all__ = ["ActionParameter", "ActionMap", "BankActions", "ACTION_MAP", "MAX_ACTIONS",
+           "action_space", "map_actions", "params_of"]
 
 MAX_ACTIONS = 25
 """At most this many exposed parameters (the length of the parameter vector)."""
@@ -263,3 +263,61 @@ class ActionMap:
         if a.dtype not in _VALIDATE:
             a = a.astype(np.float64)
         return np.ascontiguousarray(a)
+
+
+class BankActions:
+    """The action of an env with an action bank (:class:`~washout_gym.envs.config.env.ActionBank`):
+    one entry per bank vector, ``a`` in [-1, 1]^K, and the parameters in force the blend of the
+    vectors with weights ``softmax(temperature * a)`` (in the normalised coordinates of the
+    env's :class:`ActionMap`, where the log-scale parameters blend geometrically). ``a = 0``
+    is the bank's mean; one entry at +1 and the rest at -1 gives that vector a weight of
+    ``1 / (1 + (K - 1) exp(-2 temperature))`` (0.9997 for K = 18 at the default temperature
+    4), so the agent can choose as well as blend.
+
+    Args:
+        bank: the bank. actions: the env's action map (the vectors' coordinates).
+    """
+
+    def __init__(self, bank: Any, actions: ActionMap) -> None:
+        self.vectors = np.asarray(bank.vectors, dtype=np.float64)
+        if self.vectors.ndim != 2 or self.vectors.shape[1] != actions.size:
+            raise ValueError(f"bank vectors of shape {self.vectors.shape}; the action map has "
+                             f"{actions.size} entries")
+        self.labels = tuple(bank.labels)
+        self.temperature = float(bank.temperature)
+        self.size = self.vectors.shape[0]
+        self.names = tuple(f"bank:{label}" for label in self.labels)
+        self.space = action_space(self.size)
+
+    def weights(self, a: Array) -> Array:
+        """``(B, K)`` the blend weights of ``(B, K)`` actions in [-1, 1]."""
+        z = self.temperature * np.asarray(a, dtype=np.float64)
+        z -= z.max(axis=1, keepdims=True)
+        w = np.exp(z)
+        w /= w.sum(axis=1, keepdims=True)
+        return np.asarray(w)
+
+    def blend(self, actions: object, batch: int) -> tuple[Array, NDArray[np.int64]]:
+        """Validate ``(batch, K)`` bank actions (as :meth:`ActionMap.validate`: real, finite,
+        clipped to [-1, 1] and counted) and return ``((batch, d)`` the blended actions of the
+        env's action map, ``(batch,)`` the clipped count)."""
+        if isinstance(actions, (str, bytes)) or actions is None:
+            raise ActionError(f"action must be an array of {self.size} floats in [-1, 1] (one "
+                              f"weight per bank vector), got {type(actions).__name__}")
+        a = np.asarray(actions)
+        if a.dtype.kind not in "fiu":
+            raise ActionError(f"action must be real numbers (float32 preferred), got dtype "
+                              f"{a.dtype}; expected {self.size} bank weights in [-1, 1]")
+        expected = (batch, self.size)
+        if a.shape != expected:
+            shown = expected[1:] if batch == 1 else expected
+            raise ActionError(f"action has shape {a.shape[1:] if batch == 1 else a.shape}, "
+                              f"expected {shown} (one weight per bank vector: "
+                              f"{list(self.labels)})")
+        a = a.astype(np.float64)
+        if not np.isfinite(a).all():
+            raise ActionError("action contains non-finite values (NaN or inf); every bank "
+                              "weight must be a finite number in [-1, 1]")
+        clipped = ((a < -1.0) | (a > 1.0)).sum(axis=1).astype(np.int64)
+        w = self.weights(np.clip(a, -1.0, 1.0))
+        return np.ascontiguousarray(np.clip(w @ self.vectors, -1.0, 1.0)), clipped

@@ -26,8 +26,23 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.action import ACTION_MAP, MAX_ACTIONS, ActionMap, Validated, params_of
+from washout_gym.envs.action import (
+    ACTION_MAP,
+    MAX_ACTIONS,
+    ActionMap,
+    BankActions,
+    Validated,
+    params_of,
+)
 from washout_gym.envs.config.env import EnvConfig
+from washout_gym.envs.cue_features import (
+    CUE_FEATURES,
+    FEATURE_MODEL,
+    feature_model,
+    features_out_1,
+    features_reset_1,
+    features_step_1,
+)
 from washout_gym.envs.errors import ScenarioError
 from washout_gym.envs.observation import (
     MAX_SIGNALS,
@@ -35,10 +50,12 @@ from washout_gym.envs.observation import (
     ObservationMap,
     Scales,
     observe_1,
+    select_blocks,
 )
 from washout_gym.envs.observation import signal_slices as _signal_slices
 from washout_gym.envs.physics.core import MotionCueingCore, core_step_of
 from washout_gym.envs.physics.jit import (
+    A1,
     A2,
     A3,
     F4_2,
@@ -74,6 +91,7 @@ from washout_gym.envs.physics.motion_base import limits_1, margin_1
 from washout_gym.envs.physics.washout import set_params_1
 from washout_gym.envs.reward import REWARD, REWARD_TERMS, reward_record, reward_terms_1
 from washout_gym.envs.scenarios.bank import ScenarioBank
+from washout_gym.envs.shadow import shadow_errors
 
 Array = NDArray[np.float64]
 
@@ -98,23 +116,25 @@ INFO_ITEMS: tuple[tuple[str, int], ...] = tuple(
 """``(key, column)`` of the ``info`` entries (the info row without reward and end flags)."""
 
 _SIG = _signal_slices(0)
-_S_AF, _S_AW, _S_PAC, _S_PSIM, _S_POSE, _S_VEL, _S_MARG, _S_LIM, _S_ERR, _S_PROG, _S_ACT = (
+_S_AF, _S_AW, _S_PAC, _S_PSIM, _S_POSE, _S_VEL, _S_MARG, _S_LIM, _S_ERR, _S_FEAT, _S_ACT = (
     _SIG[k].start for k in ("aircraft_f", "aircraft_omega", "perceived_ac", "perceived_sim",
-                            "pose", "velocity", "margins", "limits", "error_rms", "progress",
-                            "action"))
+                            "pose", "velocity", "margins", "limits", "error_rms",
+                            "cue_features", "action"))
 _C_PAC, _C_PSIM, _C_MARG, _C_NEG, _C_POS = (STEP[k].start for k in (
     "perceived_ac", "perceived_sim", "margins", "limits_neg", "limits_pos"))
 
 EPISODE_MODEL = struct([("substeps", np.int64), ("static", np.bool_), ("max_steps", np.int64),
                         ("dt", np.float64), ("g", np.float64),
                         ("terminate_violation", np.bool_), ("terminate_guard", np.bool_),
-                        ("reward", REWARD), ("action", ACTION_MAP), ("obs", OBS_MAP)])
+                        ("reward", REWARD), ("action", ACTION_MAP), ("obs", OBS_MAP),
+                        ("features", FEATURE_MODEL)])
 """The episodes' constants (record type). substeps: sim steps per agent step. static: one
 action per episode (the whole scenario in one step). max_steps: horizon cap in agent steps (0:
 the scenario's end). dt [s], g [m/s²]. terminate_violation, terminate_guard: the events that
 end an episode. reward, action, obs: the reward weights, the action map and the observation
 (:data:`~washout_gym.envs.reward.REWARD`, :data:`~washout_gym.envs.action.ACTION_MAP`,
-:data:`~washout_gym.envs.observation.OBS_MAP`)."""
+:data:`~washout_gym.envs.observation.OBS_MAP`). features: the cue features' constants
+(:data:`~washout_gym.envs.cue_features.FEATURE_MODEL`)."""
 
 EPISODE = struct([("start", np.int64), ("length", np.int64), ("k", np.int64),
                   ("t_agent", np.int64), ("horizon", np.int64),
@@ -122,12 +142,16 @@ EPISODE = struct([("start", np.int64), ("length", np.int64), ("k", np.int64),
                   ("signals", np.float64, (MAX_SIGNALS,)), ("interval", SUMS),
                   ("episode", SUMS), ("episode_return", np.float64),
                   ("params", np.float64, (MAX_ACTIONS,)),
-                  ("scratch", np.float64, (MAX_ACTIONS,))])
+                  ("scratch", np.float64, (MAX_ACTIONS,)), ("features", CUE_FEATURES),
+                  ("shadow", np.float64), ("shadow_mean", np.float64)])
 """One member's episode (record type), advanced in place by :func:`agent_step_members`. start,
 length: the bank row of the scenario's first sample and its length [sim steps]. k: sim steps
 flown. t_agent: agent steps taken. horizon: agent steps in the episode. action: the action in
 force (first d entries). signals: :data:`~washout_gym.envs.observation.SIGNALS`. interval,
-episode: fidelity sums. episode_return. params, scratch: work space."""
+episode: fidelity sums. episode_return. params, scratch: work space. features: the cue
+features' state (:data:`~washout_gym.envs.cue_features.CUE_FEATURES`). shadow: the interval's
+sum of the shadow drive's weighted squared perceived error, shadow_mean its mean over the
+whole episode (the shadow rewards, :mod:`washout_gym.envs.reward`)."""
 
 _CORE_MODELS, _CORES = records(CORE_MODEL), records(CORE)
 _MODELS, _EPISODES = records(EPISODE_MODEL), records(EPISODE)
@@ -166,7 +190,7 @@ def signals_1(em: Record, r: Record, e: Record, bank: Array) -> None:  # pragma:
         sig[_S_VEL + i] = base.velocity[i]
         sig[_S_MARG + i] = st[_C_MARG + i]
         sig[_S_ERR + i] = np.sqrt(e.interval.sums[0, i] / n)
-    sig[_S_PROG] = e.t_agent / max(e.horizon, 1)
+    features_out_1(em.features, e.features, sig, _S_FEAT)
     for j in range(em.action.size):
         sig[_S_ACT + j] = e.action[j]
 
@@ -199,7 +223,7 @@ def _info_1(em: Record, e: Record, reward: float,
 
 
 @kernel()
-def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
+def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array, shadow: Array,
                   action: Array, changed: bool, lin: Array, pre: Array,
                   obs: NDArray[np.float32], info: Array, trace: Array,
                   b: int) -> None:  # pragma: no cover - compiled
@@ -208,6 +232,7 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
         params_of(em.action, lin, pre, e.params)
         set_params_1(r.washout, cm.dt, e.params[:em.action.n_params])
     clear_1(e.interval)
+    e.shadow = 0.0
     n = sim_steps_1(em, e)
     last = e.start + e.length - 1     # a member stepped past its end holds the last sample
     tracing = trace.shape[0] > 0
@@ -215,15 +240,16 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
         k = min(e.start + e.k + j, last)
         step_1(cm, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5],
                e.interval)
-        # a per-member quantity the observation shows, updated every sim step (filters of
-        # the aircraft cues, say: a field of EPISODE and a signal), is advanced here
+        features_step_1(em.features, e.features, bank, k, em.g)
+        e.shadow += shadow[k]
         if tracing:
             trace_1(r, trace, b, j)
     e.k += n
     e.t_agent += 1
     merge_1(e.episode, e.interval)
     d = em.action.size
-    rw = reward_terms_1(em.reward, e.interval, action, e.action, d, e.scratch, info, _I_TERMS)
+    rw = reward_terms_1(em.reward, e.interval, action, e.action, d, e.scratch, info, _I_TERMS,
+                        e.shadow, e.shadow_mean, e.horizon)
     for j in range(d):
         e.action[j] = action[j]
     e.episode_return += rw
@@ -232,12 +258,13 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array,
     observe_1(e.signals, em.obs, obs)
 
 
-_STEP = (_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, A2, M1, A2, A2, F4_2, A2, A3)
+_STEP = (_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, A1, A2, M1, A2, A2, F4_2, A2, A3)
 
 
 @kernel(_STEP)
 def agent_step_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarray,
-                       bank: Array, action: Array, changed: NDArray[np.bool_], lin: Array,
+                       bank: Array, shadow: Array, action: Array,
+                       changed: NDArray[np.bool_], lin: Array,
                        pre: Array, obs: NDArray[np.float32], info: Array,
                        trace: Array) -> None:  # pragma: no cover - compiled
     """One agent step of every member (module docstring): validated ``action`` ``(B, d)``,
@@ -246,13 +273,13 @@ def agent_step_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.nd
     ``info`` ``(B, len(INFO_COLUMNS))``; a non-empty ``trace`` ``(B, n, TRACE_SIZE)`` receives
     the sim steps."""
     for b in range(cs.shape[0]):
-        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, action[b], changed[b], lin[b], pre[b],
-                      obs[b], info[b], trace, b)
+        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, shadow, action[b], changed[b], lin[b],
+                      pre[b], obs[b], info[b], trace, b)
 
 
 @kernel((*_STEP, I8), parallel=True)
 def agent_step_members_parallel(cm: np.ndarray, cs: np.ndarray, em: np.ndarray,
-                                es: np.ndarray, bank: Array, action: Array,
+                                es: np.ndarray, bank: Array, shadow: Array, action: Array,
                                 changed: NDArray[np.bool_], lin: Array, pre: Array,
                                 obs: NDArray[np.float32], info: Array, trace: Array,
                                 n_threads: int) -> None:  # pragma: no cover - compiled
@@ -260,8 +287,8 @@ def agent_step_members_parallel(cm: np.ndarray, cs: np.ndarray, em: np.ndarray,
     as :func:`~washout_gym.envs.physics.jit.run_members` sets; ``n_threads`` is for the
     record)."""
     for b in numba.prange(cs.shape[0]):
-        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, action[b], changed[b], lin[b], pre[b],
-                      obs[b], info[b], trace, b)
+        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, shadow, action[b], changed[b], lin[b],
+                      pre[b], obs[b], info[b], trace, b)
 
 
 @kernel((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, I1, I1, I1, I1))
@@ -287,7 +314,9 @@ def _reset_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarra
         margin_1(m.base, r.base, r.step, _C_MARG)
         e.start, e.length, e.horizon = start[i], length[i], horizon[i]
         e.k, e.t_agent, e.episode_return = 0, 0, 0.0
+        e.shadow = 0.0
         e.action[:] = 0.0
+        features_reset_1(e.features, bank, start[i], E.g)
         clear_1(e.interval)
         clear_1(e.episode)
         signals_1(E, r, e, bank)
@@ -360,15 +389,26 @@ class EpisodeBatch:
         self.substeps = cfg.substeps
         self.core = MotionCueingCore(batch, cfg.sim, cfg.reference)
         self.pool = scenario_pool(cfg)
+        self._families: list[list[str]] | None = None
+        if cfg.sampling == "family":
+            from washout_gym.envs.scenarios import ScenarioLibrary
+
+            lib = ScenarioLibrary.from_config(cfg.scenario_config)
+            groups: dict[str, list[str]] = {}
+            for n in self.pool:
+                groups.setdefault(lib.entry(n).family, []).append(n)
+            self._families = [groups[f] for f in sorted(groups)]
         self.bank = ScenarioBank(cfg.scenario_config, cfg.sim.dt)
         self.bank.ensure(self.pool)
         self.actions = ActionMap(cfg.action, cfg.reference)
         self.n_act = self.actions.size
-        self.action_space = self.actions.space
+        self.bank_actions = None if cfg.bank is None else BankActions(cfg.bank, self.actions)
+        self.action_space = (self.actions.space if self.bank_actions is None
+                             else self.bank_actions.space)
         base = self.core.base
         self.scales = Scales(cfg.sim.g, self.core.thresholds, base.p_l, base.v_l,
                              base.margin_scale)
-        self.obs_map = ObservationMap(self.n_act, self.scales)
+        self.obs_map = ObservationMap(self.n_act, self.scales, select_blocks(cfg.observation))
         self.obs_dim = self.obs_map.size
         self.observation_space = self.obs_map.space
         m = np.zeros(1, dtype=EPISODE_MODEL)
@@ -378,6 +418,7 @@ class EpisodeBatch:
         m["terminate_guard"] = "guard_activation" in cfg.terminate_on
         m["reward"], m["action"] = reward_record(cfg.reward), self.actions.record
         m["obs"] = self.obs_map.record
+        m["features"] = feature_model(cfg.sim.dt, self.core.thresholds)
         self.model = m
         """``(1,)`` the :data:`EPISODE_MODEL` record."""
         self.state = np.zeros(batch, dtype=EPISODE)
@@ -389,6 +430,11 @@ class EpisodeBatch:
         self._started = np.zeros(batch, dtype=bool)
         self._observers: list[Callable[[SimSteps], None]] = []
         self._no_trace = np.zeros((0, 0, TRACE_SIZE))
+        self._shadow_of: dict[str, Array] = {}    # scenario -> shadow drive's error per step
+        self.shadow = np.zeros(self.bank.data.shape[0])
+        """``(M,)`` the shadow drive's weighted squared perceived error per bank row (zero
+        unless the reward compares with a shadow, :mod:`washout_gym.envs.shadow`)."""
+        self._sync_shadow()
 
     @property
     def cfg(self) -> EnvConfig:
@@ -449,6 +495,7 @@ class EpisodeBatch:
         unknown = [n for n in names if n not in self.bank.index]
         if unknown:
             self.bank.ensure(unknown)  # raises ScenarioError for a name no library has
+            self._sync_shadow()
         idx = np.asarray(idx, dtype=np.intp)
         sc = np.array([self.bank.index[n] for n in names], dtype=np.intp)
         lengths = self.bank.lengths[sc]
@@ -464,6 +511,13 @@ class EpisodeBatch:
                        self.bank.data, idx.astype(np.int64), self.bank.offsets[sc],
                        lengths.astype(np.int64),
                        np.ones_like(steps) if self.cfg.static else steps.astype(np.int64))
+        if self._shadow_of:
+            n_sim = steps * self.substeps if not self.cfg.static else \
+                np.minimum(lengths // self.substeps * self.substeps,
+                           steps * self.substeps)
+            self.state["shadow_mean"][idx] = [
+                float(self._shadow_of[names[i]][:max(int(n_sim[i]), 1)].mean())
+                for i in range(len(names))]
         self._started[idx] = True
 
     def sim_steps_of_episode(self) -> NDArray[np.intp]:
@@ -473,10 +527,48 @@ class EpisodeBatch:
             lengths = np.minimum(lengths, self.cfg.max_episode_steps * self.substeps)
         return lengths
 
+    def draw_scenario(self, rng: np.random.Generator) -> str:
+        """A scenario of the pool for a new episode, drawn with ``rng`` (the env's seeded
+        generator): uniformly over the pool, or (``scenarios.sampling: family``) a family
+        uniformly, then a scenario of it uniformly, so that every family weighs the same, as
+        in the evaluation's headline."""
+        if self._families is None:
+            return self.pool[int(rng.integers(len(self.pool)))]
+        fam = self._families[int(rng.integers(len(self._families)))]
+        return fam[int(rng.integers(len(fam)))]
+
     def validate_actions(self, actions: object) -> Validated:
         """Check a ``(B, d)`` batch of actions (:meth:`ActionMap.validate`) against the action
-        in force. Raises :class:`~washout_gym.envs.errors.ActionError` on NaN/inf/shape/dtype."""
+        in force; with an action bank, a ``(B, K)`` batch of bank weights first
+        (:meth:`BankActions.blend`). Raises :class:`~washout_gym.envs.errors.ActionError` on
+        NaN/inf/shape/dtype."""
+        if self.bank_actions is not None:
+            blended, clipped = self.bank_actions.blend(actions, self.batch)
+            v = self.actions.validate(blended, self.batch, self.state["action"])
+            return v._replace(clipped=clipped)
         return self.actions.validate(actions, self.batch, self.state["action"])
+
+    def _sync_shadow(self) -> None:
+        """The shadow drive's errors for every scenario of the bank (computed once per
+        scenario; only when the reward uses them), aligned with the bank's rows."""
+        rw = self.cfg.reward
+        if rw.mode == "error":
+            return
+        todo = [n for n in self.bank.names if n not in self._shadow_of]
+        if todo:
+            params = (rw.shadow or self.cfg.reference).vector()
+            ix = [self.bank.index[n] for n in todo]
+            e2 = shadow_errors(self.cfg.sim, params, self.bank.data,
+                               self.bank.offsets[ix], self.bank.lengths[ix],
+                               rw.channel_weights)
+            for n, i in zip(todo, ix):
+                o, n_rows = int(self.bank.offsets[i]), int(self.bank.lengths[i])
+                self._shadow_of[n] = e2[o:o + n_rows].copy()
+        shadow = np.zeros(self.bank.data.shape[0])
+        for n, i in self.bank.index.items():
+            o = int(self.bank.offsets[i])
+            shadow[o:o + int(self.bank.lengths[i])] = self._shadow_of[n]
+        self.shadow = shadow
 
     def add_observer(self, fn: Callable[[SimSteps], None]) -> None:
         """Call ``fn`` with the :class:`SimSteps` of every later agent step."""
@@ -500,8 +592,8 @@ class EpisodeBatch:
             trace, k0 = np.zeros((B, n, TRACE_SIZE)), s["k"].copy()
         cs = self.core
         run_members(agent_step_members, agent_step_members_parallel,
-                    (cs.model, cs.state, self.model, s, self.bank.data, v.action, v.changed,
-                     v.lin, v.pre, obs, info, trace), B, cs.threads)
+                    (cs.model, cs.state, self.model, s, self.bank.data, self.shadow, v.action,
+                     v.changed, v.lin, v.pre, obs, info, trace), B, cs.threads)
         if k0 is not None:
             self._notify(k0, trace)
         out: dict[str, np.ndarray] = {k: info[:, i] for k, i in INFO_ITEMS}

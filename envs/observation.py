@@ -5,7 +5,9 @@ itself and the table in the env's docstring (a test checks that docstring agains
 Each agent step the env's compiled step writes, per member, a row of *signals* (:data:`SIGNALS`:
 named quantities in SI units — the aircraft cues now, the last sim step's perceived cue, the
 cab's pose and velocity, margins, predicted limits, the action in force, the last interval's
-errors, the progress); a :class:`Block` shows one signal to the agent, divided by its scale.
+errors, the multi-timescale features of the aircraft cues); a :class:`Block` shows one signal
+to the agent, divided by its scale. An env config's ``observation.blocks`` chooses which
+blocks the observation holds (default: all).
 The scales come from the configuration and the motion base (:class:`Scales`), not from code:
 gravity, the perception thresholds, the base's position and velocity limits and what its
 margins are measured against; the two that are choices of this table, the typical aircraft
@@ -27,6 +29,7 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.action import MAX_ACTIONS
+from washout_gym.envs.cue_features import N_FEATURES
 from washout_gym.envs.physics.jit import A2, F4_2, Record, kernel, records, struct
 
 Array = NDArray[np.float64]
@@ -40,6 +43,9 @@ RATE_SCALE = 0.35
 ERROR_SCALE = 5.0
 """The error block's scale: an RMS perceived error of 5 thresholds reads 1."""
 
+FEATURE_SCALE = 3.0
+"""The cue features' scale: a band at e^3 - 1 = 19 thresholds RMS reads 1."""
+
 SIGNALS: tuple[tuple[str, int | None], ...] = (
     ("aircraft_f", 3),       # aircraft specific force now + (0, 0, g) [m/s², body axes]
     ("aircraft_omega", 3),   # aircraft body rate now [rad/s, body axes]
@@ -50,7 +56,7 @@ SIGNALS: tuple[tuple[str, int | None], ...] = (
     ("margins", 6),          # leg (FSAA: axis) margins of the pose [m, rad]
     ("limits", 6),           # predicted translational limits x-, y-, z-, x+, y+, z+ [m, S]
     ("error_rms", 6),        # last interval's RMS perceived error / threshold [-]
-    ("progress", 1),         # agent steps taken / horizon [-]
+    ("cue_features", N_FEATURES),   # multi-timescale features of the aircraft cues [-]
     ("action", None),        # the action in force, d entries [-]
 )
 """The per-member signals of the env's compiled step, in row order (None: the action size)."""
@@ -120,9 +126,26 @@ BLOCKS: tuple[Block, ...] = (
           lambda s: 1.0),
     Block("error_rms", "last interval's RMS perceived error per channel", "-",
           f"/ ({ERROR_SCALE:g} x threshold)", lambda s: ERROR_SCALE),
-    Block("progress", "scenario progress", "-", "agent step / horizon", lambda s: 1.0),
+    Block("cue_features", "aircraft-cue context per channel (fx..r): levels of 4 bands "
+          "(periods < 3 s .. ~3 min) and the sustained level (envs/cue_features.py)", "-",
+          "log(1 + rms / threshold), asinh(level / threshold), / 3", lambda s: FEATURE_SCALE),
 )
-"""The observation, in order."""
+"""The observation, in order (the default: every block). Nothing in it depends on the future
+of the flight (docs/physics.md, addendum): not the scenario's length, end, family or name."""
+
+BLOCK_NAMES: tuple[str, ...] = tuple(b.signal for b in BLOCKS)
+"""The blocks an env config's ``observation.blocks`` may list (by their signal's name)."""
+
+
+def select_blocks(names: tuple[str, ...] | None) -> tuple[Block, ...]:
+    """The blocks named ``names`` in :data:`BLOCKS` order (None: all); a ``ValueError``
+    naming an unknown one and what is allowed."""
+    if names is None:
+        return BLOCKS
+    unknown = [n for n in names if n not in BLOCK_NAMES]
+    if unknown:
+        raise ValueError(f"unknown observation block(s) {unknown}; allowed: {list(BLOCK_NAMES)}")
+    return tuple(b for b in BLOCKS if b.signal in names)
 
 
 class ObservationMap:

@@ -35,8 +35,7 @@ class WashoutSB3VecEnv(VecEnv):
         self._reset_once = False
 
     def _pick(self, idx: np.ndarray) -> list[str]:
-        pool = self.batch.pool
-        return [pool[int(self._rngs[i].integers(len(pool)))] for i in idx]
+        return [self.batch.draw_scenario(self._rngs[i]) for i in idx]
 
     def reset(self) -> np.ndarray:
         """Reset every member; seeds given by :meth:`seed` (member i gets ``seed + i``) and

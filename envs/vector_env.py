@@ -62,11 +62,10 @@ class WashoutTuningVectorEnv(VectorEnv):
         self._reset_once = False
 
     def _pick(self, idx: NDArray[np.intp], names: list[str | None] | None) -> list[str]:
-        pool = self.batch.pool
         out = []
         for j, i in enumerate(idx):
             n = None if names is None else names[j]
-            out.append(n if n is not None else pool[int(self._rngs[i].integers(len(pool)))])
+            out.append(n if n is not None else self.batch.draw_scenario(self._rngs[i]))
         return out
 
     def reset(self, *, seed: int | list[int] | None = None,

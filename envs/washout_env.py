@@ -45,9 +45,18 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     wrongly shaped or non-numeric action raises :class:`~washout_gym.envs.errors.ActionError`;
     out-of-range entries are clipped and counted in ``info["clipped_actions"]``.
 
+    With an ``action_bank`` (a ``bank.json`` of ``washout-gym tune --bank``: K static vectors,
+    each tuned for one context), the action is ``Box(-1, 1, (K,), float32)`` instead and d = K:
+    the parameters in force are the blend ``sum_k w_k v_k`` of the bank's vectors (in the
+    action coordinates above) with weights ``w = softmax(temperature * a)``
+    (:class:`~washout_gym.envs.action.BankActions`).
+
     ## Observation Space
 
-    ``Box(-10, 10, (43 + d,), float32)``; every entry is clipped to [-10, 10].
+    ``Box(-10, 10, (72 + d,), float32)``; every entry is clipped to [-10, 10]. This is the default,
+    every block; an env config's ``observation: {blocks: [...]}`` keeps only the blocks it names
+    (by their signal names, :data:`~washout_gym.envs.observation.BLOCK_NAMES`). Nothing in it
+    depends on the flight's future (its length, end, family or name).
 
     | index        | meaning                                                   | unit   | normalisation          |
     |--------------|-----------------------------------------------------------|--------|------------------------|
@@ -60,7 +69,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | 30-35        | predicted translational limits: x-, y-, z-, x+, y+, z+    | m      | / Table 2 limit        |
     | 36 .. 35+d   | current washout parameters as actions                     | -      | in [-1, 1]             |
     | 36+d .. 41+d | last interval's RMS perceived error per channel           | -      | / (5 x threshold)      |
-    | 42+d         | scenario progress                                         | -      | agent step / horizon   |
+    | 42+d .. 71+d | aircraft-cue context per channel (fx..r): levels of 4 bands (periods < 3 s .. ~3 min) and the sustained level (envs/cue_features.py) | - | log(1 + rms / threshold), asinh(level / threshold), / 3 |
 
     ## Rewards
 
@@ -71,13 +80,17 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     fidelity metrics (``perceived_error_rms``, ``error_rms_<channel>``, ``false_cues``,
     ``min_margin_m``) and the limiter's counts (``envelope_hits``, ``guard_activations``,
     ``stroke_violations``). At the end of an episode ``info["episode_metrics"]`` holds the whole
-    episode's metrics.
+    episode's metrics. ``reward.mode: shadow_log_ratio`` (or ``shadow_relative``) replaces the
+    error term by the log-ratio of the interval's error to that of a *shadow* drive (the
+    reference, or ``reward.shadow_params``) flown on the same scenario: every interval then
+    counts by its relative change, as in the evaluation's headline.
 
     ## Starting State
 
     The cab at neutral and at rest, every filter state zero, the washout at the reference
-    parameters, at the start of a scenario drawn uniformly by ``self.np_random`` from the
-    configured pool (``scenarios.split`` / ``scenarios.names``), or the one named by
+    parameters, at the start of a scenario drawn by ``self.np_random`` from the configured pool
+    (``scenarios.split`` / ``scenarios.names``; uniformly, or with ``scenarios.sampling:
+    family`` a family uniformly and then one of its scenarios), or the one named by
     ``reset(options={"scenario": NAME})``.
 
     ## Episode End
@@ -99,7 +112,8 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     shipped name (``env/spms.yaml``, ``env/fsaa.yaml``, ``env/spms_static.yaml``), a mapping,
     or an :class:`~washout_gym.envs.config.env.EnvConfig`; ``overrides`` replace top-level keys
     of the config (``sim``, ``scenarios``, ``reward``, ``action``, ``decision_interval``,
-    ``static``, ``terminate_on``, ``max_episode_steps``, ``reference``); an unknown key is a
+    ``static``, ``terminate_on``, ``max_episode_steps``, ``reference``, ``observation``,
+    ``action_bank``); an unknown key is a
     :class:`~washout_gym.envs.errors.ConfigError` naming the allowed ones. ``sim={"threads": N}``
     sets how many threads a large batch (the native vector env) is spread over; 0, the
     default, takes ``$WASHOUT_GYM_THREADS``, else every core; results do not depend on it.
@@ -157,7 +171,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         super().reset(seed=seed)
         name = scenario_option(options)
         if name is None:
-            name = self.batch.pool[int(self.np_random.integers(len(self.batch.pool)))]
+            name = self.batch.draw_scenario(self.np_random)
         self.batch.reset_members(np.array([0]), [name])
         self._needs_reset = False
         self._history = []

@@ -4,7 +4,8 @@ methods, guard on and off, random actions, single and vector env, and the core w
 parameter schedule.
 
 Float64 results must agree to 1e-12 relative (of each array's largest magnitude); observations
-(float32), flags and counts exactly.
+(float32), flags and counts exactly. The observation is compared without the block that
+replaced the old "scenario progress" entry (the cue features, which the golden runs predate).
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ from pathlib import Path
 import golden_cases as G
 import numpy as np
 import pytest
+
+from washout_gym.envs.cue_features import N_FEATURES
+from washout_gym.envs.observation import BLOCKS
 
 
 @pytest.fixture(scope="module")
@@ -34,6 +38,9 @@ def _compare(prefix: str, got: dict[str, np.ndarray], golden: dict[str, np.ndarr
     assert sorted(got) == sorted(want), f"{prefix}: arrays differ in name"
     for k, w in want.items():
         g = np.asarray(got[k])
+        if k == "obs":       # the last block: then "scenario progress", now the cue features
+            assert BLOCKS[-1].signal == "cue_features"
+            g, w = g[..., :-N_FEATURES], w[..., :-1]
         assert g.shape == w.shape, f"{prefix}{k}: shape {g.shape} != {w.shape}"
         if w.dtype == np.float64:
             scale = float(np.max(np.abs(w[np.isfinite(w)]), initial=0.0))

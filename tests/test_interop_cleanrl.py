@@ -30,7 +30,7 @@ def test_same_step_vector_env_with_wrapper_chain() -> None:
     assert trunc.all() and not term.any()
     # SAME_STEP: the returned obs is the next episode's first, the last one in final_obs
     assert info["_final_obs"].all()
-    assert np.stack(info["final_obs"]).shape == (2, 58)
+    assert np.stack(info["final_obs"]).shape == (2, 87)
     assert (info["final_info"]["episode"]["l"] == 3).all()
     assert np.isfinite(obs).all() and np.abs(obs).max() <= 10.0
     envs.close()
@@ -40,7 +40,7 @@ def test_trains_a_few_thousand_steps(tmp_path: Path) -> None:
     out = tmp_path / "run"
     args = cleanrl_ppo.parse_args([*ARGS, "--output", str(out)])
     torch.manual_seed(args.seed)
-    before = cleanrl_ppo.Agent(58, 15, args.hidden, args.log_std_init).state_dict()
+    before = cleanrl_ppo.Agent(87, 15, args.hidden, args.log_std_init).state_dict()
     summary = cleanrl_ppo.train(args)
     assert summary["global_step"] == 2048
     rows = summary["rows"]

@@ -57,7 +57,7 @@ def make_ppo(envs: DummyVectorEnv):  # noqa: ANN201 - tianshou.algorithm.PPO
 def test_vector_env_rollout() -> None:
     envs = make_envs(2)
     obs, info = envs.reset()
-    assert obs.shape == (2, 58) and obs.dtype == np.float32
+    assert obs.shape == (2, 87) and obs.dtype == np.float32
     ends = 0
     for _ in range(10):
         act = np.stack([envs.action_space[0].sample() for _ in range(2)])

@@ -23,7 +23,7 @@ def test_gymenv_check_env_specs_and_rollout() -> None:
     td = env.rollout(14, break_when_any_done=False)
     assert td.batch_size == (14,)
     obs = td["next", "observation"].numpy()
-    assert obs.shape == (14, 58) and obs.dtype == np.float32 and np.isfinite(obs).all()
+    assert obs.shape == (14, 87) and obs.dtype == np.float32 and np.isfinite(obs).all()
     assert np.abs(obs).max() <= 10.0
     assert np.isfinite(td["next", "reward"].numpy()).all()
     # 6-step episodes end by truncation (the scenario's cap), never by termination

@@ -33,7 +33,7 @@ def test_the_box_and_the_blocks_agree() -> None:
     d = env.batch.n_act
     assert env.observation_space.shape == (O.fixed_size() + d,)
     sl = env.batch.obs_map.slices
-    assert sl["action"] == slice(36, 36 + d) and sl["progress"] == slice(42 + d, 43 + d)
+    assert sl["action"] == slice(36, 36 + d) and sl["cue_features"] == slice(42 + d, 72 + d)
 
 
 def test_scales_come_from_the_base_and_the_config() -> None:

@@ -31,10 +31,11 @@ SPLIT_CHOICES = ["all", "train", "validation", "heldout"]
 def _common(parser: argparse.ArgumentParser, suppress: bool) -> None:
     """``--config`` and ``--cache-dir``; on an action's parser with ``suppress`` (no default),
     so a value given before the action is kept unless repeated after it."""
-    kw: dict[str, Any] = {"default": argparse.SUPPRESS} if suppress else {}
-    parser.add_argument("--config", **({"default": "scenarios.yaml"} | kw),
+    config: Any = argparse.SUPPRESS if suppress else "scenarios.yaml"
+    cache: Any = argparse.SUPPRESS if suppress else None
+    parser.add_argument("--config", default=config,
                         help="scenario library config (default: the shipped scenarios.yaml)")
-    parser.add_argument("--cache-dir", **({"default": None} | kw),
+    parser.add_argument("--cache-dir", default=cache,
                         help="JSBSim trace cache (default: $WASHOUT_GYM_CACHE or user cache)")
 
 

@@ -99,7 +99,8 @@ def agent_env_config(agent: Agent, base: EnvSpec, names: Sequence[str],
     scenarios ``names`` (of ``scenario_config`` if given), plus what gives the agent's
     actions their meaning: its own exposed action set (when it differs from ``base``'s, in
     names or ranges), the ``reference`` set its env maps a = 0 to (a residual learner's
-    tuned set), and the agent's own
+    tuned set), the action bank it chooses among and the observation blocks it was trained on,
+    and the agent's own
     :meth:`~washout_gym.agents.base.Agent.env_overrides` (the still cab's gain ranges)."""
     scen: dict[str, Any] = {"names": list(names)}
     if scenario_config is not None:
@@ -110,9 +111,10 @@ def agent_env_config(agent: Agent, base: EnvSpec, names: Sequence[str],
         own = EnvSpec.from_dict(agent.env_spec).build()
         if own.action != base_cfg.action:
             more["action"] = _action_override(own)
-        ref = (agent.env_spec.get("overrides") or {}).get("reference")
-        if ref is not None:
-            more["reference"] = ref
+        own_overrides = agent.env_spec.get("overrides") or {}
+        for key in ("reference", "action_bank", "observation"):
+            if own_overrides.get(key) is not None:
+                more[key] = own_overrides[key]
     more.update(agent.env_overrides(base_cfg))
     return base.build(**more)
 

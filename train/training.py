@@ -13,7 +13,8 @@ architecture and activation are data, never code strings::
     hyperparameters: {learning_rate: 3.0e-4, n_steps: 256, ...}
     normalize_reward: true         # VecNormalize on the reward only (observations are
                                    # already normalised by the env)
-    evaluation: {split: validation, every_steps: 20000, max_scenarios: 0}
+    evaluation: {split: validation, every_steps: 20000, max_scenarios: 0,
+                 score: return}       # return | headline: what selects best.zip
     checkpoint_every_steps: 20000
     output: runs/train/ppo         # relative to the working directory
 
@@ -117,14 +118,22 @@ POLICY_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 
+VALIDATION_SCORES: tuple[str, ...] = ("return", "headline")
+"""What selects ``best.zip``: the mean validation episode return, or the evaluation's headline
+on the validation scenarios (minus the macro mean over families of log(perceived-error RMS /
+the reference drive's); higher is better)."""
+
+
 @dataclass(frozen=True)
 class EvalSettings:
     """Periodic validation: scenarios of ``split`` (train or validation, never heldout),
-    every ``every_steps`` env steps, at most ``max_scenarios`` of them (0: all)."""
+    every ``every_steps`` env steps, at most ``max_scenarios`` of them (0: all), scored by
+    ``score`` (:data:`VALIDATION_SCORES`)."""
 
     split: str = "validation"
     every_steps: int = 20000
     max_scenarios: int = 0
+    score: str = "return"
 
 
 @dataclass(frozen=True)
@@ -194,7 +203,8 @@ def read_train_config(path: str | Path | dict[str, Any], tuned_reference: str | 
         er = r.sub("evaluation")
         ev = EvalSettings(er.choice("split", TRAINING_SPLITS, default="validation"),
                           er.int("every_steps", 1, 10**10, default=20000),
-                          er.int("max_scenarios", 0, 10**6, default=0))
+                          er.int("max_scenarios", 0, 10**6, default=0),
+                          er.choice("score", VALIDATION_SCORES, default="return"))
         er.finish()
     ckpt = r.int("checkpoint_every_steps", 1, 10**10, default=20000)
     output = r.str("output")
@@ -385,6 +395,21 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
     env_cfg = cfg.env.build()
     val_names = _validation_names(cfg)
     val_cfg = cfg.env.build(scenarios={"names": val_names})
+    headline = cfg.evaluation.score == "headline"
+    families: dict[str, str] = {}
+    ref_err = np.zeros(0)
+    if headline:
+        from washout_gym.agents.reference import ReferenceAgent
+        from washout_gym.envs.scenarios import ScenarioLibrary
+        from washout_gym.train.headline import macro_log_ratio
+
+        lib = ScenarioLibrary.from_config(val_cfg.scenario_config)
+        families = {n: lib.entry(n).family for n in val_names}
+        # the reference drive: the env's reference parameter set, without any action bank
+        ref_rows = run_episodes(ReferenceAgent(), cfg.env.build(
+            scenarios={"names": val_names}, action_bank=None), val_names, seed=cfg.seed,
+            families=families)
+        ref_err = np.array([r["perceived_error_rms"] for r in ref_rows])
 
     class WashoutCallback(BaseCallback):
         """Progress bar, episode fidelity logging, periodic validation (best.zip) and
@@ -418,14 +443,19 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
         def evaluate(self) -> None:
             agent = SB3Agent(self.model, cfg.algo, action_names=tuple(
                 p.name for p in env_cfg.action))
-            rows = run_episodes(agent, val_cfg, val_names, seed=cfg.seed)
-            score = float(np.mean([r["episode_return"] for r in rows]))
+            rows = run_episodes(agent, val_cfg, val_names, seed=cfg.seed, families=families)
             err = float(np.mean([r["perceived_error_rms"] for r in rows]))
+            mean_return = float(np.mean([r["episode_return"] for r in rows]))
+            score = mean_return
+            if headline:
+                e = np.array([r["perceived_error_rms"] for r in rows])
+                score = -float(macro_log_ratio(e, ref_err, [families[n] for n in val_names]))
             self.last_eval = self.num_timesteps
-            self.logger.record("eval/mean_episode_return", score)
+            self.logger.record("eval/mean_episode_return", mean_return)
             self.logger.record("eval/perceived_error_rms", err)
-            rec = {"step": self.num_timesteps, "mean_episode_return": score,
-                   "perceived_error_rms": err,
+            self.logger.record("eval/score", score)
+            rec = {"step": self.num_timesteps, "mean_episode_return": mean_return,
+                   "score": score, "perceived_error_rms": err,
                    "guard_activations": float(np.mean([r["guard_activations"] for r in rows])),
                    "stroke_violations": float(np.sum([r["stroke_violations"] for r in rows]))}
             state.setdefault("evaluations", []).append(rec)
@@ -529,7 +559,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
     venv = _build_env(cfg, stats)
     if resume:
         model, contents = load_model(last, cfg.algo, env=venv, trust=trust,
-                                     settings=_load_settings(cfg, len(action_names)),
+                                     settings=_load_settings(cfg, env_cfg.action_size),
                                      tensorboard_log=str(run_dir / "tb"))
         if cfg.algo in ("sac", "td3"):
             _restore_replay_buffer(model, contents, run_dir, trust)
@@ -543,7 +573,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
             "MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0,
             tensorboard_log=str(run_dir / "tb"),
             policy_kwargs=policy_kwargs(cfg.policy) or None,
-            **_sb3_kwargs(cfg, len(action_names)))
+            **_sb3_kwargs(cfg, env_cfg.action_size))
     ckpt = _Checkpointer(run_dir, cfg.algo, venv)
     callback = _make_callback(cfg, run_dir, ckpt, state, progress, stop)
     start_steps = int(model.num_timesteps)

@@ -28,6 +28,10 @@ from washout_gym.envs.config.washout import (
 )
 from washout_gym.envs.errors import ConfigError, UnknownOverrideError
 
+SAMPLING: tuple[str, ...] = ("uniform", "family")
+"""How an env draws the scenario of a new episode from its pool: uniformly, or a family
+uniformly and then one of its scenarios (every family weighs the same)."""
+
 SCENARIO_SPLITS: tuple[str, ...] = ("train", "validation", "heldout")
 """The splits a scenario belongs to (``validation``: seeds of training families kept for model
 selection; ``heldout``: for the final evaluation only)."""
@@ -36,6 +40,9 @@ SPLITS: tuple[str, ...] = (*SCENARIO_SPLITS, "all")
 """The splits a scenario pool may be drawn from (``all``: every scenario)."""
 
 TERMINATION_EVENTS = ("stroke_violation", "guard_activation")
+
+REWARD_MODES: tuple[str, ...] = ("error", "shadow_log_ratio", "shadow_relative")
+"""The reward's error-term modes (:mod:`washout_gym.envs.reward`)."""
 
 
 @dataclass(frozen=True)
@@ -48,6 +55,27 @@ class RewardWeights:
     guard_activation: float
     stroke_violation: float
     action_change: float
+    mode: str = "error"
+    epsilon: float = 0.01
+    shadow: WashoutParams | None = None
+    """The shadow drive's parameters (the ``shadow_*`` modes); None: the env's reference."""
+
+
+@dataclass(frozen=True)
+class ActionBank:
+    """A bank of K static parameter vectors the agent chooses or blends among
+    (``action_bank`` of an env config; written by ``washout-gym tune --bank``).
+
+    vectors: ``(K, d)`` each vector in the normalised coordinates of the env's ``action``
+    mapping (its parameters, in order); labels: the context each was tuned for; temperature:
+    the softmax's sharpness (the agent's action a in [-1, 1]^K gives the weights
+    softmax(temperature a)); source: the bank file.
+    """
+
+    vectors: tuple[tuple[float, ...], ...]
+    labels: tuple[str, ...]
+    temperature: float
+    source: str
 
 
 @dataclass(frozen=True)
@@ -57,7 +85,8 @@ class EnvConfig:
     decision_interval: agent step [s] (a whole number of sim steps). static: one action per
     episode. scenario_config / split / scenario_names: where episodes come from.
     terminate_on: events that end an episode. max_episode_steps: internal horizon cap in agent
-    steps (0 = the scenario's end).
+    steps (0 = the scenario's end). observation: the observation's blocks. bank: the
+    action bank, if the agent chooses among static vectors.
     """
 
     name: str
@@ -73,9 +102,22 @@ class EnvConfig:
     reward: RewardWeights
     terminate_on: tuple[str, ...]
     max_episode_steps: int
+    observation: tuple[str, ...] | None = None
+    """The observation blocks (:data:`~washout_gym.envs.observation.BLOCK_NAMES`; None: all)."""
+    bank: ActionBank | None = None
+    """The action bank (None: the action is residual around the reference, one entry per
+    exposed parameter)."""
+    sampling: str = "uniform"
+    """How a new episode's scenario is drawn from the pool (:data:`SAMPLING`)."""
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
     """The data the config was read from (file plus overrides, paths canonical), so that
     further overrides apply to it (:func:`load_env_config`). Not part of equality."""
+
+    @property
+    def action_size(self) -> int:
+        """The agent's action size: one weight per bank vector with an action bank, else one
+        entry per exposed parameter."""
+        return len(self.bank.vectors) if self.bank is not None else len(self.action)
 
     @property
     def substeps(self) -> int:
@@ -95,14 +137,16 @@ class EnvConfig:
 
 
 OVERRIDE_KEYS = ("sim", "reference", "decision_interval", "static", "scenarios", "action",
-                 "reward", "terminate_on", "max_episode_steps", "name", "description")
+                 "reward", "terminate_on", "max_episode_steps", "name", "description",
+                 "observation", "action_bank")
 """Keys a constructor override may set (the top-level keys of an env config file)."""
 
-MERGED_KEYS = ("sim", "reward", "scenarios")
+MERGED_KEYS = ("sim", "reward", "scenarios", "action_bank")
 """Override keys whose mappings merge one level deep into the config's (the others replace)."""
 
 PATH_KEYS: tuple[tuple[str, ...], ...] = (("reference",), ("sim", "spms"), ("sim", "fsaa"),
-                                          ("sim", "perception"), ("scenarios", "config"))
+                                          ("sim", "perception"), ("scenarios", "config"),
+                                          ("reward", "shadow_params"), ("action_bank", "file"))
 """Keys of an env config (and of its overrides) that name files to read."""
 
 
@@ -189,6 +233,7 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
     sc = r.sub("scenarios")
     scenario_config = sc.path("config", default="pkg:scenarios.yaml")
     split = sc.choice("split", SPLITS, default="train")
+    sampling = sc.choice("sampling", SAMPLING, default="uniform")
     names = sc.raw("names", default=[])
     if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
         raise sc.error("names", names, "a list of scenario names")
@@ -217,7 +262,25 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
     ar.finish()
     if not params:
         raise ConfigError(f"{src}: key 'action': expose at least one washout parameter")
-    rw = r.sub("reward")
+    reward = _read_reward(r.sub("reward"))
+    observation = _read_observation(r)
+    bank_data = r.raw("action_bank", default=None)
+    bank = None if bank_data is None else _read_bank(
+        Reader(bank_data, r.source, "action_bank.", r.base), params)
+    term = r.raw("terminate_on", default=["stroke_violation"])
+    if not isinstance(term, (list, tuple)) or any(t not in TERMINATION_EVENTS for t in term):
+        raise r.error("terminate_on", term, f"a list drawn from {list(TERMINATION_EVENTS)}")
+    max_steps = r.int("max_episode_steps", 0, default=0)
+    r.finish()
+    return EnvConfig(name, src, sim, reference, decision, static, scenario_config, split,
+                     tuple(names), tuple(params), reward, tuple(term), max_steps,
+                     observation, bank, sampling, raw)
+
+
+def _read_reward(rw: Reader) -> RewardWeights:
+    """The ``reward:`` mapping."""
+    mode = rw.choice("mode", REWARD_MODES, default="error")
+    shadow = load_washout(rw.path("shadow_params")) if rw.has("shadow_params") else None
     reward = RewardWeights(
         perceived_error=rw.float("perceived_error", 0.0),
         channel_weights=rw.vector("channel_weights", 6, 0.0),
@@ -225,12 +288,57 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
         guard_activation=rw.float("guard_activation", 0.0),
         stroke_violation=rw.float("stroke_violation", 0.0),
         action_change=rw.float("action_change", 0.0),
+        mode=mode,
+        epsilon=rw.float("epsilon", 0.0, 1e3, lo_open=True, default=0.01),
+        shadow=shadow,
     )
     rw.finish()
-    term = r.raw("terminate_on", default=["stroke_violation"])
-    if not isinstance(term, (list, tuple)) or any(t not in TERMINATION_EVENTS for t in term):
-        raise r.error("terminate_on", term, f"a list drawn from {list(TERMINATION_EVENTS)}")
-    max_steps = r.int("max_episode_steps", 0, default=0)
-    r.finish()
-    return EnvConfig(name, src, sim, reference, decision, static, scenario_config, split,
-                     tuple(names), tuple(params), reward, tuple(term), max_steps, raw)
+    return reward
+
+
+def _read_observation(r: Reader) -> tuple[str, ...] | None:
+    """The ``observation:`` mapping (``blocks``: a list of block names; absent: all)."""
+    from washout_gym.envs.observation import BLOCK_NAMES
+
+    if not r.has("observation"):
+        return None
+    o = r.sub("observation")
+    blocks = o.raw("blocks")
+    if not isinstance(blocks, list) or not blocks or \
+            any(not isinstance(b, str) or b not in BLOCK_NAMES for b in blocks) or \
+            len(set(blocks)) != len(blocks):
+        raise o.error("blocks", blocks, f"a non-empty list of distinct block names from "
+                                        f"{list(BLOCK_NAMES)}")
+    o.finish()
+    return tuple(blocks)
+
+
+def _read_bank(r: Reader, params: list[ActionParameter]) -> ActionBank:
+    """The ``action_bank:`` mapping (read by ``r``): ``file`` (a bank.json of
+    ``washout-gym tune --bank``) and ``temperature``; its vectors must be over the env's
+    exposed parameters, in order."""
+    from washout_gym.envs.reading import read_json
+
+    b = r
+    path = b.path("file", what="action bank file")
+    temperature = b.float("temperature", 0.0, 100.0, lo_open=True, default=4.0)
+    b.finish()
+    data = read_json(resolve_path(path), "action bank file", ConfigError)
+    names = [p.name for p in params]
+    where = f"{r.source}: key 'action_bank.file' ({path})"
+    if not isinstance(data, dict) or data.get("kind") != "bank" or \
+            not isinstance(data.get("vectors"), list) or not data["vectors"]:
+        raise ConfigError(f"{where}: not a bank file (expected 'kind': 'bank' and a non-empty "
+                          f"'vectors' list, as `washout-gym tune --bank` writes)")
+    if list(data.get("action_names") or []) != names:
+        raise ConfigError(f"{where}: its vectors are over {data.get('action_names')}, the env "
+                          f"exposes {names}; allowed: a bank tuned on this action mapping")
+    vectors, labels = [], []
+    for i, v in enumerate(data["vectors"]):
+        a = np.asarray(v.get("action") if isinstance(v, dict) else None, dtype=np.float64)
+        if a.shape != (len(names),) or not np.isfinite(a).all() or (np.abs(a) > 1).any():
+            raise ConfigError(f"{where}: vector {i} must have {len(names)} finite entries in "
+                              f"[-1, 1]")
+        vectors.append(tuple(float(x) for x in a))
+        labels.append(str(v.get("label", f"v{i}")))
+    return ActionBank(tuple(vectors), tuple(labels), temperature, path)
