@@ -94,9 +94,6 @@ class Agent(ABC):
         """Read an agent written by :meth:`save`; :class:`CheckpointError` naming the path
         when it is missing or unreadable."""
 
-    def describe(self) -> str:
-        return f"{self.name} ({self.kind})"
-
 
 def require_file(path: str | Path, what: str) -> Path:
     """``path`` as a Path if it is an existing file, else a :class:`CheckpointError`."""

@@ -103,7 +103,6 @@ class Progress:
         self.mode = progress_mode(self.stream) if enabled else "off"
         self.postfix = ""
         self.closed = False
-        self.lines_written = 0
         self._t0 = time.monotonic()
         self._last_line = self._t0
         self._next_step = self._step_of(initial) + 1
@@ -177,7 +176,6 @@ class Progress:
     def _write(self, now: float, done: bool = False) -> None:
         print(self.line(now, done), file=self.stream, flush=True)
         self._last_line = now
-        self.lines_written += 1
 
     def close(self) -> None:
         """End the report (a last line in a log unless the bar is transient)."""

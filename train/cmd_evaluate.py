@@ -8,6 +8,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from washout_gym.envs.config.env import SPLITS
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--agents", nargs="+", required=True, metavar="SPEC",
@@ -19,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "tuned:runs/tune/spms/best.json oracle:docs/results/agents/"
                              "oracle.json ppo:runs/train/ppo")
     parser.add_argument("--split", default=None,
-                        choices=["heldout", "validation", "train", "all"],
+                        choices=SPLITS,
                         help="scenario split to evaluate on (default heldout, unless "
                              "--scenarios or --recordings are given)")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",

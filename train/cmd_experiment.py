@@ -23,15 +23,14 @@ re-evaluates them. ``make experiment`` and ``make demo`` are this command.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
 import shlex
 import shutil
 import sys
 import time
 from pathlib import Path
-from typing import Any
+
+from washout_gym.envs.config.env import SCENARIO_SPLITS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,7 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--output", default="results/experiment", help="results folder")
     parser.add_argument("--agents-dir", default=None,
                         help="where the evaluated agents are copied (default <output>/agents)")
-    parser.add_argument("--split", default="heldout", choices=["heldout", "validation"])
+    parser.add_argument("--split", default="heldout",
+                        choices=[s for s in SCENARIO_SPLITS if s != "train"],
+                        help="the split evaluated (and the oracle built on; never the "
+                             "training split the tuner and the agents learnt on)")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
                         help="evaluate (and build the oracle on) these scenarios instead of "
                              "the split")
@@ -73,36 +75,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true")
 
 
-def _rel(p: Path) -> str:
-    return os.path.relpath(p, Path.cwd())
-
-
-def _copy_sb3_run(run_dir: Path, dest: Path) -> Path:
-    """A trained run's checkpoint (best.zip, else last.zip), its VecNormalize statistics and
-    env.json into ``dest``; a washout file the env names as its ``reference`` (a residual
-    learner's tuned set) is copied too and env.json made to point at the copy."""
-    from washout_gym.agents.sb3 import resolve_checkpoint, vecnormalize_path
-
-    ckpt = resolve_checkpoint(run_dir)
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(ckpt, dest / "best.zip")
-    vn = vecnormalize_path(ckpt)
-    if vn.is_file():
-        shutil.copyfile(vn, vecnormalize_path(dest / "best.zip"))
-    side = run_dir / "env.json"
-    if side.is_file():
-        meta = json.loads(side.read_text(encoding="utf-8"))
-        ov: dict[str, Any] = (meta.get("env") or {}).get("overrides") or {}
-        ref = ov.get("reference")
-        if isinstance(ref, str) and Path(ref).is_file():
-            shutil.copyfile(ref, dest / "reference_washout.yaml")
-            ov["reference"] = _rel(dest / "reference_washout.yaml")
-        from washout_gym.agents.io import atomic_write_json
-
-        atomic_write_json(dest / "env.json", meta)
-    return dest
-
-
 def _tune(args: argparse.Namespace, runs: Path, agents_dir: Path, progress: bool) -> Path:
     from washout_gym.train.tuning import read_tune_config, run_tuning
 
@@ -122,9 +94,9 @@ def _tune(args: argparse.Namespace, runs: Path, agents_dir: Path, progress: bool
             print(f"      training score {res.best_score:.5g} (reference "
                   f"{res.reference_score:.5g}), {res.seconds:.0f} s", flush=True)
     if not (runs / "tuned" / "washout.yaml").is_file():
-        from washout_gym.train.cmd_tune import _export
+        from washout_gym.train.tuning import export_washout
 
-        _export(str(best_json))
+        export_washout(best_json)
     dest = agents_dir / "tuned.json"
     shutil.copyfile(best_json, dest)
     return dest
@@ -133,6 +105,7 @@ def _tune(args: argparse.Namespace, runs: Path, agents_dir: Path, progress: bool
 def run(args: argparse.Namespace) -> int:
     from washout_gym.train import report
     from washout_gym.train.evaluation import evaluate
+    from washout_gym.train.experiment import relative
     from washout_gym.train.run_config import EnvSpec
 
     t0 = time.perf_counter()
@@ -145,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
         tuned = _tune(args, runs, agents_dir, progress)
     except KeyboardInterrupt:
         return 130
-    specs = ["still", "reference", f"tuned=tuned:{_rel(tuned)}"]
+    specs = ["still", "reference", f"tuned=tuned:{relative(tuned)}"]
     for train_config in args.train_config:
         spec = _train(args, train_config, runs, agents_dir, progress)
         if spec is None:
@@ -170,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
               flush=True)
         if o.interrupted:
             return 130
-        specs.append(f"oracle=oracle:{_rel(o.path)}")
+        specs.append(f"oracle=oracle:{relative(o.path)}")
     print(f"[4/4] evaluating {len(specs)} agents on the {args.split} split -> {out}",
           flush=True)
     command = "washout-gym experiment " + " ".join(shlex.quote(a) for a in sys.argv[2:]) \
@@ -194,6 +167,7 @@ def _train(args: argparse.Namespace, train_config: str, runs: Path, agents_dir: 
            progress: bool) -> list[str] | None:
     """Train ``train_config`` once per seed; the specs of the copied models (None when
     interrupted)."""
+    from washout_gym.train.experiment import copy_sb3_run, relative
     from washout_gym.train.training import read_train_config, train
 
     stem = Path(train_config).stem
@@ -213,6 +187,6 @@ def _train(args: argparse.Namespace, train_config: str, runs: Path, agents_dir: 
                 return None
             print(f"      {tr.steps_per_second:.0f} steps/s, {tr.seconds:.0f} s; best "
                   f"validation score {tr.best_score:.5g} at step {tr.best_step}", flush=True)
-        dest = _copy_sb3_run(Path(cfg.output), agents_dir / f"{stem}_s{seed}")
-        specs.append(f"{stem}_s{seed}={cfg.algo}:{_rel(dest)}")
+        dest = copy_sb3_run(Path(cfg.output), agents_dir / f"{stem}_s{seed}")
+        specs.append(f"{stem}_s{seed}={cfg.algo}:{relative(dest)}")
     return specs

@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-SPLIT_CHOICES = ["all", "train", "validation", "heldout"]
+from washout_gym.envs.config.env import SCENARIO_SPLITS, SPLITS
 
 
 def _common(parser: argparse.ArgumentParser, suppress: bool) -> None:
@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("list", help="every scenario: name, family, source, split, duration, "
                                     "peaks")
     p.add_argument("--json", action="store_true", help="print a JSON list of objects")
-    p.add_argument("--split", default="all", choices=SPLIT_CHOICES)
+    p.add_argument("--split", default="all", choices=SPLITS)
     _common(p, suppress=True)
     p = sub.add_parser("show", help="summary of one scenario and a time-history plot")
     p.add_argument("name")
@@ -57,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--into", default=None, metavar="CONFIG",
                    help="scenarios config to add the recording to (created if it does not "
                         "exist; its path in the config is relative to the config)")
-    p.add_argument("--split", default=None, choices=["train", "validation", "heldout"],
+    p.add_argument("--split", default=None, choices=SCENARIO_SPLITS,
                    help="split of the new entry (with --into; default heldout)")
     p.add_argument("--name", default=None,
                    help="scenario name (default: the file's '# name:' line or its stem)")
@@ -80,7 +80,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "'recordings' with --as-recording)")
     _common(p, suppress=True)
     p = sub.add_parser("build", help="build or load every scenario (shows progress)")
-    p.add_argument("--split", default="all", choices=SPLIT_CHOICES)
+    p.add_argument("--split", default="all", choices=SPLITS)
     _common(p, suppress=True)
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from washout_gym.envs.config.env import SPLITS
 from washout_gym.train.tuning import BANK_CONTEXTS, OBJECTIVES, read_tune_config, run_tuning
 
 
@@ -33,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="tune one vector per family or per dominant channel and band of "
                              "the TRAINING scenarios, written as one bank.json")
     parser.add_argument("--oracle", default=None, metavar="SPLIT",
-                        choices=["heldout", "validation", "train", "all"],
+                        choices=SPLITS,
                         help="build the per-scenario oracle (an upper bound, tuned on the "
                              "scenarios of SPLIT themselves) as an oracle agent file")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
@@ -116,17 +117,7 @@ def _oracle(args: argparse.Namespace) -> int:
 
 
 def _export(best_json: str) -> int:
-    from pathlib import Path
+    from washout_gym.train.tuning import export_washout
 
-    from washout_gym.agents.static import StaticAgent
-    from washout_gym.train.run_config import EnvSpec
-    from washout_gym.train.tuning import write_washout_yaml
-
-    agent = StaticAgent.load(best_json)
-    cfg = EnvSpec.from_dict(agent.env_spec).build()
-    params = cfg.action_to_params(agent.action[None])[0]
-    out = write_washout_yaml(cfg, params, Path(best_json).with_name("washout.yaml"),
-                             f"tuned static set from {best_json}, training score "
-                             f"{agent.train_score}")
-    print(f"washout parameter file: {out}")
+    print(f"washout parameter file: {export_washout(best_json)}")
     return 0

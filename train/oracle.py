@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, is_dataclass
@@ -226,15 +225,6 @@ def build_oracle(spec: EnvSpec, names: Sequence[str], output: str | Path,
     }
     atomic_write_json(out, data)
     return OracleResult(out, todo, [n for n in names if n not in todo], seconds, interrupted)
-
-
-def mean_change(data: dict[str, Any], names: Sequence[str]) -> float:
-    """The oracle's change of the mean perceived error vs the reference over ``names``
-    (as tuned, in the static env)."""
-    e = [data["scenarios"][n] for n in names]
-    a = sum(x["perceived_error_rms"] for x in e)
-    r = sum(x["reference_perceived_error_rms"] for x in e)
-    return a / r - 1.0 if r > 0 else math.nan
 
 
 def start_vectors(paths: Sequence[str | Path], action_names: Sequence[str]

@@ -21,7 +21,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import yaml
 
@@ -330,8 +329,3 @@ def export_scenario(sc: Scenario, path: str | Path, *, dt: float | None = None,
     else:
         raise ScenarioError(f"{out}: export to .csv or .npz (got {out.suffix or 'no suffix'!r})")
     return sc, out
-
-
-def describe_entry(entry: dict[str, Any]) -> str:
-    """An entry as written into a config, for messages."""
-    return _flow({k: str(v) for k, v in entry.items()})

@@ -624,3 +624,14 @@ def write_washout_yaml(env_cfg: EnvConfig, params: np.ndarray, path: Path, note:
     }
     return atomic_write_yaml(path, data, header=f"# {note}\n")
 
+
+
+def export_washout(best_json: str | Path) -> Path:
+    """The tuned vector of a tuner's ``best.json`` as the washout parameter file ``washout.yaml``
+    beside it (:func:`write_washout_yaml`); returns its path."""
+    agent = StaticAgent.load(best_json)
+    cfg = EnvSpec.from_dict(agent.env_spec).build()
+    params = cfg.action_to_params(agent.action[None])[0]
+    return write_washout_yaml(cfg, params, Path(best_json).with_name("washout.yaml"),
+                              f"tuned static set from {best_json}, training score "
+                              f"{agent.train_score}")

@@ -94,11 +94,6 @@ def records(dtype: np.dtype) -> types.Array:
     return types.Array(numba.from_dtype(dtype), 1, "A")
 
 
-def new_records(dtype: np.dtype, n: int = 1) -> np.ndarray:
-    """``n`` zeroed records of ``dtype``."""
-    return np.zeros(n, dtype=dtype)
-
-
 def c64(a: ArrayLike) -> NDArray[np.float64]:
     """``a`` as a C-contiguous, writable float64 array (the kernels' argument type); no copy
     when it already is one."""

@@ -211,11 +211,6 @@ class FidelityAccumulator:
         a["counts"][sel] += o["counts"][sel]
         a["min_margin"][sel] = np.minimum(a["min_margin"][sel], o["min_margin"][sel])
 
-    def mean_squared_error(self) -> Array:
-        """``(B, 6)`` mean squared normalised perceived error so far (0 where no steps)."""
-        n = np.maximum(self.sums["counts"][:, 0], 1.0)[:, None]
-        return self.sums["sums"][:, 0] / n
-
     def summary(self) -> FidelityMetrics:
         """The :class:`FidelityMetrics` of the sums so far."""
         return summarise(self.sums)

@@ -333,7 +333,6 @@ class MotionBase:
         self.a_l = np.ascontiguousarray(acc_limits, dtype=np.float64)     # (6,)
         self.p_l = np.ascontiguousarray(pos_limits, dtype=np.float64)     # (6,) absolute
         self.servo_alpha = 1.0 - np.exp(-sim.servo_bandwidth * sim.dt)
-        self.guard_enabled = sim.stroke_guard
         self.hexapod = Hexapod(sim.spms.geometry, np.asarray(sim.spms.limits.position[:3]))
         self.stroke_guard = StrokeGuard(self.hexapod, angle_limits=self.p_l[3:].copy())
         m = np.zeros(1, dtype=BASE_MODEL)

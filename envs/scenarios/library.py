@@ -23,6 +23,7 @@ processes and Python versions.
 from __future__ import annotations
 
 import difflib
+import itertools
 import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -44,6 +45,10 @@ from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S, read_r
 from washout_gym.envs.text import check_name, quote
 
 SYNTHETIC_GENERATORS: tuple[str, ...] = (*syn.GENERATORS, "dryden")
+
+FAMILY_SPLITS: tuple[str, ...] = ("train", "heldout")
+"""The split a whole family is in: ``train`` (its seeds then go to the scenario splits of
+:data:`SCENARIO_SPLITS` as its ``seeds`` say) or ``heldout`` (every scenario held out)."""
 
 
 @dataclass(frozen=True)
@@ -100,7 +105,7 @@ def _read_seeds(r: Reader, split: str) -> dict[str, list[int]]:
     s.finish()
     if not out["train"]:
         raise r.error("seeds.train", out["train"], "at least one training seed")
-    for a, b in (("train", "validation"), ("train", "heldout"), ("validation", "heldout")):
+    for a, b in itertools.combinations(SCENARIO_SPLITS, 2):
         both = sorted(set(out[a]) & set(out[b]))
         if both:
             raise r.error(f"seeds.{b}", out[b], f"seeds disjoint from seeds.{a} (both have "
@@ -189,7 +194,7 @@ class ScenarioLibrary:
             raise ConfigError(f"{self.source}: family name {quote(fname)}: use letters, digits and "
                               f"'_' only")
         source = r.choice("source", ["synthetic", "jsbsim"])
-        split = r.choice("split", ["train", "heldout"])
+        split = r.choice("split", FAMILY_SPLITS)
         desc = r.str("description", default="")
         names: list[str] = []
         if source == "synthetic":

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -339,12 +339,3 @@ GENERATORS: dict[str, Callable[..., Scenario]] = {
     "steps": steps, "pulses": _pulses, "sines": sines, "multisine": multisine, "omct": omct,
 }
 """Synthetic generator name -> function (name, family, variant, rng, params, dt)."""
-
-SEEDED: dict[str, bool] = {"steps": True, "pulses": True, "sines": True, "multisine": True,
-                           "omct": False}
-"""Whether a generator draws from its rng (an unseeded family has one scenario per variant)."""
-
-
-def params_dict(p: Any) -> dict[str, Any]:
-    """A family's parameters as a JSON-compatible dict (for a scenario's ``params``)."""
-    return asdict(p)
