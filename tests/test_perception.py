@@ -36,14 +36,14 @@ def test_thresholds_from_config() -> None:
 def test_frequency_responses_match_the_models() -> None:
     vm = VestibularModel(CFG, 1, DT)
     w = np.array([0.05, 0.2, 1.0, 3.0, 10.0])
-    hc = vm._canal.frequency_response(w)[0]
+    hc = vm.canal.frequency_response(w)[0]
     for i, tau_l in enumerate(CFG.canal_tau_l):
         np.testing.assert_allclose(hc[i], canal_c(tau_l, 1j * w), rtol=1e-2)
-    ho = vm._otolith.frequency_response(w)[0]
+    ho = vm.otolith.frequency_response(w)[0]
     for i in range(3):
         np.testing.assert_allclose(ho[i], otolith_c(1j * w), rtol=1e-2)
-    assert abs(vm._canal.frequency_response([0.0])[0, 0, 0]) < 1e-12          # canal DC: 0
-    assert vm._otolith.frequency_response([0.0])[0, 0, 0].real == pytest.approx(
+    assert abs(vm.canal.frequency_response([0.0])[0, 0, 0]) < 1e-12          # canal DC: 0
+    assert vm.otolith.frequency_response([0.0])[0, 0, 0].real == pytest.approx(
         CFG.otolith_gain, rel=1e-12)                                          # otolith DC: K
 
 

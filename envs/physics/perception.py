@@ -128,6 +128,10 @@ class VestibularModel:
         thresholds: ``(6,)`` perception thresholds: otoliths x, y, z [m/s²], then canals
             roll, pitch, yaw [rad/s] (from ``cfg``), in the order of ``(f_hat, omega_hat)``.
         state: the ``(B,)`` :data:`VESTIBULAR` records the compiled step takes.
+        canal, otolith: the discrete models as
+            :class:`~washout_gym.envs.physics.filters.TransferFunction` s (3 channels each):
+            their coefficients fill :attr:`model`, and their ``frequency_response`` is that of
+            what the compiled step runs.
     """
 
     def __init__(self, cfg: PerceptionConfig, batch: int, dt: float, *,
@@ -138,24 +142,24 @@ class VestibularModel:
         self.remove_gravity = bool(remove_gravity)
         cn, cd = canal_polynomials(cfg)
         on, od = otolith_polynomials(cfg)
-        self._canal = TransferFunction(self.batch, 3, self.dt, cn, cd)
-        self._otolith = TransferFunction(self.batch, 3, self.dt, on, od)
+        self.canal = TransferFunction(self.batch, 3, self.dt, cn, cd)
+        self.otolith = TransferFunction(self.batch, 3, self.dt, on, od)
         self.g_vec = np.array([0.0, 0.0, self.g])
         self.state = np.zeros(self.batch, dtype=VESTIBULAR) if state is None else state
         if self.state.shape != (self.batch,) or self.state.dtype != VESTIBULAR:
             raise ValueError(f"state must be ({self.batch},) records of VESTIBULAR")
-        if self._otolith.order != 2 or self._canal.order != 3:
+        if self.otolith.order != 2 or self.canal.order != 3:
             raise ValueError("the otolith model must be of order 2 and the canal model of "
                              "order 3 (seed models)")
         self.model = np.zeros(1, dtype=VESTIBULAR_MODEL)
         """``(1,)`` the :data:`VESTIBULAR_MODEL` record (the coefficients of every member)."""
-        self.model["oto_coef"] = self._otolith.bank.coef[0]
-        self.model["can_coef"] = self._canal.bank.coef[0]
+        self.model["oto_coef"] = self.otolith.bank.coef[0]
+        self.model["can_coef"] = self.canal.bank.coef[0]
         # the rest state (every member has the same models): computed once, copied on reset
         f_rest = np.zeros(3) if self.remove_gravity else -self.g_vec
-        self._otolith.reset([0], u0=f_rest)
-        self._canal.reset([0], u0=np.zeros(3))
-        self.rest = (self._otolith.bank.xu[0].copy(), self._canal.bank.xu[0].copy())
+        self.otolith.reset([0], u0=f_rest)
+        self.canal.reset([0], u0=np.zeros(3))
+        self.rest = (self.otolith.bank.xu[0].copy(), self.canal.bank.xu[0].copy())
         """The state of both models at rest and level: ``(otolith xu (3, 3), canal xu
         (4, 3))`` (the same for every member)."""
         self.thresholds: Array = np.array([*cfg.otolith_threshold, *cfg.canal_threshold],
@@ -179,10 +183,10 @@ class VestibularModel:
         f = -self.g_vec if f0 is None else np.asarray(f0, dtype=np.float64)
         if self.remove_gravity:
             f = f + self.g_vec
-        self._otolith.reset(sel, u0=f)
-        self._canal.reset(sel, u0=np.zeros(3) if omega0 is None else omega0)
-        self.state["oto_xu"][sel] = self._otolith.bank.xu[sel]
-        self.state["can_xu"][sel] = self._canal.bank.xu[sel]
+        self.otolith.reset(sel, u0=f)
+        self.canal.reset(sel, u0=np.zeros(3) if omega0 is None else omega0)
+        self.state["oto_xu"][sel] = self.otolith.bank.xu[sel]
+        self.state["can_xu"][sel] = self.canal.bank.xu[sel]
 
     def step(self, f: ArrayLike, omega: ArrayLike) -> tuple[Array, Array]:
         """One step: ``f`` ``(B, 3)`` [m/s², body axes, z down, gravity included] and
