@@ -57,9 +57,15 @@ test-rllib: $(RLLIB_STAMP)
 	$(RLLIB_VENV)/bin/python -m pytest -q -s -m rllib tests/test_interop_rllib.py
 	$(RLLIB_VENV)/bin/python -m pytest -q
 
+# mypy checks the installed package's names (washout_gym.envs, ...): a link tree under build/
+# maps them onto the source folders, so every cross-module import is type-checked (an editable
+# install's import hook is invisible to mypy).
 lint: venv
 	$(PY) -m ruff check .
-	$(PY) -m mypy envs agents train
+	rm -rf build/mypy && mkdir -p build/mypy/washout_gym
+	for p in envs agents train configs; do ln -s ../../../$$p build/mypy/washout_gym/$$p; done
+	cd build/mypy && MYPYPATH=. ../../$(PY) -m mypy --config-file ../../pyproject.toml \
+	    -p washout_gym.envs -p washout_gym.agents -p washout_gym.train
 
 type: lint
 

@@ -36,6 +36,8 @@ class Agent(ABC):
     """Chooses washout parameters from observations (see the module docstring)."""
 
     kind: str = "agent"
+    n_actions: int | None = None
+    """The action size, set by :meth:`bind`."""
 
     def __init__(self, name: str | None = None,
                  action_names: tuple[str, ...] | None = None,

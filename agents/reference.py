@@ -19,7 +19,7 @@ class ReferenceAgent(Agent):
 
     def __init__(self, name: str | None = None, n_actions: int | None = None) -> None:
         super().__init__(name)
-        self.n_actions = n_actions
+        self.n_actions: int | None = n_actions
 
     def _act(self, obs: NDArray[np.float32], deterministic: bool) -> NDArray[np.float32]:
         if self.n_actions is None:

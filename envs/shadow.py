@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config.sim import SimConfig
 
@@ -28,8 +28,8 @@ CHUNK_ROWS = 200_000
 """Scenarios are flown in batches of about this many member-steps (memory of the traces)."""
 
 
-def shadow_errors(sim: SimConfig, params: Array, data: Array, offsets: Sequence[int],
-                  lengths: Sequence[int], channel_weights: Sequence[float]) -> Array:
+def shadow_errors(sim: SimConfig, params: Array, data: Array, offsets: ArrayLike,
+                  lengths: ArrayLike, channel_weights: Sequence[float]) -> Array:
     """``(M,)`` the shadow drive's weighted squared perceived error per bank row.
 
     Args:
@@ -41,6 +41,8 @@ def shadow_errors(sim: SimConfig, params: Array, data: Array, offsets: Sequence[
     """
     from washout_gym.envs.physics.core import MotionCueingCore, simulate
 
+    offsets = np.asarray(offsets, dtype=np.int64)
+    lengths = np.asarray(lengths, dtype=np.int64)
     out = np.zeros(data.shape[0])
     w = np.asarray(channel_weights, dtype=np.float64)
     total = float(w.sum()) or 1.0

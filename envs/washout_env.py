@@ -135,7 +135,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                               f"{self.metadata['render_modes']} or None")
         self.render_mode = render_mode
         self.batch = EpisodeBatch(self.cfg, 1)
-        self.action_space = self.batch.action_space
+        self.action_space = self.batch.action_space  # type: ignore[assignment]  # a float32 Box
         self.observation_space = self.batch.observation_space
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.cfg.decision_interval))}
         self._renderer: Any = None

@@ -103,3 +103,40 @@ def test_resume_without_checkpoint_and_cli_errors(tmp_path: Path, capsys) -> Non
     assert main(["evaluate", "--agents", f"ppo:{tmp_path / 'missing.zip'}",
                  "--scenarios", "steps-surge-s0", "--output", str(tmp_path / "e")]) == 2
     assert "missing.zip" in capsys.readouterr().err
+
+
+def test_context_run_with_a_bank_is_copied_and_evaluated_on_its_own(tmp_path: Path) -> None:
+    """A run choosing among a bank of vectors, with the shadow reward and the validation
+    headline as its score: the experiment's copy of it (train/experiment.py) carries the bank,
+    is loadable after the run folder is gone, and acts with one weight per bank vector."""
+    import shutil
+
+    import numpy as np
+
+    from washout_gym.train.evaluation import agent_env_config, run_episodes
+    from washout_gym.train.experiment import copy_sb3_run
+    from washout_gym.train.run_config import EnvSpec
+
+    names = [p.name for p in read_train_config(tiny(tmp_path / "x")).env.build().action]
+    bank = tmp_path / "bank.json"
+    bank.write_text(json.dumps({"kind": "bank", "action_names": names,
+                                "vectors": [{"label": "a", "action": [0.0] * 15},
+                                            {"label": "b", "action": [0.3] * 15}]}))
+    env = {"config": "env/spms.yaml", "overrides": {
+        **ENV["overrides"], "action_bank": {"file": str(bank)},
+        "reward": {"mode": "shadow_log_ratio"}, "scenarios": {
+            "names": ["steps-surge-s0", "pulses-roll-s0"], "sampling": "family"}}}
+    cfg = read_train_config(tiny(tmp_path / "run", env=env, evaluation={
+        "split": "validation", "every_steps": 64, "max_scenarios": 2, "score": "headline"}))
+    train(cfg, progress=False)
+    state = json.loads((tmp_path / "run" / "state.json").read_text())
+    assert all(np.isfinite(e["score"]) for e in state["evaluations"])
+    dest = copy_sb3_run(tmp_path / "run", tmp_path / "copy" / "ppo")
+    shutil.rmtree(tmp_path / "run")
+    bank.unlink()                                  # the copy holds its own bank file
+    agent = load_agent(f"ppo:{dest}")
+    ev = EnvSpec("env/spms.yaml", {"max_episode_steps": 16})
+    ecfg = agent_env_config(agent, ev, ["steps-surge-s1"])
+    assert ecfg.bank is not None and ecfg.action_size == 2
+    rows = run_episodes(agent, ecfg, ["steps-surge-s1"])
+    assert np.isfinite(rows[0]["perceived_error_rms"])

@@ -174,7 +174,7 @@ def _vector_runner(N: int, threads: int, actions: str) -> Callable[[int], int]:
 
     venv = WashoutTuningVectorEnv(num_envs=N, sim={"threads": threads})
     venv.reset(seed=0)
-    pool = action_pool(actions, (N, venv.single_action_space.shape[0]))
+    pool = action_pool(actions, (N, int(np.prod(venv.single_action_space.shape or ()))))
 
     def run(n: int) -> int:
         for k in range(n):

@@ -7,13 +7,11 @@ are single files the command copies itself.
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 from pathlib import Path
-from typing import Any
 
-from washout_gym.agents.io import atomic_write_json
+from washout_gym.envs.errors import CheckpointError
 
 
 def relative(p: str | Path) -> str:
@@ -23,27 +21,40 @@ def relative(p: str | Path) -> str:
 
 def copy_sb3_run(run_dir: Path, dest: Path) -> Path:
     """Copy a trained run into the folder ``dest``: its checkpoint (``best.zip``, else
-    ``last.zip``) as ``best.zip``, its VecNormalize statistics and ``env.json``.
+    ``last.zip``; one file holding the model and its normalisation statistics) as
+    ``best.zip``, and ``env.json`` rewritten for ``dest``.
 
-    A washout file the env names as its ``reference`` (a residual learner's tuned set) is copied
-    too, as ``reference_washout.yaml``, and the copied ``env.json`` points at it (the bytes are
-    the same, so the SHA-256 recorded for it still holds). Returns ``dest``.
+    Every file the run's env overrides name that is not a shipped config (a residual learner's
+    reference set, an action bank, a shadow parameter set) is copied beside it, named after its
+    key (``reference.yaml``, ``action_bank.file.json``, ...), and the new ``env.json`` points at
+    the copies with their SHA-256 (:mod:`washout_gym.agents.provenance`), so ``dest`` can be
+    moved or committed on its own. Returns ``dest``.
     """
-    from washout_gym.agents.sb3 import resolve_checkpoint, vecnormalize_path
+    from washout_gym.agents.sb3 import read_run_env, resolve_checkpoint, write_run_env
+    from washout_gym.envs.config.env import map_paths
+    from washout_gym.envs.config.paths import PKG, resolve_path
+    from washout_gym.envs.reading import read_json
 
     ckpt = resolve_checkpoint(run_dir)
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(ckpt, dest / "best.zip")
-    vn = vecnormalize_path(ckpt)
-    if vn.is_file():
-        shutil.copyfile(vn, vecnormalize_path(dest / "best.zip"))
     side = run_dir / "env.json"
-    if side.is_file():
-        meta = json.loads(side.read_text(encoding="utf-8"))
-        ov: dict[str, Any] = (meta.get("env") or {}).get("overrides") or {}
-        ref = ov.get("reference")
-        if isinstance(ref, str) and Path(ref).is_file():
-            shutil.copyfile(ref, dest / "reference_washout.yaml")
-            ov["reference"] = relative(dest / "reference_washout.yaml")
-        atomic_write_json(dest / "env.json", meta)
+    if not side.is_file():
+        return dest
+    meta = read_json(side, "run metadata", CheckpointError)
+    names, spec = read_run_env(run_dir)
+    if spec is None:
+        return dest
+
+    def copy(key: str, value: str) -> str:
+        if value.startswith(PKG):
+            return value
+        src = resolve_path(value)
+        target = dest / f"{key}{src.suffix}"
+        shutil.copyfile(src, target)
+        return str(target.resolve())
+
+    overrides = map_paths(spec["overrides"], copy)
+    write_run_env(dest, str(meta.get("algo", "ppo")), names or (),
+                  {"config": spec["config"], "overrides": overrides})
     return dest

@@ -163,7 +163,7 @@ def soak(config: str, physics_steps: int, members: int, seed: int,
     bar = Progress(physics_steps, f"soak {config}", "physics steps", enabled=progress)
     try:
         while checker.steps < physics_steps:
-            shape = (members, env.single_action_space.shape[0])
+            shape = (members, int(np.prod(env.single_action_space.shape or ())))
             a = rng.uniform(-1.0, 1.0, size=shape) if actions == "random" else np.zeros(shape)
             before = checker.steps
             obs, reward, term, trunc, _ = env.step(a.astype(np.float32))

@@ -183,9 +183,10 @@ def read_train_config(path: str | Path | dict[str, Any], tuned_reference: str | 
         data, src = load_yaml(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
     if reference is not None:
-        env = dict(data.get("env") or {})
-        env["overrides"] = {**dict(env.get("overrides") or {}), "reference": reference}
-        data["env"] = env
+        env_data = dict(data.get("env") or {})
+        env_data["overrides"] = {**dict(env_data.get("overrides") or {}),
+                                 "reference": reference}
+        data["env"] = env_data
     r = Reader(data, src)
     algo = r.choice("algo", ALGORITHMS)
     seed = r.int("seed", 0, 2**31 - 1, default=0)

@@ -286,7 +286,8 @@ def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array, reset: bool =
         return trace[:, :, TRACE[k].start] != 0.0
 
     return SimulationResult(
-        t=np.arange(N) * core.dt, pose=col("pose"), velocity=col("velocity"), legs=col("legs"),
+        t=np.arange(N, dtype=np.float64) * core.dt, pose=col("pose"), velocity=col("velocity"),
+        legs=col("legs"),
         command=col("command"), limits_neg=col("limits_neg"), limits_pos=col("limits_pos"),
         margins=col("margins"), f_sim=col("f_sim"), omega_sim=col("omega_sim"),
         perceived_ac=col("perceived_ac"), perceived_sim=col("perceived_sim"),

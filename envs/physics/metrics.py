@@ -13,6 +13,7 @@ A member's sums are one typed record, :data:`SUMS`; one member's update is the c
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -192,8 +193,8 @@ class FidelityAccumulator:
         self.sums["counts"][sel] = 0.0
         self.sums["min_margin"][sel] = np.inf
 
-    def update(self, perceived_ac: Array, perceived_sim: Array, envelope_hit: Array,
-               guard: Array, violation: Array, min_margin: Array,
+    def update(self, perceived_ac: Array, perceived_sim: Array, envelope_hit: NDArray[Any],
+               guard: NDArray[Any], violation: NDArray[Any], min_margin: Array,
                active: NDArray[np.bool_] | None = None) -> None:
         """Add one sim step. perceived_*: ``(B, 6)``; event flags ``(B,)``; margin ``(B,)`` [m].
 

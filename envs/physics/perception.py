@@ -108,7 +108,8 @@ def canal_polynomials(cfg: PerceptionConfig) -> tuple[Array, Array]:
 def otolith_polynomials(cfg: PerceptionConfig) -> tuple[Array, Array]:
     """Numerator ``(2,)`` and denominator ``(3,)`` in s of the otolith model (all axes)."""
     num = cfg.otolith_gain * np.array([cfg.otolith_tau_a, 1.0])
-    den = np.polymul([cfg.otolith_tau_l, 1.0], [cfg.otolith_tau_s, 1.0])
+    den = np.asarray(np.polymul([cfg.otolith_tau_l, 1.0], [cfg.otolith_tau_s, 1.0]),
+                     dtype=np.float64)
     return num, den
 
 

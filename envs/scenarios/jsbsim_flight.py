@@ -173,9 +173,12 @@ def read_profile(key: str, r: Reader) -> AircraftProfile:
     rr = t.float("rotate_rate_deg_s", 0.1, 10.0)
     t.finish()
     g = r.sub("gains")
-    gains = Gains(g.vector("roll", 2, 0.0, 100.0), g.vector("pitch", 2, 0.0, 100.0),
-                  g.float("yaw", 0.0, 100.0), g.vector("heading", 2, 0.0, 100.0),
-                  g.vector("altitude", 2, 0.0, 10.0), g.float("speed", 0.0, 10.0))  # type: ignore[arg-type]
+    def pair(key: str, hi: float) -> tuple[float, float]:
+        a, b = g.vector(key, 2, 0.0, hi)
+        return float(a), float(b)
+
+    gains = Gains(pair("roll", 100.0), pair("pitch", 100.0), g.float("yaw", 0.0, 100.0),
+                  pair("heading", 100.0), pair("altitude", 10.0), g.float("speed", 0.0, 10.0))
     g.finish()
     engines = r.int("engines", 1, 8)
     r.finish()

@@ -249,7 +249,7 @@ def _assemble(name: str, family: str, t: Array, signals: Mapping[str, Array],
             f[:, i] += sig
         else:
             w[:, i - 3] += sig
-    wdot = np.gradient(w, t, axis=0)
+    wdot = np.asarray(np.gradient(w, t, axis=0), dtype=np.float64)
     return Scenario(name, family, "synthetic", t, f, w, wdot, None, params)
 
 
