@@ -5,7 +5,7 @@ An :class:`Agent` maps observations to actions with Stable-Baselines3's signatur
 the evaluation runs the reference drive, a tuned static vector and a trained policy alike.
 Observations may be one ``(D,)`` vector or a ``(B, D)`` batch; actions come back with the
 matching leading shape, float32, in [-1, 1] (the env's normalised washout parameters,
-SPEC section 8).
+docs/physics.md §8).
 
 An agent also says which environment it acts in: ``action_names`` (the exposed washout
 parameters, in order; None for the reference drive, which fits any action set) and

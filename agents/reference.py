@@ -1,5 +1,5 @@
 """The reference drive: a = 0, i.e. the deterministic FSAA washout with the reference
-parameter set of the env config (SPEC sections 8 and 9)."""
+parameter set of the env config (docs/physics.md §8 and §9)."""
 
 from __future__ import annotations
 

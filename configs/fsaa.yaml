@@ -2,7 +2,7 @@
 # report. The one sourced number is the +-40 ft of lateral travel (seed section 2). The seed
 # also says that only systems within the FSAA's capability can be emulated, so FSAA position
 # and velocity limits are at least seed Table 2's. The other numbers below are the project's
-# provisional reading (SPEC section 5), not the report's; replace them when a legible Table 1
+# provisional reading (docs/physics.md §5), not the report's; replace them when a legible Table 1
 # is found.
 name: fsaa-provisional
 description: FSAA per-axis limits, PROVISIONAL (seed Table 1 unreadable; only +-40 ft sway sourced)

@@ -1,4 +1,4 @@
-# Human vestibular perception models (SPEC section 6).
+# Human vestibular perception models (docs/physics.md §6).
 name: vestibular-reid-nahon
 description: Semicircular canals and otoliths, with perception thresholds
 canals:

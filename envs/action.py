@@ -268,11 +268,14 @@ class ActionMap:
 class BankActions:
     """The action of an env with an action bank (:class:`~washout_gym.envs.config.env.ActionBank`):
     one entry per bank vector, ``a`` in [-1, 1]^K, and the parameters in force the blend of the
-    vectors with weights ``softmax(temperature * a)`` (in the normalised coordinates of the
-    env's :class:`ActionMap`, where the log-scale parameters blend geometrically). ``a = 0``
-    is the bank's mean; one entry at +1 and the rest at -1 gives that vector a weight of
-    ``1 / (1 + (K - 1) exp(-2 temperature))`` (0.9997 for K = 18 at the default temperature
-    4), so the agent can choose as well as blend.
+    vectors with weights ``softmax(temperature * a + prior)`` (in the normalised coordinates of
+    the env's :class:`ActionMap`, where the log-scale parameters blend geometrically). Without
+    a default vector (prior 0), ``a = 0`` is the bank's mean; one entry at +1 and the rest at
+    -1 gives that vector a weight of ``1 / (1 + (K - 1) exp(-2 temperature))`` (0.9997 for
+    K = 18 at the default temperature 4), so the agent can choose as well as blend. With
+    ``action_bank.default: LABEL`` that vector's prior is ``temperature``: ``a = 0`` is that
+    vector (weight 0.994 for K = 19, temperature 8), and another one takes over where its
+    entry exceeds the default's by more than 1.
 
     Args:
         bank: the bank. actions: the env's action map (the vectors' coordinates).
@@ -285,13 +288,18 @@ class BankActions:
                              f"{actions.size} entries")
         self.labels = tuple(bank.labels)
         self.temperature = float(bank.temperature)
+        self.prior = np.zeros(self.vectors.shape[0])
+        """Logit offsets added to ``temperature * a``: ``temperature`` for the default vector
+        (so that ``a = 0`` is it, with weight ``1 / (1 + (K - 1) exp(-temperature))``)."""
+        if getattr(bank, "default", None) is not None:
+            self.prior[bank.default] = self.temperature
         self.size = self.vectors.shape[0]
         self.names = tuple(f"bank:{label}" for label in self.labels)
         self.space = action_space(self.size)
 
     def weights(self, a: Array) -> Array:
         """``(B, K)`` the blend weights of ``(B, K)`` actions in [-1, 1]."""
-        z = self.temperature * np.asarray(a, dtype=np.float64)
+        z = self.temperature * np.asarray(a, dtype=np.float64) + self.prior
         z -= z.max(axis=1, keepdims=True)
         w = np.exp(z)
         w /= w.sum(axis=1, keepdims=True)

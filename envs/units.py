@@ -1,4 +1,4 @@
-"""Physical constants and unit conversions. SI everywhere inside the code (SPEC section 2)."""
+"""Physical constants and unit conversions. SI everywhere inside the code (docs/physics.md §2)."""
 
 from __future__ import annotations
 

@@ -198,3 +198,16 @@ def test_observation_blocks_are_chosen_by_config() -> None:
     with pytest.raises(ConfigError, match="block names from"):
         WashoutTuningEnv(observation={"blocks": ["progress"]})
     assert "progress" not in BLOCK_NAMES       # it leaked the scenario's length
+
+
+def test_a_default_vector_is_what_zero_stands_for(tmp_path: Path) -> None:
+    vecs = [[0.0] * 15, [0.5] * 15, [-0.5] * 15]
+    p = _bank_file(tmp_path, vecs)
+    env = WashoutTuningEnv(action_bank={"file": str(p), "temperature": 8.0, "default": "v2"})
+    env.reset(seed=0)
+    env.step(np.zeros(3, np.float32))
+    np.testing.assert_allclose(env.batch.action[0], vecs[2], atol=2e-3)
+    env.step(np.array([-1.0, 1.0, -1.0], np.float32))      # another vector takes over
+    np.testing.assert_allclose(env.batch.action[0], vecs[1], atol=1e-3)
+    with pytest.raises(ConfigError, match="the bank's labels"):
+        WashoutTuningEnv(action_bank={"file": str(p), "default": "nope"})

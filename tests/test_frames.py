@@ -1,4 +1,4 @@
-"""Frames and rotations (SPEC section 2)."""
+"""Frames and rotations (docs/physics.md §2)."""
 
 from __future__ import annotations
 
@@ -68,7 +68,7 @@ def test_specific_force_at_rest_level_and_tilted() -> None:
     np.testing.assert_allclose(f[0], [0, 0, -G0])
     nose_up = np.array([[0.0, 0.1, 0.0]])
     f = gravity_specific_force_body(nose_up)[0]
-    assert f[0] > 0  # nose-up tilt feels like a forward push (SPEC section 2)
+    assert f[0] > 0  # nose-up tilt feels like a forward push (docs/physics.md §2)
     right = np.array([[0.1, 0.0, 0.0]])
     assert gravity_specific_force_body(right)[0][1] < 0
     Tt = rotation_matrix(nose_up)

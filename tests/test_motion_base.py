@@ -1,5 +1,5 @@
-"""The SPMS emulation as a whole (washout -> limiter -> servo -> guard): the invariants of SPEC
-section 5, on random bounded aircraft input histories and random washout parameters."""
+"""The SPMS emulation as a whole (washout -> limiter -> servo -> guard): the invariants of
+docs/physics.md §5, on random bounded aircraft input histories and random washout parameters."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def _inputs(seed: int, amp_f: float, amp_w: float, n: int = N, batch: int = B):
 
 
 def _random_params(seed: int) -> np.ndarray:
-    """Washout parameters drawn over the suggested action ranges (SPEC section 4)."""
+    """Washout parameters drawn over the suggested action ranges (docs/physics.md §4)."""
     rng = np.random.default_rng(seed)
     p = np.broadcast_to(REF.vector(), (B, len(PARAM_INDEX))).copy()
     for ax in ("x", "y", "z", "roll", "pitch", "yaw"):

@@ -1,4 +1,4 @@
-"""Tests of the vestibular models (envs/physics/perception.py; SPEC section 6)."""
+"""Tests of the vestibular models (envs/physics/perception.py; docs/physics.md §6)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Synthetic families: each has the amplitude / spectrum its parameters say (SPEC section 7)."""
+"""Synthetic families: each has the amplitude / spectrum its parameters say (docs/physics.md §7)."""
 
 from __future__ import annotations
 

@@ -66,6 +66,9 @@ OBJECTIVES: tuple[str, ...] = ("return", "headline")
 BANK_CONTEXTS: tuple[str, ...] = ("family", "channel-band")
 """How the bank groups the training scenarios: by family, or by :func:`scenario_context`."""
 
+BANK_ALL = "all"
+"""The label of the bank's vector tuned on every training scenario (no context)."""
+
 BANK_FORMAT = "washout-gym/bank"
 """The ``format`` field of a bank file."""
 
@@ -483,8 +486,9 @@ def contexts_of(cfg: EnvConfig, names: Sequence[str], context: str) -> list[str]
 
 
 def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
-    """Tune one vector per context of ``cfg.bank`` on the TRAINING scenarios (lockstep
-    CMA-ES, ``cfg.budget`` evaluations per vector) and write ``bank.json`` (each vector's
+    """Tune one vector per context of ``cfg.bank`` on the TRAINING scenarios, and one
+    (labelled :data:`BANK_ALL`) on all of them (lockstep CMA-ES, ``cfg.budget`` evaluations per
+    vector) and write ``bank.json`` (each vector's
     label, action, SI parameters, the scenarios it was tuned on, its training and reference
     scores, and its headline on the context's validation scenarios), ``history.csv`` and the
     resolved ``config.yaml`` into ``cfg.output``."""
@@ -504,6 +508,9 @@ def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
     fam = dict(zip(names, _families(env_cfg, names)))
     problems = [Problem(lab, tuple(ns), tuple(fam[n] for n in ns)) for lab, ns in
                 sorted(groups.items())]
+    # and one vector for every training scenario (the static tuning's problem): the bank's
+    # fallback, the vector an env with ``action_bank.default: all`` starts from
+    problems.append(Problem(BANK_ALL, tuple(names), tuple(fam[n] for n in names)))
     results, history, interrupted = tune_lockstep(
         env_cfg, problems, cfg.objective, cfg.budget, cfg.population, cfg.sigma0, cfg.seed,
         progress, desc=f"CMA-ES bank ({len(problems)} vectors)")

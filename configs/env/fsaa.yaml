@@ -18,7 +18,7 @@ scenarios:
   config: scenarios.yaml
   split: train             # train | validation | heldout | all
   names: []                # explicit scenario names (overrides split when non-empty)
-# Exposed washout parameters and their ranges (SPEC section 4): a = 0 is the reference value,
+# Exposed washout parameters and their ranges (docs/physics.md §4): a = 0 is the reference value,
 # a = -1 / +1 the low / high end; log: true maps on a log scale (frequencies).
 action:
   gain_x: {low: 0.1, high: 1.0}

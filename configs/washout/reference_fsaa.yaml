@@ -1,7 +1,7 @@
-# Reference washout parameter set for the FSAA on its own (provisional) limits (SPEC section 4):
+# Reference washout parameter set for the FSAA on its own (provisional) limits (docs/physics.md §4):
 # the long lateral travel (+-40 ft) allows a high lateral gain and a low lateral break frequency.
 name: reference-fsaa
-description: Reference classical-washout set for the FSAA on its own limits (SPEC section 4)
+description: Reference classical-washout set for the FSAA on its own limits (docs/physics.md §4)
 translational:
   x: {gain: 0.5, omega: 0.8, zeta: 0.7, kp: 0.1}
   y: {gain: 0.8, omega: 0.3, zeta: 0.7, kp: 0.1}

@@ -1,10 +1,10 @@
 # Reference washout parameter set for the SPMS emulation: the deterministic reference drive.
-# The seed gives no numbers. This set (SPEC section 4) is sized so that a 0.1 g surge step
+# The seed gives no numbers. This set (docs/physics.md §4) is sized so that a 0.1 g surge step
 # peaks near 1.35 ft of travel (rule of thumb omega^2 >= K * A_max / p_l against seed Table 2),
 # in the range of published classical-washout sets (e.g. Reid & Nahon 1985). It is the
 # baseline every learner is compared with: never weaken it to flatter a learner.
 name: reference-spms
-description: Reference classical-washout set for the emulated SPMS (SPEC section 4)
+description: Reference classical-washout set for the emulated SPMS (docs/physics.md §4)
 translational:
   # gain K [-]: half-scale cues, the usual compromise between cue strength and travel.
   # omega [rad/s]: 2nd-order high-pass break; 1.0 keeps a 0.1 g step inside +-3.75 ft surge.

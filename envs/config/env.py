@@ -1,4 +1,4 @@
-"""The environment's configuration (SPEC section 8), as validated data.
+"""The environment's configuration (docs/physics.md §8), as validated data.
 
 An environment config is a YAML file (``configs/env/*.yaml``) plus keyword overrides given to
 the constructor; both go through the same strict :class:`~washout_gym.envs.config.Reader`, so a
@@ -76,6 +76,9 @@ class ActionBank:
     labels: tuple[str, ...]
     temperature: float
     source: str
+    default: int | None = None
+    """The index of the vector ``a = 0`` stands for (``action_bank.default``, a label; None:
+    ``a = 0`` is the bank's mean)."""
 
 
 @dataclass(frozen=True)
@@ -322,6 +325,7 @@ def _read_bank(r: Reader, params: list[ActionParameter]) -> ActionBank:
     b = r
     path = b.path("file", what="action bank file")
     temperature = b.float("temperature", 0.0, 100.0, lo_open=True, default=4.0)
+    default = b.str("default", default=None)
     b.finish()
     data = read_json(resolve_path(path), "action bank file", ConfigError)
     names = [p.name for p in params]
@@ -341,4 +345,8 @@ def _read_bank(r: Reader, params: list[ActionParameter]) -> ActionBank:
                               f"[-1, 1]")
         vectors.append(tuple(float(x) for x in a))
         labels.append(str(v.get("label", f"v{i}")))
-    return ActionBank(tuple(vectors), tuple(labels), temperature, path)
+    if default is not None and default not in labels:
+        raise ConfigError(f"{r.source}: key 'action_bank.default': value {default!r} is not "
+                          f"allowed; expected one of the bank's labels {labels}")
+    return ActionBank(tuple(vectors), tuple(labels), temperature, path,
+                      None if default is None else labels.index(default))

@@ -12,7 +12,7 @@ from washout_gym.envs.units import DEG
 
 @dataclass(frozen=True)
 class PerceptionConfig:
-    """Vestibular models (SPEC section 6), SI.
+    """Vestibular models (docs/physics.md §6), SI.
 
     Canals per rotational axis (roll, pitch, yaw): tau_L [s] (3), tau_S [s], tau_a [s];
     otoliths per translational axis: gain K [-], tau_a, tau_L, tau_S [s];

@@ -45,7 +45,7 @@ PARAM_BOUNDS: dict[str, tuple[float, float]] = {
 
 @dataclass(frozen=True)
 class WashoutParams:
-    """One named set of washout parameters (SPEC section 4), SI."""
+    """One named set of washout parameters (docs/physics.md §4), SI."""
 
     name: str
     values: tuple[float, ...]

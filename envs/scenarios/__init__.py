@@ -1,4 +1,4 @@
-"""Aircraft motion scenarios (SPEC section 7): synthetic signals, JSBSim-flown manoeuvres and
+"""Aircraft motion scenarios (docs/physics.md §7): synthetic signals, JSBSim-flown manoeuvres and
 users' own recordings, as immutable :class:`Scenario` records, organised by
 :class:`ScenarioLibrary` (``configs/scenarios.yaml``) into train / validation / held-out splits.
 

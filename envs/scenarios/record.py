@@ -1,4 +1,4 @@
-"""The scenario record: one aircraft-motion time history at the pilot station (SPEC section 7).
+"""The scenario record: one aircraft-motion time history at the pilot station (docs/physics.md §7).
 
 A :class:`Scenario` is immutable (frozen dataclass, read-only arrays, read-only params) and
 carries everything the washout needs from the aircraft side:
@@ -9,7 +9,7 @@ field                   shape      unit and frame
 ``t``                   (N,)       time [s], uniform grid starting at 0
 ``specific_force``      (N, 3)     f = a - g at the pilot station [m/s², aircraft body axes x fwd,
                                    y right, z down], gravity included: at rest and level
-                                   f = (0, 0, -9.80665) (SPEC section 2)
+                                   f = (0, 0, -9.80665) (docs/physics.md §2)
 ``angular_rate``        (N, 3)     body rates (p, q, r) [rad/s, body axes]
 ``angular_accel``       (N, 3)|-   body angular accelerations (pdot, qdot, rdot) [rad/s²], or None
 ``attitude``            (N, 3)|-   Euler angles (phi, theta, psi) [rad], yaw-pitch-roll order,

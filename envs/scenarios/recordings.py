@@ -80,7 +80,7 @@ FIELD_QUANTITIES: dict[str, tuple[str, str, str]] = {
 """Scenario field -> the quantities of its three columns."""
 
 DEFAULT_MIN_DURATION_S = 20.0
-"""Shortest record accepted by default [s]: one episode is one scenario (SPEC section 8)."""
+"""Shortest record accepted by default [s]: one episode is one scenario (docs/physics.md §8)."""
 
 IRREGULAR_RTOL = 0.01
 """A sample interval more than this fraction away from the median one is an error."""
