@@ -5,6 +5,8 @@
 * :class:`~washout_gym.agents.static.StillAgent` - the cab held still (anchor ``still``);
 * :class:`~washout_gym.agents.static.OracleAgent` - a vector per scenario, tuned on it (anchor
   ``oracle``, an upper bound);
+* :class:`~washout_gym.agents.context.ContextAgent` - a bank vector chosen from the cue features
+  every step (``washout-gym fit-context``);
 * :class:`~washout_gym.agents.sb3.SB3Agent` - trained PPO / SAC / TD3 models.
 
 :func:`load_agent` turns a command-line spec (``reference``, ``tuned:PATH``, ``ppo:PATH``,
@@ -19,8 +21,8 @@ from washout_gym.agents.static import OracleAgent, StaticAgent, StillAgent
 from washout_gym.envs.errors import CheckpointError
 from washout_gym.envs.text import check_name, quote
 
-AGENT_KINDS: tuple[str, ...] = ("reference", "still", "tuned", "static", "oracle", "ppo",
-                                "sac", "td3")
+AGENT_KINDS: tuple[str, ...] = ("reference", "still", "tuned", "static", "oracle", "context",
+                                "ppo", "sac", "td3")
 """Kinds accepted by :func:`load_agent` (``tuned`` and ``static`` are the same thing;
 ``reference`` and ``still`` take no path)."""
 
@@ -67,6 +69,10 @@ def load_agent(spec: str, trust_checkpoint: bool = False) -> Agent:
         return StaticAgent.load(path, name=name, trust=trust_checkpoint)
     if kind == "oracle":
         return OracleAgent.load(path, name=name, trust=trust_checkpoint)
+    if kind == "context":
+        from washout_gym.agents.context import ContextAgent
+
+        return ContextAgent.load(path, name=name, trust=trust_checkpoint)
     from washout_gym.agents.sb3 import SB3Agent
 
     return SB3Agent.load(path, name=name, algo=kind, trust=trust_checkpoint)

@@ -1,4 +1,5 @@
-"""Tests of the FSAA classical washout (envs/physics/washout.py; docs/physics.md §4, seed Figure 5)."""
+"""Tests of the FSAA classical washout (envs/physics/washout.py; docs/physics.md §4, seed
+Figure 5)."""
 
 from __future__ import annotations
 
@@ -81,7 +82,7 @@ def test_sustained_surge_tilts_rate_limited_and_returns_to_neutral() -> None:
     np.testing.assert_allclose(poses[:, 0, 4], tilts[:, 0, 1], atol=1e-12)
     # translation: a surge excursion that washes out, velocity back to zero, cab back at neutral
     x = poses[:, 0, 0]
-    assert 0.25 < x.max() < 0.5                 # docs/physics.md §4: a 0.1 g step peaks near 1.35 ft
+    assert 0.25 < x.max() < 0.5                 # physics.md §4: a 0.1 g step peaks near 1.35 ft
     assert abs(x[-1]) < 1e-4 and np.all(np.abs(vels[-1, 0, :3]) < 1e-5)
     assert np.all(np.abs(poses[-1, 0, [1, 3, 5]]) < 1e-9)   # nothing in sway, roll, yaw
 

@@ -27,6 +27,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                   "aircraft-motion scenarios: list, show, import, export, build"),
     "tune": ("washout_gym.train.cmd_tune",
              "CMA-ES static tuning of the washout on the training scenarios"),
+    "fit-context": ("washout_gym.train.cmd_context",
+                    "fit a context agent: which bank vector suits the flight so far"),
     "train": ("washout_gym.train.cmd_train",
               "train a PPO / SAC / TD3 agent from a validated YAML config"),
     "evaluate": ("washout_gym.train.cmd_evaluate",

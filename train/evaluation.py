@@ -196,9 +196,13 @@ def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int 
     params: list[NDArray[np.float64]] = []
     bar = Progress(int(batch.horizon.max()), f"eval {agent.name}", "steps", leave=False,
                    enabled=progress)
+    state: Any = None
+    first = np.ones(len(names), dtype=bool)
     try:
         while not done.all():
-            a, _ = agent.predict(obs, deterministic=deterministic)
+            a, state = agent.predict(obs, state, episode_start=first,
+                                     deterministic=deterministic)
+            first = np.zeros(len(names), dtype=bool)
             obs, _, term, trunc, _ = env.step(a)
             params.append(batch.core.params.copy())  # in force during this agent step
             ended = (term | trunc) & ~done

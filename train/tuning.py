@@ -92,6 +92,9 @@ class TuneConfig:
     population: int = 12
     sigma0: float = 0.3
     output: str = "runs/tune/spms"
+    switch_in_s: tuple[float, ...] = ()
+    """Bank tuning only: the context vectors are scored switched in after each of these
+    times [s] from the ``all`` vector (:class:`SwitchInScorer`); empty: from rest."""
     source: str = "<defaults>"
 
     def to_dict(self) -> dict[str, Any]:
@@ -99,6 +102,14 @@ class TuneConfig:
         d["env"] = self.env.to_dict()
         d.pop("source")
         return d
+
+
+def _switch_times(r: Reader) -> tuple[float, ...]:
+    """``switch_in_s``: a list of 1 to 8 times in [0, 3600] s (absent: empty)."""
+    v = r.raw("switch_in_s", default=[])
+    if not isinstance(v, (list, tuple)) or len(v) > 8:
+        raise r.error("switch_in_s", v, "a list of at most 8 times [s]")
+    return tuple(r.check_float(f"switch_in_s[{i}]", x, 0.0, 3600.0) for i, x in enumerate(v))
 
 
 def read_tune_config(path: str | Path | dict[str, Any], **overrides: Any) -> TuneConfig:
@@ -120,6 +131,7 @@ def read_tune_config(path: str | Path | dict[str, Any], **overrides: Any) -> Tun
         population=r.int("population", 2, 10**4, default=12),
         sigma0=r.float("sigma0", 0.0, 2.0, lo_open=True, default=0.3),
         output=r.str("output"),
+        switch_in_s=_switch_times(r),
         source=src,
     )
     r.finish()
@@ -224,6 +236,66 @@ class StaticScorer:
         return out
 
 
+class SwitchInScorer:
+    """Scores vectors as :class:`StaticScorer` does, but each one *switched in* during the
+    flight: the drive flies ``prefix`` (a normalised vector, e.g. the bank's ``all``) for the
+    first ``after_s`` seconds, then the candidate until the end, in the dynamic twin of the
+    static env ``cfg`` (same physics, horizon cap and action set). Every scenario is flown once
+    per entry of ``after_s``, and its stats are the mean over them.
+
+    This is how an online context agent uses a vector (it can know the context only after
+    some of the flight), and the cab's state at the switch (position, velocity, tilt) is what
+    the new vector has to wash out: a vector tuned from rest can drive it into the stroke guard
+    (docs/physics.md §9.2)."""
+
+    def __init__(self, cfg: EnvConfig, names: Sequence[str], prefix: Array,
+                 after_s: Sequence[float]) -> None:
+        from dataclasses import replace
+
+        from washout_gym.envs.vector_env import WashoutTuningVectorEnv
+
+        self.cfg = cfg
+        self.names = list(names)
+        self.d = len(cfg.action)
+        self.prefix = np.asarray(prefix, dtype=np.float64).reshape(self.d)
+        self.after = [max(int(round(a / cfg.decision_interval)), 0) for a in after_s]
+        if not self.after:
+            raise ConfigError("switch-in scoring needs at least one switch time")
+        run_cfg = replace(load_scenarios(cfg, list(dict.fromkeys(self.names))), static=False)
+        self.n = len(self.names) * len(self.after)
+        self.env = WashoutTuningVectorEnv(self.n, run_cfg)
+        self.switch = np.repeat(np.array(self.after), len(self.names))
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def __call__(self, actions: Array) -> dict[str, Array]:
+        """``(len(names), d)`` actions -> per-pair :data:`STAT_KEYS` arrays."""
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (len(self.names), self.d):
+            raise ValueError(f"need actions of shape {(len(self.names), self.d)}, got "
+                             f"{a.shape}")
+        cand = np.tile(a, (len(self.after), 1))
+        prefix = np.broadcast_to(self.prefix, cand.shape)
+        env = self.env
+        env.reset(seed=0, options={"scenario": self.names * len(self.after)})
+        out = {k: np.zeros(self.n) for k in STAT_KEYS}
+        done = np.zeros(self.n, dtype=bool)
+        t = 0
+        while not done.all():
+            act = np.where((t < self.switch)[:, None], prefix, cand)
+            _, reward, term, trunc, _ = env.step(act)
+            out["reward"] += np.where(done, 0.0, reward)
+            for i in np.flatnonzero((term | trunc) & ~done):
+                m = env.batch.episode_metrics(int(i))
+                for k in STAT_KEYS[1:]:
+                    out[k][i] = float(m[k])
+            done |= term | trunc
+            t += 1
+        return {k: v.reshape(len(self.after), len(self.names)).mean(axis=0)
+                for k, v in out.items()}
+
+
 def load_scenarios(cfg: EnvConfig, names: Sequence[str]) -> EnvConfig:
     """``cfg`` with its scenario pool set to ``names`` (same physics and action set)."""
     from dataclasses import replace
@@ -273,7 +345,8 @@ def objective_values(objective: str, stats: dict[str, Array], ref_error: Array,
 
 def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, budget: int,
                   population: int, sigma0: float, seed: int, progress: bool = True,
-                  desc: str = "CMA-ES", starts: Sequence[Array] = ()
+                  desc: str = "CMA-ES", starts: Sequence[Array] = (),
+                  scorer_of: Any = None,
                   ) -> tuple[list[ProblemResult], list[dict[str, Any]], bool]:
     """Run one CMA-ES per problem in lockstep (module docstring). Returns the results, the
     history (one row per generation and problem) and whether it was interrupted (Ctrl-C: the
@@ -281,7 +354,8 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
 
     Every problem first scores the reference (a = 0) and each vector of ``starts``; its
     CMA-ES starts from the best of them (so the result is never worse than any), with
-    ``sigma0``. These count against ``budget``."""
+    ``sigma0``. These count against ``budget``. ``scorer_of(cfg, names)`` makes the scorer
+    (default :class:`StaticScorer`; :class:`SwitchInScorer` for a bank's context vectors)."""
     import cma
 
     from washout_gym.envs.progress import Progress
@@ -289,9 +363,10 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
     if objective not in OBJECTIVES:
         raise ConfigError(f"unknown objective {objective!r}; allowed: {list(OBJECTIVES)}")
     d = len(cfg.action)
+    make = scorer_of or StaticScorer
     t0 = time.perf_counter()
     unique = list(dict.fromkeys(n for p in problems for n in p.names))
-    ref_stats_all = StaticScorer(cfg, unique)(np.zeros((len(unique), d)))
+    ref_stats_all = make(cfg, unique)(np.zeros((len(unique), d)))
     pos = {n: i for i, n in enumerate(unique)}
     ref_stats = [{k: v[[pos[n] for n in p.names]] for k, v in ref_stats_all.items()}
                  for p in problems]
@@ -304,7 +379,7 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
     best_stats = [dict(s) for s in ref_stats]
     for x in starts:
         x = np.clip(np.asarray(x, dtype=np.float64).reshape(d), -1.0, 1.0)
-        st_all = StaticScorer(cfg, unique)(np.repeat(x[None], len(unique), axis=0))
+        st_all = make(cfg, unique)(np.repeat(x[None], len(unique), axis=0))
         for g, p in enumerate(problems):
             st = {k: v[[pos[n] for n in p.names]] for k, v in st_all.items()}
             sc = float(objective_values(objective, {k: v[None] for k, v in st.items()},
@@ -313,7 +388,7 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
                 best[g], best_score[g], best_stats[g] = x.copy(), sc, st
     layout = [(g, c, n) for g, p in enumerate(problems) for c in range(population)
               for n in p.names]
-    scorer = StaticScorer(cfg, [n for _, _, n in layout])
+    scorer = make(cfg, [n for _, _, n in layout])
     start = np.cumsum([0] + [population * len(p.names) for p in problems])
     strategies = [cma.CMAEvolutionStrategy(best[g].copy(), sigma0, {
         "bounds": [-1.0, 1.0], "popsize": population, "seed": seed + 1 + g, "verbose": -9,
@@ -510,10 +585,27 @@ def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
                 sorted(groups.items())]
     # and one vector for every training scenario (the static tuning's problem): the bank's
     # fallback, the vector an env with ``action_bank.default: all`` starts from
-    problems.append(Problem(BANK_ALL, tuple(names), tuple(fam[n] for n in names)))
-    results, history, interrupted = tune_lockstep(
-        env_cfg, problems, cfg.objective, cfg.budget, cfg.population, cfg.sigma0, cfg.seed,
-        progress, desc=f"CMA-ES bank ({len(problems)} vectors)")
+    everything = Problem(BANK_ALL, tuple(names), tuple(fam[n] for n in names))
+    if cfg.switch_in_s:
+        # first the vector for everything (from rest), then each context's switched in from it
+        base, history, interrupted = tune_lockstep(
+            env_cfg, [everything], cfg.objective, cfg.budget, cfg.population, cfg.sigma0,
+            cfg.seed + len(problems), progress, desc="CMA-ES bank (all)")
+        prefix = base[0].action
+
+        def switched(c: EnvConfig, ns: Sequence[str]) -> SwitchInScorer:
+            return SwitchInScorer(c, ns, prefix, cfg.switch_in_s)
+
+        results, more, stopped = tune_lockstep(
+            env_cfg, problems, cfg.objective, cfg.budget, cfg.population, cfg.sigma0, cfg.seed,
+            progress, desc=f"CMA-ES bank ({len(problems)} vectors, switched in)",
+            scorer_of=switched)
+        results, history, interrupted = results + base, history + more, interrupted or stopped
+    else:
+        problems.append(everything)
+        results, history, interrupted = tune_lockstep(
+            env_cfg, problems, cfg.objective, cfg.budget, cfg.population, cfg.sigma0,
+            cfg.seed, progress, desc=f"CMA-ES bank ({len(problems)} vectors)")
     validation = _bank_validation(cfg, env_cfg, lib, results)
     names_a = [p.name for p in env_cfg.action]
     vectors = []
@@ -533,6 +625,7 @@ def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
             "vectors": vectors,
             "tuner": {"method": "CMA-ES (cma), one per context, lockstep", "seed": cfg.seed,
                       "budget_per_vector": cfg.budget, "population": cfg.population,
+                      "switch_in_s": list(cfg.switch_in_s),
                       "sigma0": cfg.sigma0, "interrupted": interrupted,
                       "seconds": time.perf_counter() - t0}}
     path = atomic_write_json(out / "bank.json", bank)
