@@ -3,7 +3,8 @@
 1. static tuning (CMA-ES, ``--tune-config``) on the training scenarios -> the ``tuned``
    anchor;
 2. training (``--train-config``, none by default) once per seed of ``--seeds``, runs named
-   ``<config stem>_s<seed>``;
+   ``<config stem>_s<seed>``; with ``--context [BANK]``, a context agent fitted per seed
+   (``washout-gym fit-context``, ``context_s<seed>.json``);
 3. the per-scenario ``oracle`` on the evaluated split (an upper bound;
    :mod:`washout_gym.train.oracle`; each scenario's search starts from the better of the
    reference and the tuned vector, so it bounds both), reusing every up-to-date entry of the
@@ -38,6 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--train-config", nargs="*", default=[],
                         help="train configs (none by default: anchors only); each is trained "
                              "once per seed, its runs named <config stem>_s<seed>")
+    parser.add_argument("--context", nargs="?", const="pkg:washout/bank_channel_band.json",
+                        default=None, metavar="BANK_JSON",
+                        help="also fit a context agent per seed (washout-gym fit-context) on "
+                             "this bank (default: the shipped bank) and evaluate it")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0],
                         help="training seeds (one run each)")
     parser.add_argument("--total-timesteps", type=int, default=None,
@@ -125,6 +130,18 @@ def run(args: argparse.Namespace) -> int:
             return 130
         specs.extend(spec)
     env = EnvSpec(args.env_config)
+    if args.context:
+        from washout_gym.train.context import ContextFitConfig, fit_context
+
+        for seed in args.seeds:
+            dest = agents_dir / f"context_s{seed}.json"
+            print(f"[2/4] fitting a context agent on the bank {args.context}, seed {seed} -> "
+                  f"{dest}", flush=True)
+            fit = fit_context(ContextFitConfig(bank=args.context, env=args.env_config,
+                                               seed=seed), dest, progress=progress)
+            print(f"      validation headline {100 * fit.validation_headline:+.1f} %, "
+                  f"{fit.seconds:.0f} s", flush=True)
+            specs.append(f"context_s{seed}=context:{relative(dest)}")
     if not args.no_oracle:
         from washout_gym.envs.scenarios import ScenarioLibrary
         from washout_gym.train.oracle import OracleConfig, build_oracle, start_vectors

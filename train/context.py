@@ -40,6 +40,9 @@ from washout_gym.train.tuning import BANK_ALL
 
 Array = NDArray[np.float64]
 
+_CACHE: dict[tuple[Any, ...], Any] = {}
+"""Costs and features already computed in this process (fits of several seeds share them)."""
+
 
 @dataclass(frozen=True)
 class ContextFitConfig:
@@ -213,12 +216,15 @@ def fit_context(cfg: ContextFitConfig, output: str | Path, progress: bool = True
     hold = max(int(round(cfg.hold_s / env_cfg.decision_interval)), 1)
     bar = Progress(4, "fit-context", "stages", enabled=progress)
     prefix = None if default is None or warmup == 0 else vectors[default]
-    costs = {s: static_costs(static_cfg, names, vectors, prefix, cfg.warmup_s)
-             for s, names in (("train", train_names), ("validation", val_names))}
+    data = {}
+    for s, names in (("train", train_names), ("validation", val_names)):
+        key = (str(cfg.bank), cfg.env, tuple(names), cfg.warmup_s, vectors.tobytes())
+        if key not in _CACHE:
+            _CACHE[key] = (static_costs(static_cfg, names, vectors, prefix, cfg.warmup_s),
+                           decision_features(env_cfg, names, warmup))
+        costs, feats = _CACHE[key]
+        data[s] = _Data(feats, costs, [fam[n] for n in names])
     bar.update(1)
-    data = {s: _Data(decision_features(env_cfg, names, warmup), costs[s],
-                     [fam[n] for n in names])
-            for s, names in (("train", train_names), ("validation", val_names))}
     bar.update(1)
 
     torch.manual_seed(cfg.seed)
