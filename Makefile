@@ -72,24 +72,27 @@ type: lint
 bench: venv
 	$(VENV)/bin/washout-gym benchmark core
 
-# The first command of the README: scenario library, static tuning (small budget), PPO on a
-# ~10-minute budget, evaluation of the anchors (still, reference, tuned, oracle) and PPO on the
-# held-out split; prints the report's path and headline table. The oracle is taken from the
+# The first command of the README: scenario library, static tuning (small budget), a context
+# agent on the shipped bank, PPO on a few-minute budget, evaluation of the anchors (still,
+# reference, tuned, oracle), the context agent and PPO on the held-out split; prints the report's path and headline table. The oracle is taken from the
 # committed docs/results/agents/oracle.json while it is up to date (else tuned, minutes).
 demo: venv
 	$(VENV)/bin/washout-gym scenarios build
-	$(VENV)/bin/washout-gym experiment --tune-config tune/demo.yaml \
+	$(VENV)/bin/washout-gym experiment --tune-config tune/demo.yaml --context \
 	    --train-config train/ppo_demo.yaml --seeds 0 --runs runs/demo --output results/demo \
 	    --oracle-start docs/results/agents/tuned.json \
 	    --oracle-cache docs/results/agents/oracle.json
 
-# The documented experiment (docs/results/): the anchors on the held-out split -- the still
+# The documented experiment (docs/results/): on the held-out split, the anchors -- the still
 # cab, the reference drive, the static vector tuned on the training split and the per-scenario
-# oracle (reused from docs/results/agents/oracle.json while its keys match) -- written with the
-# agents it evaluated (docs/results/agents/, listed in docs/results/agents.txt).
+# oracle (reused from docs/results/agents/oracle.json while its keys match) -- beside the
+# context agents (washout-gym fit-context on the shipped bank, seeds 0-2) and PPO on the bank
+# (train/ppo_context.yaml, seeds 0-2), written with the agents it evaluated
+# (docs/results/agents/, listed in docs/results/agents.txt).
 experiment: venv
 	$(VENV)/bin/washout-gym scenarios build
-	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml --runs runs/experiment \
+	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml --context \
+	    --train-config train/ppo_context.yaml --seeds 0 1 2 --runs runs/experiment \
 	    --output docs/results --no-progress
 
 # Recordings flown in JSBSim that the library does not contain: the held-out aircraft types'
