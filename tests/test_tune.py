@@ -94,13 +94,22 @@ def test_bank_per_family_from_training_only(tmp_path: Path) -> None:
     assert res.agent_path.name == "bank.json" and bank["kind"] == "bank"
     assert bank["context"] == "family"
     vec = {v["label"]: v for v in bank["vectors"]}
-    assert set(vec) == {"steps", "sines"}
+    assert set(vec) == {"steps", "sines", "all"}
     assert vec["steps"]["scenarios"] == ["steps-surge-s0", "steps-roll-s0"]
+    assert vec["all"]["scenarios"] == names               # the fallback: every scenario
     assert len(vec["sines"]["action"]) == len(bank["action_names"])
     assert vec["sines"]["train_score"] >= vec["sines"]["reference_score"] == 0.0
     # the sines vector is scored on the sines family's validation scenarios, never held out
     val = vec["sines"]["validation"]
     assert val["scenarios"] and all("-s3" in n for n in val["scenarios"])
+    # switched in: the contexts' vectors are scored after 1 s of the 'all' vector
+    sw = read_tune_config({**cfg.to_dict(), "switch_in_s": [1.0],
+                           "output": str(tmp_path / "sw")})
+    bank2 = json.loads(run_tuning(sw, progress=False).agent_path.read_text())
+    assert bank2["tuner"]["switch_in_s"] == [1.0]
+    assert {v["label"] for v in bank2["vectors"]} == {"steps", "sines", "all"}
+    with pytest.raises(ConfigError, match="switch_in_s"):
+        read_tune_config({**cfg.to_dict(), "switch_in_s": "3"})
     with pytest.raises(ConfigError, match="held-out"):
         read_tune_config({**cfg.to_dict(), "env": {
             "config": "env/spms_static.yaml",
