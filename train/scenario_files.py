@@ -24,13 +24,14 @@ from pathlib import Path
 
 import yaml
 
+from washout_gym.envs.config.env import SCENARIO_SPLITS
 from washout_gym.envs.config.paths import portable_path, resolve_path, source_base
 from washout_gym.envs.errors import ConfigError, ScenarioError
 from washout_gym.envs.scenarios import Scenario, ScenarioLibrary, read_recording
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S
 
-ENTRY_SPLITS: tuple[str, ...] = ("train", "validation", "heldout")
-"""Splits a recording entry may be put in."""
+ENTRY_SPLITS: tuple[str, ...] = SCENARIO_SPLITS
+"""Splits a recording entry may be put in (every scenario split)."""
 
 NEW_CONFIG = """\
 # Scenario library of washout-gym recordings, made by `washout-gym scenarios import`

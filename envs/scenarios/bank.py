@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.scenarios.record import atomic_write_bytes
+from washout_gym.envs.io import atomic_write_bytes
 
 Array = NDArray[np.float64]
 
