@@ -123,7 +123,7 @@ def test_context_run_with_a_bank_is_copied_and_evaluated_on_its_own(tmp_path: Pa
                                 "vectors": [{"label": "a", "action": [0.0] * 15},
                                             {"label": "b", "action": [0.3] * 15}]}))
     env = {"config": "env/spms.yaml", "overrides": {
-        **ENV["overrides"], "action_bank": {"file": str(bank)},
+        **ENV["overrides"], "action_bank": {"file": str(bank)}, "decision_interval": 0.2,
         "reward": {"mode": "shadow_log_ratio"}, "scenarios": {
             "names": ["steps-surge-s0", "pulses-roll-s0"], "sampling": "family"}}}
     cfg = read_train_config(tiny(tmp_path / "run", env=env, evaluation={
@@ -138,5 +138,6 @@ def test_context_run_with_a_bank_is_copied_and_evaluated_on_its_own(tmp_path: Pa
     ev = EnvSpec("env/spms.yaml", {"max_episode_steps": 16})
     ecfg = agent_env_config(agent, ev, ["steps-surge-s1"])
     assert ecfg.bank is not None and ecfg.action_size == 2
+    assert ecfg.decision_interval == 0.2                   # the agent's own decision interval
     rows = run_episodes(agent, ecfg, ["steps-surge-s1"])
     assert np.isfinite(rows[0]["perceived_error_rms"])

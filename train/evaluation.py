@@ -99,8 +99,8 @@ def agent_env_config(agent: Agent, base: EnvSpec, names: Sequence[str],
     scenarios ``names`` (of ``scenario_config`` if given), plus what gives the agent's
     actions their meaning: its own exposed action set (when it differs from ``base``'s, in
     names or ranges), the ``reference`` set its env maps a = 0 to (a residual learner's
-    tuned set), the action bank it chooses among and the observation blocks it was trained on,
-    and the agent's own
+    tuned set), the action bank it chooses among, the observation blocks and the decision
+    interval it was trained with, and the agent's own
     :meth:`~washout_gym.agents.base.Agent.env_overrides` (the still cab's gain ranges)."""
     scen: dict[str, Any] = {"names": list(names)}
     if scenario_config is not None:
@@ -112,7 +112,7 @@ def agent_env_config(agent: Agent, base: EnvSpec, names: Sequence[str],
         if own.action != base_cfg.action:
             more["action"] = _action_override(own)
         own_overrides = agent.env_spec.get("overrides") or {}
-        for key in ("reference", "action_bank", "observation"):
+        for key in ("reference", "action_bank", "observation", "decision_interval"):
             if own_overrides.get(key) is not None:
                 more[key] = own_overrides[key]
     more.update(agent.env_overrides(base_cfg))
