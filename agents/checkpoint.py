@@ -83,7 +83,7 @@ _ACTIVATIONS = {"Tanh": "tanh", "ReLU": "relu", "ELU": "elu", "LeakyReLU": "leak
 
 
 def activation_class(name: str) -> Any:
-    """torch activation class of a config name (``tanh``, ``relu``, ...)."""
+    """The torch activation class of a config name (``tanh``, ``relu``, ...)."""
     import torch.nn as nn
 
     return {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU,

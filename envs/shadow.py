@@ -36,7 +36,8 @@ def shadow_errors(sim: SimConfig, params: Array, data: Array, offsets: ArrayLike
         sim: the env's sim config (physics, limits, guard, perception).
         params: ``(P,)`` the shadow's washout parameters (PARAM_NAMES order, SI).
         data: ``(M, 6)`` the scenario bank (f [m/s²], omega [rad/s]).
-        offsets, lengths: each scenario's first row and length [sim steps].
+        offsets: each scenario's first row in ``data``.
+        lengths: each scenario's length [sim steps].
         channel_weights: the reward's channel weights w_c (6).
     """
     from washout_gym.envs.physics.core import MotionCueingCore, simulate

@@ -83,7 +83,7 @@ _BIDI = frozenset("\u200e\u200f\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\
 
 
 def escape_controls(text: str) -> str:
-    """``text`` with control characters shown as ``\\xNN`` / ``\\uNNNN`` escapes."""
+    r"""``text`` with control characters shown as ``\xNN`` / ``\uNNNN`` escapes."""
     if not any(_is_control(c) for c in text):
         return text
     return "".join((f"\\x{ord(c):02x}" if ord(c) < 256 else f"\\u{ord(c):04x}")

@@ -1,11 +1,11 @@
-"""PPO in one file, CleanRL style, on a washout-gym id through Gymnasium's vector API only.
+r"""PPO in one file, CleanRL style, on a washout-gym id through Gymnasium's vector API only.
 
 Reads top to bottom: arguments (one dataclass, also the logged config), the env factory with
 the usual wrapper chain, the agent, the rollout / GAE / update loop. It uses nothing of
 washout-gym but the registered id, so it is also a template for any Gymnasium-only trainer::
 
     python -m washout_gym.train.cleanrl_ppo --total-timesteps 20000 --num-envs 4
-    python -m washout_gym.train.cleanrl_ppo --scenarios steps-surge-s0 pulses-roll-s0 \\
+    python -m washout_gym.train.cleanrl_ppo --scenarios steps-surge-s0 pulses-roll-s0 \
         --max-episode-steps 32 --total-timesteps 4096 --output runs/cleanrl
 
 Vectorisation: ``gym.vector.SyncVectorEnv`` with ``AutoresetMode.SAME_STEP`` over single envs

@@ -1,4 +1,4 @@
-"""``washout-gym scenarios``: list, show, import and export aircraft-motion scenarios.
+r"""``washout-gym scenarios``: list, show, import and export aircraft-motion scenarios.
 
     washout-gym scenarios list [--json] [--split S]
     washout-gym scenarios show NAME [--plot FILE.png]
@@ -13,7 +13,7 @@ folder). The work is in :mod:`washout_gym.train.scenario_report` (rows, summarie
 
 A library scenario is written as a recording with, e.g.::
 
-    washout-gym scenarios export transport_turn-s3 my_turn.csv \\
+    washout-gym scenarios export transport_turn-s3 my_turn.csv \
         --dt 0.1 --digits 7 --as-recording --rename my-turn
 """
 

@@ -1,5 +1,7 @@
 """``washout-gym tune``: CMA-ES static tuning of the washout on the training scenarios.
 
+Usage::
+
     washout-gym tune [--config tune/spms.yaml] [--objective headline] [--budget N]
     washout-gym tune --bank family|channel-band      # K vectors, one per context -> bank.json
     washout-gym tune --oracle heldout --output docs/results/agents/oracle.json

@@ -199,6 +199,7 @@ def specific_force_at_point(
         omega_body: ``(B, 3)`` angular rate [rad/s, body axes].
         alpha_body: ``(B, 3)`` angular acceleration [rad/s², body axes].
         r_body: ``(3,)`` or ``(B, 3)`` point relative to the reference point [m, body axes].
+        g: gravitational acceleration [m/s²] (default standard gravity, 9.80665).
 
     Returns:
         f = T^T (a - g_vec) + alpha x r + omega x (omega x r), with g_vec = (0, 0, g) in the

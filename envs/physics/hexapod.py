@@ -171,6 +171,8 @@ class Hexapod:
             pose: ``(B, 6)`` (x_s, y_s, z_s [m, S frame, z up], phi, theta, psi [rad]).
             method: 'exact' (all six legs against both L_min and L_max) or 'seed' (the
                 longest leg against L_max and the shortest against L_min, eqs. A2-A7).
+            legs: the poses' leg vectors ``(B, 6, 3)`` [m, fixed frame, z down] as
+                :meth:`leg_vectors` returns them, if already computed; None computes them.
 
         Returns:
             ``(neg, pos)``, each ``(B, 3)`` [m, S frame]: the coordinate of x_s, y_s, z_s at
@@ -191,6 +193,8 @@ class Hexapod:
         Args:
             pose: ``(B, 6)`` (x_s, y_s, z_s [m, S frame, z up], phi, theta, psi [rad]).
             method: 'exact' or 'seed' (see :meth:`leg_limits`).
+            legs: the poses' leg vectors ``(B, 6, 3)`` [m, fixed frame, z down] as
+                :meth:`leg_vectors` returns them, if already computed; None computes them.
 
         Returns:
             ``(neg, pos)``, each ``(B, 3)`` [m, S frame]: the x_s, y_s, z_s coordinate at which

@@ -142,7 +142,7 @@ def batch_threads(n_threads: int, batch: int) -> int:
 
 
 def pool_size() -> int:
-    """numba's thread pool (``NUMBA_NUM_THREADS``, by default the cores)."""
+    """The size of numba's thread pool (``NUMBA_NUM_THREADS``, by default the cores)."""
     config: Any = numba.config
     return int(config.NUMBA_NUM_THREADS)
 

@@ -157,8 +157,9 @@ def parabolic_knee(p: ArrayLike, v_l: ArrayLike, a_l: ArrayLike) -> Array:
     the position [m or rad] from which braking at a_l from v_l just stops at p.
 
     Args:
-        p: position limit magnitude [m or rad]. v_l: velocity limit [m/s or rad/s] > 0.
-        a_l: acceleration limit [m/s² or rad/s²] > 0. Broadcastable arrays.
+        p: position limit magnitude [m or rad].
+        v_l: velocity limit [m/s or rad/s] > 0.
+        a_l: acceleration limit [m/s² or rad/s²] > 0. All three broadcastable arrays.
     """
     p = np.asarray(p, dtype=np.float64)
     v_l = np.asarray(v_l, dtype=np.float64)
@@ -192,10 +193,13 @@ def parabolic_velocity_limit(x: ArrayLike, v_cmd: ArrayLike, p_neg: ArrayLike,
         x: position used for the envelope [m, S frame, or rad]: the seed uses the desired
             position; the motion base passes the current pose.
         v_cmd: velocity command [m/s or rad/s].
-        p_neg, p_pos: position limits on the negative / positive side [m, S frame, or rad]
-            (signed coordinates; p_neg < 0 < p_pos usually).
-        v_l: velocity limit [m/s or rad/s] > 0. a_l: acceleration limit [m/s² or rad/s²] > 0.
-        All broadcastable to a common shape, typically ``(B, 6)``.
+        p_neg: position limit on the negative side [m, S frame, or rad] (a signed coordinate,
+            usually < 0).
+        p_pos: position limit on the positive side [m, S frame, or rad] (a signed coordinate,
+            usually > 0).
+        v_l: velocity limit [m/s or rad/s] > 0.
+        a_l: acceleration limit [m/s² or rad/s²] > 0.
+            All six broadcastable to a common shape, typically ``(B, 6)``.
 
     Returns:
         ``(v, hit)``: the limited velocity command [m/s or rad/s] and a bool mask, True where
@@ -215,7 +219,8 @@ def acceleration_limit(v_cmd: ArrayLike, v_prev: ArrayLike, a_l: ArrayLike, dt: 
         v_cmd: velocity command [m/s or rad/s], e.g. ``(B, 6)``.
         v_prev: the previous step's (limited) velocity command, same unit and shape.
         a_l: acceleration limit [m/s² or rad/s²] > 0 (broadcastable; for the SPMS emulation
-            :func:`lower_acceleration_limits`). dt: sim step [s] > 0.
+            :func:`lower_acceleration_limits`).
+        dt: sim step [s] > 0.
 
     Returns:
         ``(v, hit)``: the limited command and a bool mask, True where it was clipped. An
