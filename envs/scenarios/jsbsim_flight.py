@@ -437,95 +437,143 @@ def _script(fdm: Any, ac: AircraftProfile, m: str, p: dict[str, Any], seed: int)
     """Run the scripted pilot for ``p['duration_s']`` and record :data:`_REC` each step."""
     dt = fdm.get_delta_t()
     n = int(round(p["duration_s"] / dt)) + 1
-    pilot = _Pilot(fdm, ac)
     get = fdm.get_property_value
     out = np.empty((n, len(_REC)))
-    if m == "turbulence":
-        fdm["atmosphere/randomseed"] = int(seed)
-        fdm["atmosphere/turb-type"] = 3
-        fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = p["w20_kts"] * KT / FT
-        fdm["atmosphere/turbulence/milspec/severity"] = float(round(p["severity"]))
-    state: dict[str, Any] = {"rotating_at": None, "failed_at": None, "flare_at": None,
-                             "touchdown_at": None}
-    vr = ac.vr_kts + p.get("vr_offset_kts", 0.0)
-    if m in ("takeoff", "engine_failure"):
-        pilot.full_throttle()
-        for b in ("left", "right", "center"):
-            with contextlib.suppress(Exception):
-                fdm[f"fcs/{b}-brake-cmd-norm"] = 0.0
+    flight = _ScriptedFlight(fdm, ac, m, p)
+    flight.start(seed)
     for k in range(n):
         out[k] = [get(key) for key in _REC]
         if k == n - 1:
             break
-        t = k * dt
-        if m == "level":
-            pilot.bank(0.0)
-            pilot.hold_altitude()
-            pilot.coordinate()
-        elif m == "turn":
-            bank = p["direction"] * p["bank_deg"] * DEG
-            rate = p["roll_rate_deg_s"] * DEG
-            t_exit = p["entry_s"] + p["bank_deg"] / p["roll_rate_deg_s"] + p["hold_s"]
-            phi = _ramp(t, p["entry_s"], rate, bank) - _ramp(t, t_exit, rate, bank)
-            pilot.bank(phi)
-            # extra pitch for the load factor 1/cos(phi) needed to hold altitude
-            cur = fdm["attitude/phi-rad"]
-            pilot.hold_altitude(extra=0.5 * pilot.theta0 * (1.0 / max(math.cos(cur), 0.3) - 1.0))
-            pilot.coordinate()
-        elif m == "turbulence":
-            pilot.bank(0.0)
-            pilot.hold_altitude()
-            pilot.coordinate()
-        elif m in ("takeoff", "engine_failure"):
-            vc = fdm["velocities/vc-kts"]
-            if state["rotating_at"] is None and vc >= vr:
-                state["rotating_at"] = t
-            if m == "engine_failure" and state["failed_at"] is None and \
-                    vc >= ac.v1_kts + p["fail_offset_kts"]:
-                state["failed_at"] = t
-                fdm["fcs/throttle-cmd-norm[0]"] = 0.0
-                fdm["propulsion/engine[0]/set-running"] = 0
-            pilot.bank(0.0)
-            if state["failed_at"] is None or t >= state["failed_at"] + p["reaction_s"]:
-                pilot.heading()
-            if state["rotating_at"] is not None:
-                tgt = ac.rotate_pitch_deg * DEG
-                pilot.pitch(pilot.theta0 + _ramp(t, state["rotating_at"],
-                                                 ac.rotate_rate_deg_s * DEG, tgt - pilot.theta0))
-        elif m == "go_around":
-            pilot.bank(0.0)
-            pilot.coordinate()
-            if t < p["initiate_s"]:
-                pilot.pitch(pilot.theta0)
-            else:
-                pilot.full_throttle()
-                pilot.pitch(pilot.theta0 + _ramp(t, p["initiate_s"], 3.0 * DEG,
-                                                 p["pitch_up_deg"] * DEG))
-        elif m == "landing":
-            agl = fdm["position/h-agl-ft"] * FT
-            hdot = fdm["velocities/h-dot-fps"] * FT
-            wow = fdm["gear/wow"] > 0.5
-            if state["flare_at"] is None and agl <= p["flare_agl_ft"] * FT:
-                state["flare_at"] = t
-                state["tau"] = max(agl / max(-hdot, 0.5), 1.0)
-            if state["touchdown_at"] is None and wow:
-                state["touchdown_at"] = t
-            pilot.bank(0.0)
-            pilot.coordinate()
-            if state["flare_at"] is None:
-                pilot.pitch(pilot.theta0)
-            elif state["touchdown_at"] is None:
-                # exponential flare: sink-rate command -h / tau, floored at 0.3 m/s (1 ft/s),
-                # flown through pitch; power to idle in the last 10 ft
-                hdot_cmd = -max(agl / state["tau"], 0.3)
-                extra = float(np.clip(FLARE_GAIN * (hdot_cmd - hdot), -2 * DEG,
-                                      p["flare_pitch_deg"] * DEG + 6 * DEG))
-                pilot.pitch(pilot.theta0 + extra)
-                if agl < 10 * FT:
-                    pilot.throttle(-1.0)
-            else:
-                pilot.throttle(-1.0)
-                pilot.pitch(pilot.theta0 - _ramp(t, state["touchdown_at"], 1.5 * DEG,
-                                                 pilot.theta0 + 1.0 * DEG))
+        flight.control(k * dt)
         fdm.run()
     return out
+
+
+class _ScriptedFlight:
+    """The scripted pilot's per-step control of one manoeuvre (``m``, parameters ``p``):
+    :meth:`start` sets the flight up before the first step, :meth:`control` sets the controls
+    at sim time ``t`` [s] before each step; the events of a takeoff or landing (rotation,
+    engine failure, flare, touchdown) are remembered in ``state`` (times [s])."""
+
+    def __init__(self, fdm: Any, ac: AircraftProfile, m: str, p: dict[str, Any]) -> None:
+        self.fdm = fdm
+        self.ac = ac
+        self.m = m
+        self.p = p
+        self.pilot = _Pilot(fdm, ac)
+        self.state: dict[str, Any] = {"rotating_at": None, "failed_at": None,
+                                      "flare_at": None, "touchdown_at": None}
+        self.vr = ac.vr_kts + p.get("vr_offset_kts", 0.0)
+
+    def start(self, seed: int) -> None:
+        """Turbulence on (seeded by ``seed``) for ``turbulence``; full throttle and brakes off
+        for ``takeoff`` and ``engine_failure``."""
+        fdm, m, p = self.fdm, self.m, self.p
+        if m == "turbulence":
+            fdm["atmosphere/randomseed"] = int(seed)
+            fdm["atmosphere/turb-type"] = 3
+            fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = (
+                p["w20_kts"] * KT / FT)
+            fdm["atmosphere/turbulence/milspec/severity"] = float(round(p["severity"]))
+        if m in ("takeoff", "engine_failure"):
+            self.pilot.full_throttle()
+            for b in ("left", "right", "center"):
+                with contextlib.suppress(Exception):
+                    fdm[f"fcs/{b}-brake-cmd-norm"] = 0.0
+
+    def control(self, t: float) -> None:
+        """Set the controls for the step starting at sim time ``t`` [s] (nothing for an
+        unknown manoeuvre)."""
+        m = self.m
+        if m in ("level", "turbulence"):
+            self._wings_level()
+        elif m == "turn":
+            self._turn(t)
+        elif m in ("takeoff", "engine_failure"):
+            self._takeoff(t)
+        elif m == "go_around":
+            self._go_around(t)
+        elif m == "landing":
+            self._landing(t)
+
+    def _wings_level(self) -> None:
+        """Wings level at the trim altitude, coordinated (``level``, ``turbulence``)."""
+        self.pilot.bank(0.0)
+        self.pilot.hold_altitude()
+        self.pilot.coordinate()
+
+    def _turn(self, t: float) -> None:
+        """Roll in at the entry time, hold the bank, roll out; altitude held."""
+        p, pilot = self.p, self.pilot
+        bank = p["direction"] * p["bank_deg"] * DEG
+        rate = p["roll_rate_deg_s"] * DEG
+        t_exit = p["entry_s"] + p["bank_deg"] / p["roll_rate_deg_s"] + p["hold_s"]
+        phi = _ramp(t, p["entry_s"], rate, bank) - _ramp(t, t_exit, rate, bank)
+        pilot.bank(phi)
+        # extra pitch for the load factor 1/cos(phi) needed to hold altitude
+        cur = self.fdm["attitude/phi-rad"]
+        pilot.hold_altitude(extra=0.5 * pilot.theta0 * (1.0 / max(math.cos(cur), 0.3) - 1.0))
+        pilot.coordinate()
+
+    def _takeoff(self, t: float) -> None:
+        """The takeoff roll and rotation at V_R; for ``engine_failure`` engine 0 fails at
+        V_1 + ``fail_offset_kts`` and the heading is held again after ``reaction_s``."""
+        fdm, ac, p, pilot, state = self.fdm, self.ac, self.p, self.pilot, self.state
+        vc = fdm["velocities/vc-kts"]
+        if state["rotating_at"] is None and vc >= self.vr:
+            state["rotating_at"] = t
+        if self.m == "engine_failure" and state["failed_at"] is None and \
+                vc >= ac.v1_kts + p["fail_offset_kts"]:
+            state["failed_at"] = t
+            fdm["fcs/throttle-cmd-norm[0]"] = 0.0
+            fdm["propulsion/engine[0]/set-running"] = 0
+        pilot.bank(0.0)
+        if state["failed_at"] is None or t >= state["failed_at"] + p["reaction_s"]:
+            pilot.heading()
+        if state["rotating_at"] is not None:
+            tgt = ac.rotate_pitch_deg * DEG
+            pilot.pitch(pilot.theta0 + _ramp(t, state["rotating_at"],
+                                             ac.rotate_rate_deg_s * DEG, tgt - pilot.theta0))
+
+    def _go_around(self, t: float) -> None:
+        """Trim pitch until ``initiate_s``, then full throttle and a pitch-up ramp."""
+        p, pilot = self.p, self.pilot
+        pilot.bank(0.0)
+        pilot.coordinate()
+        if t < p["initiate_s"]:
+            pilot.pitch(pilot.theta0)
+        else:
+            pilot.full_throttle()
+            pilot.pitch(pilot.theta0 + _ramp(t, p["initiate_s"], 3.0 * DEG,
+                                             p["pitch_up_deg"] * DEG))
+
+    def _landing(self, t: float) -> None:
+        """The approach at trim pitch, an exponential flare from ``flare_agl_ft``, and after
+        touchdown power idle and the nose lowered."""
+        fdm, p, pilot, state = self.fdm, self.p, self.pilot, self.state
+        agl = fdm["position/h-agl-ft"] * FT
+        hdot = fdm["velocities/h-dot-fps"] * FT
+        wow = fdm["gear/wow"] > 0.5
+        if state["flare_at"] is None and agl <= p["flare_agl_ft"] * FT:
+            state["flare_at"] = t
+            state["tau"] = max(agl / max(-hdot, 0.5), 1.0)
+        if state["touchdown_at"] is None and wow:
+            state["touchdown_at"] = t
+        pilot.bank(0.0)
+        pilot.coordinate()
+        if state["flare_at"] is None:
+            pilot.pitch(pilot.theta0)
+        elif state["touchdown_at"] is None:
+            # exponential flare: sink-rate command -h / tau, floored at 0.3 m/s (1 ft/s),
+            # flown through pitch; power to idle in the last 10 ft
+            hdot_cmd = -max(agl / state["tau"], 0.3)
+            extra = float(np.clip(FLARE_GAIN * (hdot_cmd - hdot), -2 * DEG,
+                                  p["flare_pitch_deg"] * DEG + 6 * DEG))
+            pilot.pitch(pilot.theta0 + extra)
+            if agl < 10 * FT:
+                pilot.throttle(-1.0)
+        else:
+            pilot.throttle(-1.0)
+            pilot.pitch(pilot.theta0 - _ramp(t, state["touchdown_at"], 1.5 * DEG,
+                                             pilot.theta0 + 1.0 * DEG))
