@@ -225,21 +225,7 @@ def train(args: Args) -> dict[str, Any]:
             next_obs_np, reward, term, trunc, info = envs.step(action.numpy())
             reward = np.asarray(reward, dtype=np.float64)
             if "final_obs" in info:
-                ended = np.flatnonzero(info["_final_obs"])
-                final = info["final_info"]
-                # truncated (not terminated) episodes: bootstrap from the final state's value
-                cut = [i for i in ended if trunc[i] and not term[i]]
-                if cut:
-                    fo = torch.as_tensor(np.stack([info["final_obs"][i] for i in cut]),
-                                         dtype=torch.float32)
-                    with torch.no_grad():
-                        reward[cut] += args.gamma * agent.get_value(fo).flatten().numpy()
-                if "episode" in final:
-                    for i in np.flatnonzero(final["_episode"]):
-                        ep_returns.append(float(final["episode"]["r"][i]))
-                if "perceived_error_rms" in final:
-                    err = final["perceived_error_rms"]
-                    step_errors += [float(err[i]) for i in ended]
+                _episode_ends(args, agent, info, term, trunc, reward, ep_returns, step_errors)
             if "perceived_error_rms" in info:  # the washout env's own fidelity term
                 mask = info["_perceived_error_rms"]
                 step_errors += [float(e) for e in info["perceived_error_rms"][mask]]
@@ -247,20 +233,8 @@ def train(args: Args) -> dict[str, Any]:
             next_obs = torch.as_tensor(next_obs_np, dtype=torch.float32)
             next_done = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
 
-        # generalised advantage estimation (the episode boundaries cut the recursion)
-        with torch.no_grad():
-            next_value = agent.get_value(next_obs).reshape(1, -1)
-            advantages = torch.zeros_like(rewards)
-            lastgaelam = torch.zeros(args.num_envs)
-            for t in reversed(range(args.num_steps)):
-                if t == args.num_steps - 1:
-                    nextnonterminal, nextvalues = 1.0 - next_done, next_value
-                else:
-                    nextnonterminal, nextvalues = 1.0 - dones[t + 1], values[t + 1]
-                delta = rewards[t] + args.gamma * nextvalues * nextnonterminal - values[t]
-                lastgaelam = delta + args.gamma * args.gae_lambda * nextnonterminal * lastgaelam
-                advantages[t] = lastgaelam
-            returns = advantages + values
+        advantages, returns = _advantages(args, agent, next_obs, next_done, rewards, dones,
+                                          values)
 
         b_obs = obs.reshape((-1, obs_dim))
         b_logprobs = logprobs.reshape(-1)
@@ -323,6 +297,52 @@ def train(args: Args) -> dict[str, Any]:
             "first_mean_return": finite[0] if finite else float("nan"),
             "last_mean_return": finite[-1] if finite else float("nan"), "rows": rows,
             "agent": agent}
+
+
+def _episode_ends(args: Args, agent: Agent, info: dict[str, Any], term: np.ndarray,
+                  trunc: np.ndarray, reward: np.ndarray, ep_returns: list[float],
+                  step_errors: list[float]) -> None:
+    """Handle the episodes that ended in this step (SAME_STEP autoreset: their last
+    observations are in ``info["final_obs"]``): add to ``reward`` (in place) of each truncated,
+    not terminated one gamma times the value of its final observation, and append the
+    finished episodes' returns to ``ep_returns`` and their perceived-error RMS to
+    ``step_errors``."""
+    ended = np.flatnonzero(info["_final_obs"])
+    final = info["final_info"]
+    # truncated (not terminated) episodes: bootstrap from the final state's value
+    cut = [i for i in ended if trunc[i] and not term[i]]
+    if cut:
+        fo = torch.as_tensor(np.stack([info["final_obs"][i] for i in cut]),
+                             dtype=torch.float32)
+        with torch.no_grad():
+            reward[cut] += args.gamma * agent.get_value(fo).flatten().numpy()
+    if "episode" in final:
+        for i in np.flatnonzero(final["_episode"]):
+            ep_returns.append(float(final["episode"]["r"][i]))
+    if "perceived_error_rms" in final:
+        err = final["perceived_error_rms"]
+        step_errors += [float(err[i]) for i in ended]
+
+
+def _advantages(args: Args, agent: Agent, next_obs: torch.Tensor, next_done: torch.Tensor,
+                rewards: torch.Tensor, dones: torch.Tensor, values: torch.Tensor
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Generalised advantage estimation over the rollout (``(num_steps, num_envs)`` tensors;
+    the episode boundaries cut the recursion): ``(advantages, returns)``."""
+    with torch.no_grad():
+        next_value = agent.get_value(next_obs).reshape(1, -1)
+        advantages = torch.zeros_like(rewards)
+        lastgaelam = torch.zeros(args.num_envs)
+        for t in reversed(range(args.num_steps)):
+            if t == args.num_steps - 1:
+                nextnonterminal, nextvalues = 1.0 - next_done, next_value
+            else:
+                nextnonterminal, nextvalues = 1.0 - dones[t + 1], values[t + 1]
+            delta = rewards[t] + args.gamma * nextvalues * nextnonterminal - values[t]
+            lastgaelam = delta + args.gamma * args.gae_lambda * nextnonterminal * lastgaelam
+            advantages[t] = lastgaelam
+        returns = advantages + values
+    return advantages, returns
 
 
 def _write_progress(path: Path, rows: list[dict[str, float]]) -> None:

@@ -165,32 +165,14 @@ def _read_csv(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, dict[str, 
             continue
         seen_text = True
         if line.startswith("#"):
-            key, sep, value = line[1:].partition(":")
-            key = key.strip()
-            if sep and key in META_KEYS:
-                if header is not None:
-                    raise ScenarioError(f"{p}: line {lineno}: metadata line '# {key}:' after "
-                                        f"the header (line {header_line}); allowed: metadata "
-                                        f"before the header, plain '#' comments anywhere")
-                meta[key] = _meta_value(p, lineno, key, value.strip())
+            _csv_comment(p, lineno, line, header is not None, header_line, meta)
             continue
         fields = [f.strip() for f in line.split(",")]
         if header is None:
             header, header_line = fields, lineno
             cols = [parse_column(f, f"{p}: line {lineno}") for f in header]
             continue
-        if len(fields) != len(header):
-            hint = " (truncated file?)" if len(fields) < len(header) else ""
-            raise ScenarioError(f"{p}: line {lineno}: {len(fields)} fields, the header (line "
-                                f"{header_line}) has {len(header)}{hint}")
-        vals = []
-        for col, f in zip(cols, fields):
-            try:
-                vals.append(float(f))
-            except ValueError:
-                raise ScenarioError(f"{p}: line {lineno}, column {col.name!r}: value "
-                                    f"{quote(f)} is not a number") from None
-        rows.append(vals)
+        rows.append(_csv_row(p, lineno, fields, cols, header_line))
         row_lines.append(lineno)
         count += 1
         if count > max_rows:
@@ -214,6 +196,39 @@ def _read_csv(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, dict[str, 
 
 
 _CHUNK_ROWS = 65536
+
+
+def _csv_comment(p: Path, lineno: int, line: str, after_header: bool, header_line: int,
+                 meta: dict[str, Any]) -> None:
+    """Read a ``#`` line of a CSV recording: a metadata line (``# key: value``, ``key`` one
+    of :data:`META_KEYS`) goes into ``meta``, and is an error after the header (line
+    ``header_line``); any other ``#`` line is a comment."""
+    key, sep, value = line[1:].partition(":")
+    key = key.strip()
+    if sep and key in META_KEYS:
+        if after_header:
+            raise ScenarioError(f"{p}: line {lineno}: metadata line '# {key}:' after "
+                                f"the header (line {header_line}); allowed: metadata "
+                                f"before the header, plain '#' comments anywhere")
+        meta[key] = _meta_value(p, lineno, key, value.strip())
+
+
+def _csv_row(p: Path, lineno: int, fields: list[str], cols: list[Column],
+             header_line: int) -> list[float]:
+    """The numbers of a CSV data row, one per header column (``cols``, the header on line
+    ``header_line``); an error for a wrong field count or a value that is not a number."""
+    if len(fields) != len(cols):
+        hint = " (truncated file?)" if len(fields) < len(cols) else ""
+        raise ScenarioError(f"{p}: line {lineno}: {len(fields)} fields, the header (line "
+                            f"{header_line}) has {len(cols)}{hint}")
+    vals = []
+    for col, f in zip(cols, fields):
+        try:
+            vals.append(float(f))
+        except ValueError:
+            raise ScenarioError(f"{p}: line {lineno}, column {col.name!r}: value "
+                                f"{quote(f)} is not a number") from None
+    return vals
 
 
 def _meta_value(p: Path, lineno: int, key: str, value: str) -> Any:
@@ -316,25 +331,7 @@ def _where(p: Path, lines: np.ndarray, i: int) -> str:
 def _validate(p: Path, cols: list[Column], data: np.ndarray, lines: np.ndarray,
               meta: dict[str, Any], min_duration_s: float, name: str | None,
               family: str | None, plausibility: Mapping[str, Any] | None) -> Scenario:
-    by_qty: dict[str, int] = {}
-    for j, c in enumerate(cols):
-        if c.quantity in by_qty:
-            raise ScenarioError(f"{p}: columns {cols[by_qty[c.quantity]].name!r} and "
-                                f"{c.name!r} both give {c.quantity!r}")
-        by_qty[c.quantity] = j
-    missing = [q for q in REQUIRED if q not in by_qty]
-    if missing:
-        raise ScenarioError(f"{p}: missing column(s) {missing} (each as <quantity>_<unit>, "
-                            f"e.g. {[f'{q}_{next(iter(UNITS[q]))}' for q in missing]}); "
-                            f"present: {[c.name for c in cols]}")
-    groups: dict[str, bool] = {}
-    for gname, members in OPTIONAL_GROUPS.items():
-        have = [q for q in members if q in by_qty]
-        if have and len(have) != 3:
-            lack = [q for q in members if q not in by_qty]
-            raise ScenarioError(f"{p}: optional {gname} columns must come as all of "
-                                f"{list(members)} or none; missing column(s) {lack}")
-        groups[gname] = bool(have)
+    by_qty, groups = _column_roles(p, cols)
     bad = ~np.isfinite(data)
     if bad.any():
         i, j = (int(v) for v in np.argwhere(bad)[0])
@@ -347,22 +344,7 @@ def _validate(p: Path, cols: list[Column], data: np.ndarray, lines: np.ndarray,
     if n < 2:
         raise ScenarioError(f"{p}: only {n} sample; too short for an episode of at least "
                             f"{number(min_duration_s)} s")
-    steps = np.diff(t)
-    nonmono = np.flatnonzero(steps <= 0.0)
-    if nonmono.size:
-        i = int(nonmono[0]) + 1
-        raise ScenarioError(f"{_where(p, lines, i)}, column {tc!r}: time "
-                            f"{number(data[i, by_qty['t']])} does not increase (previous "
-                            f"{number(data[i - 1, by_qty['t']])}); time must be strictly "
-                            f"increasing")
-    med = float(np.median(steps))
-    irregular = np.flatnonzero(np.abs(steps - med) > IRREGULAR_RTOL * med)
-    if irregular.size:
-        i = int(irregular[0]) + 1
-        raise ScenarioError(f"{_where(p, lines, i)}, column {tc!r}: irregular time step "
-                            f"{number(steps[i - 1])} s (median {number(med)} s); the sample "
-                            f"period must be constant to {IRREGULAR_RTOL:.0%} (resample the "
-                            f"file first)")
+    _check_time_steps(p, t, data[:, by_qty["t"]], lines, tc)
     params = dict(meta.get("params", {}))
     if plausibility:
         params[PARAMS_KEY] = {**(params.get(PARAMS_KEY) or {}), **plausibility}
@@ -404,6 +386,54 @@ def _validate(p: Path, cols: list[Column], data: np.ndarray, lines: np.ndarray,
         raise _locate(p, exc, cols, data, lines, by_qty) from None
     except ScenarioError as exc:
         raise ScenarioError(f"{p}: {exc}") from None
+
+
+def _column_roles(p: Path, cols: list[Column]) -> tuple[dict[str, int], dict[str, bool]]:
+    """Each quantity's column index and, per optional group (:data:`OPTIONAL_GROUPS`),
+    whether the recording has it; an error for a quantity given twice, a missing required
+    one (:data:`REQUIRED`) or an incomplete group."""
+    by_qty: dict[str, int] = {}
+    for j, c in enumerate(cols):
+        if c.quantity in by_qty:
+            raise ScenarioError(f"{p}: columns {cols[by_qty[c.quantity]].name!r} and "
+                                f"{c.name!r} both give {c.quantity!r}")
+        by_qty[c.quantity] = j
+    missing = [q for q in REQUIRED if q not in by_qty]
+    if missing:
+        raise ScenarioError(f"{p}: missing column(s) {missing} (each as <quantity>_<unit>, "
+                            f"e.g. {[f'{q}_{next(iter(UNITS[q]))}' for q in missing]}); "
+                            f"present: {[c.name for c in cols]}")
+    groups: dict[str, bool] = {}
+    for gname, members in OPTIONAL_GROUPS.items():
+        have = [q for q in members if q in by_qty]
+        if have and len(have) != 3:
+            lack = [q for q in members if q not in by_qty]
+            raise ScenarioError(f"{p}: optional {gname} columns must come as all of "
+                                f"{list(members)} or none; missing column(s) {lack}")
+        groups[gname] = bool(have)
+    return by_qty, groups
+
+
+def _check_time_steps(p: Path, t: np.ndarray, raw_t: np.ndarray, lines: np.ndarray,
+                      tc: str) -> None:
+    """An error unless the time ``t`` [s] (``raw_t`` as the file has it, column ``tc``)
+    strictly increases with a constant step (to :data:`IRREGULAR_RTOL` of the median)."""
+    steps = np.diff(t)
+    nonmono = np.flatnonzero(steps <= 0.0)
+    if nonmono.size:
+        i = int(nonmono[0]) + 1
+        raise ScenarioError(f"{_where(p, lines, i)}, column {tc!r}: time "
+                            f"{number(raw_t[i])} does not increase (previous "
+                            f"{number(raw_t[i - 1])}); time must be strictly "
+                            f"increasing")
+    med = float(np.median(steps))
+    irregular = np.flatnonzero(np.abs(steps - med) > IRREGULAR_RTOL * med)
+    if irregular.size:
+        i = int(irregular[0]) + 1
+        raise ScenarioError(f"{_where(p, lines, i)}, column {tc!r}: irregular time step "
+                            f"{number(steps[i - 1])} s (median {number(med)} s); the sample "
+                            f"period must be constant to {IRREGULAR_RTOL:.0%} (resample the "
+                            f"file first)")
 
 
 def _locate(p: Path, exc: ImplausibleScenario, cols: list[Column], data: np.ndarray,
