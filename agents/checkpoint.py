@@ -158,12 +158,16 @@ class NormalizationStats:
         return np.clip(out, -self.clip_obs, self.clip_obs).astype(np.float32)
 
     def meta(self) -> dict[str, Any]:
+        """The JSON-able scalars (flags, clip bounds, gamma, epsilon, counts); the arrays are in
+        :meth:`arrays`."""
         return {"norm_obs": self.norm_obs, "norm_reward": self.norm_reward,
                 "clip_obs": self.clip_obs, "clip_reward": self.clip_reward,
                 "gamma": self.gamma, "epsilon": self.epsilon, "obs_count": self.obs_count,
                 "ret_count": self.ret_count}
 
     def arrays(self) -> dict[str, np.ndarray]:
+        """The statistics' arrays by name: the return statistics and per-member returns, and the
+        observation mean / variance when they are kept."""
         out = {"ret_mean": self.ret_mean, "ret_var": self.ret_var, "returns": self.returns}
         if self.obs_mean is not None and self.obs_var is not None:
             out.update(obs_mean=self.obs_mean, obs_var=self.obs_var)

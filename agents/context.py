@@ -134,6 +134,9 @@ class ContextAgent(Agent):
         self._features = slice(0, 0)
 
     def bind(self, cfg: EnvConfig) -> None:
+        """As :meth:`Agent.bind`, and find the cue features in the observation; a
+        :class:`CheckpointError` if the env has an action bank (this agent acts with one entry per
+        parameter) or its observation has no cue features."""
         super().bind(cfg)
         if cfg.bank is not None:
             raise CheckpointError(f"context agent {self.name!r} acts with one entry per "
@@ -194,6 +197,8 @@ class ContextAgent(Agent):
         return (act[0] if single else act), (steps, current, since)
 
     def to_dict(self, folder: Path | None = None) -> dict[str, Any]:
+        """The agent file's content; ``folder``: where it is written (its env spec's paths become
+        relative to it, with hashes, :mod:`washout_gym.agents.provenance`)."""
         env = self.env_spec
         if env is not None and folder is not None:
             env = portable_env_spec(env, folder)
@@ -207,11 +212,15 @@ class ContextAgent(Agent):
                 "margin": self.margin, "env": env, "fit": self.fit}
 
     def save(self, path: str | Path) -> Path:
+        """Write the agent as JSON to ``path`` atomically; returns the path written."""
         return atomic_write_json(path, self.to_dict(Path(path).parent))
 
     @classmethod
     def load(cls, path: str | Path, name: str | None = None, trust: bool = False
              ) -> ContextAgent:
+        """Read a context agent file written by :meth:`save` (``washout-gym fit-context``), its
+        env spec's recorded hashes checked (``trust`` accepts a spec without them); a
+        :class:`CheckpointError` naming the file when it is unreadable or lacks a field."""
         p, data = read_agent_json(path, cls.kind, "context agent file",
                                   " (expected 'kind': 'context', written by `washout-gym "
                                   "fit-context`)")

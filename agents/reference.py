@@ -28,10 +28,13 @@ class ReferenceAgent(Agent):
         return np.zeros((obs.shape[0], self.n_actions), dtype=np.float32)
 
     def save(self, path: str | Path) -> Path:
+        """Write the agent (its kind and name: it has no parameters) to ``path`` atomically;
+        returns the path written."""
         return atomic_write_json(path, {"format": AGENT_FORMAT, "kind": self.kind,
                                         "name": self.name})
 
     @classmethod
     def load(cls, path: str | Path, name: str | None = None) -> ReferenceAgent:
+        """Read a reference agent file written by :meth:`save`; ``name`` replaces the file's."""
         _, data = read_agent_json(path, cls.kind, "reference agent file")
         return cls(name or data.get("name"))

@@ -111,6 +111,8 @@ class SB3Agent(Agent):
         return np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0)
 
     def save(self, path: str | Path) -> Path:
+        """Write the model and its normalisation statistics as one checkpoint zip at ``path``
+        (atomically) and, with an env spec, ``env.json`` beside it; returns ``path``."""
         p = Path(path)
         save_checkpoint(self.model, p, self.stats)
         if self.env_spec is not None:

@@ -91,11 +91,16 @@ class StaticAgent(Agent):
         }
 
     def save(self, path: str | Path) -> Path:
+        """Write the agent as JSON (:meth:`to_dict`) to ``path`` atomically; returns the path
+        written."""
         return atomic_write_json(path, self.to_dict(Path(path).parent))
 
     @classmethod
     def load(cls, path: str | Path, name: str | None = None, trust: bool = False
              ) -> StaticAgent:
+        """Read a static agent file written by :meth:`save` (``washout-gym tune``), its env spec's
+        recorded hashes checked (``trust`` accepts a spec without them); a :class:`CheckpointError`
+        naming the file when it is unreadable or lacks a field."""
         p, data = read_agent_json(path, cls.kind, "static agent file",
                                   " (expected 'kind': 'static', written by `washout-gym tune`)")
         env = verified_env_spec(data.get("env"), p.parent, str(p), trust)
@@ -127,6 +132,9 @@ class StillAgent(Agent):
         self._action: NDArray[np.float32] | None = None
 
     def env_overrides(self, base: EnvConfig) -> dict[str, Any]:
+        """Every gain of :data:`STILL_GAINS` exposed with a linear action range from 0 up to
+        its upper bound in ``base`` (the reference value if not exposed there; 1 if that is
+        not positive); the other exposed ranges unchanged."""
         ranges = {p.name: {"low": p.low, "high": p.high, "log": p.log} for p in base.action}
         for g in STILL_GAINS:
             ref = base.reference[g]
@@ -135,6 +143,8 @@ class StillAgent(Agent):
         return {"action": ranges}
 
     def bind(self, cfg: EnvConfig) -> None:
+        """As :meth:`Agent.bind`; a :class:`CheckpointError` unless every gain of
+        :data:`STILL_GAINS` is exposed with a range down to 0 (:meth:`env_overrides` applied)."""
         super().bind(cfg)
         names = [p.name for p in cfg.action]
         missing = [g for g in STILL_GAINS if g not in names]
@@ -152,11 +162,14 @@ class StillAgent(Agent):
         return np.broadcast_to(self._action, (obs.shape[0], self._action.size)).copy()
 
     def save(self, path: str | Path) -> Path:
+        """Write the agent (its kind and name: it has no parameters) to ``path`` atomically;
+        returns the path written."""
         return atomic_write_json(path, {"format": AGENT_FORMAT, "kind": self.kind,
                                         "name": self.name})
 
     @classmethod
     def load(cls, path: str | Path, name: str | None = None) -> StillAgent:
+        """Read a still agent file written by :meth:`save`; ``name`` replaces the file's."""
         _, data = read_agent_json(path, cls.kind, "still agent file")
         return cls(name or data.get("name"))
 
@@ -189,6 +202,8 @@ class OracleAgent(Agent):
         self._batch: NDArray[np.float32] | None = None
 
     def set_scenarios(self, names: Any) -> None:
+        """Take the vector of each member's scenario ``names`` for the next episodes; a
+        :class:`CheckpointError` naming the scenarios the oracle has no vector for."""
         missing = [n for n in names if n not in self.vectors]
         if missing:
             raise CheckpointError(
@@ -204,6 +219,9 @@ class OracleAgent(Agent):
         return self._batch.copy()
 
     def save(self, path: str | Path) -> Path:
+        """Write the oracle file to ``path`` atomically: the data it was read with, updated with
+        its name, action names, portable env spec and every scenario's vector; returns the path
+        written."""
         data = dict(self.data)
         env = self.env_spec
         if env is not None:
@@ -219,6 +237,9 @@ class OracleAgent(Agent):
     @classmethod
     def load(cls, path: str | Path, name: str | None = None, trust: bool = False
              ) -> OracleAgent:
+        """Read an oracle file (``washout-gym tune --oracle``), its env spec's recorded hashes
+        checked (``trust`` accepts a spec without them); a :class:`CheckpointError` naming the file
+        when it is unreadable or lacks a field."""
         p, data = read_agent_json(path, cls.kind, "oracle file",
                                   " (expected 'kind': 'oracle', written by `washout-gym tune "
                                   "--oracle`)")
