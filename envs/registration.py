@@ -50,6 +50,8 @@ class EnvHorizon(gym.Wrapper, gym.utils.RecordConstructorArgs):  # type: ignore[
         gym.Wrapper.__init__(self, env)
 
     def reset(self, **kwargs: Any) -> Any:
+        """Cap the env's horizon at the ``TimeLimit``'s ``max_episode_steps`` (if any), then reset
+        the wrapped env with ``kwargs``."""
         spec = self.env.spec
         limit = None if spec is None else spec.max_episode_steps
         if limit is not None:
@@ -59,6 +61,8 @@ class EnvHorizon(gym.Wrapper, gym.utils.RecordConstructorArgs):  # type: ignore[
 
 
 def register_envs() -> None:
+    """Register every id of :data:`VARIANTS` with Gymnasium (single and vector entry points),
+    skipping ids already registered."""
     for name, (config, _) in VARIANTS.items():
         if name in registry:
             continue

@@ -56,9 +56,14 @@ class WashoutSB3VecEnv(VecEnv):
         return self.batch.observe()
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Store the actions ``(num_envs, d)`` for the next :meth:`step_wait`."""
         self._actions = actions
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """Step every member with the stored actions (SB3's VecEnv contract; a first call resets
+        first): ``(obs, rewards, dones, infos)``. A member whose episode ended is reset at once on a
+        newly drawn scenario; its info holds the last observation (``terminal_observation``),
+        ``TimeLimit.truncated`` and the episode's metrics."""
         if not self._reset_once:
             self.reset()
         v = self.batch.validate_actions(np.asarray(self._actions).reshape(self.num_envs, -1))
@@ -78,18 +83,26 @@ class WashoutSB3VecEnv(VecEnv):
         return obs, out.reward.astype(np.float32), dones, infos
 
     def close(self) -> None:
+        """Nothing to release (no subprocesses or windows)."""
         pass
 
     def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        """This vec env's attribute ``attr_name``, once per member of ``indices`` (the members
+        share one batch)."""
         return [getattr(self, attr_name)] * len(list(self._get_indices(indices)))
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        """Set this vec env's attribute ``attr_name`` (shared by every member)."""
         setattr(self, attr_name, value)
 
     def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
                    **method_kwargs: Any) -> list[Any]:
+        """Call this vec env's method ``method_name`` once per member of ``indices``; the results
+        as a list."""
         return [getattr(self, method_name)(*method_args, **method_kwargs)
                 for _ in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        """False for every member of ``indices``: the members are not Gymnasium envs, so none is
+        wrapped."""
         return [False] * len(list(self._get_indices(indices)))

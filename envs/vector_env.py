@@ -71,6 +71,10 @@ class WashoutTuningVectorEnv(VectorEnv):
     def reset(self, *, seed: int | list[int] | None = None,
               options: dict[str, Any] | None = None
               ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset every member (Gymnasium's vector API, NEXT_STEP autoreset): ``seed`` an int
+        (member i gets ``seed + i``) or one per member; ``options={"scenario": ...}`` one name
+        for all or one per member (None: drawn). Returns the observations and
+        ``{"scenario": names}``."""
         if seed is not None:
             seeds = seed if isinstance(seed, (list, tuple)) else [seed + i for i in
                                                                  range(self.num_envs)]
@@ -89,6 +93,10 @@ class WashoutTuningVectorEnv(VectorEnv):
     def step(self, actions: Any) -> tuple[NDArray[np.float32], NDArray[np.float64],
                                           NDArray[np.bool_], NDArray[np.bool_],
                                           dict[str, Any]]:
+        """Step every member with ``actions`` ``(num_envs, d)``: ``(obs, reward, terminated,
+        truncated, info)``. NEXT_STEP autoreset: a member whose episode ended in the previous call
+        is reset in this one, and its reward, flags and info are a fresh episode's (it flew
+        nothing); a :class:`RuntimeError` before :meth:`reset`."""
         if not self._reset_once:
             raise RuntimeError("WashoutTuningVectorEnv.step() called before reset()")
         v = self.batch.validate_actions(actions)
@@ -117,4 +125,5 @@ class WashoutTuningVectorEnv(VectorEnv):
         return obs, reward, terminated, truncated, info
 
     def close_extras(self, **kwargs: Any) -> None:
+        """Nothing to release (no subprocesses or windows)."""
         pass

@@ -168,6 +168,9 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start an episode on the scenario of ``options={"scenario": NAME}``, else one drawn
+        with the env's generator (seeded by ``seed``); returns the observation and
+        ``{"scenario": name, "horizon": steps}``."""
         super().reset(seed=seed)
         name = scenario_option(options)
         if name is None:
@@ -181,6 +184,10 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return obs, {"scenario": name, "horizon": int(self.batch.horizon[0])}
 
     def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Apply one action (normalised washout parameters, or bank weights with an action
+        bank; the class docstring) for the next decision interval: ``(obs, reward,
+        terminated, truncated, info)``, the info's keys in the class docstring; a
+        :class:`RuntimeError` before :meth:`reset` or after the episode ended."""
         if self._needs_reset:
             raise RuntimeError("WashoutTuningEnv.step() called before reset() (or after the "
                                "episode ended): call reset() first")
@@ -208,6 +215,9 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                                b.last_perceived_sim[0]])
 
     def render(self) -> np.ndarray | None:
+        """The hexapod (legs coloured by stroke margin) and the episode's perceived-cue traces:
+        an RGB array for ``rgb_array``, a window for ``human`` (returns None); a warning and
+        None without a render mode."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode= to the "
                             "constructor (allowed: 'rgb_array', 'human')")
@@ -220,6 +230,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return frame if self.render_mode == "rgb_array" else None
 
     def close(self) -> None:
+        """Close the renderer (its window in human mode), if one was opened."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

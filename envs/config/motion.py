@@ -31,6 +31,7 @@ class AxisLimits:
     acceleration: tuple[float, ...]
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(position, velocity, acceleration)`` limits as ``(6,)`` arrays (units as above)."""
         return (np.array(self.position), np.array(self.velocity), np.array(self.acceleration))
 
 
@@ -116,6 +117,9 @@ def _length_scale(r: Reader) -> float:
 
 
 def load_spms(path: str | Path = "pkg:spms.yaml") -> SPMSConfig:
+    """Read the SPMS motion base (joint geometry, leg stroke, neutral height, per-axis
+    limits) from the YAML ``path``, lengths converted to metres; a :class:`ConfigError` also
+    if ``leg_min >= leg_max`` or a leg of the neutral pose is outside the stroke."""
     data, src = load_yaml(path)
     r = Reader(data, src)
     name = r.str("name")
@@ -146,6 +150,8 @@ def load_spms(path: str | Path = "pkg:spms.yaml") -> SPMSConfig:
 
 
 def load_fsaa(path: str | Path = "pkg:fsaa.yaml") -> FSAAConfig:
+    """Read the FSAA's per-axis limits (:class:`FSAAConfig`) from the YAML ``path``, lengths
+    converted to metres."""
     data, src = load_yaml(path)
     r = Reader(data, src)
     name = r.str("name")

@@ -33,6 +33,9 @@ class PerceptionConfig:
 
 
 def load_perception(path: str | Path = "pkg:perception.yaml") -> PerceptionConfig:
+    """Read the vestibular model (:class:`PerceptionConfig`) from the YAML ``path``: the
+    canals' and otoliths' time constants [s], the otolith gain and the thresholds (canals
+    read in deg/s and stored in rad/s; otoliths in m/s²)."""
     data, src = load_yaml(path)
     r = Reader(data, src)
     name = r.str("name")

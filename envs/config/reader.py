@@ -79,10 +79,13 @@ class Reader:
         return f"{self.prefix}{key}"
 
     def error(self, key: _Str, value: Any, allowed: _Str) -> ConfigError:
+        """A :class:`ConfigError` naming the source, the dotted ``key``, the ``value`` and what is
+        ``allowed``."""
         return ConfigError(f"{self.source}: key '{self._key(key)}': value {quote(value)} is not "
                            f"allowed; expected {allowed}")
 
     def has(self, key: _Str) -> _Bool:
+        """True while ``key`` is present and not read yet."""
         return key in self._data
 
     def keys(self) -> list[_Str]:
@@ -90,6 +93,8 @@ class Reader:
         return list(self._data)
 
     def raw(self, key: _Str, default: Any = ...) -> Any:
+        """The value of ``key`` unchecked, marked read; ``default`` if the key is absent (without
+        a default, a missing key is an error)."""
         if key not in self._data:
             if default is ...:
                 raise ConfigError(f"{self.source}: missing key '{self._key(key)}'")
@@ -98,6 +103,7 @@ class Reader:
         return self._data.pop(key)
 
     def sub(self, key: _Str) -> Reader:
+        """A reader of the mapping under ``key`` (its keys named ``key.<sub-key>`` in errors)."""
         return Reader(self.raw(key), self.source, f"{self._key(key)}.", self.base)
 
     def _missing(self, key: _Str, default: Any) -> _Bool:
@@ -112,6 +118,8 @@ class Reader:
 
     def float(self, key: _Str, lo: _Float = -math.inf, hi: _Float = math.inf, *,
               lo_open: _Bool = False, hi_open: _Bool = False, default: Any = ...) -> _Float:
+        """The number at ``key`` as a finite float in the range ``lo`` .. ``hi`` (closed unless
+        ``lo_open`` / ``hi_open``); ``default`` if the key is absent."""
         if self._missing(key, default):
             return default  # type: ignore[no-any-return]
         v = self.raw(key)
@@ -119,6 +127,9 @@ class Reader:
 
     def check_float(self, key: _Str, v: Any, lo: _Float = -math.inf, hi: _Float = math.inf, *,
                     lo_open: _Bool = False, hi_open: _Bool = False) -> _Float:
+        """``v`` (read from ``key``) as a finite float in the range ``lo`` .. ``hi`` (closed
+        unless ``lo_open`` / ``hi_open``), else an error naming ``key``; booleans are not
+        numbers."""
         allowed = _range_text(lo, hi, lo_open, hi_open)
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise self.error(key, v, f"a number {allowed}")
@@ -130,6 +141,8 @@ class Reader:
         return x
 
     def int(self, key: _Str, lo: _Int = -(2**62), hi: _Int = 2**62, default: Any = ...) -> _Int:
+        """The integer at ``key``, in [``lo``, ``hi``] (booleans are not integers); ``default``
+        if the key is absent."""
         if self._missing(key, default):
             return default  # type: ignore[no-any-return]
         v = self.raw(key)
@@ -140,6 +153,7 @@ class Reader:
         return int(v)
 
     def bool(self, key: _Str, default: Any = ...) -> _Bool:
+        """The ``true`` / ``false`` at ``key``; ``default`` if the key is absent."""
         if self._missing(key, default):
             return default  # type: ignore[no-any-return]
         v = self.raw(key)
@@ -148,6 +162,8 @@ class Reader:
         return v
 
     def str(self, key: _Str, default: Any = ...) -> _Str:
+        """The non-empty string at ``key``, without control characters (tab and newlines
+        allowed); ``default`` if the key is absent."""
         if self._missing(key, default):
             return default  # type: ignore[no-any-return]
         v = self.raw(key)
@@ -173,6 +189,8 @@ class Reader:
         return canonical_path(p)
 
     def choice(self, key: _Str, choices: Sequence[_Str], default: Any = ...) -> _Str:
+        """The value at ``key`` if it is one of ``choices``, as a string; ``default`` if the key
+        is absent."""
         if self._missing(key, default):
             return default  # type: ignore[no-any-return]
         v = self.raw(key)
@@ -182,6 +200,8 @@ class Reader:
 
     def vector(self, key: _Str, n: _Int, lo: _Float = -math.inf, hi: _Float = math.inf, *,
                lo_open: _Bool = False, default: Any = ...) -> tuple[_Float, ...]:
+        """The list of ``n`` numbers at ``key``, each as :meth:`check_float` checks it (``lo``,
+        ``hi``, ``lo_open``); ``default`` (as a tuple) if the key is absent."""
         if self._missing(key, default):
             return tuple(default)
         v = self.raw(key)
@@ -191,6 +211,7 @@ class Reader:
                      for i, x in enumerate(v))
 
     def matrix(self, key: _Str, rows: _Int, cols: _Int) -> np.ndarray:
+        """The ``rows`` x ``cols`` nested list of finite numbers at ``key`` as an array."""
         v = self.raw(key)
         if not isinstance(v, (list, tuple)) or len(v) != rows:
             raise self.error(key, v, f"a list of {rows} rows of {cols} numbers")
@@ -203,6 +224,8 @@ class Reader:
         return out
 
     def finish(self) -> None:
+        """A :class:`ConfigError` listing the keys not read (unknown keys) and the allowed ones,
+        if there are any left."""
         if self._data:
             unknown = sorted(self._data, key=str)
             allowed = sorted(self._seen)

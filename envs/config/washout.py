@@ -64,6 +64,8 @@ class WashoutParams:
         return np.array(self.values, dtype=np.float64)
 
     def replace(self, **changes: float) -> WashoutParams:
+        """A copy with the parameters named in ``changes`` set (SI); a :class:`ConfigError` for an
+        unknown name."""
         vals = list(self.values)
         for k, v in changes.items():
             if k not in PARAM_INDEX:
@@ -74,6 +76,9 @@ class WashoutParams:
 
 
 def load_washout(path: str | Path = "pkg:washout/reference_spms.yaml") -> WashoutParams:
+    """Read a washout parameter set from the YAML ``path`` (translational x/y/z, rotational
+    roll/pitch/yaw and tilt sections), each value checked against :data:`PARAM_BOUNDS`; the
+    tilt rate limit is read in deg/s and stored in rad/s."""
     data, src = load_yaml(path)
     r = Reader(data, src)
     name = r.str("name")

@@ -67,6 +67,8 @@ class ScenarioCache:
         self.misses = 0
 
     def path(self, name: str, key: str) -> Path:
+        """The NPZ file of scenario ``name`` under cache ``key`` (the name made file-safe, the key
+        shortened to 20 characters)."""
         safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
         return self.folder / f"{safe}-{key[:20]}.npz"
 

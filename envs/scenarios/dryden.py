@@ -55,6 +55,8 @@ class DrydenParams:
 
 
 def read_params(r: Reader, variants: list[str]) -> DrydenParams:
+    """Read a Dryden family's ``params`` (:class:`DrydenParams`, SI) with a wind speed at 20 ft
+    for each of ``variants``; every value range-checked, unknown keys rejected."""
     w = r.sub("w20_m_s")
     w20 = {v: w.float(v, 0.0, 40.0, lo_open=True) for v in variants}
     w.finish()

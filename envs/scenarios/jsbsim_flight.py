@@ -286,6 +286,7 @@ def model_side_effects(model: str, steps: int = 240) -> tuple[int | None, list[s
 
 
 def jsbsim_version() -> str:
+    """The installed JSBSim's version string (recorded in every JSBSim scenario's params)."""
     import jsbsim
 
     return str(jsbsim.__version__)

@@ -301,9 +301,12 @@ class ScenarioLibrary:
         return sorted(n for n, e in self._entries.items() if split in ("all", e.split))
 
     def families(self) -> dict[str, Family]:
+        """The families by name (a copy), with users' recording families added by import."""
         return dict(self._families)
 
     def entry(self, name: str) -> Entry:
+        """The :class:`Entry` of scenario ``name``; a :class:`ScenarioError` with close matches
+        for an unknown name."""
         try:
             return self._entries[name]
         except KeyError:

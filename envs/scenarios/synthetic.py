@@ -202,6 +202,8 @@ def omct_variants(channels: list[str], ks: list[int]) -> list[str]:
 
 
 def omct_variant_channel(variant: str) -> str:
+    """The channel of an OMCT variant label (``'surge-k+1'`` -> ``'surge'``; see
+    :func:`omct_variants`)."""
     return variant.rsplit("-k", 1)[0]
 
 
