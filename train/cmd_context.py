@@ -16,6 +16,7 @@ from washout_gym.train.context import ContextFitConfig, fit_context
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options: the bank, env config, network and fit settings, output file."""
     parser.add_argument("--bank", default="pkg:washout/bank_channel_band.json",
                         help="bank of tuned vectors (a bank.json of `washout-gym tune --bank`; "
                              "default: the shipped %(default)s)")
@@ -39,6 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Fit a context agent and write it to ``--output``; print its train / validation cost and flown
+    validation headline. Exit status 0."""
     cfg = ContextFitConfig(bank=args.bank, env=args.env_config, hidden=tuple(args.hidden),
                            steps=args.steps, learning_rate=args.learning_rate, seed=args.seed,
                            choice=args.choice, warmup_s=args.warmup_s, hold_s=args.hold_s,

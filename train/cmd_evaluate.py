@@ -12,6 +12,8 @@ from washout_gym.envs.config.env import SPLITS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options: agents, scenarios (split or names), seeds, env and scenario configs,
+    output folder, plots."""
     parser.add_argument("--agents", nargs="+", required=True, metavar="SPEC",
                         help="agents as [NAME=]KIND[:PATH], KIND in reference, still, tuned "
                              "(static), oracle, ppo, sac, td3; PATH a tuner best.json, an "
@@ -51,6 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Evaluate every agent on the same scenarios and seeds, write the results folder and print the
+    report's path and headline table. Exit status 0."""
     from washout_gym.train import report
     from washout_gym.train.evaluation import evaluate
     from washout_gym.train.prerequisites import require_agent_files

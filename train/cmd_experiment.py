@@ -35,6 +35,8 @@ from washout_gym.envs.config.env import SCENARIO_SPLITS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options: tuning, training and context-agent configs, seeds, oracle settings,
+    split, run and output folders."""
     parser.add_argument("--tune-config", default="tune/spms.yaml")
     parser.add_argument("--train-config", nargs="*", default=[],
                         help="train configs (none by default: anchors only); each is trained "
@@ -108,6 +110,9 @@ def _tune(args: argparse.Namespace, runs: Path, agents_dir: Path, progress: bool
 
 
 def run(args: argparse.Namespace) -> int:
+    """Tune the static vector, train and fit the requested agents, build the oracle (unless
+    ``--no-oracle``), then evaluate anchors and agents into the results folder; exit status 0, or
+    130 when interrupted."""
     from washout_gym.train import report
     from washout_gym.train.evaluation import evaluate
     from washout_gym.train.experiment import relative

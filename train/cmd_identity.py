@@ -9,6 +9,8 @@ from dataclasses import asdict
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options: limit-prediction schemes (exact, seed), scenarios, scenario config,
+    JSON output."""
     parser.add_argument("--scheme", nargs="+", default=["exact", "seed"],
                         choices=["exact", "seed"], help="translational scheme(s) to check")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
@@ -20,6 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the identity check for each scheme and print a table or (``--json``) one JSON object per
+    result. Exit status 0."""
     from washout_gym.train.identity import DEFAULT_SCENARIOS, format_table, identity_check
 
     names = args.scenarios or list(DEFAULT_SCENARIOS)

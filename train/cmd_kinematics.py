@@ -14,6 +14,8 @@ import json
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options: the SPMS config and the poses (``--pose`` or a ``--poses`` CSV file),
+    JSON output."""
     src = parser.add_mutually_exclusive_group(required=True)
     src.add_argument("--pose", nargs=6, metavar=("X", "Y", "Z", "PHI", "THETA", "PSI"),
                      help="one pose: x y z [m, frame S, z up] phi theta psi [rad]")
@@ -26,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Print the leg lengths, margins and predicted limits of the poses as a table or (``--json``)
+    one JSON list. Exit status 0."""
     from washout_gym.envs.config import load_spms
     from washout_gym.envs.physics.hexapod import Hexapod
     from washout_gym.train.kinematics_report import (

@@ -40,6 +40,8 @@ def _common(parser: argparse.ArgumentParser, suppress: bool) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's actions (list, show, import, export, build), each with its options, and the
+    common options."""
     _common(parser, suppress=False)
     sub = parser.add_subparsers(dest="action", metavar="ACTION")
     sub.required = True
@@ -93,6 +95,7 @@ def _library(args: argparse.Namespace, include_recordings: bool = True) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the chosen action; its exit status."""
     return int(ACTIONS[args.action](args))
 
 

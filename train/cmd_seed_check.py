@@ -8,6 +8,7 @@ import json
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options: sample count, seed, SPMS and FSAA configs, JSON output."""
     parser.add_argument("--samples", type=int, default=10000,
                         help="random in-stroke poses for the seed-vs-exact comparison")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random poses")
@@ -18,6 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Compute the seed-report checks and print them as text or (``--json``) JSON. Exit status 0."""
     from washout_gym.train.seed_check import compute, format_text
 
     r = compute(args.samples, args.seed, args.config, args.fsaa_config)

@@ -14,6 +14,8 @@ from washout_gym.train.soak import CONFIGS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The command's options: physics steps, members, limiter configurations, scenarios, actions,
+    seed, memory-growth bound, output."""
     p.add_argument("--physics-steps", type=int, default=1_000_000,
                    help="sim steps per configuration, members x steps (default %(default)s)")
     p.add_argument("--envs", type=int, default=64,
@@ -37,6 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the soak for each configuration and print the table and the exact+guard checks; exit
+    status 0 when they all pass, else 1."""
     from washout_gym.envs.errors import InputError
     from washout_gym.train.soak import checks, format_table, soak, to_json
 

@@ -8,6 +8,8 @@ from washout_gym.train.training import read_train_config, train
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options: train config, output folder, reference washout, timesteps, seed,
+    resume."""
     parser.add_argument("--config", default="train/ppo.yaml",
                         help="train config (a path, a shipped name under configs/, or a run "
                              "folder's config.yaml; default %(default)s)")
@@ -29,6 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Train (or resume) the run and print its folder, steps and best validation return; exit status
+    0, or 130 when interrupted (checkpoint saved)."""
     from washout_gym.train.prerequisites import require_checkpoint, tuned_washout_file
 
     reference = None if args.reference is None else str(tuned_washout_file(args.reference))

@@ -19,6 +19,7 @@ from washout_gym.train.tuning import BANK_CONTEXTS, OBJECTIVES, read_tune_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options: tune config, objective, budget, bank, oracle, export, seed, output."""
     parser.add_argument("--config", default="tune/spms.yaml",
                         help="tune config (a path or a shipped name under configs/; default "
                              "%(default)s)")
@@ -64,6 +65,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Tune a static vector or bank (or build an oracle, or export a washout file) and print the
+    result's path and score; exit status 0, or 130 when interrupted."""
     if args.export_washout:
         return _export(args.export_washout)
     if args.oracle:
