@@ -146,10 +146,15 @@ class Agent(nn.Module):
         self.actor_logstd = nn.Parameter(torch.full((1, act_dim), float(log_std_init)))
 
     def get_value(self, x: torch.Tensor) -> torch.Tensor:
+        """The critic's value estimate ``(B, 1)`` of observations ``x`` ``(B, obs_dim)``."""
         return self.critic(x)
 
     def get_action_and_value(self, x: torch.Tensor, action: torch.Tensor | None = None
                              ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(action, log_prob, entropy, value)`` at observations ``x`` ``(B, obs_dim)``: the
+        action sampled from the diagonal Gaussian policy unless given, its log-probability and the
+        policy's entropy summed over the action dimensions ``(B,)``, and the critic's value
+        ``(B, 1)``."""
         mean = self.actor_mean(x)
         dist = Normal(mean, self.actor_logstd.expand_as(mean).exp())
         if action is None:
@@ -353,6 +358,8 @@ def _write_progress(path: Path, rows: list[dict[str, float]]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry: train with the parsed arguments and print the steps, time and the
+    first and last iterations' mean episode return; exit status 0."""
     summary = train(parse_args(argv))
     print(f"done: {summary['global_step']} steps in {summary['seconds']:.1f} s; mean episode "
           f"return {summary['first_mean_return']:.4g} (first iteration) -> "

@@ -41,6 +41,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser: one subcommand per entry of :data:`SUBCOMMANDS` (each
+    command's own options are added only when it is chosen, in :func:`main`)."""
     parser = argparse.ArgumentParser(
         prog="washout-gym",
         description="Motion-washout tuning on the FSAA / emulated SPMS (NASA-Ames 1977).")
@@ -54,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``washout-gym`` command in ``argv`` (default ``sys.argv[1:]``); its exit status:
+    the command's, 2 for a missing or unknown command or a washout-gym error (printed as one
+    line on stderr), 130 when interrupted."""
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in SUBCOMMANDS:

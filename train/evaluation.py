@@ -73,6 +73,7 @@ class AgentInfo:
 
     @property
     def anchor(self) -> bool:
+        """True for the anchor roles of :data:`ANCHOR_ORDER` (still, reference, tuned, oracle)."""
         return self.role in ANCHOR_ORDER
 
 

@@ -79,6 +79,8 @@ def make_recordings(config: str | Path = DEFAULT_CONFIGS[0], progress: bool = Tr
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Fly and write the recordings of each config in ``argv`` (default
+    :data:`DEFAULT_CONFIGS`), printing the files and their total size; exit status 0."""
     args = list(sys.argv[1:] if argv is None else argv)
     for config in args or DEFAULT_CONFIGS:
         files = make_recordings(config)

@@ -107,6 +107,8 @@ def kinematics_report(hexapod: Hexapod, poses: np.ndarray, labels: list[str]
 
 
 def format_table(poses: np.ndarray, report: list[dict[str, Any]], hexapod: Hexapod) -> str:
+    """The :func:`kinematics_report` of ``poses`` as text: per pose its leg lengths and
+    margins [m] and the exact and seed predicted limits of x, y, z [m, S frame, z up]."""
     lines = [f"stroke [{hexapod.leg_min:.4f}, {hexapod.leg_max:.4f}] m; limits are S-frame "
              f"coordinates [m] (z up) at which the axis stops, Table 2 included"]
     for b, (pose, r) in enumerate(zip(poses, report)):

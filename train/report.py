@@ -99,6 +99,8 @@ class Groups:
                      for p in self.names}
 
     def label(self, pooled: str) -> str:
+        """The column label of pooled agent ``pooled``: its name, with the seed count when it
+        pools seeds."""
         n = len(self.members[pooled])
         return pooled if n == 1 and self.members[pooled][0] == pooled else \
             f"{pooled} ({n} seed{'s' if n > 1 else ''})"
@@ -178,6 +180,8 @@ def seed_table(result: EvaluationResult, groups: Groups) -> str | None:
 
 
 def metric_columns(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The numeric columns of ``rows`` other than :data:`ID_COLUMNS` (booleans excluded), in
+    first-seen order."""
     cols: dict[str, None] = {}
     for r in rows:
         for k, v in r.items():

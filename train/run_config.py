@@ -80,6 +80,8 @@ class EnvSpec:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> EnvSpec:
+        """The spec of a :meth:`to_dict` mapping (missing keys: the shipped SPMS env, no
+        overrides); None or empty gives the default spec."""
         if not data:
             return cls()
         return cls(str(data.get("config", "pkg:env/spms.yaml")),
@@ -146,6 +148,7 @@ def heldout_names(scenario_config: str) -> list[str]:
 
 
 def split_names(scenario_config: str, split: str) -> list[str]:
+    """The scenario names of ``split`` in the library config ``scenario_config``, sorted."""
     from washout_gym.envs.scenarios import ScenarioLibrary
 
     return list(ScenarioLibrary.from_config(scenario_config).names(split))

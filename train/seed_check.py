@@ -177,6 +177,7 @@ def _m_ft(v: float) -> str:
 
 
 def format_text(r: dict[str, Any]) -> str:
+    """The :func:`compute` result ``r`` as the numbered plain-text report."""
     n = r["neutral"]
     L = [f"SPMS config: {r['config']}",
          f"FSAA config: {r['fsaa_config']}" + ("  [PROVISIONAL]" if r["fsaa_provisional"]

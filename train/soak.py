@@ -72,6 +72,7 @@ class SoakResult:
 
     @property
     def rss_growth_mb(self) -> float:
+        """Resident memory growth over the run [MB] (end minus start)."""
         return self.rss_end_mb - self.rss_start_mb
 
 

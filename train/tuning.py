@@ -98,6 +98,8 @@ class TuneConfig:
     source: str = "<defaults>"
 
     def to_dict(self) -> dict[str, Any]:
+        """The config as a JSON-able mapping (its env spec as :meth:`EnvSpec.to_dict`), without
+        ``source``."""
         d = asdict(self)
         d["env"] = self.env.to_dict()
         d.pop("source")
