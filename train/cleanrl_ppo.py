@@ -1,11 +1,11 @@
-"""PPO in one file, CleanRL style, on a washout-gym id through Gymnasium's vector API only.
+r"""PPO in one file, CleanRL style, on a washout-gym id through Gymnasium's vector API only.
 
 Reads top to bottom: arguments (one dataclass, also the logged config), the env factory with
 the usual wrapper chain, the agent, the rollout / GAE / update loop. It uses nothing of
 washout-gym but the registered id, so it is also a template for any Gymnasium-only trainer::
 
     python -m washout_gym.train.cleanrl_ppo --total-timesteps 20000 --num-envs 4
-    python -m washout_gym.train.cleanrl_ppo --scenarios steps-surge-s0 pulses-roll-s0 \\
+    python -m washout_gym.train.cleanrl_ppo --scenarios steps-surge-s0 pulses-roll-s0 \
         --max-episode-steps 32 --total-timesteps 4096 --output runs/cleanrl
 
 Vectorisation: ``gym.vector.SyncVectorEnv`` with ``AutoresetMode.SAME_STEP`` over single envs
@@ -146,10 +146,15 @@ class Agent(nn.Module):
         self.actor_logstd = nn.Parameter(torch.full((1, act_dim), float(log_std_init)))
 
     def get_value(self, x: torch.Tensor) -> torch.Tensor:
+        """The critic's value estimate ``(B, 1)`` of observations ``x`` ``(B, obs_dim)``."""
         return self.critic(x)
 
     def get_action_and_value(self, x: torch.Tensor, action: torch.Tensor | None = None
                              ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(action, log_prob, entropy, value)`` at observations ``x`` ``(B, obs_dim)``: the
+        action sampled from the diagonal Gaussian policy unless given, its log-probability and the
+        policy's entropy summed over the action dimensions ``(B,)``, and the critic's value
+        ``(B, 1)``."""
         mean = self.actor_mean(x)
         dist = Normal(mean, self.actor_logstd.expand_as(mean).exp())
         if action is None:
@@ -225,21 +230,7 @@ def train(args: Args) -> dict[str, Any]:
             next_obs_np, reward, term, trunc, info = envs.step(action.numpy())
             reward = np.asarray(reward, dtype=np.float64)
             if "final_obs" in info:
-                ended = np.flatnonzero(info["_final_obs"])
-                final = info["final_info"]
-                # truncated (not terminated) episodes: bootstrap from the final state's value
-                cut = [i for i in ended if trunc[i] and not term[i]]
-                if cut:
-                    fo = torch.as_tensor(np.stack([info["final_obs"][i] for i in cut]),
-                                         dtype=torch.float32)
-                    with torch.no_grad():
-                        reward[cut] += args.gamma * agent.get_value(fo).flatten().numpy()
-                if "episode" in final:
-                    for i in np.flatnonzero(final["_episode"]):
-                        ep_returns.append(float(final["episode"]["r"][i]))
-                if "perceived_error_rms" in final:
-                    err = final["perceived_error_rms"]
-                    step_errors += [float(err[i]) for i in ended]
+                _episode_ends(args, agent, info, term, trunc, reward, ep_returns, step_errors)
             if "perceived_error_rms" in info:  # the washout env's own fidelity term
                 mask = info["_perceived_error_rms"]
                 step_errors += [float(e) for e in info["perceived_error_rms"][mask]]
@@ -247,20 +238,8 @@ def train(args: Args) -> dict[str, Any]:
             next_obs = torch.as_tensor(next_obs_np, dtype=torch.float32)
             next_done = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
 
-        # generalised advantage estimation (the episode boundaries cut the recursion)
-        with torch.no_grad():
-            next_value = agent.get_value(next_obs).reshape(1, -1)
-            advantages = torch.zeros_like(rewards)
-            lastgaelam = torch.zeros(args.num_envs)
-            for t in reversed(range(args.num_steps)):
-                if t == args.num_steps - 1:
-                    nextnonterminal, nextvalues = 1.0 - next_done, next_value
-                else:
-                    nextnonterminal, nextvalues = 1.0 - dones[t + 1], values[t + 1]
-                delta = rewards[t] + args.gamma * nextvalues * nextnonterminal - values[t]
-                lastgaelam = delta + args.gamma * args.gae_lambda * nextnonterminal * lastgaelam
-                advantages[t] = lastgaelam
-            returns = advantages + values
+        advantages, returns = _advantages(args, agent, next_obs, next_done, rewards, dones,
+                                          values)
 
         b_obs = obs.reshape((-1, obs_dim))
         b_logprobs = logprobs.reshape(-1)
@@ -325,6 +304,52 @@ def train(args: Args) -> dict[str, Any]:
             "agent": agent}
 
 
+def _episode_ends(args: Args, agent: Agent, info: dict[str, Any], term: np.ndarray,
+                  trunc: np.ndarray, reward: np.ndarray, ep_returns: list[float],
+                  step_errors: list[float]) -> None:
+    """Handle the episodes that ended in this step (SAME_STEP autoreset: their last
+    observations are in ``info["final_obs"]``): add to ``reward`` (in place) of each truncated,
+    not terminated one gamma times the value of its final observation, and append the
+    finished episodes' returns to ``ep_returns`` and their perceived-error RMS to
+    ``step_errors``."""
+    ended = np.flatnonzero(info["_final_obs"])
+    final = info["final_info"]
+    # truncated (not terminated) episodes: bootstrap from the final state's value
+    cut = [i for i in ended if trunc[i] and not term[i]]
+    if cut:
+        fo = torch.as_tensor(np.stack([info["final_obs"][i] for i in cut]),
+                             dtype=torch.float32)
+        with torch.no_grad():
+            reward[cut] += args.gamma * agent.get_value(fo).flatten().numpy()
+    if "episode" in final:
+        for i in np.flatnonzero(final["_episode"]):
+            ep_returns.append(float(final["episode"]["r"][i]))
+    if "perceived_error_rms" in final:
+        err = final["perceived_error_rms"]
+        step_errors += [float(err[i]) for i in ended]
+
+
+def _advantages(args: Args, agent: Agent, next_obs: torch.Tensor, next_done: torch.Tensor,
+                rewards: torch.Tensor, dones: torch.Tensor, values: torch.Tensor
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Generalised advantage estimation over the rollout (``(num_steps, num_envs)`` tensors;
+    the episode boundaries cut the recursion): ``(advantages, returns)``."""
+    with torch.no_grad():
+        next_value = agent.get_value(next_obs).reshape(1, -1)
+        advantages = torch.zeros_like(rewards)
+        lastgaelam = torch.zeros(args.num_envs)
+        for t in reversed(range(args.num_steps)):
+            if t == args.num_steps - 1:
+                nextnonterminal, nextvalues = 1.0 - next_done, next_value
+            else:
+                nextnonterminal, nextvalues = 1.0 - dones[t + 1], values[t + 1]
+            delta = rewards[t] + args.gamma * nextvalues * nextnonterminal - values[t]
+            lastgaelam = delta + args.gamma * args.gae_lambda * nextnonterminal * lastgaelam
+            advantages[t] = lastgaelam
+        returns = advantages + values
+    return advantages, returns
+
+
 def _write_progress(path: Path, rows: list[dict[str, float]]) -> None:
     keys = list(rows[0])
     text = ",".join(keys) + "\n" + "".join(
@@ -333,6 +358,8 @@ def _write_progress(path: Path, rows: list[dict[str, float]]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry: train with the parsed arguments and print the steps, time and the
+    first and last iterations' mean episode return; exit status 0."""
     summary = train(parse_args(argv))
     print(f"done: {summary['global_step']} steps in {summary['seconds']:.1f} s; mean episode "
           f"return {summary['first_mean_return']:.4g} (first iteration) -> "

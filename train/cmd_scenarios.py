@@ -1,4 +1,4 @@
-"""``washout-gym scenarios``: list, show, import and export aircraft-motion scenarios.
+r"""``washout-gym scenarios``: list, show, import and export aircraft-motion scenarios.
 
     washout-gym scenarios list [--json] [--split S]
     washout-gym scenarios show NAME [--plot FILE.png]
@@ -13,7 +13,7 @@ folder). The work is in :mod:`washout_gym.train.scenario_report` (rows, summarie
 
 A library scenario is written as a recording with, e.g.::
 
-    washout-gym scenarios export transport_turn-s3 my_turn.csv \\
+    washout-gym scenarios export transport_turn-s3 my_turn.csv \
         --dt 0.1 --digits 7 --as-recording --rename my-turn
 """
 
@@ -40,6 +40,8 @@ def _common(parser: argparse.ArgumentParser, suppress: bool) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's actions (list, show, import, export, build), each with its options, and the
+    common options."""
     _common(parser, suppress=False)
     sub = parser.add_subparsers(dest="action", metavar="ACTION")
     sub.required = True
@@ -93,6 +95,7 @@ def _library(args: argparse.Namespace, include_recordings: bool = True) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the chosen action; its exit status."""
     return int(ACTIONS[args.action](args))
 
 

@@ -1,5 +1,7 @@
 """``washout-gym tune``: CMA-ES static tuning of the washout on the training scenarios.
 
+Usage::
+
     washout-gym tune [--config tune/spms.yaml] [--objective headline] [--budget N]
     washout-gym tune --bank family|channel-band      # K vectors, one per context -> bank.json
     washout-gym tune --oracle heldout --output docs/results/agents/oracle.json
@@ -17,6 +19,7 @@ from washout_gym.train.tuning import BANK_CONTEXTS, OBJECTIVES, read_tune_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options: tune config, objective, budget, bank, oracle, export, seed, output."""
     parser.add_argument("--config", default="tune/spms.yaml",
                         help="tune config (a path or a shipped name under configs/; default "
                              "%(default)s)")
@@ -62,6 +65,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Tune a static vector or bank (or build an oracle, or export a washout file) and print the
+    result's path and score; exit status 0, or 130 when interrupted."""
     if args.export_washout:
         return _export(args.export_washout)
     if args.oracle:
