@@ -400,10 +400,23 @@ def write(result: EvaluationResult, output: str | Path, plots: bool = True
                         "spec": a.spec} for a in result.agents],
             "split": result.split, "n_scenarios": len(result.scenarios),
             "families": sorted(set(result.families.values())), "seeds": list(result.seeds),
-            "env": result.env, "scenario_config": result.scenario_config,
+            "env": result.env, "scenario_config": _portable(result.scenario_config, out),
             "command": result.command, "notes": list(result.notes),
             "bootstrap": {"resamples": BOOTSTRAP_RESAMPLES, "seed": BOOTSTRAP_SEED}}
-    atomic_write_json(out / "meta.json", meta)
+    atomic_write_json(out / "meta.json", meta)  # no machine paths: pkg: or relative to out
     return {"report": out / "report.md", "csv": out / "results.csv",
             "summary": out / "summary.csv", "plots": files,
             "headline": headline_table(result, summ, groups), "summaries": summ}
+
+
+def _portable(path: str | None, folder: Path) -> str | None:
+    """A scenario config as the results folder ``folder`` names it: ``pkg:NAME`` or relative
+    to the folder (never a machine path)."""
+    if path is None:
+        return None
+    from washout_gym.envs.config.paths import portable_path, resolve_path
+
+    try:
+        return portable_path(resolve_path(path), folder)
+    except Exception:  # noqa: BLE001 - a name that no longer resolves is kept as given
+        return path
