@@ -127,14 +127,15 @@ EPISODE_MODEL = struct([("substeps", np.int64), ("static", np.bool_), ("max_step
                         ("dt", np.float64), ("g", np.float64),
                         ("terminate_violation", np.bool_), ("terminate_guard", np.bool_),
                         ("reward", REWARD), ("action", ACTION_MAP), ("obs", OBS_MAP),
-                        ("features", FEATURE_MODEL)])
+                        ("features", FEATURE_MODEL), ("features_on", np.bool_)])
 """The episodes' constants (record type). substeps: sim steps per agent step. static: one
 action per episode (the whole scenario in one step). max_steps: horizon cap in agent steps (0:
 the scenario's end). dt [s], g [m/s²]. terminate_violation, terminate_guard: the events that
 end an episode. reward, action, obs: the reward weights, the action map and the observation
 (:data:`~washout_gym.envs.reward.REWARD`, :data:`~washout_gym.envs.action.ACTION_MAP`,
 :data:`~washout_gym.envs.observation.OBS_MAP`). features: the cue features' constants
-(:data:`~washout_gym.envs.cue_features.FEATURE_MODEL`)."""
+(:data:`~washout_gym.envs.cue_features.FEATURE_MODEL`); features_on: whether they are
+computed (only when the observation shows them)."""
 
 EPISODE = struct([("start", np.int64), ("length", np.int64), ("k", np.int64),
                   ("t_agent", np.int64), ("horizon", np.int64),
@@ -190,7 +191,8 @@ def signals_1(em: Record, r: Record, e: Record, bank: Array) -> None:  # pragma:
         sig[_S_VEL + i] = base.velocity[i]
         sig[_S_MARG + i] = st[_C_MARG + i]
         sig[_S_ERR + i] = np.sqrt(e.interval.sums[0, i] / n)
-    features_out_1(em.features, e.features, sig, _S_FEAT)
+    if em.features_on:
+        features_out_1(em.features, e.features, sig, _S_FEAT)
     for j in range(em.action.size):
         sig[_S_ACT + j] = e.action[j]
 
@@ -240,7 +242,8 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array, sha
         k = min(e.start + e.k + j, last)
         step_1(cm, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5],
                e.interval)
-        features_step_1(em.features, e.features, bank, k, em.g)
+        if em.features_on:
+            features_step_1(em.features, e.features, bank, k, em.g)
         e.shadow += shadow[k]
         if tracing:
             trace_1(r, trace, b, j)
@@ -316,7 +319,8 @@ def _reset_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarra
         e.k, e.t_agent, e.episode_return = 0, 0, 0.0
         e.shadow = 0.0
         e.action[:] = 0.0
-        features_reset_1(e.features, bank, start[i], E.g)
+        if E.features_on:
+            features_reset_1(e.features, bank, start[i], E.g)
         clear_1(e.interval)
         clear_1(e.episode)
         signals_1(E, r, e, bank)
@@ -419,6 +423,8 @@ class EpisodeBatch:
         m["reward"], m["action"] = reward_record(cfg.reward), self.actions.record
         m["obs"] = self.obs_map.record
         m["features"] = feature_model(cfg.sim.dt, self.core.thresholds)
+        # the features are computed only when the observation shows them
+        m["features_on"] = "cue_features" in self.obs_map.slices
         self.model = m
         """``(1,)`` the :data:`EPISODE_MODEL` record."""
         self.state = np.zeros(batch, dtype=EPISODE)

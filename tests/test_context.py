@@ -211,3 +211,22 @@ def test_a_default_vector_is_what_zero_stands_for(tmp_path: Path) -> None:
     np.testing.assert_allclose(env.batch.action[0], vecs[1], atol=1e-3)
     with pytest.raises(ConfigError, match="the bank's labels"):
         WashoutTuningEnv(action_bank={"file": str(p), "default": "nope"})
+
+
+def test_features_are_computed_only_when_shown() -> None:
+    """Without the block the physics is unchanged (same rewards, same other observation
+    entries) and the features are not computed."""
+    a = WashoutTuningEnv(scenarios={"names": [SCENARIO]})
+    b = WashoutTuningEnv(scenarios={"names": [SCENARIO]}, observation={"blocks": [
+        n for n in BLOCK_NAMES if n != "cue_features"]})
+    oa, _ = a.reset(seed=0)
+    ob, _ = b.reset(seed=0)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        act = rng.uniform(-1, 1, 15).astype(np.float32)
+        oa, ra, *_ = a.step(act)
+        ob, rb, *_ = b.step(act)
+        assert ra == rb
+        np.testing.assert_array_equal(oa[:ob.size], ob)
+    assert not b.batch.state["features"]["energy"].any()
+    assert a.batch.state["features"]["energy"].any()
