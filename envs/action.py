@@ -247,22 +247,34 @@ class ActionMap:
 
     def _checked(self, actions: object, batch: int) -> np.ndarray:
         """``actions`` as a C-contiguous float32/float64 ``(batch, d)`` array, or ActionError."""
-        if isinstance(actions, (str, bytes)) or actions is None:
-            raise ActionError(f"action must be an array of {self.size} floats in [-1, 1], "
-                              f"got {type(actions).__name__} {actions!r}")
-        a = np.asarray(actions)
-        if a.dtype.kind not in "fiu":
-            raise ActionError(f"action must be real numbers (float32 preferred), got dtype "
-                              f"{a.dtype}; expected shape {(self.size,)} in [-1, 1]")
-        expected = (batch, self.size)
-        if a.shape != expected:
-            shown = expected[1:] if batch == 1 else expected
-            raise ActionError(f"action has shape {a.shape[1:] if batch == 1 else a.shape}, "
-                              f"expected {shown} (one entry per exposed washout parameter: "
-                              f"{list(self.names)})")
+        a = _real_array(actions, batch, self.size, f"{self.size} floats in [-1, 1]",
+                        f"shape {(self.size,)} in [-1, 1]",
+                        f"one entry per exposed washout parameter: {list(self.names)}",
+                        repr_value=True)
         if a.dtype not in _VALIDATE:
             a = a.astype(np.float64)
         return np.ascontiguousarray(a)
+
+
+def _real_array(actions: object, batch: int, size: int, what: str, expected_text: str,
+                entries: str, repr_value: bool = False) -> np.ndarray:
+    """``actions`` as a real ``(batch, size)`` array, or an :class:`ActionError` naming what
+    is wrong: not an array (``what`` it must be), not real numbers (``expected_text``), or of
+    another shape (what its ``entries`` are)."""
+    if isinstance(actions, (str, bytes)) or actions is None:
+        shown = f" {actions!r}" if repr_value else ""
+        raise ActionError(f"action must be an array of {what}, got "
+                          f"{type(actions).__name__}{shown}")
+    a = np.asarray(actions)
+    if a.dtype.kind not in "fiu":
+        raise ActionError(f"action must be real numbers (float32 preferred), got dtype "
+                          f"{a.dtype}; expected {expected_text}")
+    expected = (batch, size)
+    if a.shape != expected:
+        shown_shape = expected[1:] if batch == 1 else expected
+        raise ActionError(f"action has shape {a.shape[1:] if batch == 1 else a.shape}, "
+                          f"expected {shown_shape} ({entries})")
+    return a
 
 
 class BankActions:
@@ -309,20 +321,10 @@ class BankActions:
         """Validate ``(batch, K)`` bank actions (as :meth:`ActionMap.validate`: real, finite,
         clipped to [-1, 1] and counted) and return ``((batch, d)`` the blended actions of the
         env's action map, ``(batch,)`` the clipped count)."""
-        if isinstance(actions, (str, bytes)) or actions is None:
-            raise ActionError(f"action must be an array of {self.size} floats in [-1, 1] (one "
-                              f"weight per bank vector), got {type(actions).__name__}")
-        a = np.asarray(actions)
-        if a.dtype.kind not in "fiu":
-            raise ActionError(f"action must be real numbers (float32 preferred), got dtype "
-                              f"{a.dtype}; expected {self.size} bank weights in [-1, 1]")
-        expected = (batch, self.size)
-        if a.shape != expected:
-            shown = expected[1:] if batch == 1 else expected
-            raise ActionError(f"action has shape {a.shape[1:] if batch == 1 else a.shape}, "
-                              f"expected {shown} (one weight per bank vector: "
-                              f"{list(self.labels)})")
-        a = a.astype(np.float64)
+        a = _real_array(actions, batch, self.size,
+                        f"{self.size} floats in [-1, 1] (one weight per bank vector)",
+                        f"{self.size} bank weights in [-1, 1]",
+                        f"one weight per bank vector: {list(self.labels)}").astype(np.float64)
         if not np.isfinite(a).all():
             raise ActionError("action contains non-finite values (NaN or inf); every bank "
                               "weight must be a finite number in [-1, 1]")

@@ -196,6 +196,14 @@ def length_buckets(lengths: NDArray[np.intp], fixed: float = _STEP_COST_MEMBERS
     return out[::-1]
 
 
+def _pair_actions(actions: Array, n: int, d: int) -> Array:
+    """A scorer's ``(n, d)`` actions as float64, or a ValueError naming the shape needed."""
+    a = np.asarray(actions, dtype=np.float64)
+    if a.shape != (n, d):
+        raise ValueError(f"need actions of shape {(n, d)}, got {a.shape}")
+    return a
+
+
 class StaticScorer:
     """Scores a fixed list of scenarios, each with its own action vector per call, in the
     static env ``cfg`` (one vector env per length bucket, each sized to its bucket).
@@ -224,10 +232,7 @@ class StaticScorer:
 
     def __call__(self, actions: Array) -> dict[str, Array]:
         """``(len(names), d)`` actions -> per-pair :data:`STAT_KEYS` arrays."""
-        a = np.asarray(actions, dtype=np.float64)
-        if a.shape != (len(self.names), self.d):
-            raise ValueError(f"need actions of shape {(len(self.names), self.d)}, got "
-                             f"{a.shape}")
+        a = _pair_actions(actions, len(self.names), self.d)
         out = {k: np.zeros(len(self.names)) for k in STAT_KEYS}
         for idx, env in zip(self.buckets, self.envs):
             env.reset(seed=0, options={"scenario": [self.names[i] for i in idx]})
@@ -273,10 +278,7 @@ class SwitchInScorer:
 
     def __call__(self, actions: Array) -> dict[str, Array]:
         """``(len(names), d)`` actions -> per-pair :data:`STAT_KEYS` arrays."""
-        a = np.asarray(actions, dtype=np.float64)
-        if a.shape != (len(self.names), self.d):
-            raise ValueError(f"need actions of shape {(len(self.names), self.d)}, got "
-                             f"{a.shape}")
+        a = _pair_actions(actions, len(self.names), self.d)
         cand = np.tile(a, (len(self.after), 1))
         prefix = np.broadcast_to(self.prefix, cand.shape)
         env = self.env
