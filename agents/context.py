@@ -56,16 +56,11 @@ MAX_WIDTH = 4096
 def feature_slice(cfg: EnvConfig) -> slice:
     """Where the ``cue_features`` block sits in the observation of the env ``cfg``; a
     :class:`CheckpointError` if that observation has none."""
-    from washout_gym.envs.observation import SIGNALS, select_blocks
+    from washout_gym.envs.observation import block_slices, select_blocks
 
-    sizes = dict(SIGNALS)
-    at = 0
-    for blk in select_blocks(cfg.observation):
-        n = sizes[blk.signal]
-        n = len(cfg.action) if n is None else n
-        if blk.signal == "cue_features":
-            return slice(at, at + n)
-        at += n
+    found = block_slices(len(cfg.action), select_blocks(cfg.observation)).get("cue_features")
+    if found is not None:
+        return found
     raise CheckpointError(f"env {cfg.name!r}: its observation has no 'cue_features' block, "
                           f"which a context agent reads; allowed: an env whose "
                           f"observation.blocks include it (the default: all blocks)")
@@ -186,12 +181,10 @@ class ContextAgent(Agent):
             fresh = current < 0
             better = p[rows, best] > p[rows, np.maximum(current, 0)] + self.margin
             change = ~warm & (fresh | ((since >= self.hold_steps) & better))
-            keep_default = warm & (self.default is not None)
             current = np.where(change, best, current)
-            since = np.where(change, 0, since + 1)
-            choice = np.where(keep_default, self.default if self.default is not None else 0,
-                              np.where(current < 0, best, current))
-            a = self.vectors[choice]
+            since = np.where(change, 1, since + 1)     # decisions it has been in force
+            # warm-up needs a default (checked in __init__): there ``current`` is still -1
+            a = self.vectors[np.where(warm, self.default or 0, current)]
         steps = steps + 1
         act = np.asarray(np.clip(a, -1.0, 1.0), dtype=np.float32)
         return (act[0] if single else act), (steps, current, since)

@@ -34,6 +34,7 @@ from washout_gym.envs.errors import ActionError
 from washout_gym.envs.physics.jit import A2, B1, F4_2, I1, M1, Record, kernel, records, struct
 
 if TYPE_CHECKING:
+    from washout_gym.envs.config.env import ActionBank
     from washout_gym.envs.config.washout import WashoutParams
 
 Array = NDArray[np.float64]
@@ -293,7 +294,7 @@ class BankActions:
         bank: the bank. actions: the env's action map (the vectors' coordinates).
     """
 
-    def __init__(self, bank: Any, actions: ActionMap) -> None:
+    def __init__(self, bank: ActionBank, actions: ActionMap) -> None:
         self.vectors = np.asarray(bank.vectors, dtype=np.float64)
         if self.vectors.ndim != 2 or self.vectors.shape[1] != actions.size:
             raise ValueError(f"bank vectors of shape {self.vectors.shape}; the action map has "
@@ -303,7 +304,7 @@ class BankActions:
         self.prior = np.zeros(self.vectors.shape[0])
         """Logit offsets added to ``temperature * a``: ``temperature`` for the default vector
         (so that ``a = 0`` is it, with weight ``1 / (1 + (K - 1) exp(-temperature))``)."""
-        if getattr(bank, "default", None) is not None:
+        if bank.default is not None:
             self.prior[bank.default] = self.temperature
         self.size = self.vectors.shape[0]
         self.names = tuple(f"bank:{label}" for label in self.labels)

@@ -148,6 +148,21 @@ def select_blocks(names: tuple[str, ...] | None) -> tuple[Block, ...]:
     return tuple(b for b in BLOCKS if b.signal in names)
 
 
+def block_slices(n_act: int, blocks: tuple[Block, ...] = BLOCKS) -> dict[str, slice]:
+    """Where each block (by its signal's name) sits in an observation of ``blocks`` with an
+    action of ``n_act`` entries: the one layout :class:`ObservationMap` and agents that read a
+    block (the context agent's cue features) share."""
+    sizes = dict(SIGNALS)
+    out: dict[str, slice] = {}
+    at = 0
+    for blk in blocks:
+        n = sizes[blk.signal]
+        n = n_act if n is None else n
+        out[blk.signal] = slice(at, at + n)
+        at += n
+    return out
+
+
 class ObservationMap:
     """The observation of an env: for each entry, the signal column it shows and the factor
     (1 / scale) it is multiplied by (a :data:`OBS_MAP` record the compiled step takes); the
@@ -161,11 +176,10 @@ class ObservationMap:
         sl = signal_slices(n_act)
         src: list[int] = []
         factor: list[float] = []
-        self.slices: dict[str, slice] = {}    # block (by signal) -> its observation entries
+        self.slices = block_slices(n_act, blocks)   # block (by signal) -> its entries
         for blk in blocks:
             cols = np.arange(sl[blk.signal].start, sl[blk.signal].stop)
             scale = np.broadcast_to(np.asarray(blk.scale(scales), dtype=np.float64), cols.shape)
-            self.slices[blk.signal] = slice(len(src), len(src) + cols.size)
             src.extend(cols.tolist())
             factor.extend((1.0 / scale).tolist())
         self.size = len(src)

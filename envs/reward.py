@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.config.env import RewardWeights
+from washout_gym.envs.config.env import REWARD_MODES, RewardWeights
 from washout_gym.envs.physics.jit import Record, kernel, numpy_sum_row, struct
 
 Array = NDArray[np.float64]
@@ -45,8 +45,8 @@ REWARD_TERMS = ("perceived_error", "envelope_hit", "guard_activation", "stroke_v
                 "action_change")
 """The named terms, in the order they are summed and reported."""
 
-REWARD_MODES: tuple[str, ...] = ("error", "shadow_log_ratio", "shadow_relative")
-"""The error term's modes (module docstring), in the order of the record's ``mode`` code."""
+# the error term's modes (module docstring), defined with the config that names them; the
+# record's ``mode`` code is the index in this tuple
 
 REWARD = struct([("perceived_error", np.float64), ("channel", np.float64, (6,)),
                  ("channel_total", np.float64), ("envelope_hit", np.float64),

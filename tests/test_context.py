@@ -13,7 +13,7 @@ import pytest
 from washout_gym.envs.action import BankActions
 from washout_gym.envs.config.env import ActionBank
 from washout_gym.envs.cue_features import FEATURE_NAMES, N_BANDS, N_FEATURES, features_of
-from washout_gym.envs.errors import ConfigError
+from washout_gym.envs.errors import ActionError, ConfigError
 from washout_gym.envs.observation import BLOCK_NAMES, FEATURE_SCALE
 from washout_gym.envs.scenarios import ScenarioLibrary
 from washout_gym.envs.washout_env import WashoutTuningEnv
@@ -173,7 +173,7 @@ def test_bank_files_that_do_not_fit_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"finite entries in \[-1, 1\]"):
         WashoutTuningEnv(action_bank={"file": str(_bank_file(tmp_path, [[2.0] * 15]))})
     v = WashoutTuningEnv(action_bank={"file": str(_bank_file(tmp_path, [[0.0] * 15]))})
-    with pytest.raises(Exception, match="one weight per bank vector"):
+    with pytest.raises(ActionError, match="one weight per bank vector"):
         v.reset(seed=0)
         v.step(np.zeros(15, np.float32))
 

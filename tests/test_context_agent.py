@@ -41,20 +41,21 @@ def test_feature_slice_is_where_the_observation_holds_the_features() -> None:
 
 
 def test_warm_up_on_the_default_then_held_choices() -> None:
-    agent = _agent(default="all", warmup_steps=3, hold_steps=4, margin=0.0)
+    agent = _agent(default="all", warmup_steps=3, hold_steps=4, margin=0.1)
     env = WashoutTuningEnv()
     agent.bind(env.cfg)
-    rng = np.random.default_rng(1)
-    obs = rng.normal(size=(6, env.observation_space.shape[0])).astype(np.float32)
-    state = None
-    chosen = []
+    w_last, _ = agent.layers[-1]
+    w_last[:] = 0.0                                   # logits = bias: the preference is set
+    obs = np.zeros((1, env.observation_space.shape[0]), np.float32)
+    state, chosen = None, []
     for t in range(12):
-        a, state = agent.predict(obs[[t % 6]], state, episode_start=np.array([t == 0]))
+        agent.layers[-1] = (w_last, np.array([0.0, 0.0, 5.0]) if t < 5 else
+                            np.array([0.0, 5.0, 0.0]))   # from step 5 on, vector 1 is preferred
+        a, state = agent.predict(obs, state, episode_start=np.array([t == 0]))
         chosen.append(int(np.argmin(np.abs(agent.vectors[:, 0] - a[0, 0]))))
-    assert chosen[:3] == [0, 0, 0]                            # the default during warm-up
-    changes = [t for t in range(4, 12) if chosen[t] != chosen[t - 1]]
-    assert all(b - a >= 4 for a, b in zip(changes, changes[1:]))   # held >= hold_steps
-    a, state = agent.predict(obs[[0]], state, episode_start=np.array([True]))
+    # 3 steps of the default, then vector 2, held 4 decisions before vector 1 may take over
+    assert chosen == [0, 0, 0, 2, 2, 2, 2, 1, 1, 1, 1, 1]
+    a, state = agent.predict(obs, state, episode_start=np.array([True]))
     assert np.allclose(a, agent.vectors[0])                   # a new episode warms up again
 
 
@@ -73,13 +74,12 @@ def test_context_files_are_checked(tmp_path: Path) -> None:
         bad.write_text(json.dumps({**data, **change}))
         with pytest.raises(CheckpointError, match=match):
             load_agent(f"context:{bad}")
-    w = data["layers"][0]["weight"]
-    w[0][0] = float("nan")
-    bad.write_text(json.dumps({**data, "layers": [{"weight": w, "bias": data["layers"][0]
-                                                   ["bias"]}, data["layers"][1]]}).replace(
-        "NaN", "NaN"))
-    with pytest.raises(CheckpointError):
-        load_agent(f"context:{bad}")
+    # non-finite weights: JSON files cannot hold them (the reader refuses NaN), the constructor
+    # checks them for agents built in code
+    layers = [(np.array(layer["weight"]), np.array(layer["bias"])) for layer in data["layers"]]
+    layers[0][0][0, 0] = np.nan
+    with pytest.raises(CheckpointError, match="non-finite"):
+        ContextAgent(data["vectors"], data["labels"], layers, NAMES)
 
 
 def test_a_vector_switched_in_from_itself_scores_as_the_static_drive() -> None:
@@ -109,5 +109,7 @@ def test_a_tiny_fit_runs_and_evaluates(tmp_path: Path) -> None:
     assert isinstance(agent, ContextAgent) and agent.warmup_steps == 10
     out = evaluate(["reference", f"context:{res.path}"], scenarios=["steps-surge-s1"],
                    env_config=EnvSpec("env/spms.yaml", {"max_episode_steps": 30}),
-                   output=tmp_path / "ev", plots=False, progress=False)
-    assert out is not None
+                   plots=False, progress=False)
+    rows = {r["agent"]: r for r in out.rows}
+    assert set(rows) == {"reference", "context"}
+    assert np.isfinite(rows["context"]["perceived_error_rms"])

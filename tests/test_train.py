@@ -56,14 +56,14 @@ def test_resume_after_interruption_continues_step_count(tmp_path: Path, monkeypa
     orig = WashoutSB3VecEnv.step_wait
     calls = {"n": 0}
 
-    def flaky(self: WashoutSB3VecEnv) -> Any:
+    def interrupted_step(self: WashoutSB3VecEnv) -> Any:   # a Ctrl-C at the 40th step
         calls["n"] += 1
         if calls["n"] == 40:
             raise KeyboardInterrupt
         return orig(self)
 
     cfg = read_train_config(tiny(tmp_path / "run", total_timesteps=160))
-    monkeypatch.setattr(WashoutSB3VecEnv, "step_wait", flaky)
+    monkeypatch.setattr(WashoutSB3VecEnv, "step_wait", interrupted_step)
     res = train(cfg, progress=False)
     assert res.interrupted and (tmp_path / "run" / "last.zip").is_file()
     first = json.loads((tmp_path / "run" / "state.json").read_text())["num_timesteps"]

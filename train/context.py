@@ -229,7 +229,7 @@ def fit_context(cfg: ContextFitConfig, output: str | Path, progress: bool = True
 
     torch.manual_seed(cfg.seed)
     mods: list[Any] = []
-    width = vectors.shape[0] and data["train"].x.shape[1]
+    width = data["train"].x.shape[1]                 # the features, N_FEATURES
     for h in cfg.hidden:
         mods += [torch.nn.Linear(width, h), torch.nn.Tanh()]
         width = h

@@ -56,7 +56,9 @@ class RewardWeights:
     stroke_violation: float
     action_change: float
     mode: str = "error"
+    """The error term (:data:`REWARD_MODES`)."""
     epsilon: float = 0.01
+    """The shadow modes' eps, in the unit of MS: mean squared threshold-normalised error [-]."""
     shadow: WashoutParams | None = None
     """The shadow drive's parameters (the ``shadow_*`` modes); None: the env's reference."""
 
