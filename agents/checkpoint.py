@@ -43,7 +43,7 @@ from washout_gym.envs.reading import (
     read_member,
     read_npy,
 )
-from washout_gym.envs.text import quote
+from washout_gym.envs.text import quote, show
 
 FORMAT = "washout-gym/checkpoint/1"
 """The ``format`` of ``washout_gym/checkpoint.json`` inside a checkpoint."""
@@ -433,6 +433,75 @@ def _action_dim(data: dict[str, Any]) -> int:
     return int(np.prod(shape)) if isinstance(shape, list) and shape else 0
 
 
+MAX_LAYER_WIDTH = 4096
+"""Widest hidden layer a checkpoint's ``policy_kwargs.net_arch`` may declare."""
+
+MAX_LAYERS = 16
+"""Most hidden layers a checkpoint's ``net_arch`` may declare (per network)."""
+
+MAX_CRITICS = 10
+"""Most critics (``n_critics``, SAC / TD3) a checkpoint may declare."""
+
+
+def _declared_widths(net_arch: Any, where: str) -> list[int]:
+    """Every hidden-layer width of an SB3 ``net_arch`` (a list of widths, or a mapping of
+    network name (``pi``, ``vf``, ``qf``) to one), checked against the bounds."""
+    if net_arch is None:
+        return []
+    nets = list(net_arch.items()) if isinstance(net_arch, dict) else [("net_arch", net_arch)]
+    widths: list[int] = []
+    for name, arch in nets:
+        if not isinstance(arch, list) or len(arch) > MAX_LAYERS or not all(
+                isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_LAYER_WIDTH
+                for w in arch):
+            raise CheckpointError(
+                f"{where}: policy_kwargs.net_arch {quote(net_arch)} is not allowed: network "
+                f"{quote(name)} must be a list of at most {MAX_LAYERS} layer widths, each an "
+                f"integer in [1, {MAX_LAYER_WIDTH}]")
+        widths += arch
+    return widths
+
+
+def check_architecture(path: Path, policy_kwargs: Any) -> None:
+    """Before SB3 builds anything: the network a checkpoint declares (``policy_kwargs``'s
+    ``net_arch``, ``n_critics``) must be within :data:`MAX_LAYER_WIDTH`, :data:`MAX_LAYERS`
+    and :data:`MAX_CRITICS`, and every declared width must be the output size of a weight
+    matrix stored in the file's ``policy.pth`` (read as tensors only). A small file declaring
+    8192-wide layers would otherwise make SB3 allocate gigabytes before its size mismatch."""
+    if not isinstance(policy_kwargs, dict):
+        return
+    where = show(path)
+    widths = _declared_widths(policy_kwargs.get("net_arch"), where)
+    critics = policy_kwargs.get("n_critics", 1)
+    if isinstance(critics, bool) or not isinstance(critics, int) or \
+            not 1 <= critics <= MAX_CRITICS:
+        raise CheckpointError(f"{where}: policy_kwargs.n_critics {quote(critics)} is not "
+                              f"allowed; expected an integer in [1, {MAX_CRITICS}]")
+    if not widths:
+        return
+    import io
+
+    import torch
+
+    with open_archive(path, "checkpoint", CheckpointError, _member_allowed) as zf:
+        if "policy.pth" not in zf.namelist():
+            raise CheckpointError(f"{where}: no 'policy.pth' member (the network's weights)")
+        raw = read_member(zf, "policy.pth", where, CheckpointError)
+    try:
+        state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - torch raises many types on a damaged file
+        raise CheckpointError(f"{where}: member 'policy.pth' is not readable as tensors: "
+                              f"{type(exc).__name__}: {quote(str(exc), 300)}") from None
+    rows = {int(t.shape[0]) for t in (state.values() if isinstance(state, dict) else ())
+            if isinstance(t, torch.Tensor) and t.ndim == 2}
+    absent = sorted({w for w in widths if w not in rows})
+    if absent:
+        raise CheckpointError(
+            f"{where}: policy_kwargs.net_arch declares layer width(s) {absent} that no weight "
+            f"matrix in 'policy.pth' has (its matrices have {sorted(rows)} rows): the "
+            f"architecture does not match the stored weights; refused before building it")
+
+
 def load_model(path: str | Path, algo: str, env: Any = None, *, trust: bool = False,
                settings: Mapping[str, Any] | None = None, **kwargs: Any
                ) -> tuple[Any, CheckpointContents]:
@@ -454,6 +523,10 @@ def load_model(path: str | Path, algo: str, env: Any = None, *, trust: bool = Fa
             f"washout-gym cannot rebuild from data; refused. Load it only if you trust the "
             f"file as you would trust a program: `washout-gym evaluate --trust-checkpoint` "
             f"or trust=True. Fields washout-gym rebuilds safely: {sorted(REBUILT)}")
+    declared = objects.get("policy_kwargs") if "policy_kwargs" in objects else \
+        _summary(contents.data, "policy_kwargs") if isinstance(
+            contents.data.get("policy_kwargs"), dict) else None
+    check_architecture(contents.path, declared)
     kwargs.setdefault("device", "cpu")
     try:
         model = algorithm_class(algo).load(contents.path, env=env, custom_objects=objects,

@@ -44,6 +44,8 @@ from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.cue_features import N_FEATURES
 from washout_gym.envs.errors import CheckpointError
 from washout_gym.envs.io import atomic_write_json
+from washout_gym.envs.reading import real_array
+from washout_gym.envs.text import quote, show
 
 CHOICES: tuple[str, ...] = ("argmax", "blend")
 """How the logits become an action: the most likely vector, or the probability-weighted blend
@@ -51,6 +53,20 @@ of the vectors (in action coordinates)."""
 
 MAX_WIDTH = 4096
 """Largest layer width a context file may declare (a bound on what loading allocates)."""
+
+FILE_KEYS: tuple[str, ...] = ("format", "kind", "name", "action_names", "labels", "vectors",
+                              "layers", "choice", "default", "warmup_steps", "hold_steps",
+                              "margin", "env", "fit")
+"""The keys a context agent file may have (any other is an error: a misspelt ``hold_step``
+would otherwise load with the default hold)."""
+
+REQUIRED_KEYS: tuple[str, ...] = ("format", "kind", "action_names", "labels", "vectors",
+                                  "layers")
+"""The keys a context agent file must have."""
+
+LOGIT_BOUND = 1e100
+"""Largest logit a context network may be able to reach (far above any fitted network's,
+far below overflow)."""
 
 
 def feature_slice(cfg: EnvConfig) -> slice:
@@ -121,7 +137,8 @@ class ContextAgent(Agent):
             if isinstance(val, bool) or not isinstance(val, int) or not lo <= val <= 10**7:
                 raise CheckpointError(f"context agent: {key} must be an integer in "
                                       f"[{lo}, 10^7], got {val!r}")
-        if not (isinstance(margin, (int, float)) and 0.0 <= margin <= 1.0):
+        if isinstance(margin, bool) or not (isinstance(margin, (int, float)) and
+                                            0.0 <= margin <= 1.0):
             raise CheckpointError(f"context agent: margin must be in [0, 1], got {margin!r}")
         if warmup_steps and self.default is None:
             raise CheckpointError("context agent: warmup_steps needs a default vector")
@@ -217,17 +234,70 @@ class ContextAgent(Agent):
         p, data = read_agent_json(path, cls.kind, "context agent file",
                                   " (expected 'kind': 'context', written by `washout-gym "
                                   "fit-context`)")
+        where = f"context agent file {show(p)}"
+        unknown = sorted(set(data) - set(FILE_KEYS))
+        missing = sorted(k for k in REQUIRED_KEYS if k not in data)
+        if unknown or missing:
+            raise CheckpointError(
+                f"{where}: " + (f"unknown key(s) {quote(unknown)} (misspelt?)" if unknown else
+                                f"missing key(s) {missing}") + f"; allowed keys: "
+                f"{list(FILE_KEYS)}, required {list(REQUIRED_KEYS)}")
         env = verified_env_spec(data.get("env"), p.parent, str(p), trust)
-        try:
-            layers = [(layer["weight"], layer["bias"]) for layer in data["layers"]]
-            return cls(data["vectors"], data["labels"], layers, tuple(data["action_names"]),
-                       choice=data.get("choice", "argmax"), name=name or data.get("name"),
-                       env_spec=env, fit=data.get("fit"), default=data.get("default"),
-                       warmup_steps=data.get("warmup_steps", 0),
-                       hold_steps=data.get("hold_steps", 1), margin=data.get("margin", 0.0))
-        except (KeyError, TypeError) as exc:
-            raise CheckpointError(f"context agent file {str(p)!r} lacks a field or has one "
-                                  f"of the wrong type: {exc}") from exc
+        layers = data["layers"]
+        if not isinstance(layers, list) or not layers:
+            raise CheckpointError(f"{where}: 'layers' must be a non-empty list of "
+                                  f"{{weight, bias}}")
+        arrays = []
+        for i, layer in enumerate(layers):
+            if not isinstance(layer, dict) or set(layer) != {"weight", "bias"}:
+                raise CheckpointError(f"{where}: layers[{i}] must be a mapping with exactly "
+                                      f"the keys 'weight' and 'bias', got "
+                                      f"{quote(sorted(layer) if isinstance(layer, dict) else layer)}")
+            arrays.append((real_array(layer["weight"], f"{where}: layers[{i}].weight",
+                                      CheckpointError, 2),
+                           real_array(layer["bias"], f"{where}: layers[{i}].bias",
+                                      CheckpointError, 1)))
+        names, labels = data["action_names"], data["labels"]
+        for key, val in (("action_names", names), ("labels", labels)):
+            if not isinstance(val, list) or not all(isinstance(x, str) for x in val):
+                raise CheckpointError(f"{where}: {key!r} must be a list of strings, got "
+                                      f"{quote(val)}")
+        agent = cls(real_array(data["vectors"], f"{where}: 'vectors'", CheckpointError, 2),
+                    labels, arrays, tuple(names),
+                    choice=data.get("choice", "argmax"), name=name or data.get("name"),
+                    env_spec=env, fit=data.get("fit"), default=data.get("default"),
+                    warmup_steps=data.get("warmup_steps", 0),
+                    hold_steps=data.get("hold_steps", 1), margin=data.get("margin", 0.0))
+        agent.check_outputs(where)
+        return agent
+
+    def check_outputs(self, where: str) -> None:
+        """A :class:`CheckpointError` unless the network's outputs are finite wherever it can
+        be: its logits on probe inputs (zeros and deterministic points across the features'
+        scaled range) must give finite probabilities, and with hidden (tanh, so bounded)
+        layers the largest logit the last layer can reach must be finite with room to spare.
+        Weights of 1e308 would otherwise overflow to NaN probabilities, and ``argmax`` of NaN
+        silently flies vector 0."""
+        w, b = self.layers[-1]
+        if len(self.layers) > 1:
+            with np.errstate(over="ignore", invalid="ignore"):
+                reach = np.abs(w).sum(axis=1) + np.abs(b)
+            if not (np.isfinite(reach).all() and float(reach.max()) < LOGIT_BOUND):
+                raise CheckpointError(f"{where}: the last layer can reach logits beyond "
+                                      f"{LOGIT_BOUND:g} (weights too large: the probabilities "
+                                      f"would overflow to NaN); refused")
+        rng = np.random.default_rng(0)
+        probe = np.concatenate([np.zeros((1, N_FEATURES)),
+                                rng.uniform(-3.0, 3.0, size=(15, N_FEATURES))])
+        with np.errstate(all="ignore"):
+            z = mlp_logits(self.layers, probe)
+            z = z - z.max(axis=1, keepdims=True)
+            p = np.exp(z)
+            p = p / p.sum(axis=1, keepdims=True)
+        if not np.isfinite(p).all():
+            raise CheckpointError(f"{where}: the network's probabilities are not finite on a "
+                                  f"probe input (weights too large: logits overflow); refused "
+                                  f"rather than let argmax of NaN fly vector 0")
 
 
 def _check_layers(layers: Any, n_in: int, n_out: int

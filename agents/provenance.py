@@ -13,7 +13,9 @@ that path and the file's SHA-256::
 
 Reading it back (:func:`verified_env_spec`) resolves the paths against the agent file's folder
 (never the working directory) and checks every hash: a moved, missing or substituted file is a
-:class:`CheckpointError` naming it, never silently used.
+:class:`CheckpointError` naming it, never silently used. Every role the env reads must be
+recorded: a ``files`` that is empty or lacks a role (an edited file) is refused, and so are
+the bank and shadow set an env config names (hashed like the config itself).
 """
 
 from __future__ import annotations
@@ -37,12 +39,18 @@ from washout_gym.envs.text import quote
 def env_files(config: Path, cfg: EnvConfig, overrides: Mapping[str, Any]) -> dict[str, Path]:
     """The files that give an env config's actions and observations their meaning, by role
     (``config`` (the file ``cfg`` was read from), ``reference``, ``sim.spms``, ``sim.fsaa``,
-    ``sim.perception`` and any path in ``overrides``), resolved."""
+    ``sim.perception``, the action bank ``action_bank.file`` and the shadow set
+    ``reward.shadow_params`` when the env has them, whether the config file or the overrides
+    name them, and any path in ``overrides``), resolved."""
     out: dict[str, Path] = {"config": config}
     out["reference"] = resolve_path(cfg.reference.source)
     out["sim.spms"] = resolve_path(cfg.sim.spms.source)
     out["sim.fsaa"] = resolve_path(cfg.sim.fsaa.source)
     out["sim.perception"] = resolve_path(cfg.sim.perception.source)
+    if cfg.bank is not None:
+        out["action_bank.file"] = resolve_path(cfg.bank.source)
+    if cfg.reward.shadow is not None:
+        out["reward.shadow_params"] = resolve_path(cfg.reward.shadow.source)
 
     def note(key: str, value: str) -> str:
         out[key] = resolve_path(value)
@@ -118,7 +126,15 @@ def verified_env_spec(spec: Any, folder: Path, where: str, trust: bool = False
                 f"{digest[:12]}..., recorded {rec['sha256'][:12]}...): it was changed or "
                 f"substituted; refused rather than run the agent around other data")
     cfg = load_env_config(resolved_config, **canon)
-    now = {role: str(p.resolve()) for role, p in env_files(resolved_config, cfg, canon).items()}
+    needed = env_files(resolved_config, cfg, canon)
+    missing = [role for role in needed if role not in files]
+    if missing and not trust:
+        raise CheckpointError(
+            f"{where}: 'env.files' records no hash for {missing} (it has {sorted(files)}), so "
+            f"those files could have been substituted unseen; refused. Every file the env "
+            f"reads must be recorded: re-save the agent, or pass --trust-checkpoint / "
+            f"trust=True")
+    now = {role: str(p.resolve()) for role, p in needed.items()}
     for role, rec in files.items():
         want = str(resolve_path(rec["path"], folder).resolve())
         if now.get(role) != want:

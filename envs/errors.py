@@ -1,8 +1,22 @@
-"""Error types of washout-gym. Every error the library raises on bad input is one of these."""
+"""Error types of washout-gym. Every error the library raises on bad input is one of these.
+
+Their messages quote what users give (file names, header lines, scenario names): every message
+passes through :func:`~washout_gym.envs.text.safe_message` when the error is made, so an ANSI
+escape sequence in a file name is shown escaped, never obeyed by a terminal, and a 1 MB name
+gives a message of a few thousand characters, however the message was built.
+"""
+
+from typing import Any
+
+from washout_gym.envs.text import safe_message
 
 
 class WashoutGymError(Exception):
-    """Base class of every error washout-gym raises on bad input."""
+    """Base class of every error washout-gym raises on bad input (message made safe to print:
+    module docstring)."""
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*(safe_message(a) if isinstance(a, str) else a for a in args))
 
 
 class ConfigError(WashoutGymError, ValueError):

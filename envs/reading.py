@@ -21,6 +21,7 @@ import contextlib
 import contextvars
 import dataclasses
 import json
+import math
 import os
 import zipfile
 from collections.abc import Callable, Iterator
@@ -73,6 +74,23 @@ class ReadLimits:
                                   f"expected a positive integer")
 
 
+MAX_LIMIT = 1e15
+"""Largest value a limit may be given in ``$WASHOUT_GYM_LIMITS`` (a petabyte, a 10^15-row
+recording: no limit a machine could reach, but a number)."""
+
+
+def parse_float(text: str) -> float:
+    """A number written in ``text`` by the one strict grammar of numbers in users' text files
+    (CSV recordings, pose files, ``$WASHOUT_GYM_LIMITS``): ASCII digits, an optional sign,
+    decimal point and exponent (``-1.5``, ``2e-3``, ``.5``), or ``nan`` / ``inf`` (left for the
+    caller's finiteness check). What Python's ``float()`` also takes is refused with a
+    ValueError: PEP 515 underscores (``1_5`` is not 15), other scripts' digits (``١٢``),
+    surrounding whitespace."""
+    if not text.isascii() or "_" in text or text != text.strip() or not text:
+        raise ValueError(f"not a number: {quote(text)}")
+    return float(text)
+
+
 def _from_env() -> ReadLimits:
     text = os.environ.get(ENV_VAR, "").strip()
     if not text:
@@ -83,13 +101,14 @@ def _from_env() -> ReadLimits:
         key, sep, value = item.partition("=")
         key = key.strip()
         try:
-            number = float(value)
+            number = parse_float(value.strip())
         except ValueError:
-            number = float("nan")
-        if not sep or key not in names or not number == number or number < 1 or \
-                number != int(number):
+            number = math.nan
+        if not sep or key not in names or not math.isfinite(number) or number < 1 or \
+                number != int(number) or number > MAX_LIMIT:
             raise ConfigError(f"${ENV_VAR}: item {quote(item.strip())} is not allowed; "
-                              f"expected NAME=POSITIVE_INTEGER with NAME one of {names}")
+                              f"expected NAME=POSITIVE_INTEGER (at most {MAX_LIMIT:.0e}; "
+                              f"'inf' is not a limit) with NAME one of {names}")
         changes[key] = int(number)
     return ReadLimits(**changes)
 
@@ -506,3 +525,54 @@ def npy_member_names(allowed_names: Callable[[str], str | None]) -> Callable[[st
             return "an NPZ holds only '<name>.npy' arrays"
         return allowed_names(member[:-4])
     return check
+
+
+# ---------------------------------------------------------------------------------------------
+# Numbers in parsed data
+# ---------------------------------------------------------------------------------------------
+
+def real_array(value: Any, where: str, error: ErrorType, ndim: int | None = None
+               ) -> np.ndarray:
+    """``value`` (nested lists from JSON or YAML) as a float64 array, strictly: every leaf a
+    real number as written (an int or a float; not a string such as ``"0.5"``, not
+    ``true``, not ``null``), finite, the nesting rectangular and of ``ndim`` levels if given;
+    anything else is ``error`` naming ``where`` and the first offending value."""
+    flat: list[float] = []
+    stack: list[tuple[Any, tuple[int, ...]]] = [(value, ())]
+    shape: list[int | None] = []
+    leaf_depths: set[int] = set()
+    while stack:
+        v, at = stack.pop()
+        depth = len(at)
+        if isinstance(v, (list, tuple)):
+            while len(shape) <= depth:
+                shape.append(None)
+            if shape[depth] is None:
+                shape[depth] = len(v)
+            elif shape[depth] != len(v):
+                raise error(f"{where}: the nested lists are not rectangular (a list of "
+                            f"{len(v)} where one of {shape[depth]} was expected at "
+                            f"position {list(at)})")
+            stack.extend((x, (*at, i)) for i, x in reversed(list(enumerate(v))))
+            continue
+        leaf_depths.add(depth)
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise error(f"{where}: value {quote(v)} at position {list(at)} is not allowed; "
+                        f"expected a real number (written as a number, not a string)")
+        try:
+            x = float(v)
+        except OverflowError:
+            x = math.inf
+        if not math.isfinite(x):
+            raise error(f"{where}: value {quote(v)} at position {list(at)} is not a finite "
+                        f"number")
+        flat.append(x)
+    dims = tuple(s for s in shape if s is not None)
+    if len(leaf_depths) > 1 or (leaf_depths and leaf_depths != {len(dims)}) or \
+            len(flat) != math.prod(dims):
+        raise error(f"{where}: the nested lists are not rectangular (numbers and lists mixed "
+                    f"at one level)")
+    if ndim is not None and len(dims) != ndim:
+        raise error(f"{where}: expected {ndim} level(s) of lists of numbers, got "
+                    f"{len(dims)}")
+    return np.asarray(flat, dtype=np.float64).reshape(dims)

@@ -11,6 +11,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from collections.abc import Iterator
+
+import numpy as np
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,22 +36,39 @@ def run(args: argparse.Namespace) -> int:
     one JSON list. Exit status 0."""
     from washout_gym.envs.config import load_spms
     from washout_gym.envs.physics.hexapod import Hexapod
+    from washout_gym.envs.text import show
     from washout_gym.train.kinematics_report import (
+        check_in_stroke,
         format_table,
+        iter_pose_chunks,
         kinematics_report,
         parse_pose_args,
-        read_poses_csv,
     )
 
     spms = load_spms(args.config)
     hexapod = Hexapod.from_config(spms)
     if args.pose is not None:
         poses, labels = parse_pose_args(args.pose)
+        chunks = lambda: iter([(poses, labels)])  # noqa: E731
     else:
-        poses, labels = read_poses_csv(args.poses)
-    report = kinematics_report(hexapod, poses, labels)
+        def chunks() -> Iterator[tuple[np.ndarray, list[str]]]:
+            for c, lines in iter_pose_chunks(args.poses):
+                yield c, [f"{show(args.poses)}: line {int(n)}" for n in lines]
+    # every pose is read and checked before anything is printed (an error prints nothing),
+    # then read again and reported chunk by chunk: memory does not grow with the file
+    for c, labels in chunks():
+        check_in_stroke(hexapod, c, labels)
+    first = 1
     if args.json:
-        print(json.dumps(report))
-    else:
-        print(format_table(poses, report, hexapod))
+        sys.stdout.write("[")
+    for c, labels in chunks():
+        report = kinematics_report(hexapod, c, labels)
+        if args.json:
+            sys.stdout.write(("" if first == 1 else ", ")
+                             + ", ".join(json.dumps(r) for r in report))
+        else:
+            print(format_table(c, report, hexapod, first=first, title=first == 1))
+        first += len(c)
+    if args.json:
+        sys.stdout.write("]\n")
     return 0

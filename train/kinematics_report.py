@@ -11,12 +11,15 @@ JSON-ready object per pose (what ``--json`` prints)::
      "limits": {"exact": {"x": [neg, pos], "y": [...], "z": [...]}, "seed": {...}}}
 
 A pose outside the stroke, a malformed CSV row or a non-finite number is an :class:`InputError`.
+A pose file is read one line at a time and reported in chunks of :data:`CHUNK_POSES` poses
+(:func:`iter_pose_chunks`), so memory stays flat whatever the file's size.
 """
 
 from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,8 +27,8 @@ import numpy as np
 
 from washout_gym.envs.errors import InputError
 from washout_gym.envs.physics.hexapod import METHODS, Hexapod
-from washout_gym.envs.reading import read_text
-from washout_gym.envs.text import quote
+from washout_gym.envs.reading import iter_lines, parse_float
+from washout_gym.envs.text import quote, show
 
 HEADER = ("x", "y", "z", "phi", "theta", "psi")
 """The CSV header, exactly (units: m, m, m, rad, rad, rad; frame S)."""
@@ -33,7 +36,7 @@ HEADER = ("x", "y", "z", "phi", "theta", "psi")
 
 def _number(text: str, where: str, name: str) -> float:
     try:
-        v = float(text)
+        v = parse_float(text)
     except ValueError:
         raise InputError(f"{where}: {name} = {quote(text)} is not a number") from None
     if not math.isfinite(v):
@@ -47,54 +50,92 @@ def parse_pose_args(values: list[str]) -> tuple[np.ndarray, list[str]]:
     return np.array([pose]), ["--pose"]
 
 
-def read_poses_csv(path: str | Path) -> tuple[np.ndarray, list[str]]:
-    """Read a pose CSV -> ``((N, 6) poses [m, rad; frame S], labels)``.
+CHUNK_POSES = 4096
+"""Poses read, checked and reported at a time: what ``--poses`` holds in memory does not grow
+with the file (about 5 MB for a chunk, whatever the file's size)."""
+
+
+def iter_pose_chunks(path: str | Path, chunk: int = CHUNK_POSES
+                     ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Read a pose CSV one line at a time, yielding ``((n, 6) poses [m, rad; frame S],
+    (n,) line numbers)`` of at most ``chunk`` poses.
 
     The header must be exactly ``x,y,z,phi,theta,psi`` (whitespace around names ignored);
-    blank lines are skipped; every other row must hold six finite numbers. Errors name the
-    file and the line.
+    blank lines are skipped; every other row must hold six finite numbers (the strict number
+    grammar of :func:`~washout_gym.envs.reading.parse_float`). Errors name the file and the
+    line.
     """
     p = Path(path)
-    text = read_text(p, "pose file", InputError)  # bounded size and line length, BOM dropped
-    rows = list(csv.reader(text.splitlines()))
-    numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
-    if not numbered:
-        raise InputError(f"{p}: empty file; expected the header {','.join(HEADER)!r} "
-                         f"and one pose per row")
-    line, header = numbered[0]
-    if tuple(c.strip() for c in header) != HEADER:
-        raise InputError(f"{p}: line {line}: header {quote(','.join(header))} is not allowed; "
-                         f"expected exactly {','.join(HEADER)!r}")
-    poses: list[list[float]] = []
-    labels: list[str] = []
-    for line, row in numbered[1:]:
-        where = f"{p}: line {line}"
+    shown = show(p)
+    header_seen = False
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    total = 0
+    for line, text in iter_lines(p, "pose file", InputError):  # bounded size and lines
+        row = next(csv.reader([text]), [])
+        if not any(c.strip() for c in row):
+            continue
+        if not header_seen:
+            if tuple(c.strip() for c in row) != HEADER:
+                raise InputError(f"{shown}: line {line}: header {quote(','.join(row))} is not "
+                                 f"allowed; expected exactly {','.join(HEADER)!r}")
+            header_seen = True
+            continue
+        where = f"{shown}: line {line}"
         if len(row) != 6:
             raise InputError(f"{where}: {len(row)} columns ({quote(','.join(row))}); expected 6 "
                              f"({','.join(HEADER)})")
-        poses.append([_number(c.strip(), where, n) for c, n in zip(row, HEADER)])
-        labels.append(where)
-    if not poses:
-        raise InputError(f"{p}: no poses after the header")
-    return np.array(poses), labels
+        rows.append([_number(c.strip(), where, n) for c, n in zip(row, HEADER)])
+        lines.append(line)
+        if len(rows) >= chunk:
+            total += len(rows)
+            yield np.array(rows), np.array(lines, dtype=np.int64)
+            rows, lines = [], []
+    if not header_seen:
+        raise InputError(f"{shown}: empty file; expected the header {','.join(HEADER)!r} "
+                         f"and one pose per row")
+    if rows:
+        total += len(rows)
+        yield np.array(rows), np.array(lines, dtype=np.int64)
+    if not total:
+        raise InputError(f"{shown}: no poses after the header")
 
 
-def kinematics_report(hexapod: Hexapod, poses: np.ndarray, labels: list[str]
-                      ) -> list[dict[str, Any]]:
-    """Leg lengths, margins and predicted limits of each pose, as JSON-ready objects.
+def read_poses_csv(path: str | Path) -> tuple[np.ndarray, list[str]]:
+    """Read a whole pose CSV (:func:`iter_pose_chunks`) -> ``((N, 6) poses [m, rad; frame S],
+    labels)``, each label naming the file and line. For a large file use the chunks (what
+    ``washout-gym kinematics --poses`` does)."""
+    poses, labels = [], []
+    for chunk, lines in iter_pose_chunks(path):
+        poses.append(chunk)
+        labels += [f"{show(path)}: line {int(n)}" for n in lines]
+    return np.concatenate(poses), labels
 
-    Raises :class:`InputError` naming the first pose (by label) with a leg outside the stroke.
-    """
+
+def check_in_stroke(hexapod: Hexapod, poses: np.ndarray, labels: Sequence[str]) -> None:
+    """An :class:`InputError` naming the first pose (by label) with a leg outside the
+    stroke."""
     legs = hexapod.leg_lengths(poses)
-    margins = hexapod.margins(legs)
     ok = hexapod.in_stroke(legs)
     if not ok.all():
+        margins = hexapod.margins(legs)
         b = int(np.argmin(ok))
         out = np.flatnonzero(margins[b] < 0.0)
         raise InputError(
             f"{labels[b]}: pose {poses[b].tolist()} puts leg(s) {[int(i) + 1 for i in out]} "
             f"at {[round(float(legs[b, i]), 6) for i in out]} m, outside the stroke "
             f"[{hexapod.leg_min:.6g}, {hexapod.leg_max:.6g}] m")
+
+
+def kinematics_report(hexapod: Hexapod, poses: np.ndarray, labels: Sequence[str]
+                      ) -> list[dict[str, Any]]:
+    """Leg lengths, margins and predicted limits of each pose, as JSON-ready objects.
+
+    Raises :class:`InputError` naming the first pose (by label) with a leg outside the stroke.
+    """
+    check_in_stroke(hexapod, poses, labels)
+    legs = hexapod.leg_lengths(poses)
+    margins = hexapod.margins(legs)
     limits = {m: hexapod.predict_limits(poses, m) for m in METHODS}
     report = []
     for b in range(len(poses)):
@@ -106,14 +147,22 @@ def kinematics_report(hexapod: Hexapod, poses: np.ndarray, labels: list[str]
     return report
 
 
-def format_table(poses: np.ndarray, report: list[dict[str, Any]], hexapod: Hexapod) -> str:
+def table_title(hexapod: Hexapod) -> str:
+    """The first line of :func:`format_table`."""
+    return (f"stroke [{hexapod.leg_min:.4f}, {hexapod.leg_max:.4f}] m; limits are S-frame "
+            f"coordinates [m] (z up) at which the axis stops, Table 2 included")
+
+
+def format_table(poses: np.ndarray, report: list[dict[str, Any]], hexapod: Hexapod,
+                 first: int = 1, title: bool = True) -> str:
     """The :func:`kinematics_report` of ``poses`` as text: per pose its leg lengths and
-    margins [m] and the exact and seed predicted limits of x, y, z [m, S frame, z up]."""
-    lines = [f"stroke [{hexapod.leg_min:.4f}, {hexapod.leg_max:.4f}] m; limits are S-frame "
-             f"coordinates [m] (z up) at which the axis stops, Table 2 included"]
-    for b, (pose, r) in enumerate(zip(poses, report)):
-        lines.append("")
-        lines.append(f"pose {b + 1}: x={pose[0]:+.4f} y={pose[1]:+.4f} z={pose[2]:+.4f} m   "
+    margins [m] and the exact and seed predicted limits of x, y, z [m, S frame, z up];
+    poses numbered from ``first``, the stroke line first with ``title``."""
+    lines = [table_title(hexapod)] if title else []
+    for b, (pose, r) in enumerate(zip(poses, report), start=first):
+        if lines:
+            lines.append("")
+        lines.append(f"pose {b}: x={pose[0]:+.4f} y={pose[1]:+.4f} z={pose[2]:+.4f} m   "
                      f"phi={pose[3]:+.4f} theta={pose[4]:+.4f} psi={pose[5]:+.4f} rad")
         lines.append("  leg        " + "".join(f"{i:>9d}" for i in range(1, 7)))
         lines.append("  length [m] " + "".join(f"{v:9.4f}" for v in r["legs_m"]))

@@ -28,6 +28,7 @@ import numpy as np
 
 from washout_gym.agents.io import atomic_write_csv, atomic_write_json, atomic_write_text
 from washout_gym.envs.physics.metrics import CHANNELS
+from washout_gym.envs.text import md_code, md_text
 from washout_gym.train.evaluation import ANCHOR_ORDER, EvaluationResult, slug
 from washout_gym.train.headline import (
     BOOTSTRAP_RESAMPLES,
@@ -135,7 +136,7 @@ def headline_table(result: EvaluationResult, summ: dict[str, HeadlineSummary] | 
         ref = p == "reference"
         hl, hm = s.headroom(oracle) if oracle is not None and not ref else (math.nan, math.nan)
         lines.append("| " + " | ".join([
-            f"**{g.label(p)}**" if g.role[p] == "learned" else g.label(p),
+            f"**{md_text(g.label(p))}**" if g.role[p] == "learned" else md_text(g.label(p)),
             ROLE_LABEL[g.role[p]], str(s.episodes),
             "—" if ref else s.headline.text(), "—" if ref else s.episode_mean.text(),
             _fmt(*mean_ci([r["perceived_error_rms"] for r in rs])[:2]),
@@ -154,13 +155,13 @@ def family_table(result: EvaluationResult, summ: dict[str, HeadlineSummary],
     others = [p for p in g.names if p != "reference"]
     ref = summ["reference"]
     lines = ["| family | episodes | reference error | " + " | ".join(
-        g.label(p) for p in others) + " |", "|---|---|---|" + "---|" * len(others)]
+        md_text(g.label(p)) for p in others) + " |", "|---|---|---|" + "---|" * len(others)]
     for fc in ref.per_family:
         cells = []
         for p in others:
             f = {x.family: x for x in summ[p].per_family}.get(fc.family)
             cells.append("n/a" if f is None else f.headline.text())
-        lines.append(f"| {fc.family} | {fc.episodes} | {fc.reference_error:.4g} | " +
+        lines.append(f"| {md_text(fc.family)} | {fc.episodes} | {fc.reference_error:.4g} | " +
                      " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -175,7 +176,7 @@ def seed_table(result: EvaluationResult, groups: Groups) -> str | None:
     for p in pooled:
         for m in groups.members[p]:
             s = summarize(m, groups.by_agent[m], ref)
-            lines.append(f"| {m} | {p} | {s.headline.text()} | {s.episode_mean.text()} |")
+            lines.append(f"| {md_text(m)} | {md_text(p)} | {s.headline.text()} | {s.episode_mean.text()} |")
     return "\n".join(lines)
 
 
@@ -194,13 +195,13 @@ def full_table(result: EvaluationResult, groups: Groups) -> str:
     """Every metric (rows) by reported agent (columns): mean ± 95 % half-width."""
     g = groups
     cols = metric_columns(result.rows)
-    lines = ["| metric | " + " | ".join(g.label(p) for p in g.names) + " |",
+    lines = ["| metric | " + " | ".join(md_text(g.label(p)) for p in g.names) + " |",
              "|---|" + "---|" * len(g.names)]
     for c in cols:
         if c == "seed":
             continue
         cells = [_fmt(*mean_ci([r.get(c, math.nan) for r in g.rows[p]])[:2]) for p in g.names]
-        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+        lines.append(f"| {md_text(c)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -234,7 +235,7 @@ def omct_table(points: Sequence[dict[str, Any]], agents: Sequence[str]) -> str:
     perceived-error gain / phase."""
     head = ["channel", "ω [rad/s]"]
     for a in agents:
-        head += [f"{a}: perceived gain / phase", f"{a}: error gain / phase"]
+        head += [f"{md_text(a)}: perceived gain / phase", f"{md_text(a)}: error gain / phase"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     keys = sorted({(p["channel"], p["k"]) for p in points},
                   key=lambda x: (CHANNEL_INDEX[x[0]], x[1]))
@@ -339,12 +340,13 @@ def render(result: EvaluationResult, summ: dict[str, HeadlineSummary], groups: G
     """The whole ``report.md``."""
     r = result
     n_fam = len(dict.fromkeys(r.families[n] for n in r.scenarios))
-    out = [f"# Evaluation: {', '.join(groups.label(p) for p in groups.names)}", "",
-           f"Split **{r.split}**: {len(r.scenarios)} scenarios in {n_fam} families, reset "
-           f"seeds {list(r.seeds)}, env config `{r.env}`; every agent flew the same episodes.",
-           "", f"Command: `{r.command}`", ""]
+    # user text (agent, family, scenario names, paths) is escaped in every cell and heading
+    out = [f"# Evaluation: {', '.join(md_text(groups.label(p)) for p in groups.names)}", "",
+           f"Split **{md_text(r.split)}**: {len(r.scenarios)} scenarios in {n_fam} families, "
+           f"reset seeds {list(r.seeds)}, env config {md_code(r.env)}; every agent flew the "
+           f"same episodes.", "", f"Command: {md_code(r.command, 2000)}", ""]
     if r.notes:
-        out += ["**Notes:**", ""] + [f"- {n}" for n in r.notes] + [""]
+        out += ["**Notes:**", ""] + [f"- {md_text(n, 2000)}" for n in r.notes] + [""]
     out += ["## Headline", "", headline_table(r, summ, groups), "",
             "**headline**: the macro-average over families of the mean per-episode log-ratio "
             "of perceived-error RMS, agent over reference on the same episode, shown as "

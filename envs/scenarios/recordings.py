@@ -47,6 +47,7 @@ from washout_gym.envs.reading import (
     iter_lines,
     npy_member_names,
     open_archive,
+    parse_float,
     parse_json,
     read_npy,
 )
@@ -224,7 +225,7 @@ def _csv_row(p: Path, lineno: int, fields: list[str], cols: list[Column],
     vals = []
     for col, f in zip(cols, fields):
         try:
-            vals.append(float(f))
+            vals.append(parse_float(f))  # strict: no PEP 515 underscores
         except ValueError:
             raise ScenarioError(f"{p}: line {lineno}, column {col.name!r}: value "
                                 f"{quote(f)} is not a number") from None
