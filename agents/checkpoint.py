@@ -490,7 +490,8 @@ def check_architecture(path: Path, policy_kwargs: Any) -> None:
     try:
         state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - torch raises many types on a damaged file
-        raise CheckpointError(f"{where}: member 'policy.pth' is not readable as tensors: "
+        raise CheckpointError(f"checkpoint {where} could not be loaded: member 'policy.pth' is "
+                              f"not readable as tensors: "
                               f"{type(exc).__name__}: {quote(str(exc), 300)}") from None
     rows = {int(t.shape[0]) for t in (state.values() if isinstance(state, dict) else ())
             if isinstance(t, torch.Tensor) and t.ndim == 2}

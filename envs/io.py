@@ -199,3 +199,36 @@ def exclusive_lock(path: str | Path, blocking: bool = True) -> Iterator[IO[bytes
         yield fh
     finally:
         fh.close()
+
+
+_HELD: dict[Path, int] = {}
+
+
+@contextlib.contextmanager
+def folder_in_use(folder: str | Path, what: str, error: type[Exception]) -> Iterator[Path]:
+    """Hold ``folder``'s lock file ``.lock`` (created with the folder if missing) for the
+    block, so that one writer at a time fills a results or run folder; a folder another
+    process holds is ``error`` at once (naming ``what`` and the folder), never a second writer
+    interleaving its files with the first's. Re-entrant within a process (an evaluation inside
+    a command that already holds the folder)."""
+    p = Path(folder)
+    p.mkdir(parents=True, exist_ok=True)
+    key = p.resolve()
+    if _HELD.get(key):
+        _HELD[key] += 1
+        try:
+            yield p
+        finally:
+            _HELD[key] -= 1
+        return
+    with exclusive_lock(p / ".lock", blocking=False) as held:
+        if held is None:
+            from washout_gym.envs.text import show
+
+            raise error(f"{what} {show(p)} is in use by another washout-gym process (its lock "
+                        f"file .lock is held); wait for it to finish or choose another folder")
+        _HELD[key] = 1
+        try:
+            yield p
+        finally:
+            del _HELD[key]

@@ -55,6 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Evaluate every agent on the same scenarios and seeds, write the results folder and print the
     report's path and headline table. Exit status 0."""
+    from washout_gym.envs.errors import InputError
+    from washout_gym.envs.io import folder_in_use
+    from washout_gym.envs.text import show
     from washout_gym.train import report
     from washout_gym.train.evaluation import evaluate
     from washout_gym.train.prerequisites import require_agent_files
@@ -66,14 +69,18 @@ def run(args: argparse.Namespace) -> int:
         library = Path(args.scenario_config)
         env_config = EnvSpec(args.config, {"scenarios": {
             "config": str(library.resolve()) if library.is_file() else args.scenario_config}})
-    res = evaluate(args.agents, split=args.split, scenarios=args.scenarios, seeds=args.seeds,
-                   env_config=env_config, output=args.output, recordings=args.recordings,
-                   plot_scenario=args.plot_scenario, plots=not args.no_plots,
-                   progress=not args.no_progress, trust_checkpoint=args.trust_checkpoint,
-                   command="washout-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-                   if sys.argv and sys.argv[0].endswith("washout-gym") else None)
-    paths = report.write(res, args.output, plots=not args.no_plots)
-    print(f"report: {paths['report']}")
+    # one evaluation at a time per results folder: a second one into the same --output is
+    # refused at once instead of interleaving its files with the first's
+    with folder_in_use(args.output, "results folder", InputError):
+        res = evaluate(args.agents, split=args.split, scenarios=args.scenarios,
+                       seeds=args.seeds, env_config=env_config, output=args.output,
+                       recordings=args.recordings, plot_scenario=args.plot_scenario,
+                       plots=not args.no_plots, progress=not args.no_progress,
+                       trust_checkpoint=args.trust_checkpoint,
+                       command="washout-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+                       if sys.argv and sys.argv[0].endswith("washout-gym") else None)
+        paths = report.write(res, args.output, plots=not args.no_plots)
+    print(f"report: {show(paths['report'])}")
     print(paths["headline"])
     return 0
 

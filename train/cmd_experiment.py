@@ -170,11 +170,15 @@ def run(args: argparse.Namespace) -> int:
           flush=True)
     command = "washout-gym experiment " + " ".join(shlex.quote(a) for a in sys.argv[2:]) \
         if len(sys.argv) > 1 and sys.argv[1] == "experiment" else None
-    res = evaluate(specs, split=None if args.scenarios else args.split,
-                   scenarios=args.scenarios, seeds=args.eval_seeds,
-                   env_config=env, plots=not args.no_plots, progress=progress,
-                   command=command)
-    paths = report.write(res, out, plots=not args.no_plots)
+    from washout_gym.envs.errors import InputError
+    from washout_gym.envs.io import folder_in_use
+
+    with folder_in_use(out, "results folder", InputError):  # one writer per results folder
+        res = evaluate(specs, split=None if args.scenarios else args.split,
+                       scenarios=args.scenarios, seeds=args.eval_seeds,
+                       env_config=env, plots=not args.no_plots, progress=progress,
+                       command=command)
+        paths = report.write(res, out, plots=not args.no_plots)
     from washout_gym.agents.io import atomic_write_text
 
     atomic_write_text(out / "agents.txt", "\n".join(specs) + "\n")
@@ -204,7 +208,7 @@ def _train(args: argparse.Namespace, train_config: str, runs: Path, agents_dir: 
         if not (args.skip_existing and done):
             print(f"[2/4] training {stem} seed {seed} ({cfg.total_timesteps} steps) -> "
                   f"{cfg.output}", flush=True)
-            tr = train(cfg, progress=progress)
+            tr = train(cfg, progress=progress, overwrite=True)  # the experiment re-runs
             if tr.interrupted:
                 return None
             print(f"      {tr.steps_per_second:.0f} steps/s, {tr.seconds:.0f} s; best "

@@ -124,6 +124,7 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _import(args: argparse.Namespace) -> int:
+    from washout_gym.envs.text import quote, show
     from washout_gym.envs.scenarios import read_recording
     from washout_gym.train.scenario_files import import_recording
     from washout_gym.train.scenario_report import format_summary
@@ -133,11 +134,11 @@ def _import(args: argparse.Namespace) -> int:
         res = import_recording(args.file, args.into, split=split, name=args.name,
                                family=args.family)
         sc = res.scenario
-        print(f"{args.file}: valid recording")
+        print(f"{show(args.file)}: valid recording")
         print(f"  name {sc.name!r}, family {sc.family!r}, source {sc.source!r}")
         print(format_summary(sc))
-        print(f"{'created' if res.created else 'added to'} {res.config}: recordings.files "
-              f"entry {res.entry}")
+        print(f"{'created' if res.created else 'added to'} {show(res.config)}: "
+              f"recordings.files entry {quote(res.entry, 1000)}")
         return 0
     if args.split is not None:
         from washout_gym.envs.errors import InputError
@@ -147,20 +148,21 @@ def _import(args: argparse.Namespace) -> int:
     if min_dur is None:
         min_dur = _library(args, include_recordings=False).min_duration_s
     sc = read_recording(args.file, min_duration_s=min_dur, name=args.name, family=args.family)
-    print(f"{args.file}: valid recording")
+    print(f"{show(args.file)}: valid recording")
     print(f"  name {sc.name!r}, family {sc.family!r}, source {sc.source!r}")
     print(format_summary(sc))
     return 0
 
 
 def _export(args: argparse.Namespace) -> int:
+    from washout_gym.envs.text import show
     from washout_gym.train.scenario_files import export_scenario
 
     lib = _library(args, include_recordings=False)
     sc, out = export_scenario(lib.get(args.name), args.file, dt=args.dt,
                               as_recording=args.as_recording, name=args.new_name,
                               family=args.family, digits=args.digits)
-    print(f"{args.name} -> {out} ({sc.n} samples at {sc.dt:g} s)")
+    print(f"{show(args.name)} -> {show(out)} ({sc.n} samples at {sc.dt:g} s)")
     return 0
 
 

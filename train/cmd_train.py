@@ -17,6 +17,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="continue the run in the config's output folder from last.zip "
                              "(the step count continues)")
     parser.add_argument("--output", default=None, help="run folder (overrides the config)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the run the folder already holds (without it, a new run "
+                             "into a folder with checkpoints is refused; either way the config "
+                             "is validated before anything is removed)")
     parser.add_argument("--total-timesteps", type=int, default=None,
                         help="total env steps (overrides the config)")
     parser.add_argument("--seed", type=int, default=None, help="seed (overrides the config)")
@@ -42,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         require_checkpoint(cfg.output, f"washout-gym train --config {args.config}"
                            + (f" --output {args.output}" if args.output else ""))
     res = train(cfg, resume=args.resume, progress=not args.no_progress,
-                trust_checkpoint=args.trust_checkpoint)
+                trust_checkpoint=args.trust_checkpoint, overwrite=args.overwrite)
     print(f"run folder: {res.run_dir}")
     print(f"  steps: {res.num_timesteps} ({res.steps_per_second:.0f} steps/s this session, "
           f"{res.seconds:.0f} s)")

@@ -4,7 +4,10 @@
   recording and add its entry to ``recordings.files`` of a scenarios config, creating the
   config if needed, so that the file is in that library from then on. The config's text is
   edited in place (its comments and layout are kept), the result is loaded as a library before
-  it replaces the file, and the write is atomic.
+  it replaces the file, and the write is atomic. Importers of one config take turns (a lock
+  file ``.<config>.lock`` beside it over the read, check and write), so none loses another's
+  entry; a ``pkg:`` name, a file inside the installed package, a read-only file and a
+  symbolic link are refused (:func:`writable_config`).
 - :func:`library_with_recordings` (``washout-gym evaluate --recordings FILE ...``): a scenarios
   config that is an existing one plus some recordings, written into a results folder, so every
   environment of one evaluation flies them like any library scenario.
@@ -18,6 +21,7 @@ the library reads them. A recording is validated by the recordings loader
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,10 +29,18 @@ from pathlib import Path
 import yaml
 
 from washout_gym.envs.config.env import SCENARIO_SPLITS
-from washout_gym.envs.config.paths import portable_path, resolve_path, source_base
+from washout_gym.envs.config.paths import (
+    PKG,
+    config_root,
+    portable_path,
+    resolve_path,
+    source_base,
+)
 from washout_gym.envs.errors import ConfigError, ScenarioError
+from washout_gym.envs.io import exclusive_lock
 from washout_gym.envs.scenarios import Scenario, ScenarioLibrary, read_recording
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S
+from washout_gym.envs.text import quote, show
 
 ENTRY_SPLITS: tuple[str, ...] = SCENARIO_SPLITS
 """Splits a recording entry may be put in (every scenario split)."""
@@ -94,13 +106,66 @@ def import_recording(file: str | Path, into: str | Path, split: str = "heldout",
     nothing is written then.
     """
     if split not in ENTRY_SPLITS:
-        raise ScenarioError(f"--split {split!r} is not allowed; expected one of "
+        raise ScenarioError(f"--split {quote(split)} is not allowed; expected one of "
                             f"{list(ENTRY_SPLITS)}")
     src = Path(file)
+    target = writable_config(into)
+    # one importer at a time per config: the read, the check and the write under one lock,
+    # so concurrent imports never lose an entry
+    with exclusive_lock(target.parent / f".{target.name}.lock"):
+        return _import_locked(src, target, split, name, family)
+
+
+def writable_config(into: str | Path) -> Path:
+    """The scenarios config ``--into`` names, if washout-gym may write it: a path (not
+    ``pkg:NAME``), outside the installed package (its shipped configs and modules), not a
+    symbolic link, and, if it exists, a regular file its user may write; else a
+    :class:`ScenarioError` saying why and what to do."""
+    text = str(into)
+    if text.startswith(PKG):
+        raise ScenarioError(f"--into {quote(text)}: a shipped config (pkg:NAME) is never "
+                            f"written; give the path of a config of your own (created if "
+                            f"missing), e.g. --into my_scenarios.yaml")
     target = Path(into)
+    if target.is_symlink():
+        raise ScenarioError(f"--into {show(target)} is a symbolic link (to "
+                            f"{show(os.readlink(target))}); refused rather than replace the "
+                            f"link by a file: give the file it points to")
+    real = target.resolve()
+    for root in installed_roots():
+        if real == root or root in real.parents:
+            raise ScenarioError(f"--into {show(target)} is inside the installed washout-gym "
+                                f"package ({show(root)}), whose shipped library must stay as "
+                                f"released; give a config of your own outside it")
+    if target.exists():
+        if not target.is_file():
+            raise ScenarioError(f"--into {show(target)} is not a file")
+        if not os.access(target, os.W_OK):
+            raise ScenarioError(f"--into {show(target)} is read-only; refused rather than "
+                                f"replace it (make it writable first if it is meant to "
+                                f"change)")
+    folder = target.parent if str(target.parent) else Path(".")
+    if folder.exists() and not os.access(folder, os.W_OK | os.X_OK):
+        raise ScenarioError(f"--into {show(target)}: its folder {show(folder)} is not "
+                            f"writable")
+    return target
+
+
+def installed_roots() -> list[Path]:
+    """The folders of the installed washout-gym package: its shipped configs and its modules
+    (with an editable install, the repository's ``configs/``, ``envs/``, ``agents/``,
+    ``train/``)."""
+    import importlib
+
+    roots = [config_root().resolve()]
+    for mod in ("washout_gym.envs", "washout_gym.agents", "washout_gym.train"):
+        roots.append(Path(importlib.import_module(mod).__file__ or ".").resolve().parent)
+    return roots
+
+
+def _import_locked(src: Path, target: Path, split: str, name: str | None,
+                   family: str | None) -> ImportResult:
     created = not target.exists()
-    if not created and not target.is_file():
-        raise ScenarioError(f"--into {str(target)!r} is not a file")
     lib = None if created else ScenarioLibrary.from_config(target)
     min_dur = DEFAULT_MIN_DURATION_S if lib is None else lib.min_duration_s
     sc = read_recording(src, min_duration_s=min_dur, name=name, family=family)
@@ -128,11 +193,15 @@ def import_recording(file: str | Path, into: str | Path, split: str = "heldout",
 
 def _write_checked(target: Path, text: str, name: str) -> None:
     """Write ``text`` over ``target`` atomically once it loads as a library holding ``name``
-    (relative paths resolve the same: the temporary file is in the same folder)."""
+    (relative paths resolve the same: the temporary file is in the same folder); an existing
+    file keeps its permissions."""
     from washout_gym.envs.io import atomic_path
 
+    mode = target.stat().st_mode & 0o7777 if target.exists() else None
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
+        if mode is not None:
+            os.chmod(tmp, mode)
         try:
             lib = ScenarioLibrary.from_config(tmp)
         except (ConfigError, ScenarioError) as exc:

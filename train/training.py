@@ -29,7 +29,9 @@ Ctrl-C (SIGINT) or SIGTERM during a run does not raise an exception at whatever 
 program happens to be (inside the compiled physics, a save, an optimiser step): the signal sets
 a flag, training stops at the next env step, ``last.zip`` is saved and the run reports itself
 interrupted. A second Ctrl-C aborts at once. One run at a time per run folder (a lock);
-temporary files left by a killed run are removed when the next one starts.
+temporary files left by a killed run are removed when the next one starts. A new run into a
+folder that holds one is refused unless it is resumed (``--resume``) or replaced (``--overwrite``), and
+even then the config is validated and the env and model built before anything is removed.
 
 Held-out protection: the env's scenario pool and the validation split are checked when the
 config is read and again when the run starts
@@ -59,6 +61,7 @@ from washout_gym.agents.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
+from washout_gym.agents.provenance import portable_env_spec
 from washout_gym.agents.sb3 import ALGORITHMS, SB3Agent, algorithm_class, write_run_env
 from washout_gym.envs.config import Reader, load_yaml
 from washout_gym.envs.config.paths import portable_path, resolve_path
@@ -71,6 +74,7 @@ from washout_gym.envs.io import (
     remove_stale_temps,
 )
 from washout_gym.envs.reading import read_json
+from washout_gym.envs.text import show
 from washout_gym.train.run_config import (
     TRAINING_SPLITS,
     EnvSpec,
@@ -501,9 +505,21 @@ def _validation_names(cfg: TrainConfig) -> list[str]:
     return names
 
 
+PREVIOUS_RUN_FILES: tuple[str, ...] = ("best.zip", "last.zip", "state.json", "eval.csv",
+                                       "best_vecnormalize.pkl", "last_vecnormalize.pkl",
+                                       "replay_buffer.pkl")
+"""A run's results in its folder: a new run (not ``resume``) into a folder holding any of them
+needs ``overwrite``, and removes them only after its config has been validated and its
+environment and model built."""
+
+
 def train(cfg: TrainConfig, resume: bool = False, progress: bool = True,
-          trust_checkpoint: bool = False) -> TrainResult:
+          trust_checkpoint: bool = False, overwrite: bool = False) -> TrainResult:
     """Train (or, with ``resume``, continue from ``last.zip`` with the step count kept).
+
+    A run folder that already holds a run (:data:`PREVIOUS_RUN_FILES`) is continued with
+    ``resume`` or replaced with ``overwrite``; otherwise :class:`CheckpointError` and nothing
+    changes. Everything is validated before the folder is touched.
 
     Ctrl-C (SIGINT) or SIGTERM stops the run at the next env step, saves ``last.zip`` and
     returns with ``interrupted = True`` (see the module docstring). ``trust_checkpoint``: allow
@@ -518,11 +534,11 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True,
                                   f"another output")
         stop = _StopRequest()
         with stop.installed():
-            return _train(cfg, run_dir, resume, progress, trust_checkpoint, stop)
+            return _train(cfg, run_dir, resume, progress, trust_checkpoint, stop, overwrite)
 
 
 def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust: bool,
-           stop: _StopRequest) -> TrainResult:
+           stop: _StopRequest, overwrite: bool = False) -> TrainResult:
     import torch
     from stable_baselines3.common.utils import set_random_seed
 
@@ -531,10 +547,8 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
     last = run_dir / "last.zip"
     if resume and not last.is_file():
         raise CheckpointError(f"--resume: no checkpoint {str(last)!r} to resume from")
-    if not resume:
-        for stale in ("best.zip", "last.zip", "state.json", "eval.csv",
-                      "best_vecnormalize.pkl", "last_vecnormalize.pkl", "replay_buffer.pkl"):
-            (run_dir / stale).unlink(missing_ok=True)
+    # everything is validated and built before the run folder changes: a config that fails
+    # (an unknown scenario, a held-out pool, a missing file) leaves an earlier run untouched
     env_cfg = cfg.env.build()
     check_not_heldout(env_cfg, f"{cfg.source}: key 'env'")
     if cfg.evaluation.split not in TRAINING_SPLITS:
@@ -543,11 +557,15 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
                           f"{list(TRAINING_SPLITS)} (held-out scenarios never select a model)")
     source = cfg.source if cfg.source.startswith("<") else \
         portable_path(resolve_path(cfg.source), run_dir)
-    atomic_write_yaml(run_dir / "config.yaml", cfg.to_dict(relative_to=run_dir),
-                      header=f"# resolved training config (from {source}); reproduce with: "
-                             f"washout-gym train --config <this file>\n")
+    resolved = cfg.to_dict(relative_to=run_dir)
     action_names = [p.name for p in env_cfg.action]
-    write_run_env(run_dir, cfg.algo, action_names, cfg.env.to_dict())
+    portable_env_spec(cfg.env.to_dict(), run_dir)  # every file it names exists and hashes
+    previous = [] if resume else [n for n in PREVIOUS_RUN_FILES if (run_dir / n).exists()]
+    if previous and not overwrite:
+        raise CheckpointError(
+            f"run folder {show(run_dir)} already holds a run ({', '.join(previous)}); nothing "
+            f"was changed. Continue it with --resume, train into another --output, or replace "
+            f"it with --overwrite (overwrite=True)")
     set_random_seed(cfg.seed)
     state: dict[str, Any] = {}
     contents = None
@@ -577,6 +595,12 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
             **_sb3_kwargs(cfg, env_cfg.action_size))
     ckpt = _Checkpointer(run_dir, cfg.algo, venv)
     callback = _make_callback(cfg, run_dir, ckpt, state, progress, stop)
+    for stale in previous:  # validated and built: only now is the earlier run replaced
+        (run_dir / stale).unlink(missing_ok=True)
+    atomic_write_yaml(run_dir / "config.yaml", resolved,
+                      header=f"# resolved training config (from {source}); reproduce with: "
+                             f"washout-gym train --config <this file>\n")
+    write_run_env(run_dir, cfg.algo, action_names, cfg.env.to_dict())
     start_steps = int(model.num_timesteps)
     remaining = cfg.total_timesteps - start_steps
     t0 = time.perf_counter()
