@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -154,6 +154,23 @@ class Trace:
     envelope_hit: NDArray[np.bool_]
     guard: NDArray[np.bool_]
     violation: NDArray[np.bool_]
+
+    def thinned(self, max_points: int) -> Trace:
+        """This trace with every k-th sample (k the smallest that leaves at most
+        ``max_points``), for plotting: what a results folder keeps of a long episode's time
+        histories does not grow with its duration."""
+        n = self.t.size
+        if n <= max_points:
+            return self
+        k = -(-n // max_points)
+        cut = {f.name: getattr(self, f.name)[::k] for f in fields(self)
+               if isinstance(getattr(self, f.name), np.ndarray)}
+        return replace(self, **cut)
+
+
+PLOT_POINTS = 20_000
+"""Most samples a plotted time history keeps (:meth:`Trace.thinned`): a 2 h recording's
+720,000 sim steps become every 36th, the plots' memory and time stay those of a short one."""
 
 
 @dataclass
@@ -417,7 +434,7 @@ def evaluate(agent_specs: Sequence[str], split: str | None = None,
                 omct_rows.append(_omct_row(agent.name, int(seed), families[tr.scenario],
                                            tr, inp))
             if want_plot and tr.scenario == plot_scenario:
-                traces.append(tr)
+                traces.append(tr.thinned(PLOT_POINTS))
         bar.update(1)
     bar.close()
     cmd = command or ("washout-gym evaluate --agents " + " ".join(agent_specs) +

@@ -45,6 +45,13 @@ REWARD_MODES: tuple[str, ...] = ("error", "shadow_log_ratio", "shadow_relative")
 """The reward's error-term modes (:mod:`washout_gym.envs.reward`)."""
 
 
+MAX_REWARD_WEIGHT = 1e6
+"""Largest reward weight (each term's and each channel's) [-]: far above any useful weighting
+(the shipped ones are 0.01 .. 20), far below where a weight times the largest errors, limit
+counts and episode lengths the physics can give would overflow, so the reward and an
+episode's return stay finite. Reward weights of 1e308 gave NaN returns."""
+
+
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights of the named reward terms (see :mod:`washout_gym.envs.reward`)."""
@@ -286,13 +293,14 @@ def _read_reward(rw: Reader) -> RewardWeights:
     """The ``reward:`` mapping."""
     mode = rw.choice("mode", REWARD_MODES, default="error")
     shadow = load_washout(rw.path("shadow_params")) if rw.has("shadow_params") else None
+    top = MAX_REWARD_WEIGHT
     reward = RewardWeights(
-        perceived_error=rw.float("perceived_error", 0.0),
-        channel_weights=rw.vector("channel_weights", 6, 0.0),
-        envelope_hit=rw.float("envelope_hit", 0.0),
-        guard_activation=rw.float("guard_activation", 0.0),
-        stroke_violation=rw.float("stroke_violation", 0.0),
-        action_change=rw.float("action_change", 0.0),
+        perceived_error=rw.float("perceived_error", 0.0, top),
+        channel_weights=rw.vector("channel_weights", 6, 0.0, top),
+        envelope_hit=rw.float("envelope_hit", 0.0, top),
+        guard_activation=rw.float("guard_activation", 0.0, top),
+        stroke_violation=rw.float("stroke_violation", 0.0, top),
+        action_change=rw.float("action_change", 0.0, top),
         mode=mode,
         epsilon=rw.float("epsilon", 0.0, 1e3, lo_open=True, default=0.01),
         shadow=shadow,
@@ -322,7 +330,8 @@ def _read_bank(r: Reader, params: list[ActionParameter]) -> ActionBank:
     """The ``action_bank:`` mapping (read by ``r``): ``file`` (a bank.json of
     ``washout-gym tune --bank``) and ``temperature``; its vectors must be over the env's
     exposed parameters, in order."""
-    from washout_gym.envs.reading import read_json
+    from washout_gym.envs.reading import read_json, real_array
+    from washout_gym.envs.text import quote
 
     b = r
     path = b.path("file", what="action bank file")
@@ -341,12 +350,18 @@ def _read_bank(r: Reader, params: list[ActionParameter]) -> ActionBank:
                           f"exposes {names}; allowed: a bank tuned on this action mapping")
     vectors, labels = [], []
     for i, v in enumerate(data["vectors"]):
-        a = np.asarray(v.get("action") if isinstance(v, dict) else None, dtype=np.float64)
-        if a.shape != (len(names),) or not np.isfinite(a).all() or (np.abs(a) > 1).any():
+        if not isinstance(v, dict):
+            raise ConfigError(f"{where}: vector {i} must be a mapping {{label, action, ...}}")
+        a = real_array(v.get("action"), f"{where}: vector {i} 'action'", ConfigError)
+        if a.shape != (len(names),) or (np.abs(a) > 1).any():
             raise ConfigError(f"{where}: vector {i} must have {len(names)} finite entries in "
                               f"[-1, 1]")
+        label = v.get("label", f"v{i}")
+        if not isinstance(label, str):
+            raise ConfigError(f"{where}: vector {i} 'label' must be a string, got "
+                              f"{quote(label)}")
         vectors.append(tuple(float(x) for x in a))
-        labels.append(str(v.get("label", f"v{i}")))
+        labels.append(label)
     if default is not None and default not in labels:
         raise ConfigError(f"{r.source}: key 'action_bank.default': value {default!r} is not "
                           f"allowed; expected one of the bank's labels {labels}")

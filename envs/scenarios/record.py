@@ -62,7 +62,7 @@ from washout_gym.envs.scenarios.validation import (
     limits_of,
     with_prefix,
 )
-from washout_gym.envs.text import check_name, quote
+from washout_gym.envs.text import check_name, number, quote
 from washout_gym.envs.units import G0
 
 Array = NDArray[np.float64]
@@ -253,6 +253,14 @@ class Scenario:
         if dt == self.dt:
             return self
         m = int(np.floor(self.duration_s / dt * (1.0 + 1e-12))) + 1
+        cap = current_limits().samples
+        if m > cap:  # a resource limit: the user's (WASHOUT_GYM_LIMITS), never a file's params
+            raise ScenarioError(
+                f"resample: scenario {quote(self.name)} ({number(self.duration_s)} s) at "
+                f"dt = {number(dt)} s would have {m} samples, more than the {cap} allowed "
+                f"(limit 'samples', about {96 * cap / 2**30:.1f} GiB at that size; a "
+                f"recording's '# params' plausibility allowances never raise it: raise it "
+                f"yourself with $WASHOUT_GYM_LIMITS=samples=N or read_limits(samples=N))")
         if m < 2:
             raise ScenarioError(f"resample: dt = {dt} s is longer than scenario "
                                 f"{self.name!r} ({self.duration_s} s)")

@@ -36,7 +36,10 @@ A real flight outside a default (a sustained 6 g turn, an inverted pass, a spin)
 *explicitly*, and the allowance travels with the scenario in its ``params``: ``params =
 {"plausibility": {"median_specific_force_g": [0.5, 7.0]}}`` (or ``read_recording(path,
 plausibility={...})``, or ``# params: {"plausibility": {...}}`` in a CSV). Every error names the
-check, the value found and the limit.
+check, the value found and the limit. An allowance widens a plausibility check only, never a
+resource limit (:class:`~washout_gym.envs.reading.ReadLimits`: a recording allowed a 10^6 s
+duration still cannot be resampled to more than ``samples`` samples); those stay the user's,
+through ``$WASHOUT_GYM_LIMITS`` or ``read_limits``.
 """
 
 from __future__ import annotations
