@@ -1,0 +1,212 @@
+"""Issue 17, class 5: ``scenarios import --into`` and concurrent writers. An importer must never
+write into the installed package (``pkg:`` names, its configs folder), must not silently
+replace a read-only file or a symbolic link, and concurrent importers into one config must not
+lose entries; two evaluations into one results folder must not interleave."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import stat
+from pathlib import Path
+
+import pytest
+import yaml
+
+from washout_gym.envs.config import config_root
+from washout_gym.envs.errors import InputError, ScenarioError
+from washout_gym.envs.io import exclusive_lock, folder_in_use
+from washout_gym.train.scenario_files import import_recording
+
+HEADER = "t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s"
+
+
+def _recording(folder: Path, name: str) -> Path:
+    p = folder / f"{name}.csv"
+    rows = "".join(f"{i * 0.05:.2f},0.1,0,-9.81,0,0,0\n" for i in range(601))
+    p.write_text(f"# name: {name}\n{HEADER}\n{rows}", encoding="utf-8")
+    return p
+
+
+def _entries(config: Path) -> list[str]:
+    data = yaml.safe_load(config.read_text(encoding="utf-8"))
+    return [e["name"] for e in data["recordings"]["files"]]
+
+
+def test_import_into_pkg_name_is_refused(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    rec = _recording(tmp_path, "mine")
+    with pytest.raises(ScenarioError, match="a shipped config .pkg:NAME. is never written"):
+        import_recording(rec, "pkg:scenarios.yaml")
+    assert not list(tmp_path.glob("pkg:*"))  # no local file literally named pkg:...
+
+
+def test_import_into_the_installed_package_is_refused(tmp_path: Path) -> None:
+    shipped = config_root() / "scenarios.yaml"
+    before = shipped.read_bytes()
+    rec = _recording(tmp_path, "mine")
+    with pytest.raises(ScenarioError, match="inside the installed washout-gym package"):
+        import_recording(rec, shipped)
+    with pytest.raises(ScenarioError, match="inside the installed washout-gym package"):
+        import_recording(rec, config_root() / "new_library.yaml")  # nor a new file there
+    assert shipped.read_bytes() == before
+    assert not (config_root() / "new_library.yaml").exists()
+
+
+def test_import_into_a_link_into_the_package_is_refused(tmp_path: Path) -> None:
+    link = tmp_path / "lib.yaml"
+    link.symlink_to(config_root() / "scenarios.yaml")
+    with pytest.raises(ScenarioError, match="symbolic link"):
+        import_recording(_recording(tmp_path, "mine"), link)
+    assert link.is_symlink()
+
+
+def test_import_into_a_symlink_is_refused_and_the_link_kept(tmp_path: Path) -> None:
+    real = tmp_path / "real.yaml"
+    import_recording(_recording(tmp_path, "first"), real)
+    link = tmp_path / "link.yaml"
+    link.symlink_to(real)
+    before = real.read_bytes()
+    with pytest.raises(ScenarioError, match="symbolic link.*give the file it points to"):
+        import_recording(_recording(tmp_path, "second"), link)
+    assert link.is_symlink() and real.read_bytes() == before
+
+
+@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0,
+                    reason="root may write a read-only file")
+def test_import_into_a_read_only_file_is_refused(tmp_path: Path) -> None:
+    target = tmp_path / "lib.yaml"
+    import_recording(_recording(tmp_path, "first"), target)
+    target.chmod(0o444)
+    before = target.read_bytes()
+    with pytest.raises(ScenarioError, match="read-only"):
+        import_recording(_recording(tmp_path, "second"), target)
+    assert target.read_bytes() == before
+    assert not target.stat().st_mode & stat.S_IWUSR
+
+
+def test_import_into_a_read_only_file_is_refused_by_its_mode(tmp_path: Path,
+                                                             monkeypatch) -> None:
+    # as root os.access says "writable" for any file: check the refusal through os.access
+    target = tmp_path / "lib.yaml"
+    import_recording(_recording(tmp_path, "first"), target)
+    before = target.read_bytes()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: False if Path(p) == target
+                        else real_access(p, mode))
+    with pytest.raises(ScenarioError, match="read-only"):
+        import_recording(_recording(tmp_path, "second"), target)
+    assert target.read_bytes() == before
+
+
+def test_import_keeps_the_file_mode(tmp_path: Path) -> None:
+    target = tmp_path / "lib.yaml"
+    import_recording(_recording(tmp_path, "first"), target)
+    target.chmod(0o600)
+    import_recording(_recording(tmp_path, "second"), target)
+    assert stat.S_IMODE(target.stat().st_mode) == 0o600
+    assert _entries(target) == ["first", "second"]
+
+
+def _import_one(args: tuple[str, str, multiprocessing.synchronize.Barrier]) -> str:
+    rec, target, barrier = args
+    barrier.wait(timeout=60)
+    try:
+        import_recording(rec, target)
+        return "ok"
+    except ScenarioError as exc:  # pragma: no cover - reported by the assertion
+        return str(exc)
+
+
+def _run_import(rec: str, target: str, barrier) -> None:  # noqa: ANN001
+    result = _import_one((rec, target, barrier))
+    if result != "ok":  # pragma: no cover
+        raise SystemExit(result)
+
+
+def test_concurrent_imports_lose_no_entry(tmp_path: Path) -> None:
+    target = tmp_path / "lib.yaml"
+    import_recording(_recording(tmp_path, "seed"), target)
+    recs = [_recording(tmp_path, f"flight{i}") for i in range(8)]
+    ctx = multiprocessing.get_context("fork")
+    barrier = ctx.Barrier(len(recs))
+    procs = [ctx.Process(target=_run_import, args=(str(r), str(target), barrier))
+             for r in recs]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(timeout=120)
+    assert [p.exitcode for p in procs] == [0] * len(recs)
+    assert sorted(_entries(target)) == sorted(["seed"] + [f"flight{i}" for i in range(8)])
+
+
+def _hold_lock(path: str, ready, done) -> None:  # noqa: ANN001
+    with exclusive_lock(path):
+        ready.set()
+        done.wait(timeout=60)
+
+
+def test_import_waits_for_a_held_lock(tmp_path: Path) -> None:
+    target = tmp_path / "lib.yaml"
+    import_recording(_recording(tmp_path, "seed"), target)
+    late = _recording(tmp_path, "late")
+    ctx = multiprocessing.get_context("fork")
+    ready, done = ctx.Event(), ctx.Event()
+    holder = ctx.Process(target=_hold_lock, args=(str(tmp_path / ".lib.yaml.lock"), ready,
+                                                  done))
+    holder.start()
+    try:
+        assert ready.wait(timeout=30)
+        p = ctx.Process(target=import_recording, args=(str(late), str(target)))
+        p.start()
+        p.join(timeout=1.0)
+        assert p.is_alive()  # waits for the other importer instead of racing it
+        assert _entries(target) == ["seed"]
+    finally:
+        done.set()
+        holder.join(timeout=30)
+    p.join(timeout=60)
+    assert p.exitcode == 0 and _entries(target) == ["seed", "late"]
+
+
+def _hold_folder(folder: str, ready, done) -> None:  # noqa: ANN001
+    with folder_in_use(folder, "results folder", InputError):
+        ready.set()
+        done.wait(timeout=60)
+
+
+def test_concurrent_evaluations_into_one_output_are_refused(tmp_path: Path) -> None:
+    from washout_gym.train.cli import main
+
+    out = tmp_path / "results"
+    ctx = multiprocessing.get_context("fork")
+    ready, done = ctx.Event(), ctx.Event()
+    holder = ctx.Process(target=_hold_folder, args=(str(out), ready, done))
+    holder.start()
+    try:
+        assert ready.wait(timeout=30)
+        status = main(["evaluate", "--agents", "reference", "--scenarios", "steps-surge-s0",
+                       "--output", str(out), "--no-plots", "--no-progress"])
+        assert status == 2
+        assert not (out / "results.csv").exists()
+    finally:
+        done.set()
+        holder.join(timeout=30)
+
+
+def test_folder_in_use_is_reentrant_in_one_process(tmp_path: Path) -> None:
+    with folder_in_use(tmp_path / "r", "results folder", InputError):
+        with folder_in_use(tmp_path / "r", "results folder", InputError):
+            pass
+    ctx = multiprocessing.get_context("fork")
+    ready, done = ctx.Event(), ctx.Event()
+    holder = ctx.Process(target=_hold_folder, args=(str(tmp_path / "r"), ready, done))
+    holder.start()
+    try:
+        assert ready.wait(timeout=30)
+        with pytest.raises(InputError, match="in use by another washout-gym process"):
+            with folder_in_use(tmp_path / "r", "results folder", InputError):
+                pass
+    finally:
+        done.set()
+        holder.join(timeout=30)
