@@ -232,3 +232,21 @@ def folder_in_use(folder: str | Path, what: str, error: type[Exception]) -> Iter
             yield p
         finally:
             del _HELD[key]
+
+
+@contextlib.contextmanager
+def folder_lock(folder: str | Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on the folder ``folder`` itself (blocking) for the block:
+    writers that read, change and replace a file in it (atomically, so the file's inode
+    changes) take turns without leaving a lock file behind. POSIX; elsewhere no lock."""
+    p = Path(folder)
+    p.mkdir(parents=True, exist_ok=True)
+    if fcntl is None:  # pragma: no cover - Windows
+        yield
+        return
+    fd = os.open(p, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)

@@ -15,7 +15,7 @@ import yaml
 
 from washout_gym.envs.config import config_root
 from washout_gym.envs.errors import InputError, ScenarioError
-from washout_gym.envs.io import exclusive_lock, folder_in_use
+from washout_gym.envs.io import folder_in_use, folder_lock
 from washout_gym.train.scenario_files import import_recording
 
 HEADER = "t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s"
@@ -138,10 +138,11 @@ def test_concurrent_imports_lose_no_entry(tmp_path: Path) -> None:
         p.join(timeout=120)
     assert [p.exitcode for p in procs] == [0] * len(recs)
     assert sorted(_entries(target)) == sorted(["seed"] + [f"flight{i}" for i in range(8)])
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]  # no leftovers
 
 
 def _hold_lock(path: str, ready, done) -> None:  # noqa: ANN001
-    with exclusive_lock(path):
+    with folder_lock(path):
         ready.set()
         done.wait(timeout=60)
 
@@ -152,8 +153,7 @@ def test_import_waits_for_a_held_lock(tmp_path: Path) -> None:
     late = _recording(tmp_path, "late")
     ctx = multiprocessing.get_context("fork")
     ready, done = ctx.Event(), ctx.Event()
-    holder = ctx.Process(target=_hold_lock, args=(str(tmp_path / ".lib.yaml.lock"), ready,
-                                                  done))
+    holder = ctx.Process(target=_hold_lock, args=(str(tmp_path), ready, done))
     holder.start()
     try:
         assert ready.wait(timeout=30)

@@ -4,9 +4,8 @@
   recording and add its entry to ``recordings.files`` of a scenarios config, creating the
   config if needed, so that the file is in that library from then on. The config's text is
   edited in place (its comments and layout are kept), the result is loaded as a library before
-  it replaces the file, and the write is atomic. Importers of one config take turns (a lock
-  file ``.<config>.lock`` beside it over the read, check and write), so none loses another's
-  entry; a ``pkg:`` name, a file inside the installed package, a read-only file and a
+  it replaces the file, and the write is atomic. Importers into one folder take turns (a lock on
+  the folder over the read, check and write), so none loses another's entry; a ``pkg:`` name, a file inside the installed package, a read-only file and a
   symbolic link are refused (:func:`writable_config`).
 - :func:`library_with_recordings` (``washout-gym evaluate --recordings FILE ...``): a scenarios
   config that is an existing one plus some recordings, written into a results folder, so every
@@ -37,7 +36,7 @@ from washout_gym.envs.config.paths import (
     source_base,
 )
 from washout_gym.envs.errors import ConfigError, ScenarioError
-from washout_gym.envs.io import exclusive_lock
+from washout_gym.envs.io import folder_lock
 from washout_gym.envs.scenarios import Scenario, ScenarioLibrary, read_recording
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S
 from washout_gym.envs.text import quote, show
@@ -110,9 +109,10 @@ def import_recording(file: str | Path, into: str | Path, split: str = "heldout",
                             f"{list(ENTRY_SPLITS)}")
     src = Path(file)
     target = writable_config(into)
-    # one importer at a time per config: the read, the check and the write under one lock,
-    # so concurrent imports never lose an entry
-    with exclusive_lock(target.parent / f".{target.name}.lock"):
+    # one importer at a time per folder: the read, the check and the write under one lock
+    # (on the config's folder, which outlives the config's atomic replacement), so concurrent
+    # imports never lose an entry
+    with folder_lock(target.parent if str(target.parent) else Path(".")):
         return _import_locked(src, target, split, name, family)
 
 
