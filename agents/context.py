@@ -250,9 +250,9 @@ class ContextAgent(Agent):
         arrays = []
         for i, layer in enumerate(layers):
             if not isinstance(layer, dict) or set(layer) != {"weight", "bias"}:
+                got = sorted(layer) if isinstance(layer, dict) else layer
                 raise CheckpointError(f"{where}: layers[{i}] must be a mapping with exactly "
-                                      f"the keys 'weight' and 'bias', got "
-                                      f"{quote(sorted(layer) if isinstance(layer, dict) else layer)}")
+                                      f"the keys 'weight' and 'bias', got {quote(got)}")
             arrays.append((real_array(layer["weight"], f"{where}: layers[{i}].weight",
                                       CheckpointError, 2),
                            real_array(layer["bias"], f"{where}: layers[{i}].bias",

@@ -135,7 +135,7 @@ _MD_SPECIAL = frozenset("\\`*[]<>|~$!")
 
 
 def md_text(value: Any, limit: int = MAX_NAME_CHARS) -> str:
-    """``value`` as literal text in Markdown, in a table cell or a heading: the characters
+    r"""``value`` as literal text in Markdown, in a table cell or a heading: the characters
     that make emphasis, links, images, HTML, code, math or a new table cell (``\\ ` * [ ] < >
     | ~ $ !``, ``_`` unless between two letters or digits, ``#`` at the start) escaped with a
     backslash, ``&`` as ``&amp;``, newlines as spaces, control characters escaped, at most

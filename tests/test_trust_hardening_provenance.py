@@ -15,6 +15,7 @@ from washout_gym.agents import StaticAgent, load_agent
 from washout_gym.envs.config import config_root
 from washout_gym.envs.errors import CheckpointError
 
+
 def _local_env(folder: Path, bank: bool = True, shadow: bool = True) -> Path:
     """A local env config (a copy of the shipped one) naming a local bank and shadow set."""
     root = config_root()

@@ -124,8 +124,8 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _import(args: argparse.Namespace) -> int:
-    from washout_gym.envs.text import quote, show
     from washout_gym.envs.scenarios import read_recording
+    from washout_gym.envs.text import quote, show
     from washout_gym.train.scenario_files import import_recording
     from washout_gym.train.scenario_report import format_summary
 

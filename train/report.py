@@ -176,7 +176,8 @@ def seed_table(result: EvaluationResult, groups: Groups) -> str | None:
     for p in pooled:
         for m in groups.members[p]:
             s = summarize(m, groups.by_agent[m], ref)
-            lines.append(f"| {md_text(m)} | {md_text(p)} | {s.headline.text()} | {s.episode_mean.text()} |")
+            lines.append(f"| {md_text(m)} | {md_text(p)} | {s.headline.text()} | "
+                         f"{s.episode_mean.text()} |")
     return "\n".join(lines)
 
 

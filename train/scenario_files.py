@@ -4,9 +4,10 @@
   recording and add its entry to ``recordings.files`` of a scenarios config, creating the
   config if needed, so that the file is in that library from then on. The config's text is
   edited in place (its comments and layout are kept), the result is loaded as a library before
-  it replaces the file, and the write is atomic. Importers into one folder take turns (a lock on
-  the folder over the read, check and write), so none loses another's entry; a ``pkg:`` name, a file inside the installed package, a read-only file and a
-  symbolic link are refused (:func:`writable_config`).
+  it replaces the file, and the write is atomic. Importers into one folder take turns (a lock
+  on the folder over the read, check and write), so none loses another's entry; a ``pkg:``
+  name, a file inside the installed package, a read-only file and a symbolic link are refused
+  (:func:`writable_config`).
 - :func:`library_with_recordings` (``washout-gym evaluate --recordings FILE ...``): a scenarios
   config that is an existing one plus some recordings, written into a results folder, so every
   environment of one evaluation flies them like any library scenario.

@@ -30,8 +30,9 @@ program happens to be (inside the compiled physics, a save, an optimiser step): 
 a flag, training stops at the next env step, ``last.zip`` is saved and the run reports itself
 interrupted. A second Ctrl-C aborts at once. One run at a time per run folder (a lock);
 temporary files left by a killed run are removed when the next one starts. A new run into a
-folder that holds one is refused unless it is resumed (``--resume``) or replaced (``--overwrite``), and
-even then the config is validated and the env and model built before anything is removed.
+folder that holds one is refused unless it is resumed (``--resume``) or replaced
+(``--overwrite``), and even then the config is validated and the env and model built before
+anything is removed.
 
 Held-out protection: the env's scenario pool and the validation split are checked when the
 config is read and again when the run starts
