@@ -23,6 +23,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import zipfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -376,6 +377,29 @@ def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode,
 
 
 _StrictLoader.add_constructor("tag:yaml.org,2002:map", _construct_mapping)
+
+_INT_TAG, _FLOAT_TAG = "tag:yaml.org,2002:int", "tag:yaml.org,2002:float"
+# numbers as they look (the strict grammar of parse_float, YAML spellings of inf / nan): PyYAML's
+# YAML 1.1 resolvers read `1_000` as 1000, `1:30` as 90, `010` as 8 and `0x1F` as 31; here the
+# first two are text (and so refused where a number is expected), `010` is 10, and `1e-3` (text
+# in YAML 1.1) is the number it looks like
+_StrictLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag not in (_INT_TAG, _FLOAT_TAG)]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_StrictLoader.add_implicit_resolver(_INT_TAG, re.compile(r"^[-+]?[0-9]+$"),
+                                    list("-+0123456789"))
+_StrictLoader.add_implicit_resolver(
+    _FLOAT_TAG, re.compile(r"^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+|[0-9]+)[eE][-+]?[0-9]+"
+                           r"|[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)"
+                           r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"),
+    list("-+0123456789."))
+
+
+def _construct_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> int:
+    return int(loader.construct_scalar(node))  # decimal only: "010" is 10, not 8
+
+
+_StrictLoader.add_constructor(_INT_TAG, _construct_int)
 
 
 def parse_yaml(text: str, where: str, error: ErrorType) -> Any:

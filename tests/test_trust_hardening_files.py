@@ -226,3 +226,24 @@ def test_strict_limits_env_var_refuses_non_limits(value: str) -> None:
     assert out.returncode == 0, out.stderr[-2000:]
     assert "Traceback" not in out.stderr
     assert out.stdout.startswith("REFUSED") and "POSITIVE_INTEGER" in out.stdout
+
+
+@pytest.mark.parametrize("text", ["1_0", "0:1", "0x1"])
+def test_strict_numbers_yaml_config_underscore_or_base_is_refused(tmp_path: Path,
+                                                                   text: str) -> None:
+    # YAML 1.1 reads 1_0 as 10, 0:1 as 1 (base 60), 0x1 as 1: here they stay text, refused
+    cfg = tmp_path / "env.yaml"
+    src = (Path(__file__).resolve().parents[1] / "configs" / "env" / "spms.yaml")
+    text_cfg = src.read_text(encoding="utf-8").replace("  perceived_error: 1.0",
+                                                       f"  perceived_error: {text}")
+    assert text in text_cfg
+    cfg.write_text(text_cfg, encoding="utf-8")  # its relative names: the shipped configs
+    with pytest.raises(ConfigError, match="reward.perceived_error"):
+        load_env_config(cfg)
+
+
+def test_strict_numbers_yaml_reads_numbers_as_they_look() -> None:
+    from washout_gym.envs.reading import parse_yaml
+
+    data = parse_yaml("a: 010\nb: 1e-3\nc: -.5\nd: .inf\n", "<t>", ConfigError)
+    assert data == {"a": 10, "b": 1e-3, "c": -0.5, "d": float("inf")}
