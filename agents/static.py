@@ -30,7 +30,8 @@ from washout_gym.agents.provenance import portable_env_spec, verified_env_spec
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.errors import CheckpointError
 from washout_gym.envs.io import atomic_write_json
-from washout_gym.envs.text import quote
+from washout_gym.envs.reading import real_array
+from washout_gym.envs.text import quote, show
 
 ORACLE_FORMAT = "washout-gym/oracle"
 """The ``format`` field of an oracle file."""
@@ -109,7 +110,9 @@ class StaticAgent(Agent):
                      ("format", "kind", "name", "action_names", "action", "params",
                       "train_score", "env")}
             score = data.get("train_score")
-            return cls(data["action"], tuple(data["action_names"]),
+            action = real_array(data["action"], f"static agent file {show(p)}: 'action'",
+                                CheckpointError, 1)  # numbers as numbers, not "0.5"
+            return cls(action, tuple(data["action_names"]),
                        name=name or data.get("name"), params=data.get("params"),
                        train_score=None if score is None or not math.isfinite(score)
                        else float(score),
@@ -245,7 +248,9 @@ class OracleAgent(Agent):
                                   "--oracle`)")
         env = verified_env_spec(data.get("env"), p.parent, str(p), trust)
         try:
-            vectors = {n: e["action"] for n, e in data["scenarios"].items()}
+            vectors = {n: real_array(e["action"], f"oracle file {show(p)}: scenario "
+                                     f"{quote(n)} 'action'", CheckpointError, 1)
+                       for n, e in data["scenarios"].items()}
             return cls(vectors, tuple(data["action_names"]), name=name or data.get("name"),
                        env_spec=env, data=data)
         except (KeyError, TypeError, AttributeError) as exc:

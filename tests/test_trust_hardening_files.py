@@ -247,3 +247,16 @@ def test_strict_numbers_yaml_reads_numbers_as_they_look() -> None:
 
     data = parse_yaml("a: 010\nb: 1e-3\nc: -.5\nd: .inf\n", "<t>", ConfigError)
     assert data == {"a": 10, "b": 1e-3, "c": -0.5, "d": float("inf")}
+
+
+def test_strict_static_agent_action_as_strings_is_refused(tmp_path: Path) -> None:
+    from washout_gym.agents import StaticAgent
+
+    names = _names()
+    path = StaticAgent([0.0] * len(names), names, name="t",
+                       env_spec={"config": "pkg:env/spms.yaml", "overrides": {}}
+                       ).save(tmp_path / "best.json")
+    StaticAgent.load(path)
+    _edit(path, lambda d: d["action"].__setitem__(0, "0.5"))
+    with pytest.raises(CheckpointError, match="'action': value '0.5'"):
+        StaticAgent.load(path)
