@@ -72,9 +72,8 @@ def test_import_into_a_symlink_is_refused_and_the_link_kept(tmp_path: Path) -> N
     assert link.is_symlink() and real.read_bytes() == before
 
 
-@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0,
-                    reason="root may write a read-only file")
 def test_import_into_a_read_only_file_is_refused(tmp_path: Path) -> None:
+    # also as root, who may write anything: the file's mode says what its owner meant
     target = tmp_path / "lib.yaml"
     import_recording(_recording(tmp_path, "first"), target)
     target.chmod(0o444)
@@ -210,3 +209,18 @@ def test_folder_in_use_is_reentrant_in_one_process(tmp_path: Path) -> None:
     finally:
         done.set()
         holder.join(timeout=30)
+
+
+def test_export_into_the_installed_package_or_a_link_is_refused(tmp_path: Path) -> None:
+    from washout_gym.envs.scenarios import ScenarioLibrary
+    from washout_gym.train.scenario_files import export_scenario
+
+    sc = ScenarioLibrary.from_config("pkg:scenarios.yaml").get("steps-surge-s0")
+    with pytest.raises(ScenarioError, match="inside the installed washout-gym package"):
+        export_scenario(sc, config_root() / "recordings" / "x.csv")
+    assert not (config_root() / "recordings" / "x.csv").exists()
+    link = tmp_path / "link.csv"
+    link.symlink_to(tmp_path / "elsewhere.csv")
+    with pytest.raises(ScenarioError, match="symbolic link"):
+        export_scenario(sc, link)
+    assert export_scenario(sc, tmp_path / "ok.csv")[1].is_file()

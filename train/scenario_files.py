@@ -117,37 +117,40 @@ def import_recording(file: str | Path, into: str | Path, split: str = "heldout",
         return _import_locked(src, target, split, name, family)
 
 
-def writable_config(into: str | Path) -> Path:
-    """The scenarios config ``--into`` names, if washout-gym may write it: a path (not
-    ``pkg:NAME``), outside the installed package (its shipped configs and modules), not a
-    symbolic link, and, if it exists, a regular file its user may write; else a
-    :class:`ScenarioError` saying why and what to do."""
+def writable_config(into: str | Path, flag: str = "--into") -> Path:
+    """The file ``into`` (the scenarios config ``--into`` names, or an export's target), if
+    washout-gym may write it: a path (not ``pkg:NAME``), outside the installed package (its
+    shipped configs and modules), not a symbolic link, and, if it exists, a regular file that
+    is not read-only; else a :class:`ScenarioError` (naming the option ``flag``) saying why and
+    what to do."""
     text = str(into)
     if text.startswith(PKG):
-        raise ScenarioError(f"--into {quote(text)}: a shipped config (pkg:NAME) is never "
+        raise ScenarioError(f"{flag} {quote(text)}: a shipped config (pkg:NAME) is never "
                             f"written; give the path of a config of your own (created if "
                             f"missing), e.g. --into my_scenarios.yaml")
     target = Path(into)
     if target.is_symlink():
-        raise ScenarioError(f"--into {show(target)} is a symbolic link (to "
+        raise ScenarioError(f"{flag} {show(target)} is a symbolic link (to "
                             f"{show(os.readlink(target))}); refused rather than replace the "
                             f"link by a file: give the file it points to")
     real = target.resolve()
     for root in installed_roots():
         if real == root or root in real.parents:
-            raise ScenarioError(f"--into {show(target)} is inside the installed washout-gym "
+            raise ScenarioError(f"{flag} {show(target)} is inside the installed washout-gym "
                                 f"package ({show(root)}), whose shipped library must stay as "
                                 f"released; give a config of your own outside it")
     if target.exists():
         if not target.is_file():
-            raise ScenarioError(f"--into {show(target)} is not a file")
-        if not os.access(target, os.W_OK):
-            raise ScenarioError(f"--into {show(target)} is read-only; refused rather than "
+            raise ScenarioError(f"{flag} {show(target)} is not a file")
+        # read-only for its user, or for everyone (root may write anything: the mode says
+        # what its owner meant)
+        if not os.access(target, os.W_OK) or not target.stat().st_mode & 0o222:
+            raise ScenarioError(f"{flag} {show(target)} is read-only; refused rather than "
                                 f"replace it (make it writable first if it is meant to "
                                 f"change)")
     folder = target.parent if str(target.parent) else Path(".")
     if folder.exists() and not os.access(folder, os.W_OK | os.X_OK):
-        raise ScenarioError(f"--into {show(target)}: its folder {show(folder)} is not "
+        raise ScenarioError(f"{flag} {show(target)}: its folder {show(folder)} is not "
                             f"writable")
     return target
 
@@ -391,7 +394,7 @@ def export_scenario(sc: Scenario, path: str | Path, *, dt: float | None = None,
         sc = sc.replace(name=name)
     if family:
         sc = sc.replace(family=family)
-    out = Path(path)
+    out = writable_config(path, "export target")  # never into the package, a link, read-only
     suffix = out.suffix.lower()
     if suffix == ".csv":
         sc.to_csv(out, digits=digits)
