@@ -47,14 +47,17 @@ def run(args: argparse.Namespace) -> int:
                            + (f" --output {args.output}" if args.output else ""))
     res = train(cfg, resume=args.resume, progress=not args.no_progress,
                 trust_checkpoint=args.trust_checkpoint, overwrite=args.overwrite)
-    print(f"run folder: {res.run_dir}")
+    from washout_gym.envs.text import show
+
+    print(f"run folder: {show(res.run_dir)}")
     print(f"  steps: {res.num_timesteps} ({res.steps_per_second:.0f} steps/s this session, "
           f"{res.seconds:.0f} s)")
     print(f"  best validation mean episode return: {res.best_score:.6g} at step "
-          f"{res.best_step}; checkpoints: {res.run_dir / 'best.zip'}, "
-          f"{res.run_dir / 'last.zip'}")
+          f"{res.best_step}; checkpoints: {show(res.run_dir / 'best.zip')}, "
+          f"{show(res.run_dir / 'last.zip')}")
     if res.interrupted:
-        print(f"interrupted: checkpoint saved to {res.run_dir / 'last.zip'}; continue with "
-              f"`washout-gym train --config {res.run_dir / 'config.yaml'} --resume`")
+        print(f"interrupted: checkpoint saved to {show(res.run_dir / 'last.zip')}; continue "
+              f"with `washout-gym train --config {show(res.run_dir / 'config.yaml')} "
+              f"--resume`")
         return 130
     return 0
