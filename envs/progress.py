@@ -7,12 +7,13 @@ its stream goes:
 - a terminal (``stream.isatty()`` and ``TERM`` is not ``dumb``): a tqdm bar;
 - anything else: plain lines, each one complete, never a carriage return. A line is written
   when another 10 % of the work is done (at most one a second) and otherwise every
-  :data:`HEARTBEAT_S` seconds, plus a last line when the work ends::
+  :data:`HEARTBEAT_S` seconds, also while a long stage makes no update (a heartbeat thread
+  writes it), plus a last line when the work ends::
 
       train ppo: 40,000/200,000 steps (20 %), 3.0 s, 13,218 steps/s, ~12 s left
 
   A *transient* bar (``leave=False``: an inner loop nested in an outer one) writes only the
-  heartbeat lines, so short inner loops stay silent in a log.
+  heartbeat lines of its updates, so short inner loops stay silent in a log.
 
 ``WASHOUT_GYM_PROGRESS`` overrides the choice: ``bar``, ``lines``, ``off`` or ``auto`` (the
 default). Every long command (``tune``, ``train``, ``evaluate``, ``scenarios build``, ``soak``,
@@ -24,7 +25,9 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
+import weakref
 from collections.abc import Iterable, Iterator
 from typing import Any, TextIO, TypeVar
 
@@ -35,6 +38,9 @@ ENV_VAR = "WASHOUT_GYM_PROGRESS"
 
 HEARTBEAT_S = 10.0
 """Longest silence [s] of a plain-line report while work goes on."""
+
+_real_clock = time.monotonic
+"""The heartbeat thread's own clock (the report's may be replaced, e.g. in tests)."""
 
 STEP_FRACTION = 0.1
 """A plain line at each further 10 % of the work."""
@@ -107,6 +113,12 @@ class Progress:
         self._last_line = self._t0
         self._next_step = self._step_of(initial) + 1
         self._bar: Any = None
+        self._lock = threading.Lock()
+        self._lines = 0
+        self._stop = threading.Event()
+        if self.mode == "lines" and self.leave:
+            threading.Thread(target=_heartbeat, args=(weakref.ref(self), self._stop),
+                             name=f"progress-{desc}", daemon=True).start()
         if self.mode == "bar":
             from tqdm import tqdm
 
@@ -174,18 +186,38 @@ class Progress:
         return f"{head}{'done, ' if done else ''}{', '.join(parts)}{tail}"
 
     def _write(self, now: float, done: bool = False) -> None:
-        print(self.line(now, done), file=self.stream, flush=True)
-        self._last_line = now
+        with self._lock:
+            if self.closed and not done:
+                return
+            print(self.line(now, done), file=self.stream, flush=True)
+            self._last_line = now
+            self._lines += 1
 
     def close(self) -> None:
         """End the report (a last line in a log unless the bar is transient)."""
         if self.closed:
             return
         self.closed = True
+        self._stop.set()
         if self.mode == "bar":
             self._bar.close()
         elif self.mode == "lines" and self.leave:
             self._write(time.monotonic(), done=True)
+
+
+def _heartbeat(ref: weakref.ReferenceType[Progress], stop: threading.Event) -> None:
+    """Write a plain line whenever the report of ``ref`` has been silent for
+    :data:`HEARTBEAT_S` (until it is closed or collected)."""
+    seen, since = -1, _real_clock()
+    while not stop.wait(min(1.0, HEARTBEAT_S / 4)):
+        bar = ref()
+        if bar is None or bar.closed:
+            return
+        if bar._lines != seen:                       # a line was written meanwhile
+            seen, since = bar._lines, _real_clock()
+        elif _real_clock() - since >= HEARTBEAT_S:
+            bar._write(time.monotonic())
+        del bar
 
 
 def progress(total: float | None = None, desc: str = "", unit: str = "it", *,

@@ -3,9 +3,18 @@ physics and the environments did before the compiled-step rewrite, on both bases
 methods, guard on and off, random actions, single and vector env, and the core with a
 parameter schedule.
 
-Float64 results must agree to 1e-12 relative (of each array's largest magnitude); observations
-(float32), flags and counts exactly. The observation is compared without the block that
-replaced the old "scenario progress" entry (the cue features, which the golden runs predate).
+What is compared how (the golden file was written on one machine; numpy picks its exp/log/sin
+kernels by CPU feature at run time, so a value that went through them can differ in the last
+bit on another CPU, see ``tests/test_cpu_dispatch.py``):
+
+- bit for bit: what no transcendental touches -- flags and counts (guard, envelope hits,
+  violations, terminated / truncated, clipped actions), integer arrays, and the inputs;
+- to 1e-12 relative (of each array's largest magnitude): every float64 result (the action ->
+  parameter mapping is exp/log in numpy; the physics is compiled, with sin/cos/sqrt);
+- to one float32 ulp: the observations (float32 roundings of such float64 values).
+
+The observation is compared without the block that replaced the old "scenario progress" entry
+(the cue features, which the golden runs predate).
 """
 
 from __future__ import annotations
@@ -33,6 +42,12 @@ def scenario_config(golden: dict[str, np.ndarray], tmp_path_factory: pytest.Temp
                                    golden["input/w"])
 
 
+def assert_close_1e12(got: np.ndarray, want: np.ndarray, what: str) -> None:
+    """``got`` equals ``want`` to 1e-12 relative of ``want``'s largest finite magnitude."""
+    scale = float(np.max(np.abs(want[np.isfinite(want)]), initial=0.0))
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * scale, err_msg=what)
+
+
 def _compare(prefix: str, got: dict[str, np.ndarray], golden: dict[str, np.ndarray]) -> None:
     want = {k[len(prefix):]: v for k, v in golden.items() if k.startswith(prefix)}
     assert sorted(got) == sorted(want), f"{prefix}: arrays differ in name"
@@ -43,9 +58,10 @@ def _compare(prefix: str, got: dict[str, np.ndarray], golden: dict[str, np.ndarr
             g, w = g[..., :-N_FEATURES], w[..., :-1]
         assert g.shape == w.shape, f"{prefix}{k}: shape {g.shape} != {w.shape}"
         if w.dtype == np.float64:
-            scale = float(np.max(np.abs(w[np.isfinite(w)]), initial=0.0))
-            np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12 * scale,
-                                       err_msg=f"{prefix}{k}")
+            assert_close_1e12(g, w, f"{prefix}{k}")
+        elif w.dtype == np.float32:
+            assert g.dtype == np.float32, f"{prefix}{k}: dtype {g.dtype}"
+            np.testing.assert_array_max_ulp(g, w, maxulp=1)
         else:
             np.testing.assert_array_equal(g.astype(w.dtype), w, err_msg=f"{prefix}{k}")
 
@@ -82,10 +98,12 @@ def test_single_env_reproduces_the_golden_run(case: str, golden: dict, scenario_
 @pytest.mark.parametrize("case", list(G.CORE))
 def test_core_with_parameter_schedule_reproduces_the_golden_run(case: str, golden: dict,
                                                                 scenario_config: Path) -> None:
+    """The schedule (actions mapped to parameters by numpy's exp/log) to 1e-12; the core is
+    then flown on the stored schedule, so its histories compare the physics alone."""
     schedule = G.core_schedule(case, scenario_config)
-    # the action mapping keeps numpy's exp/log: the parameters are bit-identical
-    np.testing.assert_array_equal(schedule, golden[f"core/{case}/schedule"])
-    got = G.run_core(case, scenario_config, golden["input/f"], golden["input/w"], schedule)
+    want = golden[f"core/{case}/schedule"]
+    assert_close_1e12(schedule, want, f"core/{case}/schedule")
+    got = G.run_core(case, scenario_config, golden["input/f"], golden["input/w"], want)
     _compare(f"core/{case}/", {**got, "schedule": schedule}, golden)
 
 

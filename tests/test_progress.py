@@ -139,3 +139,24 @@ def test_bar_on_a_terminal(clock: FakeClock) -> None:
                                                (75.2, "1 min 15 s"), (3700.0, "1 h 1 min")])
 def test_format_duration(seconds: float, text: str) -> None:
     assert P.format_duration(seconds) == text
+
+
+def test_a_silent_stage_still_reports_every_heartbeat(monkeypatch) -> None:
+    """A long stage that calls no update (a fit, a cost table) still prints a line at least
+    every HEARTBEAT_S in a log, from the heartbeat thread; none after close."""
+    import io
+    import time
+
+    import washout_gym.envs.progress as P
+
+    monkeypatch.setenv(P.ENV_VAR, "lines")
+    monkeypatch.setattr(P, "HEARTBEAT_S", 0.2)
+    out = io.StringIO()
+    bar = P.Progress(4, "fit-context", "stages", stream=out)
+    time.sleep(1.5)
+    bar.close()
+    lines = out.getvalue().splitlines()
+    assert len(lines) >= 3 and lines[-1].startswith("fit-context: done")
+    assert all(line.startswith("fit-context: 0/4 stages") for line in lines[:-1])
+    time.sleep(0.5)
+    assert out.getvalue().splitlines() == lines

@@ -99,10 +99,17 @@ def test_non_monotonic_time(tmp_path) -> None:
 
 
 def test_irregular_time(tmp_path) -> None:
+    """A short hole in the time base is resampled (and said so); one beyond ``gap_s`` is
+    refused at its line."""
     data = rows()
     for r in data[100:]:
         r[0] += 0.05
-    with pytest.raises(ScenarioError, match=r"line 102, column 't_s': irregular time step"):
+    sc = read_recording(write(tmp_path, data))
+    assert sc.params["time_base"]["interval_max_s"] == pytest.approx(0.05 + data[1][0])
+    assert np.allclose(np.diff(sc.t), sc.dt)
+    for r in data[100:]:
+        r[0] += 1.0
+    with pytest.raises(ScenarioError, match=r"line 102, column 't_s': a gap of 1\.15 s"):
         read_recording(write(tmp_path, data))
 
 

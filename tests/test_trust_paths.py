@@ -197,3 +197,18 @@ def test_the_pattern_finds_machine_paths() -> None:
     for s in ("pkg:env/spms.yaml", "../tuned/washout.yaml", "runs/experiment/tmp/x",
               "https://example.org/home/x"):
         assert not MACHINE_PATH.search(s), s
+
+
+def test_an_implicit_default_is_the_shipped_config(tmp_path: Path, monkeypatch,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """A file named like a shipped config in the working directory does not make a command
+    the user gave no config name ambiguous: the implicit default is the shipped one (the
+    ambiguity error is for names the user typed)."""
+    from washout_gym.train.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "scenarios.yaml").write_text("not: a scenarios config\n")
+    assert main(["scenarios", "list", "--split", "heldout"]) == 0
+    assert len(capsys.readouterr().out.splitlines()) > 100      # the shipped held-out split
+    assert main(["scenarios", "--config", "scenarios.yaml", "list"]) == 2
+    assert "ambiguous" in capsys.readouterr().err

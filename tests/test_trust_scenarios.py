@@ -78,10 +78,11 @@ def test_gravity_removed_with_a_bias_and_angles_in_degrees(tmp_path: Path) -> No
         read_recording(write_csv(tmp_path / "nog.csv", a))
     a = arrays()
     header = HEADER + ",phi_rad,theta_rad,psi_rad"
+    # a constant angle is any real angle (periodic): 30 rad is read wrapped, as the bank
+    # angle it is; only an attitude that moves can show degrees labelled rad (below)
     rows = [f"{a['t'][i]:.3f},0,0,{-G0},0,0,0,30,0,0" for i in range(N)]  # phi = 30 "rad"
     (tmp_path / "phi.csv").write_text(header + "\n" + "\n".join(rows) + "\n")
-    with pytest.raises(ScenarioError, match=r"line 2, column 'phi_rad'.*phi_rad"):
-        read_recording(tmp_path / "phi.csv")
+    assert read_recording(tmp_path / "phi.csv").attitude[0, 0] == pytest.approx(30 - 10 * np.pi)
     # attitude in degrees labelled rad, small enough for the range checks: the body rates
     # disagree with it
     phi = 1.0 + 0.5 * np.sin(0.2 * a["t"])  # degrees

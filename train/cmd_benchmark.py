@@ -35,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="interleaved repeats of each pair, best kept (default 2)")
     p.add_argument("--ppo-steps", type=int, default=32768,
                    help="PPO timesteps for the env-share measurement (0 to skip)")
-    p.add_argument("--ppo-config", default="train/ppo.yaml",
+    p.add_argument("--ppo-config", default="pkg:train/ppo.yaml",
                    help="train config whose setup the PPO run uses (default train/ppo.yaml)")
     p.add_argument("--ppo-envs", type=int, default=None,
                    help="members of the PPO run (default: the config's n_envs, 64)")

@@ -20,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bank", default="pkg:washout/bank_channel_band.json",
                         help="bank of tuned vectors (a bank.json of `washout-gym tune --bank`; "
                              "default: the shipped %(default)s)")
-    parser.add_argument("--env-config", default="env/spms.yaml",
+    parser.add_argument("--env-config", default="pkg:env/spms.yaml",
                         help="the env the agent acts in (default %(default)s)")
     parser.add_argument("--output", required=True, help="the agent file to write (JSON)")
     parser.add_argument("--hidden", type=int, nargs="+", default=[64, 64],

@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "'recordings'); with --split / --scenarios: in addition")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0],
                         help="reset seeds; every agent runs every scenario with each")
-    parser.add_argument("--config", default="env/spms.yaml",
+    parser.add_argument("--config", default="pkg:env/spms.yaml",
                         help="env config every agent is evaluated in (default %(default)s)")
     parser.add_argument("--scenario-config", default=None, metavar="CONFIG",
                         help="scenario library config the split and names come from (e.g. "

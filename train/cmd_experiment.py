@@ -37,7 +37,7 @@ from washout_gym.envs.config.env import SCENARIO_SPLITS
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command's options: tuning, training and context-agent configs, seeds, oracle settings,
     split, run and output folders."""
-    parser.add_argument("--tune-config", default="tune/spms.yaml")
+    parser.add_argument("--tune-config", default="pkg:tune/spms.yaml")
     parser.add_argument("--train-config", nargs="*", default=[],
                         help="train configs (none by default: anchors only); each is trained "
                              "once per seed, its runs named <config stem>_s<seed>")
@@ -64,7 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="evaluate (and build the oracle on) these scenarios instead of "
                              "the split")
     parser.add_argument("--eval-seeds", nargs="+", type=int, default=[0])
-    parser.add_argument("--env-config", default="env/spms.yaml",
+    parser.add_argument("--env-config", default="pkg:env/spms.yaml",
                         help="the env every agent is evaluated in (default %(default)s)")
     parser.add_argument("--oracle-budget", type=int, default=None,
                         help="oracle CMA-ES evaluations per scenario (default 240)")

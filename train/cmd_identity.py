@@ -16,7 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
                         help="scenarios of the library (default: a fixed set of synthetic "
                              "and JSBSim ones)")
-    parser.add_argument("--scenario-config", default="scenarios.yaml",
+    parser.add_argument("--scenario-config", default="pkg:scenarios.yaml",
                         help="scenario library config")
     parser.add_argument("--json", action="store_true", help="print JSON lines")
 

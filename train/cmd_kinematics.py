@@ -23,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="CSV of poses with the header exactly 'x,y,z,phi,theta,psi' "
                           "(m and rad, frame S)")
     parser.add_argument("--json", action="store_true", help="print one JSON list")
-    parser.add_argument("--config", default="spms.yaml",
+    parser.add_argument("--config", default="pkg:spms.yaml",
                         help="SPMS config (YAML); default the shipped spms.yaml")
 
 

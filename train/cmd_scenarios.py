@@ -31,7 +31,7 @@ from washout_gym.envs.config.env import SCENARIO_SPLITS, SPLITS
 def _common(parser: argparse.ArgumentParser, suppress: bool) -> None:
     """``--config`` and ``--cache-dir``; on an action's parser with ``suppress`` (no default),
     so a value given before the action is kept unless repeated after it."""
-    config: Any = argparse.SUPPRESS if suppress else "scenarios.yaml"
+    config: Any = argparse.SUPPRESS if suppress else "pkg:scenarios.yaml"
     cache: Any = argparse.SUPPRESS if suppress else None
     parser.add_argument("--config", default=config,
                         help="scenario library config (default: the shipped scenarios.yaml)")

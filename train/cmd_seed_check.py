@@ -13,8 +13,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="random in-stroke poses for the seed-vs-exact comparison")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random poses")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--config", default="spms.yaml", help="SPMS config (YAML)")
-    parser.add_argument("--fsaa-config", default="fsaa.yaml", help="FSAA config (YAML)")
+    parser.add_argument("--config", default="pkg:spms.yaml", help="SPMS config (YAML)")
+    parser.add_argument("--fsaa-config", default="pkg:fsaa.yaml", help="FSAA config (YAML)")
 
 
 

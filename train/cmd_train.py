@@ -10,7 +10,7 @@ from washout_gym.train.training import read_train_config, train
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command's options: train config, output folder, reference washout, timesteps, seed,
     resume."""
-    parser.add_argument("--config", default="train/ppo.yaml",
+    parser.add_argument("--config", default="pkg:train/ppo.yaml",
                         help="train config (a path, a shipped name under configs/, or a run "
                              "folder's config.yaml; default %(default)s)")
     parser.add_argument("--resume", action="store_true",

@@ -20,7 +20,7 @@ from washout_gym.train.tuning import BANK_CONTEXTS, OBJECTIVES, read_tune_config
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command's options: tune config, objective, budget, bank, oracle, export, seed, output."""
-    parser.add_argument("--config", default="tune/spms.yaml",
+    parser.add_argument("--config", default="pkg:tune/spms.yaml",
                         help="tune config (a path or a shipped name under configs/; default "
                              "%(default)s)")
     parser.add_argument("--output", default=None,
@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario-config", default=None, metavar="CONFIG",
                         help="with --oracle: the scenario library (default: the env "
                              "config's), e.g. one holding your recordings")
-    parser.add_argument("--env-config", default="env/spms.yaml",
+    parser.add_argument("--env-config", default="pkg:env/spms.yaml",
                         help="with --oracle: the env the evaluation runs (the oracle tunes "
                              "its static twin; default %(default)s)")
     parser.add_argument("--population", type=int, default=None,

@@ -53,7 +53,7 @@ class ContextFitConfig:
     (:mod:`washout_gym.agents.context`)."""
 
     bank: str
-    env: str = "env/spms.yaml"
+    env: str = "pkg:env/spms.yaml"
     hidden: tuple[int, ...] = (64, 64)
     steps: int = 3000
     learning_rate: float = 3e-3

@@ -43,6 +43,7 @@ from washout_gym.train.eval_scenarios import select_scenarios
 from washout_gym.train.headline import pooled_name
 from washout_gym.train.omct import OMCTInput, omct_input, omct_response
 from washout_gym.train.run_config import EnvSpec
+from washout_gym.train.scenario_report import describe_time_base
 
 ROLES: dict[str, str] = {"reference": "reference", "still": "still", "tuned": "tuned",
                          "static": "tuned", "oracle": "oracle"}
@@ -353,7 +354,7 @@ def load_agents(agent_specs: Sequence[str], trust_checkpoint: bool = False
 
 def evaluate(agent_specs: Sequence[str], split: str | None = None,
              scenarios: Sequence[str] | None = None, seeds: Sequence[int] = (0,),
-             env_config: str | EnvSpec = "env/spms.yaml",
+             env_config: str | EnvSpec = "pkg:env/spms.yaml",
              scenario_config: str | None = None, plot_scenario: str | None = None,
              plots: bool = True, progress: bool = True,
              command: str | None = None, recordings: Sequence[str | Path] = (),
@@ -392,6 +393,8 @@ def evaluate(agent_specs: Sequence[str], split: str | None = None,
                             f"scenarios")
     agents, infos = load_agents(agent_specs, trust_checkpoint)
     notes = list(_oracle_notes(agents, spec, names, scenario_config))
+    notes += [f"{n}: time base {tb}" for n in names
+              if (tb := describe_time_base(lib.get(n))) is not None]
     rows: list[dict[str, Any]] = []
     omct_rows: list[dict[str, Any]] = []
     traces: list[Trace] = []

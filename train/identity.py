@@ -76,7 +76,7 @@ class IdentityResult:
 
 
 def identity_check(scheme: str, names: Sequence[str] = DEFAULT_SCENARIOS,
-                   scenario_config: str = "scenarios.yaml") -> list[IdentityResult]:
+                   scenario_config: str = "pkg:scenarios.yaml") -> list[IdentityResult]:
     """The identity check (module docstring) of ``scheme`` on the scenarios ``names``."""
     from washout_gym.envs.physics.core import MotionCueingCore, simulate
     from washout_gym.envs.scenarios import ScenarioLibrary

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.scenarios import Scenario, ScenarioLibrary
+from washout_gym.envs.scenarios.recordings import TIME_BASE_KEY
 from washout_gym.envs.units import G0
 
 
@@ -56,6 +57,19 @@ def format_rows(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def describe_time_base(sc: Scenario) -> str | None:
+    """One line on how a recording's irregular time base was made regular, or None if it was
+    regular (``params['time_base']``, written by
+    :func:`~washout_gym.envs.scenarios.recordings.regular_time_base`)."""
+    tb = sc.params.get(TIME_BASE_KEY)
+    if not isinstance(tb, dict):
+        return None
+    return (f"irregular ({tb['samples_read']} samples, intervals "
+            f"{tb['interval_min_s']:.4g}..{tb['interval_max_s']:.4g} s, about "
+            f"{tb['dropped_samples_est']} dropped samples), resampled to a regular "
+            f"{tb['resampled_to_dt_s']:.6g} s grid ({tb['samples']} samples; {tb['method']})")
+
+
 def format_summary(sc: Scenario) -> str:
     """A few indented lines: samples, duration, specific-force range, peaks, optional groups
     and the params (cut at 600 characters)."""
@@ -71,6 +85,9 @@ def format_summary(sc: Scenario) -> str:
         f"  angular accel: {'yes' if s['has_angular_accel'] else 'no'}, attitude: "
         f"{'yes' if s['has_attitude'] else 'no'}",
     ]
+    tb = describe_time_base(sc)
+    if tb:
+        lines.append(f"  time base: {tb}")
     if sc.params:
         text = json.dumps(dict(sc.params), sort_keys=True)
         lines.append(f"  params: {text[:600]}{' ...' if len(text) > 600 else ''}")

@@ -87,8 +87,8 @@ def _stats(x: np.ndarray) -> dict[str, float]:
             "p95_m": float(np.percentile(x, 95))}
 
 
-def compute(samples: int = 10000, seed: int = 0, config: str = "spms.yaml",
-            fsaa_config: str = "fsaa.yaml") -> dict[str, Any]:
+def compute(samples: int = 10000, seed: int = 0, config: str = "pkg:spms.yaml",
+            fsaa_config: str = "pkg:fsaa.yaml") -> dict[str, Any]:
     """Everything ``seed-check`` prints, as a JSON-ready dict (SI, with ft beside lengths)."""
     if samples < 1:
         raise InputError(f"--samples {samples}: expected a positive integer")

@@ -192,7 +192,7 @@ def read_train_config(path: str | Path | dict[str, Any], tuned_reference: str | 
     seed = r.int("seed", 0, 2**31 - 1, default=0)
     total = r.int("total_timesteps", 1, 10**10)
     n_envs = r.int("n_envs", 1, 4096, default=8)
-    env = read_env_spec(r.sub("env"), "env/spms.yaml", tuned_reference)
+    env = read_env_spec(r.sub("env"), "pkg:env/spms.yaml", tuned_reference)
     if env.build().static:
         raise r.error("env.config", env.config, "a dynamic (non-static) env config for "
                       "online tuning; the static variant is for `washout-gym tune`")

@@ -84,7 +84,7 @@ BAND_EDGES_RAD_S: tuple[float, float] = (0.5, 3.0)
 class TuneConfig:
     """A tuning run (see the module docstring for the file format)."""
 
-    env: EnvSpec = field(default_factory=lambda: EnvSpec("env/spms_static.yaml"))
+    env: EnvSpec = field(default_factory=lambda: EnvSpec("pkg:env/spms_static.yaml"))
     objective: str = "return"
     bank: str = "none"
     seed: int = 0
@@ -123,7 +123,7 @@ def read_tune_config(path: str | Path | dict[str, Any], **overrides: Any) -> Tun
         data, src = load_yaml(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
     r = Reader(data, src)
-    env = read_env_spec(r.sub("env"), "env/spms_static.yaml")
+    env = read_env_spec(r.sub("env"), "pkg:env/spms_static.yaml")
     cfg = TuneConfig(
         env=env,
         objective=r.choice("objective", list(OBJECTIVES), default="return"),

@@ -30,8 +30,9 @@ from washout_gym.envs.errors import ScenarioError
 from washout_gym.envs.io import exclusive_lock
 from washout_gym.envs.scenarios.record import Scenario
 
-GENERATOR_VERSION = "jsbsim-flight/2"
-"""Version of the flight scripts; part of every cache key."""
+GENERATOR_VERSION = "jsbsim-flight/3"
+"""Version of the flight scripts; part of every cache key (3: the attitude held in the principal
+range, psi no longer unwrapped, so older entries are not read back)."""
 
 ENV_VAR = "WASHOUT_GYM_CACHE"
 

@@ -13,7 +13,8 @@ field                   shape      unit and frame
 ``angular_rate``        (N, 3)     body rates (p, q, r) [rad/s, body axes]
 ``angular_accel``       (N, 3)|-   body angular accelerations (pdot, qdot, rdot) [rad/s²], or None
 ``attitude``            (N, 3)|-   Euler angles (phi, theta, psi) [rad], yaw-pitch-roll order,
-                                   psi unwrapped, or None
+                                   principal range (phi, psi in [-pi, pi], theta in
+                                   [-pi/2, pi/2]; any real angle is wrapped to it), or None
 ======================  =========  ===============================================================
 
 plus ``name``, ``family``, ``source`` (``"synthetic"``, ``"jsbsim"`` or ``"file"``) and
@@ -56,6 +57,7 @@ from washout_gym.envs.reading import (
     parse_json,
     read_npy,
 )
+from washout_gym.envs.scenarios.attitude import interpolate_euler, principal_euler
 from washout_gym.envs.scenarios.validation import (
     ImplausibleScenario,
     check_plausible,
@@ -167,6 +169,11 @@ class Scenario:
             v = getattr(self, opt)
             if v is not None:
                 object.__setattr__(self, opt, _as_array(opt, v, (3,), n))
+        if self.attitude is not None:          # angles are periodic: the principal range
+            att = principal_euler(self.attitude)
+            if att is not self.attitude:
+                att.flags.writeable = False
+                object.__setattr__(self, "attitude", att)
         where = f"scenario {self.name!r}"
         object.__setattr__(self, "params", _freeze_params(self.params, where))
         limits = limits_of(self.params, where)
@@ -245,8 +252,8 @@ class Scenario:
 
     def resample(self, dt: float) -> Scenario:
         """The scenario on a uniform grid of period ``dt`` [s] from 0 to at most the last
-        sample, by linear interpolation of every channel. Psi is unwrapped already, so angles
-        interpolate without jumps."""
+        sample, by linear interpolation of every channel but the attitude, which is
+        interpolated as a rotation (:func:`~.attitude.interpolate_euler`: no jump at a wrap)."""
         if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0.0):
             raise ScenarioError(f"resample: dt must be a positive number of seconds, got "
                                 f"{quote(dt)}")
@@ -266,7 +273,9 @@ class Scenario:
 
         return Scenario(self.name, self.family, self.source, t_new,
                         interp(self.specific_force), interp(self.angular_rate),  # type: ignore[arg-type]
-                        interp(self.angular_accel), interp(self.attitude), dict(self.params))
+                        interp(self.angular_accel),
+                        None if self.attitude is None else
+                        interpolate_euler(t_new, self.t, self.attitude), dict(self.params))
 
     # -- files -----------------------------------------------------------------------------------
 

@@ -25,8 +25,8 @@ they are read, JSON nesting).
 
 Validation errors (:class:`ScenarioError`) name the file, the line (CSV, 1-based, as an editor
 shows it) or sample (NPZ), and the column: empty or truncated file, missing or unknown column,
-unknown unit, a value that is not a number or not finite, time not strictly increasing or not
-regular (an interval more than 1 % from the median), a record shorter than an episode, and
+unknown unit, a value that is not a number or not finite, time not strictly increasing, a gap in
+the time base longer than the ``gap_s`` limit, a record shorter than an episode, and
 every plausibility check of :mod:`washout_gym.envs.scenarios.validation` (sample period,
 specific force peak and median, gravity, rates, angles, consistency of attitude, rates and
 angular accelerations), the same checks any :class:`Scenario` passes.
@@ -50,6 +50,7 @@ from washout_gym.envs.reading import (
     parse_json,
     read_npy,
 )
+from washout_gym.envs.scenarios.attitude import interpolate_euler
 from washout_gym.envs.scenarios.record import SOURCES, Scenario
 from washout_gym.envs.scenarios.validation import (
     PARAMS_KEY,
@@ -83,7 +84,11 @@ DEFAULT_MIN_DURATION_S = 20.0
 """Shortest record accepted by default [s]: one episode is one scenario (docs/physics.md §8)."""
 
 IRREGULAR_RTOL = 0.01
-"""A sample interval more than this fraction away from the median one is an error."""
+"""A time base whose every interval is within this fraction of the median one is regular (put on
+the exact grid of its mean interval); otherwise it is resampled (:func:`regular_time_base`)."""
+
+TIME_BASE_KEY = "time_base"
+"""Key of a scenario's ``params`` saying how an irregular time base was made regular."""
 
 META_KEYS = ("name", "family", "source", "params")
 
@@ -125,7 +130,10 @@ def read_recording(path: str | Path, *, min_duration_s: float = DEFAULT_MIN_DURA
     ``name`` / ``family`` override the file's metadata (defaults: the ``# name:`` header or the
     file stem; family ``recordings``). A time axis that does not start at 0 is shifted (the
     offset goes to ``params['t0_s']``); one that is regular to 1 % but not to 1e-6 is put on the
-    exact grid of its mean interval. ``plausibility``: explicit allowances for checks of
+    exact grid of its mean interval; a jittered or gappy one (gaps up to the ``gap_s`` limit) is
+    resampled onto the grid of its median interval (:func:`regular_time_base`; what was done
+    goes to ``params['time_base']``). Angles are periodic: any real value is accepted and
+    wrapped to the principal range. ``plausibility``: explicit allowances for checks of
     :mod:`~washout_gym.envs.scenarios.validation` this flight really fails (kept in the
     scenario's ``params``). A scenario NPZ (:meth:`Scenario.to_npz`) passes the same checks.
     """
@@ -348,6 +356,18 @@ def _validate(p: Path, cols: list[Column], data: np.ndarray, lines: np.ndarray,
     params = dict(meta.get("params", {}))
     if plausibility:
         params[PARAMS_KEY] = {**(params.get(PARAMS_KEY) or {}), **plausibility}
+    limits = limits_of(params, str(p))
+    regular = _regular_steps(t)
+    if not regular:
+        gap = _largest_gap(t, limits.gap_s)
+        if gap is not None:
+            i = gap + 1
+            raise ScenarioError(
+                f"{_where(p, lines, i)}, column {tc!r}: a gap of {number(t[i] - t[i - 1])} s "
+                f"in the time base, from t = {number(data[i - 1, by_qty['t']])} to "
+                f"{number(data[i, by_qty['t']])} (file units), longer than the "
+                f"{number(limits.gap_s)} s a recording may miss (check 'gap_s': samples are "
+                f"interpolated across shorter gaps only); {_allow_hint_gap()}")
     try:  # the sample period before the duration: a unit mix-up explains a "short" record
         check_time(t, limits_of(params, str(p)))
     except ImplausibleScenario as exc:
@@ -360,14 +380,19 @@ def _validate(p: Path, cols: list[Column], data: np.ndarray, lines: np.ndarray,
                             f"needed")
     t0 = float(t[0])
     t = t - t0
-    span = t[-1] / (n - 1)
-    if np.max(np.abs(np.diff(t) - span)) > 1e-6 * span:
-        t = np.arange(n, dtype=np.float64) * span
     if t0 != 0.0:
         params["t0_s"] = t0
+    trios = {f: np.stack([si[:, by_qty[q]] for q in qs], axis=1)
+             for f, qs in FIELD_QUANTITIES.items() if all(q in by_qty for q in qs)}
+    if regular:
+        span = t[-1] / (n - 1)
+        if np.max(np.abs(np.diff(t) - span)) > 1e-6 * span:
+            t = np.arange(n, dtype=np.float64) * span
+    else:
+        t, trios, params[TIME_BASE_KEY] = regular_time_base(t, trios)
 
     def trio(qs: tuple[str, ...]) -> np.ndarray:
-        return np.stack([si[:, by_qty[q]] for q in qs], axis=1)
+        return trios[next(f for f, fq in FIELD_QUANTITIES.items() if fq == qs)]
 
     try:
         return Scenario(
@@ -417,7 +442,7 @@ def _column_roles(p: Path, cols: list[Column]) -> tuple[dict[str, int], dict[str
 def _check_time_steps(p: Path, t: np.ndarray, raw_t: np.ndarray, lines: np.ndarray,
                       tc: str) -> None:
     """An error unless the time ``t`` [s] (``raw_t`` as the file has it, column ``tc``)
-    strictly increases with a constant step (to :data:`IRREGULAR_RTOL` of the median)."""
+    strictly increases."""
     steps = np.diff(t)
     nonmono = np.flatnonzero(steps <= 0.0)
     if nonmono.size:
@@ -426,14 +451,53 @@ def _check_time_steps(p: Path, t: np.ndarray, raw_t: np.ndarray, lines: np.ndarr
                             f"{number(raw_t[i])} does not increase (previous "
                             f"{number(raw_t[i - 1])}); time must be strictly "
                             f"increasing")
+
+
+def _regular_steps(t: np.ndarray) -> bool:
+    """Whether every interval of ``t`` [s] is within :data:`IRREGULAR_RTOL` of the median."""
+    steps = np.diff(t)
     med = float(np.median(steps))
-    irregular = np.flatnonzero(np.abs(steps - med) > IRREGULAR_RTOL * med)
-    if irregular.size:
-        i = int(irregular[0]) + 1
-        raise ScenarioError(f"{_where(p, lines, i)}, column {tc!r}: irregular time step "
-                            f"{number(steps[i - 1])} s (median {number(med)} s); the sample "
-                            f"period must be constant to {IRREGULAR_RTOL:.0%} (resample the "
-                            f"file first)")
+    return bool(np.all(np.abs(steps - med) <= IRREGULAR_RTOL * med))
+
+
+def _largest_gap(t: np.ndarray, gap_s: float) -> int | None:
+    """Index of the first interval of ``t`` longer than ``gap_s`` [s], or None."""
+    over = np.flatnonzero(np.diff(t) > gap_s)
+    return int(over[0]) if over.size else None
+
+
+def _allow_hint_gap() -> str:
+    return (f"if the flight really is so, allow it explicitly with params "
+            f"{{{PARAMS_KEY!r}: {{'gap_s': ...}}}}, or split the file at the gap")
+
+
+def regular_time_base(t: np.ndarray, fields: Mapping[str, np.ndarray]
+                      ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, Any]]:
+    """A jittered or gappy time base ``t`` [s, from 0, strictly increasing] and the fields
+    sampled on it -> the same on a regular grid whose step is the median interval (from 0 to
+    at most the last sample), and what was done (for the scenario's ``params``).
+
+    Forces, rates and angular accelerations are interpolated linearly; the attitude as a
+    rotation (:func:`~washout_gym.envs.scenarios.attitude.interpolate_euler`: unit
+    quaternions, so a wrap of an angle is no jump). Gaps longer than the plausibility limit
+    ``gap_s`` are refused before this is called."""
+    steps = np.diff(t)
+    dt = float(np.median(steps))
+    m = int(np.floor(t[-1] / dt * (1.0 + 1e-12))) + 1
+    grid = np.arange(m, dtype=np.float64) * dt
+    out = {}
+    for f, v in fields.items():
+        if f == "attitude":
+            out[f] = interpolate_euler(grid, t, v)
+        else:
+            out[f] = np.stack([np.interp(grid, t, v[:, j]) for j in range(v.shape[1])], axis=1)
+    dropped = int(np.sum(np.maximum(np.rint(steps / dt) - 1.0, 0.0)))
+    note = {"resampled_to_dt_s": dt, "samples_read": int(t.shape[0]), "samples": m,
+            "interval_min_s": float(steps.min()), "interval_max_s": float(steps.max()),
+            "jitter_rms": float(np.sqrt(np.mean((steps / dt - np.rint(steps / dt)) ** 2))),
+            "dropped_samples_est": dropped,
+            "method": "linear per channel; attitude as unit quaternions"}
+    return grid, out, note
 
 
 def _locate(p: Path, exc: ImplausibleScenario, cols: list[Column], data: np.ndarray,

@@ -20,17 +20,24 @@ check                          default                     catches
 ``peak_rate_rad_s``            |p|, |q|, |r| <= 10 rad/s   deg/s labelled ``rad_s``
 ``rms_rate_rad_s``             RMS |omega| <= 1 rad/s      deg/s labelled ``rad_s`` (moderate)
 ``peak_angular_accel_rad_s2``  <= 100 rad/s²               deg/s² labelled ``rad_s2``
-``phi_rad``, ``theta_rad``     |phi| <= pi, |theta| <=     degrees labelled ``rad``
-                               pi/2
 ``attitude_consistency``       0.5                         attitude and body rates that do not
                                                            agree (one of them in degrees)
 ``accel_consistency``          0.5                         angular accelerations that are not
                                                            the rates' derivative
+``gap_s``                      0.5 s                       a recording's time base missing
+                                                           more than 0.5 s at once (shorter
+                                                           gaps and jitter are resampled,
+                                                           :mod:`.recordings`)
 =============================  ==========================  =====================================
 
-The consistency checks compare, over 0.5 s windows, the change of the attitude (of the rates)
-with the integral of the Euler rates from the body rates (of the angular accelerations); the
-value is the largest relative RMS mismatch allowed.
+The consistency checks compare, over 0.5 s windows, the change of the rates with the integral
+of the angular accelerations, and the change of the attitude, as a rotation vector in body
+axes (:func:`~washout_gym.envs.scenarios.attitude.window_rotations`: angles are periodic, so a
+heading through north, a full roll or a loop through theta = +-90 deg is no change of its own),
+with the integral of the body rates (windows shortened so that no change nears pi at the peak
+rate); the value is the largest relative RMS mismatch allowed. Angles need no range check:
+every scenario holds its attitude in the principal range
+(:func:`~washout_gym.envs.scenarios.attitude.principal_euler`), any real angle wrapped to it.
 
 A real flight outside a default (a sustained 6 g turn, an inverted pass, a spin) is allowed
 *explicitly*, and the allowance travels with the scenario in its ``params``: ``params =
@@ -50,6 +57,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.errors import ScenarioError
+from washout_gym.envs.scenarios.attitude import window_rotations
 from washout_gym.envs.text import number, quote
 from washout_gym.envs.units import G0
 
@@ -60,6 +68,11 @@ PARAMS_KEY = "plausibility"
 
 WINDOW_S = 0.5
 """Window of the consistency checks [s]."""
+
+ATTITUDE_WINDOW_RAD = 1.5
+"""Largest attitude change [rad] a window of the attitude check may span at the peak body rate
+(the window is shortened below :data:`WINDOW_S` for fast rotation, so that no change nears pi,
+where a rotation vector is ambiguous)."""
 
 
 @dataclass(frozen=True)
@@ -75,10 +88,9 @@ class Plausibility:
     peak_rate_rad_s: float = 10.0
     rms_rate_rad_s: float = 1.0
     peak_angular_accel_rad_s2: float = 100.0
-    phi_rad: float = math.pi + 1e-6
-    theta_rad: float = math.pi / 2 + 1e-6
     attitude_consistency: float = 0.5
     accel_consistency: float = 0.5
+    gap_s: float = 0.5
 
     def with_allowances(self, allowances: Any, where: str) -> Plausibility:
         """These limits with ``allowances`` (a mapping of check name to a number, or to a
@@ -149,7 +161,7 @@ def check_plausible(t: Array, f: Array, w: Array, wdot: Array | None, att: Array
     """Raise :class:`ImplausibleScenario` for the first failed check (module docstring).
 
     t [s] (uniform, from 0), f [m/s², body axes, gravity included], w [rad/s], wdot [rad/s²]
-    or None, att (phi, theta, psi) [rad] or None."""
+    or None, att (phi, theta, psi) [rad] or None (any range: compared as rotations)."""
     dt = check_time(t, limits)
     _peak(f, limits.peak_specific_force_g * G0, "specific_force", "peak_specific_force_g",
           "m/s²", "specific force in g or ft/s² labelled m_s2?")
@@ -188,20 +200,16 @@ def check_plausible(t: Array, f: Array, w: Array, wdot: Array | None, att: Array
                     "the angular accelerations are not the derivative of the body rates "
                     "(one of them in degrees?)")
     if att is not None:
-        for axis, (name, cap) in enumerate((("phi", limits.phi_rad),
-                                            ("theta", limits.theta_rad))):
-            col = att[:, axis]
-            over = np.flatnonzero(np.abs(col) > cap)
-            if over.size:
-                i = int(over[0])
-                raise ImplausibleScenario(
-                    f"{name} = {number(col[i])} rad at sample {i} is beyond +-{number(cap)} "
-                    f"rad (check '{name}_rad': angles in degrees labelled rad?); "
-                    f"{_allow_hint(name + '_rad')}", f"{name}_rad", "attitude", axis, i)
-        _consistent(att, _euler_rates(att, w), dt, limits.attitude_consistency,
-                    "attitude_consistency", "attitude",
-                    "the attitude does not follow from the body rates (angles or rates in "
-                    "degrees labelled rad?)")
+        # the attitude's change over each window as a rotation (no wrap, no gimbal lock)
+        # against the body rates' integral; windows short enough that no change nears pi
+        peak = float(np.max(np.abs(w), initial=0.0))
+        k = max(1, min(int(round(WINDOW_S / dt)), int(ATTITUDE_WINDOW_RAD / max(peak * dt,
+                                                                                  1e-12))))
+        if att.shape[0] > k:
+            _compare_windows(window_rotations(att, k), _window_integrals(w, dt, k),
+                             limits.attitude_consistency, "attitude_consistency", "attitude",
+                             k * dt, "the attitude does not follow from the body rates "
+                             "(angles or rates in degrees labelled rad?)")
 
 
 def check_time(t: Array, limits: Plausibility = DEFAULT) -> float:
@@ -233,16 +241,11 @@ def _peak(a: Array, cap: float, field: str, check: str, unit: str, why: str) -> 
             check, field, axis, i)
 
 
-def _euler_rates(att: Array, w: Array) -> Array:
-    """Euler-angle rates (phi, theta, psi dot) [rad/s] from body rates, yaw-pitch-roll."""
-    phi, theta = att[:, 0], att[:, 1]
-    p, q, r = w[:, 0], w[:, 1], w[:, 2]
-    sp, cp = np.sin(phi), np.cos(phi)
-    ct = np.cos(theta)
-    ct = np.where(np.abs(ct) < 0.05, np.copysign(0.05, ct), ct)
-    tt = np.sin(theta) / ct
-    return np.stack([p + tt * (q * sp + r * cp), q * cp - r * sp, (q * sp + r * cp) / ct],
-                    axis=1)
+def _window_integrals(xdot: Array, dt: float, k: int) -> Array:
+    """``(N - k, C)`` trapezoidal integrals of ``xdot`` over the windows [i, i + k]."""
+    cum = np.concatenate([np.zeros((1, xdot.shape[1])),
+                          np.cumsum(0.5 * (xdot[1:] + xdot[:-1]) * dt, axis=0)])
+    return cum[k:] - cum[:-k]
 
 
 def _consistent(x: Array, xdot: Array, dt: float, tolerance: float, check: str, field: str,
@@ -251,17 +254,20 @@ def _consistent(x: Array, xdot: Array, dt: float, tolerance: float, check: str, 
     k = max(1, int(round(WINDOW_S / dt)))
     if x.shape[0] <= k:
         return
-    cum = np.concatenate([np.zeros((1, x.shape[1])),
-                          np.cumsum(0.5 * (xdot[1:] + xdot[:-1]) * dt, axis=0)])
-    d_x = x[k:] - x[:-k]
-    d_int = cum[k:] - cum[:-k]
+    _compare_windows(x[k:] - x[:-k], _window_integrals(xdot, dt, k), tolerance, check, field,
+                     k * dt, what)
+
+
+def _compare_windows(d_x: Array, d_int: Array, tolerance: float, check: str, field: str,
+                     window_s: float, what: str) -> None:
+    """Relative RMS mismatch of the windows' changes ``d_x`` and integrals ``d_int``."""
     scale = max(float(np.sqrt(np.mean(d_x ** 2))), float(np.sqrt(np.mean(d_int ** 2))))
     if scale < 1e-3:  # (almost) no motion: nothing to compare
         return
     err = float(np.sqrt(np.mean((d_x - d_int) ** 2))) / scale
     if err > tolerance:
         raise ImplausibleScenario(
-            f"{what}: relative mismatch {number(err)} over {number(k * dt)} s windows, more "
+            f"{what}: relative mismatch {number(err)} over {number(window_s)} s windows, more "
             f"than {number(tolerance)} (check {check!r}); {_allow_hint(check)}", check, field)
 
 
