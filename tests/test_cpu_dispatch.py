@@ -65,3 +65,4 @@ def test_golden_and_replays_hold_under_numpys_baseline_dispatch() -> None:
                           *TESTS], cwd=ROOT, env=env, capture_output=True, text=True)
     assert out.returncode == 0, (f"under NPY_DISABLE_CPU_FEATURES={' '.join(extra)!r}:\n"
                                  + out.stdout[-4000:] + out.stderr[-2000:])
+

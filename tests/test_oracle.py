@@ -96,3 +96,23 @@ def test_tune_oracle_command(tmp_path: Path, capsys) -> None:
     assert main(args) == 0
     assert "0 scenarios tuned" in capsys.readouterr().out
     assert list(json.loads(out.read_text())["scenarios"]) == ["steps-roll-s1"]
+
+
+def test_cache_keys_do_not_depend_on_the_last_bit() -> None:
+    """Another CPU's exp/log/sin may differ in the last bit: a key made of such values is
+    the same when they differ by an ulp, and a generated scenario is keyed by its recipe, not
+    by the bytes its generator computed on this machine."""
+    from washout_gym.envs.scenarios import ScenarioLibrary
+    from washout_gym.train.oracle import _sha, scenario_identity
+
+    x = 0.1 + 0.2
+    assert _sha({"a": x, "b": [np.float64(x)]}) == _sha({"a": np.nextafter(x, 1.0),
+                                                          "b": [np.nextafter(x, 0.0)]})
+    assert _sha({"a": x}) != _sha({"a": x * (1 + 1e-9)})
+    lib = ScenarioLibrary.from_config("pkg:scenarios.yaml")
+    sc = lib.get("dryden-moderate-s0")
+    ulp = sc.replace(specific_force=np.nextafter(sc.specific_force, np.inf))
+    assert scenario_identity(ulp) == scenario_identity(sc) and ulp.digest() != sc.digest()
+    rec = sc.replace(source="file")
+    assert scenario_identity(rec.replace(specific_force=rec.specific_force * 1.001)) != \
+        scenario_identity(rec)

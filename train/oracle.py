@@ -18,8 +18,9 @@ scenario: a bound on those anchors by construction.
 
 Cache: the oracle file (JSON) is its own cache. Every scenario's entry carries a key, the
 SHA-256 of what the entry depends on: the env's physics and action mapping
-(:func:`env_digest`), the scenario's content (:meth:`Scenario.digest`), the physics code
-(:func:`code_digest`) and the tuner settings. Rebuilding tunes only the scenarios whose key is
+(:func:`env_digest`), the scenario (:func:`scenario_identity`: its recipe, or a recording's
+data), the physics and generator code (:func:`code_digest`) and the tuner settings, every float
+rounded to 12 significant digits so that a key is the same on every CPU. Rebuilding tunes only the scenarios whose key is
 missing or stale (also taking entries from other oracle files given as caches), so the
 committed ``docs/results/agents/oracle.json`` lets ``make experiment`` and ``evaluate`` reuse
 it until the physics, the env or a scenario changes.
@@ -42,6 +43,7 @@ from washout_gym.agents.static import ORACLE_FORMAT
 from washout_gym.envs.config import PARAM_INDEX
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.errors import CheckpointError
+from washout_gym.envs.scenarios.record import Scenario
 from washout_gym.train.run_config import EnvSpec
 from washout_gym.train.tuning import Problem, tune_lockstep
 
@@ -59,8 +61,15 @@ class OracleConfig:
     starts: tuple[tuple[float, ...], ...] = ()
 
 
+KEY_DIGITS = 12
+"""Significant digits of every float in a cache key: numpy's exp/log/sin (and libm's) differ
+in the last bit between CPUs, so a key made of exact float bytes would differ between
+machines; a key of rounded values is the same wherever the same settings were computed."""
+
+
 def _canon(x: Any) -> Any:
-    """A JSON-able, order-stable form of configuration data (dataclasses, arrays, tuples)."""
+    """A JSON-able, order-stable form of configuration data (dataclasses, arrays, tuples),
+    floats rounded to :data:`KEY_DIGITS` significant digits."""
     if is_dataclass(x) and not isinstance(x, type):
         return _canon(asdict(x))
     if isinstance(x, dict):
@@ -70,8 +79,25 @@ def _canon(x: Any) -> Any:
     if isinstance(x, np.ndarray):
         return _canon(x.tolist())
     if isinstance(x, np.generic):
-        return x.item()
+        return _canon(x.item())
+    if isinstance(x, float):
+        return float(f"{x:.{KEY_DIGITS}g}")
     return x
+
+
+def scenario_identity(sc: Scenario) -> str:
+    """What decides a scenario's episodes, the same on every CPU: a generated scenario
+    (synthetic, JSBSim) by its recipe (name, family, source and the parameters that made it,
+    :func:`_canon`-rounded; the generators' code is in :func:`code_digest`), a recording by
+    the bytes of its time, specific force and rates (read and resampled without
+    transcendentals). Its attitude is not an input of the physics."""
+    if sc.source != "file":
+        return _sha({"name": sc.name, "family": sc.family, "source": sc.source,
+                     "params": dict(sc.params)})
+    h = hashlib.sha256()
+    for a in (sc.t, sc.specific_force, sc.angular_rate):
+        h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
+    return h.hexdigest()
 
 
 def _sha(data: Any) -> str:
@@ -90,14 +116,14 @@ def env_digest(cfg: EnvConfig) -> str:
 
 
 def code_digest() -> str:
-    """SHA-256 of the source of the physics and of the episode runner (the package's
-    ``envs/physics/``, ``envs/config/`` and ``envs/episodes.py``): a changed model changes
-    every oracle key."""
+    """SHA-256 of the source of the physics, of the episode runner and of the scenario
+    generators (the package's ``envs/physics/``, ``envs/config/``, ``envs/episodes.py`` and
+    ``envs/scenarios/``): a changed model or generator changes every oracle key."""
     import washout_gym.envs as envs
 
     root = Path(envs.__file__).parent
     files = sorted([*root.glob("physics/**/*.py"), *root.glob("config/*.py"),
-                    root / "episodes.py"])
+                    *root.glob("scenarios/*.py"), root / "episodes.py"])
     h = hashlib.sha256()
     for f in files:
         h.update(str(f.relative_to(root)).encode())
@@ -141,7 +167,7 @@ def scenario_keys(spec: EnvSpec, names: Sequence[str], tuner: OracleConfig) -> d
     cfg = spec.build()
     lib = ScenarioLibrary.from_config(cfg.scenario_config)
     env, code = env_digest(cfg), code_digest()
-    return {n: entry_key(env, code, lib.get(n).digest(), tuner) for n in names}
+    return {n: entry_key(env, code, scenario_identity(lib.get(n)), tuner) for n in names}
 
 
 def stale_scenarios(data: dict[str, Any], cfg: EnvConfig, names: Sequence[str]) -> list[str]:
@@ -157,7 +183,7 @@ def stale_scenarios(data: dict[str, Any], cfg: EnvConfig, names: Sequence[str]) 
     env, code = env_digest(cfg), code_digest()
     entries = data.get("scenarios", {})
     return [n for n in names if n not in entries or entries[n].get("key") !=
-            entry_key(env, code, lib.get(n).digest(), tuner)]
+            entry_key(env, code, scenario_identity(lib.get(n)), tuner)]
 
 
 def build_oracle(spec: EnvSpec, names: Sequence[str], output: str | Path,
