@@ -22,8 +22,8 @@ SHA-256 of what the entry depends on: the env's physics and action mapping
 data), the physics and generator code (:func:`code_digest`) and the tuner settings, every float
 rounded to 12 significant digits so that a key is the same on every CPU. Rebuilding tunes
 only the scenarios whose key is missing or stale (also taking entries from other oracle files
-given as caches), so the committed ``docs/results/agents/oracle.json`` lets ``make experiment`` and ``evaluate`` reuse
-it until the physics, the env or a scenario changes.
+given as caches), so the committed ``docs/results/agents/oracle.json`` lets ``make
+experiment`` and ``evaluate`` reuse it until the physics, the env or a scenario changes.
 """
 
 from __future__ import annotations
