@@ -12,8 +12,16 @@ import pytest
 
 @pytest.fixture(scope="session", autouse=True)
 def _isolated_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """One scenario cache for the run, shared by pytest-xdist's workers (their base folders
+    are siblings; the cache itself is safe for concurrent builders: a lock per entry), so
+    each JSBSim flight and resampled bank is made once per run."""
     if "WASHOUT_GYM_CACHE" not in os.environ:
-        os.environ["WASHOUT_GYM_CACHE"] = str(tmp_path_factory.mktemp("washout-cache"))
+        base = tmp_path_factory.getbasetemp()
+        if os.environ.get("PYTEST_XDIST_WORKER"):
+            base = base.parent
+        cache = base / "washout-cache"
+        cache.mkdir(exist_ok=True)
+        os.environ["WASHOUT_GYM_CACHE"] = str(cache)
 
 
 def _renamed_recording(folder: Path, name: str, family: str | None = None,

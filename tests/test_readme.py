@@ -1,6 +1,10 @@
 """The README's recipes run as written: every code block of its "Recipes" section is executed,
 each recipe in a fresh folder (bash blocks with ``bash -euo pipefail``, Python blocks with this
-interpreter), and what each recipe promises is checked in the files it writes."""
+interpreter), and what each recipe promises is checked in the files it writes.
+
+The first recipe (tune, train, evaluate on the whole held-out split) runs as written in the
+slow suite (``make test-slow``); the default suite runs it with :data:`SHORT`'s budgets (the
+same commands, the same checks, three held-out scenarios)."""
 
 from __future__ import annotations
 
@@ -10,6 +14,8 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
@@ -36,15 +42,27 @@ def test_the_readme_has_the_three_recipes() -> None:
         assert blocks and all(lang in ("bash", "python") for lang, _ in blocks), title
 
 
-def run_recipe(title: str, folder: Path) -> str:
+SHORT_SCENARIOS = ("fighter-turn-s0", "omct-surge-k+0", "multisine-lateral-s0")
+"""Held-out scenarios the short version evaluates (checked to be held-out below)."""
+
+SHORT = (("--budget 16", "--budget 4"), ("--total-timesteps 4096", "--total-timesteps 512"),
+         ("--split heldout", "--scenarios " + " ".join(SHORT_SCENARIOS)))
+"""The short version's substitutions in the first recipe's commands."""
+
+
+def run_recipe(title: str, folder: Path, short: bool = False) -> str:
     """Run the blocks of one recipe in ``folder`` (a clone's root: ``docs/`` is linked in);
-    returns their standard output."""
+    returns their standard output. ``short``: with the :data:`SHORT` substitutions (each must
+    apply)."""
     (folder / "docs").symlink_to(REPO / "docs")
     env = dict(os.environ)
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
     env["WASHOUT_GYM_PROGRESS"] = "lines"
     out = []
     for lang, code in recipes()[title]:
+        for old, new in SHORT if short else ():
+            assert old in code, f"the short version's {old!r} is not in the recipe any more"
+            code = code.replace(old, new)
         argv = ["bash", "-euo", "pipefail", "-c", code] if lang == "bash" else \
             [sys.executable, "-c", code]
         proc = subprocess.run(argv, cwd=folder, env=env, capture_output=True, text=True,
@@ -60,13 +78,18 @@ def rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def test_recipe_train_and_compare(tmp_path: Path) -> None:
+@pytest.mark.parametrize("length", ["short", pytest.param("as_written", marks=pytest.mark.slow)])
+def test_recipe_train_and_compare(tmp_path: Path, length: str) -> None:
     from washout_gym.envs.scenarios import ScenarioLibrary
 
-    out = run_recipe(RECIPES[0], tmp_path)
+    short = length == "short"
+    out = run_recipe(RECIPES[0], tmp_path, short=short)
     res = tmp_path / "results" / "recipe"
     got = rows(res / "results.csv")
     heldout = ScenarioLibrary.from_config().names("heldout")
+    if short:
+        assert set(SHORT_SCENARIOS) <= set(heldout)
+        heldout = list(SHORT_SCENARIOS)
     assert {r["agent"] for r in got} == {"reference", "tuned", "ppo"}
     assert len(got) == 3 * len(heldout)
     assert (tmp_path / "runs" / "recipe" / "ppo" / "best.zip").is_file()
