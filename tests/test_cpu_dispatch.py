@@ -21,10 +21,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# What a different CPU must reproduce: the stored golden trajectories (across machines), and
-# the seeded replays (within one process, under whichever kernels numpy picked).
+# What a different CPU must reproduce: the stored golden trajectories (across machines; every
+# core case, which is where the parameter schedule goes through numpy's exp/log, and one case
+# of each other kind per base), and the seeded replays (within one process, under whichever
+# kernels numpy picked).
+GOLDEN = "tests/test_golden.py::test_"
 TESTS = [
-    "tests/test_golden.py",
+    GOLDEN + "core_with_parameter_schedule_reproduces_the_golden_run",
+    GOLDEN + "vector_env_reproduces_the_golden_run[spms_exact_guard]",
+    GOLDEN + "vector_env_reproduces_the_golden_run[fsaa_noguard]",
+    GOLDEN + "single_env_reproduces_the_golden_run[spms_exact_guard]",
     "tests/test_env.py::test_seeded_replay_is_bit_for_bit",
     "tests/test_core.py::test_simulate_with_a_schedule_replays_an_episode_bit_for_bit",
     "tests/test_evaluate.py::test_replay_reproduces_the_env_exactly",
