@@ -551,6 +551,20 @@ def npy_member_names(allowed_names: Callable[[str], str | None]) -> Callable[[st
     return check
 
 
+def check_samples(count: int, where: str, error: ErrorType) -> None:
+    """``error`` if a time history of ``count`` samples (about 100 bytes each over a
+    scenario's channels) would pass the ``samples`` limit: checked before a grid is allocated
+    by whatever resamples (the simulator's step, a jittered time base onto a regular one). A
+    resource limit is the user's, through ``$WASHOUT_GYM_LIMITS`` or :func:`read_limits`; a
+    file's plausibility allowances (its ``# params``) never raise it."""
+    cap = current_limits().samples
+    if count > cap:
+        raise error(f"{where}: {count} samples, more than the {cap} allowed (limit 'samples', "
+                    f"about {96 * cap / 2**30:.1f} GiB of time history at that size; a "
+                    f"recording's '# params' plausibility allowances never raise it: raise it "
+                    f"yourself with ${ENV_VAR}=samples=N or read_limits(samples=N))")
+
+
 # ---------------------------------------------------------------------------------------------
 # Numbers in parsed data
 # ---------------------------------------------------------------------------------------------

@@ -124,3 +124,19 @@ def test_resources_kinematics_missing_header_is_an_input_error(tmp_path: Path) -
     p.write_text("\n\n", encoding="utf-8")
     with pytest.raises(InputError, match="empty file"):
         read_poses_csv(p)
+
+
+def test_resources_params_allowances_never_lift_the_limit_of_a_jittered_time_base(
+        tmp_path: Path) -> None:
+    # 100 samples 0.01 s apart, then one 10^6 s later, allowed by the file's own params: a
+    # regular grid at the median step would hold 10^8 samples
+    lift = json.dumps({"plausibility": {"gap_s": 1e9, "duration_s": 1e9, "dt_s": [1e-4, 1e7]}})
+    p = tmp_path / "gappy.csv"
+    rows = [f"{i * 0.01:.2f},0.1,0,-9.81,0,0,0\n" for i in range(100)]
+    rows.append("1000000,0.1,0,-9.81,0,0,0\n")
+    p.write_text(f"# params: {lift}\n{HEADER}\n" + "".join(rows), encoding="utf-8")
+    assert p.stat().st_size < 4000
+    with pytest.raises(ScenarioError, match=r"gappy.csv: the regular time base .* samples, "
+                                            r"more than the 10000000 allowed \(limit "
+                                            r"'samples'.*never raise it"):
+        read_recording(p)
