@@ -6,6 +6,11 @@
              - w_viol * (number of sim steps with a stroke violation)
              - w_act * mean((a_t - a_{t-1})²)                 action change
 
+The three limit terms are multiplied by ``reward.limit_weight`` (default 1): their bracket is
+the limit-use penalty of :mod:`washout_gym.envs.limits`, whose episode mean over agent steps is
+that module's limit use L (:class:`~washout_gym.envs.limits.LimitPenalty`, the one definition
+the tuner, the oracle and the context fit share).
+
 MS_c is the interval's mean squared perceived error of channel c normalised by its threshold
 (:mod:`washout_gym.envs.physics.metrics`) and MS = sum_c(w_c * MS_c) / sum_c(w_c). The error
 term E depends on the reward's ``mode``:
@@ -64,8 +69,9 @@ def reward_record(w: RewardWeights) -> np.ndarray:
     r = np.zeros(1, dtype=REWARD)
     r["perceived_error"], r["channel"] = w.perceived_error, cw
     r["channel_total"] = total if total > 0 else 1.0
-    r["envelope_hit"], r["guard_activation"] = w.envelope_hit, w.guard_activation
-    r["stroke_violation"], r["action_change"] = w.stroke_violation, w.action_change
+    lw = w.limit_weight  # the limit-use penalty weight (envs/limits.py), 1 by default
+    r["envelope_hit"], r["guard_activation"] = lw * w.envelope_hit, lw * w.guard_activation
+    r["stroke_violation"], r["action_change"] = lw * w.stroke_violation, w.action_change
     r["mode"], r["epsilon"] = REWARD_MODES.index(w.mode), w.epsilon
     return r
 

@@ -153,17 +153,45 @@ def family_index(families: Sequence[str]) -> tuple[list[str], NDArray[np.intp]]:
     return names, np.array([pos[f] for f in families], dtype=np.intp)
 
 
+def macro_mean(values: NDArray[np.float64], families: Sequence[str]) -> NDArray[np.float64]:
+    """The mean over families of the mean over each family's episodes of every row of
+    ``values`` ``(..., S)`` (``(...)``): how the headline averages its log-ratios, and how
+    the limit use (:mod:`washout_gym.envs.limits`) is averaged beside it."""
+    names, idx = family_index(families)
+    v = np.asarray(values, dtype=np.float64)
+    onehot = np.zeros((v.shape[-1], len(names)))
+    onehot[np.arange(v.shape[-1]), idx] = 1.0
+    per_family = (v @ onehot) / onehot.sum(axis=0)
+    return np.asarray(per_family.mean(axis=-1))
+
+
 def macro_log_ratio(err: NDArray[np.float64], ref: NDArray[np.float64],
                     families: Sequence[str]) -> NDArray[np.float64]:
     """H of every row of ``err`` ``(..., S)`` against ``ref`` ``(S,)``: the mean over families
     of the mean log-ratio over each family's episodes (``(...)``). The tuner's ``headline``
     objective and the report use this one function."""
-    names, idx = family_index(families)
-    lr = log_ratio(err, ref)
-    onehot = np.zeros((lr.shape[-1], len(names)))
-    onehot[np.arange(lr.shape[-1]), idx] = 1.0
-    per_family = (lr @ onehot) / onehot.sum(axis=0)
-    return np.asarray(per_family.mean(axis=-1))
+    return macro_mean(log_ratio(err, ref), families)
+
+
+def family_draws(idx: NDArray[np.intp], n_fam: int, resamples: int = BOOTSTRAP_RESAMPLES,
+                 seed: int = BOOTSTRAP_SEED) -> list[NDArray[np.intp]]:
+    """The stratified bootstrap's resamples: per family ``f`` (in order), ``(resamples,
+    members)`` indices drawn with replacement among the episodes ``idx == f``. Every interval
+    of the report draws these same resamples (same generator, same order)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for f in range(n_fam):
+        members = np.flatnonzero(idx == f)
+        out.append(members[rng.integers(0, members.size, size=(resamples, members.size))])
+    return out
+
+
+def macro_mean_resamples(values: NDArray[np.float64], draws: Sequence[NDArray[np.intp]]
+                         ) -> NDArray[np.float64]:
+    """The macro mean (:func:`macro_mean`) of ``values`` ``(S,)`` in every resample of
+    ``draws`` (:func:`family_draws`): ``(resamples,)``."""
+    v = np.asarray(values, dtype=np.float64)
+    return np.asarray(sum(v[d].mean(axis=1) for d in draws) / len(draws))
 
 
 def _bootstrap(ea: NDArray[np.float64], er: NDArray[np.float64], idx: NDArray[np.intp],
@@ -172,15 +200,12 @@ def _bootstrap(ea: NDArray[np.float64], er: NDArray[np.float64], idx: NDArray[np
                           list[tuple[NDArray[np.float64], NDArray[np.float64]]]]:
     """Stratified resamples: H ``(R,)``, M + 1 ``(R,)`` and, per family, (mean log-ratio,
     episode-mean ratio) ``(R,)`` each."""
-    rng = np.random.default_rng(seed)
     lr = log_ratio(ea, er)
     h = np.zeros(resamples)
     sa = np.zeros(resamples)
     sr = np.zeros(resamples)
     fams = []
-    for f in range(n_fam):
-        members = np.flatnonzero(idx == f)
-        draw = members[rng.integers(0, members.size, size=(resamples, members.size))]
+    for draw in family_draws(idx, n_fam, resamples, seed):
         fl = lr[draw].mean(axis=1)
         fa, fr = ea[draw].sum(axis=1), er[draw].sum(axis=1)
         h += fl

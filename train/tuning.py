@@ -10,7 +10,15 @@ scenario, held for the whole episode) on a group of scenarios, by one of two obj
 * ``headline`` -- the evaluation's headline metric (:mod:`washout_gym.train.headline`): the
   macro-average over the group's scenario families of the mean log-ratio of the candidate's
   perceived-error RMS to the reference drive's (a = 0) on the same scenario; a candidate with
-  a stroke violation anywhere is pushed out by :data:`VIOLATION_PENALTY` per scenario share.
+  a stroke violation anywhere is pushed out by :data:`VIOLATION_PENALTY` per scenario share;
+  plus ``limit_weight`` times the macro-average of its limit use
+  (:class:`~washout_gym.envs.limits.LimitPenalty`, the reward's own limit-hit term; 0 by
+  default: the headline alone).
+
+The **static Pareto front** (``front:`` or ``tune --front W ...``, :func:`run_front`) tunes the
+vector again for each of a sweep of ``limit_weight`` values, every problem in lockstep and
+started from the better of the reference and the vector tuned at the config's own weight
+(the front's point at that weight), and writes each point as a static agent file.
 
 Several independent CMA-ES problems (one per group) run in lockstep: each generation, every
 problem's whole population is scored in one batch, ``sum over problems of population x group
@@ -31,10 +39,16 @@ Config (``configs/tune/*.yaml``), read strictly::
     population: 12       # candidates per generation
     sigma0: 0.3          # initial step size, in action units
     output: runs/tune/spms
+    limit_weight: 0.0    # headline objective: + this x macro mean limit use (envs/limits.py)
+    front:               # optional: the static Pareto front (run_front, tune --front)
+      weights: [1, 3]    # limit_weight of each point (the config's own is the tuned vector)
+      budget: 96         # evaluations per point (default: budget)
+      sigma0: 0.15       # initial step from the tuned vector (default: sigma0)
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import time
 from collections.abc import Sequence
@@ -55,7 +69,8 @@ from washout_gym.agents.static import StaticAgent
 from washout_gym.envs.config import PARAM_INDEX, Reader, load_yaml
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.errors import ConfigError
-from washout_gym.train.headline import macro_log_ratio
+from washout_gym.envs.limits import LimitPenalty, agent_substeps, check_limit_weight
+from washout_gym.train.headline import macro_log_ratio, macro_mean
 from washout_gym.train.run_config import EnvSpec, read_env_spec
 
 Array = NDArray[np.float64]
@@ -81,6 +96,18 @@ BAND_EDGES_RAD_S: tuple[float, float] = (0.5, 3.0)
 
 
 @dataclass(frozen=True)
+class FrontConfig:
+    """The static Pareto front of a tune config (``front:``): the ``limit_weight`` of each
+    point (sorted, distinct), CMA-ES evaluations per point, population and initial step size
+    (0: the tune config's)."""
+
+    weights: tuple[float, ...] = ()
+    budget: int = 0
+    population: int = 0
+    sigma0: float = 0.0
+
+
+@dataclass(frozen=True)
 class TuneConfig:
     """A tuning run (see the module docstring for the file format)."""
 
@@ -95,7 +122,17 @@ class TuneConfig:
     switch_in_s: tuple[float, ...] = ()
     """Bank tuning only: the context vectors are scored switched in after each of these
     times [s] from the ``all`` vector (:class:`SwitchInScorer`); empty: from rest."""
+    limit_weight: float = 0.0
+    """Headline objective: the weight of the macro mean limit use added to the log-ratio
+    (:class:`~washout_gym.envs.limits.LimitPenalty`) [log-ratio per unit of limit use]."""
+    front: FrontConfig = field(default_factory=FrontConfig)
     source: str = "<defaults>"
+
+    def penalty(self, weight: float | None = None) -> LimitPenalty:
+        """The limit-use penalty of the tuned env's reward at ``weight`` (default
+        ``limit_weight``)."""
+        return LimitPenalty.of(self.env.build().reward,
+                               self.limit_weight if weight is None else weight)
 
     def to_dict(self) -> dict[str, Any]:
         """The config as a JSON-able mapping (its env spec as :meth:`EnvSpec.to_dict`), without
@@ -103,6 +140,7 @@ class TuneConfig:
         d = asdict(self)
         d["env"] = self.env.to_dict()
         d.pop("source")
+        d["front"] = {**d["front"], "weights": list(self.front.weights)}
         return d
 
 
@@ -114,9 +152,27 @@ def _switch_times(r: Reader) -> tuple[float, ...]:
     return tuple(r.check_float(f"switch_in_s[{i}]", x, 0.0, 3600.0) for i, x in enumerate(v))
 
 
-def read_tune_config(path: str | Path | dict[str, Any], **overrides: Any) -> TuneConfig:
+def _read_front(r: Reader, weights: Sequence[float] | None) -> FrontConfig:
+    """The optional ``front:`` mapping; ``weights`` (``--front``) replace its weights."""
+    f = r.sub("front") if r.has("front") else Reader({}, r.source, "front.", r.base)
+    raw = f.raw("weights", default=[])
+    if weights is not None:
+        raw = list(weights)
+    if not isinstance(raw, (list, tuple)) or len(raw) > 32:
+        raise f.error("weights", raw, "a list of at most 32 limit weights (numbers >= 0)")
+    ws = sorted({check_limit_weight(w, f"{r.source}: front.weights[{i}]")
+                 for i, w in enumerate(raw)})
+    front = FrontConfig(tuple(ws), f.int("budget", 0, 10**7, default=0),
+                        f.int("population", 0, 10**4, default=0),
+                        f.float("sigma0", 0.0, 2.0, default=0.0))
+    f.finish()
+    return front
+
+
+def read_tune_config(path: str | Path | dict[str, Any], front: Sequence[float] | None = None,
+                     **overrides: Any) -> TuneConfig:
     """Read a tune config file (or mapping); ``overrides`` replace top-level keys (None
-    values are ignored)."""
+    values are ignored); ``front`` (``tune --front``) replaces ``front.weights``."""
     if isinstance(path, dict):
         data, src = dict(path), "<tune config mapping>"
     else:
@@ -134,9 +190,16 @@ def read_tune_config(path: str | Path | dict[str, Any], **overrides: Any) -> Tun
         sigma0=r.float("sigma0", 0.0, 2.0, lo_open=True, default=0.3),
         output=r.str("output"),
         switch_in_s=_switch_times(r),
+        limit_weight=check_limit_weight(r.raw("limit_weight", default=0.0),
+                                        f"{src}: key 'limit_weight'"),
+        front=_read_front(r, front),
         source=src,
     )
     r.finish()
+    if cfg.limit_weight > 0 and cfg.objective != "headline":
+        raise r.error("limit_weight", cfg.limit_weight,
+                      "0 with objective 'return' (the return already holds the reward's "
+                      "limit terms: set the env's reward.limit_weight instead)")
     if not cfg.env.build().static:
         raise r.error("env.config", cfg.env.config,
                       "a static env variant (static: true, e.g. env/spms_static.yaml)")
@@ -148,8 +211,9 @@ def read_tune_config(path: str | Path | dict[str, Any], **overrides: Any) -> Tun
 # ---------------------------------------------------------------------------------------------
 
 STAT_KEYS: tuple[str, ...] = ("reward", "perceived_error_rms", "guard_activations",
-                              "envelope_hits", "stroke_violations")
-"""Per-pair results of :meth:`StaticScorer.__call__` (the reward is the episode return)."""
+                              "envelope_hits", "stroke_violations", "steps")
+"""Per-pair results of :meth:`StaticScorer.__call__` (the reward is the episode return,
+``steps`` its sim steps)."""
 
 _STEP_COST_MEMBERS = 32.0
 """The fixed cost of one batched sim step in members' worth (measured: ~33 µs per step plus
@@ -224,7 +288,9 @@ class StaticScorer:
         self.d = len(cfg.action)
         pool = list(dict.fromkeys(self.names))
         run_cfg = load_scenarios(cfg, pool)
-        self.buckets = length_buckets(episode_sim_steps(cfg, self.names))
+        self.agent_substeps = 0  # one agent step per (static) episode
+        self.steps = episode_sim_steps(cfg, self.names).astype(np.float64)
+        self.buckets = length_buckets(self.steps.astype(np.intp))
         self.envs = [WashoutTuningVectorEnv(len(b), run_cfg) for b in self.buckets]
 
     def __len__(self) -> int:
@@ -238,8 +304,9 @@ class StaticScorer:
             env.reset(seed=0, options={"scenario": [self.names[i] for i in idx]})
             _, reward, _, _, info = env.step(a[idx])
             out["reward"][idx] = reward
-            for k in STAT_KEYS[1:]:
+            for k in STAT_KEYS[1:-1]:
                 out[k][idx] = np.asarray(info[k], dtype=np.float64)
+        out["steps"] = self.steps.copy()
         return out
 
 
@@ -270,6 +337,7 @@ class SwitchInScorer:
             raise ConfigError("switch-in scoring needs at least one switch time")
         run_cfg = replace(load_scenarios(cfg, list(dict.fromkeys(self.names))), static=False)
         self.n = len(self.names) * len(self.after)
+        self.agent_substeps = run_cfg.substeps
         self.env = WashoutTuningVectorEnv(self.n, run_cfg)
         self.switch = np.repeat(np.array(self.after), len(self.names))
 
@@ -338,19 +406,27 @@ class ProblemResult:
 
 
 def objective_values(objective: str, stats: dict[str, Array], ref_error: Array,
-                     families: Sequence[str]) -> Array:
+                     families: Sequence[str], penalty: LimitPenalty | None = None,
+                     substeps: int = 0) -> Array:
     """Objective (lower is better) of each candidate row: ``stats`` arrays ``(P, S)`` over
-    the problem's scenarios, ``ref_error`` ``(S,)`` the reference's perceived-error RMS."""
+    the problem's scenarios, ``ref_error`` ``(S,)`` the reference's perceived-error RMS.
+    ``penalty`` (headline objective): its cost of the candidate's limit use, flown at
+    ``substeps`` sim steps per agent step (0: the static variant), macro-averaged over the
+    families as the log-ratio is, is added (none when None or of weight 0)."""
     if objective == "return":
         return -stats["reward"].mean(axis=1)
     h = macro_log_ratio(stats["perceived_error_rms"], ref_error, families)
-    return h + VIOLATION_PENALTY * (stats["stroke_violations"] > 0).mean(axis=1)
+    h = h + VIOLATION_PENALTY * (stats["stroke_violations"] > 0).mean(axis=1)
+    if penalty is not None and penalty.weight > 0:
+        h = h + penalty.weight * macro_mean(penalty.use_of(stats, substeps), families)
+    return np.asarray(h)
 
 
 def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, budget: int,
                   population: int, sigma0: float, seed: int, progress: bool = True,
                   desc: str = "CMA-ES", starts: Sequence[Array] = (),
                   scorer_of: Any = None,
+                  penalties: Sequence[LimitPenalty | None] | LimitPenalty | None = None,
                   ) -> tuple[list[ProblemResult], list[dict[str, Any]], bool]:
     """Run one CMA-ES per problem in lockstep (module docstring). Returns the results, the
     history (one row per generation and problem) and whether it was interrupted (Ctrl-C: the
@@ -359,7 +435,9 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
     Every problem first scores the reference (a = 0) and each vector of ``starts``; its
     CMA-ES starts from the best of them (so the result is never worse than any), with
     ``sigma0``. These count against ``budget``. ``scorer_of(cfg, names)`` makes the scorer
-    (default :class:`StaticScorer`; :class:`SwitchInScorer` for a bank's context vectors)."""
+    (default :class:`StaticScorer`; :class:`SwitchInScorer` for a bank's context vectors).
+    ``penalties``: the headline objective's limit-use penalty, one for all problems or one
+    per problem (:func:`objective_values`; None: none)."""
     import cma
 
     from washout_gym.envs.progress import Progress
@@ -368,16 +446,26 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
         raise ConfigError(f"unknown objective {objective!r}; allowed: {list(OBJECTIVES)}")
     d = len(cfg.action)
     make = scorer_of or StaticScorer
+    pen = list(penalties) if isinstance(penalties, (list, tuple)) else \
+        [penalties] * len(problems)
+    if len(pen) != len(problems):
+        raise ValueError(f"{len(pen)} penalties for {len(problems)} problems")
+    ref_scorer = make(cfg, list(dict.fromkeys(n for p in problems for n in p.names)))
+    # sim steps per agent step of the scored episodes (a SwitchInScorer flies the dynamic twin)
+    sub = int(getattr(ref_scorer, "agent_substeps", agent_substeps(cfg)))
+
+    def score(g: int, st: dict[str, Array]) -> Array:
+        return objective_values(objective, st, ref_err[g], problems[g].families, pen[g], sub)
+
     t0 = time.perf_counter()
     unique = list(dict.fromkeys(n for p in problems for n in p.names))
-    ref_stats_all = make(cfg, unique)(np.zeros((len(unique), d)))
+    ref_stats_all = ref_scorer(np.zeros((len(unique), d)))
     pos = {n: i for i, n in enumerate(unique)}
     ref_stats = [{k: v[[pos[n] for n in p.names]] for k, v in ref_stats_all.items()}
                  for p in problems]
     ref_err = [s["perceived_error_rms"] for s in ref_stats]
-    ref_score = [float(objective_values(objective, {k: v[None] for k, v in s.items()},
-                                        e, p.families)[0])
-                 for s, e, p in zip(ref_stats, ref_err, problems)]
+    ref_score = [float(score(g, {k: v[None] for k, v in s.items()})[0])
+                 for g, s in enumerate(ref_stats)]
     best = [np.zeros(d) for _ in problems]
     best_score = list(ref_score)
     best_stats = [dict(s) for s in ref_stats]
@@ -386,8 +474,7 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
         st_all = make(cfg, unique)(np.repeat(x[None], len(unique), axis=0))
         for g, p in enumerate(problems):
             st = {k: v[[pos[n] for n in p.names]] for k, v in st_all.items()}
-            sc = float(objective_values(objective, {k: v[None] for k, v in st.items()},
-                                        ref_err[g], p.families)[0])
+            sc = float(score(g, {k: v[None] for k, v in st.items()})[0])
             if sc < best_score[g]:
                 best[g], best_score[g], best_stats[g] = x.copy(), sc, st
     layout = [(g, c, n) for g, p in enumerate(problems) for c in range(population)
@@ -419,7 +506,7 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
                 p = problems[g]
                 sl = slice(start[g], start[g + 1])
                 st = {k: v[sl].reshape(population, len(p.names)) for k, v in stats.items()}
-                scores = objective_values(objective, st, ref_err[g], p.families)
+                scores = score(g, st)
                 strategies[g].tell(asked[g], list(scores))
                 evals[g] += population
                 j = int(np.argmin(scores))
@@ -499,7 +586,7 @@ def run_tuning(cfg: TuneConfig, progress: bool = True) -> TuneResult:
     problem = Problem("all", tuple(names), _families(env_cfg, names))
     (res,), history, interrupted = tune_lockstep(env_cfg, [problem], cfg.objective,
                                                  cfg.budget, cfg.population, cfg.sigma0,
-                                                 cfg.seed, progress)
+                                                 cfg.seed, progress, penalties=cfg.penalty())
     sign = -1.0  # scores are minimised; the result reports "higher is better"
     params = env_cfg.action_to_params(res.action[None])[0]
     agent = StaticAgent(
@@ -507,6 +594,8 @@ def run_tuning(cfg: TuneConfig, progress: bool = True) -> TuneResult:
         params={p.name: float(params[PARAM_INDEX[p.name]]) for p in env_cfg.action},
         train_score=sign * res.score, env_spec=cfg.env.to_dict(),
         extra={"reference_score": sign * res.reference_score, "objective": cfg.objective,
+               "limit_weight": cfg.limit_weight,
+               "limit_penalty": cfg.penalty().to_dict(),
                "training_scenarios": list(names),
                "tuner": {"method": "CMA-ES (cma)", "seed": cfg.seed, "budget": cfg.budget,
                          "population": cfg.population, "sigma0": cfg.sigma0,
@@ -519,6 +608,189 @@ def run_tuning(cfg: TuneConfig, progress: bool = True) -> TuneResult:
     plot_convergence(history, out / "convergence.png", cfg.objective)
     return TuneResult(res.action, sign * res.score, sign * res.reference_score, history,
                       interrupted, agent_path, time.perf_counter() - t0)
+
+
+# ---------------------------------------------------------------------------------------------
+# The static Pareto front over the limit-use penalty weight (washout-gym tune --front)
+# ---------------------------------------------------------------------------------------------
+
+FRONT_FORMAT = "washout-gym/front"
+"""The ``format`` field of a front's ``front.json``."""
+
+FRONT_PREFIX = "front_w"
+"""Agent names of the front's points: ``front_w<limit weight>`` (the evaluation's report
+draws the front through the static agents so named and the ``tuned`` anchor)."""
+
+
+def front_name(weight: float) -> str:
+    """The agent name of the front's point at ``weight`` (``front_w3``, ``front_w0.5``)."""
+    return f"{FRONT_PREFIX}{weight:g}"
+
+
+@dataclass
+class FrontResult:
+    """The front's points (one mapping per weight, ascending: ``weight``, ``agent`` (file
+    name in ``folder``), ``name``, the training ``headline`` (exp(H) - 1, unpenalised),
+    ``headline_log``, ``limit_use`` (macro mean L), ``envelope_hits_per_min``,
+    ``guarded_steps_per_min``, ``objective``, ``evaluations``, ``source``), the folder they
+    were written to, and whether the tuning was interrupted."""
+
+    points: list[dict[str, Any]]
+    folder: Path
+    interrupted: bool
+    seconds: float
+
+
+def _start_agent(cfg: TuneConfig, start: str | Path, env_cfg: EnvConfig) -> StaticAgent:
+    """The vector tuned at the config's own weight (a ``best.json``), checked to be one."""
+    agent = StaticAgent.load(start)
+    names = tuple(p.name for p in env_cfg.action)
+    if tuple(agent.action_names or ()) != names:
+        raise ConfigError(f"front start {str(start)!r}: a vector for "
+                          f"{list(agent.action_names or ())}, the config tunes {list(names)}")
+    own = float(agent.extra.get("limit_weight", 0.0))
+    if agent.extra.get("objective") != cfg.objective or own != cfg.limit_weight:
+        raise ConfigError(f"front start {str(start)!r}: tuned with objective "
+                          f"{agent.extra.get('objective')!r} at limit_weight {own:g}; the "
+                          f"front's point at this config's weight must be tuned with "
+                          f"objective {cfg.objective!r} at limit_weight {cfg.limit_weight:g}")
+    mine = cfg.env.to_dict()
+    theirs = agent.env_spec or {}
+    if theirs.get("overrides", {}) != mine.get("overrides", {}) or \
+            Path(str(theirs.get("config", ""))).name != Path(str(mine["config"])).name:
+        raise ConfigError(f"front start {str(start)!r}: tuned in env {theirs.get('config')!r} "
+                          f"{theirs.get('overrides', {})}, the config tunes "
+                          f"{mine['config']!r} {mine.get('overrides', {})}")
+    return agent
+
+
+def limit_rates(stats: dict[str, Array], dt: float) -> tuple[Array, Array]:
+    """Per scenario: envelope-hit and guarded sim steps per minute of flight [1/min]
+    (``dt`` the sim step [s])."""
+    minutes = np.maximum(np.asarray(stats["steps"], dtype=np.float64), 1.0) * dt / 60.0
+    return (np.asarray(stats["envelope_hits"]) / minutes,
+            np.asarray(stats["guard_activations"]) / minutes)
+
+
+def run_front(cfg: TuneConfig, start: str | Path | None = None, progress: bool = True
+              ) -> FrontResult:
+    """The static Pareto front (module docstring) into ``<cfg.output>/front/``: the vector at
+    the config's own ``limit_weight`` is ``start`` (a ``best.json`` of this config), or tuned
+    now (:func:`run_tuning`); one CMA-ES problem per other weight of ``cfg.front``, all in
+    lockstep on the TRAINING scenarios, each started from the better (under its own
+    penalised objective) of the reference and that vector, ``front.budget`` evaluations each.
+    Writes ``w<weight>.json`` (a static agent per point, with its weight, penalty and
+    provenance), ``front.json``, ``front.csv`` and ``history.csv``."""
+    from washout_gym.envs.io import atomic_write_bytes
+    from washout_gym.envs.scenarios import ScenarioLibrary
+
+    if not cfg.front.weights:
+        raise ConfigError(f"{cfg.source}: no front weights (front.weights or tune --front W ...)")
+    if cfg.objective != "headline" or cfg.bank != "none":
+        raise ConfigError(f"{cfg.source}: the front tunes one vector on the headline objective "
+                          f"(objective: headline, bank: none), got objective "
+                          f"{cfg.objective!r}, bank {cfg.bank!r}")
+    t0 = time.perf_counter()
+    if start is None:
+        start = run_tuning(cfg, progress=progress).agent_path
+    out = Path(cfg.output) / "front"
+    out.mkdir(parents=True, exist_ok=True)
+    env_cfg = cfg.env.build()
+    names = list(scenario_pool_of(env_cfg))
+    lib = ScenarioLibrary.from_config(env_cfg.scenario_config)
+    foreign = [n for n in names if lib.split_of(n) != "train"]
+    if foreign:
+        raise ConfigError(f"front: scenario(s) {foreign[:5]} of the pool are not training "
+                          f"scenarios; the front is tuned on the training split only")
+    base = _start_agent(cfg, start, env_cfg)
+    fam = _families(env_cfg, names)
+    others = [w for w in cfg.front.weights if w != cfg.limit_weight]
+    budget = cfg.front.budget or cfg.budget
+    population = cfg.front.population or cfg.population
+    sigma0 = cfg.front.sigma0 or cfg.sigma0
+    problems = [Problem(front_name(w), tuple(names), fam) for w in others]
+    results: list[ProblemResult] = []
+    history: list[dict[str, Any]] = []
+    interrupted = False
+    if problems:
+        results, history, interrupted = tune_lockstep(
+            env_cfg, problems, "headline", budget, population, sigma0, cfg.seed, progress,
+            desc=f"CMA-ES front ({len(problems)} weights)", starts=[base.action],
+            penalties=[cfg.penalty(w) for w in others])
+    scorer = StaticScorer(env_cfg, names + names)
+    d = len(env_cfg.action)
+    both = scorer(np.concatenate([np.repeat(base.action[None], len(names), axis=0),
+                                  np.zeros((len(names), d))]))
+    own = {k: v[:len(names)] for k, v in both.items()}
+    ref = {k: v[len(names):] for k, v in both.items()}
+    start_bytes = Path(start).read_bytes()
+    atomic_write_bytes(out / f"w{cfg.limit_weight:g}.json", start_bytes)
+    points = [_front_point(cfg, env_cfg, cfg.limit_weight, base.action, own, ref, fam,
+                           f"w{cfg.limit_weight:g}.json", base.extra.get("tuner", {}).get(
+                               "evaluations", 0), f"the tuned vector ({Path(start).name})")]
+    sha = hashlib.sha256(start_bytes).hexdigest()
+    for w, r in zip(others, results):
+        file = f"w{w:g}.json"
+        params = env_cfg.action_to_params(r.action[None])[0]
+        point = _front_point(cfg, env_cfg, w, r.action, r.stats, ref, fam, file,
+                             r.evaluations, "tuned now")
+        StaticAgent(
+            r.action, tuple(p.name for p in env_cfg.action), name=front_name(w),
+            params={p.name: float(params[PARAM_INDEX[p.name]]) for p in env_cfg.action},
+            train_score=-r.score, env_spec=cfg.env.to_dict(),
+            extra={"reference_score": -r.reference_score, "objective": "headline",
+                   "limit_weight": w, "limit_penalty": cfg.penalty(w).to_dict(),
+                   "front": {k: point[k] for k in ("headline", "limit_use",
+                                                   "envelope_hits_per_min",
+                                                   "guarded_steps_per_min")},
+                   "training_scenarios": list(names),
+                   "tuner": {"method": "CMA-ES (cma), the static Pareto front's point",
+                             "seed": cfg.seed, "budget": budget, "population": population,
+                             "sigma0": sigma0, "evaluations": r.evaluations,
+                             "converged": r.converged, "interrupted": interrupted,
+                             "start": {"file": Path(start).name, "sha256": sha,
+                                       "limit_weight": cfg.limit_weight}}}).save(out / file)
+        points.append(point)
+    points.sort(key=lambda p: p["weight"])
+    seconds = time.perf_counter() - t0
+    atomic_write_json(out / "front.json", {
+        "format": FRONT_FORMAT, "kind": "front", "config": cfg.to_dict(),
+        "limit_penalty": cfg.penalty(1.0).to_dict(), "split": "train",
+        "scenarios": len(names), "families": len(set(fam)), "points": points,
+        "seconds": round(seconds, 1), "interrupted": interrupted})
+    atomic_write_csv(out / "front.csv", points)
+    if history:
+        atomic_write_csv(out / "history.csv", history)
+    return FrontResult(points, out, interrupted, seconds)
+
+
+def scenario_pool_of(env_cfg: EnvConfig) -> list[str]:
+    """The scenarios a tune config's env flies (its pool)."""
+    from washout_gym.envs.episodes import scenario_pool
+
+    return list(scenario_pool(env_cfg))
+
+
+def _front_point(cfg: TuneConfig, env_cfg: EnvConfig, weight: float, action: Array,
+                 stats: dict[str, Array], ref: dict[str, Array], fam: Sequence[str],
+                 file: str, evaluations: int, source: str) -> dict[str, Any]:
+    """One row of the front's table, on the training scenarios."""
+    h = float(macro_log_ratio(stats["perceived_error_rms"][None], ref["perceived_error_rms"],
+                              fam)[0])
+    use = cfg.penalty(weight).use_of(stats, agent_substeps(env_cfg))
+    env_min, guard_min = limit_rates(stats, env_cfg.sim.dt)
+    return {"weight": weight, "name": "tuned" if weight == cfg.limit_weight
+            else front_name(weight), "agent": file, "headline": math.expm1(h),
+            "headline_log": h, "limit_use": float(macro_mean(use, fam)),
+            "envelope_hits_per_min": float(macro_mean(env_min, fam)),
+            "guarded_steps_per_min": float(macro_mean(guard_min, fam)),
+            "objective": float(objective_values("headline", {k: v[None] for k, v in
+                                                             stats.items()},
+                                                ref["perceived_error_rms"], fam,
+                                                cfg.penalty(weight),
+                                                agent_substeps(env_cfg))[0]),
+            "evaluations": int(evaluations), "source": source,
+            "action": [float(x) for x in action]}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -594,7 +866,8 @@ def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
         # first the vector for everything (from rest), then each context's switched in from it
         base, history, interrupted = tune_lockstep(
             env_cfg, [everything], cfg.objective, cfg.budget, cfg.population, cfg.sigma0,
-            cfg.seed + len(problems), progress, desc="CMA-ES bank (all)")
+            cfg.seed + len(problems), progress, desc="CMA-ES bank (all)",
+            penalties=cfg.penalty())
         prefix = base[0].action
 
         def switched(c: EnvConfig, ns: Sequence[str]) -> SwitchInScorer:
@@ -603,13 +876,14 @@ def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
         results, more, stopped = tune_lockstep(
             env_cfg, problems, cfg.objective, cfg.budget, cfg.population, cfg.sigma0, cfg.seed,
             progress, desc=f"CMA-ES bank ({len(problems)} vectors, switched in)",
-            scorer_of=switched)
+            scorer_of=switched, penalties=cfg.penalty())
         results, history, interrupted = results + base, history + more, interrupted or stopped
     else:
         problems.append(everything)
         results, history, interrupted = tune_lockstep(
             env_cfg, problems, cfg.objective, cfg.budget, cfg.population, cfg.sigma0,
-            cfg.seed, progress, desc=f"CMA-ES bank ({len(problems)} vectors)")
+            cfg.seed, progress, desc=f"CMA-ES bank ({len(problems)} vectors)",
+            penalties=cfg.penalty())
     validation = _bank_validation(cfg, env_cfg, lib, results)
     names_a = [p.name for p in env_cfg.action]
     vectors = []
@@ -625,7 +899,8 @@ def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
                 r.reference_stats["perceived_error_rms"].mean()),
             "evaluations": r.evaluations, "validation": val})
     bank = {"format": BANK_FORMAT, "kind": "bank", "context": cfg.bank,
-            "objective": cfg.objective, "action_names": names_a, "env": cfg.env.to_dict(),
+            "objective": cfg.objective, "limit_weight": cfg.limit_weight,
+            "action_names": names_a, "env": cfg.env.to_dict(),
             "vectors": vectors,
             "tuner": {"method": "CMA-ES (cma), one per context, lockstep", "seed": cfg.seed,
                       "budget_per_vector": cfg.budget, "population": cfg.population,

@@ -27,6 +27,7 @@ from washout_gym.envs.config.washout import (
     load_washout,
 )
 from washout_gym.envs.errors import ConfigError, UnknownOverrideError
+from washout_gym.envs.limits import LIMIT_WEIGHT_MAX
 
 SAMPLING: tuple[str, ...] = ("uniform", "family")
 """How an env draws the scenario of a new episode from its pool: uniformly, or a family
@@ -61,6 +62,10 @@ class RewardWeights:
     """The shadow modes' eps, in the unit of MS: mean squared threshold-normalised error [-]."""
     shadow: WashoutParams | None = None
     """The shadow drive's parameters (the ``shadow_*`` modes); None: the env's reference."""
+    limit_weight: float = 1.0
+    """Multiplies the three limit-hit terms (envelope hit, guard activation, stroke
+    violation): the reward's limit-use penalty weight, in reward units per unit of limit use
+    (:mod:`washout_gym.envs.limits`); 1 keeps the weights as given."""
 
 
 @dataclass(frozen=True)
@@ -296,6 +301,7 @@ def _read_reward(rw: Reader) -> RewardWeights:
         mode=mode,
         epsilon=rw.float("epsilon", 0.0, 1e3, lo_open=True, default=0.01),
         shadow=shadow,
+        limit_weight=rw.float("limit_weight", 0.0, LIMIT_WEIGHT_MAX, default=1.0),
     )
     rw.finish()
     return reward
