@@ -119,6 +119,10 @@ class LimitPenalty:
         return self.use(stats["envelope_hits"], stats["guard_activations"],
                         stats["stroke_violations"], n, np.floor(h))
 
+    def cost_of(self, stats: Any, substeps: int) -> Array:
+        """``weight *`` :meth:`use_of`."""
+        return self.weight * self.use_of(stats, substeps)
+
     def to_dict(self) -> dict[str, float]:
         """The weights as a JSON-able mapping (for provenance)."""
         return {"envelope_hit": self.envelope_hit, "guard_activation": self.guard_activation,

@@ -36,6 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="least seconds between two switches (default 5)")
     parser.add_argument("--margin", type=float, default=0.2,
                         help="probability margin a new vector needs to take over (default 0.2)")
+    parser.add_argument("--limit-weight", type=float, default=0.0, metavar="W",
+                        help="add W x each vector's limit use (the reward's limit-hit term, "
+                             "envs/limits.py) to its cost [log-ratio per unit of limit use; "
+                             "default 0: the log-ratio alone]")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -45,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = ContextFitConfig(bank=args.bank, env=args.env_config, hidden=tuple(args.hidden),
                            steps=args.steps, learning_rate=args.learning_rate, seed=args.seed,
                            choice=args.choice, warmup_s=args.warmup_s, hold_s=args.hold_s,
-                           margin=args.margin)
+                           margin=args.margin, limit_weight=args.limit_weight)
     res = fit_context(cfg, args.output, progress=not args.no_progress)
     print(f"context agent: {res.path}")
     print(f"  expected cost (mean log-ratio of the chosen vector, static, family-weighted): "

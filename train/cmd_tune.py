@@ -7,15 +7,26 @@ Usage::
     washout-gym tune --oracle heldout --output docs/results/agents/oracle.json
                                                      # the per-scenario upper bound
     washout-gym tune --export-washout BEST_JSON      # the tuned set as a washout file
+    washout-gym tune --front 1 3 10 [--start BEST_JSON]
+                                                     # the static Pareto front over the
+                                                     # limit-use penalty weight -> front/
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from typing import Any
 
 from washout_gym.envs.config.env import SPLITS
-from washout_gym.train.tuning import BANK_CONTEXTS, OBJECTIVES, read_tune_config, run_tuning
+from washout_gym.envs.errors import ConfigError
+from washout_gym.train.tuning import (
+    BANK_CONTEXTS,
+    OBJECTIVES,
+    read_tune_config,
+    run_front,
+    run_tuning,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -53,7 +64,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start", nargs="*", default=[], metavar="BEST_JSON",
                         help="with --oracle: static vectors (tune outputs) each scenario's "
                              "search starts from if better than the reference (the oracle is "
-                             "then never worse than them)")
+                             "then never worse than them); with a front: the one vector "
+                             "tuned by this config at its own limit_weight (else tuned now)")
+    parser.add_argument("--limit-weight", type=float, default=None, metavar="W",
+                        help="headline objective: weight of the macro mean limit use "
+                             "(envs/limits.py; log-ratio per unit of limit use; overrides "
+                             "the config's limit_weight, default 0)")
+    parser.add_argument("--front", nargs="+", type=float, default=None, metavar="W",
+                        help="tune the static Pareto front: one vector per limit weight W "
+                             "(overrides the config's front.weights) into <output>/front/")
+    parser.add_argument("--front-budget", type=int, default=None, metavar="N",
+                        help="evaluations per front point (overrides front.budget)")
     parser.add_argument("--cache", nargs="*", default=[], metavar="ORACLE_JSON",
                         help="with --oracle: other oracle files whose up-to-date entries are "
                              "reused")
@@ -73,7 +94,10 @@ def run(args: argparse.Namespace) -> int:
         return _oracle(args)
     cfg = read_tune_config(args.config, output=args.output, budget=args.budget,
                            seed=args.seed, objective=args.objective, bank=args.bank,
-                           population=args.population)
+                           population=args.population, limit_weight=args.limit_weight,
+                           front=args.front)
+    if args.front is not None or args.front_budget is not None:
+        return _front(cfg, args)
     res = run_tuning(cfg, progress=not args.no_progress)
     if cfg.bank != "none":
         print(f"bank of static vectors ({cfg.bank}): {res.agent_path}")
@@ -96,6 +120,28 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _front(cfg: Any, args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    if args.front_budget is not None:
+        if args.front_budget < 2:
+            raise ConfigError(f"--front-budget {args.front_budget}: expected at least 2 "
+                              f"evaluations per point")
+        cfg = replace(cfg, front=replace(cfg.front, budget=args.front_budget))
+    if len(args.start) > 1:
+        raise ConfigError(f"--start: one BEST_JSON with a front, got {len(args.start)}")
+    res = run_front(cfg, start=args.start[0] if args.start else None,
+                    progress=not args.no_progress)
+    print(f"static Pareto front ({len(res.points)} points, training split): "
+          f"{res.folder / 'front.csv'}  ({res.seconds:.0f} s)")
+    print("  limit weight | training headline | limit use L | envelope hits/min | "
+          "guarded steps/min")
+    for p in res.points:
+        print(f"  {p['weight']:>12g} | {100 * p['headline']:+16.1f} % | {p['limit_use']:11.4f} | "
+              f"{p['envelope_hits_per_min']:17.1f} | {p['guarded_steps_per_min']:17.1f}")
+    return 130 if res.interrupted else 0
+
+
 def _oracle(args: argparse.Namespace) -> int:
     from washout_gym.envs.scenarios import ScenarioLibrary
     from washout_gym.train.oracle import OracleConfig, build_oracle, start_vectors
@@ -109,6 +155,7 @@ def _oracle(args: argparse.Namespace) -> int:
     tuner = OracleConfig(budget=args.budget or defaults.budget,
                          population=args.population or defaults.population,
                          seed=defaults.seed if args.seed is None else args.seed,
+                         limit_weight=args.limit_weight or 0.0,
                          starts=start_vectors(args.start,
                                               [p.name for p in spec.build().action]))
     out = args.output or f"runs/oracle/{args.oracle}.json"

@@ -2,8 +2,10 @@
 flight so far, learned from the training scenarios' hindsight.
 
 1. Every bank vector is flown on every training (and validation) scenario as a static drive,
-   with the reference drive beside it: ``c[s, k] = log(e_k,s / e_ref,s)``, e the episode's
-   perceived-error RMS (the headline's per-episode term, docs/physics.md §9.4).
+   with the reference drive beside it: ``c[s, k] = log(e_k,s / e_ref,s) + limit_weight *
+   L_k,s``, e the episode's perceived-error RMS (the headline's per-episode term,
+   docs/physics.md §9.4) and L its limit use (:class:`~washout_gym.envs.limits.LimitPenalty`,
+   the reward's limit-hit term; ``limit_weight`` 0 by default: the log-ratio alone).
 2. The cue features (docs/physics.md §8.4) are computed at every decision of every scenario,
    exactly as the env's observation shows them (float32, scaled, clipped).
    With a bank holding an ``all`` vector, the agent flies it for the first ``warmup_s`` and
@@ -66,8 +68,14 @@ class ContextFitConfig:
     margin: float = 0.2
     max_scenarios: int = 0
     """At most this many scenarios of each split, the first by name (0: all; for tests)."""
+    limit_weight: float = 0.0
+    """The weight of each vector's limit use in its cost [log-ratio per unit of limit use]
+    (:mod:`washout_gym.envs.limits`)."""
 
     def __post_init__(self) -> None:
+        from washout_gym.envs.limits import check_limit_weight
+
+        check_limit_weight(self.limit_weight, "context fit limit_weight")
         if self.choice not in CHOICES:
             raise ConfigError(f"choice {self.choice!r} is not allowed; expected one of "
                               f"{list(CHOICES)}")
@@ -105,10 +113,14 @@ def read_bank(path: str | Path, env_cfg: EnvConfig) -> tuple[Array, list[str]]:
 
 
 def static_costs(static_cfg: EnvConfig, names: Sequence[str], vectors: Array,
-                 prefix: Array | None = None, after_s: float = 0.0) -> Array:
+                 prefix: Array | None = None, after_s: float = 0.0,
+                 limit_weight: float = 0.0) -> Array:
     """``(S, K)`` log(e_k / e_ref) of every bank vector as a static drive on every scenario;
     with ``prefix``, each vector switched in after ``after_s`` seconds of it
-    (:class:`~washout_gym.train.tuning.SwitchInScorer`), the reference too."""
+    (:class:`~washout_gym.train.tuning.SwitchInScorer`), the reference too; plus
+    ``limit_weight`` times the vector's limit use (the reward's limit-hit term,
+    :class:`~washout_gym.envs.limits.LimitPenalty`) when it is not 0."""
+    from washout_gym.envs.limits import LimitPenalty, agent_substeps
     from washout_gym.train.headline import ERROR_FLOOR
     from washout_gym.train.tuning import StaticScorer, SwitchInScorer
 
@@ -119,7 +131,12 @@ def static_costs(static_cfg: EnvConfig, names: Sequence[str], vectors: Array,
     acts = np.concatenate([vectors, np.zeros((1, vectors.shape[1]))])
     stats = scorer(np.tile(acts, (len(names), 1)))
     e = np.maximum(stats["perceived_error_rms"].reshape(len(names), k + 1), ERROR_FLOOR)
-    return np.asarray(np.log(e[:, :k]) - np.log(e[:, k:]))
+    cost = np.log(e[:, :k]) - np.log(e[:, k:])
+    if limit_weight > 0:
+        pen = LimitPenalty.of(static_cfg.reward, limit_weight)
+        sub = int(getattr(scorer, "agent_substeps", agent_substeps(static_cfg)))
+        cost = cost + pen.cost_of(stats, sub).reshape(len(names), k + 1)[:, :k]
+    return np.asarray(cost)
 
 
 def decision_features(env_cfg: EnvConfig, names: Sequence[str], first: int = 0
@@ -218,9 +235,11 @@ def fit_context(cfg: ContextFitConfig, output: str | Path, progress: bool = True
     prefix = None if default is None or warmup == 0 else vectors[default]
     data = {}
     for s, names in (("train", train_names), ("validation", val_names)):
-        key = (str(cfg.bank), cfg.env, tuple(names), cfg.warmup_s, vectors.tobytes())
+        key = (str(cfg.bank), cfg.env, tuple(names), cfg.warmup_s, vectors.tobytes(),
+               cfg.limit_weight)
         if key not in _CACHE:
-            _CACHE[key] = (static_costs(static_cfg, names, vectors, prefix, cfg.warmup_s),
+            _CACHE[key] = (static_costs(static_cfg, names, vectors, prefix, cfg.warmup_s,
+                                        cfg.limit_weight),
                            decision_features(env_cfg, names, warmup))
         costs, feats = _CACHE[key]
         data[s] = _Data(feats, costs, [fam[n] for n in names])

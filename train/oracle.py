@@ -42,6 +42,7 @@ from washout_gym.agents.static import ORACLE_FORMAT
 from washout_gym.envs.config import PARAM_INDEX
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.errors import CheckpointError
+from washout_gym.envs.limits import LimitPenalty
 from washout_gym.train.run_config import EnvSpec
 from washout_gym.train.tuning import Problem, tune_lockstep
 
@@ -49,14 +50,22 @@ from washout_gym.train.tuning import Problem, tune_lockstep
 @dataclass(frozen=True)
 class OracleConfig:
     """Per-scenario CMA-ES settings: evaluations per scenario, population, initial step size
-    [action units], CMA-ES seed, and start candidates (normalised action vectors, e.g. the
-    tuned vector; part of every entry's key)."""
+    [action units], CMA-ES seed, start candidates (normalised action vectors, e.g. the
+    tuned vector; part of every entry's key), and the limit-use penalty weight added to the
+    log error (:class:`~washout_gym.envs.limits.LimitPenalty`, the reward's limit-hit term;
+    0, the default, keeps the oracle an error-only bound; part of the key when not 0)."""
 
     budget: int = 240
     population: int = 8
     sigma0: float = 0.3
     seed: int = 0
     starts: tuple[tuple[float, ...], ...] = ()
+    limit_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        from washout_gym.envs.limits import check_limit_weight
+
+        check_limit_weight(self.limit_weight, "oracle limit_weight")
 
 
 def _canon(x: Any) -> Any:
@@ -107,8 +116,11 @@ def code_digest() -> str:
 
 def entry_key(env: str, code: str, scenario_digest: str, tuner: OracleConfig) -> str:
     """The cache key of one scenario's entry (module docstring)."""
+    settings = asdict(tuner)
+    if settings["limit_weight"] == 0.0:
+        del settings["limit_weight"]  # the error-only oracle keeps the keys it always had
     return _sha({"env": env, "code": code, "scenario": scenario_digest,
-                 "tuner": asdict(tuner), "objective": "headline"})
+                 "tuner": settings, "objective": "headline"})
 
 
 @dataclass
@@ -193,7 +205,8 @@ def build_oracle(spec: EnvSpec, names: Sequence[str], output: str | Path,
         results, _, interrupted = tune_lockstep(
             static_cfg, problems, "headline", tuner.budget, tuner.population, tuner.sigma0,
             tuner.seed, progress, desc=f"oracle CMA-ES ({len(todo)} scenarios)",
-            starts=[np.asarray(x) for x in tuner.starts])
+            starts=[np.asarray(x) for x in tuner.starts],
+            penalties=LimitPenalty.of(static_cfg.reward, tuner.limit_weight))
         for r in results:
             params = static_cfg.action_to_params(r.action[None])[0]
             known[r.problem.label] = {
@@ -218,6 +231,7 @@ def build_oracle(spec: EnvSpec, names: Sequence[str], output: str | Path,
                   "budget_per_scenario": tuner.budget, "population": tuner.population,
                   "sigma0": tuner.sigma0, "seed": tuner.seed,
                   "starts": "the reference (a = 0) and the vectors of tuner_settings.starts",
+                  "limit_weight": tuner.limit_weight,
                   "last_run": {"tuned": len(todo), "reused": len(names) - len(todo),
                                "seconds": round(seconds, 1), "interrupted": interrupted}},
         "tuner_settings": asdict(tuner),
