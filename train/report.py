@@ -7,8 +7,12 @@
   the name it is reported under, ``role``, ``family``, every metric, and ``log_ratio`` =
   log(perceived-error RMS / the reference's on the same episode));
 * ``summary.csv`` -- per reported agent: the headline and episode mean with their intervals,
-  the headroom closed, limit events;
+  the headroom closed, limit events, the limit use per minute of flight with intervals and,
+  for agents compared with the static Pareto front, the front's headline at their limit use
+  and the difference (:mod:`washout_gym.train.limit_use`);
 * ``families.csv`` -- per reported agent and family: the same per family;
+* ``front.csv`` and ``front.png`` -- the static Pareto front's points (when evaluated) and
+  headline against limit use for every agent;
 * ``omct.csv`` -- per reported agent, OMCT channel and frequency: gain and phase of the cab's
   cue, the perceived cue and the perceived error (averaged as complex ratios over seeds);
 * ``report.md`` and the PNG plots; ``meta.json`` (agents, split, seeds, env, command).
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -334,9 +339,55 @@ def write_plots(result: EvaluationResult, groups: Groups, points: Sequence[dict[
     return files
 
 
+@dataclass
+class LimitReport:
+    """The limit-use part of a results folder (:mod:`washout_gym.train.limit_use`): per
+    reported agent its summary, the comparison at matched use, the report's lines, extra
+    summary.csv / families.csv columns and the front's table rows."""
+
+    summaries: dict[str, Any]
+    matched: Any
+    lines: list[str]
+    summary_columns: dict[str, dict[str, float]]
+    front_rows: list[dict[str, Any]]
+
+
+def limit_report(result: EvaluationResult, groups: Groups, summ: dict[str, HeadlineSummary],
+                 out: Path, plots: bool) -> LimitReport:
+    """Limit use per agent and family, the front and the comparison at matched use; writes
+    ``front.png`` into ``out`` when ``plots`` and a front or an agent exists."""
+    from washout_gym.train import limit_use as lu
+    from washout_gym.train.run_config import EnvSpec
+
+    cfg_of: dict[str, Any] = dict(result.configs)
+    missing = [a.name for a in result.agents if a.name not in cfg_of]
+    if missing:
+        base = EnvSpec(result.env).build()
+        cfg_of.update({m: base for m in missing})
+    labels = {p: groups.label(p) for p in groups.names}
+    ls = {p: lu.summarize_limits(p, groups.rows[p], cfg_of) for p in groups.names}
+    matched = lu.matched_use(groups.rows, groups.role, groups.names, cfg_of)
+    by = {c.agent: c for c in matched.comparisons}
+    cols = {p: lu.summary_columns(ls[p], by.get(p)) for p in groups.names}
+    plot = None
+    if plots:
+        plot = lu.plot_front(matched, ls, {p: summ[p].headline for p in groups.names},
+                             groups.names, labels, out / "front.png").name
+    front_rows = [{"agent": pt.agent, "on_line": pt.on_line, "headline": pt.headline.value,
+                   "headline_low": pt.headline.low, "headline_high": pt.headline.high,
+                   "headline_log": pt.headline_log, "limit_use": pt.limit_use.value,
+                   "limit_use_low": pt.limit_use.low, "limit_use_high": pt.limit_use.high,
+                   **{k: ls[pt.agent].metrics[k].value for k, _ in lu.LIMIT_METRICS[:2]}}
+                  for pt in matched.points]
+    return LimitReport(ls, matched, lu.section(groups.names, labels, ls, matched, plot), cols,
+                       front_rows)
+
+
 def render(result: EvaluationResult, summ: dict[str, HeadlineSummary], groups: Groups,
-           points: Sequence[dict[str, Any]], plots: Sequence[str]) -> str:
-    """The whole ``report.md``."""
+           points: Sequence[dict[str, Any]], plots: Sequence[str],
+           limits: Sequence[str] = ()) -> str:
+    """The whole ``report.md`` (``limits``: the limit-use sections' lines, after the family
+    table)."""
     r = result
     n_fam = len(dict.fromkeys(r.families[n] for n in r.scenarios))
     out = [f"# Evaluation: {', '.join(groups.label(p) for p in groups.names)}", "",
@@ -361,6 +412,7 @@ def render(result: EvaluationResult, summ: dict[str, HeadlineSummary], groups: G
             "Change of the family's mean log-ratio vs the reference (exp(.) - 1, 95 % "
             "bootstrap interval within the family); reference error: the reference's mean "
             "perceived-error RMS in the family.", "", family_table(r, summ, groups), ""]
+    out += list(limits)
     seeds = seed_table(r, groups)
     if seeds:
         out += ["## Each training seed", "", seeds, ""]
@@ -389,13 +441,22 @@ def write(result: EvaluationResult, output: str | Path, plots: bool = True
     summ = summaries(result, groups)
     rows = _result_rows(result, groups)
     atomic_write_csv(out / "results.csv", rows, _columns(rows))
-    atomic_write_csv(out / "summary.csv", _summary_rows(groups, summ))
-    atomic_write_csv(out / "families.csv", _family_rows(groups, summ))
+    lim = limit_report(result, groups, summ, out, plots)
+    atomic_write_csv(out / "summary.csv", [{**r, **lim.summary_columns[r["agent"]]}
+                                           for r in _summary_rows(groups, summ)])
+    atomic_write_csv(out / "families.csv", _with_family_limits(_family_rows(groups, summ),
+                                                               lim))
+    if lim.front_rows:
+        atomic_write_csv(out / "front.csv", lim.front_rows)
     points = omct_points(result, groups)
     if points:
         atomic_write_csv(out / "omct.csv", points)
     files = write_plots(result, groups, points, out) if plots else []
-    atomic_write_text(out / "report.md", render(result, summ, groups, points, files))
+    if plots:
+        files.append("front.png")
+    atomic_write_text(out / "report.md", render(result, summ, groups, points,
+                                                [f for f in files if f != "front.png"],
+                                                lim.lines))
     meta = {"agents": [{"name": a.name, "kind": a.kind, "role": a.role, "pooled": a.pooled,
                         "spec": a.spec} for a in result.agents],
             "split": result.split, "n_scenarios": len(result.scenarios),
@@ -407,6 +468,13 @@ def write(result: EvaluationResult, output: str | Path, plots: bool = True
     return {"report": out / "report.md", "csv": out / "results.csv",
             "summary": out / "summary.csv", "plots": files,
             "headline": headline_table(result, summ, groups), "summaries": summ}
+
+
+def _with_family_limits(rows: list[dict[str, Any]], lim: LimitReport) -> list[dict[str, Any]]:
+    """families.csv rows with each agent's limit use in the family (and its interval)."""
+    from washout_gym.train.limit_use import family_columns
+
+    return [{**r, **family_columns(lim.summaries[r["agent"]], r["family"])} for r in rows]
 
 
 def _portable(path: str | None, folder: Path) -> str | None:

@@ -14,3 +14,13 @@ budget: 320           # objective evaluations (candidate vectors)
 population: 16        # candidates per generation (scored in one batch)
 sigma0: 0.3           # initial CMA-ES step size [action units]
 output: runs/tune/spms
+# The limit-use penalty weight of the headline objective (envs/limits.py; log-ratio per unit of
+# limit use L, the reward's own limit-hit term): 0, the error alone, as the tuned anchor always was.
+limit_weight: 0.0
+# The static Pareto front (`tune --front`, make experiment): the vector tuned again at each of
+# these limit weights, started from the tuned vector (the front's point at weight 0), 128
+# evaluations each (5 x 128 = 640 candidates on the training split, ~6 min of one core).
+front:
+  weights: [1, 3, 10, 30, 100]
+  budget: 128
+  sigma0: 0.15

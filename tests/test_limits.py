@@ -1,0 +1,227 @@
+"""The limit-use penalty (envs/limits.py): one definition shared by the reward, the tuner, the
+oracle and the context fit; the static Pareto front (tune --front); limit use and the
+comparison at matched use in the report (train/limit_use.py)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from washout_gym.agents import StaticAgent
+from washout_gym.envs.config.env import load_env_config
+from washout_gym.envs.errors import ConfigError
+from washout_gym.envs.limits import LimitPenalty, check_limit_weight
+from washout_gym.train import limit_use as lu
+from washout_gym.train.run_config import EnvSpec
+from washout_gym.train.tuning import objective_values, read_tune_config, run_front, run_tuning
+
+# a take-off flown with every gain at its top: the envelope and the guard both act (80 steps)
+HARD = ["trijet_md11-takeoff-s0"]
+TRAIN2 = ["steps-surge-s0", "sines-roll-s0"]
+
+
+def _episode(cfg: Any, action: float) -> tuple[dict[str, float], list[dict[str, float]]]:
+    from washout_gym.envs.vector_env import WashoutTuningVectorEnv
+
+    env = WashoutTuningVectorEnv(1, cfg)
+    env.reset(seed=0, options={"scenario": HARD})
+    infos = []
+    done = False
+    while not done:
+        _, _, term, trunc, info = env.step(np.full((1, len(cfg.action)), action, np.float32))
+        infos.append({k: float(np.asarray(v)[0]) for k, v in info.items()
+                      if k.startswith("reward_")})
+        done = bool(term[0] or trunc[0])
+    return env.batch.episode_metrics(0), infos
+
+
+def test_reward_limit_terms_are_the_penalty() -> None:
+    """The episode mean of the reward's three limit terms is minus limit_weight x L, the
+    penalty the tuner and the report compute from the episode's counts."""
+    for weight in (1.0, 3.0):
+        cfg = load_env_config("env/spms.yaml", max_episode_steps=80,
+                              reward={"limit_weight": weight},
+                              scenarios={"names": HARD})
+        m, infos = _episode(cfg, 1.0)
+        assert m["envelope_hits"] > 0 and m["guard_activations"] > 0
+        terms = sum(i["reward_envelope_hit"] + i["reward_guard_activation"] +
+                    i["reward_stroke_violation"] for i in infos) / len(infos)
+        pen = LimitPenalty.of(cfg)
+        assert pen.weight == weight
+        want = -float(pen.cost_of(m, cfg.substeps))
+        assert terms == pytest.approx(want, rel=1e-12)
+    # the default keeps today's reward: weight 1, the config's own three weights
+    base = load_env_config("env/spms.yaml")
+    assert LimitPenalty.of(base) == LimitPenalty(0.1, 1.0, 20.0, 1.0)
+
+
+def test_limit_weight_is_validated() -> None:
+    for bad in (-1.0, math.nan, math.inf, True, "big", 1e9):
+        with pytest.raises(ConfigError, match="limit_weight"):
+            load_env_config("env/spms.yaml", reward={"limit_weight": bad})
+        with pytest.raises(ConfigError):
+            check_limit_weight(bad, "x")
+    with pytest.raises(ConfigError, match="limit_weight"):
+        read_tune_config({"env": {"config": "env/spms_static.yaml"}, "budget": 4,
+                          "output": "x", "limit_weight": -2})
+    with pytest.raises(ConfigError, match="objective 'return'"):
+        read_tune_config({"env": {"config": "env/spms_static.yaml"}, "budget": 4,
+                          "output": "x", "limit_weight": 2})
+    with pytest.raises(ConfigError, match="front.weights"):
+        read_tune_config({"env": {"config": "env/spms_static.yaml"}, "budget": 4,
+                          "output": "x", "front": {"weights": [1, -3]}})
+    with pytest.raises(ConfigError, match="unknown key"):
+        read_tune_config({"env": {"config": "env/spms_static.yaml"}, "budget": 4,
+                          "output": "x", "front": {"weights": [1], "budgett": 3}})
+    from washout_gym.train.context import ContextFitConfig
+    from washout_gym.train.oracle import OracleConfig
+
+    with pytest.raises(ConfigError, match="limit_weight"):
+        ContextFitConfig(bank="b.json", limit_weight=-1.0)
+    with pytest.raises(ConfigError, match="limit_weight"):
+        OracleConfig(limit_weight=math.nan)
+    cfg = read_tune_config({"env": {"config": "env/spms_static.yaml"}, "budget": 4,
+                            "output": "x", "objective": "headline",
+                            "front": {"weights": [3, 1, 3]}}, front=None)
+    assert cfg.front.weights == (1.0, 3.0) and cfg.limit_weight == 0.0
+
+
+def test_objective_adds_the_macro_mean_penalty() -> None:
+    err = np.array([[0.5, 1.0, 2.0]])
+    ref = np.array([1.0, 1.0, 1.0])
+    fam = ["a", "a", "b"]
+    stats = {"perceived_error_rms": err, "stroke_violations": np.zeros((1, 3)),
+             "envelope_hits": np.array([[10.0, 0.0, 0.0]]),
+             "guard_activations": np.array([[0.0, 20.0, 40.0]]),
+             "steps": np.array([[100.0, 100.0, 200.0]])}
+    plain = objective_values("headline", stats, ref, fam)
+    assert objective_values("headline", stats, ref, fam, LimitPenalty(weight=0.0)) == plain
+    pen = objective_values("headline", stats, ref, fam, LimitPenalty(weight=2.0))
+    # L per scenario: 0.1 * 10/100, 20/100, 40/200 -> family a: (0.01 + 0.2) / 2, b: 0.2
+    use = ((0.01 + 0.2) / 2 + 0.2) / 2
+    assert pen[0] == pytest.approx(plain[0] + 2.0 * use, rel=1e-12)
+    # the report's per-episode use is the same function
+    cfg = load_env_config("env/spms_static.yaml")
+    row = {k: float(v[0, 1]) for k, v in stats.items()}
+    row["agent"] = "x"
+    assert lu.episode_limits(row, cfg)["limit_use"] == pytest.approx(0.2, rel=1e-12)
+
+
+def _static_env(names: list[str]) -> dict[str, Any]:
+    return {"config": "env/spms_static.yaml",
+            "overrides": {"scenarios": {"names": names}, "max_episode_steps": 40}}
+
+
+def test_tiny_front(tmp_path: Path) -> None:
+    """A front over two weights: every point a static agent file with its weight; the point
+    at the config's weight is the start vector itself; each tuned point does at least as well
+    as the start on its own penalised objective."""
+    base = {"env": _static_env(TRAIN2), "objective": "headline", "budget": 5,
+            "population": 2, "output": str(tmp_path / "t"),
+            "front": {"weights": [0, 4, 40], "budget": 5, "sigma0": 0.2}}
+    cfg = read_tune_config(base)
+    start = run_tuning(cfg, progress=False).agent_path
+    res = run_front(cfg, start=start, progress=False)
+    out = tmp_path / "t" / "front"
+    assert [p["weight"] for p in res.points] == [0.0, 4.0, 40.0]
+    assert (out / "w0.json").read_bytes() == Path(start).read_bytes()
+    first = res.points[0]
+    for p in res.points[1:]:
+        a = StaticAgent.load(out / p["agent"])
+        assert a.name == f"front_w{p['weight']:g}" and a.extra["limit_weight"] == p["weight"]
+        assert a.extra["tuner"]["start"]["limit_weight"] == 0.0
+        own = first["headline_log"] + p["weight"] * first["limit_use"]
+        assert p["objective"] <= own + 1e-12
+        assert p["objective"] == pytest.approx(p["headline_log"] + p["weight"] * p["limit_use"],
+                                               rel=1e-9)
+    data = json.loads((out / "front.json").read_text())
+    assert data["kind"] == "front" and len(data["points"]) == 3
+    assert len(list(csv.DictReader((out / "front.csv").open()))) == 3
+    # a start tuned for another objective is refused
+    other = read_tune_config({**base, "limit_weight": 1.0})
+    with pytest.raises(ConfigError, match="limit_weight"):
+        run_front(other, start=start, progress=False)
+
+
+def test_front_line_and_interpolation() -> None:
+    use = np.array([0.04, 0.02, 0.03, 0.01])
+    h = np.array([-0.40, -0.30, -0.25, -0.10])   # the point at 0.03 is dominated
+    line = lu.front_line(use, h)
+    assert list(line) == [3, 1, 0]
+    assert lu.front_at(use[line], h[line], 0.03) == pytest.approx(-0.35)
+    assert lu.front_at(use[line], h[line], 0.5) == pytest.approx(-0.40)
+    assert math.isnan(lu.front_at(use[line], h[line], 0.005))
+
+
+def _rows(agent: str, err: float, guard_share: float) -> list[dict[str, Any]]:
+    out = []
+    for i, (scen, fam) in enumerate([("a1", "A"), ("a2", "A"), ("b1", "B"), ("b2", "B"),
+                                     ("b3", "B")]):
+        n = 1000.0 + 100 * i
+        out.append({"agent": agent, "scenario": scen, "family": fam, "seed": 0,
+                    "perceived_error_rms": err, "steps": n, "envelope_hits": 0.0,
+                    "guard_activations": guard_share * n, "stroke_violations": 0.0})
+    return out
+
+
+def test_matched_use_known_answer() -> None:
+    cfg = load_env_config("env/spms.yaml")
+    rows = {"reference": _rows("reference", 1.0, 0.01),
+            "tuned": _rows("tuned", math.exp(-0.4), 0.04),
+            "front_w5": _rows("front_w5", math.exp(-0.3), 0.02),
+            "learner": _rows("learner", math.exp(-0.38), 0.03),
+            "frugal": _rows("frugal", math.exp(-0.1), 0.001)}
+    role = {"reference": "reference", "tuned": "tuned", "front_w5": "static",
+            "learner": "learned", "frugal": "mpc"}
+    cfg_of = {a: cfg for a in rows}
+    res = lu.matched_use(rows, role, list(rows), cfg_of, resamples=200)
+    assert [p.agent for p in res.points] == ["tuned", "front_w5"]
+    by = {c.agent: c for c in res.comparisons}
+    assert set(by) == {"learner", "frugal"}          # any non-anchor, non-front row
+    c = by["learner"]
+    assert c.limit_use.value == pytest.approx(0.03, rel=1e-12)
+    assert c.front_headline.value == pytest.approx(math.expm1(-0.35), rel=1e-9)
+    want = 100 * (math.exp(-0.38) - math.exp(-0.35))
+    assert c.difference_points.value == pytest.approx(want, rel=1e-9)
+    assert c.difference_points.low == pytest.approx(want, rel=1e-9)  # no spread at all
+    assert c.guarded_ratio_to_tuned.value == pytest.approx(0.75, rel=1e-12)
+    assert math.isnan(by["frugal"].difference_points.value)         # below the front's use
+    s = lu.summarize_limits("learner", rows["learner"], cfg_of, resamples=200)
+    assert s.metrics["guarded_steps_per_min"].value == pytest.approx(
+        0.03 * 60 / cfg.sim.dt, rel=1e-12)
+    assert set(s.per_family) == {"A", "B"}
+
+
+def test_report_has_limit_use_and_the_front(tmp_path: Path) -> None:
+    from washout_gym.train import report
+    from washout_gym.train.evaluation import evaluate
+
+    spec = EnvSpec("env/spms.yaml", {"max_episode_steps": 30})
+    names = tuple(p.name for p in spec.build().action)
+    static = EnvSpec("env/spms_static.yaml").to_dict()
+    for n, v in (("tuned", 0.6), ("front_w3", 0.1), ("vec", 0.3)):
+        StaticAgent(np.full(len(names), v), names, name=n,
+                    env_spec=static).save(tmp_path / f"{n}.json")
+    res = evaluate([f"tuned=tuned:{tmp_path / 'tuned.json'}",
+                    f"front_w3=static:{tmp_path / 'front_w3.json'}",
+                    f"vec=static:{tmp_path / 'vec.json'}"], scenarios=HARD + ["sines-roll-s0"],
+                   env_config=spec, plots=True, progress=False)
+    report.write(res, tmp_path / "out")
+    text = (tmp_path / "out" / "report.md").read_text()
+    for part in ("## Limit use", "## At matched limit use", "guarded sim steps / min",
+                 "front.png"):
+        assert part in text, part
+    summary = {r["agent"]: r for r in csv.DictReader((tmp_path / "out" / "summary.csv").open())}
+    assert float(summary["tuned"]["guarded_steps_per_min"]) >= 0.0
+    assert "matched_difference_points" in summary["vec"]
+    fam = list(csv.DictReader((tmp_path / "out" / "families.csv").open()))
+    assert "envelope_hits_per_min_low" in fam[0]
+    front = list(csv.DictReader((tmp_path / "out" / "front.csv").open()))
+    assert {r["agent"] for r in front} == {"tuned", "front_w3"}
+    assert (tmp_path / "out" / "front.png").stat().st_size > 1000
