@@ -225,3 +225,33 @@ def test_report_has_limit_use_and_the_front(tmp_path: Path) -> None:
     front = list(csv.DictReader((tmp_path / "out" / "front.csv").open()))
     assert {r["agent"] for r in front} == {"tuned", "front_w3"}
     assert (tmp_path / "out" / "front.png").stat().st_size > 1000
+
+
+def test_experiment_evaluates_the_front(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+                                        ) -> None:
+    import yaml
+
+    from washout_gym.train.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "tune.yaml").write_text(yaml.safe_dump({
+        "env": _static_env(["steps-pitch-s0"]), "objective": "headline", "budget": 3,
+        "population": 2, "output": "unused", "front": {"weights": [5], "budget": 3}}))
+    scen = ["steps-pitch-s1", "omct-sway-k+1"]
+    assert main(["experiment", "--tune-config", "tune.yaml", "--runs", "runs", "--output",
+                 "res", "--scenarios", *scen, "--no-oracle", "--no-progress",
+                 "--no-plots"]) == 0
+    specs = (tmp_path / "res" / "agents.txt").read_text().split()
+    assert specs == ["still", "reference", "tuned=tuned:res/agents/tuned.json",
+                     "front_w5=static:res/agents/front/w5.json"]
+    for f in ("front.json", "front.csv", "w5.json"):
+        assert (tmp_path / "res" / "agents" / "front" / f).is_file(), f
+    front = {r["agent"] for r in csv.DictReader((tmp_path / "res" / "front.csv").open())}
+    assert front == {"tuned", "front_w5"}
+    # --skip-existing reuses the front it finds (the file is not written again)
+    stamp = (tmp_path / "runs" / "tuned" / "front" / "front.json").stat().st_mtime_ns
+    assert main(["experiment", "--tune-config", "tune.yaml", "--runs", "runs", "--output",
+                 "res2", "--scenarios", *scen, "--no-oracle", "--no-progress", "--no-plots",
+                 "--skip-existing"]) == 0
+    assert (tmp_path / "runs" / "tuned" / "front" / "front.json").stat().st_mtime_ns == stamp
+    assert (tmp_path / "res2" / "agents" / "front" / "w5.json").is_file()

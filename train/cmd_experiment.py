@@ -1,7 +1,9 @@
 """``washout-gym experiment``: the whole comparison end to end, into one results folder.
 
 1. static tuning (CMA-ES, ``--tune-config``) on the training scenarios -> the ``tuned``
-   anchor;
+   anchor; when the tune config has a ``front:``, the static Pareto front over the limit-use
+   penalty weight (:func:`~washout_gym.train.tuning.run_front`, started from the tuned
+   vector), each point evaluated as a static agent ``front_w<weight>``;
 2. training (``--train-config``, none by default) once per seed of ``--seeds``, runs named
    ``<config stem>_s<seed>``; with ``--context [BANK]``, a context agent fitted per seed
    (``washout-gym fit-context``, ``context_s<seed>.json``);
@@ -109,6 +111,46 @@ def _tune(args: argparse.Namespace, runs: Path, agents_dir: Path, progress: bool
     return dest
 
 
+def _front(args: argparse.Namespace, runs: Path, agents_dir: Path, tuned: Path,
+           progress: bool) -> list[str]:
+    """The static Pareto front of the tune config (none without ``front:``), its agent files
+    copied into ``<agents_dir>/front/``; the specs of its points other than the tuned
+    vector."""
+    import json
+
+    from washout_gym.train.experiment import relative
+    from washout_gym.train.tuning import front_name, read_tune_config, run_front
+
+    cfg = read_tune_config(args.tune_config, output=str(runs / "tuned"),
+                           budget=args.tune_budget)
+    if not cfg.front.weights:
+        return []
+    src = runs / "tuned" / "front"
+    done = src / "front.json"
+    want = sorted(set(cfg.front.weights) | {cfg.limit_weight})
+    have = []
+    if args.skip_existing and done.is_file():
+        have = sorted(p["weight"] for p in json.loads(done.read_text())["points"])
+    if have != want:
+        print(f"[1/4] static Pareto front: limit weights {list(cfg.front.weights)}, "
+              f"{cfg.front.budget or cfg.budget} evaluations each -> {src}", flush=True)
+        res = run_front(cfg, start=runs / "tuned" / "best.json", progress=progress)
+        if res.interrupted:
+            raise KeyboardInterrupt
+        print(f"      {len(res.points)} points in {res.seconds:.0f} s", flush=True)
+    dest = agents_dir / "front"
+    dest.mkdir(parents=True, exist_ok=True)
+    specs = []
+    for p in json.loads(done.read_text())["points"]:
+        if p["weight"] == cfg.limit_weight:
+            continue  # the tuned anchor is the front's point at the config's weight
+        shutil.copyfile(src / p["agent"], dest / p["agent"])
+        specs.append(f"{front_name(p['weight'])}=static:{relative(dest / p['agent'])}")
+    for f in ("front.json", "front.csv"):
+        shutil.copyfile(src / f, dest / f)
+    return specs
+
+
 def run(args: argparse.Namespace) -> int:
     """Tune the static vector, train and fit the requested agents, build the oracle (unless
     ``--no-oracle``), then evaluate anchors and agents into the results folder; exit status 0, or
@@ -126,9 +168,10 @@ def run(args: argparse.Namespace) -> int:
     progress = not args.no_progress
     try:
         tuned = _tune(args, runs, agents_dir, progress)
+        front = _front(args, runs, agents_dir, tuned, progress)
     except KeyboardInterrupt:
         return 130
-    specs = ["still", "reference", f"tuned=tuned:{relative(tuned)}"]
+    specs = ["still", "reference", f"tuned=tuned:{relative(tuned)}", *front]
     for train_config in args.train_config:
         spec = _train(args, train_config, runs, agents_dir, progress)
         if spec is None:
