@@ -87,7 +87,9 @@ demo: venv
 # cab, the reference drive, the static vector tuned on the training split and the per-scenario
 # oracle (reused from docs/results/agents/oracle.json while its keys match) -- beside the
 # context agents (washout-gym fit-context on the shipped bank, seeds 0-2) and PPO on the bank
-# (train/ppo_context.yaml, seeds 0-2), written with the agents it evaluated
+# (train/ppo_context.yaml, seeds 0-2) and the static Pareto front over the limit-use penalty
+# (tune/spms.yaml's front:, each point a static agent front_w<W>; report.md's "Limit use" and
+# "At matched limit use", front.csv, front.png), written with the agents it evaluated
 # (docs/results/agents/, listed in docs/results/agents.txt).
 experiment: venv
 	$(VENV)/bin/washout-gym scenarios build
