@@ -255,3 +255,46 @@ def test_experiment_evaluates_the_front(tmp_path: Path, monkeypatch: pytest.Monk
                  "--skip-existing"]) == 0
     assert (tmp_path / "runs" / "tuned" / "front" / "front.json").stat().st_mtime_ns == stamp
     assert (tmp_path / "res2" / "agents" / "front" / "w5.json").is_file()
+
+
+def test_oracle_key_and_context_costs_take_the_penalty() -> None:
+    """The error-only oracle keeps its cache keys; a penalised one has others. The context
+    fit's cost of a bank vector is its log-ratio plus limit_weight x its limit use."""
+    from washout_gym.train.context import static_costs
+    from washout_gym.train.oracle import OracleConfig, _sha, entry_key
+    from washout_gym.train.tuning import StaticScorer
+
+    old = {"budget": 240, "population": 8, "sigma0": 0.3, "seed": 0, "starts": ()}
+    assert entry_key("e", "c", "s", OracleConfig()) == _sha(
+        {"env": "e", "code": "c", "scenario": "s", "tuner": old, "objective": "headline"})
+    assert entry_key("e", "c", "s", OracleConfig(limit_weight=2.0)) != \
+        entry_key("e", "c", "s", OracleConfig())
+    cfg = load_env_config("env/spms_static.yaml", max_episode_steps=80,
+                          scenarios={"names": HARD + ["sines-roll-s0"]})
+    names = HARD + ["sines-roll-s0"]
+    vectors = np.array([np.full(len(cfg.action), 1.0), np.full(len(cfg.action), -0.5)])
+    plain = static_costs(cfg, names, vectors)
+    pen = static_costs(cfg, names, vectors, limit_weight=7.0)
+    stats = StaticScorer(cfg, [n for n in names for _ in range(2)])(
+        np.tile(vectors, (len(names), 1)))
+    use = LimitPenalty.of(cfg).use_of(stats, 0).reshape(len(names), 2)
+    assert use[0, 0] > 0
+    np.testing.assert_allclose(pen, plain + 7.0 * use, rtol=1e-12, atol=1e-15)
+
+
+def test_tune_front_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import yaml
+
+    from washout_gym.train.cli import main
+
+    conf = tmp_path / "tune.yaml"
+    conf.write_text(yaml.safe_dump({"env": _static_env(["steps-pitch-s0"]),
+                                    "objective": "headline", "budget": 3, "population": 2,
+                                    "output": str(tmp_path / "t")}))
+    assert main(["tune", "--config", str(conf), "--front", "2", "--front-budget", "3",
+                 "--no-progress"]) == 0
+    rows = list(csv.DictReader((tmp_path / "t" / "front" / "front.csv").open()))
+    assert [float(r["weight"]) for r in rows] == [0.0, 2.0]   # tuned first, then the front
+    assert (tmp_path / "t" / "best.json").is_file()
+    assert main(["tune", "--config", str(conf), "--front", "2", "--front-budget", "1"]) == 2
+    assert "--front-budget 1" in capsys.readouterr().err

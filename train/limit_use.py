@@ -132,7 +132,7 @@ def summarize_limits(agent: str, rows: Sequence[Mapping[str, Any]],
     fam_means = [vals[idx == f].mean(axis=0) for f in range(len(names))]
     fam_boot = [vals[d].mean(axis=1) for d in draws]  # (R, metrics) per family
     macro = np.mean(fam_means, axis=0)
-    macro_boot = sum(fam_boot) / len(names)
+    macro_boot = np.asarray(np.sum(fam_boot, axis=0) / len(names))
     metrics = {k: _estimate(float(macro[j]), macro_boot[:, j])
                for j, (k, _) in enumerate(LIMIT_METRICS)}
     per_family = {name: {k: _estimate(float(fam_means[f][j]), fam_boot[f][:, j])
@@ -264,7 +264,7 @@ def matched_use(rows_of: Mapping[str, Sequence[Mapping[str, Any]]], role: Mappin
         return np.asarray(np.mean([v[idx == f].mean(axis=0) for f in range(n_fam)], axis=0))
 
     def boot(v: Array) -> Array:  # (R, 4)
-        return np.asarray(sum(v[d].mean(axis=1) for d in draws) / n_fam)
+        return np.asarray(np.sum([v[d].mean(axis=1) for d in draws], axis=0) / n_fam)
 
     front = front_names(names, role)
     compared = compared_names(names, role)
@@ -388,8 +388,8 @@ def summary_columns(s: LimitSummary, m: MatchedComparison | None) -> dict[str, f
     compared agent, the front's headline at its use and the difference (nan otherwise)."""
     out: dict[str, float] = {}
     for k, _ in LIMIT_METRICS:
-        e = s.metrics[k]
-        out.update({k: e.value, f"{k}_low": e.low, f"{k}_high": e.high})
+        own = s.metrics[k]
+        out.update({k: own.value, f"{k}_low": own.low, f"{k}_high": own.high})
     for key, e in (("front_headline_at_use", None if m is None else m.front_headline),
                    ("matched_difference_points", None if m is None else m.difference_points),
                    ("envelope_ratio_to_tuned", None if m is None else m.envelope_ratio_to_tuned),

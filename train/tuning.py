@@ -446,8 +446,8 @@ def tune_lockstep(cfg: EnvConfig, problems: Sequence[Problem], objective: str, b
         raise ConfigError(f"unknown objective {objective!r}; allowed: {list(OBJECTIVES)}")
     d = len(cfg.action)
     make = scorer_of or StaticScorer
-    pen = list(penalties) if isinstance(penalties, (list, tuple)) else \
-        [penalties] * len(problems)
+    pen: list[LimitPenalty | None] = (list(penalties) if isinstance(penalties, (list, tuple))
+                                      else [penalties] * len(problems))  # type: ignore[list-item]
     if len(pen) != len(problems):
         raise ValueError(f"{len(pen)} penalties for {len(problems)} problems")
     ref_scorer = make(cfg, list(dict.fromkeys(n for p in problems for n in p.names)))
