@@ -422,23 +422,36 @@ def plot_front(res: MatchedResult, summ: Mapping[str, LimitSummary],
     from washout_gym.train.plots import _plt
 
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.4, 5.0))
+    fig, ax = plt.subplots(figsize=(7.8, 5.2))
     line = sorted((p for p in res.points if p.on_line), key=lambda x: x.limit_use.value)
-    if line:
-        ax.plot([100 * p.limit_use.value for p in line], [100 * p.headline.value for p in line],
-                color="0.3", lw=1.6, zorder=1, label="static Pareto front (held-out)")
     front = {p.agent for p in res.points}
+    first = True
+    right = 0.0
     for p in names:
         h, u = headlines[p], summ[p].metrics["limit_use"]
         if not (math.isfinite(h.value) and math.isfinite(u.value)):
             continue
         x, y = 100 * u.value, 100 * h.value
+        right = max(right, 100 * u.high if math.isfinite(u.high) else x)
         xerr = [[x - 100 * u.low], [100 * u.high - x]] if math.isfinite(u.low) else None
         yerr = [[y - 100 * h.low], [100 * h.high - y]] if math.isfinite(h.low) else None
-        style = {"marker": "s", "ms": 4, "color": "0.3"} if p in front else {"marker": "o",
-                                                                          "ms": 6}
-        ax.errorbar(x, y, xerr=xerr, yerr=yerr, ls="none", capsize=2, zorder=2,
-                    label=labels[p], **style)
+        if p in front:
+            ax.errorbar(x, y, xerr=xerr, yerr=yerr, ls="none", capsize=2, zorder=2,
+                        marker="s", ms=4, color="0.35", alpha=0.8,
+                        label="front points (static, one per limit weight)" if first else None)
+            ax.annotate(labels[p], (x, y), textcoords="offset points", xytext=(4, 4),
+                        fontsize=7, color="0.25")
+            first = False
+        else:
+            ax.errorbar(x, y, xerr=xerr, yerr=yerr, ls="none", capsize=2, zorder=3,
+                        marker="o", ms=6, label=labels[p])
+    if line:
+        xs = [100 * p.limit_use.value for p in line]
+        ys = [100 * p.headline.value for p in line]
+        ax.plot(xs, ys, color="0.2", lw=1.8, zorder=1,
+                label="static Pareto front (non-dominated points)")
+        ax.plot([xs[-1], max(right, xs[-1])], [ys[-1], ys[-1]], color="0.2", lw=1.0, ls=":",
+                zorder=1, label="front beyond its largest use (flat)")
     ax.set_xlabel("limit use L [% of sim steps, weighted as the reward's limit-hit term]")
     ax.set_ylabel("headline: error vs the reference drive [%]")
     ax.set_title("Cue fidelity against use of the motion base's limits")

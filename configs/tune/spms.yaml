@@ -18,9 +18,9 @@ output: runs/tune/spms
 # limit use L, the reward's own limit-hit term): 0, the error alone, as the tuned anchor always was.
 limit_weight: 0.0
 # The static Pareto front (`tune --front`, make experiment): the vector tuned again at each of
-# these limit weights, started from the tuned vector (the front's point at weight 0), 128
-# evaluations each (5 x 128 = 640 candidates on the training split, ~6 min of one core).
+# these limit weights, started from the tuned vector (the front's point at weight 0), 160
+# evaluations each (7 x 160 = 1120 candidates on the training split, about 6 min of one core).
 front:
-  weights: [1, 3, 10, 30, 100]
-  budget: 128
+  weights: [1, 2, 3, 5, 10, 30, 100]
+  budget: 160
   sigma0: 0.15
