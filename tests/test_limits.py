@@ -211,7 +211,7 @@ def test_report_has_limit_use_and_the_front(tmp_path: Path) -> None:
     res = evaluate([f"tuned=tuned:{tmp_path / 'tuned.json'}",
                     f"front_w3=static:{tmp_path / 'front_w3.json'}",
                     f"vec=static:{tmp_path / 'vec.json'}"], scenarios=HARD + ["sines-roll-s0"],
-                   env_config=spec, plots=True, progress=False)
+                   env_config=spec, plots=False, progress=False)
     report.write(res, tmp_path / "out")
     text = (tmp_path / "out" / "report.md").read_text()
     for part in ("## Limit use", "## At matched limit use", "guarded sim steps / min",
