@@ -747,7 +747,7 @@ def run_front(cfg: TuneConfig, start: str | Path | None = None, progress: bool =
                    "tuner": {"method": "CMA-ES (cma), the static Pareto front's point",
                              "seed": cfg.seed, "budget": budget, "population": population,
                              "sigma0": sigma0, "evaluations": r.evaluations,
-                             "converged": r.converged, "interrupted": interrupted,
+                             "cma_stop": r.converged, "interrupted": interrupted,
                              "start": {"file": Path(start).name, "sha256": sha,
                                        "limit_weight": cfg.limit_weight}}}).save(out / file)
         points.append(point)
