@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.limits import LimitPenalty, agent_substeps
+from washout_gym.envs.text import md_text
 from washout_gym.train.headline import (
     BOOTSTRAP_RESAMPLES,
     BOOTSTRAP_SEED,
@@ -341,7 +342,7 @@ def family_limit_table(names: Sequence[str], labels: Mapping[str, str],
             cells.append("n/a" if m is None else
                          f"{m['envelope_hits_per_min'].value:.3g} / "
                          f"{m['guarded_steps_per_min'].value:.3g}")
-        lines.append(f"| {f} | " + " | ".join(cells) + " |")
+        lines.append(f"| {md_text(f)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -464,7 +465,9 @@ def plot_front(res: MatchedResult, summ: Mapping[str, LimitSummary],
 
 def section(names: Sequence[str], labels: Mapping[str, str], summ: Mapping[str, LimitSummary],
             res: MatchedResult, plot: str | None) -> list[str]:
-    """The report's lines of the limit-use and matched-use sections."""
+    """The report's lines of the limit-use and matched-use sections (agent names are user
+    text: escaped for Markdown here)."""
+    labels = {p: md_text(v) for p, v in labels.items()}
     out = ["## Limit use", "", limit_table(names, labels, summ), "",
            "Per minute of flight: sim steps in which the envelope or the acceleration limit "
            "changed the command (**envelope hits**) and in which the stroke guard scaled the "
