@@ -66,7 +66,6 @@ from washout_gym.envs.physics.jit import (
     Record,
     kernel,
     records,
-    run_members,
     struct,
 )
 from washout_gym.envs.physics.kernels import (
@@ -287,7 +286,7 @@ def agent_step_members_parallel(cm: np.ndarray, cs: np.ndarray, em: np.ndarray,
                                 obs: NDArray[np.float32], info: Array, trace: Array,
                                 n_threads: int) -> None:  # pragma: no cover - compiled
     """:func:`agent_step_members` with the members spread over numba's threads (as many
-    as :func:`~washout_gym.envs.physics.jit.run_members` sets; ``n_threads`` is for the
+    as :class:`~washout_gym.envs.physics.jit.MemberRunner` sets; ``n_threads`` is for the
     record)."""
     for b in numba.prange(cs.shape[0]):
         _agent_step_1(cm[0], cs[b], em[0], es[b], bank, shadow, action[b], changed[b], lin[b],
@@ -597,9 +596,10 @@ class EpisodeBatch:
             n = int(self.sim_steps_of_episode().max()) if self.cfg.static else self.substeps
             trace, k0 = np.zeros((B, n, TRACE_SIZE)), s["k"].copy()
         cs = self.core
-        run_members(agent_step_members, agent_step_members_parallel,
-                    (cs.model, cs.state, self.model, s, self.bank.data, self.shadow, v.action,
-                     v.changed, v.lin, v.pre, obs, info, trace), B, cs.threads)
+        cs.runner(agent_step_members, agent_step_members_parallel,
+                  (cs.model, cs.state, self.model, s, self.bank.data, self.shadow, v.action,
+                   v.changed, v.lin, v.pre, obs, info, trace), B,
+                  B * self.substeps if not self.cfg.static else B * float(s["length"].mean()))
         if k0 is not None:
             self._notify(k0, trace)
         out: dict[str, np.ndarray] = {k: info[:, i] for k, i in INFO_ITEMS}

@@ -20,6 +20,9 @@ kept, which makes the ratio robust to other processes on the machine.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -63,6 +66,64 @@ def action_pool(kind: str, shape: tuple[int, ...], seed: int = 0) -> np.ndarray:
     if kind == "constant":
         a[:] = a[0]
     return a
+
+
+_BUSY_LOOP = """
+import os, sys
+parent = int(sys.argv[1])
+while os.getppid() == parent:      # ends by itself when the benchmark is gone
+    for _ in range(200_000):
+        pass
+"""
+"""A busy process: pure Python spinning on one core until it is ended, or (checked every
+few milliseconds) its parent has gone (so that a benchmark killed outright leaves none)."""
+
+
+class BusyProcesses:
+    """``k`` busy processes (one core each, at the benchmark's own priority) while the
+    ``with`` block runs, ended on leaving it however it is left (an exception, Ctrl-C).
+
+    Args:
+        k: how many (0: none).
+    """
+
+    def __init__(self, k: int) -> None:
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise ValueError(f"busy processes must be a whole number >= 0, got {k!r}")
+        self.k = k
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self) -> BusyProcesses:
+        try:
+            for _ in range(self.k):
+                self.procs.append(subprocess.Popen(
+                    [sys.executable, "-c", _BUSY_LOOP, str(os.getpid())],
+                    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL))
+            time.sleep(0.2 if self.k else 0.0)   # let them start spinning
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """End every busy process started (terminate, then kill after 2 s) and reap it."""
+        for p in self.procs:
+            if p.poll() is None:
+                p.terminate()
+        for p in self.procs:
+            try:
+                p.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        self.procs = []
+
+    def alive(self) -> int:
+        """How many of them are running."""
+        return sum(p.poll() is None for p in self.procs)
 
 
 def max_threads() -> int:
@@ -168,13 +229,16 @@ def bench_single(seconds: float, actions: str = "random", repeats: int = 2) -> d
             "actions": actions}
 
 
-def _vector_runner(N: int, threads: int, actions: str) -> Callable[[int], int]:
-    """``run(n)``: n agent steps of the native vector env (``sim.threads``)."""
+def _vector_runner(N: int, threads: int, actions: str,
+                   runners: list[Any]) -> Callable[[int], int]:
+    """``run(n)``: n agent steps of the native vector env (``sim.threads``); its core's
+    :class:`~washout_gym.envs.physics.jit.MemberRunner` appended to ``runners``."""
     from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 
     venv = WashoutTuningVectorEnv(num_envs=N, sim={"threads": threads})
     venv.reset(seed=0)
     pool = action_pool(actions, (N, int(np.prod(venv.single_action_space.shape or ()))))
+    runners.append(venv.batch.core.runner)
 
     def run(n: int) -> int:
         for k in range(n):
@@ -186,16 +250,21 @@ def _vector_runner(N: int, threads: int, actions: str) -> Callable[[int], int]:
 
 def bench_vector(batches: list[int], threads: list[int], seconds: float,
                  actions: str = "random", repeats: int = 2) -> list[dict[str, Any]]:
-    """Agent steps per second of the native vector env (``sim.threads`` each of ``threads``)
-    beside ``CartPoleVectorEnv`` of the same size, measured in the same run."""
+    """Agent steps per second of the native vector env (``sim.threads`` each of ``threads``;
+    0 the adaptive default) beside ``CartPoleVectorEnv`` of the same size, measured in the
+    same run; ``parallel_fraction``: the share of its calls that ran on several threads."""
     rows = []
     for N in batches:
         run_c = _cartpole_vector_runner(N)
         for th in threads:
-            rv, rc = paired_rates(_vector_runner(N, th, actions), run_c, seconds, repeats)
+            runners: list[Any] = []
+            rv, rc = paired_rates(_vector_runner(N, th, actions, runners), run_c, seconds,
+                                  repeats)
+            r = runners[0]
             rows.append({"num_envs": N, "threads": th, "washout_agent_steps_per_s": rv,
                          "cartpole_vector_steps_per_s": rc, "ratio": rv / rc,
-                         "per_member_us": 1e6 / rv, "actions": actions})
+                         "per_member_us": 1e6 / rv, "actions": actions,
+                         "parallel_fraction": r.parallel_calls / max(r.calls, 1)})
     return rows
 
 
@@ -289,14 +358,36 @@ def ppo_env_share(total_steps: int, config: str = "train/ppo.yaml",
             "timesteps_per_s": total_steps / wall}
 
 
+BUSY_KEYS = {"single": ("washout_agent_steps_per_s", "cartpole_steps_per_s", "ratio"),
+             "vector": ("washout_agent_steps_per_s", "cartpole_vector_steps_per_s", "ratio",
+                        "per_member_us", "parallel_fraction")}
+"""The figures a ``busy`` run adds (as ``busy_<key>``) to the single-env and vector rows."""
+
+
 def bench_env(batches: list[int], threads: list[int], seconds: float, ppo_steps: int,
               actions: str = "random", ppo_config: str = "train/ppo.yaml",
-              ppo_envs: int | None = None, repeats: int = 2) -> dict[str, Any]:
+              ppo_envs: int | None = None, repeats: int = 2, busy: int = 0) -> dict[str, Any]:
     """The env benchmarks of the module docstring, as one JSON-ready mapping: ``single``,
-    ``vector`` (one row per size and thread count) and, unless ``ppo_steps`` is 0, ``ppo``."""
+    ``vector`` (one row per size and thread count; ``threads`` 0 is the default,
+    ``sim.threads: 0``) and, unless ``ppo_steps`` is 0, ``ppo``. With ``busy`` > 0 the single
+    and vector measurements are repeated beside that many busy processes
+    (:class:`BusyProcesses`, ended before this returns): each row gains ``busy_<key>`` for
+    the keys of :data:`BUSY_KEYS`, and the mapping ``busy`` (the count) and
+    ``busy_cores_free``."""
     out: dict[str, Any] = {"single": bench_single(seconds, actions, repeats),
                            "vector": bench_vector(batches, threads, seconds, actions, repeats),
-                           "cores_free": cores_free(max(threads))}
+                           "cores_free": cores_free(max(threads) or max_threads())}
+    if busy > 0:
+        with BusyProcesses(busy):
+            single = bench_single(seconds, actions, repeats)
+            vector = bench_vector(batches, threads, seconds, actions, repeats)
+            free = cores_free(max(threads) or max_threads())
+        for k in BUSY_KEYS["single"]:
+            out["single"][f"busy_{k}"] = single[k]
+        for row, b_row in zip(out["vector"], vector):
+            for k in BUSY_KEYS["vector"]:
+                row[f"busy_{k}"] = b_row[k]
+        out["busy"], out["busy_cores_free"] = busy, free
     if ppo_steps > 0:
         out["ppo"] = ppo_env_share(ppo_steps, ppo_config, ppo_envs)
     return out

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import PARAM_NAMES, SimConfig, WashoutParams
 from washout_gym.envs.physics.filters import IndexLike
-from washout_gym.envs.physics.jit import run_members, threads
+from washout_gym.envs.physics.jit import MemberRunner
 from washout_gym.envs.physics.kernels import (
     CORE,
     CORE_MODEL,
@@ -96,8 +96,9 @@ class MotionCueingCore:
         model: ``(1,)`` the :data:`~.kernels.CORE_MODEL` record. state: ``(B,)``
             :data:`~.kernels.CORE` records; ``washout``, ``base``, ``cues``,
             ``perception_ac`` and ``perception_sim`` work in their fields.
-        threads: the thread count for large batches (:func:`~.jit.threads` of
-            ``sim.threads``).
+        threads: the most threads a large batch is spread over (:func:`~.jit.threads` of
+            ``sim.threads``). runner: the :class:`~.jit.MemberRunner` that picks one thread or
+            several for each call (``sim.threads: 0``: by their measured cost).
     """
 
     def __init__(self, batch: int, sim: SimConfig, params: WashoutParams | Array) -> None:
@@ -123,7 +124,8 @@ class MotionCueingCore:
         m["g"], m["dt"] = sim.g, sim.dt
         m["oto_rest"], m["can_rest"] = self.perception_ac.rest
         self.model = m
-        self.threads = threads(sim.threads)
+        self.runner = MemberRunner(sim.threads)
+        self.threads = self.runner.threads
         self._scratch = new_sums(batch)
         self.set_params(params)
 
@@ -153,11 +155,12 @@ class MotionCueingCore:
         omega [rad/s]), adding every step to ``sums`` (``(B,)`` :data:`~.metrics.SUMS`
         records); with ``trace`` ``(B, N,
         TRACE_SIZE)``, step ``j`` is written to ``trace[b, trace_offset + j]``. One compiled
-        call; members in parallel when the batch is large (:func:`~.jit.run_members`)."""
+        call; members in parallel when the batch is large and that pays
+        (:class:`~.jit.MemberRunner`)."""
         tr = _NO_TRACE if trace is None else trace
-        run_members(advance_members, advance_members_parallel,
+        self.runner(advance_members, advance_members_parallel,
                     (self.model, self.state, bank, rows, steps, sums, tr, trace_offset),
-                    self.batch, self.threads)
+                    self.batch, float(steps.sum()))
 
     def run(self, f_ac: ArrayLike, omega_ac: ArrayLike, sums: np.ndarray | None = None,
             trace: bool = False) -> Array | None:

@@ -44,6 +44,7 @@ once).
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable
 from typing import Any, TypeAlias
 
@@ -51,6 +52,11 @@ import numba
 import numpy as np
 from numba import types
 from numpy.typing import ArrayLike, NDArray
+
+WAIT_POLICY = "PASSIVE"
+"""``$OMP_WAIT_POLICY`` this module sets unless it is set already (module docstring): OpenMP
+threads that sleep at a barrier instead of spinning."""
+os.environ.setdefault("OMP_WAIT_POLICY", WAIT_POLICY)  # read when numba loads its OpenMP layer
 
 F8 = numba.float64
 B1 = numba.boolean
@@ -147,16 +153,83 @@ def pool_size() -> int:
     return int(config.NUMBA_NUM_THREADS)
 
 
-def run_members(serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
-                batch: int, n_threads: int) -> None:
-    """``serial(*args)`` on one thread, or ``parallel(*args, n)`` with its members spread over
-    ``n = batch_threads(n_threads, batch)`` threads (numba's ``prange``)."""
-    n = batch_threads(n_threads, batch)
-    if n > 1:
-        numba.set_num_threads(n)   # this thread's parallel launches (outside the kernel, which
-        parallel(*args, n)         # numba could then not cache)
-    else:
-        serial(*args)
+PROBE_EVERY = 32
+"""An adaptive :class:`MemberRunner` runs the form it does not prefer once every this many
+calls, to notice when the other one has become the faster (the machine's load changed)."""
+
+PARALLEL_GAIN = 0.95
+"""The parallel form is preferred only when its measured cost is below this fraction of the
+serial one's (a tie goes to one thread, which leaves the other cores to other processes)."""
+
+_EMA = 0.25   # weight of a new measurement in a form's running cost
+
+
+class MemberRunner:
+    """Runs a batch kernel on one thread or spread over several (numba's ``prange``),
+    choosing between the two as the module docstring says (``sim.threads``).
+
+    Args:
+        requested: ``sim.threads``: > 0 a fixed thread count; 0 the adaptive default
+            (``$WASHOUT_GYM_THREADS`` set and > 0 fixes the count instead).
+
+    Attributes:
+        threads: the most threads a call may use (:func:`threads` of ``requested``).
+        adaptive: whether each call picks between one thread and :attr:`threads` by their
+            measured cost (else every large batch runs on :attr:`threads`).
+        cost: the running cost [s per unit of work] of the serial and of the parallel form
+            (NaN until measured).
+        parallel_calls, calls: how many calls took the parallel form, of how many.
+    """
+
+    def __init__(self, requested: int = 0) -> None:
+        self.threads = threads(requested)
+        raw = os.environ.get(THREADS_ENV, "").strip()
+        self.adaptive = int(requested) <= 0 and (not raw or int(raw) <= 0)
+        self.cost = [float("nan"), float("nan")]
+        self.calls = 0
+        self.parallel_calls = 0
+        self._seen = [0, 0]
+
+    def __call__(self, serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
+                 batch: int, work: float = 0.0) -> None:
+        """``serial(*args)`` or ``parallel(*args, n)``; ``work`` (default ``batch``) scales a
+        call's measured time to a cost comparable between calls (e.g. member sim steps)."""
+        n = batch_threads(self.threads, batch)
+        if n <= 1:
+            serial(*args)
+            return
+        self.calls += 1
+        if not self.adaptive:
+            self.parallel_calls += 1
+            numba.set_num_threads(n)
+            parallel(*args, n)
+            return
+        use = self._choice()
+        t0 = time.perf_counter()
+        if use:
+            numba.set_num_threads(n)
+            parallel(*args, n)
+        else:
+            serial(*args)
+        spent = (time.perf_counter() - t0) / max(work or batch, 1.0)
+        self.parallel_calls += use
+        self._seen[use] += 1
+        if use and self._seen[1] == 1:
+            return                        # a first parallel call starts the pool: not counted
+        old = self.cost[use]
+        self.cost[use] = spent if old != old else old + _EMA * (spent - old)
+
+    def _choice(self) -> int:
+        """1 for the parallel form, 0 for the serial one: each until measured (twice), then
+        the cheaper (parallel only below :data:`PARALLEL_GAIN` of serial), and the other one
+        every :data:`PROBE_EVERY` calls."""
+        s, p = self.cost
+        if s != s:
+            return 0
+        if p != p:
+            return 1
+        best = 1 if p < PARALLEL_GAIN * s else 0
+        return 1 - best if self.calls % PROBE_EVERY == 0 else best
 
 
 @kernel()

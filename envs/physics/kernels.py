@@ -223,7 +223,7 @@ def advance_members_parallel(m: np.ndarray, s: np.ndarray, bank: Array,
                              acc: np.ndarray, trace: Array, t0: int,
                              n_threads: int) -> None:  # pragma: no cover - compiled
     """:func:`advance_members` with the members spread over numba's threads (as many
-    as :func:`~washout_gym.envs.physics.jit.run_members` sets; ``n_threads`` is for the
+    as :class:`~washout_gym.envs.physics.jit.MemberRunner` sets; ``n_threads`` is for the
     record)."""
     for b in numba.prange(s.shape[0]):
         interval_1(m[0], s[b], bank, rows[b], steps[b], acc[b], trace, b, t0)
