@@ -121,3 +121,54 @@ def test_thread_count_from_config_and_environment(monkeypatch) -> None:
     monkeypatch.setenv(THREADS_ENV, "many")
     with pytest.raises(ValueError, match=THREADS_ENV):
         threads(0)
+
+
+def test_default_threads_follow_the_measured_cost(monkeypatch) -> None:
+    """sim.threads: 0 runs a large batch on one thread or on all by their measured cost (a
+    fake clock here): the parallel form while it is clearly cheaper, the serial one when it
+    is not, switching back when the load changes, and each probed now and then."""
+    from washout_gym.envs.physics import jit
+
+    monkeypatch.delenv(jit.THREADS_ENV, raising=False)
+    monkeypatch.setattr(jit, "pool_size", lambda: 2)
+    monkeypatch.setattr(jit, "cores", lambda: 2)
+    now = [0.0]
+    cost = {"serial": 1.0, "parallel": 0.5}
+    ran: list[str] = []
+
+    def serial() -> None:
+        now[0] += cost["serial"]
+        ran.append("serial")
+
+    def parallel(n: int) -> None:
+        assert n == 2
+        now[0] += cost["parallel"]
+        ran.append("parallel")
+
+    monkeypatch.setattr(jit.numba, "set_num_threads", lambda n: None)
+    r = jit.MemberRunner(0, clock=lambda: now[0])
+    assert r.adaptive and r.threads == 2
+    for _ in range(200):
+        r(serial, parallel, (), 256)
+    assert ran[100:].count("parallel") > 90 and "serial" in ran[100:]   # probed
+    cost["parallel"] = 2.0            # another process took the second core
+    ran.clear()
+    for _ in range(200):
+        r(serial, parallel, (), 256)
+    assert ran[100:].count("serial") > 90 and "parallel" in ran[100:]
+    cost["parallel"] = 0.97           # a tie goes to one thread
+    ran.clear()
+    for _ in range(200):
+        r(serial, parallel, (), 256)
+    assert ran[100:].count("serial") > 90
+    ran.clear()
+    r(serial, parallel, (), 16)       # too small a batch for two threads: never timed
+    assert ran == ["serial"] and r.calls == 600
+    fixed = jit.MemberRunner(2, clock=lambda: now[0])
+    assert not fixed.adaptive
+    ran.clear()
+    for _ in range(40):
+        fixed(serial, parallel, (), 256)
+    assert ran == ["parallel"] * 40
+    monkeypatch.setenv(jit.THREADS_ENV, "2")
+    assert not jit.MemberRunner(0).adaptive

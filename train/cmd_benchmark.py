@@ -3,6 +3,8 @@ measured in the same process (the logic: :mod:`washout_gym.train.benchmark`).
 
 - ``core``: full-chain sim steps per second at batch sizes 1, 16, 256, 4096, beside
   ``CartPoleVectorEnv`` steps/s.
+- ``stages``: the compiled step's cost per stage (SPMS emulation, guard, perception, sums, cue
+  features, ...) in ns per member (:mod:`washout_gym.envs.stage_profile`).
 - ``env``: agent steps per second of the single env through ``gymnasium.make`` (beside
   ``CartPole-v1``) and of the native vector env at N = 1, 16, 256, 4096 with one thread, with
   all and with the default (``sim.threads: 0``, adaptive; beside ``CartPoleVectorEnv(N)``),
@@ -23,7 +25,8 @@ from washout_gym.train import benchmark as bm
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command's options."""
-    p.add_argument("what", choices=["core", "env", "all"], help="what to measure")
+    p.add_argument("what", choices=["core", "env", "all", "stages"],
+                   help="what to measure (stages: the compiled step's per-stage cost)")
     p.add_argument("--batches", type=int, nargs="+", default=None,
                    help="batch sizes / vector env sizes (default 1 16 256 4096)")
     p.add_argument("--threads", nargs="+", default=["1", "all", "default"],
@@ -119,8 +122,23 @@ def _print_env(e: dict[str, Any]) -> None:
               f"{100 * p['env_share']:.1f} % of wall time")
 
 
+def _stages(args: argparse.Namespace) -> int:
+    """``benchmark stages``: :func:`~washout_gym.envs.stage_profile.profile_stages` at each
+    of ``--batches`` (default 256), best of ``--repeats`` (at least 15)."""
+    from washout_gym.envs.stage_profile import format_stages, profile_stages
+
+    rows = [profile_stages(n, repeats=max(15, args.repeats)) for n in args.batches or [256]]
+    if args.json:
+        print(json.dumps({"stages": rows}, indent=2))
+    else:
+        print("\n".join(format_stages(r) for r in rows))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Measure what ``args.what`` names; print a table or (``--json``) one JSON object."""
+    if args.what == "stages":
+        return _stages(args)
     batches = args.batches or [1, 16, 256, 4096]
     if args.busy < 0:
         raise SystemExit(f"washout-gym benchmark: --busy takes a whole number of processes "

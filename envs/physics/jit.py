@@ -171,6 +171,7 @@ class MemberRunner:
     Args:
         requested: ``sim.threads``: > 0 a fixed thread count; 0 the adaptive default
             (``$WASHOUT_GYM_THREADS`` set and > 0 fixes the count instead).
+        clock: the timer of the calls [s] (``time.perf_counter``; tests pass their own).
 
     Attributes:
         threads: the most threads a call may use (:func:`threads` of ``requested``).
@@ -181,8 +182,10 @@ class MemberRunner:
         parallel_calls, calls: how many calls took the parallel form, of how many.
     """
 
-    def __init__(self, requested: int = 0) -> None:
+    def __init__(self, requested: int = 0,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
         self.threads = threads(requested)
+        self._clock = clock
         raw = os.environ.get(THREADS_ENV, "").strip()
         self.adaptive = int(requested) <= 0 and (not raw or int(raw) <= 0)
         self.cost = [float("nan"), float("nan")]
@@ -205,13 +208,13 @@ class MemberRunner:
             parallel(*args, n)
             return
         use = self._choice()
-        t0 = time.perf_counter()
+        t0 = self._clock()
         if use:
             numba.set_num_threads(n)
             parallel(*args, n)
         else:
             serial(*args)
-        spent = (time.perf_counter() - t0) / max(work or batch, 1.0)
+        spent = (self._clock() - t0) / max(work or batch, 1.0)
         self.parallel_calls += use
         self._seen[use] += 1
         if use and self._seen[1] == 1:

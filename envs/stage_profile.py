@@ -1,0 +1,217 @@
+"""Per-stage cost of the compiled agent step (``washout-gym benchmark stages``).
+
+The chain of one sim step (:func:`~washout_gym.envs.physics.kernels.step_1`, plus the cue
+features of :func:`~washout_gym.envs.episodes.agent_step_members`) is run here stage by stage
+as *prefixes*: prefix ``k`` runs the first ``k`` stages of :data:`STAGES` on every member of a
+batch for a number of sim steps, from a copy of a real episode state (a native vector env
+after a few agent steps of random actions). A stage's cost is the time of its prefix minus
+that of the prefix before it, per member and sim step [ns]: what adding the stage to the loop
+costs, the measure of what fusing or hoisting inside it can gain.
+
+- ``washout``: the FSAA washout (filters, tilt, drift compensation; :mod:`.physics.washout`).
+- ``perception_ac``: the canal and otolith models on the aircraft cues.
+- ``spms``: the motion base without the stroke guard: limits predicted from the legs, the
+  parabolic envelope and acceleration limits, the servo, the cab pose's leg lengths and
+  margins (:func:`~washout_gym.envs.physics.motion_base.base_step_1` with the guard off).
+- ``guard``: the stroke guard (the same step with the guard on, as configured).
+- ``cab_cues``: the cab's specific force and rate at the pilot's head.
+- ``perception_sim``: the canal and otolith models on the cab cues.
+- ``sums``: the interval's fidelity sums (:func:`~washout_gym.envs.physics.metrics.accumulate_1`).
+- ``cue_features``: the aircraft-cue context features (when the observation shows them).
+
+Per agent step (per member) it also times the rest of the one compiled call (parameter
+mapping, reward, info row, signals and observation: the whole compiled step minus its sim
+steps), the action check (:meth:`~washout_gym.envs.episodes.EpisodeBatch.validate_actions`)
+and the Python around the compiled call in the vector env's ``step``.
+
+Timings are the best of ``repeats`` runs on one thread, so other processes on the machine
+inflate them less than an average would; still, on a loaded machine they are upper bounds.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from washout_gym.envs.cue_features import features_step_1
+from washout_gym.envs.episodes import EPISODE, EPISODE_MODEL, INFO_COLUMNS, agent_step_members
+from washout_gym.envs.physics.jit import I8, R2, Record, kernel, records
+from washout_gym.envs.physics.kernels import CORE, CORE_MODEL, STEP, TRACE_SIZE, _min_margin
+from washout_gym.envs.physics.metrics import accumulate_1
+from washout_gym.envs.physics.motion_base import base_step_1, cab_cues_step_1
+from washout_gym.envs.physics.perception import vestibular_step_1
+from washout_gym.envs.physics.washout import washout_step_1
+
+STAGES: tuple[str, ...] = ("washout", "perception_ac", "spms", "guard", "cab_cues",
+                           "perception_sim", "sums", "cue_features")
+"""The sim-step stages in chain order (module docstring)."""
+
+_CMD, _PAC, _PSIM, _FSIM, _BASE = (STEP[k].start for k in (
+    "command", "perceived_ac", "perceived_sim", "f_sim", "limits_neg"))
+_ENV, _GRD, _VIOL = (STEP[k].start for k in ("envelope_hit", "guard", "violation"))
+_GUARD = STAGES.index("guard") + 1
+
+
+@kernel()
+def _prefix_1(m: Record, m_free: Record, r: Record, em: Record, e: Record, bank: Any, n: int,
+              upto: int) -> None:  # pragma: no cover - compiled
+    """``n`` sim steps of one member through the first ``upto`` stages of :data:`STAGES`
+    (``m_free``: the chain's constants with the stroke guard off, for prefixes without it),
+    cycling over its episode's bank rows."""
+    out, base = r.step, r.base
+    bm = m.base if upto >= _GUARD else m_free.base
+    for j in range(n):
+        k = e.start + (e.k + j) % e.length
+        f0, f1, f2 = bank[k, 0], bank[k, 1], bank[k, 2]
+        w0, w1, w2 = bank[k, 3], bank[k, 4], bank[k, 5]
+        washout_step_1(r.washout, m.g, m.dt, f0, f1, f2, w0, w1, w2, base.pose, base.trig,
+                       out, _CMD)
+        if upto >= 2:
+            vestibular_step_1(r.perception_ac, m.perception, m.g, True, f0, f1, f2, w0, w1,
+                              w2, out, _PAC)
+        if upto >= 3:
+            base_step_1(bm, base, out, _CMD, out, _BASE)
+        if upto >= 5:
+            cab_cues_step_1(r.cues, m.cues, base, out, _FSIM)
+        if upto >= 6:
+            vestibular_step_1(r.perception_sim, m.perception, m.g, True, out[_FSIM],
+                              out[_FSIM + 1], out[_FSIM + 2], out[_FSIM + 3], out[_FSIM + 4],
+                              out[_FSIM + 5], out, _PSIM)
+        if upto >= 7:
+            accumulate_1(e.interval, m.inv_thr, m.thr, out, _PAC, out, _PSIM,
+                         out[_ENV] != 0.0, out[_GRD] != 0.0, out[_VIOL] != 0.0,
+                         _min_margin(out))
+        if upto >= 8 and em.features_on:
+            features_step_1(em.features, e.features, bank, k, m.g)
+
+
+_MODELS, _CORES = records(CORE_MODEL), records(CORE)
+
+
+@kernel((_MODELS, _MODELS, _CORES, records(EPISODE_MODEL), records(EPISODE), R2, I8, I8))
+def prefix_members(cm: np.ndarray, cm_free: np.ndarray, cs: np.ndarray, em: np.ndarray,
+                   es: np.ndarray, bank: Any, n: int,
+                   upto: int) -> None:  # pragma: no cover - compiled
+    """:func:`_prefix_1` for every member, on one thread."""
+    for b in range(cs.shape[0]):
+        _prefix_1(cm[0], cm_free[0], cs[b], em[0], es[b], bank, n, upto)
+
+
+def _best_of(fns: list[Callable[[], None]], repeats: int) -> list[float]:
+    """The shortest of ``repeats`` timed calls [s] of each of ``fns`` (after one untimed call
+    each), the calls interleaved round-robin so that a busy spell of the machine hits them
+    all alike."""
+    for fn in fns:
+        fn()
+    best = [float("inf")] * len(fns)
+    for _ in range(max(1, repeats)):
+        for i, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            fn()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best
+
+
+def profile_stages(num_envs: int = 256, agent_steps: int = 10, repeats: int = 15,
+                   seed: int = 0, **overrides: Any) -> dict[str, Any]:
+    """The per-stage costs of the module docstring for a native vector env of ``num_envs``
+    members (config ``overrides`` as the env takes them; one thread), as a JSON-ready mapping:
+    ``sim_step_ns`` ``{stage: ns per member and sim step}``, ``sim_step_total_ns`` (the whole
+    prefix), ``agent_step_ns`` ``{part: ns per member and agent step}`` (``sim_steps``:
+    ``substeps`` times the total; ``compiled_rest``; ``action_check``; ``python``) and
+    ``agent_step_total_ns`` (the vector env's ``step``), with ``num_envs``, ``substeps``,
+    ``agent_steps`` (each timing's length) and ``repeats``."""
+    from washout_gym.envs.vector_env import WashoutTuningVectorEnv
+
+    sim = dict(overrides.pop("sim", {}) or {})
+    sim["threads"] = 1
+    venv = WashoutTuningVectorEnv(num_envs=num_envs, sim=sim, **overrides)
+    venv.reset(seed=seed)
+    batch = venv.batch
+    d = int(np.prod(venv.single_action_space.shape or ()))
+    rng = np.random.default_rng(seed)
+    acts = rng.uniform(-1.0, 1.0, (agent_steps, num_envs, d)).astype(np.float32)
+    for a in acts[:5]:
+        venv.step(a)
+    core = batch.core
+    cs0, es0 = core.state.copy(), batch.state.copy()    # every timing starts from this state
+    free = core.model.copy()
+    free["base"]["guard"] = False
+    sub = batch.substeps
+    n_sim = agent_steps * sub
+    per_sim = 1e9 / (num_envs * n_sim)
+
+    def prefix(upto: int) -> Callable[[], None]:
+        def run() -> None:
+            prefix_members(core.model, free, cs0.copy(), batch.model, es0.copy(),
+                           batch.bank.data, n_sim, upto)
+        return run
+
+    def copy_only() -> None:
+        cs0.copy(), es0.copy()
+
+    valid = [batch.validate_actions(a) for a in acts]
+    obs = np.empty((num_envs, batch.obs_dim), dtype=np.float32)
+    info = np.empty((num_envs, len(INFO_COLUMNS)))
+    no_trace = np.zeros((0, 0, TRACE_SIZE))
+
+    def compiled() -> None:
+        cs, es = cs0.copy(), es0.copy()
+        es["horizon"] = np.iinfo(np.int64).max // 2     # no episode ends inside the timing
+        for v in valid:
+            agent_step_members(core.model, cs, batch.model, es, batch.bank.data, batch.shadow,
+                               v.action, v.changed, v.lin, v.pre, obs, info, no_trace)
+
+    def check() -> None:
+        for a in acts:
+            batch.validate_actions(a)
+
+    def env_steps() -> None:
+        for a in acts:
+            venv.step(a)
+
+    times = _best_of([copy_only, *(prefix(k) for k in range(1, len(STAGES) + 1)), compiled,
+                      check, env_steps], repeats)
+    prefix_s, (t_compiled, t_check, t_env) = times[:len(STAGES) + 1], times[len(STAGES) + 1:]
+    t_compiled -= prefix_s[0]
+    stages = {s: per_sim * (prefix_s[i + 1] - prefix_s[i]) for i, s in enumerate(STAGES)}
+    total_sim = per_sim * (prefix_s[-1] - prefix_s[0])
+    per_agent = 1e9 / (num_envs * agent_steps)
+    agent = {"sim_steps": sub * total_sim,
+             "compiled_rest": per_agent * t_compiled - sub * total_sim,
+             "action_check": per_agent * t_check,
+             "python": per_agent * (t_env - t_compiled - t_check)}
+    return {"num_envs": num_envs, "substeps": sub, "agent_steps": agent_steps,
+            "repeats": repeats, "sim_step_ns": stages, "sim_step_total_ns": total_sim,
+            "agent_step_ns": agent, "agent_step_total_ns": per_agent * t_env,
+            "guard_fraction": float(_guard_fraction(batch.state))}
+
+
+def _guard_fraction(state: NDArray[Any]) -> float:
+    """The share of the episodes' sim steps in which the stroke guard acted (``state``:
+    :data:`~washout_gym.envs.episodes.EPISODE` records)."""
+    c = state["episode"]["counts"]
+    return float(c[:, 2].sum() / max(c[:, 0].sum(), 1.0))
+
+
+def format_stages(p: dict[str, Any]) -> str:
+    """The table ``washout-gym benchmark stages`` prints for one :func:`profile_stages`."""
+    lines = [f"compiled step per stage, N = {p['num_envs']}, one thread, best of "
+             f"{p['repeats']} (ns per member; a sim step's stages as marginal costs)"]
+    lines.append(f"  {'sim-step stage':<16} {'ns/member-sim-step':>19} {'share':>7}")
+    tot = p["sim_step_total_ns"]
+    for s, v in p["sim_step_ns"].items():
+        lines.append(f"  {s:<16} {v:>19.1f} {100 * v / tot:>6.1f}%")
+    lines.append(f"  {'sim step total':<16} {tot:>19.1f}")
+    lines.append(f"  {'agent-step part':<16} {'ns/member-agent-step':>19} {'share':>7}")
+    at = p["agent_step_total_ns"]
+    for s, v in p["agent_step_ns"].items():
+        name = f"{s} (x{p['substeps']})" if s == "sim_steps" else s
+        lines.append(f"  {name:<16} {v:>19.1f} {100 * v / at:>6.1f}%")
+    lines.append(f"  {'vector env step':<16} {at:>19.1f}   ({1e9 / at:,.0f} member-agent-"
+                 f"steps/s; guard active in {100 * p['guard_fraction']:.2f} % of sim steps)")
+    return "\n".join(lines)

@@ -1,0 +1,123 @@
+"""The benchmark plumbing (no timing is asserted: speed is the benchmark's printed ratios):
+busy processes that always end, the busy columns of ``benchmark env``, and the stage
+profiler's prefixes, which must run the chain's own code."""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from washout_gym.train import benchmark as bm
+
+
+def test_busy_processes_run_and_always_end() -> None:
+    with bm.BusyProcesses(2) as busy:
+        procs = list(busy.procs)
+        assert busy.alive() == 2
+    assert all(p.poll() is not None for p in procs) and busy.procs == []
+    with pytest.raises(RuntimeError, match="inside"):
+        with bm.BusyProcesses(1) as busy:
+            procs = list(busy.procs)
+            raise RuntimeError("inside")
+    assert all(p.poll() is not None for p in procs)
+    with bm.BusyProcesses(0) as busy:
+        assert busy.alive() == 0
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="busy processes"):
+            bm.BusyProcesses(bad)  # type: ignore[arg-type]
+
+
+def test_a_busy_process_ends_when_its_parent_is_killed() -> None:
+    code = ("import sys, time; from washout_gym.train.benchmark import BusyProcesses; "
+            "b = BusyProcesses(1).__enter__(); print(b.procs[0].pid, flush=True); "
+            "time.sleep(60)")
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert parent.stdout is not None
+        child = int(parent.stdout.readline())
+    finally:
+        parent.kill()
+        parent.wait()
+    import os
+    import time
+
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.05)
+    os.kill(child, 9)
+    raise AssertionError("the busy process outlived its parent by 10 s")
+
+
+def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
+    from washout_gym.train import cmd_benchmark
+
+    out = bm.bench_env([16], [1, 0], 0.01, 0, repeats=1, busy=1)
+    s, rows = out["single"], out["vector"]
+    assert {"washout_agent_steps_per_s", "cartpole_steps_per_s", "ratio", "actions",
+            "busy_washout_agent_steps_per_s", "busy_ratio"} <= set(s)
+    assert [r["threads"] for r in rows] == [1, 0]
+    for r in rows:
+        assert {"num_envs", "threads", "washout_agent_steps_per_s",
+                "cartpole_vector_steps_per_s", "ratio", "per_member_us", "actions",
+                "busy_washout_agent_steps_per_s", "busy_per_member_us",
+                "busy_parallel_fraction"} <= set(r)
+        assert r["washout_agent_steps_per_s"] > 0 and r["busy_washout_agent_steps_per_s"] > 0
+    assert out["busy"] == 1 and out["busy_cores_free"] > 0
+    cmd_benchmark._print_env(out)
+    text = capsys.readouterr().out
+    assert "beside 1 busy process" in text and "default" in text and "vs 1 thread" in text
+    p = argparse.ArgumentParser()
+    cmd_benchmark.add_arguments(p)
+    assert cmd_benchmark._threads(["1", "default", "all"])[:2] == [1, 0]
+    with pytest.raises(SystemExit, match="default"):
+        cmd_benchmark._threads(["some"])
+    with pytest.raises(SystemExit, match="--busy"):
+        cmd_benchmark.run(p.parse_args(["env", "--busy", "-1"]))
+
+
+def test_stage_prefixes_run_the_chain_itself() -> None:
+    """The profiler's full sim-step prefix (without the cue features) is the core's own sim
+    step with its sums; the profile has every stage and part."""
+    from washout_gym.envs.physics.kernels import advance_members
+    from washout_gym.envs.physics.metrics import new_sums
+    from washout_gym.envs.stage_profile import (
+        STAGES,
+        format_stages,
+        prefix_members,
+        profile_stages,
+    )
+    from washout_gym.envs.vector_env import WashoutTuningVectorEnv
+
+    venv = WashoutTuningVectorEnv(num_envs=3, sim={"threads": 1})
+    venv.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        venv.step(rng.uniform(-1, 1, (3, 15)).astype(np.float32))
+    b, core = venv.batch, venv.batch.core
+    n = 25
+    cs, es = core.state.copy(), b.state.copy()
+    es["k"] = 0
+    es["interval"] = new_sums(3)
+    prefix_members(core.model, core.model, cs, b.model, es, b.bank.data, n,
+                   STAGES.index("sums") + 1)
+    ref, acc = core.state.copy(), new_sums(3)
+    advance_members(core.model, ref, b.bank.data, es["start"].copy(),
+                    np.full(3, n, dtype=np.int64), acc, np.zeros((0, 0, 1)), 0)
+    for field in ("step",):
+        np.testing.assert_allclose(cs[field], ref[field], rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(cs["base"]["pose"], ref["base"]["pose"], rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(es["interval"]["sums"], acc["sums"], rtol=1e-12, atol=0.0)
+    p = profile_stages(8, agent_steps=2, repeats=1)
+    assert list(p["sim_step_ns"]) == list(STAGES)
+    assert list(p["agent_step_ns"]) == ["sim_steps", "compiled_rest", "action_check", "python"]
+    assert p["agent_step_total_ns"] > 0
+    text = format_stages(p)
+    assert all(s in text for s in STAGES)
