@@ -108,8 +108,8 @@ def _print_env(e: dict[str, Any]) -> None:
                 f"{r['per_member_us']:>10.2f} {100 * r['parallel_fraction']:>7.0f}%")
         if busy:
             base = one.get(r["num_envs"])
-            vs = (f"{r['busy_washout_agent_steps_per_s'] / base['busy_washout_agent_steps_per_s']:>10.2f}x"
-                  if base else f"{'':>11}")
+            key = "busy_washout_agent_steps_per_s"
+            vs = f"{r[key] / base[key]:>10.2f}x" if base else f"{'':>11}"
             line += (f" | {r['busy_washout_agent_steps_per_s']:>13,.0f} "
                      f"{r['busy_cartpole_vector_steps_per_s']:>10,.0f} {r['busy_ratio']:>8.4f} "
                      f"{r['busy_per_member_us']:>10.2f} "
