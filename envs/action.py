@@ -223,17 +223,18 @@ class ActionMap:
         return out
 
     def validate(self, actions: object, batch: int, in_force: Array | None = None,
-                 all_changed: bool = False) -> Validated:
+                 all_changed: bool = False, into: Validated | None = None) -> Validated:
         """Check a ``(batch, d)`` batch of actions (see the module docstring); map the members
         whose action differs from ``in_force`` (``(batch, >= d)``; all of them if it is None or
-        ``all_changed``). Raises :class:`ActionError` on NaN/inf/shape/dtype."""
+        ``all_changed``). Raises :class:`ActionError` on NaN/inf/shape/dtype. ``into``: arrays
+        of a ``batch`` to overwrite (:meth:`buffers`) instead of new ones."""
         a = self._checked(actions, batch)
-        d = self.size
-        out = np.empty((batch, d))
-        clipped = np.empty(batch, dtype=np.int64)
-        changed = np.empty(batch, dtype=np.bool_)
-        lin = np.zeros((batch, d))        # rows of unchanged members stay 0 (exp(0) is safe)
-        pre = np.zeros((batch, self.n_log))
+        if into is None:
+            into = self.buffers(batch)
+        else:
+            into.lin[:] = 0.0
+            into.pre[:] = 0.0
+        out, clipped, changed, lin, pre = into
         prev = out if in_force is None else in_force
         bad = _VALIDATE[a.dtype](a, out, prev, clipped, changed,
                                  all_changed or in_force is None, self.record, lin, pre)
@@ -246,8 +247,19 @@ class ActionMap:
             np.exp(pre, out=pre)
         return Validated(out, clipped, changed, lin, pre)
 
+    def buffers(self, batch: int) -> Validated:
+        """New arrays of a validated ``batch`` (``lin``, ``pre`` zero), for :meth:`validate`."""
+        d = self.size
+        return Validated(np.empty((batch, d)), np.empty(batch, dtype=np.int64),
+                         np.empty(batch, dtype=np.bool_),
+                         np.zeros((batch, d)),   # rows of unchanged members stay 0 (exp(0) is
+                         np.zeros((batch, self.n_log)))   # safe)
+
     def _checked(self, actions: object, batch: int) -> np.ndarray:
         """``actions`` as a C-contiguous float32/float64 ``(batch, d)`` array, or ActionError."""
+        if (type(actions) is np.ndarray and actions.shape == (batch, self.size)
+                and actions.dtype in _VALIDATE and actions.flags.c_contiguous):
+            return actions                # already what the kernel takes (the common case)
         a = _real_array(actions, batch, self.size, f"{self.size} floats in [-1, 1]",
                         f"shape {(self.size,)} in [-1, 1]",
                         f"one entry per exposed washout parameter: {list(self.names)}",

@@ -351,9 +351,15 @@ class StepOutput:
     reward: Array
     terminated: NDArray[np.bool_]
     truncated: NDArray[np.bool_]
-    info: dict[str, np.ndarray]
     info_rows: Array
     clipped: NDArray[np.int64]
+
+    @property
+    def info(self) -> dict[str, np.ndarray]:
+        """The ``info`` mapping of the class docstring (built on each access)."""
+        out: dict[str, np.ndarray] = {k: self.info_rows[:, i] for k, i in INFO_ITEMS}
+        out["clipped_actions"] = self.clipped
+        return out
 
 
 @dataclass(frozen=True)
@@ -542,16 +548,16 @@ class EpisodeBatch:
         fam = self._families[int(rng.integers(len(self._families)))]
         return fam[int(rng.integers(len(fam)))]
 
-    def validate_actions(self, actions: object) -> Validated:
+    def validate_actions(self, actions: object, into: Validated | None = None) -> Validated:
         """Check a ``(B, d)`` batch of actions (:meth:`ActionMap.validate`) against the action
         in force; with an action bank, a ``(B, K)`` batch of bank weights first
         (:meth:`BankActions.blend`). Raises :class:`~washout_gym.envs.errors.ActionError` on
-        NaN/inf/shape/dtype."""
+        NaN/inf/shape/dtype. ``into``: arrays to overwrite (:meth:`ActionMap.buffers`)."""
         if self.bank_actions is not None:
             blended, clipped = self.bank_actions.blend(actions, self.batch)
-            v = self.actions.validate(blended, self.batch, self.state["action"])
+            v = self.actions.validate(blended, self.batch, self.state["action"], into=into)
             return v._replace(clipped=clipped)
-        return self.actions.validate(actions, self.batch, self.state["action"])
+        return self.actions.validate(actions, self.batch, self.state["action"], into=into)
 
     def _sync_shadow(self) -> None:
         """The shadow drive's errors for every scenario of the bank (computed once per
@@ -583,29 +589,46 @@ class EpisodeBatch:
         """Stop calling ``fn`` (added by :meth:`add_observer`)."""
         self._observers.remove(fn)
 
-    def step(self, v: Validated) -> StepOutput:
-        """Advance every member one agent step with validated actions (module docstring)."""
+    def step(self, v: Validated, obs: NDArray[np.float32] | None = None,
+             info: Array | None = None) -> StepOutput:
+        """Advance every member one agent step with validated actions (module docstring);
+        ``obs`` ``(B, D)`` float32 and ``info`` ``(B, len(INFO_COLUMNS))``: arrays to write
+        (and return) instead of new ones."""
         if not self._started.all():
             raise RuntimeError("step() before reset(): call reset() first")
         B = self.batch
         s = self.state
-        obs = np.empty((B, self.obs_dim), dtype=np.float32)
-        info = np.empty((B, _N_INFO))
+        if obs is None:
+            obs = np.empty((B, self.obs_dim), dtype=np.float32)
+        if info is None:
+            info = np.empty((B, _N_INFO))
         trace, k0 = self._no_trace, None
         if self._observers:
             n = int(self.sim_steps_of_episode().max()) if self.cfg.static else self.substeps
             trace, k0 = np.zeros((B, n, TRACE_SIZE)), s["k"].copy()
-        cs = self.core
-        cs.runner(agent_step_members, agent_step_members_parallel,
-                  (cs.model, cs.state, self.model, s, self.bank.data, self.shadow, v.action,
-                   v.changed, v.lin, v.pre, obs, info, trace), B,
-                  B * self.substeps if not self.cfg.static else B * float(s["length"].mean()))
+        self._run(v, obs, info, trace)
         if k0 is not None:
             self._notify(k0, trace)
-        out: dict[str, np.ndarray] = {k: info[:, i] for k, i in INFO_ITEMS}
-        out["clipped_actions"] = v.clipped
         return StepOutput(obs, info[:, _I_REWARD], info[:, _I_TERM] != 0.0,
-                          info[:, _I_TRUNC] != 0.0, out, info, v.clipped)
+                          info[:, _I_TRUNC] != 0.0, info, v.clipped)
+
+    def step_into(self, v: Validated, obs: NDArray[np.float32], info: Array) -> None:
+        """:meth:`step` writing only ``obs`` and ``info`` (the single env's path: no
+        :class:`StepOutput`; the same one compiled call)."""
+        if self._observers or not self._started.all():
+            self.step(v, obs, info)
+        else:
+            self._run(v, obs, info, self._no_trace)
+
+    def _run(self, v: Validated, obs: NDArray[np.float32], info: Array, trace: Array) -> None:
+        """The one compiled call of an agent step (:func:`agent_step_members`), on one thread
+        or several (:class:`~washout_gym.envs.physics.jit.MemberRunner`)."""
+        B, s, cs = self.batch, self.state, self.core
+        work = B * self.substeps if B < 32 or not self._cfg.static else \
+            B * float(s["length"].mean())
+        cs.runner(agent_step_members, agent_step_members_parallel,
+                  (cs.model, cs.state, self.model, s, self.bank.data, self.shadow, v.action,
+                   v.changed, v.lin, v.pre, obs, info, trace), B, work)
 
     def _notify(self, k0: NDArray[np.int64], trace: Array) -> None:
         s = self.state

@@ -135,6 +135,10 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                               f"{self.metadata['render_modes']} or None")
         self.render_mode = render_mode
         self.batch = EpisodeBatch(self.cfg, 1)
+        # a step's arrays, reused by every step (what it returns is copied out of them)
+        self._buffers = (self.batch.actions.buffers(1),
+                         np.empty((1, self.batch.obs_dim), dtype=np.float32),
+                         np.empty((1, len(INFO_COLUMNS))))
         self.action_space = self.batch.action_space  # type: ignore[assignment]  # a float32 Box
         self.observation_space = self.batch.observation_space
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.cfg.decision_interval))}
@@ -194,12 +198,14 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         # a batch of one; a str or None goes through unwrapped so the error message names it
         batched = action if action is None or isinstance(action, (str, bytes)) else \
             np.asarray(action)[None]
-        out = self.batch.step(self.batch.validate_actions(batched))
-        row = out.info_rows[0].tolist()
+        b, (valid, obs, rows) = self.batch, self._buffers
+        v = b.validate_actions(batched, valid)
+        b.step_into(v, obs, rows)                     # overwrites the buffers
+        row = rows[0].tolist()
         terminated, truncated = row[_TERM] != 0.0, row[_TRUNC] != 0.0
         info: dict[str, Any] = {k: row[i] for k, i in INFO_ITEMS}
-        info["clipped_actions"] = int(out.clipped[0])
-        info["scenario"] = self.scenario
+        info["clipped_actions"] = int(v.clipped[0])
+        info["scenario"] = b.bank.names[b.scenario[0]]
         if self.render_mode is not None:
             self._history.append(self._trace_row())
         if terminated or truncated:
@@ -207,7 +213,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._needs_reset = True
         if self.render_mode == "human":
             self.render()
-        return out.obs[0], row[_REWARD], terminated, truncated, info
+        return obs[0].copy(), row[_REWARD], terminated, truncated, info
 
     def _trace_row(self) -> np.ndarray:
         b = self.batch

@@ -252,17 +252,22 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
                  actions: str = "random", repeats: int = 2) -> list[dict[str, Any]]:
     """Agent steps per second of the native vector env (``sim.threads`` each of ``threads``;
     0 the adaptive default) beside ``CartPoleVectorEnv`` of the same size, measured in the
-    same run; ``parallel_fraction``: the share of its calls that ran on several threads."""
+    same run: for each size, every thread count and CartPole in turn, ``repeats`` times, the
+    best of each kept (so the thread counts are compared under the same load);
+    ``parallel_fraction``: the share of its calls that ran on several threads."""
     rows = []
     for N in batches:
         run_c = _cartpole_vector_runner(N)
-        for th in threads:
-            runners: list[Any] = []
-            rv, rc = paired_rates(_vector_runner(N, th, actions, runners), run_c, seconds,
-                                  repeats)
-            r = runners[0]
+        runners: list[Any] = []
+        runs = [_vector_runner(N, th, actions, runners) for th in threads]
+        best, best_c = [0.0] * len(threads), 0.0
+        for _ in range(max(1, repeats)):
+            for i, run in enumerate(runs):
+                best[i] = max(best[i], rate(run, seconds))
+            best_c = max(best_c, rate(run_c, seconds))
+        for th, rv, r in zip(threads, best, runners):
             rows.append({"num_envs": N, "threads": th, "washout_agent_steps_per_s": rv,
-                         "cartpole_vector_steps_per_s": rc, "ratio": rv / rc,
+                         "cartpole_vector_steps_per_s": best_c, "ratio": rv / best_c,
                          "per_member_us": 1e6 / rv, "actions": actions,
                          "parallel_fraction": r.parallel_calls / max(r.calls, 1)})
     return rows

@@ -197,6 +197,9 @@ class MemberRunner:
                  batch: int, work: float = 0.0) -> None:
         """``serial(*args)`` or ``parallel(*args, n)``; ``work`` (default ``batch``) scales a
         call's measured time to a cost comparable between calls (e.g. member sim steps)."""
+        if batch < 2 * MIN_MEMBERS_PER_THREAD:
+            serial(*args)                 # the common single-env case, without more checks
+            return
         n = batch_threads(self.threads, batch)
         if n <= 1:
             serial(*args)
