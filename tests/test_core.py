@@ -148,22 +148,31 @@ def test_default_threads_follow_the_measured_cost(monkeypatch) -> None:
     monkeypatch.setattr(jit.numba, "set_num_threads", lambda n: None)
     r = jit.MemberRunner(0, clock=lambda: now[0])
     assert r.adaptive and r.threads == 2
-    for _ in range(200):
-        r(serial, parallel, (), 256)
-    assert ran[100:].count("parallel") > 90 and "serial" in ran[100:]   # probed
+
+    def calls(n: int) -> list[str]:
+        ran.clear()
+        for _ in range(n):
+            r(serial, parallel, (), 256)
+        return list(ran)
+
+    got = calls(300)
+    assert got[50:].count("parallel") > 240 and "serial" in got[50:]   # probed
     cost["parallel"] = 2.0            # another process took the second core
-    ran.clear()
-    for _ in range(200):
-        r(serial, parallel, (), 256)
-    assert ran[100:].count("serial") > 90 and "parallel" in ran[100:]
+    got = calls(600)
+    assert got[:10].count("parallel") <= 5            # noticed within a few calls
+    assert got[-500:].count("serial") >= 490 and "parallel" in got[-500:]  # probed, rarely
+    assert r.cost[1] > r.cost[0]
+    cost["parallel"] = 0.5            # the core is free again
+    got = calls(600)
+    assert got[-300:].count("parallel") > 290
     cost["parallel"] = 0.97           # a tie goes to one thread
-    ran.clear()
-    for _ in range(200):
-        r(serial, parallel, (), 256)
-    assert ran[100:].count("serial") > 90
+    got = calls(300)
+    assert got[-200:].count("serial") >= 170     # probed often: the two are close
+    n_calls = r.calls
+    got = calls(0)
     ran.clear()
     r(serial, parallel, (), 16)       # too small a batch for two threads: never timed
-    assert ran == ["serial"] and r.calls == 600
+    assert ran == ["serial"] and r.calls == n_calls
     fixed = jit.MemberRunner(2, clock=lambda: now[0])
     assert not fixed.adaptive
     ran.clear()

@@ -25,20 +25,46 @@ delete the caches (``find envs -name '*.nb[ic]' -delete``); an installed upgrade
 file and so invalidates them all.
 
 Threads: each batch kernel has a serial and a parallel form (numba's ``prange`` over members);
-:func:`run_members` takes the parallel one for a large batch, on up to :func:`threads`
-threads: the env config's ``sim.threads``, else the environment variable
-``WASHOUT_GYM_THREADS``, else every core the process may use (at most numba's
-``NUMBA_NUM_THREADS``). Members are independent and each is computed by the same sequential
-code, so the results do not depend on the thread count or the batch size.
+a :class:`MemberRunner` (one per physics core) runs one of them for each call. Members are
+independent and each is computed by the same sequential code, so the results do not depend on
+the thread count, the batch size or the runner's choice.
 
-numba picks its threading layer (TBB if installed, else OpenMP, else its own workqueue). On
-this project's machine that is GNU OpenMP, the fastest of the three when the cores are free;
-its threads spin at every barrier, so on a machine whose cores are busy a parallel step can be
-several times slower than a serial one (``washout-gym benchmark env`` shows both): there set
-``sim.threads: 1`` (or ``WASHOUT_GYM_THREADS=1``). GNU OpenMP is not fork-safe: a process that
-forks after a parallel step and steps a large batch in the child should use
-``NUMBA_THREADING_LAYER=workqueue`` (which in turn must not be entered by two Python threads at
-once).
+- ``sim.threads: N`` (N > 0), or ``$WASHOUT_GYM_THREADS=N``: a batch of at least
+  2 x :data:`MIN_MEMBERS_PER_THREAD` members always runs on up to N threads.
+- ``sim.threads: 0``, the default: *adaptive*. The runner times its calls and keeps the cost
+  (seconds per member sim step) of each form; it takes the parallel form (on every core
+  the process may use) only while that costs less than :data:`PARALLEL_GAIN` of the serial
+  one, and runs the other form now and then (:data:`PROBE_EVERY`) to notice a change of the
+  machine's load. On free cores that is the parallel form (about 2x on two cores); when another
+  process takes a core the parallel form stalls at its barrier (numba's parallel loop waits for
+  its slowest thread), the runner measures that and falls back to one thread, and it returns
+  to threads when the core is free again. Its cost is the probes: one call in 8 to one in
+  256 on the slower form (the rarer, the longer the choice holds), and a cost is the median
+  of a form's last few calls (:data:`WINDOW`), which a call the scheduler stretched moves
+  little.
+
+Why this default (docs/performance.md has the measurements, ``washout-gym benchmark env
+--busy 1``): the previous default, every core always, ran at half the speed of one thread (a
+quarter with GNU OpenMP's default spinning wait) as soon as one other process was busy on this
+2-core machine. The other options measured: the OpenMP layer with a passive wait policy alone
+(threads that sleep at a barrier instead of spinning) keeps two threads near one thread's speed
+beside one busy process, but still gives nothing there and loses on a machine loaded further;
+numba's workqueue layer (no spinning) lost 30 % beside a busy process; deciding once from the
+load average at construction follows a one-minute average of a machine whose load changes
+while a training run lasts hours; one thread by default gives up the 2x of free cores. The
+adaptive runner measures what the threads actually give, now.
+
+numba picks its threading layer (TBB if installed, else OpenMP, else its own workqueue); on
+this project's machine GNU OpenMP. This module sets ``$OMP_WAIT_POLICY`` to :data:`WAIT_POLICY`
+(passive) unless it is set already, so that idle OpenMP threads sleep instead of spinning on
+the cores other processes (and the serial form) need. OpenMP reads it when its library is
+loaded, which numba does at its first parallel call, after this module. torch loads a copy of
+its own at ``import torch`` (a separate library, numba's is the system one): torch imported
+after this module therefore sleeps at its barriers too (the training runs torch on one
+thread, where it makes no difference); an ``OMP_WAIT_POLICY`` set by the user is left as it is.
+GNU OpenMP is not fork-safe: a process that forks after a parallel
+step and steps a large batch in the child should use ``NUMBA_THREADING_LAYER=workqueue``
+(which in turn must not be entered by two Python threads at once).
 """
 
 from __future__ import annotations
@@ -153,15 +179,23 @@ def pool_size() -> int:
     return int(config.NUMBA_NUM_THREADS)
 
 
-PROBE_EVERY = 32
+PROBE_EVERY = (8, 256)
 """An adaptive :class:`MemberRunner` runs the form it does not prefer once every this many
-calls, to notice when the other one has become the faster (the machine's load changed)."""
+calls (from the first to the second figure: the interval doubles while probes confirm the
+choice clearly, and drops back to the first when one does not), to notice when the other
+one has become the faster (the machine's load changed)."""
 
 PARALLEL_GAIN = 0.95
 """The parallel form is preferred only when its measured cost is below this fraction of the
 serial one's (a tie goes to one thread, which leaves the other cores to other processes)."""
 
-_EMA = 0.25   # weight of a new measurement in a form's running cost
+CLEAR_MARGIN = 1.25
+"""A probe confirms the choice clearly when the probed form costs more than this many times
+the preferred one."""
+
+WINDOW = 5
+"""A form's cost is the median of its last this many calls (a call stretched by the scheduler
+moves a median less than a mean)."""
 
 
 class MemberRunner:
@@ -177,9 +211,8 @@ class MemberRunner:
         threads: the most threads a call may use (:func:`threads` of ``requested``).
         adaptive: whether each call picks between one thread and :attr:`threads` by their
             measured cost (else every large batch runs on :attr:`threads`).
-        cost: the running cost [s per unit of work] of the serial and of the parallel form
-            (NaN until measured).
-        parallel_calls, calls: how many calls took the parallel form, of how many.
+        parallel_calls, calls: how many calls took the parallel form, of how many (batches
+            too small for threads are not counted).
     """
 
     def __init__(self, requested: int = 0,
@@ -188,10 +221,18 @@ class MemberRunner:
         self._clock = clock
         raw = os.environ.get(THREADS_ENV, "").strip()
         self.adaptive = int(requested) <= 0 and (not raw or int(raw) <= 0)
-        self.cost = [float("nan"), float("nan")]
         self.calls = 0
         self.parallel_calls = 0
-        self._seen = [0, 0]
+        self._recent: tuple[list[float], list[float]] = ([], [])
+        self._started = False
+        self._every = PROBE_EVERY[0]
+        self._since = 0
+
+    @property
+    def cost(self) -> tuple[float, float]:
+        """The serial and the parallel form's cost [s per unit of work]: the median of their
+        last :data:`WINDOW` calls (NaN until measured)."""
+        return _median(self._recent[0]), _median(self._recent[1])
 
     def __call__(self, serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
                  batch: int, work: float = 0.0) -> None:
@@ -210,7 +251,7 @@ class MemberRunner:
             numba.set_num_threads(n)
             parallel(*args, n)
             return
-        use = self._choice()
+        use, probe = self._choice()
         t0 = self._clock()
         if use:
             numba.set_num_threads(n)
@@ -219,23 +260,42 @@ class MemberRunner:
             serial(*args)
         spent = (self._clock() - t0) / max(work or batch, 1.0)
         self.parallel_calls += use
-        self._seen[use] += 1
-        if use and self._seen[1] == 1:
-            return                        # a first parallel call starts the pool: not counted
-        old = self.cost[use]
-        self.cost[use] = spent if old != old else old + _EMA * (spent - old)
+        if use and not self._started:
+            self._started = True          # a first parallel call starts the pool: not counted
+            return
+        recent = self._recent[use]
+        recent.append(spent)
+        if len(recent) > WINDOW:
+            del recent[0]
+        if probe:
+            other = _median(self._recent[1 - use])
+            clear = spent > CLEAR_MARGIN * other
+            self._every = min(2 * self._every, PROBE_EVERY[1]) if clear else PROBE_EVERY[0]
 
-    def _choice(self) -> int:
-        """1 for the parallel form, 0 for the serial one: each until measured (twice), then
-        the cheaper (parallel only below :data:`PARALLEL_GAIN` of serial), and the other one
-        every :data:`PROBE_EVERY` calls."""
-        s, p = self.cost
-        if s != s:
-            return 0
-        if p != p:
-            return 1
-        best = 1 if p < PARALLEL_GAIN * s else 0
-        return 1 - best if self.calls % PROBE_EVERY == 0 else best
+    def _choice(self) -> tuple[int, bool]:
+        """(1 for the parallel form, 0 for the serial one; whether it is a probe): each form
+        until measured, then the cheaper (parallel only below :data:`PARALLEL_GAIN` of
+        serial), and the other one as :data:`PROBE_EVERY` says."""
+        s, p = self._recent
+        if len(s) < 2:
+            return 0, False
+        if len(p) < 2:
+            return 1, False
+        best = 1 if _median(p) < PARALLEL_GAIN * _median(s) else 0
+        self._since += 1
+        if self._since >= self._every:
+            self._since = 0
+            return 1 - best, True
+        return best, False
+
+
+def _median(x: list[float]) -> float:
+    """The median of ``x`` (NaN if empty)."""
+    if not x:
+        return float("nan")
+    y = sorted(x)
+    k = len(y) // 2
+    return y[k] if len(y) % 2 else 0.5 * (y[k - 1] + y[k])
 
 
 @kernel()
