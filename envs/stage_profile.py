@@ -24,8 +24,11 @@ mapping, reward, info row, signals and observation: the whole compiled step minu
 steps), the action check (:meth:`~washout_gym.envs.episodes.EpisodeBatch.validate_actions`)
 and the Python around the compiled call in the vector env's ``step``.
 
-Timings are the best of ``repeats`` runs on one thread, so other processes on the machine
-inflate them less than an average would; still, on a loaded machine they are upper bounds.
+Timings are the best of ``repeats`` short runs (two agent steps of every member by default,
+from a freshly copied state, the copy untimed) on one thread, interleaved, so that other
+processes on the machine inflate them less than an average would; still, on a loaded machine
+they are upper bounds, and a marginal cost below the run-to-run spread (a few ns) can come out
+negative.
 """
 
 from __future__ import annotations
@@ -101,22 +104,24 @@ def prefix_members(cm: np.ndarray, cm_free: np.ndarray, cs: np.ndarray, em: np.n
         _prefix_1(cm[0], cm_free[0], cs[b], em[0], es[b], bank, n, upto)
 
 
-def _best_of(fns: list[Callable[[], None]], repeats: int) -> list[float]:
-    """The shortest of ``repeats`` timed calls [s] of each of ``fns`` (after one untimed call
-    each), the calls interleaved round-robin so that a busy spell of the machine hits them
-    all alike."""
-    for fn in fns:
-        fn()
-    best = [float("inf")] * len(fns)
+def _best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
+             repeats: int) -> list[float]:
+    """The shortest of ``repeats`` timed calls [s] of each ``run(setup())`` of ``runs`` (the
+    setup, e.g. copying the state, untimed; one untimed call first), the calls interleaved
+    round-robin so that a busy spell of the machine hits them all alike."""
+    for setup, run in runs:
+        run(setup())
+    best = [float("inf")] * len(runs)
     for _ in range(max(1, repeats)):
-        for i, fn in enumerate(fns):
+        for i, (setup, run) in enumerate(runs):
+            arg = setup()
             t0 = time.perf_counter()
-            fn()
+            run(arg)
             best[i] = min(best[i], time.perf_counter() - t0)
     return best
 
 
-def profile_stages(num_envs: int = 256, agent_steps: int = 10, repeats: int = 15,
+def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
                    seed: int = 0, **overrides: Any) -> dict[str, Any]:
     """The per-stage costs of the module docstring for a native vector env of ``num_envs``
     members (config ``overrides`` as the env takes them; one thread), as a JSON-ready mapping:
@@ -145,39 +150,48 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 10, repeats: int = 15
     n_sim = agent_steps * sub
     per_sim = 1e9 / (num_envs * n_sim)
 
-    def prefix(upto: int) -> Callable[[], None]:
-        def run() -> None:
-            prefix_members(core.model, free, cs0.copy(), batch.model, es0.copy(),
-                           batch.bank.data, n_sim, upto)
-        return run
+    def states() -> tuple[np.ndarray, np.ndarray]:
+        es = es0.copy()
+        es["horizon"] = np.iinfo(np.int64).max // 2     # no episode ends inside the timing
+        return cs0.copy(), es
 
-    def copy_only() -> None:
-        cs0.copy(), es0.copy()
+    def prefix(upto: int) -> Callable[[Any], None]:
+        def run(st: tuple[np.ndarray, np.ndarray]) -> None:
+            prefix_members(core.model, free, st[0], batch.model, st[1], batch.bank.data,
+                           n_sim, upto)
+        return run
 
     valid = [batch.validate_actions(a) for a in acts]
     obs = np.empty((num_envs, batch.obs_dim), dtype=np.float32)
     info = np.empty((num_envs, len(INFO_COLUMNS)))
     no_trace = np.zeros((0, 0, TRACE_SIZE))
 
-    def compiled() -> None:
-        cs, es = cs0.copy(), es0.copy()
-        es["horizon"] = np.iinfo(np.int64).max // 2     # no episode ends inside the timing
+    def compiled(st: tuple[np.ndarray, np.ndarray]) -> None:
         for v in valid:
-            agent_step_members(core.model, cs, batch.model, es, batch.bank.data, batch.shadow,
-                               v.action, v.changed, v.lin, v.pre, obs, info, no_trace)
+            agent_step_members(core.model, st[0], batch.model, st[1], batch.bank.data,
+                               batch.shadow, v.action, v.changed, v.lin, v.pre, obs, info,
+                               no_trace)
 
-    def check() -> None:
+    def check(_: Any) -> None:
         for a in acts:
             batch.validate_actions(a)
 
-    def env_steps() -> None:
+    def env_steps(_: Any) -> None:
         for a in acts:
             venv.step(a)
 
-    times = _best_of([copy_only, *(prefix(k) for k in range(1, len(STAGES) + 1)), compiled,
-                      check, env_steps], repeats)
+    def nothing() -> None:
+        return None
+
+    def restored() -> None:
+        core.state[:] = cs0               # the env back at the copied state (as warm in the
+        batch.state[:] = es0              # cache as the copies the other timings start from)
+        venv._autoreset[:] = False
+
+    times = _best_of([(states, lambda st: None),
+                      *((states, prefix(k)) for k in range(1, len(STAGES) + 1)),
+                      (states, compiled), (nothing, check), (restored, env_steps)], repeats)
     prefix_s, (t_compiled, t_check, t_env) = times[:len(STAGES) + 1], times[len(STAGES) + 1:]
-    t_compiled -= prefix_s[0]
     stages = {s: per_sim * (prefix_s[i + 1] - prefix_s[i]) for i, s in enumerate(STAGES)}
     total_sim = per_sim * (prefix_s[-1] - prefix_s[0])
     per_agent = 1e9 / (num_envs * agent_steps)

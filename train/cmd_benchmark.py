@@ -124,10 +124,10 @@ def _print_env(e: dict[str, Any]) -> None:
 
 def _stages(args: argparse.Namespace) -> int:
     """``benchmark stages``: :func:`~washout_gym.envs.stage_profile.profile_stages` at each
-    of ``--batches`` (default 256), best of ``--repeats`` (at least 15)."""
+    of ``--batches`` (default 256), best of ``--repeats`` (at least 40)."""
     from washout_gym.envs.stage_profile import format_stages, profile_stages
 
-    rows = [profile_stages(n, repeats=max(15, args.repeats)) for n in args.batches or [256]]
+    rows = [profile_stages(n, repeats=max(40, args.repeats)) for n in args.batches or [256]]
     if args.json:
         print(json.dumps({"stages": rows}, indent=2))
     else:
