@@ -121,3 +121,63 @@ def test_thread_count_from_config_and_environment(monkeypatch) -> None:
     monkeypatch.setenv(THREADS_ENV, "many")
     with pytest.raises(ValueError, match=THREADS_ENV):
         threads(0)
+
+
+def test_default_threads_follow_the_measured_cost(monkeypatch) -> None:
+    """sim.threads: 0 runs a large batch on one thread or on all by their measured cost (a
+    fake clock here): the parallel form while it is clearly cheaper, the serial one when it
+    is not, switching back when the load changes, and each probed now and then."""
+    from washout_gym.envs.physics import jit
+
+    monkeypatch.delenv(jit.THREADS_ENV, raising=False)
+    monkeypatch.setattr(jit, "pool_size", lambda: 2)
+    monkeypatch.setattr(jit, "cores", lambda: 2)
+    now = [0.0]
+    cost = {"serial": 1.0, "parallel": 0.5}
+    ran: list[str] = []
+
+    def serial() -> None:
+        now[0] += cost["serial"]
+        ran.append("serial")
+
+    def parallel(n: int) -> None:
+        assert n == 2
+        now[0] += cost["parallel"]
+        ran.append("parallel")
+
+    monkeypatch.setattr(jit.numba, "set_num_threads", lambda n: None)
+    r = jit.MemberRunner(0, clock=lambda: now[0])
+    assert r.adaptive and r.threads == 2
+
+    def calls(n: int) -> list[str]:
+        ran.clear()
+        for _ in range(n):
+            r(serial, parallel, (), 256)
+        return list(ran)
+
+    got = calls(300)
+    assert got[50:].count("parallel") > 240 and "serial" in got[50:]   # probed
+    cost["parallel"] = 2.0            # another process took the second core
+    got = calls(600)
+    assert got[:10].count("parallel") <= 5            # noticed within a few calls
+    assert got[-500:].count("serial") >= 490 and "parallel" in got[-500:]  # probed, rarely
+    assert r.cost[1] > r.cost[0]
+    cost["parallel"] = 0.5            # the core is free again
+    got = calls(600)
+    assert got[-300:].count("parallel") > 290
+    cost["parallel"] = 0.97           # a tie goes to one thread
+    got = calls(300)
+    assert got[-200:].count("serial") >= 170     # probed often: the two are close
+    n_calls = r.calls
+    got = calls(0)
+    ran.clear()
+    r(serial, parallel, (), 16)       # too small a batch for two threads: never timed
+    assert ran == ["serial"] and r.calls == n_calls
+    fixed = jit.MemberRunner(2, clock=lambda: now[0])
+    assert not fixed.adaptive
+    ran.clear()
+    for _ in range(40):
+        fixed(serial, parallel, (), 256)
+    assert ran == ["parallel"] * 40
+    monkeypatch.setenv(jit.THREADS_ENV, "2")
+    assert not jit.MemberRunner(0).adaptive

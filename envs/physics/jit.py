@@ -25,25 +25,52 @@ delete the caches (``find envs -name '*.nb[ic]' -delete``); an installed upgrade
 file and so invalidates them all.
 
 Threads: each batch kernel has a serial and a parallel form (numba's ``prange`` over members);
-:func:`run_members` takes the parallel one for a large batch, on up to :func:`threads`
-threads: the env config's ``sim.threads``, else the environment variable
-``WASHOUT_GYM_THREADS``, else every core the process may use (at most numba's
-``NUMBA_NUM_THREADS``). Members are independent and each is computed by the same sequential
-code, so the results do not depend on the thread count or the batch size.
+a :class:`MemberRunner` (one per physics core) runs one of them for each call. Members are
+independent and each is computed by the same sequential code, so the results do not depend on
+the thread count, the batch size or the runner's choice.
 
-numba picks its threading layer (TBB if installed, else OpenMP, else its own workqueue). On
-this project's machine that is GNU OpenMP, the fastest of the three when the cores are free;
-its threads spin at every barrier, so on a machine whose cores are busy a parallel step can be
-several times slower than a serial one (``washout-gym benchmark env`` shows both): there set
-``sim.threads: 1`` (or ``WASHOUT_GYM_THREADS=1``). GNU OpenMP is not fork-safe: a process that
-forks after a parallel step and steps a large batch in the child should use
-``NUMBA_THREADING_LAYER=workqueue`` (which in turn must not be entered by two Python threads at
-once).
+- ``sim.threads: N`` (N > 0), or ``$WASHOUT_GYM_THREADS=N``: a batch of at least
+  2 x :data:`MIN_MEMBERS_PER_THREAD` members always runs on up to N threads.
+- ``sim.threads: 0``, the default: *adaptive*. The runner times its calls and keeps the cost
+  (seconds per member sim step) of each form; it takes the parallel form (on every core
+  the process may use) only while that costs less than :data:`PARALLEL_GAIN` of the serial
+  one, and runs the other form now and then (:data:`PROBE_EVERY`) to notice a change of the
+  machine's load. On free cores that is the parallel form (about 2x on two cores); when another
+  process takes a core the parallel form stalls at its barrier (numba's parallel loop waits for
+  its slowest thread), the runner measures that and falls back to one thread, and it returns
+  to threads when the core is free again. Its cost is the probes: one call in 8 to one in
+  256 on the slower form (the rarer, the longer the choice holds), and a cost is the median
+  of a form's last few calls (:data:`WINDOW`), which a call the scheduler stretched moves
+  little.
+
+Why this default (docs/performance.md has the measurements, ``washout-gym benchmark env
+--busy 1``): the previous default, every core always, ran at half the speed of one thread (a
+quarter with GNU OpenMP's default spinning wait) as soon as one other process was busy on this
+2-core machine. The other options measured: the OpenMP layer with a passive wait policy alone
+(threads that sleep at a barrier instead of spinning) keeps two threads near one thread's speed
+beside one busy process, but still gives nothing there and loses on a machine loaded further;
+numba's workqueue layer (no spinning) lost 30 % beside a busy process; deciding once from the
+load average at construction follows a one-minute average of a machine whose load changes
+while a training run lasts hours; one thread by default gives up the 2x of free cores. The
+adaptive runner measures what the threads actually give, now.
+
+numba picks its threading layer (TBB if installed, else OpenMP, else its own workqueue); on
+this project's machine GNU OpenMP. This module sets ``$OMP_WAIT_POLICY`` to :data:`WAIT_POLICY`
+(passive) unless it is set already, so that idle OpenMP threads sleep instead of spinning on
+the cores other processes (and the serial form) need. OpenMP reads it when its library is
+loaded, which numba does at its first parallel call, after this module. torch loads a copy of
+its own at ``import torch`` (a separate library, numba's is the system one): torch imported
+after this module therefore sleeps at its barriers too (the training runs torch on one
+thread, where it makes no difference); an ``OMP_WAIT_POLICY`` set by the user is left as it is.
+GNU OpenMP is not fork-safe: a process that forks after a parallel
+step and steps a large batch in the child should use ``NUMBA_THREADING_LAYER=workqueue``
+(which in turn must not be entered by two Python threads at once).
 """
 
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable
 from typing import Any, TypeAlias
 
@@ -51,6 +78,11 @@ import numba
 import numpy as np
 from numba import types
 from numpy.typing import ArrayLike, NDArray
+
+WAIT_POLICY = "PASSIVE"
+"""``$OMP_WAIT_POLICY`` this module sets unless it is set already (module docstring): OpenMP
+threads that sleep at a barrier instead of spinning."""
+os.environ.setdefault("OMP_WAIT_POLICY", WAIT_POLICY)  # read when numba loads its OpenMP layer
 
 F8 = numba.float64
 B1 = numba.boolean
@@ -147,16 +179,123 @@ def pool_size() -> int:
     return int(config.NUMBA_NUM_THREADS)
 
 
-def run_members(serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
-                batch: int, n_threads: int) -> None:
-    """``serial(*args)`` on one thread, or ``parallel(*args, n)`` with its members spread over
-    ``n = batch_threads(n_threads, batch)`` threads (numba's ``prange``)."""
-    n = batch_threads(n_threads, batch)
-    if n > 1:
-        numba.set_num_threads(n)   # this thread's parallel launches (outside the kernel, which
-        parallel(*args, n)         # numba could then not cache)
-    else:
-        serial(*args)
+PROBE_EVERY = (8, 256)
+"""An adaptive :class:`MemberRunner` runs the form it does not prefer once every this many
+calls (from the first to the second figure: the interval doubles while probes confirm the
+choice clearly, and drops back to the first when one does not), to notice when the other
+one has become the faster (the machine's load changed)."""
+
+PARALLEL_GAIN = 0.95
+"""The parallel form is preferred only when its measured cost is below this fraction of the
+serial one's (a tie goes to one thread, which leaves the other cores to other processes)."""
+
+CLEAR_MARGIN = 1.25
+"""A probe confirms the choice clearly when the probed form costs more than this many times
+the preferred one."""
+
+WINDOW = 5
+"""A form's cost is the median of its last this many calls (a call stretched by the scheduler
+moves a median less than a mean)."""
+
+
+class MemberRunner:
+    """Runs a batch kernel on one thread or spread over several (numba's ``prange``),
+    choosing between the two as the module docstring says (``sim.threads``).
+
+    Args:
+        requested: ``sim.threads``: > 0 a fixed thread count; 0 the adaptive default
+            (``$WASHOUT_GYM_THREADS`` set and > 0 fixes the count instead).
+        clock: the timer of the calls [s] (``time.perf_counter``; tests pass their own).
+
+    Attributes:
+        threads: the most threads a call may use (:func:`threads` of ``requested``).
+        adaptive: whether each call picks between one thread and :attr:`threads` by their
+            measured cost (else every large batch runs on :attr:`threads`).
+        parallel_calls, calls: how many calls took the parallel form, of how many (batches
+            too small for threads are not counted).
+    """
+
+    def __init__(self, requested: int = 0,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
+        self.threads = threads(requested)
+        self._clock = clock
+        raw = os.environ.get(THREADS_ENV, "").strip()
+        self.adaptive = int(requested) <= 0 and (not raw or int(raw) <= 0)
+        self.calls = 0
+        self.parallel_calls = 0
+        self._recent: tuple[list[float], list[float]] = ([], [])
+        self._started = False
+        self._every = PROBE_EVERY[0]
+        self._since = 0
+
+    @property
+    def cost(self) -> tuple[float, float]:
+        """The serial and the parallel form's cost [s per unit of work]: the median of their
+        last :data:`WINDOW` calls (NaN until measured)."""
+        return _median(self._recent[0]), _median(self._recent[1])
+
+    def __call__(self, serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
+                 batch: int, work: float = 0.0) -> None:
+        """``serial(*args)`` or ``parallel(*args, n)``; ``work`` (default ``batch``) scales a
+        call's measured time to a cost comparable between calls (e.g. member sim steps)."""
+        if batch < 2 * MIN_MEMBERS_PER_THREAD:
+            serial(*args)                 # the common single-env case, without more checks
+            return
+        n = batch_threads(self.threads, batch)
+        if n <= 1:
+            serial(*args)
+            return
+        self.calls += 1
+        if not self.adaptive:
+            self.parallel_calls += 1
+            numba.set_num_threads(n)
+            parallel(*args, n)
+            return
+        use, probe = self._choice()
+        t0 = self._clock()
+        if use:
+            numba.set_num_threads(n)
+            parallel(*args, n)
+        else:
+            serial(*args)
+        spent = (self._clock() - t0) / max(work or batch, 1.0)
+        self.parallel_calls += use
+        if use and not self._started:
+            self._started = True          # a first parallel call starts the pool: not counted
+            return
+        recent = self._recent[use]
+        recent.append(spent)
+        if len(recent) > WINDOW:
+            del recent[0]
+        if probe:
+            other = _median(self._recent[1 - use])
+            clear = spent > CLEAR_MARGIN * other
+            self._every = min(2 * self._every, PROBE_EVERY[1]) if clear else PROBE_EVERY[0]
+
+    def _choice(self) -> tuple[int, bool]:
+        """(1 for the parallel form, 0 for the serial one; whether it is a probe): each form
+        until measured, then the cheaper (parallel only below :data:`PARALLEL_GAIN` of
+        serial), and the other one as :data:`PROBE_EVERY` says."""
+        s, p = self._recent
+        if len(s) < 2:
+            return 0, False
+        if len(p) < 2:
+            return 1, False
+        best = 1 if _median(p) < PARALLEL_GAIN * _median(s) else 0
+        self._since += 1
+        if self._since >= self._every:
+            self._since = 0
+            return 1 - best, True
+        return best, False
+
+
+def _median(x: list[float]) -> float:
+    """The median of ``x`` (NaN if empty)."""
+    if not x:
+        return float("nan")
+    y = sorted(x)
+    k = len(y) // 2
+    return y[k] if len(y) % 2 else 0.5 * (y[k - 1] + y[k])
 
 
 @kernel()
