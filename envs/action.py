@@ -39,8 +39,8 @@ if TYPE_CHECKING:
 
 Array = NDArray[np.float64]
 
-__all__ = ["ActionParameter", "ActionMap", "BankActions", "ACTION_MAP", "MAX_ACTIONS",
-           "action_space", "map_actions", "params_of"]
+__all__ = ["ActionParameter", "ActionMap", "BankActions", "MotionActions", "ACTION_MAP",
+           "MAX_ACTIONS", "action_space", "map_actions", "params_of"]
 
 MAX_ACTIONS = 25
 """At most this many exposed parameters (the length of the parameter vector)."""
@@ -174,6 +174,9 @@ class Validated(NamedTuple):
     changed: NDArray[np.bool_]
     lin: Array
     pre: Array
+    motion: Array | None = None
+    """``(B, 6)`` the motion-command targets in SI (an env with a ``motion_command`` mode:
+    :class:`MotionActions`), else None."""
 
 
 class ActionMap:
@@ -332,3 +335,40 @@ class BankActions:
         clipped = ((a < -1.0) | (a > 1.0)).sum(axis=1).astype(np.int64)
         w = self.weights(np.clip(a, -1.0, 1.0))
         return np.ascontiguousarray(np.clip(w @ self.vectors, -1.0, 1.0)), clipped
+
+
+class MotionActions:
+    """The motion-command part of an action (an env config's ``motion_command``,
+    :class:`~washout_gym.envs.config.motion_command.MotionCommand`): entry ``j`` in [-1, 1]
+    times ``scales[j]`` is the target of axis ``columns[j]`` (x, y, z, phi, theta, psi) in SI
+    (residual: pose offset [m, rad]; direct: acceleration [m/s², rad/s²]); out-of-range entries
+    are clipped and counted, non-finite ones an :class:`ActionError` naming the entry.
+
+    Args:
+        names: the entries' names. columns: each entry's axis. scales: each entry's SI value at
+            a = 1.
+    """
+
+    def __init__(self, names: Sequence[str], columns: Sequence[int],
+                 scales: Sequence[float]) -> None:
+        self.names = tuple(names)
+        self.columns = np.asarray(columns, dtype=np.intp)
+        self.scales = np.asarray(scales, dtype=np.float64)
+        if not (len(self.names) == self.columns.size == self.scales.size) \
+                or not np.all(self.scales > 0.0):
+            raise ValueError("motion actions need one axis and one positive scale per name")
+        self.size = len(self.names)
+
+    def targets(self, a: np.ndarray) -> tuple[Array, NDArray[np.int64]]:
+        """``(B, size)`` motion entries (real numbers, already shape-checked) -> ``(B, 6)``
+        SI targets and ``(B,)`` the clipped count."""
+        x = np.asarray(a, dtype=np.float64)
+        bad = ~np.isfinite(x)
+        if bad.any():
+            names = sorted({self.names[j] for j in np.argwhere(bad)[:, 1]})
+            raise ActionError(f"action contains non-finite values (NaN or inf) for {names}; "
+                              f"every motion-command entry must be a finite number in [-1, 1]")
+        clipped = ((x < -1.0) | (x > 1.0)).sum(axis=1).astype(np.int64)
+        out = np.zeros((x.shape[0], 6))
+        out[:, self.columns] = np.clip(x, -1.0, 1.0) * self.scales
+        return out, clipped

@@ -31,7 +31,10 @@ from washout_gym.envs.action import (
     MAX_ACTIONS,
     ActionMap,
     BankActions,
+    MotionActions,
     Validated,
+    _real_array,
+    action_space,
     params_of,
 )
 from washout_gym.envs.config.env import EnvConfig
@@ -88,6 +91,7 @@ from washout_gym.envs.physics.metrics import (
     summarise,
 )
 from washout_gym.envs.physics.motion_base import limits_1, margin_1
+from washout_gym.envs.physics.motion_command import motion_model
 from washout_gym.envs.physics.washout import set_params_1
 from washout_gym.envs.reward import REWARD, REWARD_TERMS, reward_record, reward_terms_1
 from washout_gym.envs.scenarios.bank import ScenarioBank
@@ -409,6 +413,18 @@ class EpisodeBatch:
         self.bank_actions = None if cfg.bank is None else BankActions(cfg.bank, self.actions)
         self.action_space = (self.actions.space if self.bank_actions is None
                              else self.bank_actions.space)
+        self.motion_actions: MotionActions | None = None
+        """The motion-command part of the action (``motion_command`` mode residual or direct;
+        docs/physics.md §8.8), after the parameter part; None without one."""
+        self._n_param = cfg.parameter_size
+        mc = cfg.motion
+        if mc.mode != "none":
+            self.motion_actions = MotionActions(mc.names, mc.columns,
+                                                mc.scales(tuple(self.core.base.a_l)))
+            self.core.model["motion"] = motion_model(mc.mode, cfg.sim.dt, mc.tilt_rate,
+                                                     mc.translation_rate, mc.translation_accel)
+            self.action_space = action_space(cfg.action_size)
+            self._zero_params = np.zeros((batch, self.n_act))
         base = self.core.base
         self.scales = Scales(cfg.sim.g, self.core.thresholds, base.p_l, base.v_l,
                              base.margin_scale)
@@ -548,11 +564,42 @@ class EpisodeBatch:
         in force; with an action bank, a ``(B, K)`` batch of bank weights first
         (:meth:`BankActions.blend`). Raises :class:`~washout_gym.envs.errors.ActionError` on
         NaN/inf/shape/dtype."""
+        if self.motion_actions is not None:
+            return self._validate_with_motion(actions)
+        return self._validate_parameters(actions)
+
+    def _validate_parameters(self, actions: object) -> Validated:
         if self.bank_actions is not None:
             blended, clipped = self.bank_actions.blend(actions, self.batch)
             v = self.actions.validate(blended, self.batch, self.state["action"])
             return v._replace(clipped=clipped)
         return self.actions.validate(actions, self.batch, self.state["action"])
+
+    @property
+    def action_names(self) -> tuple[str, ...]:
+        """The names of the action's entries: the parameter part (exposed parameters or bank
+        vectors; none if the motion-command mode leaves it out), then the motion part."""
+        params = (self.actions.names if self.bank_actions is None else self.bank_actions.names)
+        motion = () if self.motion_actions is None else self.motion_actions.names
+        return (params if self._n_param else ()) + motion
+
+    def _validate_with_motion(self, actions: object) -> Validated:
+        """The parameter part (as without a motion command; a = 0 when the mode leaves it out)
+        and the motion part (:meth:`MotionActions.targets`) of a ``(B, n_param + n_motion)``
+        batch of actions."""
+        assert self.motion_actions is not None
+        names = self.action_names
+        a = _real_array(actions, self.batch, len(names), f"{len(names)} floats in [-1, 1]",
+                        f"shape {(len(names),)} in [-1, 1]",
+                        f"the parameter part, then the motion command: {list(names)}",
+                        repr_value=True)
+        n = self._n_param
+        motion, clipped = self.motion_actions.targets(a[:, n:])
+        if n:
+            v = self._validate_parameters(np.ascontiguousarray(a[:, :n]))
+        else:
+            v = self.actions.validate(self._zero_params, self.batch, self.state["action"])
+        return v._replace(clipped=v.clipped + clipped, motion=motion)
 
     def _sync_shadow(self) -> None:
         """The shadow drive's errors for every scenario of the bank (computed once per
@@ -597,6 +644,8 @@ class EpisodeBatch:
             n = int(self.sim_steps_of_episode().max()) if self.cfg.static else self.substeps
             trace, k0 = np.zeros((B, n, TRACE_SIZE)), s["k"].copy()
         cs = self.core
+        if v.motion is not None:
+            cs.state["motion"]["target"][:] = v.motion
         run_members(agent_step_members, agent_step_members_parallel,
                     (cs.model, cs.state, self.model, s, self.bank.data, self.shadow, v.action,
                      v.changed, v.lin, v.pre, obs, info, trace), B, cs.threads)

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.action import ActionParameter
+from washout_gym.envs.config.motion_command import MotionCommand, read_motion_command
 from washout_gym.envs.config.paths import canonical_path, resolve_path
 from washout_gym.envs.config.reader import Reader, load_yaml
 from washout_gym.envs.config.sim import SimConfig, read_sim_config
@@ -114,15 +115,26 @@ class EnvConfig:
     exposed parameter)."""
     sampling: str = "uniform"
     """How a new episode's scenario is drawn from the pool (:data:`SAMPLING`)."""
+    motion: MotionCommand = MotionCommand()
+    """The motion-command action mode (``motion_command:``; docs/physics.md §8.8): none, a
+    residual tilt (and translation) added to the washout's command, or a direct command."""
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
     """The data the config was read from (file plus overrides, paths canonical), so that
     further overrides apply to it (:func:`load_env_config`). Not part of equality."""
 
     @property
-    def action_size(self) -> int:
-        """The agent's action size: one weight per bank vector with an action bank, else one
-        entry per exposed parameter."""
+    def parameter_size(self) -> int:
+        """The action's parameter part: one weight per bank vector with an action bank, else
+        one entry per exposed parameter; 0 when a motion-command mode leaves it out."""
+        if not self.motion.parameters:
+            return 0
         return len(self.bank.vectors) if self.bank is not None else len(self.action)
+
+    @property
+    def action_size(self) -> int:
+        """The agent's action size: the parameter part (:attr:`parameter_size`), then the
+        motion-command part (:attr:`MotionCommand.size`)."""
+        return self.parameter_size + self.motion.size
 
     @property
     def substeps(self) -> int:
@@ -143,10 +155,10 @@ class EnvConfig:
 
 OVERRIDE_KEYS = ("sim", "reference", "decision_interval", "static", "scenarios", "action",
                  "reward", "terminate_on", "max_episode_steps", "name", "description",
-                 "observation", "action_bank")
+                 "observation", "action_bank", "motion_command")
 """Keys a constructor override may set (the top-level keys of an env config file)."""
 
-MERGED_KEYS = ("sim", "reward", "scenarios", "action_bank")
+MERGED_KEYS = ("sim", "reward", "scenarios", "action_bank", "motion_command")
 """Override keys whose mappings merge one level deep into the config's (the others replace)."""
 
 PATH_KEYS: tuple[tuple[str, ...], ...] = (("reference",), ("sim", "spms"), ("sim", "fsaa"),
@@ -276,10 +288,12 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
     if not isinstance(term, (list, tuple)) or any(t not in TERMINATION_EVENTS for t in term):
         raise r.error("terminate_on", term, f"a list drawn from {list(TERMINATION_EVENTS)}")
     max_steps = r.int("max_episode_steps", 0, default=0)
+    motion = read_motion_command(r.sub("motion_command"), sim) if r.has("motion_command") \
+        else MotionCommand()
     r.finish()
     return EnvConfig(name, src, sim, reference, decision, static, scenario_config, split,
                      tuple(names), tuple(params), reward, tuple(term), max_steps,
-                     observation, bank, sampling, raw)
+                     observation, bank, sampling, motion, raw)
 
 
 def _read_reward(rw: Reader) -> RewardWeights:

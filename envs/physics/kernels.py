@@ -7,7 +7,8 @@ arithmetic and the memory traffic. So the chain is compiled per member, index-ba
 member's row of every state array, never a view), with no allocation per sim step, and one
 call advances every member by a whole interval:
 
-    washout.washout_step_1 -> perception.vestibular_step_1 (aircraft)
+    washout.washout_step_1 -> motion_command.motion_command_1 (the agent's residual or
+      direct motion command, if the env has one) -> perception.vestibular_step_1 (aircraft)
       -> motion_base.base_step_1 (limits, servo, stroke guard, stroke check; either base)
       -> motion_base.cab_cues_step_1 -> perception.vestibular_step_1 (simulator)
       -> metrics.accumulate_1
@@ -38,6 +39,12 @@ from washout_gym.envs.physics.motion_base import (
     base_step_1,
     cab_cues_step_1,
     pose_kinematics_1,
+)
+from washout_gym.envs.physics.motion_command import (
+    MOTION,
+    MOTION_MODEL,
+    motion_command_1,
+    reset_motion_1,
 )
 from washout_gym.envs.physics.perception import VESTIBULAR, VESTIBULAR_MODEL, vestibular_step_1
 from washout_gym.envs.physics.washout import WASHOUT, washout_step_1
@@ -92,17 +99,20 @@ CORE_MODEL = struct([("base", BASE_MODEL), ("cues", CAB_CUES_MODEL),
                      ("perception", VESTIBULAR_MODEL),
                      ("inv_thr", np.float64, (6,)), ("thr", np.float64, (6,)),
                      ("g", np.float64), ("dt", np.float64),
-                     ("oto_rest", np.float64, (3, 3)), ("can_rest", np.float64, (4, 3))])
+                     ("oto_rest", np.float64, (3, 3)), ("can_rest", np.float64, (4, 3)),
+                     ("motion", MOTION_MODEL)])
 """The chain's constants (record type): the motion base's, the cab cues' and the perception
 models' records (the same models on both sides), the perception thresholds [m/s² x3, rad/s x3]
 with their inverses, g [m/s²], dt [s], and the perception models' state at rest and level
-(the same for both sides and every member)."""
+(the same for both sides and every member), and the motion-command mode's constants
+(:data:`~.motion_command.MOTION_MODEL`; mode ``none`` unless an env sets one)."""
 
 CORE = struct([("washout", WASHOUT), ("base", BASE), ("cues", CAB_CUES),
                ("perception_ac", VESTIBULAR), ("perception_sim", VESTIBULAR),
-               ("step", np.float64, (STEP_SIZE,))])
-"""One member's whole chain (record type): the modules' records, and ``step``, the latest
-sim step's outputs (:data:`STEP_COLUMNS`)."""
+               ("step", np.float64, (STEP_SIZE,)), ("motion", MOTION)])
+"""One member's whole chain (record type): the modules' records, ``step``, the latest
+sim step's outputs (:data:`STEP_COLUMNS`), and ``motion``, its motion command
+(:data:`~.motion_command.MOTION`)."""
 
 _MODELS, _CORES, _SUMS = records(CORE_MODEL), records(CORE), records(SUMS)
 
@@ -116,6 +126,7 @@ def sim_step_1(m: Record, r: Record, f0: float, f1: float, f2: float, w0: float,
     out, base = r.step, r.base
     washout_step_1(r.washout, m.g, m.dt, f0, f1, f2, w0, w1, w2, base.pose, base.trig, out,
                    _CMD)
+    motion_command_1(m.motion, r.motion, r.washout, base.command, out, _CMD)
     vestibular_step_1(r.perception_ac, m.perception, m.g, True, f0, f1, f2, w0, w1, w2, out,
                       _PAC)
     base_step_1(m.base, base, out, _CMD, out, _BASE)
@@ -143,6 +154,7 @@ def reset_1(m: Record, r: Record) -> None:  # pragma: no cover - compiled
         p.oto_xu[:, :] = m.oto_rest
         p.can_xu[:, :] = m.can_rest
     r.step[:] = 0.0
+    reset_motion_1(r.motion)
 
 
 @kernel((_MODELS, _CORES, I1))
