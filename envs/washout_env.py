@@ -51,6 +51,14 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     action coordinates above) with weights ``w = softmax(temperature * a)``
     (:class:`~washout_gym.envs.action.BankActions`).
 
+    With ``motion_command: {mode: residual}`` the action is followed by a residual tilt
+    (``residual_roll``, ``residual_pitch`` [a = +-1: ``tilt_max_deg``]) and optionally a residual
+    position (``residual_x/y/z`` [m, S frame]) added to the washout's command before the limiter
+    and the stroke guard, rate-limited (a = 0 there is the base drive bit for bit); with
+    ``mode: direct`` the action is the cab's commanded acceleration (6 entries, [m/s², S frame;
+    rad/s²] at a = +-1: the base's acceleration limits), which replaces the washout's command.
+    docs/physics.md §8.8.
+
     ## Observation Space
 
     ``Box(-10, 10, (72 + d,), float32)``; every entry is clipped to [-10, 10]. This is the default,
@@ -113,7 +121,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     or an :class:`~washout_gym.envs.config.env.EnvConfig`; ``overrides`` replace top-level keys
     of the config (``sim``, ``scenarios``, ``reward``, ``action``, ``decision_interval``,
     ``static``, ``terminate_on``, ``max_episode_steps``, ``reference``, ``observation``,
-    ``action_bank``); an unknown key is a
+    ``action_bank``, ``motion_command``); an unknown key is a
     :class:`~washout_gym.envs.errors.ConfigError` naming the allowed ones. ``sim={"threads": N}``
     sets how many threads a large batch (the native vector env) is spread over; 0, the
     default, takes ``$WASHOUT_GYM_THREADS``, else every core; results do not depend on it.
