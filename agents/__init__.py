@@ -7,7 +7,10 @@
   ``oracle``, an upper bound);
 * :class:`~washout_gym.agents.context.ContextAgent` - a bank vector chosen from the cue features
   every step (``washout-gym fit-context``);
-* :class:`~washout_gym.agents.sb3.SB3Agent` - trained PPO / SAC / TD3 models.
+* :class:`~washout_gym.agents.sb3.SB3Agent` - trained PPO / SAC / TD3 models;
+* :class:`~washout_gym.agents.mpc.MPCAgent` - model-predictive cueing through the direct
+  motion-command mode: ``mpc`` (causal) and ``mpc_preview`` (knows the aircraft cue over its
+  horizon: an upper bound); ``mpc[:SETTINGS.yaml]``, the path optional.
 
 :func:`load_agent` turns a command-line spec (``reference``, ``tuned:PATH``, ``ppo:PATH``,
 optionally prefixed ``NAME=``) into an agent. SB3 is imported only for SB3 agents.
@@ -22,9 +25,13 @@ from washout_gym.envs.errors import CheckpointError
 from washout_gym.envs.text import check_name, quote
 
 AGENT_KINDS: tuple[str, ...] = ("reference", "still", "tuned", "static", "oracle", "context",
-                                "ppo", "sac", "td3")
+                                "ppo", "sac", "td3", "mpc", "mpc_preview")
 """Kinds accepted by :func:`load_agent` (``tuned`` and ``static`` are the same thing;
-``reference`` and ``still`` take no path)."""
+``reference`` and ``still`` take no path; ``mpc`` and ``mpc_preview`` an optional settings
+file)."""
+
+OPTIONAL_PATH_KINDS: tuple[str, ...] = ("mpc", "mpc_preview")
+"""Kinds whose path (a settings file) is optional."""
 
 
 def parse_agent_spec(spec: str) -> tuple[str, str, str | None]:
@@ -49,6 +56,8 @@ def parse_agent_spec(spec: str) -> tuple[str, str, str | None]:
         if path:
             raise CheckpointError(f"agent spec {quote(spec)}: {kind!r} takes no path")
         return name or kind, kind, None
+    if kind in OPTIONAL_PATH_KINDS:
+        return name or kind, kind, path or None
     if not path:
         raise CheckpointError(f"agent spec {quote(spec)}: kind {kind!r} needs a path "
                               f"('{kind}:PATH')")
@@ -64,6 +73,13 @@ def load_agent(spec: str, trust_checkpoint: bool = False) -> Agent:
         return ReferenceAgent(name)
     if kind == "still":
         return StillAgent(name)
+    if kind in OPTIONAL_PATH_KINDS:
+        from washout_gym.agents.mpc import MPCAgent
+
+        preview = kind == "mpc_preview"
+        if path is None:
+            return MPCAgent(name, preview=preview)
+        return MPCAgent.load(path, name=name, preview=preview)
     assert path is not None
     if kind in ("tuned", "static"):
         return StaticAgent.load(path, name=name, trust=trust_checkpoint)

@@ -80,6 +80,14 @@ class Agent(ABC):
         (default none; the still cab widens the gains' action ranges down to 0)."""
         return {}
 
+    def attach(self, batch: Any) -> None:
+        """Given, before an evaluation's episodes, the env's
+        :class:`~washout_gym.envs.episodes.EpisodeBatch` the agent acts in. Ignored by every
+        agent but the model-predictive ones (:mod:`washout_gym.agents.mpc`), which read the
+        cab's and the perception models' states (and, the preview bound only, the aircraft cue
+        ahead) from it at each decision."""
+        del batch
+
     def set_scenarios(self, names: Sequence[str]) -> None:
         """Told, before an evaluation's episodes, which scenario each batch member flies.
         Ignored by every agent but the per-scenario oracle (an upper bound, which is allowed

@@ -91,7 +91,7 @@ from washout_gym.envs.physics.metrics import (
     summarise,
 )
 from washout_gym.envs.physics.motion_base import limits_1, margin_1
-from washout_gym.envs.physics.motion_command import motion_model
+from washout_gym.envs.physics.motion_command import motion_model_of
 from washout_gym.envs.physics.washout import set_params_1
 from washout_gym.envs.reward import REWARD, REWARD_TERMS, reward_record, reward_terms_1
 from washout_gym.envs.scenarios.bank import ScenarioBank
@@ -421,8 +421,7 @@ class EpisodeBatch:
         if mc.mode != "none":
             self.motion_actions = MotionActions(mc.names, mc.columns,
                                                 mc.scales(tuple(self.core.base.a_l)))
-            self.core.model["motion"] = motion_model(mc.mode, cfg.sim.dt, mc.tilt_rate,
-                                                     mc.translation_rate, mc.translation_accel)
+            self.core.model["motion"] = motion_model_of(mc, cfg.sim.dt)
             self.action_space = action_space(cfg.action_size)
             self._zero_params = np.zeros((batch, self.n_act))
         base = self.core.base

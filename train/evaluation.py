@@ -45,7 +45,8 @@ from washout_gym.train.omct import OMCTInput, omct_input, omct_response
 from washout_gym.train.run_config import EnvSpec
 
 ROLES: dict[str, str] = {"reference": "reference", "still": "still", "tuned": "tuned",
-                         "static": "tuned", "oracle": "oracle"}
+                         "static": "tuned", "oracle": "oracle", "mpc": "mpc",
+                         "mpc_preview": "mpc_preview"}
 """Agent kind -> anchor role (the name prefix an anchor of that kind must carry). Other kinds
 (trained policies) have the role ``learned``; a static vector not named ``tuned...`` has the
 role ``static``."""
@@ -171,6 +172,9 @@ class EpisodeRun:
     schedules: list[NDArray[np.float64]]
     f: list[NDArray[np.float64]]
     w: list[NDArray[np.float64]]
+    motion: list[NDArray[np.float64]] | None = None
+    """Per episode, the motion-command targets in force at each agent step ``(steps, 6)``
+    (an env with a ``motion_command`` mode), else None."""
 
 
 def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int = 0,
@@ -184,9 +188,9 @@ def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int 
     names = list(names)
     env = WashoutTuningVectorEnv(len(names), env_cfg)
     agent.bind(env_cfg)
+    agent.attach(batch := env.batch)
     agent.set_scenarios(names)
     obs, _ = env.reset(seed=seed, options={"scenario": names})
-    batch = env.batch
     fam = families or {}
     base = batch.core.base
     neutral_margin = base.check(base.pose)[0].min(axis=1)
@@ -195,6 +199,8 @@ def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int 
     rows: list[dict[str, Any] | None] = [None] * len(names)
     done = np.zeros(len(names), dtype=bool)
     params: list[NDArray[np.float64]] = []
+    motion: list[NDArray[np.float64]] = []
+    moving = env_cfg.motion.mode != "none"
     bar = Progress(int(batch.horizon.max()), f"eval {agent.name}", "steps", leave=False,
                    enabled=progress)
     state: Any = None
@@ -206,6 +212,8 @@ def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int 
             first = np.zeros(len(names), dtype=bool)
             obs, _, term, trunc, _ = env.step(a)
             params.append(batch.core.params.copy())  # in force during this agent step
+            if moving:
+                motion.append(batch.core.state["motion"]["target"].copy())
             ended = (term | trunc) & ~done
             for i in (int(j) for j in np.flatnonzero(ended)):
                 m = batch.episode_metrics(i)
@@ -228,7 +236,9 @@ def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int 
     return EpisodeRun(agent.name, env_cfg, names, seed, [r for r in rows if r is not None],
                       [sched[:steps[i], i].copy() for i in range(len(names))],
                       [bank.f[offsets[i]:offsets[i] + lengths[i]] for i in range(len(names))],
-                      [bank.w[offsets[i]:offsets[i] + lengths[i]] for i in range(len(names))])
+                      [bank.w[offsets[i]:offsets[i] + lengths[i]] for i in range(len(names))],
+                      [np.stack(motion)[:steps[i], i].copy() for i in range(len(names))]
+                      if moving else None)
 
 
 def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int = 0,
@@ -239,10 +249,12 @@ def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: i
 
 
 def replay(run: EpisodeRun, members: Sequence[int]) -> list[Trace]:
-    """Time histories of the episodes ``members`` of ``run``: their parameter schedules
-    replayed through a fresh physics core (``simulate(core, f, w, reset=True,
-    params=..., params_every=substeps)``), episodes of equal length in one batch."""
+    """Time histories of the episodes ``members`` of ``run``: their parameter schedules (and
+    motion-command targets) replayed through a fresh physics core (``simulate(core, f, w,
+    reset=True, params=..., params_every=substeps, motion=...)``), episodes of equal length
+    in one batch."""
     from washout_gym.envs.physics.core import MotionCueingCore, simulate
+    from washout_gym.envs.physics.motion_command import motion_model_of
 
     cfg = run.cfg
     sub = cfg.substeps
@@ -258,7 +270,11 @@ def replay(run: EpisodeRun, members: Sequence[int]) -> list[Trace]:
         p = np.stack([np.repeat(run.schedules[i], sub, axis=0) for i in group])
         core = MotionCueingCore(len(group), cfg.sim, cfg.reference)
         sched = np.stack([run.schedules[i] for i in group])  # (B, agent steps, P)
-        res = simulate(core, f, w, reset=True, params=sched, params_every=sub)
+        motion = None
+        if run.motion is not None:
+            core.model["motion"] = motion_model_of(cfg.motion, cfg.sim.dt)
+            motion = np.stack([run.motion[i] for i in group])
+        res = simulate(core, f, w, reset=True, params=sched, params_every=sub, motion=motion)
         for j, i in enumerate(group):
             out[i] = Trace(run.names[i], run.agent, res.t.copy(), f[j], w[j], res.f_sim[j],
                            res.omega_sim[j], res.perceived_ac[j], res.perceived_sim[j],

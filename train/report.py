@@ -49,6 +49,9 @@ ROLE_LABEL = {"still": "anchor: cab still (all gains 0, no tilt)",
               "reference": "anchor: the reference drive",
               "tuned": "anchor: static vector tuned on the training split",
               "oracle": "UPPER BOUND: a vector per scenario, tuned on these scenarios",
+              "mpc_preview": "UPPER BOUND: model-predictive cueing that knows the aircraft "
+                             "cue over its horizon",
+              "mpc": "model-predictive cueing, causal (the cue predicted from the present)",
               "static": "static vector", "learned": "learned"}
 
 

@@ -243,7 +243,8 @@ def _schedule(params: ArrayLike, batch: int, n: int, every: int) -> Array:
 
 
 def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array, reset: bool = True,
-             params: ArrayLike | None = None, params_every: int = 1) -> SimulationResult:
+             params: ArrayLike | None = None, params_every: int = 1,
+             motion: ArrayLike | None = None) -> SimulationResult:
     """Run recordings through the core. f_ac, omega_ac: ``(B, N, 3)`` or ``(N, 3)`` sampled at
     ``core.dt`` (aircraft body axes, pilot station).
 
@@ -253,6 +254,10 @@ def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array, reset: bool =
     agent step and ``params_every`` = its sim steps per agent step, the result is that
     episode's time histories and metrics, bit for bit (same compiled code; the metrics are
     summed per interval and merged, as the env sums an episode).
+
+    ``motion``: with a motion-command mode in ``core.model["motion"]`` (docs/physics.md §8.8),
+    the targets ``(B, K, 6)`` [SI] in force from sim step ``j * params_every`` on (an env
+    episode's ``core.state["motion"]["target"]`` at each agent step); needs ``params``.
     """
     if f_ac.ndim == 2:
         f_ac = np.broadcast_to(f_ac, (core.batch, *f_ac.shape))
@@ -261,6 +266,12 @@ def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array, reset: bool =
     if B != core.batch:
         raise ValueError(f"recordings have batch {B}, the core {core.batch}")
     sched = None if params is None else _schedule(params, B, N, params_every)
+    targets = None
+    if motion is not None:
+        targets = np.asarray(motion, dtype=np.float64)
+        if sched is None or targets.shape != (B, sched.shape[1], 6):
+            raise ValueError(f"motion must have shape ({B}, K, 6) beside a params schedule of "
+                             f"K rows; got {targets.shape}")
     if reset:
         core.reset()
     acc = FidelityAccumulator(B, core.thresholds)
@@ -273,6 +284,8 @@ def simulate(core: MotionCueingCore, f_ac: Array, omega_ac: Array, reset: bool =
         n = min(every, N - start)
         if sched is not None:
             core.set_params(sched[:, start // every])
+        if targets is not None:
+            core.state["motion"]["target"] = targets[:, start // every]
         in_force[:, start:start + n] = core.params[:, None]
         interval.reset()   # summed per interval and merged, as an env's episode is
         core.advance(bank, rows + start, np.full(B, n, dtype=np.int64), interval.sums, trace,

@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.config.motion_command import MODES
+from washout_gym.envs.config.motion_command import MODES, MotionCommand
 from washout_gym.envs.physics.jit import Record, kernel, struct
 from washout_gym.envs.physics.washout import _K_KPR, _K_KPT
 
@@ -70,6 +70,11 @@ def motion_model(mode: str, dt: float, tilt_rate: tuple[float, float] = (0.0, 0.
     m["mode"], m["dt"] = MODES.index(mode), dt
     m["tilt_rate"], m["trans_rate"], m["trans_accel"] = tilt_rate, trans_rate, trans_accel
     return m
+
+
+def motion_model_of(mc: MotionCommand, dt: float) -> np.ndarray:
+    """The ``(1,)`` :data:`MOTION_MODEL` record of an env config's motion command."""
+    return motion_model(mc.mode, dt, mc.tilt_rate, mc.translation_rate, mc.translation_accel)
 
 
 @kernel()
@@ -132,4 +137,4 @@ def motion_command_1(mm: Record, s: Record, wo: Record, command: Array, v_des: A
         v_des[col + a] += r + k * x0
 
 __all__ = ["DIRECT", "MODES", "MOTION", "MOTION_MODEL", "NONE", "RESIDUAL", "motion_command_1",
-           "motion_model", "reset_motion_1"]
+           "motion_model", "motion_model_of", "reset_motion_1"]
