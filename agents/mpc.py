@@ -374,7 +374,8 @@ class CueingMPC:
         """``(S, 6)`` the aircraft's perceived cue at the samples from the perception state
         ``z_ac`` ``(21,)`` under the cue ``w`` ``(n_steps, 6)`` (f + g e_z [m/s²], omega
         [rad/s])."""
-        return self.ac_free @ z_ac + np.einsum("kcjd,jd->kc", self.ac_conv, w)
+        S = self.n_samples
+        return self.ac_free @ z_ac + (self.ac_conv.reshape(S * 6, -1) @ w.ravel()).reshape(S, 6)
 
     # -- one solve ------------------------------------------------------------------------------
     def plan(self, z0: Array, pose: Array, rotation: Array, y_ac: Array) -> Array:
@@ -425,9 +426,10 @@ class CueingMPC:
         target = np.zeros((S, _NY))
         target[:, :6] = y_ac
         r = Y0 - target
-        Gw = G * Wk[:, :, None]
-        P = np.einsum("kyi,kyj->ij", Gw, G)
-        q = np.einsum("kyi,ky->i", Gw, r)
+        G2 = G.reshape(S * _NY, self.n_var)
+        Gw = G2 * Wk.reshape(-1, 1)
+        P = Gw.T @ G2
+        q = Gw.T @ r.ravel()
         dur = np.diff(self.bounds) / self.bounds[-1]
         ru = (s.w_accel * np.repeat(dur, _NU) / np.tile(m.a_l, self.n_blocks) ** 2)
         P[np.diag_indices(self.n_var)] += ru
@@ -467,7 +469,7 @@ class CueingMPC:
             self.solver.update(q=q, l=lo_v, u=hi_v, Px=p_data, Ax=a_data)
         if self.last_x is not None:
             self.solver.warm_start(x=self.last_x)
-        res = self.solver.solve()
+        res = self.solver.solve(raise_error=False)
         self.solve_times.append(time.perf_counter() - t0)
         status = int(res.info.status_val)
         ok = status in (1, 2, 7) and np.all(np.isfinite(res.x))
@@ -545,6 +547,14 @@ class MPCAgent(Agent):
         return super().predict(obs, state, episode_start, deterministic)
 
     def _act(self, obs: NDArray[np.float32], deterministic: bool) -> NDArray[np.float32]:
+        from threadpoolctl import threadpool_limits
+
+        # the solves are small dense products: BLAS threads only contend (10-20x slower on
+        # a busy machine), so one thread, as the real-time figure assumes
+        with threadpool_limits(1, user_api="blas"):
+            return self._plan_all()
+
+    def _plan_all(self) -> NDArray[np.float32]:
         b = self._batch
         out = np.zeros((b.batch, _NU), dtype=np.float32)
         st, cs = b.state, b.core.state
@@ -617,6 +627,22 @@ class MPCAgent(Agent):
         out["fallbacks"] = float(sum(p.fallbacks for p in plans))
         out["inaccurate"] = float(sum(p.inaccurate for p in plans))
         return out
+
+    def timing_note(self) -> str:
+        """One sentence of :meth:`solve_stats` for a report."""
+        st = self.solve_stats()
+        if not st.get("decisions"):
+            return f"{self.name}: no decisions"
+        return (f"{self.name}: {int(st['decisions'])} decisions; QP solve (OSQP) per decision "
+                f"mean {1e3 * st['solve_mean_s']:.2f} ms, median "
+                f"{1e3 * st['solve_median_s']:.2f} ms, 95th percentile "
+                f"{1e3 * st['solve_p95_s']:.2f} ms, max {1e3 * st['solve_max_s']:.1f} ms; "
+                f"whole decision (linearisation, condensed QP, solve) mean "
+                f"{1e3 * st['decision_mean_s']:.2f} ms, 95th percentile "
+                f"{1e3 * st['decision_p95_s']:.2f} ms, max {1e3 * st['decision_max_s']:.1f} ms: "
+                f"real-time factor {st['real_time_factor']:.1f} on one core (decision interval "
+                f"/ mean decision time; one BLAS thread); {int(st['fallbacks'])} failed solves, "
+                f"{int(st['inaccurate'])} inaccurate")
 
     def save(self, path: str | Path) -> Path:
         """Write the settings as a YAML file that ``mpc:PATH`` reads; returns the path."""

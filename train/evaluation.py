@@ -421,6 +421,8 @@ def evaluate(agent_specs: Sequence[str], split: str | None = None,
         run = run_batch(agent, cfg, names, seed=int(seed), families=families,
                         progress=progress)
         rows.extend(run.rows)
+        if hasattr(agent, "timing_note"):          # the model-predictive agents' solve times
+            notes.append(agent.timing_note())
         members = [i for i, n in enumerate(names) if inputs[n] is not None]
         want_plot = plots and seed == seeds[0] and plot_scenario is not None
         if want_plot:
