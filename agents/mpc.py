@@ -315,6 +315,12 @@ class CueingMPC:
         self.n_samples = int(self.bounds[-1] // self.every)
         self.n_steps = int(self.bounds[-1])
         self.n_var = self.n_blocks * _NU
+        self.ac_free: Array
+        self.ac_conv: Array
+        self._p_idx: tuple[NDArray[np.intp], NDArray[np.intp]]
+        self._a_idx: tuple[NDArray[np.intp], NDArray[np.intp]]
+        self._p_pat: Any
+        self._a_pat: Any
         if shared is None:
             self._aircraft_matrices()
             self._patterns()
@@ -411,7 +417,7 @@ class CueingMPC:
             on = np.clip(ks - a0, 0, S)
             off = np.clip(ks - a1, 0, S)
             G[:, :, i, :] = step[on] - step[off]
-        G = G.reshape(S, _NY, self.n_var)
+        G3 = G.reshape(S, _NY, self.n_var)
         Y0 = free[1:]
         # cost weights per sample and output
         thr = m.thr
@@ -426,7 +432,7 @@ class CueingMPC:
         target = np.zeros((S, _NY))
         target[:, :6] = y_ac
         r = Y0 - target
-        G2 = G.reshape(S * _NY, self.n_var)
+        G2 = G3.reshape(S * _NY, self.n_var)
         Gw = G2 * Wk.reshape(-1, 1)
         P = Gw.T @ G2
         q = Gw.T @ r.ravel()
@@ -440,7 +446,7 @@ class CueingMPC:
         pb = m.p_l * (1.0 - s.position_margin)
         rows, lo, hi = [np.eye(self.n_var)], [-np.tile(m.a_l, self.n_blocks) * (1 - 1e-3)], \
             [np.tile(m.a_l, self.n_blocks) * (1 - 1e-3)]
-        Gc, Gp = G[ends, 12:18], G[ends, 6:12]
+        Gc, Gp = G3[ends, 12:18], G3[ends, 6:12]
         Yc, Yp = Y0[ends, 12:18], Y0[ends, 6:12]
         rows += [Gc.reshape(-1, self.n_var), Gp.reshape(-1, self.n_var)]
         lo += [(-vb - Yc).ravel(), (-pb - Yp).ravel()]
