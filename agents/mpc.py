@@ -332,6 +332,7 @@ class CueingMPC:
         self.last_x: Array | None = None
         self.solve_times: list[float] = []
         self.decision_times: list[float] = []
+        self.decision_cpu: list[float] = []
         self.fallbacks = 0
         self.inaccurate = 0
 
@@ -569,7 +570,7 @@ class MPCAgent(Agent):
             if self._finished[i] or st["t_agent"][i] >= st["horizon"][i]:
                 self._finished[i] = True
                 continue
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             plan = self._plans[i]
             r = cs[i]
             base = r["base"]
@@ -587,6 +588,7 @@ class MPCAgent(Agent):
             u = plan.plan(z0, np.asarray(base["pose"]), np.asarray(base["rotation"]), y_ac)
             out[i] = (u / plan.m.a_l).astype(np.float32)
             plan.decision_times.append(time.perf_counter() - t0)
+            plan.decision_cpu.append(time.process_time() - c0)
         return out
 
     def _aircraft_cue(self, data: Array, start: int, k: int, length: int, n: int) -> Array:
@@ -612,8 +614,10 @@ class MPCAgent(Agent):
     def solve_stats(self) -> dict[str, float]:
         """Over every member's decisions so far: their count, the QP solve time (OSQP's update
         and solve) and the whole decision's time (the model's linearisation, the condensed QP
-        and the solve) [s] as mean, median, 95th percentile and max, the real-time factor of
-        one decision on one core (decision interval / mean decision time), the fallbacks (a
+        and the solve) [s], wall clock, and the decision's CPU time (``decision_cpu``: what it
+        takes on a core of its own when the machine is shared), as mean, median, 95th
+        percentile and max; the real-time factor of one member on one core (decision interval
+        / mean decision time; wall clock, and ``_cpu`` on CPU time), the fallbacks (a
         solve that failed: the command braked) and the inaccurate solves (OSQP's
         ``solved inaccurate`` or its iteration cap)."""
         plans = self._plans
@@ -623,13 +627,15 @@ class MPCAgent(Agent):
             np.zeros(0)
         if t.size == 0:
             return {"decisions": 0.0}
+        cpu = np.concatenate([np.asarray(p.decision_cpu) for p in plans])
         interval = self._batch.cfg.decision_interval
         out = {"decisions": float(t.size)}
-        for key, x in (("solve", t), ("decision", d)):
+        for key, x in (("solve", t), ("decision", d), ("decision_cpu", cpu)):
             out.update({f"{key}_mean_s": float(x.mean()), f"{key}_median_s": float(np.median(x)),
                         f"{key}_p95_s": float(np.quantile(x, 0.95)),
                         f"{key}_max_s": float(x.max())})
         out["real_time_factor"] = float(interval / d.mean())
+        out["real_time_factor_cpu"] = float(interval / cpu.mean())
         out["fallbacks"] = float(sum(p.fallbacks for p in plans))
         out["inaccurate"] = float(sum(p.inaccurate for p in plans))
         return out
@@ -645,9 +651,12 @@ class MPCAgent(Agent):
                 f"{1e3 * st['solve_p95_s']:.2f} ms, max {1e3 * st['solve_max_s']:.1f} ms; "
                 f"whole decision (linearisation, condensed QP, solve) mean "
                 f"{1e3 * st['decision_mean_s']:.2f} ms, 95th percentile "
-                f"{1e3 * st['decision_p95_s']:.2f} ms, max {1e3 * st['decision_max_s']:.1f} ms: "
-                f"real-time factor {st['real_time_factor']:.1f} on one core (decision interval "
-                f"/ mean decision time; one BLAS thread); {int(st['fallbacks'])} failed solves, "
+                f"{1e3 * st['decision_p95_s']:.2f} ms, max {1e3 * st['decision_max_s']:.1f} ms "
+                f"(wall clock), CPU time mean {1e3 * st['decision_cpu_mean_s']:.2f} ms, 95th "
+                f"percentile {1e3 * st['decision_cpu_p95_s']:.2f} ms: real-time factor "
+                f"{st['real_time_factor']:.1f} (wall clock), {st['real_time_factor_cpu']:.1f} "
+                f"(CPU time) for one member on one core (decision interval / mean decision "
+                f"time; one BLAS thread); {int(st['fallbacks'])} failed solves, "
                 f"{int(st['inaccurate'])} inaccurate")
 
     def save(self, path: str | Path) -> Path:
