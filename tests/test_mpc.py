@@ -128,3 +128,11 @@ def test_evaluation_rows_replay_and_upper_bound_label(tmp_path) -> None:
     report.write(res, tmp_path, plots=False)
     text = (tmp_path / "report.md").read_text()
     assert "UPPER BOUND: model-predictive cueing" in text
+
+
+def test_missing_settings_file_names_what_it_should_be(tmp_path) -> None:
+    from washout_gym.train.prerequisites import MissingPrerequisite, require_agent_files
+
+    require_agent_files(["mpc", "mpc_preview"])           # no path: the defaults
+    with pytest.raises(MissingPrerequisite, match="MPC settings YAML"):
+        require_agent_files([f"mpc:{tmp_path / 'nope.yaml'}"])
