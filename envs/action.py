@@ -237,7 +237,8 @@ class ActionMap:
         else:
             into.lin[:] = 0.0
             into.pre[:] = 0.0
-        out, clipped, changed, lin, pre = into
+        out, clipped, changed, lin, pre = into.action, into.clipped, into.changed, into.lin, \
+            into.pre
         prev = out if in_force is None else in_force
         bad = _VALIDATE[a.dtype](a, out, prev, clipped, changed,
                                  all_changed or in_force is None, self.record, lin, pre)
