@@ -7,6 +7,8 @@
   ``oracle``, an upper bound);
 * :class:`~washout_gym.agents.context.ContextAgent` - a bank vector chosen from the cue features
   every step (``washout-gym fit-context``);
+* :class:`~washout_gym.agents.policy.PolicyAgent` - a linear feedback policy found by the
+  closed-loop policy search (``washout-gym tune --policy``);
 * :class:`~washout_gym.agents.sb3.SB3Agent` - trained PPO / SAC / TD3 models.
 
 :func:`load_agent` turns a command-line spec (``reference``, ``tuned:PATH``, ``ppo:PATH``,
@@ -22,7 +24,7 @@ from washout_gym.envs.errors import CheckpointError
 from washout_gym.envs.text import check_name, quote
 
 AGENT_KINDS: tuple[str, ...] = ("reference", "still", "tuned", "static", "oracle", "context",
-                                "ppo", "sac", "td3")
+                                "policy", "ppo", "sac", "td3")
 """Kinds accepted by :func:`load_agent` (``tuned`` and ``static`` are the same thing;
 ``reference`` and ``still`` take no path)."""
 
@@ -73,6 +75,10 @@ def load_agent(spec: str, trust_checkpoint: bool = False) -> Agent:
         from washout_gym.agents.context import ContextAgent
 
         return ContextAgent.load(path, name=name, trust=trust_checkpoint)
+    if kind == "policy":
+        from washout_gym.agents.policy import PolicyAgent
+
+        return PolicyAgent.load(path, name=name, trust=trust_checkpoint)
     from washout_gym.agents.sb3 import SB3Agent
 
     return SB3Agent.load(path, name=name, algo=kind, trust=trust_checkpoint)

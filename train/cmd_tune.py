@@ -10,6 +10,9 @@ Usage::
     washout-gym tune --front 1 3 10 [--start BEST_JSON]
                                                      # the static Pareto front over the
                                                      # limit-use penalty weight -> front/
+    washout-gym tune --policy tune/policy.yaml [--generations N] [--seed S] [--resume]
+                                                     # closed-loop policy search around the
+                                                     # tuned vector -> policy.json
 """
 
 from __future__ import annotations
@@ -78,6 +81,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cache", nargs="*", default=[], metavar="ORACLE_JSON",
                         help="with --oracle: other oracle files whose up-to-date entries are "
                              "reused")
+    parser.add_argument("--policy", default=None, metavar="CONFIG",
+                        help="closed-loop policy search (train/policy_search.py): a linear "
+                             "policy around the tuned vector by CMA-ES, selected on "
+                             "validation, e.g. tune/policy.yaml -> <output>/policy.json")
+    parser.add_argument("--generations", type=int, default=None, metavar="N",
+                        help="with --policy: CMA-ES generations (overrides the config)")
+    parser.add_argument("--resume", action="store_true",
+                        help="with --policy: continue from <output>/checkpoint.json")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--export-washout", default=None, metavar="BEST_JSON",
                         help="no tuning: write washout.yaml (the tuned set as a washout "
@@ -92,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
         return _export(args.export_washout)
     if args.oracle:
         return _oracle(args)
+    if args.policy:
+        return _policy(args)
     cfg = read_tune_config(args.config, output=args.output, budget=args.budget,
                            seed=args.seed, objective=args.objective, bank=args.bank,
                            population=args.population, limit_weight=args.limit_weight,
@@ -166,6 +179,31 @@ def _oracle(args: argparse.Namespace) -> int:
     print(f"  {len(res.tuned)} scenarios tuned ({tuner.budget} evaluations each, population "
           f"{tuner.population}) in {res.seconds:.1f} s, {len(res.reused)} up to date")
     return 130 if res.interrupted else 0
+
+
+def _policy(args: argparse.Namespace) -> int:
+    from washout_gym.train.policy_search import read_policy_config, run_policy_search
+
+    if args.generations is not None and args.generations < 1:
+        raise ConfigError(f"--generations {args.generations}: expected at least 1")
+    cfg = read_policy_config(args.policy, output=args.output, seed=args.seed,
+                             generations=args.generations, population=args.population)
+    res = run_policy_search(cfg, progress=not args.no_progress, resume=args.resume)
+    print(f"policy (closed-loop search, selected on validation at generation "
+          f"{res.generation}): {res.agent_path}")
+    for label, now, base in (("training", res.train, res.base_train),
+                             ("validation", res.validation, res.base_validation)):
+        print(f"  {label}: headline {100 * math.expm1(now['headline_log']):+.1f} % (tuned "
+              f"{100 * math.expm1(base['headline_log']):+.1f} %), objective "
+              f"{now['objective']:.4f} (tuned {base['objective']:.4f}), envelope hits/min "
+              f"{now['envelope_per_min']:.1f} (tuned {base['envelope_per_min']:.1f}), guarded "
+              f"steps/min {now['guarded_per_min']:.1f} (tuned {base['guarded_per_min']:.1f})")
+    print(f"  {len(res.history)} generations, {res.seconds:.0f} s; population scorer "
+          f"{res.member_steps_per_s:,.0f} member-sim-steps/s")
+    if res.interrupted:
+        print("interrupted: the selected policy so far was saved (resume with --resume)")
+        return 130
+    return 0
 
 
 def _export(best_json: str) -> int:

@@ -114,6 +114,10 @@ def agent_env_config(agent: Agent, base: EnvSpec, names: Sequence[str],
         if own.action != base_cfg.action:
             more["action"] = _action_override(own)
         own_overrides = agent.env_spec.get("overrides") or {}
+        if own.reference != base_cfg.reference:   # a = 0 of its own config (e.g. tuned.json)
+            more["reference"] = own.reference.source
+        if own.motion != base_cfg.motion:          # its motion-command mode (§8.8)
+            more["motion_command"] = dict(own.raw.get("motion_command") or {})
         for key in ("reference", "action_bank", "observation", "decision_interval"):
             if own_overrides.get(key) is not None:
                 more[key] = own_overrides[key]

@@ -25,7 +25,7 @@ from washout_gym.envs.config.washout import (
     PARAM_INDEX,
     PARAM_NAMES,
     WashoutParams,
-    load_washout,
+    load_reference,
 )
 from washout_gym.envs.errors import ConfigError, UnknownOverrideError
 from washout_gym.envs.limits import LIMIT_WEIGHT_MAX
@@ -245,7 +245,7 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
     name = r.str("name")
     r.str("description", default="")
     sim = read_sim_config(r.sub("sim"))
-    reference = load_washout(r.path("reference"))
+    reference = load_reference(r.path("reference"))
     decision = r.float("decision_interval", sim.dt, 100.0)
     n_sub = decision / sim.dt
     if abs(n_sub - round(n_sub)) > 1e-6:
@@ -267,11 +267,14 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
             raise ar.error(pname, pname, f"a washout parameter name, one of {list(PARAM_NAMES)}")
         pr = ar.sub(pname)
         blo, bhi = PARAM_BOUNDS[pname]
-        low = pr.float("low", blo, bhi)
-        high = pr.float("high", blo, bhi)
-        log = pr.bool("log", default=False)
-        pr.finish()
         ref = reference[pname]
+        log = pr.bool("log", default=False)
+        if pr.has("span"):
+            low, high = _span_range(pr, pname, ref, log)
+        else:
+            low = pr.float("low", blo, bhi)
+            high = pr.float("high", blo, bhi)
+        pr.finish()
         if not low <= ref <= high:
             raise ConfigError(f"{src}: key 'action.{pname}': range [{low:g}, {high:g}] must "
                               f"contain the reference value {ref:g} of {reference.name!r}")
@@ -301,10 +304,32 @@ def read_env_config(data: dict[str, Any], src: str) -> EnvConfig:
                      observation, bank, sampling, motion, raw)
 
 
+def _span_range(pr: Reader, pname: str, ref: float, log: bool) -> tuple[float, float]:
+    """``action.<pname>.span`` (instead of ``low`` / ``high``): a range centred on the
+    reference value ``ref`` (the env's ``reference``, e.g. a tuned vector): ``[ref - span,
+    ref + span]`` in the parameter's unit, or with ``log: true`` the factor ``[ref / span,
+    ref * span]`` (span > 1); either cut to the parameter's admissible range
+    (:data:`PARAM_BOUNDS`). So the map of a learner centred on a tuned vector is not pinned
+    at a bound where the tuned value sits near the end of a fixed range."""
+    blo, bhi = PARAM_BOUNDS[pname]
+    if pr.has("low") or pr.has("high"):
+        raise pr.error("span", pr.raw("span"), "either span or low/high, not both")
+    if log:
+        f = pr.float("span", 1.0, 1e3, lo_open=True)
+        low, high = max(ref / f, blo), min(ref * f, bhi)
+        if low <= 0.0:
+            raise pr.error("span", f, f"a factor that keeps the range above 0 on a log scale "
+                                      f"(reference {ref:g})")
+    else:
+        w = pr.float("span", 0.0, bhi - blo, lo_open=True)
+        low, high = max(ref - w, blo), min(ref + w, bhi)
+    return low, high
+
+
 def _read_reward(rw: Reader) -> RewardWeights:
     """The ``reward:`` mapping."""
     mode = rw.choice("mode", REWARD_MODES, default="error")
-    shadow = load_washout(rw.path("shadow_params")) if rw.has("shadow_params") else None
+    shadow = load_reference(rw.path("shadow_params")) if rw.has("shadow_params") else None
     reward = RewardWeights(
         perceived_error=rw.float("perceived_error", 0.0),
         channel_weights=rw.vector("channel_weights", 6, 0.0),

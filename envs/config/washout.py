@@ -114,3 +114,52 @@ def load_washout(path: str | Path = "pkg:washout/reference_spms.yaml") -> Washou
     tl.finish()
     r.finish()
     return WashoutParams(name, tuple(vals[n] for n in PARAM_NAMES), src)
+
+
+STATIC_AGENT_KIND = "static"
+"""The ``kind`` of a static agent file (``washout-gym tune``'s ``best.json``, docs/results'
+``tuned.json``), which :func:`load_reference` accepts as a parameter set."""
+
+
+def load_reference(path: str | Path) -> WashoutParams:
+    """A washout parameter set from ``path``: a washout YAML file (:func:`load_washout`) or a
+    static agent file (JSON, ``"kind": "static"``, as ``washout-gym tune`` writes it), whose
+    set is its ``params`` (SI) over the washout set of the env it was tuned in (its recorded
+    ``env.files.reference``, relative to the agent file's folder; absent: the shipped
+    reference set). So an env config can centre its action map, and its reward's shadow drive,
+    on a tuned vector: ``reference: docs/results/agents/tuned.json`` (issue 18, item 2).
+
+    The result's ``source`` is ``path`` itself (so provenance hashes the agent file)."""
+    from washout_gym.envs.config.paths import resolve_path
+    from washout_gym.envs.reading import read_json
+
+    p = resolve_path(path, what="washout parameter file")
+    if p.suffix.lower() != ".json":
+        return load_washout(path)
+    data = read_json(p, "static agent file", ConfigError)
+    where = f"reference {str(path)!r}"
+    if not isinstance(data, dict) or data.get("kind") != STATIC_AGENT_KIND or \
+            not isinstance(data.get("params"), dict):
+        raise ConfigError(f"{where}: a JSON reference must be a static agent file ('kind': "
+                          f"'static' with a 'params' mapping, as `washout-gym tune` writes "
+                          f"best.json); allowed otherwise: a washout YAML file")
+    env = data.get("env") if isinstance(data.get("env"), dict) else {}
+    files = env.get("files") if isinstance(env.get("files"), dict) else {}
+    rec = files.get("reference") if isinstance(files.get("reference"), dict) else {}
+    base_path = rec.get("path", "pkg:washout/reference_spms.yaml")
+    base = load_washout(resolve_path(str(base_path), p.parent, what="washout parameter file",
+                                     where=f"{where}: env.files.reference"))
+    changes: dict[str, float] = {}
+    for k, v in data["params"].items():
+        if k not in PARAM_INDEX:
+            raise ConfigError(f"{where}: params key {k!r} is not a washout parameter; "
+                              f"allowed: {list(PARAM_NAMES)}")
+        lo, hi = PARAM_BOUNDS[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= float(v) <= hi:
+            raise ConfigError(f"{where}: params.{k} = {v!r} is not allowed; expected a number "
+                              f"in [{lo:g}, {hi:g}]")
+        changes[k] = float(v)
+    out = base.replace(**changes)
+    from washout_gym.envs.config.paths import canonical_path
+
+    return WashoutParams(str(data.get("name") or "static"), out.values, canonical_path(p))
