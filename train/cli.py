@@ -33,6 +33,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
               "train a PPO / SAC / TD3 agent from a validated YAML config"),
     "evaluate": ("washout_gym.train.cmd_evaluate",
                  "run agents on the same held-out scenarios and seeds; write a report"),
+    "headroom": ("washout_gym.train.cmd_headroom",
+                 "per family: the share of the tuned-to-oracle headroom each agent captured"),
     "experiment": ("washout_gym.train.cmd_experiment",
                    "tune + train (several seeds) + evaluate, end to end"),
     "soak": ("washout_gym.train.cmd_soak",

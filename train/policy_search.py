@@ -45,7 +45,7 @@ Config (``configs/tune/policy.yaml``), read strictly::
       features: [cue_features, pose, velocity]   # observation blocks read
       outputs: all                               # or a list of action entries driven
       std_floor: 0.05
-    search: {seed: 0, generations: 40, population: 24, sigma0: 0.15, diagonal: true}
+    search: {seed: 0, generations: 40, population: 24, sigma0: 0.05, diagonal: true}
     objective:
       limit_weight: 0.0                           # x macro mean L (envs/limits.py)
       budget: {tolerance: 0.1, weight: 1.0}       # rates vs the tuned vector's
@@ -124,7 +124,7 @@ class PolicyConfig:
     seed: int = 0
     generations: int = 40
     population: int = 24
-    sigma0: float = 0.15
+    sigma0: float = 0.05
     diagonal: bool = True
     limit_weight: float = 0.0
     budget: Budget = field(default_factory=Budget)
@@ -143,9 +143,12 @@ class PolicyConfig:
         return d
 
 
-def _names(r: Reader, key: str, what: str) -> tuple[str, ...] | None:
+def _names(r: Reader, key: str, what: str, empty_ok: bool = False
+           ) -> tuple[str, ...] | None:
+    """A list of distinct names at ``key``; None for absent or ``'all'`` (and ``[]`` when
+    ``empty_ok``)."""
     v = r.raw(key, default=None)
-    if v is None or v == "all":
+    if v is None or v == "all" or (empty_ok and v == []):
         return None
     if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v) or \
             len(set(v)) != len(v):
@@ -175,7 +178,7 @@ def read_policy_config(path: str | Path | dict[str, Any], **overrides: Any) -> P
     seed = s.int("seed", 0, 2**31 - 1, default=0)
     generations = s.int("generations", 1, 10**6, default=40)
     population = s.int("population", 2, 10**4, default=24)
-    sigma0 = s.float("sigma0", 0.0, 10.0, lo_open=True, default=0.15)
+    sigma0 = s.float("sigma0", 0.0, 10.0, lo_open=True, default=0.05)
     diagonal = s.bool("diagonal", default=True)
     s.finish()
     o = r.sub("objective") if r.has("objective") else Reader({}, src, "objective.", r.base)
@@ -187,7 +190,7 @@ def read_policy_config(path: str | Path | dict[str, Any], **overrides: Any) -> P
     b.finish()
     o.finish()
     v = r.sub("validation") if r.has("validation") else Reader({}, src, "validation.", r.base)
-    val = _names(v, "scenarios", "validation scenario names") or ()
+    val = _names(v, "scenarios", "validation scenario names", empty_ok=True) or ()
     v.finish()
     output = overrides.get("output") or r.str("output", default="runs/policy/s0")
     if overrides.get("output"):

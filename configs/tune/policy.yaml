@@ -19,7 +19,10 @@ search:
   seed: 0
   generations: 40
   population: 24
-  sigma0: 0.15             # initial step, coordinates scaled by 1/sqrt(F + 1)
+  # initial step, coordinates scaled by 1/sqrt(F + 1). 0.05: random policies at 0.15 raise
+  # the guarded steps/min 2.6-3.6x over the tuned vector's (0.05: 1.1-2.0x, 0.02: 1.0-1.4x;
+  # 6 random policies each, every 4th training scenario), deep in the budget's penalty
+  sigma0: 0.05
   diagonal: true           # sep-CMA-ES (diagonal covariance)
 objective:
   # the shared limit-use penalty (envs/limits.py, docs/physics.md §8.5) [log-ratio per unit L]
