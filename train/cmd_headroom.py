@@ -1,4 +1,4 @@
-"""``washout-gym headroom``: per family, the share of the tuned-to-oracle headroom each agent of
+r"""``washout-gym headroom``: per family, the share of the tuned-to-oracle headroom each agent of
 an evaluation captured (:mod:`washout_gym.train.headroom`).
 
     washout-gym evaluate --agents reference tuned:T.json oracle:O.json policy:P.json \\

@@ -21,9 +21,9 @@ decisions (the tuner's window)::
 H the macro mean over families of log(perceived-error RMS / the reference drive's) (the
 tuner's headline, against ``headline_reference``, the evaluation's reference drive), L the limit
 use, r the macro mean over families of each rate per minute of flight and r_base the zero
-policy's (the tuned vector's) on the same scenarios (at least :data:`RATE_FLOOR_PER_MIN`). With the default budget (tolerance 0.1,
-weight 1) a policy that uses the limits 20 % more than the tuned vector pays 0.1 in log-ratio:
-it has to buy a 10 % fidelity gain with it.
+policy's (the tuned vector's) on the same scenarios (at least :data:`RATE_FLOOR_PER_MIN`).
+With the default budget (tolerance 0.1, weight 1) a policy that uses the limits 20 % more
+than the tuned vector pays 0.1 in log-ratio: it has to buy a 10 % fidelity gain with it.
 
 **Population scorer** (:class:`PopulationScorer`): K candidate policies x S scenarios flown
 as K*S members of one native vector env, the K policies applied batched in numpy

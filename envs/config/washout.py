@@ -143,9 +143,11 @@ def load_reference(path: str | Path) -> WashoutParams:
         raise ConfigError(f"{where}: a JSON reference must be a static agent file ('kind': "
                           f"'static' with a 'params' mapping, as `washout-gym tune` writes "
                           f"best.json); allowed otherwise: a washout YAML file")
-    env = data.get("env") if isinstance(data.get("env"), dict) else {}
-    files = env.get("files") if isinstance(env.get("files"), dict) else {}
-    rec = files.get("reference") if isinstance(files.get("reference"), dict) else {}
+    def sub(d: dict, key: str) -> dict:
+        v = d.get(key)
+        return v if isinstance(v, dict) else {}
+
+    rec = sub(sub(sub(data, "env"), "files"), "reference")
     base_path = rec.get("path", "pkg:washout/reference_spms.yaml")
     base = load_washout(resolve_path(str(base_path), p.parent, what="washout parameter file",
                                      where=f"{where}: env.files.reference"))
