@@ -16,8 +16,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     output folder, plots."""
     parser.add_argument("--agents", nargs="+", required=True, metavar="SPEC",
                         help="agents as [NAME=]KIND[:PATH], KIND in reference, still, tuned "
-                             "(static), oracle, ppo, sac, td3; PATH a tuner best.json, an "
-                             "oracle file (tune --oracle), an SB3 .zip or a run folder (its "
+                             "(static), oracle, context, policy, ppo, sac, td3; PATH a tuner "
+                             "best.json, an oracle file (tune --oracle), a context or policy "
+                             "file (fit-context, tune --policy), an SB3 .zip or a run folder (its "
                              "best.zip). The reference drive is always evaluated; anchors are "
                              "named reference, still..., tuned..., oracle... E.g. still "
                              "tuned:runs/tune/spms/best.json oracle:docs/results/agents/"
