@@ -193,7 +193,7 @@ def _policy(args: argparse.Namespace) -> int:
           f"{res.generation}): {res.agent_path}")
     for label, now, base in (("training", res.train, res.base_train),
                              ("validation", res.validation, res.base_validation)):
-        print(f"  {label}: headline {100 * math.expm1(now['headline_log']):+.1f} % (tuned "
+        print(f"  {label}: headline {100 * math.expm1(now['headline_log']):+.1f} % (base "
               f"{100 * math.expm1(base['headline_log']):+.1f} %), objective "
               f"{now['objective']:.4f} (tuned {base['objective']:.4f}), envelope hits/min "
               f"{now['envelope_per_min']:.1f} (tuned {base['envelope_per_min']:.1f}), guarded "
