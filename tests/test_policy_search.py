@@ -225,3 +225,18 @@ def test_headroom_known_answer(tmp_path: Path) -> None:
     (tmp_path / "families.csv").write_text("agent,family,headline\npolicy,f1,0.1\n")
     with pytest.raises(ConfigError, match="no agent 'tuned'"):
         headroom_rows(tmp_path)
+
+
+def test_tune_policy_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import yaml
+
+    from washout_gym.train.cli import main
+
+    cfg = _config(tmp_path, search={"generations": 1, "population": 2})
+    path = tmp_path / "policy.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    assert main(["tune", "--policy", str(path), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "policy (closed-loop search" in out and "member-sim-steps/s" in out
+    assert (tmp_path / "policy" / "policy.json").is_file()
+    assert main(["tune", "--policy", str(path), "--generations", "0"]) == 2

@@ -195,9 +195,10 @@ def _policy(args: argparse.Namespace) -> int:
                              ("validation", res.validation, res.base_validation)):
         print(f"  {label}: headline {100 * math.expm1(now['headline_log']):+.1f} % (base "
               f"{100 * math.expm1(base['headline_log']):+.1f} %), objective "
-              f"{now['objective']:.4f} (tuned {base['objective']:.4f}), envelope hits/min "
-              f"{now['envelope_per_min']:.1f} (tuned {base['envelope_per_min']:.1f}), guarded "
-              f"steps/min {now['guarded_per_min']:.1f} (tuned {base['guarded_per_min']:.1f})")
+              f"{now['objective']:.4f} (base {base['objective']:.4f}), envelope hits/min "
+              f"{now['envelope_per_min']:.1f} (base {base['envelope_per_min']:.1f}), guarded "
+              f"steps/min {now['guarded_per_min']:.1f} (base {base['guarded_per_min']:.1f})")
+    print("  (base: the zero policy a = 0, the vector the env is centred on, e.g. tuned)")
     print(f"  {len(res.history)} generations, {res.seconds:.0f} s; population scorer "
           f"{res.member_steps_per_s:,.0f} member-sim-steps/s")
     if res.interrupted:
