@@ -352,6 +352,17 @@ class PolicySearchResult:
     generation: int
 
 
+def search_record(config: dict[str, Any]) -> dict[str, Any]:
+    """A policy config's mapping as the agent file records it: without its env (the file's own
+    ``env`` holds it, paths portable and hashed) and with the headline reference named by
+    ``pkg:NAME`` or its file name only, so that the file carries no machine paths."""
+    out = {k: v for k, v in config.items() if k != "env"}
+    ref = str(out.get("headline_reference", ""))
+    if ref and not ref.startswith("pkg:"):
+        out["headline_reference"] = Path(ref).name
+    return out
+
+
 def _split_names(cfg: PolicyConfig, env_cfg: EnvConfig) -> tuple[list[str], list[str], Any]:
     """The training pool, the validation scenarios and the library; a ConfigError when a
     held-out scenario is among them, or a training scenario is not in the train split."""
@@ -493,7 +504,7 @@ def run_policy_search(cfg: PolicyConfig, progress: bool = True, resume: bool = F
             tuple(p.name for p in env_cfg.action), name="policy",
             env_spec=cfg.env.to_dict(),
             search={"method": "CMA-ES (cma), sep-CMA" if cfg.diagonal else "CMA-ES (cma)",
-                    "config": cfg.to_dict(), "generation": best_gen,
+                    "config": search_record(cfg.to_dict()), "generation": best_gen,
                     "generations_run": start_gen + len(history),
                     "evaluations": (start_gen + len(history)) * cfg.population,
                     "dimensions": dim, "coordinate_scale": scale,
