@@ -754,7 +754,9 @@ def run_front(cfg: TuneConfig, start: str | Path | None = None, progress: bool =
     points.sort(key=lambda p: p["weight"])
     seconds = time.perf_counter() - t0
     atomic_write_json(out / "front.json", {
-        "format": FRONT_FORMAT, "kind": "front", "config": cfg.to_dict(),
+        # the output folder is where front.json lies: written relative to it, as every path
+        # washout-gym writes (no machine path in a file that may be moved or committed)
+        "format": FRONT_FORMAT, "kind": "front", "config": {**cfg.to_dict(), "output": "."},
         "limit_penalty": cfg.penalty(1.0).to_dict(), "split": "train",
         "scenarios": len(names), "families": len(set(fam)), "points": points,
         "seconds": round(seconds, 1), "interrupted": interrupted})
