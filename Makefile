@@ -24,7 +24,7 @@ $(TEST_STAMP): $(STAMP)
 	touch $(TEST_STAMP)
 
 test: $(TEST_STAMP)
-	$(PY) -m pytest -q -n auto --dist loadfile --durations=15
+	$(PY) -m pytest -q -n auto --dist worksteal --durations=15
 
 test-slow: venv
 	$(PY) -m pytest -q -m slow
