@@ -128,10 +128,6 @@ def test_principal_euler_keeps_in_range_triples_bit_for_bit() -> None:
 # -- time bases --------------------------------------------------------------------------------
 
 
-def _irregular(rows: np.ndarray, keep: np.ndarray) -> np.ndarray:
-    return rows[np.sort(keep)]
-
-
 def test_jittered_time_base_is_resampled(tmp_path: Path, capsys: pytest.CaptureFixture[str]
                                          ) -> None:
     """Telemetry at a nominal 12 Hz whose samples come +-20 % early or late (JSBSim's 120 Hz
@@ -155,7 +151,7 @@ def test_jittered_time_base_is_resampled(tmp_path: Path, capsys: pytest.CaptureF
     assert "resampled" in capsys.readouterr().out
 
 
-def test_dropped_samples_are_resampled(tmp_path: Path, tmp_path_factory) -> None:
+def test_dropped_samples_are_resampled(tmp_path: Path) -> None:
     rows = J.fly("aileron_roll")                     # 30 Hz
     rng = np.random.default_rng(8)
     keep = np.flatnonzero(rng.uniform(size=rows.shape[0]) > 0.05)

@@ -361,7 +361,7 @@ def _validate(p: Path, cols: list[Column], data: np.ndarray, lines: np.ndarray,
     limits = limits_of(params, str(p))
     regular = _regular_steps(t)
     if not regular:
-        gap = _largest_gap(t, limits.gap_s)
+        gap = _first_gap(t, limits.gap_s)
         if gap is not None:
             i = gap + 1
             raise ScenarioError(
@@ -465,7 +465,7 @@ def _regular_steps(t: np.ndarray) -> bool:
     return bool(np.all(np.abs(steps - med) <= IRREGULAR_RTOL * med))
 
 
-def _largest_gap(t: np.ndarray, gap_s: float) -> int | None:
+def _first_gap(t: np.ndarray, gap_s: float) -> int | None:
     """Index of the first interval of ``t`` longer than ``gap_s`` [s], or None."""
     over = np.flatnonzero(np.diff(t) > gap_s)
     return int(over[0]) if over.size else None
