@@ -9,7 +9,7 @@
   every step (``washout-gym fit-context``);
 * :class:`~washout_gym.agents.policy.PolicyAgent` - a linear feedback policy found by the
   closed-loop policy search (``washout-gym tune --policy``);
-* :class:`~washout_gym.agents.sb3.SB3Agent` - trained PPO / SAC / TD3 models;
+* :class:`~washout_gym.agents.sb3.SB3Agent` - trained PPO / SAC / TD3 / RecurrentPPO models;
 * :class:`~washout_gym.agents.mpc.MPCAgent` - model-predictive cueing through the direct
   motion-command mode: ``mpc`` (causal) and ``mpc_preview`` (knows the aircraft cue over its
   horizon: an upper bound); ``mpc[:SETTINGS.yaml]``, the path optional.
@@ -27,7 +27,8 @@ from washout_gym.envs.errors import CheckpointError
 from washout_gym.envs.text import check_name, quote
 
 AGENT_KINDS: tuple[str, ...] = ("reference", "still", "tuned", "static", "oracle", "context",
-                                "policy", "ppo", "sac", "td3", "mpc", "mpc_preview")
+                                "policy", "ppo", "sac", "td3", "recurrent_ppo", "mpc",
+                                "mpc_preview")
 """Kinds accepted by :func:`load_agent` (``tuned`` and ``static`` are the same thing;
 ``reference`` and ``still`` take no path; ``mpc`` and ``mpc_preview`` an optional settings
 file)."""

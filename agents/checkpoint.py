@@ -55,7 +55,8 @@ REPLAY_FIELDS = ("observations", "next_observations", "actions", "rewards", "don
                  "timeouts")
 
 REBUILT: dict[str, str] = {
-    "policy_class": "the algorithm's MlpPolicy (the summary's module must match)",
+    "policy_class": "the algorithm's MlpPolicy / MlpLstmPolicy (the summary's module must "
+                    "match)",
     "observation_space": "a Box from the summary's shape, dtype, low and high",
     "action_space": "a Box from the summary's shape, dtype, low and high",
     "policy_kwargs": "the summary's values, activation classes from a fixed table",
@@ -69,6 +70,7 @@ REBUILT: dict[str, str] = {
     "_last_obs": "none (reset before training)",
     "_last_original_obs": "none",
     "_last_episode_starts": "none",
+    "_last_lstm_states": "none (RecurrentPPO: a fresh state at the next reset)",
     "ep_info_buffer": "empty",
     "ep_success_buffer": "empty",
 }
@@ -76,7 +78,8 @@ REBUILT: dict[str, str] = {
 
 _POLICY_MODULES = {"ppo": "stable_baselines3.common.policies",
                    "sac": "stable_baselines3.sac.policies",
-                   "td3": "stable_baselines3.td3.policies"}
+                   "td3": "stable_baselines3.td3.policies",
+                   "recurrent_ppo": "sb3_contrib.common.recurrent.policies"}
 
 _ACTIVATIONS = {"Tanh": "tanh", "ReLU": "relu", "ELU": "elu", "LeakyReLU": "leaky_relu",
                 "SiLU": "silu"}
@@ -382,7 +385,7 @@ def _rebuild(contents: CheckpointContents, algo: str, settings: Mapping[str, Any
     """``custom_objects`` for every pickled field that can be rebuilt; the others' names."""
     from stable_baselines3.common.noise import NormalActionNoise
 
-    from washout_gym.agents.sb3 import algorithm_class
+    from washout_gym.agents.sb3 import POLICY_ALIASES, algorithm_class
 
     data = contents.data
     objects: dict[str, Any] = {}
@@ -395,7 +398,7 @@ def _rebuild(contents: CheckpointContents, algo: str, settings: Mapping[str, Any
             value = settings[key]
         elif key == "policy_class":
             ok = summary.get("__module__") == _POLICY_MODULES.get(algo)
-            value = algorithm_class(algo).policy_aliases["MlpPolicy"]
+            value = algorithm_class(algo).policy_aliases[POLICY_ALIASES[algo]]
         elif key in ("observation_space", "action_space"):
             value = _box(summary)
             ok = value is not None
@@ -415,8 +418,8 @@ def _rebuild(contents: CheckpointContents, algo: str, settings: Mapping[str, Any
             value = NormalActionNoise(mu, sigma) if ok and mu is not None and \
                 sigma is not None else None
         elif key in ("ep_info_buffer", "ep_success_buffer", "_last_obs", "_last_original_obs",
-                     "_last_episode_starts", "lr_schedule", "rollout_buffer_class",
-                     "replay_buffer_class"):
+                     "_last_episode_starts", "_last_lstm_states", "lr_schedule",
+                     "rollout_buffer_class", "replay_buffer_class"):
             value = None
         else:
             ok = False

@@ -1,4 +1,4 @@
-"""Trained Stable-Baselines3 policies (PPO, SAC, TD3) as agents.
+"""Trained Stable-Baselines3 policies (PPO, SAC, TD3, sb3-contrib's RecurrentPPO) as agents.
 
 A checkpoint is one ``.zip`` (:mod:`washout_gym.agents.checkpoint`): the SB3 model plus, when
 VecNormalize was used, its running statistics as arrays (observations are normalised with them
@@ -29,8 +29,16 @@ from washout_gym.envs.io import atomic_write_json
 from washout_gym.envs.reading import read_json
 from washout_gym.envs.text import quote
 
-ALGORITHMS: tuple[str, ...] = ("ppo", "sac", "td3")
-"""SB3 algorithms the project trains and loads."""
+ALGORITHMS: tuple[str, ...] = ("ppo", "sac", "td3", "recurrent_ppo")
+"""SB3 algorithms the project trains and loads (``recurrent_ppo``: sb3-contrib's RecurrentPPO,
+an LSTM policy)."""
+
+RECURRENT: tuple[str, ...] = ("recurrent_ppo",)
+"""Algorithms whose policy carries a state (an LSTM's) from one decision to the next."""
+
+POLICY_ALIASES: dict[str, str] = {"ppo": "MlpPolicy", "sac": "MlpPolicy", "td3": "MlpPolicy",
+                                  "recurrent_ppo": "MlpLstmPolicy"}
+"""The SB3 policy alias each algorithm is built with."""
 
 RUN_ENV_FORMAT = "washout-gym/run-env/1"
 """The ``format`` of a run's ``env.json``."""
@@ -38,12 +46,15 @@ RUN_ENV_FORMAT = "washout-gym/run-env/1"
 
 def algorithm_class(algo: str) -> Any:
     """The SB3 class for ``algo`` (imports SB3 lazily: it costs ~1.5 s)."""
+    if algo not in ALGORITHMS:
+        raise CheckpointError(f"unknown algorithm {quote(algo)}; allowed: {list(ALGORITHMS)}")
+    if algo == "recurrent_ppo":
+        import sb3_contrib
+
+        return sb3_contrib.RecurrentPPO
     import stable_baselines3 as sb3
 
-    classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
-    if algo not in classes:
-        raise CheckpointError(f"unknown algorithm {quote(algo)}; allowed: {list(ALGORITHMS)}")
-    return classes[algo]
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
 
 
 def resolve_checkpoint(path: str | Path) -> Path:
@@ -89,7 +100,8 @@ class SB3Agent(Agent):
 
     Args:
         model: the loaded SB3 algorithm.
-        algo: "ppo", "sac" or "td3".
+        algo: "ppo", "sac", "td3" or "recurrent_ppo" (whose LSTM state :meth:`predict`
+            carries between calls, reset where ``episode_start`` is true).
         stats: normalisation statistics whose observation part applies at predict time (None:
             the raw observation).
     """
@@ -109,6 +121,24 @@ class SB3Agent(Agent):
             obs = self.stats.normalize_obs(obs)
         a, _ = self.model.predict(obs, deterministic=deterministic)
         return np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0)
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[NDArray[np.float32], Any]:
+        """SB3's ``predict``; a recurrent model gets and returns its LSTM ``state`` (None: a
+        fresh one), reset for the members whose ``episode_start`` is true."""
+        if self.algo not in RECURRENT:
+            return super().predict(obs, state, episode_start, deterministic)
+        o = np.asarray(obs, dtype=np.float32)
+        single = o.ndim == 1
+        batch = o[None] if single else o
+        if self.stats is not None:
+            batch = self.stats.normalize_obs(batch)
+        starts = np.ones(len(batch), dtype=bool) if episode_start is None else \
+            np.asarray(episode_start, dtype=bool).reshape(len(batch))
+        a, state = self.model.predict(batch, state=state, episode_start=starts,
+                                      deterministic=deterministic)
+        a = np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0)
+        return (a[0] if single else a), state
 
     def save(self, path: str | Path) -> Path:
         """Write the model and its normalisation statistics as one checkpoint zip at ``path``

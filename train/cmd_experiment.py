@@ -5,8 +5,13 @@
    penalty weight (:func:`~washout_gym.train.tuning.run_front`, started from the tuned
    vector), each point evaluated as a static agent ``front_w<weight>``;
 2. training (``--train-config``, none by default) once per seed of ``--seeds``, runs named
-   ``<config stem>_s<seed>``; with ``--context [BANK]``, a context agent fitted per seed
-   (``washout-gym fit-context``, ``context_s<seed>.json``);
+   ``<config stem>_s<seed>``; the closed-loop policy search (``--policy-config``, ``washout-gym
+   tune --policy``) likewise, each selected policy copied as ``<config stem>_s<seed>.json``
+   (``--config-seeds STEM=S,S,...`` gives one config its own seeds); with ``--context [BANK]``,
+   a context agent fitted per seed (``washout-gym fit-context``, ``context_s<seed>.json``).
+   With ``--centre-on-tuned`` every train and policy config acts around this run's tuned
+   vector (``env.overrides.reference``: ``<agents-dir>/tuned.json``), so that a learner's
+   a = 0, and the shadow of its reward, is the ``tuned`` anchor it is compared with;
 3. the per-scenario ``oracle`` on the evaluated split (an upper bound;
    :mod:`washout_gym.train.oracle`; each scenario's search starts from the better of the
    reference and the tuned vector, so it bounds both), reusing every up-to-date entry of the
@@ -47,8 +52,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=None, metavar="BANK_JSON",
                         help="also fit a context agent per seed (washout-gym fit-context) on "
                              "this bank (default: the shipped bank) and evaluate it")
+    parser.add_argument("--policy-config", nargs="*", default=[],
+                        help="closed-loop policy-search configs (washout-gym tune --policy; "
+                             "none by default), each searched once per seed, its policies "
+                             "named <config stem>_s<seed>")
+    parser.add_argument("--policy-generations", type=int, default=None,
+                        help="CMA-ES generations per policy search (overrides the configs)")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0],
                         help="training seeds (one run each)")
+    parser.add_argument("--config-seeds", action="append", default=[], metavar="STEM=S,S,...",
+                        help="seeds of the train / policy config named STEM instead of "
+                             "--seeds (repeatable), e.g. tuned_ppo=0,1,2,3,4")
+    parser.add_argument("--centre-on-tuned", action="store_true",
+                        help="train and policy configs act around this run's tuned vector "
+                             "(their env.overrides.reference: <agents-dir>/tuned.json)")
     parser.add_argument("--total-timesteps", type=int, default=None,
                         help="training budget per seed (overrides the train config)")
     parser.add_argument("--tune-budget", type=int, default=None,
@@ -172,8 +189,18 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         return 130
     specs = ["still", "reference", f"tuned=tuned:{relative(tuned)}", *front]
+    seeds_of = config_seeds(args.config_seeds, args.seeds,
+                            [*args.train_config, *args.policy_config])
+    centre = str(tuned.resolve()) if args.centre_on_tuned else None
     for train_config in args.train_config:
-        spec = _train(args, train_config, runs, agents_dir, progress)
+        spec = _train(args, train_config, runs, agents_dir, progress,
+                      seeds_of[Path(train_config).stem], centre)
+        if spec is None:
+            return 130
+        specs.extend(spec)
+    for policy_config in args.policy_config:
+        spec = _policy(args, policy_config, runs, agents_dir, progress,
+                       seeds_of[Path(policy_config).stem], centre)
         if spec is None:
             return 130
         specs.extend(spec)
@@ -232,18 +259,75 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def config_seeds(given: list[str], default: list[int], configs: list[str]
+                 ) -> dict[str, list[int]]:
+    """The seeds of each config's stem: ``default``, or those of a ``STEM=S,S,...`` entry of
+    ``given`` (a :class:`ConfigError` for a malformed entry or a stem no config has)."""
+    from washout_gym.envs.errors import ConfigError
+
+    stems = [Path(c).stem for c in configs]
+    out = {s: list(default) for s in stems}
+    for item in given:
+        stem, eq, body = item.partition("=")
+        try:
+            seeds = [int(x) for x in body.split(",")] if eq and body else []
+        except ValueError:
+            seeds = []
+        if not seeds or any(x < 0 for x in seeds) or len(set(seeds)) != len(seeds):
+            raise ConfigError(f"--config-seeds {item!r}: expected STEM=S,S,... (distinct "
+                              f"non-negative integers), e.g. tuned_ppo=0,1,2,3,4")
+        if stem not in out:
+            raise ConfigError(f"--config-seeds {item!r}: no --train-config or --policy-config "
+                              f"has the stem {stem!r}; the stems are {stems}")
+        out[stem] = seeds
+    return out
+
+
+def _policy(args: argparse.Namespace, policy_config: str, runs: Path, agents_dir: Path,
+            progress: bool, seeds: list[int], centre: str | None) -> list[str] | None:
+    """Run the policy search of ``policy_config`` once per seed; the specs of the selected
+    policies, copied into ``agents_dir`` (None when interrupted)."""
+    from washout_gym.agents.policy import PolicyAgent
+    from washout_gym.train.experiment import relative
+    from washout_gym.train.policy_search import read_policy_config, run_policy_search
+
+    stem = Path(policy_config).stem
+    specs = []
+    for seed in seeds:
+        cfg = read_policy_config(policy_config, reference=centre, seed=seed,
+                                 output=str(runs / f"{stem}_s{seed}"),
+                                 generations=args.policy_generations)
+        done = Path(cfg.output) / "policy.json"
+        if not (args.skip_existing and done.is_file()):
+            print(f"[2/4] policy search {stem} seed {seed} ({cfg.generations} generations of "
+                  f"{cfg.population}) -> {cfg.output}", flush=True)
+            res = run_policy_search(cfg, progress=progress)
+            if res.interrupted:
+                return None
+            now = 100 * math.expm1(res.validation["headline_log"])
+            base = 100 * math.expm1(res.base_validation["headline_log"])
+            print(f"      validation headline {now:+.1f} % (zero policy {base:+.1f} %) at "
+                  f"generation {res.generation}, {res.seconds:.0f} s", flush=True)
+        dest = PolicyAgent.load(done).save(agents_dir / f"{stem}_s{seed}.json")
+        specs.append(f"{stem}_s{seed}=policy:{relative(dest)}")
+    return specs
+
+
 def _train(args: argparse.Namespace, train_config: str, runs: Path, agents_dir: Path,
-           progress: bool) -> list[str] | None:
-    """Train ``train_config`` once per seed; the specs of the copied models (None when
-    interrupted)."""
+           progress: bool, seeds: list[int] | None = None, centre: str | None = None
+           ) -> list[str] | None:
+    """Train ``train_config`` once per seed (``seeds``, default ``--seeds``), around
+    ``centre`` when given (its ``env.overrides.reference``); the specs of the copied models
+    (None when interrupted)."""
     from washout_gym.train.experiment import copy_sb3_run, relative
     from washout_gym.train.training import read_train_config, train
 
     stem = Path(train_config).stem
     specs = []
-    for seed in args.seeds:
+    for seed in (args.seeds if seeds is None else seeds):
         cfg = read_train_config(train_config, seed=seed,
                                 tuned_reference=str(runs / "tuned" / "washout.yaml"),
+                                reference=centre,
                                 output=str(runs / f"{stem}_s{seed}"),
                                 total_timesteps=args.total_timesteps)
         done = (Path(cfg.output) / "best.zip").is_file() and \

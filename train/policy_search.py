@@ -156,13 +156,21 @@ def _names(r: Reader, key: str, what: str, empty_ok: bool = False
     return tuple(v)
 
 
-def read_policy_config(path: str | Path | dict[str, Any], **overrides: Any) -> PolicyConfig:
+def read_policy_config(path: str | Path | dict[str, Any], *, reference: str | None = None,
+                       **overrides: Any) -> PolicyConfig:
     """Read a policy-search config file (or mapping); ``overrides`` replace ``output`` and the
-    ``search`` keys ``seed``, ``generations``, ``population`` (None values are ignored)."""
+    ``search`` keys ``seed``, ``generations``, ``population`` (None values are ignored);
+    ``reference`` sets ``env.overrides.reference`` (the static vector the env is centred on and
+    a = 0 stands for; an absolute path, or one relative to the config's folder)."""
     if isinstance(path, dict):
         data, src = dict(path), "<policy config mapping>"
     else:
         data, src = load_yaml(path)
+    if reference is not None:
+        env_data = dict(data.get("env") or {})
+        env_data["overrides"] = {**dict(env_data.get("overrides") or {}),
+                                 "reference": reference}
+        data["env"] = env_data
     r = Reader(data, src)
     env = read_env_spec(r.sub("env"), "pkg:env/spms_tuned.yaml")
     headline_ref = r.path("headline_reference", default="pkg:washout/reference_spms.yaml",

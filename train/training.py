@@ -1,10 +1,11 @@
-"""Training SB3 agents (PPO, SAC, TD3) on the native vector env through the SB3 adapter.
+"""Training SB3 agents (PPO, SAC, TD3, sb3-contrib's RecurrentPPO) on the native vector env
+through the SB3 adapter.
 
 A training config (``configs/train/*.yaml``) is typed data in the spirit of RL Zoo, but
 validated: an unknown hyperparameter is an error listing the allowed ones; the network
 architecture and activation are data, never code strings::
 
-    algo: ppo                      # ppo | sac | td3
+    algo: ppo                      # ppo | sac | td3 | recurrent_ppo
     seed: 0
     total_timesteps: 200000        # env steps (agent decisions), all members together
     n_envs: 8                      # members of the native batch
@@ -63,7 +64,13 @@ from washout_gym.agents.checkpoint import (
     save_checkpoint,
 )
 from washout_gym.agents.provenance import portable_env_spec
-from washout_gym.agents.sb3 import ALGORITHMS, SB3Agent, algorithm_class, write_run_env
+from washout_gym.agents.sb3 import (
+    ALGORITHMS,
+    POLICY_ALIASES,
+    SB3Agent,
+    algorithm_class,
+    write_run_env,
+)
 from washout_gym.envs.config import Reader, load_yaml
 from washout_gym.envs.config.paths import portable_path, resolve_path
 from washout_gym.envs.errors import CheckpointError, ConfigError
@@ -96,13 +103,16 @@ _OFF_POLICY: dict[str, tuple[str, float, float]] = {
     "train_freq": ("int", 1, 1e6),
     "gradient_steps": ("int", -1, 1e6),
 }
+_ON_POLICY: dict[str, tuple[str, float, float]] = {
+    "n_steps": ("int", 1, 1e7), "n_epochs": ("int", 1, 1000),
+    "gae_lambda": ("float", 0.0, 1.0), "clip_range": ("float", 0.0, 10.0),
+    "ent_coef": ("float", 0.0, 10.0), "vf_coef": ("float", 0.0, 100.0),
+    "max_grad_norm": ("float", 0.0, 1e6), "target_kl": ("float", 0.0, 10.0),
+    "normalize_advantage": ("bool", 0, 1), "use_sde": ("bool", 0, 1),
+    "sde_sample_freq": ("int", -1, 1e6)}
 HYPERPARAMETERS: dict[str, dict[str, tuple[str, float, float]]] = {
-    "ppo": {**_COMMON, "n_steps": ("int", 1, 1e7), "n_epochs": ("int", 1, 1000),
-            "gae_lambda": ("float", 0.0, 1.0), "clip_range": ("float", 0.0, 10.0),
-            "ent_coef": ("float", 0.0, 10.0), "vf_coef": ("float", 0.0, 100.0),
-            "max_grad_norm": ("float", 0.0, 1e6), "target_kl": ("float", 0.0, 10.0),
-            "normalize_advantage": ("bool", 0, 1), "use_sde": ("bool", 0, 1),
-            "sde_sample_freq": ("int", -1, 1e6)},
+    "ppo": {**_COMMON, **_ON_POLICY},
+    "recurrent_ppo": {**_COMMON, **_ON_POLICY},
     "sac": {**_COMMON, **_OFF_POLICY, "ent_coef": ("float_or_auto", 0.0, 10.0),
             "target_update_interval": ("int", 1, 1e6),
             "target_entropy": ("float_or_auto", -1e3, 1e3), "use_sde": ("bool", 0, 1),
@@ -120,6 +130,8 @@ POLICY_KEYS: dict[str, tuple[str, ...]] = {
     "ppo": ("net_arch", "activation", "log_std_init", "ortho_init"),
     "sac": ("net_arch", "activation", "log_std_init"),
     "td3": ("net_arch", "activation"),
+    "recurrent_ppo": ("net_arch", "activation", "log_std_init", "ortho_init",
+                      "lstm_hidden_size", "n_lstm_layers", "shared_lstm", "enable_critic_lstm"),
 }
 
 
@@ -230,7 +242,7 @@ def _read_policy(r: Reader, algo: str) -> dict[str, Any]:
         na = r.raw("net_arch")
         ok_list = isinstance(na, list) and all(isinstance(x, int) and 0 < x <= 4096
                                                for x in na)
-        heads = ("pi", "vf") if algo == "ppo" else ("pi", "qf")
+        heads = ("pi", "vf") if algo in ("ppo", "recurrent_ppo") else ("pi", "qf")
         ok_dict = isinstance(na, dict) and set(na) == set(heads) and all(
             isinstance(v, list) and all(isinstance(x, int) and 0 < x <= 4096 for x in v)
             for v in na.values())
@@ -244,6 +256,16 @@ def _read_policy(r: Reader, algo: str) -> dict[str, Any]:
         out["log_std_init"] = r.float("log_std_init", -10.0, 2.0)
     if r.has("ortho_init"):
         out["ortho_init"] = r.bool("ortho_init")
+    if r.has("lstm_hidden_size"):     # recurrent_ppo: the LSTM's width and depth
+        out["lstm_hidden_size"] = r.int("lstm_hidden_size", 1, 4096)
+    if r.has("n_lstm_layers"):
+        out["n_lstm_layers"] = r.int("n_lstm_layers", 1, 8)
+    for k in ("shared_lstm", "enable_critic_lstm"):
+        if r.has(k):
+            out[k] = r.bool(k)
+    if out.get("shared_lstm") and out.get("enable_critic_lstm", True):
+        raise r.error("enable_critic_lstm", out.get("enable_critic_lstm", True),
+                      "false when shared_lstm is true (the critic then uses the actor's LSTM)")
     r.finish()
     return out
 
@@ -590,7 +612,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
                 raise CheckpointError(f"{sp}: must be a JSON object")
     else:
         model = algorithm_class(cfg.algo)(
-            "MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0,
+            POLICY_ALIASES[cfg.algo], venv, seed=cfg.seed, device="cpu", verbose=0,
             tensorboard_log=str(run_dir / "tb"),
             policy_kwargs=policy_kwargs(cfg.policy) or None,
             **_sb3_kwargs(cfg, env_cfg.action_size))
