@@ -36,3 +36,59 @@ def test_experiment_anchors_and_agents_txt(tmp_path: Path, monkeypatch) -> None:
     again = {(r["agent"], r["scenario"]): r["perceived_error_rms"]
              for r in csv.DictReader((tmp_path / "again" / "results.csv").open())}
     assert again == {(r["agent"], r["scenario"]): r["perceived_error_rms"] for r in rows}
+
+
+def test_experiment_runs_the_policy_search_and_centres_learners_on_its_tuned_vector(
+        tmp_path: Path, monkeypatch, capsys) -> None:
+    import json
+
+    from washout_gym.agents import load_agent
+    from washout_gym.envs.config.paths import resolve_path
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "tune.yaml").write_text(yaml.safe_dump({
+        "env": {"config": "env/spms_static.yaml",
+                "overrides": {"scenarios": {"names": ["steps-pitch-s0"]},
+                              "max_episode_steps": 20}},
+        "budget": 3, "population": 2, "output": "unused"}))
+    centred = {"config": "pkg:env/spms_tuned.yaml",
+               "overrides": {"decision_interval": 0.5, "max_episode_steps": 4,
+                             "scenarios": {"names": ["steps-pitch-s0"]}}}
+    (tmp_path / "search.yaml").write_text(yaml.safe_dump({
+        "env": centred, "search": {"generations": 1, "population": 2},
+        "validation": {"scenarios": ["sines-roll-s3"]}, "output": "unused"}))
+    (tmp_path / "learner.yaml").write_text(yaml.safe_dump({
+        "algo": "ppo", "total_timesteps": 16, "n_envs": 2,
+        "env": {**centred, "overrides": {**centred["overrides"],
+                                         "motion_command": {"mode": "residual"}}},
+        "policy": {"net_arch": [8]}, "hyperparameters": {"n_steps": 8, "batch_size": 16,
+                                                         "n_epochs": 1},
+        "evaluation": {"split": "validation", "every_steps": 16, "max_scenarios": 1},
+        "output": "unused"}))
+    args = ["experiment", "--tune-config", "tune.yaml", "--runs", "runs", "--output", "res",
+            "--scenarios", *SCEN, "--no-oracle", "--no-progress", "--no-plots",
+            "--train-config", "learner.yaml", "--policy-config", "search.yaml",
+            "--config-seeds", "search=0,3", "--centre-on-tuned"]
+    assert main(args) == 0
+    specs = (tmp_path / "res" / "agents.txt").read_text().split()
+    assert specs == ["still", "reference", "tuned=tuned:res/agents/tuned.json",
+                     "learner_s0=ppo:res/agents/learner_s0",
+                     "search_s0=policy:res/agents/search_s0.json",
+                     "search_s3=policy:res/agents/search_s3.json"]
+    rows = list(csv.DictReader((tmp_path / "res" / "results.csv").open()))
+    assert {r["agent"] for r in rows} == {"still", "reference", "tuned", "learner_s0",
+                                          "search_s0", "search_s3"}
+    # both act around this run's tuned vector (a copy of it travels with each), not the
+    # committed one env/spms_tuned.yaml names
+    tuned = json.loads((tmp_path / "res" / "agents" / "tuned.json").read_text())
+    for spec in specs[3:]:
+        agent = load_agent(spec)
+        ref = agent.env_spec["overrides"]["reference"]
+        assert json.loads(resolve_path(ref).read_text())["action"] == tuned["action"], spec
+    # a --config-seeds entry that names no config, or no seeds, is refused before tuning
+    for bad, needle in (("other=1", "no --train-config or --policy-config has the stem"),
+                        ("search=", "expected STEM=S,S,...")):
+        capsys.readouterr()
+        assert main([*args, "--config-seeds", bad]) != 0
+        out, err = capsys.readouterr()
+        assert needle in err and "static tuning" not in out

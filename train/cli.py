@@ -30,7 +30,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "fit-context": ("washout_gym.train.cmd_context",
                     "fit a context agent: which bank vector suits the flight so far"),
     "train": ("washout_gym.train.cmd_train",
-              "train a PPO / SAC / TD3 agent from a validated YAML config"),
+              "train a PPO / SAC / TD3 / RecurrentPPO agent from a validated YAML config"),
     "evaluate": ("washout_gym.train.cmd_evaluate",
                  "run agents on the same held-out scenarios and seeds; write a report"),
     "headroom": ("washout_gym.train.cmd_headroom",

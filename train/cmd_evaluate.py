@@ -16,7 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     output folder, plots."""
     parser.add_argument("--agents", nargs="+", required=True, metavar="SPEC",
                         help="agents as [NAME=]KIND[:PATH], KIND in reference, still, tuned "
-                             "(static), oracle, context, policy, ppo, sac, td3, mpc, "
+                             "(static), oracle, context, policy, ppo, sac, td3, recurrent_ppo, mpc, "
                              "mpc_preview; PATH a tuner best.json, an oracle file (tune "
                              "--oracle), a context or policy file (fit-context, tune --policy), "
                              "an SB3 .zip or a run folder (its best.zip), an MPC settings YAML "

@@ -183,14 +183,14 @@ def run(args: argparse.Namespace) -> int:
     agents_dir = Path(args.agents_dir) if args.agents_dir else out / "agents"
     agents_dir.mkdir(parents=True, exist_ok=True)
     progress = not args.no_progress
+    seeds_of = config_seeds(args.config_seeds, args.seeds,
+                            [*args.train_config, *args.policy_config])  # checked before tuning
     try:
         tuned = _tune(args, runs, agents_dir, progress)
         front = _front(args, runs, agents_dir, tuned, progress)
     except KeyboardInterrupt:
         return 130
     specs = ["still", "reference", f"tuned=tuned:{relative(tuned)}", *front]
-    seeds_of = config_seeds(args.config_seeds, args.seeds,
-                            [*args.train_config, *args.policy_config])
     centre = str(tuned.resolve()) if args.centre_on_tuned else None
     for train_config in args.train_config:
         spec = _train(args, train_config, runs, agents_dir, progress,

@@ -1,4 +1,4 @@
-"""``washout-gym train``: train a PPO / SAC / TD3 agent from a validated YAML config."""
+"""``washout-gym train``: train a PPO / SAC / TD3 / RecurrentPPO agent from a validated YAML config."""
 
 from __future__ import annotations
 
@@ -52,7 +52,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"run folder: {show(res.run_dir)}")
     print(f"  steps: {res.num_timesteps} ({res.steps_per_second:.0f} steps/s this session, "
           f"{res.seconds:.0f} s)")
-    print(f"  best validation mean episode return: {res.best_score:.6g} at step "
+    what = "mean episode return" if cfg.evaluation.score == "return" else \
+        "score (minus the headline's log-ratio against the env's reference drive)"
+    print(f"  best validation {what}: {res.best_score:.6g} at step "
           f"{res.best_step}; checkpoints: {show(res.run_dir / 'best.zip')}, "
           f"{show(res.run_dir / 'last.zip')}")
     if res.interrupted:

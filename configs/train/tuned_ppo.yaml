@@ -9,7 +9,7 @@
 # selected on the validation headline. Budget: about 10 minutes of one core.
 algo: ppo
 seed: 0
-total_timesteps: 2000000
+total_timesteps: 1300000     # run 1 was stopped at 1.3 M steps: 13 validations, none as good as tuned
 n_envs: 64
 env:
   config: env/spms_tuned.yaml
