@@ -16,13 +16,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     output folder, plots."""
     parser.add_argument("--agents", nargs="+", required=True, metavar="SPEC",
                         help="agents as [NAME=]KIND[:PATH], KIND in reference, still, tuned "
-                             "(static), oracle, context, policy, ppo, sac, td3, recurrent_ppo, mpc, "
-                             "mpc_preview; PATH a tuner best.json, an oracle file (tune "
-                             "--oracle), a context or policy file (fit-context, tune --policy), "
-                             "an SB3 .zip or a run folder (its best.zip), an MPC settings YAML "
-                             "(optional; docs/physics.md 9.7). The reference drive is always "
-                             "evaluated; anchors are named reference, still..., tuned..., "
-                             "oracle... E.g. still "
+                             "(static), oracle, context, policy, ppo, sac, td3, "
+                             "recurrent_ppo, mpc, mpc_preview; PATH a tuner best.json, an "
+                             "oracle file (tune --oracle), a context or policy file "
+                             "(fit-context, tune --policy), an SB3 .zip or a run folder (its "
+                             "best.zip), an MPC settings YAML (optional; docs/physics.md "
+                             "9.7). The reference drive is always evaluated; anchors are "
+                             "named reference, still..., tuned..., oracle... E.g. still "
                              "tuned:runs/tune/spms/best.json oracle:docs/results/agents/"
                              "oracle.json ppo:runs/train/ppo")
     parser.add_argument("--split", default=None,

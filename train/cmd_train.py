@@ -1,4 +1,5 @@
-"""``washout-gym train``: train a PPO / SAC / TD3 / RecurrentPPO agent from a validated YAML config."""
+"""``washout-gym train``: train a PPO / SAC / TD3 / RecurrentPPO agent from a validated YAML
+config."""
 
 from __future__ import annotations
 
