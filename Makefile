@@ -73,29 +73,36 @@ bench: venv
 	$(VENV)/bin/washout-gym benchmark core
 
 # The first command of the README: scenario library, static tuning (small budget), a context
-# agent on the shipped bank, PPO on a few-minute budget, evaluation of the anchors (still,
-# reference, tuned, oracle), the context agent and PPO on the held-out split; prints the report's path and headline table. The oracle is taken from the
-# committed docs/results/agents/oracle.json while it is up to date (else tuned, minutes).
+# agent on the shipped bank, the closed-loop policy search (the best learned line, 8
+# generations, centred on the demo's own tuned vector), evaluation of the anchors (still,
+# reference, tuned, oracle), the context agent and the policy on the held-out split; prints
+# the report's path and headline table. The oracle is taken from the committed
+# docs/results/agents/oracle.json while it is up to date (else tuned, minutes).
 demo: venv
 	$(VENV)/bin/washout-gym scenarios build
 	$(VENV)/bin/washout-gym experiment --tune-config tune/demo.yaml --context \
-	    --train-config train/ppo_demo.yaml --seeds 0 --runs runs/demo --output results/demo \
+	    --policy-config tune/policy_demo.yaml --centre-on-tuned policy_demo \
+	    --seeds 0 --runs runs/demo --output results/demo \
 	    --oracle-start docs/results/agents/tuned.json \
 	    --oracle-cache docs/results/agents/oracle.json
 
 # The documented experiment (docs/results/): on the held-out split, the anchors -- the still
 # cab, the reference drive, the static vector tuned on the training split and the per-scenario
 # oracle (reused from docs/results/agents/oracle.json while its keys match) -- beside the
-# context agents (washout-gym fit-context on the shipped bank, seeds 0-2) and PPO on the bank
-# (train/ppo_context.yaml, seeds 0-2) and the static Pareto front over the limit-use penalty
-# (tune/spms.yaml's front:, each point a static agent front_w<W>; report.md's "Limit use" and
-# "At matched limit use", front.csv, front.png), written with the agents it evaluated
-# (docs/results/agents/, listed in docs/results/agents.txt).
+# context agents (washout-gym fit-context on the shipped bank, seeds 0-2), PPO on the bank
+# (train/ppo_context.yaml, seeds 0-2), the learner on the tuned-centred env
+# (train/tuned_ppo.yaml, seeds 0-4), the closed-loop policy search (tune/policy.yaml, 30
+# generations, seeds 0-2; both centred on this run's tuned vector) and the static Pareto front
+# over the limit-use penalty (tune/spms.yaml's front:, each point a static agent front_w<W>;
+# report.md's "Limit use" and "At matched limit use", front.csv, front.png), written with the
+# agents it evaluated (docs/results/agents/, listed in docs/results/agents.txt).
 experiment: venv
 	$(VENV)/bin/washout-gym scenarios build
 	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml --context \
-	    --train-config train/ppo_context.yaml --seeds 0 1 2 --runs runs/experiment \
-	    --output docs/results --no-progress
+	    --train-config train/ppo_context.yaml train/tuned_ppo.yaml \
+	    --policy-config tune/policy.yaml --policy-generations 30 \
+	    --centre-on-tuned tuned_ppo policy --config-seeds tuned_ppo=0,1,2,3,4 \
+	    --seeds 0 1 2 --runs runs/experiment --output docs/results --no-progress
 
 # Recordings flown in JSBSim that the library does not contain: the held-out aircraft types'
 # flights (configs/recordings/heldout_types/, from heldout_types.yaml) and the shipped example

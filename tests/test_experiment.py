@@ -68,7 +68,7 @@ def test_experiment_runs_the_policy_search_and_centres_learners_on_its_tuned_vec
     args = ["experiment", "--tune-config", "tune.yaml", "--runs", "runs", "--output", "res",
             "--scenarios", *SCEN, "--no-oracle", "--no-progress", "--no-plots",
             "--train-config", "learner.yaml", "--policy-config", "search.yaml",
-            "--config-seeds", "search=0,3", "--centre-on-tuned"]
+            "--config-seeds", "search=0,3", "--centre-on-tuned", "learner", "search"]
     assert main(args) == 0
     specs = (tmp_path / "res" / "agents.txt").read_text().split()
     assert specs == ["still", "reference", "tuned=tuned:res/agents/tuned.json",
@@ -87,8 +87,9 @@ def test_experiment_runs_the_policy_search_and_centres_learners_on_its_tuned_vec
         assert json.loads(resolve_path(ref).read_text())["action"] == tuned["action"], spec
     # a --config-seeds entry that names no config, or no seeds, is refused before tuning
     for bad, needle in (("other=1", "no --train-config or --policy-config has the stem"),
-                        ("search=", "expected STEM=S,S,...")):
+                        ("search=", "expected STEM=S,S,..."),
+                        ("search=1 --centre-on-tuned other", "no --train-config")):
         capsys.readouterr()
-        assert main([*args, "--config-seeds", bad]) != 0
+        assert main([*args, "--config-seeds", *bad.split()]) != 0
         out, err = capsys.readouterr()
         assert needle in err and "static tuning" not in out

@@ -9,9 +9,9 @@
    tune --policy``) likewise, each selected policy copied as ``<config stem>_s<seed>.json``
    (``--config-seeds STEM=S,S,...`` gives one config its own seeds); with ``--context [BANK]``,
    a context agent fitted per seed (``washout-gym fit-context``, ``context_s<seed>.json``).
-   With ``--centre-on-tuned`` every train and policy config acts around this run's tuned
-   vector (``env.overrides.reference``: ``<agents-dir>/tuned.json``), so that a learner's
-   a = 0, and the shadow of its reward, is the ``tuned`` anchor it is compared with;
+   The configs named by ``--centre-on-tuned STEM ...`` act around this run's tuned vector
+   (``env.overrides.reference``: ``<agents-dir>/tuned.json``), so that such a learner's a = 0,
+   and the shadow of its reward, is the ``tuned`` anchor it is compared with;
 3. the per-scenario ``oracle`` on the evaluated split (an upper bound;
    :mod:`washout_gym.train.oracle`; each scenario's search starts from the better of the
    reference and the tuned vector, so it bounds both), reusing every up-to-date entry of the
@@ -63,9 +63,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config-seeds", action="append", default=[], metavar="STEM=S,S,...",
                         help="seeds of the train / policy config named STEM instead of "
                              "--seeds (repeatable), e.g. tuned_ppo=0,1,2,3,4")
-    parser.add_argument("--centre-on-tuned", action="store_true",
-                        help="train and policy configs act around this run's tuned vector "
-                             "(their env.overrides.reference: <agents-dir>/tuned.json)")
+    parser.add_argument("--centre-on-tuned", nargs="+", default=[], metavar="STEM",
+                        help="the train / policy configs of these stems act around this run's "
+                             "tuned vector (their env.overrides.reference: "
+                             "<agents-dir>/tuned.json), e.g. policy tuned_ppo")
     parser.add_argument("--total-timesteps", type=int, default=None,
                         help="training budget per seed (overrides the train config)")
     parser.add_argument("--tune-budget", type=int, default=None,
@@ -183,24 +184,27 @@ def run(args: argparse.Namespace) -> int:
     agents_dir = Path(args.agents_dir) if args.agents_dir else out / "agents"
     agents_dir.mkdir(parents=True, exist_ok=True)
     progress = not args.no_progress
-    seeds_of = config_seeds(args.config_seeds, args.seeds,
-                            [*args.train_config, *args.policy_config])  # checked before tuning
+    configs = [*args.train_config, *args.policy_config]
+    seeds_of = config_seeds(args.config_seeds, args.seeds, configs)  # checked before tuning
+    centred = check_stems(args.centre_on_tuned, configs, "--centre-on-tuned")
     try:
         tuned = _tune(args, runs, agents_dir, progress)
         front = _front(args, runs, agents_dir, tuned, progress)
     except KeyboardInterrupt:
         return 130
     specs = ["still", "reference", f"tuned=tuned:{relative(tuned)}", *front]
-    centre = str(tuned.resolve()) if args.centre_on_tuned else None
+    def centre(config: str) -> str | None:
+        return str(tuned.resolve()) if Path(config).stem in centred else None
+
     for train_config in args.train_config:
         spec = _train(args, train_config, runs, agents_dir, progress,
-                      seeds_of[Path(train_config).stem], centre)
+                      seeds_of[Path(train_config).stem], centre(train_config))
         if spec is None:
             return 130
         specs.extend(spec)
     for policy_config in args.policy_config:
         spec = _policy(args, policy_config, runs, agents_dir, progress,
-                       seeds_of[Path(policy_config).stem], centre)
+                       seeds_of[Path(policy_config).stem], centre(policy_config))
         if spec is None:
             return 130
         specs.extend(spec)
@@ -257,6 +261,19 @@ def run(args: argparse.Namespace) -> int:
           f"{out / 'agents.txt'}))")
     print(paths["headline"])
     return 0
+
+
+def check_stems(stems: list[str], configs: list[str], option: str) -> set[str]:
+    """``stems`` as a set, each the stem of one of ``configs`` (else a :class:`ConfigError`
+    naming ``option``)."""
+    from washout_gym.envs.errors import ConfigError
+
+    have = [Path(c).stem for c in configs]
+    unknown = [s for s in stems if s not in have]
+    if unknown:
+        raise ConfigError(f"{option} {unknown}: no --train-config or --policy-config has that "
+                          f"stem; the stems are {have}")
+    return set(stems)
 
 
 def config_seeds(given: list[str], default: list[int], configs: list[str]
