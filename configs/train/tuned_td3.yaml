@@ -4,7 +4,7 @@
 # best.zip on the validation headline). Budget: about 10 minutes of one core.
 algo: td3
 seed: 0
-total_timesteps: 300000
+total_timesteps: 200000      # run 1 reached 199 k steps in its 10-minute cap (337 steps/s)
 n_envs: 16
 env:
   config: env/spms_tuned.yaml
