@@ -101,7 +101,7 @@ experiment: venv
 # flights (configs/recordings/heldout_types/, from heldout_types.yaml) and the shipped example
 # (configs/recordings/example.csv, from example.yaml).
 recordings: venv
-	$(PY) -m washout_gym.train.fly_recordings
+	$(PY) -m washout_gym.train.scenarios.fly_recordings
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -23,8 +23,8 @@ from __future__ import annotations
 from washout_gym.agents.base import Agent
 from washout_gym.agents.reference import ReferenceAgent
 from washout_gym.agents.static import OracleAgent, StaticAgent, StillAgent
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.envs.text import check_name, quote
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.text import check_name, quote
 
 AGENT_KINDS: tuple[str, ...] = ("reference", "still", "tuned", "static", "oracle", "context",
                                 "policy", "ppo", "sac", "td3", "mpc", "mpc_preview")

@@ -24,9 +24,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.envs.reading import read_json
-from washout_gym.envs.text import check_name, quote
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.reading import read_json
+from washout_gym.envs.util.text import check_name, quote
 
 AGENT_FORMAT = "washout-gym/agent"
 """The ``format`` field of the JSON agent files (reference and static agents)."""

@@ -12,7 +12,7 @@ know is refused with :class:`CheckpointError` naming it, unless the caller trust
 (``trust=True``, ``washout-gym evaluate --trust-checkpoint``), in which case SB3 loads it as it
 would by itself.
 
-washout-gym's own checkpoint is one zip, written atomically (:mod:`washout_gym.envs.io`): SB3's
+washout-gym's own checkpoint is one zip, written atomically (:mod:`washout_gym.envs.util.io`): SB3's
 members plus ``washout_gym/checkpoint.json`` and arrays under ``washout_gym/``: the reward /
 observation normalisation statistics (:class:`NormalizationStats`, VecNormalize's running
 means, variances and counts) and, for an off-policy ``last`` checkpoint, the replay buffer. So
@@ -34,16 +34,16 @@ from typing import Any
 
 import numpy as np
 
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.envs.io import atomic_path
-from washout_gym.envs.reading import (
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.io import atomic_path
+from washout_gym.envs.util.reading import (
     current_limits,
     open_archive,
     parse_json,
     read_member,
     read_npy,
 )
-from washout_gym.envs.text import quote, show
+from washout_gym.envs.util.text import quote, show
 
 FORMAT = "washout-gym/checkpoint/1"
 """The ``format`` of ``washout_gym/checkpoint.json`` inside a checkpoint."""
@@ -382,7 +382,7 @@ def _rebuild(contents: CheckpointContents, algo: str, settings: Mapping[str, Any
     """``custom_objects`` for every pickled field that can be rebuilt; the others' names."""
     from stable_baselines3.common.noise import NormalActionNoise
 
-    from washout_gym.agents.sb3 import algorithm_class
+    from washout_gym.agents.algorithms import algorithm_class
 
     data = contents.data
     objects: dict[str, Any] = {}
@@ -513,7 +513,7 @@ def load_model(path: str | Path, algo: str, env: Any = None, *, trust: bool = Fa
     file's summary (``train_freq``, ``action_noise``, ``clip_range``), used on ``--resume``.
     ``trust``: let SB3 unpickle the fields that cannot be rebuilt (only for files you made or
     trust as you would trust code). ``kwargs`` go to SB3's ``load`` (``device``, ...)."""
-    from washout_gym.agents.sb3 import algorithm_class
+    from washout_gym.agents.algorithms import algorithm_class
 
     contents = read_checkpoint(path)
     objects, refused = _rebuild(contents, algo, dict(settings or {}))

@@ -3,8 +3,8 @@ features and chooses, every agent step, one vector of a bank of tuned static vec
 
 The bank (``washout-gym tune --bank channel-band``: one vector per dominant channel x band of
 the training scenarios, plus one for all of them) and the network are fitted offline by
-``washout-gym fit-context`` (:mod:`washout_gym.train.context`). The agent acts in the plain env
-(one action entry per exposed parameter): its action is the chosen vector itself, so it needs no
+``washout-gym fit-context`` (:mod:`washout_gym.train.learning.context`). The agent acts in the plain
+env (one action entry per exposed parameter): its action is the chosen vector itself, so it needs no
 special env, only the observation's ``cue_features`` block (docs/physics.md §8.4), which is
 causal: the choice depends on the cues flown so far, never on the flight's future or name.
 
@@ -42,10 +42,10 @@ from washout_gym.agents.base import AGENT_FORMAT, Agent, read_agent_json
 from washout_gym.agents.provenance import portable_env_spec, verified_env_spec
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.cue_features import N_FEATURES
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.envs.io import atomic_write_json
-from washout_gym.envs.reading import real_array
-from washout_gym.envs.text import quote, show
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.io import atomic_write_json
+from washout_gym.envs.util.reading import real_array
+from washout_gym.envs.util.text import quote, show
 
 CHOICES: tuple[str, ...] = ("argmax", "blend")
 """How the logits become an action: the most likely vector, or the probability-weighted blend

@@ -1,6 +1,6 @@
 """Atomic writes of results files and checkpoints.
 
-The writers live in :mod:`washout_gym.envs.io` (temporary file, fsync, rename, stale temporary
+The writers live in :mod:`washout_gym.envs.util.io` (temporary file, fsync, rename, stale temporary
 files removed) and are re-exported here for the training and evaluation code; this module adds
 the Stable-Baselines3 model save.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from washout_gym.envs.io import (
+from washout_gym.envs.util.io import (
     atomic_path,
     atomic_save_figure,
     atomic_write_bytes,

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from washout_gym.agents.base import Agent
 from washout_gym.envs.config.env import EnvConfig
-from washout_gym.envs.errors import CheckpointError, ConfigError
+from washout_gym.envs.util.errors import CheckpointError, ConfigError
 
 Array = NDArray[np.float64]
 
@@ -663,7 +663,7 @@ class MPCAgent(Agent):
         """Write the settings as a YAML file that ``mpc:PATH`` reads; returns the path."""
         import yaml
 
-        from washout_gym.envs.io import atomic_write_text
+        from washout_gym.envs.util.io import atomic_write_text
 
         data = {k: (list(v) if isinstance(v, tuple) else v)
                 for k, v in asdict(self.settings).items()

@@ -1,5 +1,5 @@
 """A linear feedback policy over the env's observation: the closed-loop policy search's agent
-(``washout-gym tune --policy``, :mod:`washout_gym.train.policy_search`).
+(``washout-gym tune --policy``, :mod:`washout_gym.train.tuning.policy_search`).
 
 Every decision it reads some observation blocks (by default the cue features and the cab's own
 pose and velocity: causal, nothing about the flight's future), standardises them with the
@@ -35,8 +35,8 @@ from numpy.typing import NDArray
 from washout_gym.agents.base import AGENT_FORMAT, Agent, read_agent_json
 from washout_gym.agents.provenance import portable_env_spec, verified_env_spec
 from washout_gym.envs.config.env import EnvConfig
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.envs.io import atomic_write_json
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.io import atomic_write_json
 
 Array = NDArray[np.float64]
 

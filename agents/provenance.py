@@ -32,8 +32,8 @@ from washout_gym.envs.config.paths import (
     portable_path,
     resolve_path,
 )
-from washout_gym.envs.errors import CheckpointError, ConfigError
-from washout_gym.envs.text import quote
+from washout_gym.envs.util.errors import CheckpointError, ConfigError
+from washout_gym.envs.util.text import quote
 
 
 def env_files(config: Path, cfg: EnvConfig, overrides: Mapping[str, Any]) -> dict[str, Path]:

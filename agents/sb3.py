@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from washout_gym.agents.algorithms import algorithm_class
 from washout_gym.agents.base import Agent, require_file
 from washout_gym.agents.checkpoint import (
     NormalizationStats,
@@ -24,26 +25,13 @@ from washout_gym.agents.checkpoint import (
     save_checkpoint,
 )
 from washout_gym.agents.provenance import portable_env_spec, verified_env_spec
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.envs.io import atomic_write_json
-from washout_gym.envs.reading import read_json
-from washout_gym.envs.text import quote
-
-ALGORITHMS: tuple[str, ...] = ("ppo", "sac", "td3")
-"""SB3 algorithms the project trains and loads."""
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.io import atomic_write_json
+from washout_gym.envs.util.reading import read_json
+from washout_gym.envs.util.text import quote
 
 RUN_ENV_FORMAT = "washout-gym/run-env/1"
 """The ``format`` of a run's ``env.json``."""
-
-
-def algorithm_class(algo: str) -> Any:
-    """The SB3 class for ``algo`` (imports SB3 lazily: it costs ~1.5 s)."""
-    import stable_baselines3 as sb3
-
-    classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
-    if algo not in classes:
-        raise CheckpointError(f"unknown algorithm {quote(algo)}; allowed: {list(ALGORITHMS)}")
-    return classes[algo]
 
 
 def resolve_checkpoint(path: str | Path) -> Path:

@@ -12,7 +12,7 @@
   tilt), the floor any cueing must beat. No file.
 * :class:`OracleAgent` -- the anchor ``oracle``: one vector per scenario, tuned on that
   scenario itself (an upper bound, not a result; written by ``washout-gym tune --oracle``,
-  see :mod:`washout_gym.train.oracle`). It acts only after the evaluation has told it which
+  see :mod:`washout_gym.train.tuning.oracle`). It acts only after the evaluation has told it which
   scenario each batch member flies (:meth:`~washout_gym.agents.base.Agent.set_scenarios`).
 """
 
@@ -28,10 +28,10 @@ from numpy.typing import NDArray
 from washout_gym.agents.base import AGENT_FORMAT, Agent, read_agent_json
 from washout_gym.agents.provenance import portable_env_spec, verified_env_spec
 from washout_gym.envs.config.env import EnvConfig
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.envs.io import atomic_write_json
-from washout_gym.envs.reading import real_array
-from washout_gym.envs.text import quote, show
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.io import atomic_write_json
+from washout_gym.envs.util.reading import real_array
+from washout_gym.envs.util.text import quote, show
 
 ORACLE_FORMAT = "washout-gym/oracle"
 """The ``format`` field of an oracle file."""

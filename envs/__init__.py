@@ -4,7 +4,7 @@ the aircraft-motion scenarios and the Gymnasium environments built on them.
 Importing this package registers the environment ids (see :mod:`washout_gym.envs.registration`).
 """
 
-from washout_gym.envs.errors import ConfigError, ScenarioError, WashoutGymError
+from washout_gym.envs.util.errors import ConfigError, ScenarioError, WashoutGymError
 
 __all__ = ["ConfigError", "ScenarioError", "WashoutGymError"]
 

@@ -10,9 +10,9 @@ parameters not exposed keep their reference values. :class:`ActionMap` applies i
 at once.
 
 Validation (:meth:`ActionMap.validate`): an action must be a real array of the right shape with
-finite entries (else :class:`~washout_gym.envs.errors.ActionError` naming what is wrong and what
-is allowed); entries outside [-1, 1] are clipped and counted. It is one compiled call, which also
-reports which members' actions changed since the last step, so that the parameter map (and the
+finite entries (else :class:`~washout_gym.envs.util.errors.ActionError` naming what is wrong and
+what is allowed); entries outside [-1, 1] are clipped and counted. It is one compiled call, which
+also reports which members' actions changed since the last step, so that the parameter map (and the
 washout's discretisation in the env's compiled step) runs only for those: the linear part is
 compiled (:func:`map_actions`), the exponential of the log-scale entries stays numpy's
 (``np.exp``), so parameters are bit-identical to :meth:`ActionParameter.to_value`.
@@ -20,9 +20,7 @@ compiled (:func:`map_actions`), the exponential of the log-scale entries stays n
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numba
@@ -30,54 +28,18 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from washout_gym.envs.errors import ActionError
+from washout_gym.envs.config.action import MAX_ACTIONS, ActionParameter
 from washout_gym.envs.physics.jit import A2, B1, F4_2, I1, M1, Record, kernel, records, struct
+from washout_gym.envs.util.errors import ActionError
 
 if TYPE_CHECKING:
-    from washout_gym.envs.config.env import ActionBank
+    from washout_gym.envs.config.env import ActionBank, EnvConfig
     from washout_gym.envs.config.washout import WashoutParams
 
 Array = NDArray[np.float64]
 
-__all__ = ["ActionParameter", "ActionMap", "BankActions", "MotionActions", "ACTION_MAP",
-           "MAX_ACTIONS", "action_space", "map_actions", "params_of"]
-
-MAX_ACTIONS = 25
-"""At most this many exposed parameters (the length of the parameter vector)."""
-
-
-@dataclass(frozen=True)
-class ActionParameter:
-    """One exposed washout parameter: a in [-1, 1] maps to [low, high] around the reference
-    value (a = 0), piecewise linearly, in log space when ``log``. Units of the parameter."""
-
-    name: str
-    low: float
-    high: float
-    log: bool
-    reference: float
-
-    def ends(self) -> tuple[float, float, float]:
-        """``(low, reference, high)`` in the mapping's space (their logarithms if ``log``)."""
-        if self.log:
-            return math.log(self.low), math.log(self.reference), math.log(self.high)
-        return self.low, self.reference, self.high
-
-    def to_value(self, a: np.ndarray) -> np.ndarray:
-        """Actions ``a`` in [-1, 1] -> parameter values [the parameter's unit]."""
-        lo, ref, hi = self.ends()
-        v = ref + np.where(a < 0.0, a * (ref - lo), a * (hi - ref))
-        return np.exp(v) if self.log else v
-
-    def to_action(self, value: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`to_value` (for showing parameters as normalised numbers)."""
-        f = np.log if self.log else (lambda x: x)
-        lo, ref, hi = f(self.low), f(self.reference), f(self.high)
-        v = f(np.asarray(value, dtype=np.float64))
-        neg = (v - ref) / (ref - lo) if ref > lo else np.zeros_like(v)
-        pos = (v - ref) / (hi - ref) if hi > ref else np.zeros_like(v)
-        return np.where(v < ref, neg, pos)
-
+__all__ = ["ActionParameter", "ActionMap", "action_to_params", "BankActions", "MotionActions",
+           "ACTION_MAP", "MAX_ACTIONS", "action_space", "map_actions", "params_of"]
 
 def action_space(n: int) -> spaces.Box:
     """``Box(-1, 1, (n,), float32)``: one entry per exposed parameter."""
@@ -271,6 +233,12 @@ class ActionMap:
         if a.dtype not in _VALIDATE:
             a = a.astype(np.float64)
         return np.ascontiguousarray(a)
+
+
+def action_to_params(cfg: EnvConfig, actions: np.ndarray) -> np.ndarray:
+    """``(B, d)`` actions in [-1, 1] -> ``(B, P)`` full parameter vectors of the env config
+    ``cfg`` (:meth:`ActionMap.to_params` over its exposed parameters and reference)."""
+    return ActionMap(cfg.action, cfg.reference).to_params(actions)
 
 
 def _real_array(actions: object, batch: int, size: int, what: str, expected_text: str,

@@ -46,7 +46,6 @@ from washout_gym.envs.cue_features import (
     features_reset_1,
     features_step_1,
 )
-from washout_gym.envs.errors import ScenarioError
 from washout_gym.envs.observation import (
     MAX_SIGNALS,
     OBS_MAP,
@@ -95,6 +94,7 @@ from washout_gym.envs.physics.washout import set_params_1
 from washout_gym.envs.reward import REWARD, REWARD_TERMS, reward_record, reward_terms_1
 from washout_gym.envs.scenarios.bank import ScenarioBank
 from washout_gym.envs.shadow import shadow_errors
+from washout_gym.envs.util.errors import ScenarioError
 
 Array = NDArray[np.float64]
 
@@ -566,7 +566,7 @@ class EpisodeBatch:
     def validate_actions(self, actions: object, into: Validated | None = None) -> Validated:
         """Check a ``(B, d)`` batch of actions (:meth:`ActionMap.validate`) against the action
         in force; with an action bank, a ``(B, K)`` batch of bank weights first
-        (:meth:`BankActions.blend`). Raises :class:`~washout_gym.envs.errors.ActionError` on
+        (:meth:`BankActions.blend`). Raises :class:`~washout_gym.envs.util.errors.ActionError` on
         NaN/inf/shape/dtype. ``into``: arrays to overwrite (:meth:`ActionMap.buffers`; the
         parameter path only)."""
         if self.motion_actions is not None:

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.errors import ConfigError
+from washout_gym.envs.util.errors import ConfigError
 
 Array = NDArray[np.float64]
 

@@ -10,8 +10,10 @@ to the agent, divided by its scale. An env config's ``observation.blocks`` choos
 blocks the observation holds (default: all).
 The scales come from the configuration and the motion base (:class:`Scales`), not from code:
 gravity, the perception thresholds, the base's position and velocity limits and what its
-margins are measured against; the two that are choices of this table, the typical aircraft
-body rate :data:`RATE_SCALE` and the error's :data:`ERROR_SCALE`, are named here.
+margins are measured against; the choices of this table (:data:`FORCE_SCALE`,
+:data:`CUE_SCALE`, the typical aircraft body rate :data:`RATE_SCALE`, the error's
+:data:`ERROR_SCALE` and the features' :data:`FEATURE_SCALE`) are named here. The blocks an env
+config may choose are named in :data:`~washout_gym.envs.config.observation.BLOCK_NAMES`.
 
 Adding a block: a row in :data:`BLOCKS` naming an existing signal, or a new signal in
 :data:`SIGNALS` computed by the env's compiled step (:func:`washout_gym.envs.episodes.signals_1`)
@@ -28,7 +30,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from washout_gym.envs.action import MAX_ACTIONS
+from washout_gym.envs.config.action import MAX_ACTIONS
+from washout_gym.envs.config.observation import BLOCK_NAMES
 from washout_gym.envs.cue_features import N_FEATURES
 from washout_gym.envs.physics.jit import A2, F4_2, Record, kernel, records, struct
 
@@ -39,6 +42,12 @@ OBS_BOUND = 10.0
 
 RATE_SCALE = 0.35
 """A brisk aircraft body rate [rad/s] (20 deg/s): the aircraft-rate block's scale."""
+
+FORCE_SCALE = 0.5
+"""The aircraft-force block's scale [g]: half a g of specific force (beyond upright 1 g) reads 1."""
+
+CUE_SCALE = 10.0
+"""The perceived-cue block's scale [thresholds]: a cue at 10 perception thresholds reads 1."""
 
 ERROR_SCALE = 5.0
 """The error block's scale: an RMS perceived error of 5 thresholds reads 1."""
@@ -109,11 +118,11 @@ class Block:
 
 BLOCKS: tuple[Block, ...] = (
     Block("aircraft_f", "aircraft specific force now, minus upright 1 g (x, y, z)", "m/s²",
-          "/ (0.5 g)", lambda s: 0.5 * s.g),
+          f"/ ({FORCE_SCALE:g} g)", lambda s: FORCE_SCALE * s.g),
     Block("aircraft_omega", "aircraft body rate now (p, q, r)", "rad/s", f"/ {RATE_SCALE:g}",
           lambda s: RATE_SCALE),
     Block("perceived_ac", "perceived aircraft cue (fx, fy, fz, p, q, r)", "SI",
-          "/ (10 x threshold)", lambda s: 10.0 * s.thresholds),
+          f"/ ({CUE_SCALE:g} x threshold)", lambda s: CUE_SCALE * s.thresholds),
     Block("pose", "cab pose x, y, z (S frame, z up), phi, theta, psi", "m, rad",
           "/ position limit", lambda s: s.position_limits),
     Block("velocity", "cab velocity (S frame), Euler rates", "m/s, rad/s", "/ velocity limit",
@@ -133,8 +142,6 @@ BLOCKS: tuple[Block, ...] = (
 """The observation, in order (the default: every block). Nothing in it depends on the future
 of the flight (docs/physics.md, addendum): not the scenario's length, end, family or name."""
 
-BLOCK_NAMES: tuple[str, ...] = tuple(b.signal for b in BLOCKS)
-"""The blocks an env config's ``observation.blocks`` may list (by their signal's name)."""
 
 
 def select_blocks(names: tuple[str, ...] | None) -> tuple[Block, ...]:

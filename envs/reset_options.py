@@ -3,7 +3,7 @@ and the SB3 adapter.
 
 ``options`` is None or a mapping whose only key is ``"scenario"``: a scenario name, or (vector
 envs) a list of one name per member, None entries meaning "drawn as usual". Anything else is a
-:class:`~washout_gym.envs.errors.ScenarioError` that names what was given and what is allowed.
+:class:`~washout_gym.envs.util.errors.ScenarioError` that names what was given and what is allowed.
 Whether a name exists is checked by the episode runner, which knows the library.
 """
 
@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from washout_gym.envs.errors import ScenarioError
-from washout_gym.envs.text import quote
+from washout_gym.envs.util.errors import ScenarioError
+from washout_gym.envs.util.text import quote
 
 RESET_OPTIONS: tuple[str, ...] = ("scenario",)
 """Keys ``reset(options=...)`` accepts."""

@@ -17,8 +17,8 @@ from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import INFO_COLUMNS, EpisodeBatch
-from washout_gym.envs.errors import ConfigError
 from washout_gym.envs.reset_options import scenario_options
+from washout_gym.envs.util.errors import ConfigError
 
 
 class WashoutTuningVectorEnv(VectorEnv):

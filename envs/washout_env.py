@@ -42,7 +42,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     gain_tilt, omega_tilt, tilt_rate_max). The mapping is residual around the reference drive:
     ``a = 0`` gives exactly the reference parameter set, ``a = -1`` / ``+1`` the low / high end
     of the configured range (piecewise linear; log scale for frequencies). A NaN, infinite,
-    wrongly shaped or non-numeric action raises :class:`~washout_gym.envs.errors.ActionError`;
+    wrongly shaped or non-numeric action raises :class:`~washout_gym.envs.util.errors.ActionError`;
     out-of-range entries are clipped and counted in ``info["clipped_actions"]``.
 
     With an ``action_bank`` (a ``bank.json`` of ``washout-gym tune --bank``: K static vectors,
@@ -63,7 +63,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ``Box(-10, 10, (72 + d,), float32)``; every entry is clipped to [-10, 10]. This is the default,
     every block; an env config's ``observation: {blocks: [...]}`` keeps only the blocks it names
-    (by their signal names, :data:`~washout_gym.envs.observation.BLOCK_NAMES`). Nothing in it
+    (by their signal names, :data:`~washout_gym.envs.config.observation.BLOCK_NAMES`). Nothing in it
     depends on the flight's future (its length, end, family or name).
 
     | index        | meaning                                                   | unit   | normalisation          |
@@ -122,7 +122,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     of the config (``sim``, ``scenarios``, ``reward``, ``action``, ``decision_interval``,
     ``static``, ``terminate_on``, ``max_episode_steps``, ``reference``, ``observation``,
     ``action_bank``, ``motion_command``); an unknown key is a
-    :class:`~washout_gym.envs.errors.ConfigError` naming the allowed ones. ``sim={"threads": N}``
+    :class:`~washout_gym.envs.util.errors.ConfigError` naming the allowed ones. ``sim={"threads": N}``
     sets how many threads a large batch (the native vector env) is spread over; 0, the
     default, takes ``$WASHOUT_GYM_THREADS``, else every core; results do not depend on it.
 
@@ -137,7 +137,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                  **overrides: Any) -> None:
         self.cfg: EnvConfig = load_env_config(config, **overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            from washout_gym.envs.errors import ConfigError
+            from washout_gym.envs.util.errors import ConfigError
 
             raise ConfigError(f"render_mode {render_mode!r} is not supported; allowed: "
                               f"{self.metadata['render_modes']} or None")
@@ -159,7 +159,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         and the config's ``max_episode_steps``); how ``gym.make(id, max_episode_steps=N)``
         reaches the env (:class:`~washout_gym.envs.registration.EnvHorizon`)."""
         if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-            from washout_gym.envs.errors import ConfigError
+            from washout_gym.envs.util.errors import ConfigError
 
             raise ConfigError(f"max_episode_steps must be a positive integer, got {steps!r}")
         own = self.cfg.max_episode_steps

@@ -80,7 +80,7 @@ def make_inputs(dt: float = 0.01) -> dict[str, np.ndarray]:
     ``(5, WINDOW, 3)`` [m/s², body axes, gravity included], ``w`` ``(5, WINDOW, 3)`` [rad/s],
     float32-rounded."""
     from washout_gym.envs.scenarios import ScenarioLibrary
-    from washout_gym.envs.units import G0
+    from washout_gym.envs.util.units import G0
 
     lib = ScenarioLibrary.from_config()
     fs, ws = [], []
@@ -181,9 +181,10 @@ def core_schedule(case: str, scenario_config: Path) -> np.ndarray:
     # around an aggressive setting (gains up, break frequencies down), so the guard acts
     bias = np.array([-0.6 if p.name.startswith("omega") else 0.6 for p in cfg.action])
     a = np.clip(bias + rng.uniform(-0.7, 0.7, (n * m, len(cfg.action))), -1.0, 1.0)
-    # the env config's action mapping (envs/action.py since the compiled-step rewrite; on
-    # 5ce6bad it lived in EnvConfig, which still delegates to it)
-    return cfg.action_to_params(a).reshape(n, m, -1)
+    from washout_gym.envs.action import action_to_params
+
+    # the env config's action mapping (envs/action.py; on 5ce6bad a method of EnvConfig)
+    return action_to_params(cfg, a).reshape(n, m, -1)
 
 
 def run_core(case: str, scenario_config: Path, f: np.ndarray, w: np.ndarray,

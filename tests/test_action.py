@@ -8,7 +8,7 @@ import pytest
 
 from washout_gym.envs.action import ActionMap, ActionParameter
 from washout_gym.envs.config import PARAM_INDEX, load_env_config
-from washout_gym.envs.errors import ActionError
+from washout_gym.envs.util.errors import ActionError
 
 CFG = load_env_config()
 AM = ActionMap(CFG.action, CFG.reference)

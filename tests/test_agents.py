@@ -10,7 +10,7 @@ import pytest
 
 from washout_gym.agents import ReferenceAgent, StaticAgent, load_agent, parse_agent_spec
 from washout_gym.envs.config.env import load_env_config
-from washout_gym.envs.errors import CheckpointError
+from washout_gym.envs.util.errors import CheckpointError
 
 NAMES = ["steps-surge-s0"]
 
@@ -57,7 +57,8 @@ def test_static_action_set_mismatch(cfg) -> None:
 def test_sb3_round_trip(algo: str, cfg, tmp_path: Path) -> None:
     import torch
 
-    from washout_gym.agents.sb3 import SB3Agent, algorithm_class
+    from washout_gym.agents.algorithms import algorithm_class
+    from washout_gym.agents.sb3 import SB3Agent
     from washout_gym.envs.sb3_vec_env import WashoutSB3VecEnv
 
     torch.set_num_threads(1)

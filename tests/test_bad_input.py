@@ -19,14 +19,14 @@ import yaml
 
 from washout_gym.envs.config import config_root, load_spms
 from washout_gym.envs.config.env import load_env_config
-from washout_gym.envs.errors import (
+from washout_gym.envs.scenarios.recordings import read_recording
+from washout_gym.envs.util.errors import (
     ActionError,
     CheckpointError,
     ConfigError,
     ScenarioError,
     WashoutGymError,
 )
-from washout_gym.envs.scenarios.recordings import read_recording
 from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 from washout_gym.envs.washout_env import WashoutTuningEnv
 
@@ -373,7 +373,7 @@ def test_missing_and_corrupt_checkpoints(tmp_path: Path) -> None:
 
 
 def test_resume_from_corrupt_checkpoint(tmp_path: Path) -> None:
-    from washout_gym.train.training import read_train_config, train
+    from washout_gym.train.learning.training import read_train_config, train
 
     run = tmp_path / "run"
     run.mkdir()

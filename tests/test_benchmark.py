@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from washout_gym.train import benchmark as bm
+from washout_gym.train.diagnostics import benchmark as bm
 
 
 def test_busy_processes_run_and_always_end() -> None:
@@ -32,7 +32,7 @@ def test_busy_processes_run_and_always_end() -> None:
 
 
 def test_a_busy_process_ends_when_its_parent_is_killed() -> None:
-    code = ("import sys, time; from washout_gym.train.benchmark import BusyProcesses; "
+    code = ("import sys, time; from washout_gym.train.diagnostics.benchmark import BusyProcesses; "
             "b = BusyProcesses(1).__enter__(); print(b.procs[0].pid, flush=True); "
             "time.sleep(60)")
     parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
@@ -57,7 +57,7 @@ def test_a_busy_process_ends_when_its_parent_is_killed() -> None:
 
 
 def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
-    from washout_gym.train import cmd_benchmark
+    from washout_gym.train.commands import benchmark as cmd_benchmark
 
     out = bm.bench_env([16], [1, 0], 0.01, 0, repeats=1, busy=1)
     s, rows = out["single"], out["vector"]
@@ -88,13 +88,13 @@ def test_stage_prefixes_run_the_chain_itself() -> None:
     step with its sums; the profile has every stage and part."""
     from washout_gym.envs.physics.kernels import advance_members
     from washout_gym.envs.physics.metrics import new_sums
-    from washout_gym.envs.stage_profile import (
+    from washout_gym.envs.vector_env import WashoutTuningVectorEnv
+    from washout_gym.train.diagnostics.stage_profile import (
         STAGES,
         format_stages,
         prefix_members,
         profile_stages,
     )
-    from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 
     venv = WashoutTuningVectorEnv(num_envs=3, sim={"threads": 1})
     venv.reset(seed=1)

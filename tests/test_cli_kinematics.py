@@ -1,5 +1,5 @@
-"""The ``kinematics`` and ``seed-check`` subcommands (train/cmd_kinematics.py,
-train/cmd_seed_check.py), run through ``washout_gym.train.cli.main``."""
+"""The ``kinematics`` and ``seed-check`` subcommands (train/commands/kinematics.py,
+train/commands/seed_check.py), run through ``washout_gym.train.commands.cli.main``."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import pytest
 
 from washout_gym.envs.config import load_spms
 from washout_gym.envs.physics.hexapod import Hexapod
-from washout_gym.envs.units import FT
-from washout_gym.train.cli import main
+from washout_gym.envs.util.units import FT
+from washout_gym.train.commands.cli import main
 
 HEX = Hexapod.from_config(load_spms())
 

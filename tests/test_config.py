@@ -17,8 +17,8 @@ from washout_gym.envs.config import (
     load_spms,
     load_washout,
 )
-from washout_gym.envs.errors import ConfigError
-from washout_gym.envs.units import DEG, FT
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.envs.util.units import DEG, FT
 
 
 def _write(tmp_path: Path, name: str, data: object) -> Path:

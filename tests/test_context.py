@@ -13,9 +13,9 @@ import pytest
 from washout_gym.envs.action import BankActions
 from washout_gym.envs.config.env import ActionBank
 from washout_gym.envs.cue_features import FEATURE_NAMES, N_BANDS, N_FEATURES, features_of
-from washout_gym.envs.errors import ActionError, ConfigError
 from washout_gym.envs.observation import BLOCK_NAMES, FEATURE_SCALE
 from washout_gym.envs.scenarios import ScenarioLibrary
+from washout_gym.envs.util.errors import ActionError, ConfigError
 from washout_gym.envs.washout_env import WashoutTuningEnv
 
 SCENARIO = "dryden-light-s0"

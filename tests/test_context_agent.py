@@ -1,5 +1,5 @@
-"""The context agent (agents/context.py) and its fit (train/context.py): a file is data and is
-checked; the agent reads the features where the observation holds them, flies the default
+"""The context agent (agents/context.py) and its fit (train/learning/context.py): a file is data and
+is checked; the agent reads the features where the observation holds them, flies the default
 during its warm-up and holds its choices; a switched-in vector scores as the static drive when
 nothing switches; a tiny fit runs end to end and is evaluated like any agent."""
 
@@ -14,9 +14,9 @@ import pytest
 from washout_gym.agents import load_agent
 from washout_gym.agents.context import ContextAgent, feature_slice
 from washout_gym.envs.cue_features import N_FEATURES
-from washout_gym.envs.errors import CheckpointError
+from washout_gym.envs.util.errors import CheckpointError
 from washout_gym.envs.washout_env import WashoutTuningEnv
-from washout_gym.train.run_config import EnvSpec
+from washout_gym.train.common.run_config import EnvSpec
 
 NAMES = tuple(p.name for p in WashoutTuningEnv().cfg.action)
 
@@ -83,7 +83,7 @@ def test_context_files_are_checked(tmp_path: Path) -> None:
 
 
 def test_a_vector_switched_in_from_itself_scores_as_the_static_drive() -> None:
-    from washout_gym.train.tuning import StaticScorer, SwitchInScorer
+    from washout_gym.train.tuning.static import StaticScorer, SwitchInScorer
 
     cfg = EnvSpec("env/spms_static.yaml", {"max_episode_steps": 40}).build()
     names = ["steps-surge-s0", "pulses-roll-s0", "dryden-light-s0"]
@@ -98,8 +98,8 @@ def test_a_vector_switched_in_from_itself_scores_as_the_static_drive() -> None:
 
 
 def test_a_tiny_fit_runs_and_evaluates(tmp_path: Path) -> None:
-    from washout_gym.train.context import ContextFitConfig, fit_context
-    from washout_gym.train.evaluation import evaluate
+    from washout_gym.train.evaluation.evaluation import evaluate
+    from washout_gym.train.learning.context import ContextFitConfig, fit_context
 
     res = fit_context(ContextFitConfig(bank="pkg:washout/bank_channel_band.json", steps=20,
                                        hidden=(8,), warmup_s=1.0, max_scenarios=3),

@@ -9,7 +9,7 @@ import pytest
 
 from washout_gym.envs.config import SimConfig, load_washout
 from washout_gym.envs.physics.core import MotionCueingCore, simulate
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.units import G0
 
 SIM = SimConfig()
 
@@ -106,8 +106,8 @@ def test_thread_count_from_config_and_environment(monkeypatch) -> None:
     import pytest
 
     from washout_gym.envs.config import load_env_config
-    from washout_gym.envs.errors import ConfigError
     from washout_gym.envs.physics.jit import THREADS_ENV, cores, threads
+    from washout_gym.envs.util.errors import ConfigError
 
     assert load_env_config(sim={"threads": 3}).sim.threads == 3
     for bad in (-1, 2.5, "all", 10**6):

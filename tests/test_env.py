@@ -12,10 +12,10 @@ import pytest
 
 import washout_gym.envs  # noqa: F401 - registers the ids
 from washout_gym.envs.config import PARAM_NAMES, load_washout
-from washout_gym.envs.errors import ActionError, ConfigError, ScenarioError
 from washout_gym.envs.physics.core import MotionCueingCore, simulate
 from washout_gym.envs.registration import ENV_IDS
 from washout_gym.envs.scenarios import ScenarioLibrary
+from washout_gym.envs.util.errors import ActionError, ConfigError, ScenarioError
 from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 from washout_gym.envs.washout_env import WashoutTuningEnv
 

@@ -14,9 +14,10 @@ import pytest
 from washout_gym.agents import ReferenceAgent, StaticAgent
 from washout_gym.agents.base import Agent
 from washout_gym.envs.config.env import load_env_config
-from washout_gym.envs.errors import ConfigError
-from washout_gym.train import report
-from washout_gym.train.evaluation import (
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.train.common.run_config import EnvSpec
+from washout_gym.train.evaluation import report
+from washout_gym.train.evaluation.evaluation import (
     evaluate,
     replay,
     replay_metrics,
@@ -24,9 +25,8 @@ from washout_gym.train.evaluation import (
     run_batch,
     run_episodes,
 )
-from washout_gym.train.omct import OMCTInput, omct_input, omct_response
-from washout_gym.train.oracle import OracleConfig, build_oracle
-from washout_gym.train.run_config import EnvSpec
+from washout_gym.train.evaluation.omct import OMCTInput, omct_input, omct_response
+from washout_gym.train.tuning.oracle import OracleConfig, build_oracle
 
 SCEN = ["steps-surge-s1", "omct-pitch-k+0", "omct-roll-k+3", "dryden-light-s3"]
 SPEC = EnvSpec("env/spms.yaml", {"max_episode_steps": 30})

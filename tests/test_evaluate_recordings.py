@@ -11,9 +11,9 @@ import pytest
 
 from washout_gym.envs.config import config_root
 from washout_gym.envs.scenarios import ScenarioLibrary
-from washout_gym.train.cli import main
-from washout_gym.train.eval_scenarios import select_scenarios
-from washout_gym.train.run_config import EnvSpec
+from washout_gym.train.commands.cli import main
+from washout_gym.train.common.run_config import EnvSpec
+from washout_gym.train.evaluation.splits import select_scenarios
 
 EXAMPLE = config_root() / "recordings" / "example.csv"
 REPO = Path(__file__).resolve().parents[1]

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from washout_gym.train.cli import main
+from washout_gym.train.commands.cli import main
 
 SCEN = ["steps-pitch-s1", "omct-sway-k+1"]
 

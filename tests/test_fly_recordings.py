@@ -9,9 +9,9 @@ import pytest
 import yaml
 
 from washout_gym.envs.config import config_root
-from washout_gym.envs.errors import ConfigError
 from washout_gym.envs.scenarios import ScenarioLibrary, read_recording
-from washout_gym.train.fly_recordings import make_recordings
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.train.scenarios.fly_recordings import make_recordings
 
 FOLDER = config_root() / "recordings" / "heldout_types"
 

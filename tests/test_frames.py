@@ -13,7 +13,7 @@ from washout_gym.envs.physics.frames import (
     rotation_matrix,
     specific_force_at_point,
 )
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.units import G0
 
 angles = st.tuples(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2), st.floats(-3.1, 3.1))
 

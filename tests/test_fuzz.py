@@ -33,8 +33,8 @@ from washout_gym.envs.config import (
     load_washout,
 )
 from washout_gym.envs.config.env import load_env_config
-from washout_gym.envs.errors import ConfigError, ScenarioError
 from washout_gym.envs.scenarios.recordings import read_recording
+from washout_gym.envs.util.errors import ConfigError, ScenarioError
 
 FUZZ = settings(max_examples=int(os.environ.get("WASHOUT_FUZZ_EXAMPLES", "60")), deadline=None,
                 derandomize=True, suppress_health_check=[HealthCheck.too_slow])
@@ -164,7 +164,7 @@ def test_arbitrary_env_overrides(override: dict[str, Any]) -> None:
 @FUZZ
 @given(data=st.data())
 def test_mutated_train_config(data: st.DataObject) -> None:
-    from washout_gym.train.training import read_train_config
+    from washout_gym.train.learning.training import read_train_config
 
     doc = data.draw(mutated(_shipped("train/ppo.yaml")))
     _accepts_or_own_error(read_train_config, _as_file(_dump(doc)), ConfigError)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from washout_gym.train.headline import (
+from washout_gym.train.common.headline import (
     ERROR_FLOOR,
     macro_log_ratio,
     pair_rows,

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from washout_gym.envs.config import load_spms
 from washout_gym.envs.physics.frames import rotation_matrix
 from washout_gym.envs.physics.hexapod import Hexapod, _exit_general, _exit_lower, _exit_upper
-from washout_gym.envs.units import FT
+from washout_gym.envs.util.units import FT
 
 SPMS = load_spms()
 HEX = Hexapod.from_config(SPMS)

@@ -1,14 +1,14 @@
-"""The washout's identity check (docs/physics.md §4.7, :mod:`washout_gym.train.identity`):
-unlimited cab, pass-through parameters, so the simulator should reproduce the aircraft's
-perceived cues. The exact translational scheme does, to a few hundredths of a threshold on
-physically consistent scenarios; the seed's small-angle scheme does not under sustained
-rotation."""
+"""The washout's identity check (docs/physics.md §4.7,
+:mod:`washout_gym.train.diagnostics.identity`): unlimited cab, pass-through parameters, so the
+simulator should reproduce the aircraft's perceived cues. The exact translational scheme does, to a
+few hundredths of a threshold on physically consistent scenarios; the seed's small-angle scheme does
+not under sustained rotation."""
 
 from __future__ import annotations
 
 import pytest
 
-from washout_gym.train.identity import identity_check
+from washout_gym.train.diagnostics.identity import identity_check
 
 CONSISTENT = ("steps-surge-s1", "sines-sway-s0", "omct-heave-k+0", "omct-pitch-k+3",
               "transport_turn-s3", "light_aircraft-turn-s1", "transport_engine_failure-s0")

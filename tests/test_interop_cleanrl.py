@@ -1,4 +1,4 @@
-"""The CleanRL-style single-file PPO (train/cleanrl_ppo.py): Gymnasium's vector API only
+"""The CleanRL-style single-file PPO (train/learning/cleanrl_ppo.py): Gymnasium's vector API only
 (SyncVectorEnv, SAME_STEP autoreset, the usual wrapper chain) on a registered id, a couple of
 thousand steps; the outputs are complete files."""
 
@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from washout_gym.train import cleanrl_ppo
+from washout_gym.train.learning import cleanrl_ppo
 
 ARGS = ["--scenarios", "steps-surge-s0", "sines-roll-s0", "--max-episode-steps", "64",
         "--num-envs", "4", "--num-steps", "64", "--total-timesteps", "2048",

@@ -5,8 +5,8 @@ points. The last checkpoint loads, ``--resume`` continues the step count, and no
 SIGINT used to fail now and then (3 of 60 runs of this test in a loop) when it landed while the
 compiled physics (numba) was being called: the KeyboardInterrupt raised inside the dispatcher
 came out as a ``SystemError`` that ended the run without a checkpoint. Training now turns the
-signal into a flag that stops the run between two env steps (train/training.py), so the test
-runs without any retry.
+signal into a flag that stops the run between two env steps (train/learning/training.py), so the
+test runs without any retry.
 
 Plus a stress test of the atomic writers themselves: a writer process SIGKILLed at random
 moments while rewriting large CSV/JSON/YAML files never leaves a partial file behind.
@@ -58,7 +58,7 @@ def _default_sigint() -> None:
 
 def launch(*args: str) -> subprocess.Popen[str]:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    return subprocess.Popen([sys.executable, "-m", "washout_gym.train.cli", "train", *args,
+    return subprocess.Popen([sys.executable, "-m", "washout_gym.train.commands.cli", "train", *args,
                              "--no-progress"], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, env=env,
                             preexec_fn=_default_sigint)

@@ -17,7 +17,7 @@ from washout_gym.envs.physics.limiter import (
     parabolic_knee,
     parabolic_velocity_limit,
 )
-from washout_gym.envs.units import FT
+from washout_gym.envs.util.units import FT
 
 SPMS = load_spms()
 FSAA = load_fsaa()

@@ -1,6 +1,6 @@
 """The limit-use penalty (envs/limits.py): one definition shared by the reward, the tuner, the
 oracle and the context fit; the static Pareto front (tune --front); limit use and the
-comparison at matched use in the report (train/limit_use.py)."""
+comparison at matched use in the report (train/evaluation/limit_use.py)."""
 
 from __future__ import annotations
 
@@ -15,11 +15,16 @@ import pytest
 
 from washout_gym.agents import StaticAgent
 from washout_gym.envs.config.env import load_env_config
-from washout_gym.envs.errors import ConfigError
 from washout_gym.envs.limits import LimitPenalty, check_limit_weight
-from washout_gym.train import limit_use as lu
-from washout_gym.train.run_config import EnvSpec
-from washout_gym.train.tuning import objective_values, read_tune_config, run_front, run_tuning
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.train.common.run_config import EnvSpec
+from washout_gym.train.evaluation import limit_use as lu
+from washout_gym.train.tuning.static import (
+    objective_values,
+    read_tune_config,
+    run_front,
+    run_tuning,
+)
 
 # a take-off flown with every gain at its top: the envelope and the guard both act (80 steps)
 HARD = ["trijet_md11-takeoff-s0"]
@@ -79,8 +84,8 @@ def test_limit_weight_is_validated() -> None:
     with pytest.raises(ConfigError, match="unknown key"):
         read_tune_config({"env": {"config": "env/spms_static.yaml"}, "budget": 4,
                           "output": "x", "front": {"weights": [1], "budgett": 3}})
-    from washout_gym.train.context import ContextFitConfig
-    from washout_gym.train.oracle import OracleConfig
+    from washout_gym.train.learning.context import ContextFitConfig
+    from washout_gym.train.tuning.oracle import OracleConfig
 
     with pytest.raises(ConfigError, match="limit_weight"):
         ContextFitConfig(bank="b.json", limit_weight=-1.0)
@@ -199,8 +204,8 @@ def test_matched_use_known_answer() -> None:
 
 
 def test_report_has_limit_use_and_the_front(tmp_path: Path) -> None:
-    from washout_gym.train import report
-    from washout_gym.train.evaluation import evaluate
+    from washout_gym.train.evaluation import report
+    from washout_gym.train.evaluation.evaluation import evaluate
 
     spec = EnvSpec("env/spms.yaml", {"max_episode_steps": 30})
     names = tuple(p.name for p in spec.build().action)
@@ -231,7 +236,7 @@ def test_experiment_evaluates_the_front(tmp_path: Path, monkeypatch: pytest.Monk
                                         ) -> None:
     import yaml
 
-    from washout_gym.train.cli import main
+    from washout_gym.train.commands.cli import main
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "tune.yaml").write_text(yaml.safe_dump({
@@ -260,9 +265,9 @@ def test_experiment_evaluates_the_front(tmp_path: Path, monkeypatch: pytest.Monk
 def test_oracle_key_and_context_costs_take_the_penalty() -> None:
     """The error-only oracle keeps its cache keys; a penalised one has others. The context
     fit's cost of a bank vector is its log-ratio plus limit_weight x its limit use."""
-    from washout_gym.train.context import static_costs
-    from washout_gym.train.oracle import OracleConfig, _sha, entry_key
-    from washout_gym.train.tuning import StaticScorer
+    from washout_gym.train.learning.context import static_costs
+    from washout_gym.train.tuning.oracle import OracleConfig, _sha, entry_key
+    from washout_gym.train.tuning.static import StaticScorer
 
     old = {"budget": 240, "population": 8, "sigma0": 0.3, "seed": 0, "starts": ()}
     assert entry_key("e", "c", "s", OracleConfig()) == _sha(
@@ -285,7 +290,7 @@ def test_oracle_key_and_context_costs_take_the_penalty() -> None:
 def test_tune_front_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     import yaml
 
-    from washout_gym.train.cli import main
+    from washout_gym.train.commands.cli import main
 
     conf = tmp_path / "tune.yaml"
     conf.write_text(yaml.safe_dump({"env": _static_env(["steps-pitch-s0"]),

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from washout_gym.envs.config import PARAM_INDEX, SimConfig, load_washout
 from washout_gym.envs.physics.core import MotionCueingCore, simulate
-from washout_gym.envs.units import DEG, G0
+from washout_gym.envs.util.units import DEG, G0
 
 SIM = SimConfig()
 REF = load_washout()

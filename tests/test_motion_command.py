@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from washout_gym.envs.config import load_env_config
-from washout_gym.envs.errors import ActionError, ConfigError
+from washout_gym.envs.util.errors import ActionError, ConfigError
 from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 from washout_gym.envs.washout_env import WashoutTuningEnv
 

@@ -9,11 +9,11 @@ import pytest
 
 from washout_gym.agents import load_agent, parse_agent_spec
 from washout_gym.agents.mpc import _NZ, CueingModel, MPCAgent, MPCSettings
-from washout_gym.envs.errors import ConfigError
+from washout_gym.envs.util.errors import ConfigError
 from washout_gym.envs.washout_env import WashoutTuningEnv
-from washout_gym.train import report
-from washout_gym.train.evaluation import agent_env_config, evaluate, run_batch
-from washout_gym.train.run_config import EnvSpec
+from washout_gym.train.common.run_config import EnvSpec
+from washout_gym.train.evaluation import report
+from washout_gym.train.evaluation.evaluation import agent_env_config, evaluate, run_batch
 
 SPEC = EnvSpec("env/spms.yaml", {"max_episode_steps": 80})
 AGGRESSIVE = ["fighter-go_around-s0", "fighter-turn-s0", "steps-heave-s1"]
@@ -131,7 +131,7 @@ def test_evaluation_rows_replay_and_upper_bound_label(tmp_path) -> None:
 
 
 def test_missing_settings_file_names_what_it_should_be(tmp_path) -> None:
-    from washout_gym.train.prerequisites import MissingPrerequisite, require_agent_files
+    from washout_gym.train.common.prerequisites import MissingPrerequisite, require_agent_files
 
     require_agent_files(["mpc", "mpc_preview"])           # no path: the defaults
     with pytest.raises(MissingPrerequisite, match="MPC settings YAML"):

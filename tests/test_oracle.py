@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from washout_gym.agents import load_agent
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.train.oracle import (
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.train.common.run_config import EnvSpec
+from washout_gym.train.tuning.oracle import (
     OracleConfig,
     build_oracle,
     code_digest,
     env_digest,
     stale_scenarios,
 )
-from washout_gym.train.run_config import EnvSpec
 
 SCEN = ["steps-roll-s1", "omct-heave-k+2"]
 SPEC = EnvSpec("env/spms.yaml", {"max_episode_steps": 40})
@@ -68,7 +68,7 @@ def test_oracle_is_not_a_static_vector(tmp_path: Path) -> None:
 
 
 def test_oracle_never_worse_than_its_start(tmp_path: Path) -> None:
-    from washout_gym.train.tuning import StaticScorer
+    from washout_gym.train.tuning.static import StaticScorer
 
     cfg = SPEC.build(static=True)
     start = np.linspace(-0.6, 0.6, len(cfg.action))
@@ -86,7 +86,7 @@ def test_oracle_never_worse_than_its_start(tmp_path: Path) -> None:
 
 
 def test_tune_oracle_command(tmp_path: Path, capsys) -> None:
-    from washout_gym.train.cli import main
+    from washout_gym.train.commands.cli import main
 
     out = tmp_path / "o.json"
     args = ["tune", "--oracle", "heldout", "--scenarios", "steps-roll-s1", "--budget", "5",
@@ -103,7 +103,7 @@ def test_cache_keys_do_not_depend_on_the_last_bit() -> None:
     the same when they differ by an ulp, and a generated scenario is keyed by its recipe, not
     by the bytes its generator computed on this machine."""
     from washout_gym.envs.scenarios import ScenarioLibrary
-    from washout_gym.train.oracle import _sha, scenario_identity
+    from washout_gym.train.tuning.oracle import _sha, scenario_identity
 
     x = 0.1 + 0.2
     assert _sha({"a": x, "b": [np.float64(x)]}) == _sha({"a": np.nextafter(x, 1.0),

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from washout_gym.envs.config import load_perception
 from washout_gym.envs.physics.perception import VestibularModel
-from washout_gym.envs.units import DEG, G0
+from washout_gym.envs.util.units import DEG, G0
 
 DT = 0.01
 CFG = load_perception()

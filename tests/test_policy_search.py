@@ -1,4 +1,4 @@
-"""Closed-loop policy search (train/policy_search.py, agents/policy.py): the env centred on
+"""Closed-loop policy search (train/tuning/policy_search.py, agents/policy.py): the env centred on
 the tuned vector, the zero policy is the tuned vector, the file round-trips and evaluates,
 held-out scenarios are never flown, bad configs are clear errors."""
 
@@ -13,15 +13,16 @@ import pytest
 from washout_gym.agents import load_agent
 from washout_gym.agents.policy import PolicyAgent, feature_index, linear_actions
 from washout_gym.agents.static import StaticAgent
+from washout_gym.envs.action import action_to_params
 from washout_gym.envs.config.env import load_env_config
-from washout_gym.envs.errors import CheckpointError, ConfigError
-from washout_gym.train.headline import macro_log_ratio
-from washout_gym.train.policy_search import (
+from washout_gym.envs.util.errors import CheckpointError, ConfigError
+from washout_gym.train.common.headline import macro_log_ratio
+from washout_gym.train.tuning.policy_search import (
     PopulationScorer,
     read_policy_config,
     run_policy_search,
 )
-from washout_gym.train.tuning import StaticScorer
+from washout_gym.train.tuning.static import StaticScorer
 
 ROOT = Path(__file__).resolve().parents[1]
 TUNED = ROOT / "docs" / "results" / "agents" / "tuned.json"
@@ -42,9 +43,9 @@ def _config(tmp_path: Path, **more: object) -> dict:
 def test_env_centred_on_the_tuned_vector() -> None:
     cfg = load_env_config("pkg:env/spms_tuned.yaml")
     tuned = StaticAgent.load(TUNED)
-    params = cfg.action_to_params(np.zeros((1, len(cfg.action))))[0]
+    params = action_to_params(cfg, np.zeros((1, len(cfg.action))))[0]
     plain = load_env_config("pkg:env/spms_static.yaml")
-    want = plain.action_to_params(tuned.action[None])[0]
+    want = action_to_params(plain, tuned.action[None])[0]
     np.testing.assert_allclose(params, want, rtol=1e-12)
     # no tuned value sits at a bound of the centred map (span), unlike the fixed ranges
     for p in cfg.action:
@@ -137,8 +138,8 @@ def test_tiny_search_round_trip_and_splits(tmp_path: Path) -> None:
 
 def test_zero_policy_file_evaluates_as_tuned(tmp_path: Path) -> None:
     """A zero policy evaluated by the evaluation's env rules flies the tuned vector."""
-    from washout_gym.train.evaluation import agent_env_config, run_episodes
-    from washout_gym.train.run_config import EnvSpec
+    from washout_gym.train.common.run_config import EnvSpec
+    from washout_gym.train.evaluation.evaluation import agent_env_config, run_episodes
 
     cfg = read_policy_config(_config(tmp_path))
     env = cfg.env.build()
@@ -206,7 +207,7 @@ def test_interrupt_leaves_a_usable_policy(tmp_path: Path, monkeypatch: pytest.Mo
 def test_headroom_known_answer(tmp_path: Path) -> None:
     import math
 
-    from washout_gym.train.headroom import ALL, headroom_rows, write_headroom
+    from washout_gym.train.evaluation.headroom import ALL, headroom_rows, write_headroom
 
     fam = "agent,family,headline\n"
     for agent, a, b in (("tuned", -0.2, -0.1), ("oracle", -0.4, -0.1), ("policy", -0.3, 0.0),
@@ -230,7 +231,7 @@ def test_headroom_known_answer(tmp_path: Path) -> None:
 def test_tune_policy_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     import yaml
 
-    from washout_gym.train.cli import main
+    from washout_gym.train.commands.cli import main
 
     cfg = _config(tmp_path, search={"generations": 1, "population": 2})
     path = tmp_path / "policy.yaml"

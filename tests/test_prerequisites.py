@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from washout_gym.train import prerequisites as pre
-from washout_gym.train.cli import main
-from washout_gym.train.training import read_train_config
+from washout_gym.train.commands.cli import main
+from washout_gym.train.common import prerequisites as pre
+from washout_gym.train.learning.training import read_train_config
 
 REPO = Path(__file__).resolve().parents[1]
 AGENT = REPO / "docs" / "results" / "agents" / "tuned.json"

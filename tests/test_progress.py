@@ -1,4 +1,5 @@
-"""envs/progress.py: a bar on a terminal, whole plain lines (never a carriage return) in a log."""
+"""envs/util/progress.py: a bar on a terminal, whole plain lines (never a carriage return) in a
+log."""
 
 from __future__ import annotations
 
@@ -6,8 +7,8 @@ import io
 
 import pytest
 
-from washout_gym.envs import progress as P
-from washout_gym.envs.errors import ConfigError
+from washout_gym.envs.util import progress as P
+from washout_gym.envs.util.errors import ConfigError
 
 
 class FakeClock:
@@ -147,7 +148,7 @@ def test_a_silent_stage_still_reports_every_heartbeat(monkeypatch) -> None:
     import io
     import time
 
-    import washout_gym.envs.progress as P
+    import washout_gym.envs.util.progress as P
 
     monkeypatch.setenv(P.ENV_VAR, "lines")
     monkeypatch.setattr(P, "HEARTBEAT_S", 0.2)

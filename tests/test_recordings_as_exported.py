@@ -20,10 +20,10 @@ import jsbsim_exports as J
 import numpy as np
 import pytest
 
-from washout_gym.envs.errors import ScenarioError
 from washout_gym.envs.scenarios.attitude import principal_euler, window_rotations
 from washout_gym.envs.scenarios.recordings import read_recording
-from washout_gym.train.cli import main
+from washout_gym.envs.util.errors import ScenarioError
+from washout_gym.train.commands.cli import main
 
 
 @pytest.fixture(scope="module")

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from washout_gym.envs.errors import ScenarioError
 from washout_gym.envs.scenarios import ScenarioLibrary
 from washout_gym.envs.scenarios.bank import ScenarioBank
 from washout_gym.envs.scenarios.record import Scenario
+from washout_gym.envs.util.errors import ScenarioError
 
 
 def _config(tmp: Path) -> Path:

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from washout_gym.envs.config import config_root
-from washout_gym.train.cli import main
+from washout_gym.train.commands.cli import main
 
 EXAMPLE = config_root() / "recordings" / "example.csv"
 
@@ -145,7 +145,7 @@ def test_import_into_the_shipped_layout_keeps_comments(renamed_recording, tmp_pa
     """The shipped scenarios.yaml (block list of flow mappings, comments) gets one more line
     after its last recording; everything else is kept byte for byte."""
     from washout_gym.envs.scenarios import ScenarioLibrary
-    from washout_gym.train.scenario_files import import_recording
+    from washout_gym.train.scenarios.scenario_files import import_recording
 
     cfg = tmp_path / "scenarios.yaml"
     original = (config_root() / "scenarios.yaml").read_text()
@@ -185,7 +185,7 @@ def test_import_into_every_config_shape(renamed_recording, tmp_path, text: str) 
     """The entry lands in recordings.files whatever the config's layout (added where
     missing), comments kept; through the command when the config loads before."""
     from washout_gym.envs.scenarios import ScenarioLibrary
-    from washout_gym.train.scenario_files import add_files_entry, import_recording
+    from washout_gym.train.scenarios.scenario_files import add_files_entry, import_recording
 
     renamed_recording(tmp_path, "old")
     cfg = tmp_path / "c.yaml"

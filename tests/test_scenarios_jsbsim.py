@@ -13,7 +13,7 @@ import pytest
 
 from washout_gym.envs.scenarios import ScenarioLibrary
 from washout_gym.envs.scenarios import jsbsim_flight as jsb
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.units import G0
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +130,7 @@ def test_refused_models_and_trim_failure(lib: ScenarioLibrary) -> None:
     from dataclasses import replace
 
     from washout_gym.envs.config import Reader
-    from washout_gym.envs.errors import ConfigError, ScenarioError
+    from washout_gym.envs.util.errors import ConfigError, ScenarioError
 
     with pytest.raises(ConfigError, match="sockets"):
         jsb.read_profile("x", Reader({"model": "737"}, "test.yaml", "aircraft.x."))

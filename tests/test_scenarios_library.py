@@ -8,9 +8,9 @@ import pytest
 import yaml
 
 from washout_gym.envs.config import config_root
-from washout_gym.envs.errors import ConfigError, ScenarioError
 from washout_gym.envs.scenarios import ScenarioLibrary, default_library
 from washout_gym.envs.scenarios.cache import CacheWarning
+from washout_gym.envs.util.errors import ConfigError, ScenarioError
 
 
 @pytest.fixture(scope="module")

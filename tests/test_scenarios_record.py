@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from washout_gym.envs.errors import ScenarioError
 from washout_gym.envs.scenarios import Scenario, read_recording
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.errors import ScenarioError
+from washout_gym.envs.util.units import G0
 
 
 def make(n: int = 201, dt: float = 0.01, extras: bool = True) -> Scenario:

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from washout_gym.envs.config import config_root
-from washout_gym.envs.errors import ScenarioError
 from washout_gym.envs.scenarios import read_recording
-from washout_gym.envs.units import DEG, FT, G0
+from washout_gym.envs.util.errors import ScenarioError
+from washout_gym.envs.util.units import DEG, FT, G0
 
 HEADER = "t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s"
 

@@ -10,7 +10,7 @@ import pytest
 from washout_gym.envs.scenarios import ScenarioLibrary
 from washout_gym.envs.scenarios import dryden as dr
 from washout_gym.envs.scenarios import synthetic as syn
-from washout_gym.envs.units import DEG, G0
+from washout_gym.envs.util.units import DEG, G0
 
 
 @pytest.fixture(scope="module")

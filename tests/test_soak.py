@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from washout_gym.train import soak as soak_mod
-from washout_gym.train.cli import main
+from washout_gym.train.commands.cli import main
+from washout_gym.train.diagnostics import soak as soak_mod
 
 SOAK_STEPS = int(os.environ.get("WASHOUT_SOAK_STEPS", "1000000"))
 

@@ -10,9 +10,9 @@ from typing import Any
 import pytest
 
 from washout_gym.agents import load_agent
-from washout_gym.envs.errors import CheckpointError, ConfigError
-from washout_gym.train.cli import main
-from washout_gym.train.training import read_train_config, train
+from washout_gym.envs.util.errors import CheckpointError, ConfigError
+from washout_gym.train.commands.cli import main
+from washout_gym.train.learning.training import read_train_config, train
 
 ENV = {"config": "env/spms.yaml",
        "overrides": {"scenarios": {"names": ["steps-surge-s0", "pulses-roll-s0"]},
@@ -107,15 +107,15 @@ def test_resume_without_checkpoint_and_cli_errors(tmp_path: Path, capsys) -> Non
 
 def test_context_run_with_a_bank_is_copied_and_evaluated_on_its_own(tmp_path: Path) -> None:
     """A run choosing among a bank of vectors, with the shadow reward and the validation
-    headline as its score: the experiment's copy of it (train/experiment.py) carries the bank,
-    is loadable after the run folder is gone, and acts with one weight per bank vector."""
+    headline as its score: the experiment's copy of it (train/experiment/copies.py) carries the
+    bank, is loadable after the run folder is gone, and acts with one weight per bank vector."""
     import shutil
 
     import numpy as np
 
-    from washout_gym.train.evaluation import agent_env_config, run_episodes
-    from washout_gym.train.experiment import copy_sb3_run
-    from washout_gym.train.run_config import EnvSpec
+    from washout_gym.train.common.run_config import EnvSpec
+    from washout_gym.train.evaluation.evaluation import agent_env_config, run_episodes
+    from washout_gym.train.experiment.copies import copy_sb3_run
 
     names = [p.name for p in read_train_config(tiny(tmp_path / "x")).env.build().action]
     bank = tmp_path / "bank.json"

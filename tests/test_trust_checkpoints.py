@@ -23,9 +23,9 @@ from washout_gym.agents.checkpoint import (
     save_checkpoint,
 )
 from washout_gym.agents.sb3 import SB3Agent
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.envs.reading import read_limits
-from washout_gym.train.cli import main
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.reading import read_limits
+from washout_gym.train.commands.cli import main
 
 TINY = {"scenarios": {"names": ["steps-surge-s0"]}, "max_episode_steps": 4}
 
@@ -210,7 +210,7 @@ def test_a_failed_save_leaves_the_old_checkpoint(run_dir: Path, tmp_path: Path) 
 
 
 def test_off_policy_replay_buffer_inside_last_checkpoint(tmp_path: Path) -> None:
-    from washout_gym.train.training import read_train_config, train
+    from washout_gym.train.learning.training import read_train_config, train
 
     cfg = read_train_config({
         "algo": "sac", "total_timesteps": 48, "n_envs": 2, "output": str(tmp_path / "run"),

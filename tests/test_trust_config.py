@@ -22,8 +22,8 @@ from washout_gym.envs.config import (
     load_washout,
 )
 from washout_gym.envs.config.env import merge_overrides
-from washout_gym.envs.errors import ConfigError
-from washout_gym.envs.reading import ReadLimits, current_limits, read_limits
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.envs.util.reading import ReadLimits, current_limits, read_limits
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -83,13 +83,13 @@ def test_one_merge_one_splits() -> None:
     from washout_gym.envs.scenarios import library
 
     assert scenarios.SPLITS is SPLITS and library.SPLITS is SPLITS
-    text = (REPO / "train" / "run_config.py").read_text()
+    text = (REPO / "train" / "common" / "run_config.py").read_text()
     assert "{**ov[k], **v}" not in text  # the merge lives in envs/config/env.py only
 
 
 def test_env_spec_builds_once(monkeypatch) -> None:
     from washout_gym.envs.config import reader
-    from washout_gym.train.run_config import EnvSpec
+    from washout_gym.train.common.run_config import EnvSpec
 
     calls = {"n": 0}
     orig = reader.read_text
@@ -183,7 +183,7 @@ def test_read_limits_configurable() -> None:
     import subprocess
     import sys
 
-    code = "from washout_gym.envs.reading import current_limits; print(current_limits())"
+    code = "from washout_gym.envs.util.reading import current_limits; print(current_limits())"
     for value, want in (("line_chars=5000,file_bytes=1e6", "line_chars=5000"),
                         ("nonsense=3", "WASHOUT_GYM_LIMITS: item 'nonsense=3' is not allowed")):
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

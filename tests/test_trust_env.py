@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from washout_gym.envs import EnvHorizon
-from washout_gym.envs.errors import ScenarioError
 from washout_gym.envs.sb3_vec_env import WashoutSB3VecEnv
+from washout_gym.envs.util.errors import ScenarioError
 from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 from washout_gym.envs.washout_env import WashoutTuningEnv
 

@@ -20,9 +20,9 @@ import pytest
 from washout_gym.agents.context import ContextAgent
 from washout_gym.envs.config import load_env_config
 from washout_gym.envs.cue_features import N_FEATURES
-from washout_gym.envs.errors import CheckpointError, ConfigError, InputError, ScenarioError
-from washout_gym.envs.reading import parse_float
 from washout_gym.envs.scenarios import read_recording
+from washout_gym.envs.util.errors import CheckpointError, ConfigError, InputError, ScenarioError
+from washout_gym.envs.util.reading import parse_float
 
 HEADER = "t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s"
 
@@ -180,7 +180,7 @@ def test_strict_numbers_csv_underscore_is_refused(tmp_path: Path) -> None:
 
 
 def test_strict_numbers_pose_file_underscore_is_refused(tmp_path: Path) -> None:
-    from washout_gym.train.kinematics_report import read_poses_csv
+    from washout_gym.train.diagnostics.kinematics_report import read_poses_csv
 
     p = tmp_path / "poses.csv"
     p.write_text("x,y,z,phi,theta,psi\n0,0,0,0,0,0\n0_1,0,0,0,0,0\n", encoding="utf-8")
@@ -217,8 +217,8 @@ def test_strict_reward_largest_weights_keep_the_reward_finite() -> None:
 
 @pytest.mark.parametrize("value", ["inf", "1e400", "nan", "1_000", "-1", "1.5"])
 def test_strict_limits_env_var_refuses_non_limits(value: str) -> None:
-    code = ("from washout_gym.envs.reading import current_limits\n"
-            "from washout_gym.envs.errors import ConfigError\n"
+    code = ("from washout_gym.envs.util.reading import current_limits\n"
+            "from washout_gym.envs.util.errors import ConfigError\n"
             "try:\n    current_limits()\nexcept ConfigError as e:\n    print('REFUSED', e)\n")
     env = {**os.environ, "WASHOUT_GYM_LIMITS": f"file_bytes={value}"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
@@ -243,7 +243,7 @@ def test_strict_numbers_yaml_config_underscore_or_base_is_refused(tmp_path: Path
 
 
 def test_strict_numbers_yaml_reads_numbers_as_they_look() -> None:
-    from washout_gym.envs.reading import parse_yaml
+    from washout_gym.envs.util.reading import parse_yaml
 
     data = parse_yaml("a: 010\nb: 1e-3\nc: -.5\nd: .inf\n", "<t>", ConfigError)
     assert data == {"a": 10, "b": 1e-3, "c": -0.5, "d": float("inf")}

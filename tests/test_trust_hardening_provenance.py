@@ -13,7 +13,7 @@ import yaml
 
 from washout_gym.agents import StaticAgent, load_agent
 from washout_gym.envs.config import config_root
-from washout_gym.envs.errors import CheckpointError
+from washout_gym.envs.util.errors import CheckpointError
 
 
 def _local_env(folder: Path, bank: bool = True, shadow: bool = True) -> Path:

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from washout_gym.envs.errors import InputError, ScenarioError
-from washout_gym.envs.reading import read_limits
 from washout_gym.envs.scenarios import read_recording
+from washout_gym.envs.util.errors import InputError, ScenarioError
+from washout_gym.envs.util.reading import read_limits
 
 HEADER = "t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s"
 LIFT = json.dumps({"plausibility": {"dt_s": [1e-4, 1e7], "duration_s": 1e9}})
@@ -41,7 +41,7 @@ def test_resources_env_refuses_the_lifting_recording_before_allocating(tmp_path:
     import gymnasium as gym
 
     import washout_gym.envs  # noqa: F401 - registers the ids
-    from washout_gym.train.scenario_files import import_recording
+    from washout_gym.train.scenarios.scenario_files import import_recording
 
     lib = tmp_path / "lib.yaml"
     import_recording(_lifting_recording(tmp_path), lib, split="train")
@@ -70,7 +70,7 @@ def _pose_file(path: Path, n: int) -> Path:
 
 
 def test_resources_pose_file_is_read_in_chunks(tmp_path: Path) -> None:
-    from washout_gym.train.kinematics_report import iter_pose_chunks
+    from washout_gym.train.diagnostics.kinematics_report import iter_pose_chunks
 
     p = _pose_file(tmp_path / "poses.csv", 1000)
     chunks = list(iter_pose_chunks(p, chunk=128))
@@ -84,7 +84,7 @@ def test_resources_kinematics_poses_streams_and_prints_nothing_on_a_late_error(
     p = _pose_file(tmp_path / "poses.csv", 5000)
     with open(p, "a", encoding="utf-8") as fh:
         fh.write("5,0,0,0,0,0\n")  # out of stroke, far past the first chunk
-    out = subprocess.run([sys.executable, "-m", "washout_gym.train.cli", "kinematics",
+    out = subprocess.run([sys.executable, "-m", "washout_gym.train.commands.cli", "kinematics",
                           "--poses", str(p), "--json"], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 2, out.stderr[-2000:]
@@ -93,10 +93,10 @@ def test_resources_kinematics_poses_streams_and_prints_nothing_on_a_late_error(
 
 
 def test_resources_kinematics_poses_json_is_one_list(tmp_path: Path) -> None:
-    from washout_gym.train.kinematics_report import CHUNK_POSES
+    from washout_gym.train.diagnostics.kinematics_report import CHUNK_POSES
 
     p = _pose_file(tmp_path / "poses.csv", CHUNK_POSES + 3)
-    out = subprocess.run([sys.executable, "-m", "washout_gym.train.cli", "kinematics",
+    out = subprocess.run([sys.executable, "-m", "washout_gym.train.commands.cli", "kinematics",
                           "--poses", str(p), "--json"], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -105,7 +105,7 @@ def test_resources_kinematics_poses_json_is_one_list(tmp_path: Path) -> None:
 
 
 def test_resources_plot_traces_do_not_grow_with_the_episode() -> None:
-    from washout_gym.train.evaluation import PLOT_POINTS, Trace
+    from washout_gym.train.evaluation.evaluation import PLOT_POINTS, Trace
 
     n = 3 * PLOT_POINTS + 7
     z1, z3 = np.zeros(n), np.zeros((n, 3))
@@ -118,7 +118,7 @@ def test_resources_plot_traces_do_not_grow_with_the_episode() -> None:
 
 
 def test_resources_kinematics_missing_header_is_an_input_error(tmp_path: Path) -> None:
-    from washout_gym.train.kinematics_report import read_poses_csv
+    from washout_gym.train.diagnostics.kinematics_report import read_poses_csv
 
     p = tmp_path / "empty.csv"
     p.write_text("\n\n", encoding="utf-8")

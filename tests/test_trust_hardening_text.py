@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from washout_gym.envs.errors import ScenarioError, WashoutGymError
-from washout_gym.envs.text import MAX_MESSAGE_CHARS, md_code, md_text, safe_message, show
-from washout_gym.train.cli import main
+from washout_gym.envs.util.errors import ScenarioError, WashoutGymError
+from washout_gym.envs.util.text import MAX_MESSAGE_CHARS, md_code, md_text, safe_message, show
+from washout_gym.train.commands.cli import main
 
 HEADER = "t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s"
 FORGED = "x | **+99.9 %** | forged <img src=x onerror=alert(1)> [link](http://e) `c`"
@@ -47,8 +47,8 @@ def test_markdown_md_code_cannot_be_closed_early() -> None:
 
 
 def test_markdown_report_escapes_a_forged_family(tmp_path: Path) -> None:
-    from washout_gym.train import report
-    from washout_gym.train.evaluation import evaluate
+    from washout_gym.train.evaluation import report
+    from washout_gym.train.evaluation.evaluation import evaluate
 
     rec = _recording(tmp_path / "forged.csv", family=FORGED)
     res = evaluate(["reference", "still"], split=None, recordings=[rec], plots=False,
@@ -71,8 +71,8 @@ def test_markdown_report_escapes_a_forged_family(tmp_path: Path) -> None:
 
 
 def test_markdown_report_escapes_agent_names_in_headings_and_cells(tmp_path: Path) -> None:
-    from washout_gym.train import report
-    from washout_gym.train.evaluation import evaluate
+    from washout_gym.train.evaluation import report
+    from washout_gym.train.evaluation.evaluation import evaluate
 
     rec = _recording(tmp_path / "r.csv")
     res = evaluate(["still**bold**<b>=still"], split=None, recordings=[rec], plots=False,

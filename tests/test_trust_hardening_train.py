@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from washout_gym.envs.errors import CheckpointError, ConfigError, ScenarioError
-from washout_gym.train.training import read_train_config, train
+from washout_gym.envs.util.errors import CheckpointError, ConfigError, ScenarioError
+from washout_gym.train.learning.training import read_train_config, train
 
 KEPT = ("best.zip", "last.zip", "state.json", "eval.csv", "config.yaml", "env.json")
 
@@ -52,7 +52,7 @@ def test_failed_train_rerun_without_overwrite_keeps_the_run(finished: Path) -> N
 
 def test_failed_train_rerun_through_the_cli_exits_2_and_keeps_the_run(finished: Path,
                                                                       capsys) -> None:
-    from washout_gym.train.cli import main
+    from washout_gym.train.commands.cli import main
 
     before = _snapshot(finished)
     status = main(["train", "--config", str(finished / "config.yaml"), "--no-progress"])

@@ -14,9 +14,9 @@ import pytest
 import yaml
 
 from washout_gym.envs.config import config_root
-from washout_gym.envs.errors import InputError, ScenarioError
-from washout_gym.envs.io import folder_in_use, folder_lock
-from washout_gym.train.scenario_files import import_recording
+from washout_gym.envs.util.errors import InputError, ScenarioError
+from washout_gym.envs.util.io import folder_in_use, folder_lock
+from washout_gym.train.scenarios.scenario_files import import_recording
 
 HEADER = "t_s,fx_m_s2,fy_m_s2,fz_m_s2,p_rad_s,q_rad_s,r_rad_s"
 
@@ -175,7 +175,7 @@ def _hold_folder(folder: str, ready, done) -> None:  # noqa: ANN001
 
 
 def test_concurrent_evaluations_into_one_output_are_refused(tmp_path: Path) -> None:
-    from washout_gym.train.cli import main
+    from washout_gym.train.commands.cli import main
 
     out = tmp_path / "results"
     ctx = multiprocessing.get_context("fork")
@@ -213,7 +213,7 @@ def test_folder_in_use_is_reentrant_in_one_process(tmp_path: Path) -> None:
 
 def test_export_into_the_installed_package_or_a_link_is_refused(tmp_path: Path) -> None:
     from washout_gym.envs.scenarios import ScenarioLibrary
-    from washout_gym.train.scenario_files import export_scenario
+    from washout_gym.train.scenarios.scenario_files import export_scenario
 
     sc = ScenarioLibrary.from_config("pkg:scenarios.yaml").get("steps-surge-s0")
     with pytest.raises(ScenarioError, match="inside the installed washout-gym package"):

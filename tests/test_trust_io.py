@@ -1,4 +1,4 @@
-"""Crash safety of the writers (envs/io.py): temporary files of a killed writer are removed on
+"""Crash safety of the writers (envs/util/io.py): temporary files of a killed writer are removed on
 the next write, a live writer's are not, a run folder is used by one training at a time."""
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ from pathlib import Path
 
 import pytest
 
-from washout_gym.envs.errors import CheckpointError
-from washout_gym.envs.io import atomic_write_json, exclusive_lock, remove_stale_temps
+from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.io import atomic_write_json, exclusive_lock, remove_stale_temps
 
 HANG = textwrap.dedent("""
     import sys, time
-    from washout_gym.envs.io import atomic_path
+    from washout_gym.envs.util.io import atomic_path
     with atomic_path(sys.argv[1]) as tmp:
         tmp.write_text("half")
         print(tmp, flush=True)
@@ -63,7 +63,7 @@ def test_young_temps_are_left_alone(tmp_path: Path) -> None:
 
 
 def test_one_training_per_run_folder(tmp_path: Path) -> None:
-    from washout_gym.train.training import read_train_config, train
+    from washout_gym.train.learning.training import read_train_config, train
 
     run = tmp_path / "run"
     cfg = read_train_config({

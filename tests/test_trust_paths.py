@@ -17,8 +17,8 @@ import yaml
 from washout_gym.agents import load_agent
 from washout_gym.envs.config import config_root, load_env_config
 from washout_gym.envs.config.paths import portable_path, resolve_path
-from washout_gym.envs.errors import CheckpointError, ConfigError
 from washout_gym.envs.scenarios import ScenarioLibrary
+from washout_gym.envs.util.errors import CheckpointError, ConfigError
 from washout_gym.envs.washout_env import WashoutTuningEnv
 
 REPO = Path(__file__).resolve().parents[1]
@@ -93,7 +93,7 @@ def _washout_copy(path: Path, name: str) -> Path:
 
 
 def _train_residual(base: Path) -> Path:
-    from washout_gym.train.training import read_train_config, train
+    from washout_gym.train.learning.training import read_train_config, train
 
     (base / "tuned").mkdir(parents=True)
     _washout_copy(base / "tuned" / "washout.yaml", "tuned-here")
@@ -152,7 +152,7 @@ def test_old_run_metadata_without_hashes(tmp_path: Path) -> None:
 
 
 def test_residual_config_needs_its_tuned_reference(tmp_path: Path) -> None:
-    from washout_gym.train.training import read_train_config
+    from washout_gym.train.learning.training import read_train_config
 
     with pytest.raises(ConfigError, match=r"reference_from_tuning.*washout-gym experiment"):
         read_train_config("train/ppo_residual.yaml")
@@ -204,7 +204,7 @@ def test_an_implicit_default_is_the_shipped_config(tmp_path: Path, monkeypatch,
     """A file named like a shipped config in the working directory does not make a command
     the user gave no config name ambiguous: the implicit default is the shipped one (the
     ambiguity error is for names the user typed)."""
-    from washout_gym.train.cli import main
+    from washout_gym.train.commands.cli import main
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "scenarios.yaml").write_text("not: a scenarios config\n")

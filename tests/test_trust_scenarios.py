@@ -16,12 +16,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from washout_gym.envs.errors import ScenarioError
-from washout_gym.envs.reading import read_limits
 from washout_gym.envs.scenarios import Scenario, ScenarioCache, read_recording
 from washout_gym.envs.scenarios import record as record_mod
 from washout_gym.envs.scenarios.validation import ImplausibleScenario
-from washout_gym.envs.units import DEG, FT, G0
+from washout_gym.envs.util.errors import ScenarioError
+from washout_gym.envs.util.reading import read_limits
+from washout_gym.envs.util.units import DEG, FT, G0
 
 N = 400
 DT = 0.1

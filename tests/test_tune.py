@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 
 from washout_gym.agents import StaticAgent
-from washout_gym.envs.errors import ConfigError
-from washout_gym.train.tuning import read_tune_config, run_tuning
+from washout_gym.envs.action import action_to_params
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.train.tuning.static import read_tune_config, run_tuning
 
 ENV = {"config": "env/spms_static.yaml",
        "overrides": {"scenarios": {"names": ["steps-surge-s0"]}, "max_episode_steps": 20}}
@@ -54,7 +55,7 @@ def test_washout_yaml_is_the_tuned_vector(tmp_path: Path) -> None:
     import numpy as np
 
     from washout_gym.envs.config.env import load_env_config
-    from washout_gym.train.cli import main
+    from washout_gym.train.commands.cli import main
 
     cfg = read_tune_config({"env": ENV, "budget": 3, "population": 2,
                             "output": str(tmp_path / "t")})
@@ -63,9 +64,9 @@ def test_washout_yaml_is_the_tuned_vector(tmp_path: Path) -> None:
     assert main(["tune", "--export-washout", str(tmp_path / "t" / "best.json")]) == 0
     agent = StaticAgent.load(tmp_path / "t" / "best.json")
     env = cfg.env.build()
-    tuned = env.action_to_params(agent.action[None])[0]
+    tuned = action_to_params(env, agent.action[None])[0]
     res = load_env_config("env/spms.yaml", reference=str(tmp_path / "t" / "washout.yaml"))
-    assert np.allclose(res.action_to_params(np.zeros((1, len(res.action))))[0], tuned)
+    assert np.allclose(action_to_params(res, np.zeros((1, len(res.action))))[0], tuned)
 
 
 def test_headline_objective(tmp_path: Path) -> None:
@@ -118,7 +119,7 @@ def test_bank_per_family_from_training_only(tmp_path: Path) -> None:
 
 def test_channel_band_contexts() -> None:
     from washout_gym.envs.config.env import load_env_config
-    from washout_gym.train.tuning import contexts_of
+    from washout_gym.train.tuning.static import contexts_of
 
     cfg = load_env_config("env/spms_static.yaml")
     names = ["steps-roll-s0", "sines_high-surge-s0", "sines_low-heave-s0", "sines-yaw-s0"]
@@ -128,7 +129,7 @@ def test_channel_band_contexts() -> None:
 def test_length_buckets_cover_every_index() -> None:
     import numpy as np
 
-    from washout_gym.train.tuning import length_buckets
+    from washout_gym.train.tuning.static import length_buckets
 
     lengths = np.array([100, 6000, 100, 2000, 6000, 100])
     b = length_buckets(lengths, fixed=1.0)

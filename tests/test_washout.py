@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from washout_gym.envs.config import PARAM_INDEX, PARAM_NAMES, load_washout
 from washout_gym.envs.physics.frames import gravity_specific_force_body, rotation_matrix
 from washout_gym.envs.physics.washout import FSAAWashout, body_to_s_cs
-from washout_gym.envs.units import DEG, G0
+from washout_gym.envs.util.units import DEG, G0
 
 DT = 0.01
 REF = load_washout().vector()

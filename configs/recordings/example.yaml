@@ -2,7 +2,7 @@
 # `recordings` of scenarios.yaml): a 787-8 coordinated turn, 45 s decimated to 10 Hz, flown
 # with a seed that no library family uses, so that it is neither a copy of a training flight
 # nor of another held-out one. Made by `make recordings` (python -m
-# washout_gym.train.fly_recordings recordings/example.yaml).
+# washout_gym.train.scenarios.fly_recordings recordings/example.yaml).
 library: ../scenarios.yaml
 dt_s: 0.1
 digits: 7

@@ -1,6 +1,6 @@
 # Flights of the held-out aircraft types (A320, T-6A) that are NOT in the scenario library:
 # "recordings of aircraft it never saw", for the final check (evaluate them as recordings).
-# Made by `make recordings` (= python -m washout_gym.train.fly_recordings), which
+# Made by `make recordings` (= python -m washout_gym.train.scenarios.fly_recordings), which
 # flies each flight in JSBSim with the library's profile of its aircraft, resamples it to
 # dt_s, and writes one CSV per flight (docs/recordings.md, with a `# family:` header) into
 # `output` (relative to this file). Seeds and parameters differ from every library flight of

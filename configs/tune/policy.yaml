@@ -1,4 +1,4 @@
-# Closed-loop policy search (washout-gym tune --policy; train/policy_search.py, issue 18):
+# Closed-loop policy search (washout-gym tune --policy; train/tuning/policy_search.py, issue 18):
 # CMA-ES over a linear policy a = clip(W z + b, -1, 1) acting every 0.5 s around the tuned
 # static vector (env/spms_tuned.yaml: a = 0 is docs/results/agents/tuned.json), z the
 # standardised cue features and the cab's pose and velocity. Warm start W = b = 0 (= tuned).

@@ -33,7 +33,7 @@ from washout_gym.envs.physics.hexapod import Hexapod
 from washout_gym.envs.physics.limiter import lower_acceleration_limits, parabolic_velocity_limit
 from washout_gym.envs.physics.perception import canal_polynomials, otolith_polynomials
 from washout_gym.envs.physics.washout import FSAAWashout
-from washout_gym.envs.units import DEG, FT, G0
+from washout_gym.envs.util.units import DEG, FT, G0
 
 OUT = Path(__file__).resolve().parent
 DT = 0.01

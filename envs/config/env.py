@@ -15,8 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from washout_gym.envs.action import ActionParameter
+from washout_gym.envs.config.action import ActionParameter
 from washout_gym.envs.config.motion_command import MotionCommand, read_motion_command
+from washout_gym.envs.config.observation import BLOCK_NAMES
 from washout_gym.envs.config.paths import canonical_path, resolve_path
 from washout_gym.envs.config.reader import Reader, load_yaml
 from washout_gym.envs.config.sim import SimConfig, read_sim_config
@@ -27,8 +28,8 @@ from washout_gym.envs.config.washout import (
     WashoutParams,
     load_reference,
 )
-from washout_gym.envs.errors import ConfigError, UnknownOverrideError
 from washout_gym.envs.limits import LIMIT_WEIGHT_MAX
+from washout_gym.envs.util.errors import ConfigError, UnknownOverrideError
 
 SAMPLING: tuple[str, ...] = ("uniform", "family")
 """How an env draws the scenario of a new episode from its pool: uniformly, or a family
@@ -121,7 +122,8 @@ class EnvConfig:
     terminate_on: tuple[str, ...]
     max_episode_steps: int
     observation: tuple[str, ...] | None = None
-    """The observation blocks (:data:`~washout_gym.envs.observation.BLOCK_NAMES`; None: all)."""
+    """The observation blocks (:data:`~washout_gym.envs.config.observation.BLOCK_NAMES`; None:
+    all)."""
     bank: ActionBank | None = None
     """The action bank (None: the action is residual around the reference, one entry per
     exposed parameter)."""
@@ -156,13 +158,6 @@ class EnvConfig:
     def reference_vector(self) -> np.ndarray:
         """``(P,)`` the reference washout parameters (:data:`PARAM_NAMES` order, SI)."""
         return self.reference.vector()
-
-    def action_to_params(self, actions: np.ndarray) -> np.ndarray:
-        """``(B, d)`` actions in [-1, 1] -> ``(B, P)`` full parameter vectors
-        (:meth:`washout_gym.envs.action.ActionMap.to_params`)."""
-        from washout_gym.envs.action import ActionMap
-
-        return ActionMap(self.action, self.reference).to_params(actions)
 
 
 OVERRIDE_KEYS = ("sim", "reference", "decision_interval", "static", "scenarios", "action",
@@ -356,8 +351,6 @@ def _read_reward(rw: Reader) -> RewardWeights:
 
 def _read_observation(r: Reader) -> tuple[str, ...] | None:
     """The ``observation:`` mapping (``blocks``: a list of block names; absent: all)."""
-    from washout_gym.envs.observation import BLOCK_NAMES
-
     if not r.has("observation"):
         return None
     o = r.sub("observation")
@@ -375,8 +368,8 @@ def _read_bank(r: Reader, params: list[ActionParameter]) -> ActionBank:
     """The ``action_bank:`` mapping (read by ``r``): ``file`` (a bank.json of
     ``washout-gym tune --bank``) and ``temperature``; its vectors must be over the env's
     exposed parameters, in order."""
-    from washout_gym.envs.reading import read_json, real_array
-    from washout_gym.envs.text import quote
+    from washout_gym.envs.util.reading import read_json, real_array
+    from washout_gym.envs.util.text import quote
 
     b = r
     path = b.path("file", what="action bank file")

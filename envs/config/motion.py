@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from washout_gym.envs.config.reader import Reader, load_yaml
-from washout_gym.envs.errors import ConfigError
-from washout_gym.envs.units import LENGTH_UNITS
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.envs.util.units import LENGTH_UNITS
 
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 """The six motion axes. Translations x, y, z [m] in the simulator frame S (z up); rotations

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from washout_gym.envs.config.reader import Reader
 from washout_gym.envs.config.sim import SimConfig
-from washout_gym.envs.errors import ConfigError
+from washout_gym.envs.util.errors import ConfigError
 
 MODES: tuple[str, ...] = ("none", "residual", "direct")
 """The motion-command modes (:mod:`washout_gym.envs.physics.motion_command`), in the order of

@@ -27,8 +27,8 @@ import os
 from importlib import resources
 from pathlib import Path
 
-from washout_gym.envs.errors import ConfigError, WashoutGymError
-from washout_gym.envs.text import quote
+from washout_gym.envs.util.errors import ConfigError, WashoutGymError
+from washout_gym.envs.util.text import quote
 
 PKG = "pkg:"
 """Prefix naming a shipped config."""

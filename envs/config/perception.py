@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from washout_gym.envs.config.reader import Reader, load_yaml
-from washout_gym.envs.units import DEG
+from washout_gym.envs.util.units import DEG
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,9 @@
 """Reading YAML strictly: loading a config file and :class:`Reader`.
 
 Every YAML file of washout-gym is read through :func:`load_yaml` (bounded and strict:
-:mod:`washout_gym.envs.reading`) and then :class:`Reader`, which rejects unknown keys, missing
+:mod:`washout_gym.envs.util.reading`) and then :class:`Reader`, which rejects unknown keys, missing
 keys, wrong types and out-of-range values with a :class:`ConfigError` that names the file, the
-key, the value (quoted short, :func:`~washout_gym.envs.text.quote`) and what is allowed. Paths
+key, the value (quoted short, :func:`~washout_gym.envs.util.text.quote`) and what is allowed. Paths
 written in a file are resolved by the rule of :mod:`washout_gym.envs.config.paths` (relative to
 that file; ``pkg:NAME`` for a shipped config). The loaders of the sibling modules turn the files
 into frozen, typed config objects whose quantities are SI.
@@ -24,9 +24,9 @@ from washout_gym.envs.config.paths import (  # noqa: F401 - config_root re-expor
     resolve_path,
     source_base,
 )
-from washout_gym.envs.errors import ConfigError
-from washout_gym.envs.reading import parse_yaml, read_text
-from washout_gym.envs.text import escape_controls, quote
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.envs.util.reading import parse_yaml, read_text
+from washout_gym.envs.util.text import escape_controls, quote
 
 
 def resolve_config_path(path: str | Path, base: Path | None = None) -> Path:

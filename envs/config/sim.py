@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from washout_gym.envs.config.motion import FSAAConfig, SPMSConfig, load_fsaa, load_spms
 from washout_gym.envs.config.perception import PerceptionConfig, load_perception
 from washout_gym.envs.config.reader import Reader
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.units import G0
 
 LIMIT_METHODS = ("exact", "seed")
 TRANSLATIONAL_SCHEMES = ("exact", "seed")

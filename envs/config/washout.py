@@ -10,8 +10,8 @@ import numpy as np
 
 from washout_gym.envs.config.motion import AXES
 from washout_gym.envs.config.reader import Reader, load_yaml
-from washout_gym.envs.errors import ConfigError
-from washout_gym.envs.units import DEG
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.envs.util.units import DEG
 
 PARAM_NAMES: tuple[str, ...] = (
     "gain_x", "gain_y", "gain_z",
@@ -131,7 +131,7 @@ def load_reference(path: str | Path) -> WashoutParams:
 
     The result's ``source`` is ``path`` itself (so provenance hashes the agent file)."""
     from washout_gym.envs.config.paths import resolve_path
-    from washout_gym.envs.reading import read_json
+    from washout_gym.envs.util.reading import read_json
 
     p = resolve_path(path, what="washout parameter file")
     if p.suffix.lower() != ".json":

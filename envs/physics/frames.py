@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.envs.physics.jit import A2, A3, F8, c64, kernel
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.units import G0
 
 Array = NDArray[np.float64]
 

@@ -160,7 +160,7 @@ def threads(requested: int = 0) -> int:
         try:
             n = int(raw) if raw else 0
         except ValueError:
-            from washout_gym.envs.errors import ConfigError
+            from washout_gym.envs.util.errors import ConfigError
 
             raise ConfigError(f"${THREADS_ENV} must be a whole number of threads (0: all "
                               f"cores), got {raw!r}") from None

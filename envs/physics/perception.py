@@ -48,7 +48,7 @@ from washout_gym.envs.physics.filters import (
     filter3_step,
 )
 from washout_gym.envs.physics.jit import A2, B1, F8, Record, c64, kernel, records, struct
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.units import G0
 
 Array = NDArray[np.float64]
 

@@ -89,7 +89,7 @@ from washout_gym.envs.physics.filters import (
 )
 from washout_gym.envs.physics.frames import body_rates_cs, euler_rates_cs
 from washout_gym.envs.physics.jit import A2, F8, I1, Record, c64, kernel, records, struct
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.units import G0
 
 Array = NDArray[np.float64]
 

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.io import atomic_write_bytes
+from washout_gym.envs.util.io import atomic_write_bytes
 
 Array = NDArray[np.float64]
 
@@ -74,7 +74,7 @@ class ScenarioBank:
 
     def ensure(self, names: Sequence[str]) -> None:
         """Make sure every scenario of ``names`` is in the bank (unknown names raise
-        :class:`~washout_gym.envs.errors.ScenarioError` listing close matches)."""
+        :class:`~washout_gym.envs.util.errors.ScenarioError` listing close matches)."""
         missing = [n for n in dict.fromkeys(names) if n not in self.index]
         if not missing:
             return

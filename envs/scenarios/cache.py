@@ -5,7 +5,7 @@ Location: ``cache_dir`` if given, else ``$WASHOUT_GYM_CACHE``, else
 The key hashes everything that determines a trace: aircraft profile, manoeuvre, drawn
 parameters, seed, the jsbsim package version and :data:`GENERATOR_VERSION` (bump it whenever
 the flight scripts change). Entries are scenario NPZ files written atomically
-(:mod:`washout_gym.envs.io`) with a digest that is verified on load, and like every scenario
+(:mod:`washout_gym.envs.util.io`) with a digest that is verified on load, and like every scenario
 they pass the plausibility checks; a damaged entry is regenerated with a warning, never
 returned.
 
@@ -26,9 +26,9 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from washout_gym.envs.errors import ScenarioError
-from washout_gym.envs.io import exclusive_lock
 from washout_gym.envs.scenarios.record import Scenario
+from washout_gym.envs.util.errors import ScenarioError
+from washout_gym.envs.util.io import exclusive_lock
 
 GENERATOR_VERSION = "jsbsim-flight/3"
 """Version of the flight scripts; part of every cache key (3: the attitude held in the principal

@@ -36,7 +36,7 @@ import numpy as np
 
 from washout_gym.envs.config import Reader
 from washout_gym.envs.scenarios.record import Array, Scenario
-from washout_gym.envs.units import FT, G0
+from washout_gym.envs.util.units import FT, G0
 
 
 @dataclass(frozen=True)

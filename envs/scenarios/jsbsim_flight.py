@@ -46,9 +46,9 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.config import Reader
-from washout_gym.envs.errors import ConfigError, ScenarioError
 from washout_gym.envs.scenarios.record import Scenario
-from washout_gym.envs.units import DEG, FT
+from washout_gym.envs.util.errors import ConfigError, ScenarioError
+from washout_gym.envs.util.units import DEG, FT
 
 KT = 1852.0 / 3600.0
 """One knot [m/s]."""

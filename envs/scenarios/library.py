@@ -12,7 +12,7 @@ only held-out families may fly it, and no training profile may use its model. A 
 lists its seeds per split, ``train``, ``validation`` (model selection; reported as split
 ``train`` with ``validation: true``) and ``heldout``. ``names("train")`` excludes the validation
 scenarios. Training and tuning are kept off the held-out set where their configs are read and
-where a run starts (:func:`washout_gym.train.run_config.check_not_heldout`); model selection
+where a run starts (:func:`washout_gym.train.common.run_config.check_not_heldout`); model selection
 uses the validation split only.
 
 Randomness: the generator of a synthetic scenario is ``numpy.random.default_rng`` of a
@@ -35,14 +35,14 @@ import numpy as np
 from washout_gym.envs.config import Reader, load_yaml
 from washout_gym.envs.config.env import SCENARIO_SPLITS, SPLITS
 from washout_gym.envs.config.paths import resolve_path
-from washout_gym.envs.errors import ConfigError, ScenarioError
 from washout_gym.envs.scenarios import dryden as dryden_mod
 from washout_gym.envs.scenarios import jsbsim_flight as jsb
 from washout_gym.envs.scenarios import synthetic as syn
 from washout_gym.envs.scenarios.cache import ScenarioCache
 from washout_gym.envs.scenarios.record import Scenario
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S, read_recording
-from washout_gym.envs.text import check_name, quote
+from washout_gym.envs.util.errors import ConfigError, ScenarioError
+from washout_gym.envs.util.text import check_name, quote
 
 SYNTHETIC_GENERATORS: tuple[str, ...] = (*syn.GENERATORS, "dryden")
 
@@ -364,8 +364,8 @@ class ScenarioLibrary:
 
     def build_all(self, progress: bool = True, split: str = "all") -> dict[str, Scenario]:
         """Build (or load) every scenario of ``split``, reporting progress (a bar on a
-        terminal, plain lines in a log: :mod:`washout_gym.envs.progress`)."""
-        from washout_gym.envs.progress import track
+        terminal, plain lines in a log: :mod:`washout_gym.envs.util.progress`)."""
+        from washout_gym.envs.util.progress import track
 
         return {n: self.get(n) for n in track(self.names(split), "scenarios", "scenarios",
                                               enabled=progress, leave=False)}

@@ -24,7 +24,7 @@ Every scenario, however it is made (in code, from a recording, from a scenario N
 cache), passes the same checks when it is constructed: its structure here, its plausibility as
 aircraft motion in SI units in :mod:`washout_gym.envs.scenarios.validation` (explicit
 allowances in ``params["plausibility"]``), and its name and family are printable names
-(:func:`washout_gym.envs.text.check_name`).
+(:func:`washout_gym.envs.util.text.check_name`).
 
 Files: :meth:`Scenario.to_npz` / :meth:`Scenario.from_npz` (exact, with a SHA-256 digest that is
 checked on load; members checked by name, type and declared size before they are read) and
@@ -47,9 +47,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.errors import ScenarioError
-from washout_gym.envs.io import atomic_write_bytes
-from washout_gym.envs.reading import (
+from washout_gym.envs.scenarios.attitude import interpolate_euler, principal_euler
+from washout_gym.envs.scenarios.validation import (
+    ImplausibleScenario,
+    check_plausible,
+    limits_of,
+    with_prefix,
+)
+from washout_gym.envs.util.errors import ScenarioError
+from washout_gym.envs.util.io import atomic_write_bytes
+from washout_gym.envs.util.reading import (
     check_samples,
     current_limits,
     nesting_depth,
@@ -58,15 +65,8 @@ from washout_gym.envs.reading import (
     parse_json,
     read_npy,
 )
-from washout_gym.envs.scenarios.attitude import interpolate_euler, principal_euler
-from washout_gym.envs.scenarios.validation import (
-    ImplausibleScenario,
-    check_plausible,
-    limits_of,
-    with_prefix,
-)
-from washout_gym.envs.text import check_name, number, quote
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.text import check_name, number, quote
+from washout_gym.envs.util.units import G0
 
 Array = NDArray[np.float64]
 
@@ -320,7 +320,7 @@ class Scenario:
                 if size > lim.samples * 24 + 4096:
                     raise ScenarioError(f"{p}: entry {k!r} declares {size} bytes, more than "
                                         f"{lim.samples} samples (limit 'samples' of "
-                                        f"washout_gym.envs.reading)")
+                                        f"washout_gym.envs.util.reading)")
             meta_arr = read_npy(zf, "meta.npy", str(p), ScenarioError, kinds="U")
             data = {k: read_npy(zf, f"{k}.npy", str(p), ScenarioError, kinds="f")
                     for k in members if k != "meta"}

@@ -19,7 +19,7 @@ quantity                     meaning (body axes x fwd, y right, units allowed
 CSV: UTF-8 (a byte-order mark is dropped); ``#`` lines are comments; before the header,
 ``# name: ...``, ``# family: ...``, ``# source: ...`` and ``# params: {json}`` set the
 scenario's metadata. NPZ: one 1-D real array per column, keyed by the column name (or a file
-written by :meth:`Scenario.to_npz`). Both are read within :mod:`washout_gym.envs.reading`'s
+written by :meth:`Scenario.to_npz`). Both are read within :mod:`washout_gym.envs.util.reading`'s
 limits (file size, line length, archive members checked by name, type and declared size before
 they are read, JSON nesting).
 
@@ -41,17 +41,6 @@ from typing import Any
 
 import numpy as np
 
-from washout_gym.envs.errors import ScenarioError
-from washout_gym.envs.reading import (
-    check_samples,
-    current_limits,
-    iter_lines,
-    npy_member_names,
-    open_archive,
-    parse_float,
-    parse_json,
-    read_npy,
-)
 from washout_gym.envs.scenarios.attitude import interpolate_euler
 from washout_gym.envs.scenarios.record import SOURCES, Scenario
 from washout_gym.envs.scenarios.validation import (
@@ -61,8 +50,19 @@ from washout_gym.envs.scenarios.validation import (
     limits_of,
     with_prefix,
 )
-from washout_gym.envs.text import check_name, number, quote
-from washout_gym.envs.units import DEG, FT, G0
+from washout_gym.envs.util.errors import ScenarioError
+from washout_gym.envs.util.reading import (
+    check_samples,
+    current_limits,
+    iter_lines,
+    npy_member_names,
+    open_archive,
+    parse_float,
+    parse_json,
+    read_npy,
+)
+from washout_gym.envs.util.text import check_name, number, quote
+from washout_gym.envs.util.units import DEG, FT, G0
 
 UNITS: dict[str, dict[str, float]] = {
     "t": {"s": 1.0, "ms": 1e-3},
@@ -187,7 +187,7 @@ def _read_csv(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, dict[str, 
         count += 1
         if count > max_rows:
             raise ScenarioError(f"{p}: more than {max_rows} rows (limit 'samples' of "
-                                f"washout_gym.envs.reading)")
+                                f"washout_gym.envs.util.reading)")
         if len(rows) >= _CHUNK_ROWS:  # 8 bytes a value, not a Python float object
             chunks.append(np.array(rows, dtype=np.float64))
             line_chunks.append(np.array(row_lines, dtype=np.int64))
@@ -312,7 +312,7 @@ def _read_npz_columns(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, di
                 raise ScenarioError(f"{p}: column {quote(k)} declares "
                                     f"{zf.getinfo(f'{k}.npy').file_size} bytes, more than "
                                     f"{current_limits().samples} samples (limit 'samples' of "
-                                    f"washout_gym.envs.reading)")
+                                    f"washout_gym.envs.util.reading)")
         arrays = {k: read_npy(zf, f"{k}.npy", str(p), ScenarioError, kinds="iuf")
                   for k in names}
     lengths = {k: a.shape for k, a in arrays.items()}
@@ -327,7 +327,7 @@ def _read_npz_columns(p: Path) -> tuple[list[Column], np.ndarray, np.ndarray, di
                                 f"(truncated file?)")
     if n is not None and n > current_limits().samples:
         raise ScenarioError(f"{p}: more than {current_limits().samples} samples (limit "
-                            f"'samples' of washout_gym.envs.reading)")
+                            f"'samples' of washout_gym.envs.util.reading)")
     data = np.stack([arrays[c.name].astype(np.float64) for c in cols], axis=1)
     # NPZ rows are reported as samples (0-based); there are no line numbers
     return cols, data, -np.arange(data.shape[0]) - 1, {}

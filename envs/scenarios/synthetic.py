@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.config import Reader
-from washout_gym.envs.errors import ConfigError
 from washout_gym.envs.scenarios.record import Array, Scenario
-from washout_gym.envs.units import DEG, G0
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.envs.util.units import DEG, G0
 
 AXES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 TRANSLATIONAL = AXES[:3]

@@ -44,7 +44,7 @@ A real flight outside a default (a sustained 6 g turn, an inverted pass, a spin)
 {"plausibility": {"median_specific_force_g": [0.5, 7.0]}}`` (or ``read_recording(path,
 plausibility={...})``, or ``# params: {"plausibility": {...}}`` in a CSV). Every error names the
 check, the value found and the limit. An allowance widens a plausibility check only, never a
-resource limit (:class:`~washout_gym.envs.reading.ReadLimits`: a recording allowed a 10^6 s
+resource limit (:class:`~washout_gym.envs.util.reading.ReadLimits`: a recording allowed a 10^6 s
 duration still cannot be resampled to more than ``samples`` samples); those stay the user's,
 through ``$WASHOUT_GYM_LIMITS`` or ``read_limits``.
 """
@@ -59,10 +59,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.errors import ScenarioError
 from washout_gym.envs.scenarios.attitude import window_rotations
-from washout_gym.envs.text import number, quote
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.errors import ScenarioError
+from washout_gym.envs.util.text import number, quote
+from washout_gym.envs.util.units import G0
 
 Array = NDArray[np.float64]
 

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from washout_gym.agents import load_agent
-from washout_gym.envs.io import atomic_write_text
-from washout_gym.train.evaluation import agent_env_config, run_batch
-from washout_gym.train.run_config import EnvSpec
+from washout_gym.envs.util.io import atomic_write_text
+from washout_gym.train.evaluation.evaluation import agent_env_config, run_batch
+from washout_gym.train.common.run_config import EnvSpec
 
 NAMES = ["attack_a4-go_around-s2", "dryden-light-s2", "heavy_b747-go_around-s2",
          "light_c182-turbulence-s2", "transport_turn-s2", "trijet_md11-go_around-s2",

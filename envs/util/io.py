@@ -1,0 +1,252 @@
+"""Atomic file writes: every results file, checkpoint, cache entry and recording washout-gym
+writes goes through here.
+
+A file is written to a temporary file in the same folder (``.<name>.tmp-<random><suffix>``),
+flushed to disk (``fsync``), moved over the target with :func:`os.replace` (atomic on POSIX and
+Windows) and the folder is synced, so a reader, or a run interrupted by Ctrl-C, SIGKILL or a
+power cut, sees either the old file or the complete new one, never half a file.
+
+While a temporary file is being written its writer holds an exclusive ``flock`` on it. A
+temporary file left behind by a killed writer (its lock died with the process) is removed the
+next time the same target is written, or by :func:`remove_stale_temps`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import glob
+import io
+import json
+import os
+import tempfile
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import IO, Any
+
+import yaml
+
+try:  # POSIX; elsewhere stale temporary files are recognised by age alone
+    import fcntl
+except ImportError:  # pragma: no cover - Windows
+    fcntl = None  # type: ignore[assignment]
+
+TEMP_MARK = ".tmp-"
+"""Part of every temporary file name: ``.<target name>.tmp-<random><suffix>``."""
+
+STALE_AFTER_S = 2.0
+"""A temporary file younger than this is never removed (its writer may not hold its lock yet).
+Without ``flock`` (Windows) a temporary file is stale after an hour."""
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; on success sync it and move it over ``path``.
+
+    ``suffix``: the temporary file's suffix (default: the target's, e.g. ``.zip``, which SB3
+    and matplotlib need to pick their format). On an exception (also KeyboardInterrupt) the
+    temporary file is removed and the target is left untouched.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(target.parent, target.name)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}{TEMP_MARK}",
+                                    suffix=suffix or target.suffix, dir=target.parent)
+    tmp = Path(tmp_name)
+    try:
+        if fcntl is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        # mkstemp creates the file 0600; give the result the permissions a plain open() would
+        os.chmod(tmp, 0o666 & ~_umask())
+        yield tmp
+        os.fsync(fd)  # the same file (inode) the body wrote through its own handle
+        os.replace(tmp, target)
+        _fsync_dir(target.parent)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    finally:
+        os.close(fd)
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (POSIX; a no-op where folders cannot be opened)."""
+    try:
+        dfd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(dfd)
+    except OSError:
+        pass
+    finally:
+        os.close(dfd)
+
+
+def remove_stale_temps(folder: str | Path, target_name: str | None = None,
+                       min_age_s: float = STALE_AFTER_S) -> list[Path]:
+    """Remove the temporary files in ``folder`` (of ``target_name`` only, if given) whose
+    writer is gone: unlocked and older than ``min_age_s`` (0 is safe for a caller that holds
+    the folder's own lock, so no writer can be starting there). Returns what was removed."""
+    folder = Path(folder)
+    pattern = f".{glob.escape(target_name)}{TEMP_MARK}*" if target_name else \
+        f".*{TEMP_MARK}*"
+    removed: list[Path] = []
+    now = time.time()
+    try:
+        candidates = list(folder.glob(pattern))
+    except OSError:
+        return removed
+    for p in candidates:
+        try:
+            age = now - p.stat().st_mtime
+            if age < min_age_s or (fcntl is None and age < 3600.0):
+                continue
+            if fcntl is not None:
+                with open(p, "rb") as fh:
+                    try:
+                        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    except OSError:
+                        continue  # a live writer holds it
+                    p.unlink()
+            else:  # pragma: no cover - Windows
+                p.unlink()
+            removed.append(p)
+        except OSError:
+            continue
+    return removed
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+    return Path(path)
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_json(path: str | Path, data: Any) -> Path:
+    """Write ``data`` as indented JSON atomically."""
+    return atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False) + "\n")
+
+
+def atomic_write_yaml(path: str | Path, data: Any, header: str = "") -> Path:
+    """Write ``data`` as YAML (block style, key order kept) atomically."""
+    body = yaml.safe_dump(data, sort_keys=False, default_flow_style=False)
+    return atomic_write_text(path, header + body)
+
+
+def atomic_write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]],
+                     fieldnames: Sequence[str] | None = None) -> Path:
+    """Write ``rows`` (dicts) as CSV atomically; columns are ``fieldnames`` or the union of
+    the rows' keys in first-seen order."""
+    if fieldnames is None:
+        seen: dict[str, None] = {}
+        for r in rows:
+            for k in r:
+                seen.setdefault(k, None)
+        fieldnames = list(seen)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(fieldnames), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: _csv_value(r.get(k, "")) for k in fieldnames})
+    return atomic_write_text(path, buf.getvalue())
+
+
+def _csv_value(v: Any) -> Any:
+    if isinstance(v, float):
+        return repr(v)
+    return v
+
+
+def atomic_save_figure(fig: Any, path: str | Path, dpi: int = 110) -> Path:
+    """Save a matplotlib figure atomically (PNG by the target's suffix)."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png",
+                    bbox_inches="tight")
+    return Path(path)
+
+
+@contextlib.contextmanager
+def exclusive_lock(path: str | Path, blocking: bool = True) -> Iterator[IO[bytes] | None]:
+    """Hold an exclusive ``flock`` on the lock file ``path`` (created if missing) for the
+    duration of the block. With ``blocking=False`` yields None at once when another process
+    holds it. The lock dies with the process, so a killed holder never blocks anyone."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fh = open(p, "ab")
+    try:
+        if fcntl is not None:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+            except BlockingIOError:
+                yield None
+                return
+        yield fh
+    finally:
+        fh.close()
+
+
+_HELD: dict[Path, int] = {}
+
+
+@contextlib.contextmanager
+def folder_in_use(folder: str | Path, what: str, error: type[Exception]) -> Iterator[Path]:
+    """Hold ``folder``'s lock file ``.lock`` (created with the folder if missing) for the
+    block, so that one writer at a time fills a results or run folder; a folder another
+    process holds is ``error`` at once (naming ``what`` and the folder), never a second writer
+    interleaving its files with the first's. Re-entrant within a process (an evaluation inside
+    a command that already holds the folder)."""
+    p = Path(folder)
+    p.mkdir(parents=True, exist_ok=True)
+    key = p.resolve()
+    if _HELD.get(key):
+        _HELD[key] += 1
+        try:
+            yield p
+        finally:
+            _HELD[key] -= 1
+        return
+    with exclusive_lock(p / ".lock", blocking=False) as held:
+        if held is None:
+            from washout_gym.envs.util.text import show
+
+            raise error(f"{what} {show(p)} is in use by another washout-gym process (its lock "
+                        f"file .lock is held); wait for it to finish or choose another folder")
+        _HELD[key] = 1
+        try:
+            yield p
+        finally:
+            del _HELD[key]
+
+
+@contextlib.contextmanager
+def folder_lock(folder: str | Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on the folder ``folder`` itself (blocking) for the block:
+    writers that read, change and replace a file in it (atomically, so the file's inode
+    changes) take turns without leaving a lock file behind. POSIX; elsewhere no lock."""
+    p = Path(folder)
+    p.mkdir(parents=True, exist_ok=True)
+    if fcntl is None:  # pragma: no cover - Windows
+        yield
+        return
+    fd = os.open(p, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)

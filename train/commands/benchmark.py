@@ -1,0 +1,159 @@
+"""``washout-gym benchmark core|env|all``: throughput, printed beside Gymnasium's CartPole
+measured in the same process (the logic: :mod:`washout_gym.train.diagnostics.benchmark`).
+
+- ``core``: full-chain sim steps per second at batch sizes 1, 16, 256, 4096, beside
+  ``CartPoleVectorEnv`` steps/s.
+- ``stages``: the compiled step's cost per stage (SPMS emulation, guard, perception, sums, cue
+  features, ...) in ns per member (:mod:`washout_gym.train.diagnostics.stage_profile`).
+- ``env``: agent steps per second of the single env through ``gymnasium.make`` (beside
+  ``CartPole-v1``) and of the native vector env at N = 1, 16, 256, 4096 with one thread, with
+  all and with the default (``sim.threads: 0``, adaptive; beside ``CartPoleVectorEnv(N)``),
+  random actions unless ``--actions constant``; and the env's share of an SB3 PPO training
+  run with ``configs/train/ppo.yaml``'s setup. ``--busy K`` measures the single and vector
+  figures a second time beside K busy processes (started and ended by the command) and
+  shows both columns.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from washout_gym.train.diagnostics import benchmark as bm
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The command's options."""
+    p.add_argument("what", choices=["core", "env", "all", "stages"],
+                   help="what to measure (stages: the compiled step's per-stage cost)")
+    p.add_argument("--batches", type=int, nargs="+", default=None,
+                   help="batch sizes / vector env sizes (default 1 16 256 4096)")
+    p.add_argument("--threads", nargs="+", default=["1", "all", "default"],
+                   help="thread counts of the vector env (sim.threads): numbers, 'all' (every "
+                        "core) or 'default' (sim.threads: 0, one thread or all by measured "
+                        "cost); default: 1 all default")
+    p.add_argument("--busy", type=int, default=0, metavar="K",
+                   help="also measure the single and vector envs beside K busy processes "
+                        "(one core each; ended when the command ends); default 0")
+    p.add_argument("--actions", choices=bm.ACTIONS, default="random",
+                   help="random: a new seeded action every agent step (default); "
+                        "constant: one seeded action held")
+    p.add_argument("--seconds", type=float, default=1.5,
+                   help="minimum wall time per measurement [s] (default 1.5)")
+    p.add_argument("--repeats", type=int, default=2,
+                   help="interleaved repeats of each pair, best kept (default 2)")
+    p.add_argument("--ppo-steps", type=int, default=32768,
+                   help="PPO timesteps for the env-share measurement (0 to skip)")
+    p.add_argument("--ppo-config", default="pkg:train/ppo.yaml",
+                   help="train config whose setup the PPO run uses (default train/ppo.yaml)")
+    p.add_argument("--ppo-envs", type=int, default=None,
+                   help="members of the PPO run (default: the config's n_envs, 64)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _threads(values: list[str]) -> list[int]:
+    out = []
+    for v in values:
+        if v == "all":
+            out.append(bm.max_threads())
+        elif v == "default":
+            out.append(0)
+        elif v.isdigit() and int(v) >= 1:
+            out.append(int(v))
+        else:
+            raise SystemExit(f"washout-gym benchmark: --threads takes positive integers, "
+                             f"'all' or 'default', got {v!r}")
+    return list(dict.fromkeys(out))
+
+
+def _print(result: dict[str, Any]) -> None:
+    if "core" in result:
+        print("physics core: full-chain sim steps/s (washout+limiter+base+perception+metrics)")
+        print(f"{'batch':>6} {'threads':>7} {'washout-gym':>14} {'CartPoleVectorEnv':>18} "
+              f"{'ratio':>8} {'guard steps':>12}")
+        for r in result["core"]:
+            print(f"{r['batch']:>6} {r['threads']:>7} {r['core_sim_steps_per_s']:>14,.0f} "
+                  f"{r['cartpole_vector_steps_per_s']:>18,.0f} {r['ratio']:>8.3f} "
+                  f"{100 * r['guard_fraction']:>11.1f}%")
+    if "env" in result:
+        _print_env(result["env"])
+
+
+def _print_env(e: dict[str, Any]) -> None:
+    s = e["single"]
+    busy = int(e.get("busy", 0))
+    print(f"environment: agent steps/s ({s['actions']} actions; one agent step = "
+          f"decision_interval/dt sim steps, 10 by default)")
+    print(f"  single env via gym.make: {s['washout_agent_steps_per_s']:,.0f}   "
+          f"CartPole-v1: {s['cartpole_steps_per_s']:,.0f}   ratio {s['ratio']:.4f}")
+    if busy:
+        print(f"  beside {busy} busy process(es): {s['busy_washout_agent_steps_per_s']:,.0f}"
+              f"   CartPole-v1: {s['busy_cartpole_steps_per_s']:,.0f}   ratio "
+              f"{s['busy_ratio']:.4f}")
+    print(f"  (a pure compute kernel ran {e['cores_free']:.2f}x faster on all threads than "
+          f"on one in this run: the ceiling of the thread speedups below"
+          + (f"; {e['busy_cores_free']:.2f}x beside the busy processes)" if busy else ")"))
+    head = (f"{'N':>6} {'threads':>7} {'washout-gym vector':>19} {'CartPoleVectorEnv':>18} "
+            f"{'ratio':>8} {'us/member':>10} {'parallel':>8}")
+    if busy:
+        head += f" | {'busy: vector':>13} {'CartPole':>10} {'ratio':>8} {'us/member':>10} " \
+                f"{'parallel':>8} {'vs 1 thread':>11}"
+    print(head)
+    one = {r["num_envs"]: r for r in e["vector"] if r["threads"] == 1}
+    for r in e["vector"]:
+        th = "default" if r["threads"] == 0 else str(r["threads"])
+        line = (f"{r['num_envs']:>6} {th:>7} {r['washout_agent_steps_per_s']:>19,.0f}"
+                f" {r['cartpole_vector_steps_per_s']:>18,.0f} {r['ratio']:>8.4f} "
+                f"{r['per_member_us']:>10.2f} {100 * r['parallel_fraction']:>7.0f}%")
+        if busy:
+            base = one.get(r["num_envs"])
+            key = "busy_washout_agent_steps_per_s"
+            vs = f"{r[key] / base[key]:>10.2f}x" if base else f"{'':>11}"
+            line += (f" | {r['busy_washout_agent_steps_per_s']:>13,.0f} "
+                     f"{r['busy_cartpole_vector_steps_per_s']:>10,.0f} {r['busy_ratio']:>8.4f} "
+                     f"{r['busy_per_member_us']:>10.2f} "
+                     f"{100 * r['busy_parallel_fraction']:>7.0f}% {vs}")
+        print(line)
+    if "ppo" in e:
+        p = e["ppo"]
+        print(f"  SB3 PPO ({int(p['timesteps'])} steps, {int(p['n_envs'])} members, native "
+              f"batch): {p['timesteps_per_s']:,.0f} steps/s, env share "
+              f"{100 * p['env_share']:.1f} % of wall time")
+
+
+def _stages(args: argparse.Namespace) -> int:
+    """``benchmark stages``: :func:`~washout_gym.train.diagnostics.stage_profile.profile_stages` at
+    each of ``--batches`` (default 256), best of ``--repeats`` (at least 40)."""
+    from washout_gym.train.diagnostics.stage_profile import format_stages, profile_stages
+
+    rows = [profile_stages(n, repeats=max(40, args.repeats)) for n in args.batches or [256]]
+    if args.json:
+        print(json.dumps({"stages": rows}, indent=2))
+    else:
+        print("\n".join(format_stages(r) for r in rows))
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Measure what ``args.what`` names; print a table or (``--json``) one JSON object."""
+    if args.what == "stages":
+        return _stages(args)
+    batches = args.batches or [1, 16, 256, 4096]
+    if args.busy < 0:
+        raise SystemExit(f"washout-gym benchmark: --busy takes a whole number of processes "
+                         f">= 0, got {args.busy}")
+    threads = _threads(args.threads)
+    result: dict[str, Any] = {}
+    if args.what in ("core", "all"):
+        result["core"] = [row for th in threads
+                          for row in bm.bench_core(batches, args.seconds, th, args.repeats)]
+    if args.what in ("env", "all"):
+        result["env"] = bm.bench_env(batches, threads, args.seconds, args.ppo_steps,
+                                     args.actions, args.ppo_config, args.ppo_envs,
+                                     args.repeats, args.busy)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        _print(result)
+    return 0

@@ -1,0 +1,398 @@
+"""Throughput benchmarks, each beside Gymnasium's CartPole measured in the same process (so the
+ratio, not the absolute number, is what travels between machines and survives a loaded one).
+
+- :func:`bench_core`: full-chain sim steps per second of the physics core (washout + limiter
+  + base + cues + perception + fidelity sums) at several batch sizes, beside
+  ``CartPoleVectorEnv`` steps per second.
+- :func:`bench_single`: agent steps per second of the single env through ``gymnasium.make``,
+  beside ``CartPole-v1``.
+- :func:`bench_vector`: agent steps per second of the native vector env at several sizes and
+  thread counts, beside ``CartPoleVectorEnv`` of the same size.
+- :func:`ppo_env_share`: the fraction of an SB3 PPO training run's wall time spent in the env
+  (``configs/train/ppo.yaml``'s setup: its members, policy, hyperparameters and reward
+  normalisation).
+
+Actions are random by default (a new seeded draw every agent step, as in training, so that
+the parameter mapping and the discretisation run every step); ``actions="constant"`` holds one
+seeded draw. Each pair is measured ``repeats`` times interleaved and the best rate of each side
+kept, which makes the ratio robust to other processes on the machine.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+ACTIONS = ("random", "constant")
+POOL = 64
+"""Pre-drawn actions cycled through (drawing them inside the timed loop would time numpy)."""
+
+
+def rate(fn: Callable[[int], int], seconds: float) -> float:
+    """Items per second of ``fn(n) -> items`` over at least ``seconds`` of wall time."""
+    fn(2)  # warm up
+    n, elapsed, items = 4, 0.0, 0
+    while elapsed < seconds:
+        t0 = time.perf_counter()
+        items = fn(n)
+        elapsed = time.perf_counter() - t0
+        if elapsed < seconds:
+            n *= 2
+    return items / elapsed
+
+
+def paired_rates(a: Callable[[int], int], b: Callable[[int], int], seconds: float,
+                 repeats: int = 2) -> tuple[float, float]:
+    """The best of ``repeats`` interleaved measurements of ``a`` and of ``b``."""
+    ra, rb = 0.0, 0.0
+    for _ in range(max(1, repeats)):
+        ra = max(ra, rate(a, seconds))
+        rb = max(rb, rate(b, seconds))
+    return ra, rb
+
+
+def action_pool(kind: str, shape: tuple[int, ...], seed: int = 0) -> np.ndarray:
+    """``(POOL, *shape)`` float32 actions in [-1, 1]: seeded draws, or one draw repeated."""
+    if kind not in ACTIONS:
+        raise ValueError(f"actions must be one of {list(ACTIONS)}, got {kind!r}")
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(-1.0, 1.0, (POOL, *shape)).astype(np.float32)
+    if kind == "constant":
+        a[:] = a[0]
+    return a
+
+
+_BUSY_LOOP = """
+import os, sys
+parent = int(sys.argv[1])
+while os.getppid() == parent:      # ends by itself when the benchmark is gone
+    for _ in range(200_000):
+        pass
+"""
+"""A busy process: pure Python spinning on one core until it is ended, or (checked every
+few milliseconds) its parent has gone (so that a benchmark killed outright leaves none)."""
+
+
+class BusyProcesses:
+    """``k`` busy processes (one core each, at the benchmark's own priority) while the
+    ``with`` block runs, ended on leaving it however it is left (an exception, Ctrl-C).
+
+    Args:
+        k: how many (0: none).
+    """
+
+    def __init__(self, k: int) -> None:
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise ValueError(f"busy processes must be a whole number >= 0, got {k!r}")
+        self.k = k
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self) -> BusyProcesses:
+        try:
+            for _ in range(self.k):
+                self.procs.append(subprocess.Popen(
+                    [sys.executable, "-c", _BUSY_LOOP, str(os.getpid())],
+                    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL))
+            time.sleep(0.2 if self.k else 0.0)   # let them start spinning
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """End every busy process started (terminate, then kill after 2 s) and reap it."""
+        for p in self.procs:
+            if p.poll() is None:
+                p.terminate()
+        for p in self.procs:
+            try:
+                p.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        self.procs = []
+
+    def alive(self) -> int:
+        """How many of them are running."""
+        return sum(p.poll() is None for p in self.procs)
+
+
+def max_threads() -> int:
+    """The thread count of ``sim.threads: 0`` (:func:`washout_gym.envs.physics.jit.threads`:
+    ``$WASHOUT_GYM_THREADS``, else every core the process may use)."""
+    from washout_gym.envs.physics.jit import threads
+
+    return threads(0)
+
+
+def _core_runner(B: int, threads: int, guard: list[int]) -> Callable[[int], int]:
+    """``run(n)``: n agent intervals (10 sim steps) of a core of ``B`` members; counts guard
+    activations into ``guard``."""
+    from washout_gym.envs.config import SimConfig, load_washout
+    from washout_gym.envs.physics.core import MotionCueingCore, bank_of
+    from washout_gym.envs.physics.metrics import new_sums
+
+    sim = SimConfig(threads=threads)
+    core = MotionCueingCore(B, sim, load_washout())
+    rng = np.random.default_rng(0)
+    T, sub = 512, 10
+    t = np.arange(T) * sim.dt
+    phase = rng.uniform(0, 2 * np.pi, (B, 6))
+    # 0.05 g and 3 deg/s on every axis at once: the limiter and the guard act now and then
+    f = 0.5 * np.sin(1.3 * t[None, :, None] + phase[:, None, :3])
+    f[..., 2] -= sim.g
+    w = 0.05 * np.sin(0.9 * t[None, :, None] + phase[:, None, 3:])
+    bank, rows, _ = bank_of(f, w)
+    steps = np.full(B, sub, dtype=np.int64)
+
+    def run(n: int) -> int:
+        sums = new_sums(B)
+        for k in range(n):
+            core.advance(bank, rows + (k * sub) % (T - sub), steps, sums)
+        guard[0] += int(sums["counts"][:, 2].sum())
+        guard[1] += n * B * sub
+        return n * B * sub
+
+    return run
+
+
+def _cartpole_vector_runner(N: int) -> Callable[[int], int]:
+    """``run(n)``: n steps of ``CartPoleVectorEnv(N)`` with pre-drawn random actions."""
+    from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+
+    cart = CartPoleVectorEnv(num_envs=N)
+    cart.reset(seed=0)
+    acts = np.random.default_rng(0).integers(0, 2, (POOL, N))
+
+    def run(n: int) -> int:
+        for k in range(n):
+            cart.step(acts[k % POOL])
+        return n * N
+
+    return run
+
+
+def bench_core(batches: list[int], seconds: float, threads: int = 1,
+               repeats: int = 2) -> list[dict[str, Any]]:
+    """Sim steps per second of :meth:`MotionCueingCore.advance` (agent intervals of 10 sim
+    steps with the fidelity sums), moderate manoeuvring on every axis, constant parameters,
+    beside ``CartPoleVectorEnv`` of the same size."""
+    rows = []
+    for B in batches:
+        guard = [0, 0]
+        r_core, r_cart = paired_rates(_core_runner(B, threads, guard),
+                                      _cartpole_vector_runner(B), seconds, repeats)
+        rows.append({"batch": B, "threads": threads, "core_sim_steps_per_s": r_core,
+                     "cartpole_vector_steps_per_s": r_cart, "ratio": r_core / r_cart,
+                     "guard_fraction": guard[0] / max(guard[1], 1)})
+    return rows
+
+
+def bench_single(seconds: float, actions: str = "random", repeats: int = 2) -> dict[str, Any]:
+    """Agent steps per second of the single env via ``gymnasium.make`` beside CartPole-v1."""
+    import gymnasium as gym
+
+    import washout_gym.envs  # noqa: F401 - registers the ids
+
+    def runner(env_id: str) -> Callable[[int], int]:
+        env = gym.make(env_id)
+        env.reset(seed=0)
+        space = env.action_space
+        if isinstance(space, gym.spaces.Box):
+            pool: Any = action_pool(actions, space.shape)
+        else:
+            pool = np.random.default_rng(0).integers(0, 2, POOL)
+            if actions == "constant":
+                pool[:] = pool[0]
+
+        def run(n: int) -> int:
+            for k in range(n):
+                _, _, term, trunc, _ = env.step(pool[k % POOL])
+                if term or trunc:
+                    env.reset()
+            return n
+
+        return run
+
+    rw, rc = paired_rates(runner("washout_gym.envs:SPMSWashout-v0"), runner("CartPole-v1"),
+                          seconds, repeats)
+    return {"washout_agent_steps_per_s": rw, "cartpole_steps_per_s": rc, "ratio": rw / rc,
+            "actions": actions}
+
+
+def _vector_runner(N: int, threads: int, actions: str,
+                   runners: list[Any]) -> Callable[[int], int]:
+    """``run(n)``: n agent steps of the native vector env (``sim.threads``); its core's
+    :class:`~washout_gym.envs.physics.jit.MemberRunner` appended to ``runners``."""
+    from washout_gym.envs.vector_env import WashoutTuningVectorEnv
+
+    venv = WashoutTuningVectorEnv(num_envs=N, sim={"threads": threads})
+    venv.reset(seed=0)
+    pool = action_pool(actions, (N, int(np.prod(venv.single_action_space.shape or ()))))
+    runners.append(venv.batch.core.runner)
+
+    def run(n: int) -> int:
+        for k in range(n):
+            venv.step(pool[k % POOL])
+        return n * N
+
+    return run
+
+
+def bench_vector(batches: list[int], threads: list[int], seconds: float,
+                 actions: str = "random", repeats: int = 2) -> list[dict[str, Any]]:
+    """Agent steps per second of the native vector env (``sim.threads`` each of ``threads``;
+    0 the adaptive default) beside ``CartPoleVectorEnv`` of the same size, measured in the
+    same run: for each size, every thread count and CartPole in turn, ``repeats`` times, the
+    best of each kept (so the thread counts are compared under the same load);
+    ``parallel_fraction``: the share of its calls that ran on several threads."""
+    rows = []
+    for N in batches:
+        run_c = _cartpole_vector_runner(N)
+        runners: list[Any] = []
+        runs = [_vector_runner(N, th, actions, runners) for th in threads]
+        best, best_c = [0.0] * len(threads), 0.0
+        for _ in range(max(1, repeats)):
+            for i, run in enumerate(runs):
+                best[i] = max(best[i], rate(run, seconds))
+            best_c = max(best_c, rate(run_c, seconds))
+        for th, rv, r in zip(threads, best, runners):
+            rows.append({"num_envs": N, "threads": th, "washout_agent_steps_per_s": rv,
+                         "cartpole_vector_steps_per_s": best_c, "ratio": rv / best_c,
+                         "per_member_us": 1e6 / rv, "actions": actions,
+                         "parallel_fraction": r.parallel_calls / max(r.calls, 1)})
+    return rows
+
+
+def cores_free(n_threads: int, seconds: float = 0.5) -> float:
+    """How much faster ``n_threads`` threads run a pure compute kernel than one thread, now
+    (``n_threads`` on an idle machine; about 1 when the other cores are busy): the ceiling of
+    any thread speedup measured in the same run."""
+    from washout_gym.envs.physics.jit import pool_size
+
+    n_threads = max(1, min(n_threads, pool_size()))
+    x = np.zeros(n_threads)
+    n = 1
+
+    def spin_all(m: int, k: int) -> float:
+        import numba
+
+        numba.set_num_threads(k)
+        t0 = time.perf_counter()
+        _spin(x[:k], m)
+        return time.perf_counter() - t0
+
+    while spin_all(n, 1) < seconds / 4:
+        n *= 2
+    one = min(spin_all(n, 1) for _ in range(2))
+    many = min(spin_all(n, n_threads) for _ in range(2)) / n_threads
+    return one / many if many > 0 else float("nan")
+
+
+def _spin_kernel() -> Callable[..., None]:
+    import numba
+
+    @numba.njit(parallel=True, cache=True)
+    def spin(x: np.ndarray, n: int) -> None:  # pragma: no cover - compiled
+        for i in numba.prange(x.shape[0]):
+            acc = 0.0
+            for j in range(n * 100_000):
+                acc += np.sin(acc + j * 1e-9)
+            x[i] = acc
+
+    return spin
+
+
+_spin = _spin_kernel()
+
+
+def ppo_env_share(total_steps: int, config: str = "train/ppo.yaml",
+                  n_envs: int | None = None) -> dict[str, float]:
+    """Fraction of an SB3 PPO training run's wall time spent inside the env's step and reset.
+
+    The run is built as ``washout-gym train`` builds it from ``config`` (members, policy,
+    hyperparameters, reward normalisation), without evaluation and checkpoints; torch on one
+    thread, as training sets it."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from washout_gym.envs.sb3_vec_env import WashoutSB3VecEnv
+    from washout_gym.train.learning.training import policy_kwargs, read_train_config
+
+    cfg = read_train_config(config)
+    if cfg.algo != "ppo":
+        raise ValueError(f"{config}: the env-share benchmark needs a PPO config, got "
+                         f"{cfg.algo!r}")
+    n = cfg.n_envs if n_envs is None else n_envs
+    torch.set_num_threads(1)
+    inner = WashoutSB3VecEnv(n, cfg.env.build())
+    inner.seed(cfg.seed)
+    spent = [0.0]
+
+    def timed(fn: Callable[[], Any]) -> Callable[[], Any]:
+        def call() -> Any:
+            t0 = time.perf_counter()
+            r = fn()
+            spent[0] += time.perf_counter() - t0
+            return r
+        return call
+
+    inner.step_wait = timed(inner.step_wait)  # type: ignore[method-assign]
+    inner.reset = timed(inner.reset)  # type: ignore[method-assign]
+    venv: Any = VecMonitor(inner)
+    if cfg.normalize_reward:
+        venv = VecNormalize(venv, norm_obs=False, norm_reward=True,
+                            gamma=float(cfg.hyperparameters.get("gamma", 0.99)))
+    model = PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0,
+                policy_kwargs=policy_kwargs(cfg.policy) or None, **cfg.hyperparameters)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=total_steps)
+    wall = time.perf_counter() - t0
+    return {"timesteps": float(total_steps), "n_envs": float(n), "wall_s": wall,
+            "env_s": spent[0], "env_share": spent[0] / wall,
+            "timesteps_per_s": total_steps / wall}
+
+
+BUSY_KEYS = {"single": ("washout_agent_steps_per_s", "cartpole_steps_per_s", "ratio"),
+             "vector": ("washout_agent_steps_per_s", "cartpole_vector_steps_per_s", "ratio",
+                        "per_member_us", "parallel_fraction")}
+"""The figures a ``busy`` run adds (as ``busy_<key>``) to the single-env and vector rows."""
+
+
+def bench_env(batches: list[int], threads: list[int], seconds: float, ppo_steps: int,
+              actions: str = "random", ppo_config: str = "train/ppo.yaml",
+              ppo_envs: int | None = None, repeats: int = 2, busy: int = 0) -> dict[str, Any]:
+    """The env benchmarks of the module docstring, as one JSON-ready mapping: ``single``,
+    ``vector`` (one row per size and thread count; ``threads`` 0 is the default,
+    ``sim.threads: 0``) and, unless ``ppo_steps`` is 0, ``ppo``. With ``busy`` > 0 the single
+    and vector measurements are repeated beside that many busy processes
+    (:class:`BusyProcesses`, ended before this returns): each row gains ``busy_<key>`` for
+    the keys of :data:`BUSY_KEYS`, and the mapping ``busy`` (the count) and
+    ``busy_cores_free``."""
+    out: dict[str, Any] = {"single": bench_single(seconds, actions, repeats),
+                           "vector": bench_vector(batches, threads, seconds, actions, repeats),
+                           "cores_free": cores_free(max(threads) or max_threads())}
+    if busy > 0:
+        with BusyProcesses(busy):
+            single = bench_single(seconds, actions, repeats)
+            vector = bench_vector(batches, threads, seconds, actions, repeats)
+            free = cores_free(max(threads) or max_threads())
+        for k in BUSY_KEYS["single"]:
+            out["single"][f"busy_{k}"] = single[k]
+        for row, b_row in zip(out["vector"], vector):
+            for k in BUSY_KEYS["vector"]:
+                row[f"busy_{k}"] = b_row[k]
+        out["busy"], out["busy_cores_free"] = busy, free
+    if ppo_steps > 0:
+        out["ppo"] = ppo_env_share(ppo_steps, ppo_config, ppo_envs)
+    return out
