@@ -1,0 +1,281 @@
+"""The experiment pipeline (``washout-gym experiment``, ``make experiment``, ``make demo``).
+
+1. static tuning (CMA-ES, :attr:`ExperimentConfig.tune_config`) on the training scenarios ->
+   the ``tuned`` anchor; when the tune config has a ``front:``, the static Pareto front over the
+   limit-use penalty weight (:func:`~washout_gym.train.tuning.static.run_front`, started from
+   the tuned vector), each point evaluated as a static agent ``front_w<weight>``;
+2. training (:attr:`~ExperimentConfig.train_configs`) once per seed, runs named
+   ``<config stem>_s<seed>``; with :attr:`~ExperimentConfig.context`, a context agent fitted per
+   seed (``context_s<seed>.json``);
+3. the per-scenario ``oracle`` on the evaluated split (an upper bound;
+   :mod:`washout_gym.train.tuning.oracle`; each scenario's search starts from the better of the
+   reference and the tuned vector, so it bounds both), reusing every up-to-date entry of the
+   agents folder's ``oracle.json`` and of the oracle cache files;
+4. evaluation of the anchors (``still``, ``reference``, ``tuned``, ``oracle``) and every
+   trained agent on the evaluated split (held-out by default), writing the results folder
+   (report.md, CSVs, plots) and ``agents.txt``.
+
+The evaluated agents are copied into the agents folder (default ``<output>/agents``;
+:mod:`washout_gym.train.experiment.copies`) and listed, one ``[NAME=]KIND[:PATH]`` spec per
+line with paths relative to the working directory, in ``<output>/agents.txt``, so that
+``washout-gym evaluate --agents $(cat <output>/agents.txt)`` re-evaluates them. Progress is
+printed as ``[k/4]`` lines; an interrupt (Ctrl-C) ends the pipeline between two steps with
+:attr:`ExperimentResult.interrupted` set, every finished step's output kept.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from washout_gym.envs.config.env import SCENARIO_SPLITS
+from washout_gym.envs.util.errors import ConfigError, InputError
+from washout_gym.envs.util.io import atomic_write_text, folder_in_use
+from washout_gym.train.experiment.copies import copy_sb3_run, relative
+
+if TYPE_CHECKING:
+    from washout_gym.train.common.run_config import EnvSpec
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """What an experiment runs (the ``washout-gym experiment`` options, as data).
+
+    Paths are as the user wrote them (``pkg:`` names for shipped configs); ``runs`` holds the
+    tuner output and the training runs, ``output`` the results folder.
+    """
+
+    tune_config: str = "pkg:tune/spms.yaml"
+    train_configs: tuple[str, ...] = ()
+    context: str | None = None
+    """A bank JSON: fit a context agent per seed on it (None: no context agent)."""
+    seeds: tuple[int, ...] = (0,)
+    total_timesteps: int | None = None
+    tune_budget: int | None = None
+    runs: str = "runs/experiment"
+    output: str = "results/experiment"
+    agents_dir: str | None = None
+    split: str = "heldout"
+    scenarios: tuple[str, ...] | None = None
+    eval_seeds: tuple[int, ...] = (0,)
+    env_config: str = "pkg:env/spms.yaml"
+    oracle_budget: int | None = None
+    oracle_cache: tuple[str, ...] = ()
+    oracle_start: tuple[str, ...] | None = None
+    oracle: bool = True
+    skip_existing: bool = False
+    plots: bool = True
+
+    def __post_init__(self) -> None:
+        allowed = [s for s in SCENARIO_SPLITS if s != "train"]
+        if self.split not in allowed:
+            raise ConfigError(f"experiment split {self.split!r} is not allowed; allowed: "
+                              f"{allowed} (never the training split the tuner and the "
+                              f"agents learnt on)")
+        if not self.seeds:
+            raise ConfigError("experiment seeds: at least one seed is needed")
+
+    @property
+    def agents_folder(self) -> Path:
+        """Where the evaluated agents are copied (default ``<output>/agents``)."""
+        return Path(self.agents_dir) if self.agents_dir else Path(self.output) / "agents"
+
+
+@dataclass
+class ExperimentResult:
+    """What an experiment produced: the evaluated agent specs, the report's files, the time."""
+
+    specs: list[str] = field(default_factory=list)
+    paths: dict[str, Any] = field(default_factory=dict)
+    """What :func:`washout_gym.train.evaluation.report.write` returned (files, headline)."""
+    seconds: float = 0.0
+    interrupted: bool = False
+
+
+def run_experiment(cfg: ExperimentConfig, progress: bool = True,
+                   command: str | None = None) -> ExperimentResult:
+    """Tune the static vector, train and fit the requested agents, build the oracle (unless
+    ``cfg.oracle`` is false), then evaluate anchors and agents into the results folder.
+    ``command``: the command line recorded in the report (None: not recorded)."""
+    from washout_gym.train.common.run_config import EnvSpec
+    from washout_gym.train.evaluation import report
+    from washout_gym.train.evaluation.evaluation import evaluate
+
+    t0 = time.perf_counter()
+    runs = Path(cfg.runs)
+    out = Path(cfg.output)
+    agents_dir = cfg.agents_folder
+    agents_dir.mkdir(parents=True, exist_ok=True)
+    result = ExperimentResult()
+    try:
+        tuned = _tune(cfg, runs, agents_dir, progress)
+        front = _front(cfg, runs, agents_dir, progress)
+    except KeyboardInterrupt:
+        result.interrupted = True
+        return result
+    specs = ["still", "reference", f"tuned=tuned:{relative(tuned)}", *front]
+    for train_config in cfg.train_configs:
+        spec = _train(cfg, train_config, runs, agents_dir, progress)
+        if spec is None:
+            result.interrupted = True
+            return result
+        specs.extend(spec)
+    env = EnvSpec(cfg.env_config)
+    if cfg.context:
+        specs.extend(_context(cfg, agents_dir, progress))
+    if cfg.oracle:
+        oracle = _oracle(cfg, env, tuned, agents_dir, progress)
+        if oracle is None:
+            result.interrupted = True
+            return result
+        specs.append(oracle)
+    print(f"[4/4] evaluating {len(specs)} agents on the {cfg.split} split -> {out}",
+          flush=True)
+    with folder_in_use(out, "results folder", InputError):  # one writer per results folder
+        res = evaluate(specs, split=None if cfg.scenarios else cfg.split,
+                       scenarios=list(cfg.scenarios) if cfg.scenarios else None,
+                       seeds=list(cfg.eval_seeds), env_config=env, plots=cfg.plots,
+                       progress=progress, command=command)
+        paths = report.write(res, out, plots=cfg.plots)
+    atomic_write_text(out / "agents.txt", "\n".join(specs) + "\n")
+    result.specs = specs
+    result.paths = dict(paths)
+    result.seconds = time.perf_counter() - t0
+    return result
+
+
+def _tune(cfg: ExperimentConfig, runs: Path, agents_dir: Path, progress: bool) -> Path:
+    from washout_gym.train.tuning.static import read_tune_config, run_tuning
+
+    tune_cfg = read_tune_config(cfg.tune_config, output=str(runs / "tuned"),
+                                budget=cfg.tune_budget)
+    best_json = runs / "tuned" / "best.json"
+    if not (cfg.skip_existing and best_json.is_file()):
+        print(f"[1/4] static tuning ({tune_cfg.budget} evaluations, objective "
+              f"{tune_cfg.objective}) -> {best_json}", flush=True)
+        res = run_tuning(tune_cfg, progress=progress)
+        if res.interrupted:
+            raise KeyboardInterrupt
+        if tune_cfg.objective == "headline":
+            print(f"      training headline {100 * math.expm1(-res.best_score):+.1f} % vs the "
+                  f"reference, {res.seconds:.0f} s", flush=True)
+        else:
+            print(f"      training score {res.best_score:.5g} (reference "
+                  f"{res.reference_score:.5g}), {res.seconds:.0f} s", flush=True)
+    if not (runs / "tuned" / "washout.yaml").is_file():
+        from washout_gym.train.tuning.static import export_washout
+
+        export_washout(best_json)
+    dest = agents_dir / "tuned.json"
+    shutil.copyfile(best_json, dest)
+    return dest
+
+
+def _front(cfg: ExperimentConfig, runs: Path, agents_dir: Path, progress: bool) -> list[str]:
+    """The static Pareto front of the tune config (none without ``front:``), its agent files
+    copied into ``<agents_dir>/front/``; the specs of its points other than the tuned
+    vector."""
+    from washout_gym.train.tuning.static import front_name, read_tune_config, run_front
+
+    tc = read_tune_config(cfg.tune_config, output=str(runs / "tuned"), budget=cfg.tune_budget)
+    if not tc.front.weights:
+        return []
+    src = runs / "tuned" / "front"
+    done = src / "front.json"
+    want = sorted(set(tc.front.weights) | {tc.limit_weight})
+    have = []
+    if cfg.skip_existing and done.is_file():
+        have = sorted(p["weight"] for p in json.loads(done.read_text())["points"])
+    if have != want:
+        print(f"[1/4] static Pareto front: limit weights {list(tc.front.weights)}, "
+              f"{tc.front.budget or tc.budget} evaluations each -> {src}", flush=True)
+        res = run_front(tc, start=runs / "tuned" / "best.json", progress=progress)
+        if res.interrupted:
+            raise KeyboardInterrupt
+        print(f"      {len(res.points)} points in {res.seconds:.0f} s", flush=True)
+    dest = agents_dir / "front"
+    dest.mkdir(parents=True, exist_ok=True)
+    specs = []
+    for p in json.loads(done.read_text())["points"]:
+        if p["weight"] == tc.limit_weight:
+            continue  # the tuned anchor is the front's point at the config's weight
+        shutil.copyfile(src / p["agent"], dest / p["agent"])
+        specs.append(f"{front_name(p['weight'])}=static:{relative(dest / p['agent'])}")
+    for f in ("front.json", "front.csv"):
+        shutil.copyfile(src / f, dest / f)
+    return specs
+
+
+def _context(cfg: ExperimentConfig, agents_dir: Path, progress: bool) -> list[str]:
+    """A context agent fitted per seed on the bank ``cfg.context``; their specs."""
+    from washout_gym.train.learning.context import ContextFitConfig, fit_context
+
+    assert cfg.context is not None
+    specs = []
+    for seed in cfg.seeds:
+        dest = agents_dir / f"context_s{seed}.json"
+        print(f"[2/4] fitting a context agent on the bank {cfg.context}, seed {seed} -> "
+              f"{dest}", flush=True)
+        fit = fit_context(ContextFitConfig(bank=cfg.context, env=cfg.env_config, seed=seed),
+                          dest, progress=progress)
+        print(f"      validation headline {100 * fit.validation_headline:+.1f} %, "
+              f"{fit.seconds:.0f} s", flush=True)
+        specs.append(f"context_s{seed}=context:{relative(dest)}")
+    return specs
+
+
+def _oracle(cfg: ExperimentConfig, env: EnvSpec, tuned: Path, agents_dir: Path,
+            progress: bool) -> str | None:
+    """The per-scenario oracle on the evaluated scenarios; its spec (None when
+    interrupted)."""
+    from washout_gym.envs.scenarios import ScenarioLibrary
+    from washout_gym.train.tuning.oracle import OracleConfig, build_oracle, start_vectors
+
+    names = list(cfg.scenarios) if cfg.scenarios else ScenarioLibrary.from_config(
+        env.build().scenario_config).names(cfg.split)
+    starts = start_vectors(list(cfg.oracle_start) if cfg.oracle_start is not None
+                           else [tuned], [p.name for p in env.build().action])
+    tuner = OracleConfig(**({"budget": cfg.oracle_budget} if cfg.oracle_budget else {}),
+                         starts=starts)
+    print(f"[3/4] oracle on the {len(names)} evaluated scenarios ({tuner.budget} "
+          f"evaluations each) -> {agents_dir / 'oracle.json'}", flush=True)
+    o = build_oracle(env, names, agents_dir / "oracle.json", tuner,
+                     caches=list(cfg.oracle_cache), progress=progress)
+    print(f"      {len(o.tuned)} tuned in {o.seconds:.0f} s, {len(o.reused)} up to date",
+          flush=True)
+    if o.interrupted:
+        return None
+    return f"oracle=oracle:{relative(o.path)}"
+
+
+def _train(cfg: ExperimentConfig, train_config: str, runs: Path, agents_dir: Path,
+           progress: bool) -> list[str] | None:
+    """Train ``train_config`` once per seed; the specs of the copied models (None when
+    interrupted)."""
+    from washout_gym.train.learning.training import read_train_config, train
+
+    stem = Path(train_config).stem
+    specs = []
+    for seed in cfg.seeds:
+        tc = read_train_config(train_config, seed=seed,
+                               tuned_reference=str(runs / "tuned" / "washout.yaml"),
+                               output=str(runs / f"{stem}_s{seed}"),
+                               total_timesteps=cfg.total_timesteps)
+        done = (Path(tc.output) / "best.zip").is_file() and \
+            (Path(tc.output) / "state.json").is_file()
+        if not (cfg.skip_existing and done):
+            print(f"[2/4] training {stem} seed {seed} ({tc.total_timesteps} steps) -> "
+                  f"{tc.output}", flush=True)
+            tr = train(tc, progress=progress, overwrite=True)  # the experiment re-runs
+            if tr.interrupted:
+                return None
+            print(f"      {tr.steps_per_second:.0f} steps/s, {tr.seconds:.0f} s; best "
+                  f"validation score {tr.best_score:.5g} at step {tr.best_step}", flush=True)
+        dest = copy_sb3_run(Path(tc.output), agents_dir / f"{stem}_s{seed}")
+        specs.append(f"{stem}_s{seed}={tc.algo}:{relative(dest)}")
+    return specs
