@@ -124,6 +124,11 @@ class WashoutTuningVectorEnv(VectorEnv):
         self._autoreset = terminated | truncated
         return obs, reward, terminated, truncated, info
 
+    def cancel_autoreset(self) -> None:
+        """Forget which members' episodes ended in the last step, so the next :meth:`step`
+        resets none of them (for diagnostics that put the batch back to a copied state)."""
+        self._autoreset[:] = False
+
     def close_extras(self, **kwargs: Any) -> None:
         """Nothing to release (no subprocesses or windows)."""
         pass

@@ -39,6 +39,10 @@ SCENARIO_SPLITS: tuple[str, ...] = ("train", "validation", "heldout")
 """The splits a scenario belongs to (``validation``: seeds of training families kept for model
 selection; ``heldout``: for the final evaluation only)."""
 
+FAMILY_SPLITS: tuple[str, ...] = ("train", "heldout")
+"""The split a whole family is in: ``train`` (its seeds then go to the scenario splits of
+:data:`SCENARIO_SPLITS` as its ``seeds`` say) or ``heldout`` (every scenario held out)."""
+
 SPLITS: tuple[str, ...] = (*SCENARIO_SPLITS, "all")
 """The splits a scenario pool may be drawn from (``all``: every scenario)."""
 

@@ -91,6 +91,15 @@ class HexapodGeometry:
         return np.linalg.norm(self.upper - self.lower + R, axis=1)
 
 
+def stroke_margin(length: float, leg_min: float, leg_max: float) -> float:
+    """Distance [m] of a leg of ``length`` [m] to the nearer end of its stroke
+    ``[leg_min, leg_max]`` [m], min(L - L_min, L_max - L): the one definition of "inside the
+    stroke" (margin >= 0). Plain arithmetic, so that the physics compiles this same function
+    (:func:`washout_gym.envs.physics.hexapod.leg_margin`) and the config reader checks the
+    neutral pose with it."""
+    return min(length - leg_min, leg_max - length)
+
+
 @dataclass(frozen=True)
 class SPMSConfig:
     """The synergistic six-post motion system emulated on the FSAA (seed Tables 2 and 3)."""
@@ -139,8 +148,9 @@ def load_spms(path: str | Path = "pkg:spms.yaml") -> SPMSConfig:
     r.finish()
     geom = HexapodGeometry(upper, lower, leg_min, leg_max, z_star)
     legs = geom.neutral_leg_lengths()
-    bad = np.flatnonzero((legs <= leg_min) | (legs >= leg_max))
-    if bad.size:
+    bad = [i for i, length in enumerate(legs)
+           if not stroke_margin(float(length), leg_min, leg_max) > 0.0]
+    if bad:
         raise ConfigError(
             f"{src}: key 'geometry': the neutral pose puts leg(s) {[int(i) + 1 for i in bad]} "
             f"at {[round(float(legs[i] / scale), 4) for i in bad]} (file units), outside the "

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from washout_gym.envs.config import HexapodGeometry, SPMSConfig
+from washout_gym.envs.config.motion import stroke_margin
 from washout_gym.envs.physics.frames import rotation_1
 from washout_gym.envs.physics.jit import A1, A2, A3, B1, F8, Record, c64, kernel, records, struct
 
@@ -281,11 +282,10 @@ def leg_lengths_1(l: Array, out: Array) -> None:  # pragma: no cover - compiled
         out[i] = np.sqrt(l[i, 0] * l[i, 0] + l[i, 1] * l[i, 1] + l[i, 2] * l[i, 2])
 
 
-@kernel()
-def leg_margin(length: float, leg_min: float, leg_max: float) -> float:  # pragma: no cover
-    """Distance [m] of a leg of ``length`` to the nearer stroke end, min(L - L_min,
-    L_max - L): the one definition of "inside the stroke" (>= 0)."""
-    return min(length - leg_min, leg_max - length)
+leg_margin = kernel()(stroke_margin)
+"""Distance [m] of a leg of ``length`` to the nearer stroke end, min(L - L_min, L_max - L):
+:func:`washout_gym.envs.config.motion.stroke_margin` (the one definition of "inside the
+stroke", >= 0), compiled."""
 
 
 @kernel((A1, F8, F8))

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.config import Reader
+from washout_gym.envs.config.env import FAMILY_SPLITS
 from washout_gym.envs.scenarios.record import Scenario
 from washout_gym.envs.util.errors import ConfigError, ScenarioError
 from washout_gym.envs.util.units import DEG, FT
@@ -158,7 +159,7 @@ def read_profile(key: str, r: Reader) -> AircraftProfile:
         return out
 
     cls = r.choice("class", list(AIRCRAFT_CLASSES))
-    heldout = r.choice("split", ["train", "heldout"], default="train") == "heldout"
+    heldout = r.choice("split", FAMILY_SPLITS, default="train") == "heldout"
     cruise, low = cond("cruise"), cond("low")
     a = r.sub("approach")
     approach_kts = a.float("speed_kts", 10.0, 300.0)

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.config import Reader, load_yaml
-from washout_gym.envs.config.env import SCENARIO_SPLITS, SPLITS
+from washout_gym.envs.config.env import FAMILY_SPLITS, SCENARIO_SPLITS, SPLITS
 from washout_gym.envs.config.paths import resolve_path
 from washout_gym.envs.scenarios import dryden as dryden_mod
 from washout_gym.envs.scenarios import jsbsim_flight as jsb
@@ -45,10 +45,6 @@ from washout_gym.envs.util.errors import ConfigError, ScenarioError
 from washout_gym.envs.util.text import check_name, quote
 
 SYNTHETIC_GENERATORS: tuple[str, ...] = (*syn.GENERATORS, "dryden")
-
-FAMILY_SPLITS: tuple[str, ...] = ("train", "heldout")
-"""The split a whole family is in: ``train`` (its seeds then go to the scenario splits of
-:data:`SCENARIO_SPLITS` as its ``seeds`` say) or ``heldout`` (every scenario held out)."""
 
 
 @dataclass(frozen=True)

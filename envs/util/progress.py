@@ -185,6 +185,15 @@ class Progress:
         tail = f"; {self.postfix}" if self.postfix else ""
         return f"{head}{'done, ' if done else ''}{', '.join(parts)}{tail}"
 
+    @property
+    def lines_written(self) -> int:
+        """How many plain lines this report has written (the heartbeat's "silent since")."""
+        return self._lines
+
+    def write_line(self) -> None:
+        """Write the report's plain line now (the heartbeat of a silent report)."""
+        self._write(time.monotonic())
+
     def _write(self, now: float, done: bool = False) -> None:
         with self._lock:
             if self.closed and not done:
@@ -213,10 +222,10 @@ def _heartbeat(ref: weakref.ReferenceType[Progress], stop: threading.Event) -> N
         bar = ref()
         if bar is None or bar.closed:
             return
-        if bar._lines != seen:                       # a line was written meanwhile
-            seen, since = bar._lines, _real_clock()
+        if bar.lines_written != seen:                # a line was written meanwhile
+            seen, since = bar.lines_written, _real_clock()
         elif _real_clock() - since >= HEARTBEAT_S:
-            bar._write(time.monotonic())
+            bar.write_line()
         del bar
 
 

@@ -186,7 +186,7 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     def restored() -> None:
         core.state[:] = cs0               # the env back at the copied state (as warm in the
         batch.state[:] = es0              # cache as the copies the other timings start from)
-        venv._autoreset[:] = False
+        venv.cancel_autoreset()
 
     times = _best_of([(states, lambda st: None),
                       *((states, prefix(k)) for k in range(1, len(STAGES) + 1)),
