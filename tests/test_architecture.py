@@ -208,3 +208,29 @@ def test_the_observation_table_and_the_config_name_the_same_blocks():
     from washout_gym.envs.observation import BLOCKS
 
     assert tuple(b.signal for b in BLOCKS) == BLOCK_NAMES
+
+
+def _code_map() -> str:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    start = text.index("## Map of the code")
+    return text[start:text.index("\n## ", start + 1)]
+
+
+def test_the_readme_code_map_follows_the_tree():
+    import re
+
+    text = _code_map()
+    rows = {m.group(1): m.group(2) for m in re.finditer(r"^\| `(train/\w+)/` \| (.*)\|$", text,
+                                                        re.M)}
+    named = {(ROOT / p) for p in re.findall(r"`((?:envs|agents|train)/[\w/]+\.py)`", text)}
+    for sub, row in rows.items():
+        named |= {ROOT / sub / f for f in re.findall(r"`(\w+\.py)`", row)}
+    missing = sorted(str(p.relative_to(ROOT)) for p in named if not p.is_file())
+    assert not missing, f"the README's code map names files that do not exist: {missing}"
+    for sub in TRAIN_LAYERS:
+        assert f"train/{sub}" in rows, f"the code map has no row for train/{sub}/"
+        have = {p.name for p in (ROOT / "train" / sub).glob("*.py") if p.name != "__init__.py"}
+        listed = set(re.findall(r"`(\w+\.py)`", rows[f"train/{sub}"]))
+        if sub == "commands":
+            listed |= have - {"cli.py"}  # "one thin module per subcommand"
+        assert have <= listed, f"train/{sub}/ modules missing from the code map: {have - listed}"
