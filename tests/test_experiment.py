@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from washout_gym.train.cli import main
+from washout_gym.train.commands.cli import main
 
 SCEN = ["steps-pitch-s1", "omct-sway-k+1"]
 
@@ -86,9 +86,10 @@ def test_experiment_runs_the_policy_search_and_centres_learners_on_its_tuned_vec
         ref = agent.env_spec["overrides"]["reference"]
         assert json.loads(resolve_path(ref).read_text())["action"] == tuned["action"], spec
     # a --config-seeds entry that names no config, or no seeds, is refused before tuning
-    for bad, needle in (("other=1", "no --train-config or --policy-config has the stem"),
+    for bad, needle in (("other=1", "no train or policy config has that stem"),
                         ("search=", "expected STEM=S,S,..."),
-                        ("search=1 --centre-on-tuned other", "no --train-config")):
+                        ("search=1,1", "expected distinct non-negative integers"),
+                        ("search=1 --centre-on-tuned other", "no train or policy config")):
         capsys.readouterr()
         assert main([*args, "--config-seeds", *bad.split()]) != 0
         out, err = capsys.readouterr()

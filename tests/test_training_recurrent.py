@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from washout_gym.agents import load_agent
-from washout_gym.envs.errors import ConfigError
-from washout_gym.train.training import read_train_config, train
+from washout_gym.envs.util.errors import ConfigError
+from washout_gym.train.learning.training import read_train_config, train
 
 ENV = {"config": "env/spms_tuned.yaml",
        "overrides": {"scenarios": {"names": ["steps-surge-s0", "pulses-roll-s0"]},

@@ -1,6 +1,6 @@
 # The demo's closed-loop policy search (make demo): tune/policy.yaml on a budget of 8
 # generations, centred by `washout-gym experiment --centre-on-tuned` on the demo's own tuned
-# vector. tune/policy.yaml (washout-gym tune --policy; train/policy_search.py, issue 18):
+# vector. tune/policy.yaml (washout-gym tune --policy; train/tuning/policy_search.py, issue 18):
 # CMA-ES over a linear policy a = clip(W z + b, -1, 1) acting every 0.5 s around the tuned
 # static vector (env/spms_tuned.yaml: a = 0 is docs/results/agents/tuned.json), z the
 # standardised cue features and the cab's pose and velocity. Warm start W = b = 0 (= tuned).
