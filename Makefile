@@ -91,7 +91,7 @@ demo: venv
 # oracle (reused from docs/results/agents/oracle.json while its keys match) -- beside the
 # context agents (washout-gym fit-context on the shipped bank, seeds 0-2), PPO on the bank
 # (train/ppo_context.yaml, seeds 0-2), the learner on the tuned-centred env
-# (train/tuned_ppo.yaml, seeds 0-4), the closed-loop policy search (tune/policy.yaml, 30
+# (train/tuned_ppo_tilt.yaml, seeds 0-4), the closed-loop policy search (tune/policy.yaml, 30
 # generations, seeds 0-2; both centred on this run's tuned vector) and the static Pareto front
 # over the limit-use penalty (tune/spms.yaml's front:, each point a static agent front_w<W>;
 # report.md's "Limit use" and "At matched limit use", front.csv, front.png), written with the
@@ -99,9 +99,9 @@ demo: venv
 experiment: venv
 	$(VENV)/bin/washout-gym scenarios build
 	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml --context \
-	    --train-config train/ppo_context.yaml train/tuned_ppo.yaml \
+	    --train-config train/ppo_context.yaml train/tuned_ppo_tilt.yaml \
 	    --policy-config tune/policy.yaml --policy-generations 30 \
-	    --centre-on-tuned tuned_ppo policy --config-seeds tuned_ppo=0,1,2,3,4 \
+	    --centre-on-tuned tuned_ppo policy --config-seeds tuned_ppo_tilt=0,1,2,3,4 \
 	    --seeds 0 1 2 --runs runs/experiment --output docs/results --no-progress
 
 # Recordings flown in JSBSim that the library does not contain: the held-out aircraft types'

@@ -11,7 +11,7 @@
 # selected on the validation headline. Budget: about 10 minutes of one core.
 algo: ppo
 seed: 0
-total_timesteps: 1300000
+total_timesteps: 890944      # seed 0 reached 0.89 M steps in its 10-minute cap; seeds 1-4 ran as many
 n_envs: 64
 env:
   config: env/spms_tuned.yaml
