@@ -101,7 +101,7 @@ experiment: venv
 	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml --context \
 	    --train-config train/ppo_context.yaml train/tuned_ppo_tilt.yaml \
 	    --policy-config tune/policy.yaml --policy-generations 30 \
-	    --centre-on-tuned tuned_ppo policy --config-seeds tuned_ppo_tilt=0,1,2,3,4 \
+	    --centre-on-tuned tuned_ppo_tilt policy --config-seeds tuned_ppo_tilt=0,1,2,3,4 \
 	    --seeds 0 1 2 --runs runs/experiment --output docs/results --no-progress
 
 # Recordings flown in JSBSim that the library does not contain: the held-out aircraft types'
