@@ -64,7 +64,8 @@ REBUILT: dict[str, str] = {
     "clip_range": "the summary's ConstantSchedule value, or the training setting",
     "clip_range_vf": "the summary's ConstantSchedule value, or the training setting",
     "train_freq": "the training setting (default 1 step)",
-    "action_noise": "the summary's NormalActionNoise mean and sigma, or the training setting",
+    "action_noise": "the summary's NormalActionNoise mean and sigma (for several envs, its "
+                    "VectorizedActionNoise's base noise and count), or the training setting",
     "rollout_buffer_class": "SB3's default",
     "replay_buffer_class": "SB3's default",
     "_last_obs": "none (reset before training)",
@@ -383,8 +384,6 @@ def _policy_kwargs(summary: dict[str, Any]) -> dict[str, Any] | None:
 def _rebuild(contents: CheckpointContents, algo: str, settings: Mapping[str, Any]
              ) -> tuple[dict[str, Any], list[str]]:
     """``custom_objects`` for every pickled field that can be rebuilt; the others' names."""
-    from stable_baselines3.common.noise import NormalActionNoise
-
     from washout_gym.agents.algorithms import POLICY_ALIASES, algorithm_class
 
     data = contents.data
@@ -411,12 +410,8 @@ def _rebuild(contents: CheckpointContents, algo: str, settings: Mapping[str, Any
         elif key == "train_freq":
             value = 1
         elif key == "action_noise":
-            mu = _array_text(summary.get("_mu"), _action_dim(data))
-            sigma = _array_text(summary.get("_sigma"), _action_dim(data))
-            ok = mu is not None and sigma is not None and \
-                data[key].get(":type:", "").endswith(".NormalActionNoise'>")
-            value = NormalActionNoise(mu, sigma) if ok and mu is not None and \
-                sigma is not None else None
+            value = _action_noise(data[key], summary, _action_dim(data))
+            ok = value is not None
         elif key in ("ep_info_buffer", "ep_success_buffer", "_last_obs", "_last_original_obs",
                      "_last_episode_starts", "_last_lstm_states", "lr_schedule",
                      "rollout_buffer_class", "replay_buffer_class"):
@@ -428,6 +423,33 @@ def _rebuild(contents: CheckpointContents, algo: str, settings: Mapping[str, Any
         else:
             refused.append(key)
     return objects, refused
+
+
+_NORMAL_NOISE = re.compile(r"^NormalActionNoise\(mu=(\[[^\]]*\]), sigma=(\[[^\]]*\])\)$")
+
+
+def _action_noise(field: dict[str, Any], summary: dict[str, Any], n: int) -> Any | None:
+    """A ``NormalActionNoise`` from its summary's ``_mu`` and ``_sigma``, or a
+    ``VectorizedActionNoise`` (TD3 with several envs) from its ``n_envs`` and the printed
+    ``_base_noise``; None for anything else."""
+    from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNoise
+
+    kind = str(field.get(":type:", ""))
+    if kind.endswith(".NormalActionNoise'>"):
+        mu = _array_text(summary.get("_mu"), n)
+        sigma = _array_text(summary.get("_sigma"), n)
+        return None if mu is None or sigma is None else NormalActionNoise(mu, sigma)
+    if kind.endswith(".VectorizedActionNoise'>"):
+        m = _NORMAL_NOISE.match(str(summary.get("_base_noise", "")))
+        n_envs = summary.get("n_envs")
+        if m is None or isinstance(n_envs, bool) or not isinstance(n_envs, int) or \
+                not 1 <= n_envs <= 4096:
+            return None
+        mu, sigma = _array_text(m.group(1), n), _array_text(m.group(2), n)
+        if mu is None or sigma is None:
+            return None
+        return VectorizedActionNoise(NormalActionNoise(mu, sigma), n_envs)
+    return None
 
 
 def _action_dim(data: dict[str, Any]) -> int:

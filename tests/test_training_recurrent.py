@@ -1,6 +1,7 @@
-"""RecurrentPPO (sb3-contrib): a tiny run on the tuned-centred residual-tilt env gives a
-checkpoint that loads without unpickling, whose agent carries its LSTM state through an
-evaluation and resets it at an episode start; the config's LSTM keys are validated."""
+"""The learners on the tuned-centred env: a tiny RecurrentPPO (sb3-contrib) run on the
+residual-tilt env gives a checkpoint that loads without unpickling, whose agent carries its
+LSTM state through an evaluation and resets it at an episode start; the config's LSTM keys are
+validated; a TD3 checkpoint of several envs (a VectorizedActionNoise) loads as data."""
 
 from __future__ import annotations
 
@@ -71,3 +72,17 @@ def test_recurrent_config_keys_are_validated(tmp_path: Path) -> None:
     # a plain PPO config may not set the LSTM's keys
     with pytest.raises(ConfigError, match="unknown policy key"):
         read_train_config(tiny(tmp_path / "z", algo="ppo"))
+
+
+def test_td3_with_several_envs_loads_as_data(tmp_path: Path) -> None:
+    """TD3's exploration noise over several envs is pickled as a VectorizedActionNoise; it is
+    rebuilt from its printed base noise (no --trust-checkpoint needed)."""
+    cfg = tiny(tmp_path / "td3", algo="td3", total_timesteps=48,
+               policy={"net_arch": [8], "activation": "relu"},
+               hyperparameters={"learning_starts": 16, "batch_size": 8, "buffer_size": 200,
+                                "action_noise_sigma": 0.1})
+    train(read_train_config(cfg), progress=False)
+    agent = load_agent(f"td3:{tmp_path / 'td3'}")
+    noise = agent.model.action_noise
+    assert type(noise).__name__ == "VectorizedActionNoise" and noise.n_envs == 2
+    np.testing.assert_allclose(noise.base_noise._sigma, 0.1 * np.ones(17), rtol=1e-12)
