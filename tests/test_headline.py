@@ -84,3 +84,26 @@ def test_summary_values_are_python_floats() -> None:
     s = summarize("x", _rows("x", REF), _rows("reference", REF))
     for c in (s.headline, s.episode_mean):
         assert all(type(v) is float for v in (c.value, c.low, c.high))
+
+
+def test_an_episode_row_is_typed_read_only_and_complete():
+    import pytest
+
+    from washout_gym.train.common.episode_row import REQUIRED_METRICS, EpisodeRow
+
+    metrics = {k: 1.0 for k in REQUIRED_METRICS} | {"error_rms_fx": 0.5}
+    row = EpisodeRow("tuned", "static", "steps-surge-s0", "steps", 3, metrics, False)
+    assert row.perceived_error_rms == 1.0 and row.seed == 3 and row["error_rms_fx"] == 0.5
+    assert list(row)[:5] == ["agent", "kind", "scenario", "family", "seed"]
+    assert list(row)[-1] == "terminated" and len(row) == len(dict(row))
+    assert EpisodeRow.of(dict(row)) == row            # results.csv columns read back
+    with pytest.raises(TypeError):
+        row.metrics["perceived_error_rms"] = 0.0      # type: ignore[index]
+    with pytest.raises(AttributeError):
+        row.agent = "x"                               # type: ignore[misc]
+    with pytest.raises(ValueError, match="missing"):
+        EpisodeRow("a", "k", "s", "f", 0, {"perceived_error_rms": 1.0})
+    with pytest.raises(ValueError, match="column names"):
+        EpisodeRow("a", "k", "s", "f", 0, metrics | {"seed": 1.0})
+    with pytest.raises(KeyError, match="no metric 'nope'"):
+        row.metric("nope")

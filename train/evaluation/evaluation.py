@@ -39,6 +39,7 @@ from washout_gym.agents.base import Agent
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.physics.metrics import CHANNELS, FidelityAccumulator
 from washout_gym.envs.util.errors import ConfigError, ScenarioError
+from washout_gym.train.common.episode_row import EpisodeRow
 from washout_gym.train.common.headline import pooled_name
 from washout_gym.train.common.run_config import EnvSpec
 from washout_gym.train.evaluation.omct import OMCTInput, omct_input, omct_response
@@ -190,7 +191,7 @@ class EpisodeRun:
     cfg: EnvConfig
     names: list[str]
     seed: int
-    rows: list[dict[str, Any]]
+    rows: list[EpisodeRow]
     schedules: list[NDArray[np.float64]]
     f: list[NDArray[np.float64]]
     w: list[NDArray[np.float64]]
@@ -218,7 +219,7 @@ def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int 
     neutral_margin = base.check(base.pose)[0].min(axis=1)
     lengths = batch.sim_steps_of_episode().copy()
     offsets = batch.bank.offsets[batch.scenario].copy()
-    rows: list[dict[str, Any] | None] = [None] * len(names)
+    rows: list[EpisodeRow | None] = [None] * len(names)
     done = np.zeros(len(names), dtype=bool)
     params: list[NDArray[np.float64]] = []
     motion: list[NDArray[np.float64]] = []
@@ -239,21 +240,17 @@ def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int 
             ended = (term | trunc) & ~done
             for i in (int(j) for j in np.flatnonzero(ended)):
                 m = batch.episode_metrics(i)
-                row: dict[str, Any] = {"agent": agent.name, "kind": agent.kind,
-                                       "scenario": names[i], "family": fam.get(names[i], ""),
-                                       "seed": seed}
-                row.update(m)
-                row["false_cues"] = float(sum(m[f"false_cues_{c}"] for c in CHANNELS))
+                m["false_cues"] = float(sum(m[f"false_cues_{c}"] for c in CHANNELS))
                 nm = float(neutral_margin[i])
-                row["workspace_use"] = 1.0 - m["min_margin"] / nm if nm > 0 else math.nan
-                row["terminated"] = bool(term[i])
-                rows[i] = row
+                m["workspace_use"] = 1.0 - m["min_margin"] / nm if nm > 0 else math.nan
+                rows[i] = EpisodeRow(agent.name, agent.kind, names[i], fam.get(names[i], ""),
+                                     seed, m, bool(term[i]))
             done |= ended
             bar.update(1)
     finally:
         bar.close()
     sched = np.stack(params)  # (T, B, P)
-    steps = [int(r["steps"]) // env_cfg.substeps if r else 0 for r in rows]
+    steps = [int(r.steps) // env_cfg.substeps if r else 0 for r in rows]
     bank = batch.bank
     return EpisodeRun(agent.name, env_cfg, names, seed, [r for r in rows if r is not None],
                       [sched[:steps[i], i].copy() for i in range(len(names))],
@@ -265,7 +262,7 @@ def run_batch(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int 
 
 def run_episodes(agent: Agent, env_cfg: EnvConfig, names: Sequence[str], seed: int = 0,
                  families: dict[str, str] | None = None, progress: bool = False,
-                 deterministic: bool = True) -> list[dict[str, Any]]:
+                 deterministic: bool = True) -> list[EpisodeRow]:
     """The result rows of :func:`run_batch` (one per scenario of ``names``)."""
     return run_batch(agent, env_cfg, names, seed, families, progress, deterministic).rows
 
@@ -341,7 +338,8 @@ class EvaluationResult:
     """Everything an evaluation produced (written by
     :func:`washout_gym.train.evaluation.report.write`).
 
-    rows: one per agent x scenario x seed (see the module docstring), agent names as given;
+    rows: one :class:`~washout_gym.train.common.episode_row.EpisodeRow` per agent x scenario x
+    seed (see the module docstring), agent names as given;
     omct: one per agent x seed x OMCT scenario (channel, omega, k and the responses of
     :func:`washout_gym.train.evaluation.omct.omct_response`); agents: in evaluation order;
     scenarios, families (scenario -> family), split (a split name or ``explicit``), seeds,
@@ -349,7 +347,7 @@ class EvaluationResult:
     (first seed) and the env config each agent ran in (``configs``); notes: what the report
     must state (stale oracle entries, replay mismatches); command: how to reproduce."""
 
-    rows: tuple[dict[str, Any], ...]
+    rows: tuple[EpisodeRow, ...]
     omct: tuple[dict[str, Any], ...]
     agents: tuple[AgentInfo, ...]
     scenarios: tuple[str, ...]
@@ -433,7 +431,7 @@ def evaluate(agent_specs: Sequence[str], split: str | None = None,
     notes = list(_oracle_notes(agents, spec, names, scenario_config))
     notes += [f"{n}: time base {tb}" for n in names
               if (tb := describe_time_base(lib.get(n))) is not None]
-    rows: list[dict[str, Any]] = []
+    rows: list[EpisodeRow] = []
     omct_rows: list[dict[str, Any]] = []
     traces: list[Trace] = []
     configs: dict[str, EnvConfig] = {}
@@ -489,7 +487,7 @@ _COMPARED = ("perceived_error_rms", "envelope_hits", "guard_activations", "strok
 
 def _check_replay(run: EpisodeRun, traces: Sequence[Trace]) -> list[str]:
     """A note for every replayed episode whose metrics differ from the env's."""
-    by = {r["scenario"]: r for r in run.rows}
+    by = {r.scenario: r for r in run.rows}
     out = []
     for tr in traces:
         m = replay_metrics(tr, run.cfg)

@@ -24,7 +24,7 @@ Agents named ``<name>_s<seed>`` are reported pooled over their seeds as ``<name>
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,6 +34,7 @@ import numpy as np
 from washout_gym.agents.io import atomic_write_csv, atomic_write_json, atomic_write_text
 from washout_gym.envs.physics.metrics import CHANNELS
 from washout_gym.envs.util.text import md_code, md_text
+from washout_gym.train.common.episode_row import EpisodeRow
 from washout_gym.train.common.headline import (
     BOOTSTRAP_RESAMPLES,
     BOOTSTRAP_SEED,
@@ -100,9 +101,9 @@ class Groups:
         self.names = list(order)
         self.members = {p: [a.name for a in result.agents if a.pooled == p] for p in self.names}
         self.role = {a.pooled: a.role for a in result.agents}
-        by_agent: dict[str, list[dict[str, Any]]] = {}
+        by_agent: dict[str, list[EpisodeRow]] = {}
         for r in result.rows:
-            by_agent.setdefault(r["agent"], []).append(r)
+            by_agent.setdefault(r.agent, []).append(r)
         self.by_agent = by_agent
         self.rows = {p: [r for m in self.members[p] for r in by_agent.get(m, [])]
                      for p in self.names}
@@ -189,7 +190,7 @@ def seed_table(result: EvaluationResult, groups: Groups) -> str | None:
     return "\n".join(lines)
 
 
-def metric_columns(rows: Sequence[dict[str, Any]]) -> list[str]:
+def metric_columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     """The numeric columns of ``rows`` other than :data:`ID_COLUMNS` (booleans excluded), in
     first-seen order."""
     cols: dict[str, None] = {}
@@ -267,12 +268,11 @@ def _gain_phase(g: float, ph: float) -> str:
 
 def _result_rows(result: EvaluationResult, groups: Groups) -> list[dict[str, Any]]:
     info = {a.name: a for a in result.agents}
-    ref = {(r["scenario"], r["seed"]): r["perceived_error_rms"]
-           for r in groups.by_agent["reference"]}
+    ref = {(r.scenario, r.seed): r.perceived_error_rms for r in groups.by_agent["reference"]}
     out = []
     for r in result.rows:
-        a = info[r["agent"]]
-        e, er = r["perceived_error_rms"], ref.get((r["scenario"], r["seed"]), math.nan)
+        a = info[r.agent]
+        e, er = r.perceived_error_rms, ref.get((r.scenario, r.seed), math.nan)
         lr = float(log_ratio(e, er)) if math.isfinite(er) else math.nan
         out.append({**r, "pooled": a.pooled, "role": a.role, "log_ratio": lr})
     return out
