@@ -3,8 +3,12 @@
 The chain of one sim step (:func:`~washout_gym.envs.physics.kernels.step_1`, plus the cue
 features of :func:`~washout_gym.envs.episodes.agent_step_members`) is run here stage by stage
 as *prefixes*: prefix ``k`` runs the first ``k`` stages of :data:`STAGES` on every member of a
-batch for a number of sim steps, from a copy of a real episode state (a native vector env
-after a few agent steps of random actions). A stage's cost is the time of its prefix minus
+batch for a number of sim steps, from a copy of a real episode state: a native vector env
+after :data:`WARMUP` agent steps of random actions (the benchmark's pool), which is the steady
+state a training run or ``benchmark env`` spends its time in. The state matters: right after a
+reset the base is near neutral and the stroke guard never acts, while in the steady state of
+random actions it acts in 15-40 % of the sim steps (the pose rides the stroke ends), at several
+hundred ns each time. A stage's cost is the time of its prefix minus
 that of the prefix before it, per member and sim step [ns]: what adding the stage to the loop
 costs, the measure of what fusing or hoisting inside it can gain.
 
@@ -38,7 +42,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from washout_gym.envs.cue_features import features_step_1
 from washout_gym.envs.episodes import EPISODE, EPISODE_MODEL, INFO_COLUMNS, agent_step_members
@@ -57,6 +60,14 @@ _CMD, _PAC, _PSIM, _FSIM, _BASE = (STEP[k].start for k in (
     "command", "perceived_ac", "perceived_sim", "f_sim", "limits_neg"))
 _ENV, _GRD, _VIOL = (STEP[k].start for k in ("envelope_hit", "guard", "violation"))
 _GUARD = STAGES.index("guard") + 1
+
+_POOL = 64
+"""Random actions drawn once and cycled through (as ``benchmark env`` does)."""
+
+WARMUP = 300
+"""Agent steps of random actions before the profiled state is copied (module docstring):
+several episode lengths of the members' scenarios at the default config, so that members are
+spread over their episodes (autoresets included) as in a long run."""
 
 
 @kernel()
@@ -122,14 +133,16 @@ def _best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
 
 
 def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
-                   seed: int = 0, **overrides: Any) -> dict[str, Any]:
+                   seed: int = 0, warmup: int = WARMUP, **overrides: Any) -> dict[str, Any]:
     """The per-stage costs of the module docstring for a native vector env of ``num_envs``
     members (config ``overrides`` as the env takes them; one thread), as a JSON-ready mapping:
     ``sim_step_ns`` ``{stage: ns per member and sim step}``, ``sim_step_total_ns`` (the whole
     prefix), ``agent_step_ns`` ``{part: ns per member and agent step}`` (``sim_steps``:
     ``substeps`` times the total; ``compiled_rest``; ``action_check``; ``python``) and
     ``agent_step_total_ns`` (the vector env's ``step``), with ``num_envs``, ``substeps``,
-    ``agent_steps`` (each timing's length) and ``repeats``."""
+    ``agent_steps`` (each timing's length), ``repeats``, ``warmup`` (agent steps of random
+    actions before the state is copied) and ``guard_fraction`` (the share of the profiled
+    sim steps in which the stroke guard acted)."""
     from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 
     sim = dict(overrides.pop("sim", {}) or {})
@@ -139,9 +152,10 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     batch = venv.batch
     d = int(np.prod(venv.single_action_space.shape or ()))
     rng = np.random.default_rng(seed)
-    acts = rng.uniform(-1.0, 1.0, (agent_steps, num_envs, d)).astype(np.float32)
-    for a in acts[:5]:
-        venv.step(a)
+    pool = rng.uniform(-1.0, 1.0, (_POOL, num_envs, d)).astype(np.float32)
+    for k in range(max(0, int(warmup))):
+        venv.step(pool[k % _POOL])
+    acts = pool[[(warmup + j) % _POOL for j in range(agent_steps)]]
     core = batch.core
     cs0, es0 = core.state.copy(), batch.state.copy()    # every timing starts from this state
     free = core.model.copy()
@@ -188,6 +202,10 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
         batch.state[:] = es0              # cache as the copies the other timings start from)
         venv._autoreset[:] = False
 
+    probe = states()
+    before = probe[1]["episode"]["counts"].copy()
+    compiled(probe)
+    grown = probe[1]["episode"]["counts"] - before      # the profiled sim steps' counts
     times = _best_of([(states, lambda st: None),
                       *((states, prefix(k)) for k in range(1, len(STAGES) + 1)),
                       (states, compiled), (nothing, check), (restored, env_steps)], repeats)
@@ -202,14 +220,8 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     return {"num_envs": num_envs, "substeps": sub, "agent_steps": agent_steps,
             "repeats": repeats, "sim_step_ns": stages, "sim_step_total_ns": total_sim,
             "agent_step_ns": agent, "agent_step_total_ns": per_agent * t_env,
-            "guard_fraction": float(_guard_fraction(batch.state))}
-
-
-def _guard_fraction(state: NDArray[Any]) -> float:
-    """The share of the episodes' sim steps in which the stroke guard acted (``state``:
-    :data:`~washout_gym.envs.episodes.EPISODE` records)."""
-    c = state["episode"]["counts"]
-    return float(c[:, 2].sum() / max(c[:, 0].sum(), 1.0))
+            "warmup": int(warmup),
+            "guard_fraction": float(grown[:, 2].sum() / max(grown[:, 0].sum(), 1.0))}
 
 
 def format_stages(p: dict[str, Any]) -> str:
@@ -227,5 +239,6 @@ def format_stages(p: dict[str, Any]) -> str:
         name = f"{s} (x{p['substeps']})" if s == "sim_steps" else s
         lines.append(f"  {name:<16} {v:>19.1f} {100 * v / at:>6.1f}%")
     lines.append(f"  {'vector env step':<16} {at:>19.1f}   ({1e9 / at:,.0f} member-agent-"
-                 f"steps/s; guard active in {100 * p['guard_fraction']:.2f} % of sim steps)")
+                 f"steps/s; guard active in {100 * p['guard_fraction']:.1f} % of the profiled sim "
+                 f"steps, after {p['warmup']} agent steps of random actions)")
     return "\n".join(lines)

@@ -113,7 +113,8 @@ class WashoutTuningVectorEnv(VectorEnv):
         info: dict[str, Any] = dict(out.info)
         if idx.size:
             self.batch.reset_members(idx, names)
-            obs = self.batch.observe()
+            # only the restarted members' rows change (out.obs is this step's own array)
+            obs[idx] = self.batch.obs_map.observe(self.batch.state["signals"][idx])
             # a member reset in this step flew nothing: reward and info are a fresh
             # episode's (info and reward are views of the step's fresh info rows)
             out.info_rows[idx] = 0.0

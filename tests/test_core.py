@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -181,3 +182,74 @@ def test_default_threads_follow_the_measured_cost(monkeypatch) -> None:
     assert ran == ["parallel"] * 40
     monkeypatch.setenv(jit.THREADS_ENV, "2")
     assert not jit.MemberRunner(0).adaptive
+
+
+def _fake_runner(monkeypatch, cost_of):  # noqa: ANN001, ANN202 - test helper
+    """An adaptive two-thread runner on a fake clock whose forms cost ``cost_of(form, k)``
+    (``k``: that form's call count), and ``calls(n) -> (forms run, time spent)``."""
+    from washout_gym.envs.physics import jit
+
+    monkeypatch.delenv(jit.THREADS_ENV, raising=False)
+    monkeypatch.setattr(jit, "pool_size", lambda: 2)
+    monkeypatch.setattr(jit, "cores", lambda: 2)
+    monkeypatch.setattr(jit.numba, "set_num_threads", lambda n: None)
+    now = [0.0]
+    count = {"serial": 0, "parallel": 0}
+    ran: list[str] = []
+
+    def run(form: str) -> None:
+        now[0] += cost_of(form, count[form])
+        count[form] += 1
+        ran.append(form)
+
+    r = jit.MemberRunner(0, clock=lambda: now[0])
+
+    def calls(n: int) -> tuple[list[str], float]:
+        ran.clear()
+        t0 = now[0]
+        for _ in range(n):
+            r(lambda: run("serial"), lambda k: run("parallel"), (), 256)
+        return list(ran), now[0] - t0
+
+    return calls
+
+
+def test_default_threads_ride_out_short_stalls(monkeypatch) -> None:
+    """Free cores, but now and then a burst of three parallel calls stalls (another process
+    took a time slice): the parallel form stays the choice (the previous median-of-5 rule
+    went to one thread after each burst, for ~20 calls at twice the cost)."""
+    def cost(form: str, k: int) -> float:
+        if form == "serial":
+            return 1.0
+        return 1.5 if k % 40 in (20, 21, 22) else 0.5
+
+    calls = _fake_runner(monkeypatch, cost)
+    calls(100)
+    got, spent = calls(2000)
+    assert got.count("parallel") > 0.97 * len(got)
+    best = 2000 * (37 * 0.5 + 3 * 1.5) / 40        # the parallel form all the time
+    assert spent < 1.03 * best
+
+
+def test_default_threads_beside_a_busy_process_lose_at_most_the_probes(monkeypatch) -> None:
+    """Beside a busy process the parallel form stalls on every other call: its median looks
+    as good as one thread, its mean (what throughput sees) is worse, and one thread it is,
+    within 3 % of always one thread."""
+    def cost(form: str, k: int) -> float:
+        if form == "serial":
+            return 1.0
+        return 0.55 if k % 2 else 1.75
+
+    calls = _fake_runner(monkeypatch, cost)
+    calls(100)
+    got, spent = calls(2000)
+    assert got.count("serial") > 0.85 * len(got)
+    assert spent < 1.03 * 2000 * 1.0
+
+
+def test_trimmed_mean() -> None:
+    from washout_gym.envs.physics.jit import trimmed_mean
+
+    assert math.isnan(trimmed_mean([]))
+    assert trimmed_mean([2.0]) == 2.0
+    assert trimmed_mean([1.0, 9.0, 3.0]) == 2.0

@@ -39,9 +39,15 @@ the thread count, the batch size or the runner's choice.
   process takes a core the parallel form stalls at its barrier (numba's parallel loop waits for
   its slowest thread), the runner measures that and falls back to one thread, and it returns
   to threads when the core is free again. Its cost is the probes: one call in 8 to one in
-  256 on the slower form (the rarer, the longer the choice holds), and a cost is the median
-  of a form's last few calls (:data:`WINDOW`), which a call the scheduler stretched moves
-  little.
+  256 on the slower form (the rarer, the longer the choice holds). A form's cost is the mean
+  of its last :data:`WINDOW` calls without the largest (:func:`trimmed_mean`): a mean because
+  throughput is one (beside a busy process the parallel form stalls on every other call or
+  so, and a median of its calls looks as good as one thread while the mean is worse), without
+  the largest so that one call the scheduler stretched does not flip the choice. (The
+  previous rule, the median of 5, left the parallel form after any burst of three stalled
+  calls on free cores and needed three probes, 24 calls at twice the cost, to come back: at
+  N = 256 on a quiet machine it ran 93 % of its calls in parallel and gained 1.46x where
+  two threads gained 2.01x; ``tests/test_core.py`` replays both cases on a fake clock.)
 
 Why this default (docs/performance.md has the measurements, ``washout-gym benchmark env
 --busy 1``): the previous default, every core always, ran at half the speed of one thread (a
@@ -74,9 +80,13 @@ import time
 from collections.abc import Callable
 from typing import Any, TypeAlias
 
+import llvmlite.binding as llvm
 import numba
 import numpy as np
+from llvmlite import ir
 from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 from numpy.typing import ArrayLike, NDArray
 
 WAIT_POLICY = "PASSIVE"
@@ -185,17 +195,21 @@ calls (from the first to the second figure: the interval doubles while probes co
 choice clearly, and drops back to the first when one does not), to notice when the other
 one has become the faster (the machine's load changed)."""
 
-PARALLEL_GAIN = 0.95
+PARALLEL_GAIN = 0.9
 """The parallel form is preferred only when its measured cost is below this fraction of the
-serial one's (a tie goes to one thread, which leaves the other cores to other processes)."""
+serial one's (a tie goes to one thread, which leaves the other cores to other processes; on
+free cores the parallel form costs about 0.5 of the serial one at N >= 256, so the margin
+costs nothing there, and beside a busy process it keeps noise from picking threads that
+give nothing)."""
 
 CLEAR_MARGIN = 1.25
 """A probe confirms the choice clearly when the probed form costs more than this many times
 the preferred one."""
 
-WINDOW = 5
-"""A form's cost is the median of its last this many calls (a call stretched by the scheduler
-moves a median less than a mean)."""
+WINDOW = 8
+"""A form's cost is the mean of its last this many calls without the largest of them
+(:func:`trimmed_mean`): one call the scheduler stretched (a time slice lost, a page fault)
+does not move it, a form that stalls often (the parallel one beside a busy process) does."""
 
 
 class MemberRunner:
@@ -230,9 +244,9 @@ class MemberRunner:
 
     @property
     def cost(self) -> tuple[float, float]:
-        """The serial and the parallel form's cost [s per unit of work]: the median of their
-        last :data:`WINDOW` calls (NaN until measured)."""
-        return _median(self._recent[0]), _median(self._recent[1])
+        """The serial and the parallel form's cost [s per unit of work]: the
+        :func:`trimmed_mean` of their last :data:`WINDOW` calls (NaN until measured)."""
+        return trimmed_mean(self._recent[0]), trimmed_mean(self._recent[1])
 
     def __call__(self, serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
                  batch: int, work: float = 0.0) -> None:
@@ -268,7 +282,7 @@ class MemberRunner:
         if len(recent) > WINDOW:
             del recent[0]
         if probe:
-            other = _median(self._recent[1 - use])
+            other = trimmed_mean(self._recent[1 - use])
             clear = spent > CLEAR_MARGIN * other
             self._every = min(2 * self._every, PROBE_EVERY[1]) if clear else PROBE_EVERY[0]
 
@@ -281,7 +295,7 @@ class MemberRunner:
             return 0, False
         if len(p) < 2:
             return 1, False
-        best = 1 if _median(p) < PARALLEL_GAIN * _median(s) else 0
+        best = 1 if trimmed_mean(p) < PARALLEL_GAIN * trimmed_mean(s) else 0
         self._since += 1
         if self._since >= self._every:
             self._since = 0
@@ -289,13 +303,50 @@ class MemberRunner:
         return best, False
 
 
-def _median(x: list[float]) -> float:
-    """The median of ``x`` (NaN if empty)."""
-    if not x:
-        return float("nan")
-    y = sorted(x)
-    k = len(y) // 2
-    return y[k] if len(y) % 2 else 0.5 * (y[k - 1] + y[k])
+def trimmed_mean(x: list[float]) -> float:
+    """The mean of ``x`` without its largest entry (of one entry, that entry; NaN if empty):
+    the throughput a form gives (a mean), save for one outlier."""
+    if len(x) <= 1:
+        return x[0] if x else float("nan")
+    return (sum(x) - max(x)) / (len(x) - 1)
+
+
+HAS_SINCOS = llvm.llvm_version_info >= (20,)
+"""Whether :func:`sin_cos` is LLVM's ``llvm.sincos`` (LLVM 20 on; else ``sin`` and ``cos``)."""
+
+
+@intrinsic
+def _sincos_llvm(typingctx: Any, x: Any) -> Any:  # pragma: no cover - compiled
+    """``(sin x, cos x)``: LLVM's ``llvm.sincos.f64``, which LLVM knows as a pure function
+    (an opaque call would make it assume every record field may have changed) and lowers to
+    the C library's ``sincos`` where there is one (glibc), else to ``sin`` and ``cos``."""
+    sig = types.UniTuple(types.float64, 2)(types.float64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        d = ir.DoubleType()
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.LiteralStructType([d, d]), [d]),
+            "llvm.sincos.f64")
+        r = builder.call(fn, [args[0]])
+        return context.make_tuple(builder, signature.return_type,
+                                  [builder.extract_value(r, 0), builder.extract_value(r, 1)])
+
+    return sig, codegen
+
+
+if HAS_SINCOS:
+    @kernel()
+    def sin_cos(x: float) -> tuple[float, float]:  # pragma: no cover - compiled
+        """``(np.sin(x), np.cos(x))`` in one call of the C library's ``sincos``, which shares
+        the argument reduction of the two (glibc: the same values as its ``sin`` and ``cos``,
+        which numba calls; ``tests/test_frames.py`` checks); 40 % cheaper than the two
+        calls. The pose kinematics and the washout take every angle's pair from it."""
+        return _sincos_llvm(x)
+else:  # pragma: no cover - an LLVM before 20
+    @kernel()
+    def sin_cos(x: float) -> tuple[float, float]:
+        """``(np.sin(x), np.cos(x))`` (an LLVM without ``llvm.sincos``)."""
+        return np.sin(x), np.cos(x)
 
 
 @kernel()
