@@ -123,6 +123,28 @@ def params_of(am: Record, lin: Array, pre: Array, out: Array) -> None:  # pragma
         out[am.param_index[j]] = pre[am.log_col[j]] if am.log[j] else lin[j]
 
 
+@kernel()
+def map_changed(am: Record, a: Array, changed: NDArray[np.bool_], lin: Array,
+                pre: Array) -> None:  # pragma: no cover - compiled
+    """:func:`map_actions` of every member ``b`` with ``changed[b]``, entry by entry over the
+    members (the same arithmetic per value): the entry's constants stay in registers and
+    the sign of ``x`` picks a span without a branch, where the member-wise loop reloaded
+    them for every value and mispredicted every other random sign."""
+    for j in range(am.size):
+        ref, down, up = am.ref[j], am.down[j], am.up[j]
+        col = am.log_col[j]
+        if am.log[j]:
+            for b in range(a.shape[0]):
+                if changed[b]:
+                    x = a[b, j]
+                    pre[b, col] = ref + x * (down if x < 0.0 else up)
+        else:
+            for b in range(a.shape[0]):
+                if changed[b]:
+                    x = a[b, j]
+                    lin[b, j] = ref + x * (down if x < 0.0 else up)
+
+
 def _validate_kernel(dtype: numba.types.Type) -> Any:
     @kernel((dtype, A2, numba.float64[:, :], I1, M1, B1, _MAPS, A2, A2))
     def validate(a_in: Array, out: Array, prev: Array, clipped: NDArray[np.int64],
@@ -130,8 +152,8 @@ def _validate_kernel(dtype: numba.types.Type) -> Any:
                  pre: Array) -> int:  # pragma: no cover - compiled
         """Clip ``a_in`` into ``out`` (float64), count clipped entries per member, flag the
         members whose action differs from ``prev`` (all if ``all_changed``) and map theirs
-        (:func:`map_actions`). Returns the number of non-finite entries (nothing is mapped
-        then)."""
+        (:func:`map_actions`, as :func:`map_changed`). Returns the number of non-finite
+        entries (nothing is mapped then)."""
         bad = 0
         for b in range(a_in.shape[0]):
             n = 0
@@ -150,10 +172,7 @@ def _validate_kernel(dtype: numba.types.Type) -> Any:
             changed[b] = diff
         if bad:
             return bad
-        m = am[0]
-        for b in range(a_in.shape[0]):
-            if changed[b]:
-                map_actions(m, out, lin, pre, b)
+        map_changed(am[0], out, changed, lin, pre)
         return 0
 
     return validate
