@@ -17,8 +17,8 @@ from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import INFO_COLUMNS, EpisodeBatch
-from washout_gym.envs.errors import ConfigError
 from washout_gym.envs.reset_options import scenario_options
+from washout_gym.envs.util.errors import ConfigError
 
 
 class WashoutTuningVectorEnv(VectorEnv):
@@ -124,6 +124,11 @@ class WashoutTuningVectorEnv(VectorEnv):
             truncated[idx] = False
         self._autoreset = terminated | truncated
         return obs, reward, terminated, truncated, info
+
+    def cancel_autoreset(self) -> None:
+        """Forget which members' episodes ended in the last step, so the next :meth:`step`
+        resets none of them (for diagnostics that put the batch back to a copied state)."""
+        self._autoreset[:] = False
 
     def close_extras(self, **kwargs: Any) -> None:
         """Nothing to release (no subprocesses or windows)."""

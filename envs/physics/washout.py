@@ -99,7 +99,7 @@ from washout_gym.envs.physics.jit import (
     sin_cos,
     struct,
 )
-from washout_gym.envs.units import G0
+from washout_gym.envs.util.units import G0
 
 Array = NDArray[np.float64]
 
