@@ -30,9 +30,12 @@ and the Python around the compiled call in the vector env's ``step``.
 
 Timings are the best of ``repeats`` short runs (two agent steps of every member by default,
 from a freshly copied state, the copy untimed) on one thread, interleaved, so that other
-processes on the machine inflate them less than an average would; still, on a loaded machine
-they are upper bounds, and a marginal cost below the run-to-run spread (a few ns) can come out
-negative.
+processes on the machine inflate them less than an average would, and each is the thread's
+CPU time (``time.thread_time``), not wall time: on a machine with more runnable threads than
+cores nearly every run of a few milliseconds loses a time slice, which wall time counts and
+CPU time does not (what other processes still cost it, through the shared caches, stays in).
+Still, on a loaded machine they are upper bounds, and a marginal cost below the run-to-run
+spread (a few ns) can come out negative.
 """
 
 from __future__ import annotations
@@ -126,9 +129,9 @@ def _best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
     for _ in range(max(1, repeats)):
         for i, (setup, run) in enumerate(runs):
             arg = setup()
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             run(arg)
-            best[i] = min(best[i], time.perf_counter() - t0)
+            best[i] = min(best[i], time.thread_time() - t0)
     return best
 
 
