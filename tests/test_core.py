@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
@@ -247,9 +246,17 @@ def test_default_threads_beside_a_busy_process_lose_at_most_the_probes(monkeypat
     assert spent < 1.03 * 2000 * 1.0
 
 
-def test_trimmed_mean() -> None:
-    from washout_gym.envs.physics.jit import trimmed_mean
 
-    assert math.isnan(trimmed_mean([]))
-    assert trimmed_mean([2.0]) == 2.0
-    assert trimmed_mean([1.0, 9.0, 3.0]) == 2.0
+def test_default_threads_do_not_flip_on_a_tie(monkeypatch) -> None:
+    """Two forms that cost the same within their noise (beside a busy process): one thread,
+    and the probes of the other grow rare (they confirm the choice) instead of one call in
+    8 and a choice that flips with the noise."""
+    def cost(form: str, k: int) -> float:
+        if form == "serial":
+            return (0.9, 1.1, 1.0)[k % 3]
+        return (0.8, 1.3, 1.05)[k % 3]
+
+    calls = _fake_runner(monkeypatch, cost)
+    calls(200)
+    got, _ = calls(2000)
+    assert got.count("parallel") < 0.03 * len(got)

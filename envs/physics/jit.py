@@ -32,22 +32,26 @@ the thread count, the batch size or the runner's choice.
 - ``sim.threads: N`` (N > 0), or ``$WASHOUT_GYM_THREADS=N``: a batch of at least
   2 x :data:`MIN_MEMBERS_PER_THREAD` members always runs on up to N threads.
 - ``sim.threads: 0``, the default: *adaptive*. The runner times its calls and keeps the cost
-  (seconds per member sim step) of each form; it takes the parallel form (on every core
-  the process may use) only while that costs less than :data:`PARALLEL_GAIN` of the serial
-  one, and runs the other form now and then (:data:`PROBE_EVERY`) to notice a change of the
-  machine's load. On free cores that is the parallel form (about 2x on two cores); when another
-  process takes a core the parallel form stalls at its barrier (numba's parallel loop waits for
-  its slowest thread), the runner measures that and falls back to one thread, and it returns
-  to threads when the core is free again. Its cost is the probes: one call in 8 to one in
-  256 on the slower form (the rarer, the longer the choice holds). A form's cost is the mean
-  of its last :data:`WINDOW` calls without the largest (:func:`trimmed_mean`): a mean because
-  throughput is one (beside a busy process the parallel form stalls on every other call or
-  so, and a median of its calls looks as good as one thread while the mean is worse), without
-  the largest so that one call the scheduler stretched does not flip the choice. (The
-  previous rule, the median of 5, left the parallel form after any burst of three stalled
-  calls on free cores and needed three probes, 24 calls at twice the cost, to come back: at
-  N = 256 on a quiet machine it ran 93 % of its calls in parallel and gained 1.46x where
-  two threads gained 2.01x; ``tests/test_core.py`` replays both cases on a fake clock.)
+  (seconds per member sim step) of each form; it takes the parallel form (on every core the
+  process may use) only while that costs less than :data:`PARALLEL_GAIN` of the serial one
+  (with a hysteresis), and runs the other form now and then (:data:`PROBE_EVERY`) to notice a
+  change of the machine's load. On free cores that is the parallel form (about 2x on two
+  cores); when another process takes a core the parallel form stalls at its barrier (numba's
+  parallel loop waits for its slowest thread), the runner measures that and falls back to one
+  thread, and it returns to threads when the core is free again. Its cost is the probes: one
+  call in 8 to one in 256 on the slower form (the rarer, the longer the choice holds). A
+  form's cost is the mean of its last :data:`WINDOW` calls (a mean, because throughput is one:
+  beside a busy process the parallel form stalls on every other call or so, and a median of
+  its calls looks as good as one thread while the mean is worse), the choice has a hysteresis
+  (:data:`PARALLEL_GAIN`), and a probe confirms the choice (doubling the interval) when, with
+  its call, the choice stays as it was and the call was not clearly cheaper
+  (:data:`CLEARLY_CHEAPER`). The previous rule (the median of the last 5 calls, one threshold,
+  a probe confirming only when 25 % worse) left the parallel form after any burst of three
+  stalled calls on free cores and needed 24 calls at twice the cost to come back (at N = 256
+  on a quiet machine it ran 93 % of its calls in parallel and gained 1.46x where two threads
+  gained 2.01x), and beside a busy process, where the two forms cost about the same, it probed
+  every 8th call and flipped with the noise. ``tests/test_core.py`` replays both cases on a
+  fake clock.
 
 Why this default (docs/performance.md has the measurements, ``washout-gym benchmark env
 --busy 1``): the previous default, every core always, ran at half the speed of one thread (a
@@ -192,24 +196,25 @@ def pool_size() -> int:
 PROBE_EVERY = (8, 256)
 """An adaptive :class:`MemberRunner` runs the form it does not prefer once every this many
 calls (from the first to the second figure: the interval doubles while probes confirm the
-choice clearly, and drops back to the first when one does not), to notice when the other
-one has become the faster (the machine's load changed)."""
+choice, and drops back to the first when one does not), to notice when the other one has
+become the faster (the machine's load changed)."""
 
-PARALLEL_GAIN = 0.9
-"""The parallel form is preferred only when its measured cost is below this fraction of the
-serial one's (a tie goes to one thread, which leaves the other cores to other processes; on
-free cores the parallel form costs about 0.5 of the serial one at N >= 256, so the margin
-costs nothing there, and beside a busy process it keeps noise from picking threads that
-give nothing)."""
+PARALLEL_GAIN = (0.9, 0.97)
+"""Hysteresis of the choice: the serial form gives way to the parallel one when the
+parallel form's cost falls below the first fraction of the serial one's, and takes over
+again when it rises above the second (a tie goes to one thread, which leaves the other cores
+to other processes; on free cores the parallel form costs about 0.5 of the serial one at
+N >= 256, so the margin costs nothing there, and beside a busy process, where the two are
+within noise of each other, it keeps the choice from flipping with every few calls)."""
 
-CLEAR_MARGIN = 1.25
-"""A probe confirms the choice clearly when the probed form costs more than this many times
-the preferred one."""
+CLEARLY_CHEAPER = 0.75
+"""A probe whose call costs less than this fraction of the preferred form's mean does not
+confirm the choice (:data:`PROBE_EVERY`)."""
 
-WINDOW = 8
-"""A form's cost is the mean of its last this many calls without the largest of them
-(:func:`trimmed_mean`): one call the scheduler stretched (a time slice lost, a page fault)
-does not move it, a form that stalls often (the parallel one beside a busy process) does."""
+WINDOW = 12
+"""A form's cost is the mean of its last this many calls (a mean: throughput is one; beside a
+busy process the parallel form stalls on every other call or so, and a median of its calls
+looks as good as one thread while the mean is worse)."""
 
 
 class MemberRunner:
@@ -241,12 +246,13 @@ class MemberRunner:
         self._started = False
         self._every = PROBE_EVERY[0]
         self._since = 0
+        self._best = 0
 
     @property
     def cost(self) -> tuple[float, float]:
-        """The serial and the parallel form's cost [s per unit of work]: the
-        :func:`trimmed_mean` of their last :data:`WINDOW` calls (NaN until measured)."""
-        return trimmed_mean(self._recent[0]), trimmed_mean(self._recent[1])
+        """The serial and the parallel form's cost [s per unit of work]: the mean of their
+        last :data:`WINDOW` calls (NaN until measured)."""
+        return _mean(self._recent[0]), _mean(self._recent[1])
 
     def __call__(self, serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
                  batch: int, work: float = 0.0) -> None:
@@ -282,20 +288,30 @@ class MemberRunner:
         if len(recent) > WINDOW:
             del recent[0]
         if probe:
-            other = trimmed_mean(self._recent[1 - use])
-            clear = spent > CLEAR_MARGIN * other
-            self._every = min(2 * self._every, PROBE_EVERY[1]) if clear else PROBE_EVERY[0]
+            # a probe confirms the choice when, with its call, the choice stays as it was
+            # and the call itself was not clearly cheaper than the preferred form's mean
+            # (the load changed: probe often, so that the window follows soon)
+            other = _mean(self._recent[1 - use])
+            ratio = _mean(self._recent[1]) / _mean(self._recent[0])
+            confirms = (ratio >= PARALLEL_GAIN[0] if use else ratio <= PARALLEL_GAIN[1]) \
+                and spent >= CLEARLY_CHEAPER * other
+            self._every = min(2 * self._every, PROBE_EVERY[1]) if confirms else PROBE_EVERY[0]
 
     def _choice(self) -> tuple[int, bool]:
         """(1 for the parallel form, 0 for the serial one; whether it is a probe): each form
-        until measured, then the cheaper (parallel only below :data:`PARALLEL_GAIN` of
-        serial), and the other one as :data:`PROBE_EVERY` says."""
+        until measured, then the cheaper with the hysteresis of :data:`PARALLEL_GAIN`, and
+        the other one as :data:`PROBE_EVERY` says."""
         s, p = self._recent
         if len(s) < 2:
             return 0, False
         if len(p) < 2:
             return 1, False
-        best = 1 if trimmed_mean(p) < PARALLEL_GAIN * trimmed_mean(s) else 0
+        ratio = _mean(p) / _mean(s)
+        if ratio < PARALLEL_GAIN[0] or (self._best and ratio <= PARALLEL_GAIN[1]):
+            self._best = 1
+        else:
+            self._best = 0
+        best = self._best
         self._since += 1
         if self._since >= self._every:
             self._since = 0
@@ -303,12 +319,9 @@ class MemberRunner:
         return best, False
 
 
-def trimmed_mean(x: list[float]) -> float:
-    """The mean of ``x`` without its largest entry (of one entry, that entry; NaN if empty):
-    the throughput a form gives (a mean), save for one outlier."""
-    if len(x) <= 1:
-        return x[0] if x else float("nan")
-    return (sum(x) - max(x)) / (len(x) - 1)
+def _mean(x: list[float]) -> float:
+    """The mean of ``x`` (NaN if empty)."""
+    return sum(x) / len(x) if x else float("nan")
 
 
 HAS_SINCOS = llvm.llvm_version_info >= (20,)
