@@ -86,31 +86,3 @@ def test_specific_force_includes_rotation_terms() -> None:
     alpha = np.array([[0.0, 0.0, 3.0]])  # yaw acceleration: tangential alpha x r
     f = specific_force_at_point(T, np.zeros((1, 3)), np.zeros((1, 3)), alpha, r)
     np.testing.assert_allclose(f[0], [0.0, 3.0, -G0])
-
-
-def test_sin_cos_gives_the_values_of_sin_and_cos() -> None:
-    """The pose kinematics' one-call ``sin_cos`` is numba's ``np.sin`` and ``np.cos`` (the
-    C library's): bit for bit with glibc (its ``sincos`` shares their code), within an ulp
-    elsewhere; over the angles a pose takes, large arguments and the special values."""
-    import platform
-
-    import numba
-
-    from washout_gym.envs.physics.jit import sin_cos
-
-    @numba.njit
-    def both(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a, b = np.empty((x.size, 2)), np.empty((x.size, 2))
-        for i in range(x.size):
-            a[i, 0], a[i, 1] = sin_cos(x[i])
-            b[i, 0], b[i, 1] = np.sin(x[i]), np.cos(x[i])
-        return a, b
-
-    rng = np.random.default_rng(0)
-    x = np.concatenate([rng.uniform(-0.6, 0.6, 20000), rng.uniform(-1e4, 1e4, 2000),
-                        [0.0, -0.0, 5e-324, np.pi / 4, 1e300, np.inf, -np.inf, np.nan]])
-    got, ref = both(x)
-    if platform.libc_ver()[0] == "glibc":
-        np.testing.assert_array_equal(got, ref)
-    else:
-        np.testing.assert_allclose(got, ref, rtol=1e-15, atol=1e-300)

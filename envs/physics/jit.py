@@ -84,13 +84,9 @@ import time
 from collections.abc import Callable
 from typing import Any, TypeAlias
 
-import llvmlite.binding as llvm
 import numba
 import numpy as np
-from llvmlite import ir
 from numba import types
-from numba.core import cgutils
-from numba.extending import intrinsic
 from numpy.typing import ArrayLike, NDArray
 
 WAIT_POLICY = "PASSIVE"
@@ -322,44 +318,6 @@ class MemberRunner:
 def _mean(x: list[float]) -> float:
     """The mean of ``x`` (NaN if empty)."""
     return sum(x) / len(x) if x else float("nan")
-
-
-HAS_SINCOS = llvm.llvm_version_info >= (20,)
-"""Whether :func:`sin_cos` is LLVM's ``llvm.sincos`` (LLVM 20 on; else ``sin`` and ``cos``)."""
-
-
-@intrinsic
-def _sincos_llvm(typingctx: Any, x: Any) -> Any:  # pragma: no cover - compiled
-    """``(sin x, cos x)``: LLVM's ``llvm.sincos.f64``, which LLVM knows as a pure function
-    (an opaque call would make it assume every record field may have changed) and lowers to
-    the C library's ``sincos`` where there is one (glibc), else to ``sin`` and ``cos``."""
-    sig = types.UniTuple(types.float64, 2)(types.float64)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        d = ir.DoubleType()
-        fn = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(ir.LiteralStructType([d, d]), [d]),
-            "llvm.sincos.f64")
-        r = builder.call(fn, [args[0]])
-        return context.make_tuple(builder, signature.return_type,
-                                  [builder.extract_value(r, 0), builder.extract_value(r, 1)])
-
-    return sig, codegen
-
-
-if HAS_SINCOS:
-    @kernel()
-    def sin_cos(x: float) -> tuple[float, float]:  # pragma: no cover - compiled
-        """``(np.sin(x), np.cos(x))`` in one call of the C library's ``sincos``, which shares
-        the argument reduction of the two (glibc: the same values as its ``sin`` and ``cos``,
-        which numba calls; ``tests/test_frames.py`` checks); 40 % cheaper than the two
-        calls. The pose kinematics and the washout take every angle's pair from it."""
-        return _sincos_llvm(x)
-else:  # pragma: no cover - an LLVM before 20
-    @kernel()
-    def sin_cos(x: float) -> tuple[float, float]:
-        """``(np.sin(x), np.cos(x))`` (an LLVM without ``llvm.sincos``)."""
-        return np.sin(x), np.cos(x)
 
 
 @kernel()

@@ -41,17 +41,7 @@ from washout_gym.envs.physics.hexapod import (
     leg_margin,
     leg_vectors_1,
 )
-from washout_gym.envs.physics.jit import (
-    A1,
-    A2,
-    F8,
-    Record,
-    c64,
-    kernel,
-    records,
-    sin_cos,
-    struct,
-)
+from washout_gym.envs.physics.jit import A1, A2, F8, Record, c64, kernel, records, struct
 
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -307,10 +297,8 @@ class StrokeGuard:
 def _legs_of(p: Array, kin: Record, T: Array, l: Array) -> None:  # pragma: no cover
     """Inverse kinematics of the pose ``p`` ``(6,)``: its leg vectors into ``l`` ``(6, 3)``
     (``T`` ``(3, 3)`` scratch)."""
-    s0, c0 = sin_cos(p[3])
-    s1, c1 = sin_cos(p[4])
-    s2, c2 = sin_cos(p[5])
-    rotation_cs(c0, s0, c1, s1, c2, s2, T)
+    rotation_cs(np.cos(p[3]), np.sin(p[3]), np.cos(p[4]), np.sin(p[4]), np.cos(p[5]),
+                np.sin(p[5]), T)
     leg_vectors_1(p, T, kin, l)
 
 

@@ -51,7 +51,7 @@ from washout_gym.envs.physics.hexapod import (
     leg_limits_1,
     leg_vectors_1,
 )
-from washout_gym.envs.physics.jit import A2, I1, Record, kernel, records, sin_cos, struct
+from washout_gym.envs.physics.jit import A2, I1, Record, kernel, records, struct
 from washout_gym.envs.physics.limiter import (
     AXIS_LIMITS,
     GUARD_SCRATCH,
@@ -113,7 +113,8 @@ def pose_kinematics_1(m: Record, s: Record) -> None:  # pragma: no cover - compi
     vectors and lengths."""
     p, tr = s.pose, s.trig
     for i in range(3):
-        tr[2 * i + 1], tr[2 * i] = sin_cos(p[3 + i])
+        tr[2 * i] = np.cos(p[3 + i])
+        tr[2 * i + 1] = np.sin(p[3 + i])
     rotation_cs(tr[0], tr[1], tr[2], tr[3], tr[4], tr[5], s.rotation)
     if m.spms:
         leg_vectors_1(p, s.rotation, m.kinematics, s.legs_vec)

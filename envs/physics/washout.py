@@ -88,17 +88,7 @@ from washout_gym.envs.physics.filters import (
     member_indices,
 )
 from washout_gym.envs.physics.frames import body_rates_cs, euler_rates_cs
-from washout_gym.envs.physics.jit import (
-    A2,
-    F8,
-    I1,
-    Record,
-    c64,
-    kernel,
-    records,
-    sin_cos,
-    struct,
-)
+from washout_gym.envs.physics.jit import A2, F8, I1, Record, c64, kernel, records, struct
 from washout_gym.envs.util.units import G0
 
 Array = NDArray[np.float64]
@@ -216,9 +206,8 @@ def washout_step_1(wo: Record, g: float, dt: float, f0: float, f1: float, f2: fl
         u0, u1, u2 = f0, f1, f2 + g                   # gravity out of the heave cue
         # coordination input: the static specific force of the non-tilt attitude ν reached
         # at the end of the last step (one sim step of delay)
-        s_nu1, c_nu1 = sin_cos(st[_S_NU + 1])
-        u8 = g * s_nu1
-        u9 = -g * np.sin(st[_S_NU]) * c_nu1
+        u8 = g * np.sin(st[_S_NU + 1])
+        u9 = -g * np.sin(st[_S_NU]) * np.cos(st[_S_NU + 1])
     y0 = filter2_step(coef, xu, 0, u0)
     y1 = filter2_step(coef, xu, 1, u1)
     y2 = filter2_step(coef, xu, 2, u2)
@@ -339,7 +328,8 @@ def _step_batch(wo: np.ndarray, g: float, dt: float, f: Array, w: Array, pose: A
     trig = np.empty(6)
     for b in range(pose.shape[0]):
         for i in range(3):
-            trig[2 * i + 1], trig[2 * i] = sin_cos(pose[b, 3 + i])
+            trig[2 * i] = np.cos(pose[b, 3 + i])
+            trig[2 * i + 1] = np.sin(pose[b, 3 + i])
         r = wo[b]
         washout_step_1(r, g, dt, f[b, 0], f[b, 1], f[b, 2], w[b, 0], w[b, 1], w[b, 2],
                        pose[b], trig, out[b], 0)
