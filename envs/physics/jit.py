@@ -32,16 +32,26 @@ the thread count, the batch size or the runner's choice.
 - ``sim.threads: N`` (N > 0), or ``$WASHOUT_GYM_THREADS=N``: a batch of at least
   2 x :data:`MIN_MEMBERS_PER_THREAD` members always runs on up to N threads.
 - ``sim.threads: 0``, the default: *adaptive*. The runner times its calls and keeps the cost
-  (seconds per member sim step) of each form; it takes the parallel form (on every core
-  the process may use) only while that costs less than :data:`PARALLEL_GAIN` of the serial
-  one, and runs the other form now and then (:data:`PROBE_EVERY`) to notice a change of the
-  machine's load. On free cores that is the parallel form (about 2x on two cores); when another
-  process takes a core the parallel form stalls at its barrier (numba's parallel loop waits for
-  its slowest thread), the runner measures that and falls back to one thread, and it returns
-  to threads when the core is free again. Its cost is the probes: one call in 8 to one in
-  256 on the slower form (the rarer, the longer the choice holds), and a cost is the median
-  of a form's last few calls (:data:`WINDOW`), which a call the scheduler stretched moves
-  little.
+  (seconds per member sim step) of each form; it takes the parallel form (on every core the
+  process may use) only while that costs less than :data:`PARALLEL_GAIN` of the serial one
+  (with a hysteresis), and runs the other form now and then (:data:`PROBE_EVERY`) to notice a
+  change of the machine's load. On free cores that is the parallel form (about 2x on two
+  cores); when another process takes a core the parallel form stalls at its barrier (numba's
+  parallel loop waits for its slowest thread), the runner measures that and falls back to one
+  thread, and it returns to threads when the core is free again. Its cost is the probes: one
+  call in 8 to one in 256 on the slower form (the rarer, the longer the choice holds). A
+  form's cost is the mean of its last :data:`WINDOW` calls (a mean, because throughput is one:
+  beside a busy process the parallel form stalls on every other call or so, and a median of
+  its calls looks as good as one thread while the mean is worse), the choice has a hysteresis
+  (:data:`PARALLEL_GAIN`), and a probe confirms the choice (doubling the interval) when, with
+  its call, the choice stays as it was and the call was not clearly cheaper
+  (:data:`CLEARLY_CHEAPER`). The previous rule (the median of the last 5 calls, one threshold,
+  a probe confirming only when 25 % worse) left the parallel form after any burst of three
+  stalled calls on free cores and needed 24 calls at twice the cost to come back (at N = 256
+  on a quiet machine it ran 93 % of its calls in parallel and gained 1.46x where two threads
+  gained 2.01x), and beside a busy process, where the two forms cost about the same, it probed
+  every 8th call and flipped with the noise. ``tests/test_core.py`` replays both cases on a
+  fake clock.
 
 Why this default (docs/performance.md has the measurements, ``washout-gym benchmark env
 --busy 1``): the previous default, every core always, ran at half the speed of one thread (a
@@ -182,20 +192,25 @@ def pool_size() -> int:
 PROBE_EVERY = (8, 256)
 """An adaptive :class:`MemberRunner` runs the form it does not prefer once every this many
 calls (from the first to the second figure: the interval doubles while probes confirm the
-choice clearly, and drops back to the first when one does not), to notice when the other
-one has become the faster (the machine's load changed)."""
+choice, and drops back to the first when one does not), to notice when the other one has
+become the faster (the machine's load changed)."""
 
-PARALLEL_GAIN = 0.95
-"""The parallel form is preferred only when its measured cost is below this fraction of the
-serial one's (a tie goes to one thread, which leaves the other cores to other processes)."""
+PARALLEL_GAIN = (0.9, 0.97)
+"""Hysteresis of the choice: the serial form gives way to the parallel one when the
+parallel form's cost falls below the first fraction of the serial one's, and takes over
+again when it rises above the second (a tie goes to one thread, which leaves the other cores
+to other processes; on free cores the parallel form costs about 0.5 of the serial one at
+N >= 256, so the margin costs nothing there, and beside a busy process, where the two are
+within noise of each other, it keeps the choice from flipping with every few calls)."""
 
-CLEAR_MARGIN = 1.25
-"""A probe confirms the choice clearly when the probed form costs more than this many times
-the preferred one."""
+CLEARLY_CHEAPER = 0.75
+"""A probe whose call costs less than this fraction of the preferred form's mean does not
+confirm the choice (:data:`PROBE_EVERY`)."""
 
-WINDOW = 5
-"""A form's cost is the median of its last this many calls (a call stretched by the scheduler
-moves a median less than a mean)."""
+WINDOW = 12
+"""A form's cost is the mean of its last this many calls (a mean: throughput is one; beside a
+busy process the parallel form stalls on every other call or so, and a median of its calls
+looks as good as one thread while the mean is worse)."""
 
 
 class MemberRunner:
@@ -227,12 +242,13 @@ class MemberRunner:
         self._started = False
         self._every = PROBE_EVERY[0]
         self._since = 0
+        self._best = 0
 
     @property
     def cost(self) -> tuple[float, float]:
-        """The serial and the parallel form's cost [s per unit of work]: the median of their
+        """The serial and the parallel form's cost [s per unit of work]: the mean of their
         last :data:`WINDOW` calls (NaN until measured)."""
-        return _median(self._recent[0]), _median(self._recent[1])
+        return _mean(self._recent[0]), _mean(self._recent[1])
 
     def __call__(self, serial: Callable[..., None], parallel: Callable[..., None], args: tuple,
                  batch: int, work: float = 0.0) -> None:
@@ -268,20 +284,30 @@ class MemberRunner:
         if len(recent) > WINDOW:
             del recent[0]
         if probe:
-            other = _median(self._recent[1 - use])
-            clear = spent > CLEAR_MARGIN * other
-            self._every = min(2 * self._every, PROBE_EVERY[1]) if clear else PROBE_EVERY[0]
+            # a probe confirms the choice when, with its call, the choice stays as it was
+            # and the call itself was not clearly cheaper than the preferred form's mean
+            # (the load changed: probe often, so that the window follows soon)
+            other = _mean(self._recent[1 - use])
+            ratio = _mean(self._recent[1]) / _mean(self._recent[0])
+            confirms = (ratio >= PARALLEL_GAIN[0] if use else ratio <= PARALLEL_GAIN[1]) \
+                and spent >= CLEARLY_CHEAPER * other
+            self._every = min(2 * self._every, PROBE_EVERY[1]) if confirms else PROBE_EVERY[0]
 
     def _choice(self) -> tuple[int, bool]:
         """(1 for the parallel form, 0 for the serial one; whether it is a probe): each form
-        until measured, then the cheaper (parallel only below :data:`PARALLEL_GAIN` of
-        serial), and the other one as :data:`PROBE_EVERY` says."""
+        until measured, then the cheaper with the hysteresis of :data:`PARALLEL_GAIN`, and
+        the other one as :data:`PROBE_EVERY` says."""
         s, p = self._recent
         if len(s) < 2:
             return 0, False
         if len(p) < 2:
             return 1, False
-        best = 1 if _median(p) < PARALLEL_GAIN * _median(s) else 0
+        ratio = _mean(p) / _mean(s)
+        if ratio < PARALLEL_GAIN[0] or (self._best and ratio <= PARALLEL_GAIN[1]):
+            self._best = 1
+        else:
+            self._best = 0
+        best = self._best
         self._since += 1
         if self._since >= self._every:
             self._since = 0
@@ -289,13 +315,9 @@ class MemberRunner:
         return best, False
 
 
-def _median(x: list[float]) -> float:
-    """The median of ``x`` (NaN if empty)."""
-    if not x:
-        return float("nan")
-    y = sorted(x)
-    k = len(y) // 2
-    return y[k] if len(y) % 2 else 0.5 * (y[k - 1] + y[k])
+def _mean(x: list[float]) -> float:
+    """The mean of ``x`` (NaN if empty)."""
+    return sum(x) / len(x) if x else float("nan")
 
 
 @kernel()
