@@ -141,3 +141,17 @@ def test_context_run_with_a_bank_is_copied_and_evaluated_on_its_own(tmp_path: Pa
     assert ecfg.decision_interval == 0.2                   # the agent's own decision interval
     rows = run_episodes(agent, ecfg, ["steps-surge-s1"])
     assert np.isfinite(rows[0]["perceived_error_rms"])
+
+
+def test_validation_at_start_scores_the_untrained_policy_first(tmp_path: Path) -> None:
+    import csv
+
+    cfg = tiny(tmp_path / "run", evaluation={"split": "validation", "every_steps": 64,
+                                            "max_scenarios": 1, "at_start": True})
+    res = train(read_train_config(cfg), progress=False)
+    rows = list(csv.DictReader((tmp_path / "run" / "eval.csv").open()))
+    assert [int(r["step"]) for r in rows][0] == 0 and len(rows) >= 2
+    assert res.best_score == max(float(r["score"]) for r in rows)
+    assert read_train_config(tmp_path / "run" / "config.yaml").evaluation.at_start is True
+    with pytest.raises(ConfigError, match="at_start"):
+        read_train_config(tiny(tmp_path / "bad", evaluation={"at_start": "yes"}))

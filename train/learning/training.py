@@ -15,7 +15,8 @@ architecture and activation are data, never code strings::
     normalize_reward: true         # VecNormalize on the reward only (observations are
                                    # already normalised by the env)
     evaluation: {split: validation, every_steps: 20000, max_scenarios: 0,
-                 score: return}       # return | headline: what selects best.zip
+                 score: return,       # return | headline: what selects best.zip
+                 at_start: false}     # true: also validate the untrained policy (step 0)
     checkpoint_every_steps: 20000
     output: runs/train/ppo         # relative to the working directory
 
@@ -140,12 +141,16 @@ the reference drive's); higher is better)."""
 class EvalSettings:
     """Periodic validation: scenarios of ``split`` (train or validation, never heldout),
     every ``every_steps`` env steps, at most ``max_scenarios`` of them (0: all), scored by
-    ``score`` (:data:`VALIDATION_SCORES`)."""
+    ``score`` (:data:`VALIDATION_SCORES`). ``at_start``: also validate before the first update
+    (step 0), so ``best.zip`` can be the untrained policy: for a learner centred on a tuned
+    vector (its mean action near a = 0 at the start), the selected checkpoint is then never
+    worse on validation than the vector it started from."""
 
     split: str = "validation"
     every_steps: int = 20000
     max_scenarios: int = 0
     score: str = "return"
+    at_start: bool = False
 
 
 @dataclass(frozen=True)
@@ -217,7 +222,8 @@ def read_train_config(path: str | Path | dict[str, Any], tuned_reference: str | 
         ev = EvalSettings(er.choice("split", TRAINING_SPLITS, default="validation"),
                           er.int("every_steps", 1, 10**10, default=20000),
                           er.int("max_scenarios", 0, 10**6, default=0),
-                          er.choice("score", VALIDATION_SCORES, default="return"))
+                          er.choice("score", VALIDATION_SCORES, default="return"),
+                          er.bool("at_start", default=False))
         er.finish()
     ckpt = r.int("checkpoint_every_steps", 1, 10**10, default=20000)
     output = r.str("output")
@@ -444,6 +450,9 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
             self.last_ckpt = self.num_timesteps
             self.last_eval = state.get("last_eval_step", 0)
             self.ep_err: list[float] = []
+            if cfg.evaluation.at_start and self.num_timesteps == 0 and \
+                    not state.get("evaluations"):
+                self.evaluate()  # the untrained policy may be the best one (EvalSettings)
 
         def _on_step(self) -> bool:
             if stop.signum is not None:
