@@ -79,6 +79,7 @@ from washout_gym.envs.util.io import (
 )
 from washout_gym.envs.util.reading import read_json
 from washout_gym.envs.util.text import show
+from washout_gym.train.common.headline import macro_log_ratio
 from washout_gym.train.common.run_config import (
     TRAINING_SPLITS,
     EnvSpec,
@@ -414,6 +415,32 @@ class _StopRequest:
         self._previous.clear()
 
 
+def _validation_reference(cfg: TrainConfig, val_names: list[str]
+                          ) -> tuple[dict[str, str], np.ndarray]:
+    """The validation scenarios' families and the reference drive's perceived error on each
+    (the headline score's denominator): the env's reference parameter set, without any action
+    bank. Nothing (``{}``, an empty array) unless the score is the headline."""
+    if cfg.evaluation.score != "headline":
+        return {}, np.zeros(0)
+    from washout_gym.agents.reference import ReferenceAgent
+    from washout_gym.envs.scenarios import ScenarioLibrary
+    from washout_gym.train.evaluation.evaluation import run_episodes
+
+    val_cfg = cfg.env.build(scenarios={"names": val_names})
+    lib = ScenarioLibrary.from_config(val_cfg.scenario_config)
+    families = {n: lib.entry(n).family for n in val_names}
+    ref_rows = run_episodes(ReferenceAgent(), cfg.env.build(
+        scenarios={"names": val_names}, action_bank=None), val_names, seed=cfg.seed,
+        families=families)
+    return families, np.array([r.perceived_error_rms for r in ref_rows])
+
+
+def _validates_at_start(cfg: TrainConfig, num_timesteps: int, state: dict[str, Any]) -> bool:
+    """Whether a run starting at ``num_timesteps`` validates its untrained policy first: asked
+    for (``evaluation.at_start``), a fresh run, nothing validated yet."""
+    return cfg.evaluation.at_start and num_timesteps == 0 and not state.get("evaluations")
+
+
 def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: dict[str, Any],
                    progress: bool, stop: _StopRequest) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
@@ -425,20 +452,7 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
     val_names = _validation_names(cfg)
     val_cfg = cfg.env.build(scenarios={"names": val_names})
     headline = cfg.evaluation.score == "headline"
-    families: dict[str, str] = {}
-    ref_err = np.zeros(0)
-    if headline:
-        from washout_gym.agents.reference import ReferenceAgent
-        from washout_gym.envs.scenarios import ScenarioLibrary
-        from washout_gym.train.common.headline import macro_log_ratio
-
-        lib = ScenarioLibrary.from_config(val_cfg.scenario_config)
-        families = {n: lib.entry(n).family for n in val_names}
-        # the reference drive: the env's reference parameter set, without any action bank
-        ref_rows = run_episodes(ReferenceAgent(), cfg.env.build(
-            scenarios={"names": val_names}, action_bank=None), val_names, seed=cfg.seed,
-            families=families)
-        ref_err = np.array([r["perceived_error_rms"] for r in ref_rows])
+    families, ref_err = _validation_reference(cfg, val_names)
 
     class WashoutCallback(BaseCallback):
         """Progress bar, episode fidelity logging, periodic validation (best.zip) and
@@ -450,8 +464,7 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
             self.last_ckpt = self.num_timesteps
             self.last_eval = state.get("last_eval_step", 0)
             self.ep_err: list[float] = []
-            if cfg.evaluation.at_start and self.num_timesteps == 0 and \
-                    not state.get("evaluations"):
+            if _validates_at_start(cfg, self.num_timesteps, state):
                 self.evaluate()  # the untrained policy may be the best one (EvalSettings)
 
         def _on_step(self) -> bool:
