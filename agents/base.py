@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from washout_gym.agents.provenance import portable_env_spec
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.util.errors import CheckpointError
 from washout_gym.envs.util.reading import read_json
@@ -48,6 +49,14 @@ class Agent(ABC):
             raise CheckpointError(str(exc)) from None
         self.action_names = action_names
         self.env_spec = env_spec
+
+    def file_env_spec(self, folder: Path | None) -> dict[str, Any] | None:
+        """The env spec as an agent file written into ``folder`` holds it: its paths relative
+        to ``folder``, with the SHA-256 of each file (:mod:`washout_gym.agents.provenance`);
+        as it is when ``folder`` is None or the agent has no env spec."""
+        if self.env_spec is None or folder is None:
+            return self.env_spec
+        return portable_env_spec(self.env_spec, folder)
 
     # ------------------------------------------------------------------------------------
     @abstractmethod

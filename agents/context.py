@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.agents.base import AGENT_FORMAT, Agent, read_agent_json
-from washout_gym.agents.provenance import portable_env_spec, verified_env_spec
+from washout_gym.agents.provenance import verified_env_spec
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.cue_features import N_FEATURES
 from washout_gym.envs.util.errors import CheckpointError
@@ -209,9 +209,7 @@ class ContextAgent(Agent):
     def to_dict(self, folder: Path | None = None) -> dict[str, Any]:
         """The agent file's content; ``folder``: where it is written (its env spec's paths become
         relative to it, with hashes, :mod:`washout_gym.agents.provenance`)."""
-        env = self.env_spec
-        if env is not None and folder is not None:
-            env = portable_env_spec(env, folder)
+        env = self.file_env_spec(folder)
         return {"format": AGENT_FORMAT, "kind": self.kind, "name": self.name,
                 "action_names": list(self.action_names or ()), "labels": list(self.labels),
                 "vectors": self.vectors.tolist(),

@@ -79,9 +79,7 @@ class StaticAgent(Agent):
     def to_dict(self, folder: Path | None = None) -> dict[str, Any]:
         """The agent file's content; ``folder``: where it is written (its env spec's paths
         become relative to it, with hashes, :mod:`washout_gym.agents.provenance`)."""
-        env = self.env_spec
-        if env is not None and folder is not None:
-            env = portable_env_spec(env, folder)
+        env = self.file_env_spec(folder)
         return {
             "format": AGENT_FORMAT, "kind": self.kind, "name": self.name,
             "action_names": list(self.action_names or ()),

@@ -191,13 +191,12 @@ def test_the_circle_finder_finds_circles(source, expected):
     assert sorted(circles(source)) == expected
 
 
-def test_lazy_and_relative_imports_count(tmp_path, monkeypatch):
+def test_lazy_and_relative_imports_count(tmp_path):
     pkg = tmp_path / "envs"
     pkg.mkdir()
     (pkg / "__init__.py").write_text('"""x."""\n')
     (pkg / "a.py").write_text("def f():\n    from washout_gym.envs.b import g\n    return g\n")
     (pkg / "b.py").write_text("from . import a\n")
-    monkeypatch.setattr(__import__(__name__), "ROOT", tmp_path)
     known = {"washout_gym.envs", "washout_gym.envs.a", "washout_gym.envs.b"}
     assert imports_of(pkg / "a.py", "washout_gym.envs.a", known) == {"washout_gym.envs.b": 2}
     assert imports_of(pkg / "b.py", "washout_gym.envs.b", known) == {"washout_gym.envs.a": 1}

@@ -96,7 +96,8 @@ def test_an_episode_row_is_typed_read_only_and_complete():
     assert row.perceived_error_rms == 1.0 and row.seed == 3 and row["error_rms_fx"] == 0.5
     assert list(row)[:5] == ["agent", "kind", "scenario", "family", "seed"]
     assert list(row)[-1] == "terminated" and len(row) == len(dict(row))
-    assert EpisodeRow.of(dict(row)) == row            # results.csv columns read back
+    assert dict(row) == {"agent": "tuned", "kind": "static", "scenario": "steps-surge-s0",
+                         "family": "steps", "seed": 3, **metrics, "terminated": False}
     with pytest.raises(TypeError):
         row.metrics["perceived_error_rms"] = 0.0      # type: ignore[index]
     with pytest.raises(AttributeError):
@@ -105,5 +106,5 @@ def test_an_episode_row_is_typed_read_only_and_complete():
         EpisodeRow("a", "k", "s", "f", 0, {"perceived_error_rms": 1.0})
     with pytest.raises(ValueError, match="column names"):
         EpisodeRow("a", "k", "s", "f", 0, metrics | {"seed": 1.0})
-    with pytest.raises(KeyError, match="no metric 'nope'"):
-        row.metric("nope")
+    with pytest.raises(KeyError):
+        row["nope"]

@@ -88,12 +88,6 @@ class EpisodeRow(Mapping[str, Any]):
         """1 - the episode's minimum leg margin / the neutral pose's [-] (NaN if undefined)."""
         return self.metrics["workspace_use"]
 
-    def metric(self, name: str) -> float:
-        """The metric ``name`` (a KeyError naming the row's metrics if it has none such)."""
-        if name not in self.metrics:
-            raise KeyError(f"no metric {name!r} in the row; it has {sorted(self.metrics)}")
-        return self.metrics[name]
-
     # -- a read-only mapping of the columns --------------------------------------------------
     def __getitem__(self, key: str) -> Any:
         if key in ID_FIELDS or key == "terminated":
@@ -111,18 +105,3 @@ class EpisodeRow(Mapping[str, Any]):
     def __repr__(self) -> str:
         return (f"EpisodeRow(agent={self.agent!r}, scenario={self.scenario!r}, "
                 f"seed={self.seed}, perceived_error_rms={self.perceived_error_rms:.6g})")
-
-    @classmethod
-    def of(cls, columns: Mapping[str, Any]) -> EpisodeRow:
-        """A row from its columns (a results.csv line read back, or a mapping made by hand):
-        the identity fields and ``terminated`` by name, every other number a metric."""
-        missing = [k for k in ID_FIELDS if k not in columns]
-        if missing:
-            raise ValueError(f"episode row: columns {missing} missing; a row has "
-                             f"{list(ID_FIELDS)} and its metrics")
-        metrics = {k: float(v) for k, v in columns.items()
-                   if k not in ID_FIELDS and k != "terminated"
-                   and isinstance(v, (int, float)) and not isinstance(v, bool)}
-        return cls(str(columns["agent"]), str(columns["kind"]), str(columns["scenario"]),
-                   str(columns["family"]), int(columns["seed"]), metrics,
-                   bool(columns.get("terminated", False)))

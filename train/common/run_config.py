@@ -126,6 +126,17 @@ def read_env_spec(r: Reader, default_config: str, tuned_reference: str | None = 
     return spec
 
 
+def with_reference(data: dict[str, Any], reference: str | None) -> dict[str, Any]:
+    """A config mapping (a train or policy config as read) whose ``env.overrides.reference``
+    is ``reference`` (a washout parameter file or static agent file the action map is centred
+    on, absolute or relative to the working directory); ``data`` unchanged when None."""
+    if reference is None:
+        return data
+    env_data = dict(data.get("env") or {})
+    env_data["overrides"] = {**dict(env_data.get("overrides") or {}), "reference": reference}
+    return {**data, "env": env_data}
+
+
 def check_not_heldout(cfg: EnvConfig, where: str) -> None:
     """Refuse an env config that would train or tune on held-out scenarios."""
     if cfg.split not in TRAINING_SPLITS and not cfg.scenario_names:

@@ -157,14 +157,10 @@ def run_experiment(cfg: ExperimentConfig, progress: bool = True,
     def centre(config: str) -> str | None:
         return str(tuned.resolve()) if Path(config).stem in cfg.centre_on_tuned else None
 
-    for train_config in cfg.train_configs:
-        spec = _train(cfg, train_config, runs, agents_dir, progress, centre(train_config))
-        if spec is None:
-            result.interrupted = True
-            return result
-        specs.extend(spec)
-    for policy_config in cfg.policy_configs:
-        spec = _policy(cfg, policy_config, runs, agents_dir, progress, centre(policy_config))
+    learners = [(_train, c) for c in cfg.train_configs] + \
+        [(_policy, c) for c in cfg.policy_configs]
+    for learn, config in learners:   # SB3 training runs, then policy searches
+        spec = learn(cfg, config, runs, agents_dir, progress, centre(config))
         if spec is None:
             result.interrupted = True
             return result

@@ -85,6 +85,7 @@ from washout_gym.train.common.run_config import (
     EnvSpec,
     check_not_heldout,
     read_env_spec,
+    with_reference,
 )
 
 # (kind, low, high): kind in float | int | bool | float_or_auto
@@ -200,11 +201,7 @@ def read_train_config(path: str | Path | dict[str, Any], tuned_reference: str | 
     else:
         data, src = load_yaml(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
-    if reference is not None:
-        env_data = dict(data.get("env") or {})
-        env_data["overrides"] = {**dict(env_data.get("overrides") or {}),
-                                 "reference": reference}
-        data["env"] = env_data
+    data = with_reference(data, reference)
     r = Reader(data, src)
     algo = r.choice("algo", ALGORITHMS)
     seed = r.int("seed", 0, 2**31 - 1, default=0)

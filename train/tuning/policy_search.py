@@ -83,7 +83,7 @@ from washout_gym.envs.limits import LimitPenalty, check_limit_weight
 from washout_gym.envs.util.errors import ConfigError
 from washout_gym.envs.util.reading import read_json
 from washout_gym.train.common.headline import macro_log_ratio, macro_mean
-from washout_gym.train.common.run_config import EnvSpec, read_env_spec
+from washout_gym.train.common.run_config import EnvSpec, read_env_spec, with_reference
 from washout_gym.train.tuning.static import VIOLATION_PENALTY, limit_rates, load_scenarios
 
 Array = NDArray[np.float64]
@@ -166,11 +166,7 @@ def read_policy_config(path: str | Path | dict[str, Any], *, reference: str | No
         data, src = dict(path), "<policy config mapping>"
     else:
         data, src = load_yaml(path)
-    if reference is not None:
-        env_data = dict(data.get("env") or {})
-        env_data["overrides"] = {**dict(env_data.get("overrides") or {}),
-                                 "reference": reference}
-        data["env"] = env_data
+    data = with_reference(data, reference)
     r = Reader(data, src)
     env = read_env_spec(r.sub("env"), "pkg:env/spms_tuned.yaml")
     headline_ref = r.path("headline_reference", default="pkg:washout/reference_spms.yaml",
