@@ -14,7 +14,9 @@ Two kinds:
   (read from the scenario ahead of time);
 - ``mpc`` (causal): the aircraft cue over the horizon is predicted from the present sample
   only, held (``prediction: hold``) or decaying toward the upright 1 g and zero rate with time
-  constant ``decay_time_s`` (``prediction: decay``, the default).
+  constant ``decay_time_s`` (``prediction: decay``, the default); or from the cue's recent
+  past by a forecast learned on the training split (``prediction: learned``, the file
+  ``forecaster`` of :mod:`washout_gym.agents.forecast`, docs/physics.md §9.8).
 
 The prediction model (:class:`CueingModel`) is the chain of docs/physics.md §3 from the
 direct command on, at the sim step: the command integrates the acceleration, the servo's
@@ -32,6 +34,7 @@ Settings are data (:class:`MPCSettings`; ``mpc:PATH`` reads a YAML file of them,
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -41,15 +44,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.agents.base import Agent
+from washout_gym.agents.forecast import CueForecaster
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.util.errors import CheckpointError, ConfigError
 
 Array = NDArray[np.float64]
 
-PREDICTIONS = ("preview", "hold", "decay")
+PREDICTIONS = ("preview", "hold", "decay", "learned")
 """How the aircraft cue over the horizon is known: ``preview`` (the scenario's own future:
 non-causal, an upper bound), ``hold`` (the present sample held), ``decay`` (the present sample
-decaying toward upright 1 g and zero rate)."""
+decaying toward upright 1 g and zero rate), ``learned`` (a linear forecast from the cue's
+recent past, fitted on the training split: :mod:`washout_gym.agents.forecast`)."""
 
 # the prediction model's state z: pose p, servo velocity v, command c (S frame; Euler angles),
 # the otolith bank (3 channels x (x0, x1, previous input)), the canal bank (3 x (x0, x1, x2,
@@ -67,8 +72,11 @@ class MPCSettings:
     decision interval [s]; the rest in blocks of ``coarse_block_s`` [s] (move blocking).
     cost_every: sim steps between the cost's samples (a divisor of the decision interval's).
     prediction: :data:`PREDICTIONS` (``mpc_preview`` always ``preview``). decay_time_s: the
-    ``decay`` prediction's time constant [s]. channel_weights: the perceived-error weights
-    (fx, fy, fz, p, q, r) [-], on the threshold-normalised error as in the evaluation.
+    ``decay`` prediction's time constant [s]. forecaster: the ``learned`` prediction's
+    forecaster file (``washout-gym fit-forecast``; in a settings file relative to its folder;
+    canonical here: ``pkg:NAME`` or absolute), empty for the others. channel_weights: the
+    perceived-error weights (fx, fy, fz, p, q, r) [-], on the threshold-normalised error as in
+    the evaluation.
     w_accel, w_velocity, w_position, w_angle: penalties on the commanded acceleration,
     velocity, translational position and angle, each normalised by the base's limit, per
     second of horizon [-]. w_terminal: on the translational position and the command velocity
@@ -83,6 +91,7 @@ class MPCSettings:
     cost_every: int = 5
     prediction: str = "decay"
     decay_time_s: float = 1.0
+    forecaster: str = ""
     channel_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
     w_accel: float = 1e-3
     w_velocity: float = 1e-3
@@ -112,6 +121,8 @@ class MPCSettings:
             prediction=r.choice("prediction", PREDICTIONS, default=d.prediction),
             decay_time_s=r.float("decay_time_s", 0.0, 1e3, lo_open=True,
                                  default=d.decay_time_s),
+            forecaster=(r.path("forecaster", what="forecaster file") if r.has("forecaster")
+                        else ""),
             channel_weights=r.vector("channel_weights", 6, 0.0, default=d.channel_weights),
             w_accel=r.float("w_accel", 0.0, default=d.w_accel),
             w_velocity=r.float("w_velocity", 0.0, default=d.w_velocity),
@@ -124,6 +135,10 @@ class MPCSettings:
             eps_rel=r.float("eps_rel", 0.0, 1.0, lo_open=True, default=d.eps_rel),
             max_iter=r.int("max_iter", 10, 10**6, default=d.max_iter))
         r.finish()
+        if (out.prediction == "learned") != bool(out.forecaster):
+            raise ConfigError(f"{src}: key 'forecaster' (a forecaster file of `washout-gym "
+                              f"fit-forecast`) is needed by prediction: learned and only by "
+                              f"it; prediction is {out.prediction!r}")
         if out.fine_s > out.horizon_s:
             raise ConfigError(f"{src}: key 'fine_s': {out.fine_s:g} s is longer than "
                               f"horizon_s = {out.horizon_s:g} s")
@@ -509,6 +524,15 @@ class MPCAgent(Agent):
         if not preview and s.prediction == "preview":
             raise ConfigError("the causal 'mpc' agent cannot use prediction: preview (that is "
                               "the 'mpc_preview' upper bound)")
+        if (s.prediction == "learned") != bool(s.forecaster):
+            raise ConfigError(f"MPC settings: forecaster {s.forecaster!r} goes with "
+                              f"prediction: learned only (prediction is {s.prediction!r})")
+        self.forecaster: CueForecaster | None = None
+        if s.prediction == "learned":
+            from washout_gym.envs.config.paths import resolve_path
+
+            self.forecaster = CueForecaster.load(
+                resolve_path(s.forecaster, what="forecaster file", error=CheckpointError))
         self.settings = s
         self.preview = preview
         self._batch: Any = None
@@ -531,6 +555,11 @@ class MPCAgent(Agent):
     def attach(self, batch: Any) -> None:
         """Read the cab's and the perception models' states, and the aircraft cue, from the
         env's :class:`~washout_gym.envs.episodes.EpisodeBatch` at each decision."""
+        fc = self.forecaster
+        if fc is not None and abs(fc.dt - float(batch.core.dt)) > 1e-12 * fc.dt:
+            raise CheckpointError(f"agent {self.name!r}: its forecaster counts in sim steps of "
+                                  f"{fc.dt:g} s; the env's sim step is "
+                                  f"{float(batch.core.dt):g} s (fit it again for that env)")
         self._batch = batch
         model = CueingModel(batch)
         first = CueingMPC(model, self.settings, batch.substeps)
@@ -594,8 +623,14 @@ class MPCAgent(Agent):
     def _aircraft_cue(self, data: Array, start: int, k: int, length: int, n: int) -> Array:
         """``(n, 6)`` the aircraft cue (f + g e_z [m/s²], omega [rad/s]) over the next ``n``
         sim steps as this controller knows it: the scenario's (preview; a member past its end
-        holds the last sample, as the env does), or the present sample held or decaying."""
+        holds the last sample, as the env does), the present sample held or decaying, or the
+        learned forecast from the samples up to the present."""
         g = self._batch.cfg.sim.g
+        if self.forecaster is not None:          # learned: rows start .. start + k only
+            now = min(k, length - 1)
+            past = self.forecaster.history(data[start:start + now + 1], now)
+            past[:, 2] += g
+            return self.forecaster.path(past, n)
         if self.settings.prediction == "preview":
             rows = start + np.minimum(k + np.arange(n), length - 1)
             w = data[rows].copy()
@@ -667,7 +702,11 @@ class MPCAgent(Agent):
 
         data = {k: (list(v) if isinstance(v, tuple) else v)
                 for k, v in asdict(self.settings).items()
-                if not (self.preview and k == "prediction")}
+                if not (self.preview and k == "prediction") and not (k == "forecaster"
+                                                                     and not v)}
+        fc = self.settings.forecaster
+        if fc and not fc.startswith("pkg:"):        # relative to the file, as read() reads it
+            data["forecaster"] = os.path.relpath(fc, str(Path(path).resolve().parent))
         return atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
 
     @classmethod

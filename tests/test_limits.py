@@ -197,6 +197,12 @@ def test_matched_use_known_answer() -> None:
     assert c.difference_points.low == pytest.approx(want, rel=1e-9)  # no spread at all
     assert c.guarded_ratio_to_tuned.value == pytest.approx(0.75, rel=1e-12)
     assert math.isnan(by["frugal"].difference_points.value)         # below the front's use
+    # against the front's best point (tuned here, at any use): defined for both
+    best = 100 * (math.exp(-0.1) - math.exp(-0.4))
+    assert by["frugal"].best_difference_points.value == pytest.approx(best, rel=1e-9)
+    assert by["frugal"].best_difference_points.low == pytest.approx(best, rel=1e-9)
+    assert by["learner"].best_difference_points.value == pytest.approx(
+        100 * (math.exp(-0.38) - math.exp(-0.4)), rel=1e-9)
     s = lu.summarize_limits("learner", rows["learner"], cfg_of, resamples=200)
     assert s.metrics["guarded_steps_per_min"].value == pytest.approx(
         0.03 * 60 / cfg.sim.dt, rel=1e-12)
@@ -225,6 +231,7 @@ def test_report_has_limit_use_and_the_front(tmp_path: Path) -> None:
     summary = {r["agent"]: r for r in csv.DictReader((tmp_path / "out" / "summary.csv").open())}
     assert float(summary["tuned"]["guarded_steps_per_min"]) >= 0.0
     assert "matched_difference_points" in summary["vec"]
+    assert "front_best_difference_points_low" in summary["vec"]
     fam = list(csv.DictReader((tmp_path / "out" / "families.csv").open()))
     assert "envelope_hits_per_min_low" in fam[0]
     front = list(csv.DictReader((tmp_path / "out" / "front.csv").open()))

@@ -29,6 +29,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
              "CMA-ES static tuning of the washout on the training scenarios"),
     "fit-context": ("washout_gym.train.commands.context",
                     "fit a context agent: which bank vector suits the flight so far"),
+    "fit-forecast": ("washout_gym.train.commands.forecast",
+                     "fit the causal MPC's learned cue forecast (training split, validation)"),
     "train": ("washout_gym.train.commands.train",
               "train a PPO / SAC / TD3 / RecurrentPPO agent from a validated YAML config"),
     "evaluate": ("washout_gym.train.commands.evaluate",

@@ -143,13 +143,16 @@ def require_agent_files(specs: Sequence[str]) -> None:
         _, kind, path = parse_agent_spec(spec)
         if path is None or Path(path).exists():
             continue
+        if kind in ("mpc", "mpc_preview") and path.startswith("pkg:"):
+            continue                       # a shipped settings file: its reader names a miss
         if kind in ("tuned", "static"):
             made = tune_command_for(path)
             what = "a tuned set's best.json"
         elif kind in ("mpc", "mpc_preview"):
             raise MissingPrerequisite(
                 f"agent {spec!r}: {path!r} does not exist ({_looked_for(path)}); it should be "
-                f"an MPC settings YAML (docs/physics.md §9.5, e.g. configs/mpc/decay_3s.yaml), "
+                f"an MPC settings YAML (docs/physics.md §9.7, e.g. configs/mpc/decay_3s.yaml "
+                f"or pkg:mpc/decay_3s.yaml), "
                 f"or leave the path out for the defaults")
         else:
             p = _norm(path)

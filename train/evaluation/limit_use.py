@@ -31,6 +31,12 @@ within families, the same draws for A and every front point (an agent pooled ove
 seeds counts each episode as the mean over its seeds), and in every resample A's H and L,
 each front point's H and L and the interpolation are recomputed. The same resamples give
 A's envelope hits and guarded steps per minute as ratios to the tuned vector's.
+
+**Against the front's best point.** ``D_best = headline(A) - min over the front's line of its
+headline`` (the best static vector at any limit use), with the same paired interval (in every
+resample the best point of that resample). It is the stricter comparison, and the only one for
+an agent that uses the limits less than the front's least-use point (where D is n/a): the
+front's headline only worsens as its use falls.
 """
 
 from __future__ import annotations
@@ -206,7 +212,8 @@ class MatchedComparison:
     """One agent against the front at its own limit use (module docstring): its headline
     (exp(H) - 1) and limit use, the front's headline there, the difference D in headline
     points with its paired interval, and its envelope hits and guarded steps per minute as
-    ratios to the tuned vector's (nan without a tuned anchor)."""
+    ratios to the tuned vector's (nan without a tuned anchor); and the difference from the
+    front's best point at any use (``best_difference_points``, nan without a front)."""
 
     agent: str
     headline: Estimate
@@ -215,6 +222,7 @@ class MatchedComparison:
     difference_points: Estimate
     envelope_ratio_to_tuned: Estimate
     guarded_ratio_to_tuned: Estimate
+    best_difference_points: Estimate
 
 
 @dataclass(frozen=True)
@@ -286,11 +294,14 @@ def matched_use(rows_of: Mapping[str, Sequence[Mapping[str, Any]]], role: Mappin
         h_a, u_a = point[p][0], point[p][1]
         hf = front_at(fu[line], fh[line], u_a) if line.size else math.nan
         boot_f = np.full(resamples, np.nan)
+        best, boot_best = math.nan, np.full(resamples, np.nan)
         if line.size:
             bu = np.stack([rs[q][:, 1] for q in line_names], axis=1)
             bh = np.stack([rs[q][:, 0] for q in line_names], axis=1)
             for b in range(resamples):
                 boot_f[b] = front_at(bu[b], bh[b], float(rs[p][b, 1]))
+            best = 100.0 * (math.expm1(h_a) - math.expm1(float(fh[line].min())))
+            boot_best = 100.0 * (np.expm1(rs[p][:, 0]) - np.expm1(bh.min(axis=1)))
         diff = 100.0 * (math.expm1(h_a) - math.expm1(hf)) if math.isfinite(hf) else math.nan
         boot_d = 100.0 * (np.expm1(rs[p][:, 0]) - np.expm1(boot_f))
         ratios = []
@@ -305,7 +316,7 @@ def matched_use(rows_of: Mapping[str, Sequence[Mapping[str, Any]]], role: Mappin
             p, _estimate(math.expm1(h_a), np.expm1(rs[p][:, 0])),
             _estimate(u_a, rs[p][:, 1]),
             _estimate(math.expm1(hf) if math.isfinite(hf) else math.nan, np.expm1(boot_f)),
-            _estimate(diff, boot_d), ratios[0], ratios[1]))
+            _estimate(diff, boot_d), ratios[0], ratios[1], _estimate(best, boot_best)))
     return MatchedResult(points, tuple(out))
 
 
@@ -372,13 +383,13 @@ def _pp(e: Estimate) -> str:
 def matched_table(res: MatchedResult, labels: Mapping[str, str]) -> str:
     """Markdown: every compared agent against the front at its own limit use."""
     head = ["agent", "headline", "limit use L [%]", "front's headline at that use",
-            "difference (headline points)", "envelope hits / min vs tuned",
-            "guarded steps / min vs tuned"]
+            "difference (headline points)", "vs the front's best point (any use)",
+            "envelope hits / min vs tuned", "guarded steps / min vs tuned"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in res.comparisons:
         lines.append("| " + " | ".join([
             f"**{labels[c.agent]}**", _pct(c.headline), c.limit_use.text(100.0),
-            _pct(c.front_headline), _pp(c.difference_points),
+            _pct(c.front_headline), _pp(c.difference_points), _pp(c.best_difference_points),
             c.envelope_ratio_to_tuned.text(digits=3), c.guarded_ratio_to_tuned.text(digits=3)])
             + " |")
     return "\n".join(lines)
@@ -393,6 +404,8 @@ def summary_columns(s: LimitSummary, m: MatchedComparison | None) -> dict[str, f
         out.update({k: own.value, f"{k}_low": own.low, f"{k}_high": own.high})
     for key, e in (("front_headline_at_use", None if m is None else m.front_headline),
                    ("matched_difference_points", None if m is None else m.difference_points),
+                   ("front_best_difference_points",
+                    None if m is None else m.best_difference_points),
                    ("envelope_ratio_to_tuned", None if m is None else m.envelope_ratio_to_tuned),
                    ("guarded_ratio_to_tuned", None if m is None else m.guarded_ratio_to_tuned)):
         out.update({key: math.nan if e is None else e.value,
@@ -493,7 +506,10 @@ def section(names: Sequence[str], labels: Mapping[str, str], summ: Mapping[str, 
                 "below its least). **difference**: the agent's headline minus the front's, in "
                 "headline points (negative: less error than static tuning at the same use of "
                 "the limits), with a paired bootstrap interval (episodes resampled within "
-                "families, the same draws for the agent and every front point). **vs tuned**: "
+                "families, the same draws for the agent and every front point). **vs the "
+                "front's best point**: the agent's headline minus that of the front's best "
+                "static vector at any limit use, same interval (the stricter comparison; the "
+                "only one below the front's least use). **vs tuned**: "
                 "the agent's rate over the tuned vector's (1 = the same use).", ""]
     if plot:
         out += [f"![{plot}]({plot})", ""]

@@ -58,7 +58,8 @@ ROLE_LABEL = {"still": "anchor: cab still (all gains 0, no tilt)",
               "oracle": "UPPER BOUND: a vector per scenario, tuned on these scenarios",
               "mpc_preview": "UPPER BOUND: model-predictive cueing that knows the aircraft "
                              "cue over its horizon",
-              "mpc": "model-predictive cueing, causal (the cue predicted from the present)",
+              "mpc": "model-predictive cueing, causal (the cue ahead predicted from the cues "
+                     "so far)",
               "static": "static vector", "learned": "learned"}
 
 

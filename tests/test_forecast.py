@@ -1,0 +1,197 @@
+"""The learned cue forecast of the causal MPC (agents/forecast.py, train/tuning/forecast.py;
+docs/physics.md §9.8): the map and its path, what a fit recovers, causality inside the MPC,
+the files and their errors, the settings that fly it, and the fit command on the library."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from washout_gym.agents import load_agent
+from washout_gym.agents.forecast import CueForecaster
+from washout_gym.agents.mpc import MPCAgent, MPCSettings
+from washout_gym.envs.util.errors import CheckpointError, ConfigError
+from washout_gym.envs.washout_env import WashoutTuningEnv
+from washout_gym.train.tuning.forecast import (
+    ForecastFitConfig,
+    _normal_equations,
+    design,
+    fit_forecast,
+    forecast_error,
+)
+
+G = 9.80665
+
+
+def _zero(lags: int = 4, lag_steps: int = 10, knots: int = 5, knot_steps: int = 10,
+          dt: float = 0.01) -> CueForecaster:
+    return CueForecaster(dt, lags, lag_steps, knots, knot_steps, np.ones(6),
+                         np.zeros((6 * lags + 1, 6 * knots)))
+
+
+class _Sines:
+    """A duck-typed fit data set: sinusoids of a few frequencies on every channel."""
+
+    def __init__(self, freqs: list[float], n: int = 3000, dt: float = 0.01) -> None:
+        t = np.arange(n) * dt
+        self.cues = [np.stack([0.5 * (c + 1) * np.sin(2 * np.pi * f * t + c) for c in range(6)],
+                              axis=1) for f in freqs]
+
+    def sample_weights(self, stride: int) -> list[float]:
+        return [1.0] * len(self.cues)
+
+
+def _fit(fc: CueForecaster, data: _Sines, ridge: float) -> CueForecaster:
+    cfg = ForecastFitConfig(knots=fc.knots, knot_steps=fc.knot_steps, stride_steps=10)
+    xtx, xty, _ = _normal_equations(fc, data, cfg)
+    reg = np.full(len(xtx), ridge * np.trace(xtx) / len(xtx))
+    reg[-1] = 0.0
+    return CueForecaster(fc.dt, fc.lags, fc.lag_steps, fc.knots, fc.knot_steps, fc.scale,
+                         np.linalg.solve(xtx + np.diag(reg), xty))
+
+
+def test_zero_weights_hold_the_present_and_the_path_interpolates() -> None:
+    fc = _zero()
+    past = np.arange(24, dtype=float).reshape(4, 6)
+    assert np.array_equal(fc.knot_values(past), np.repeat(past[:1], 5, axis=0))
+    w = np.zeros((25, 30))
+    w[-1] = 1.0
+    one = CueForecaster(0.01, 4, 10, 5, 10, np.ones(6), w)       # the constant: +1 everywhere
+    path = one.path(np.zeros((4, 6)), 70)
+    assert path[0].tolist() == [0.0] * 6                           # the present first
+    assert np.allclose(path[5], 0.5) and np.allclose(path[10:], 1.0)   # linear, then held
+
+
+def test_design_reads_only_the_past_and_holds_the_ends() -> None:
+    cue = np.arange(50, dtype=float)[:, None] * np.ones((1, 6))
+    past, change, ks = design(cue, lags=3, lag_steps=10, knots=2, knot_steps=10, stride=20)
+    assert ks.tolist() == [0, 20, 40]
+    assert past[1, :, 0].tolist() == [20.0, 10.0, 0.0]
+    assert past[0, :, 0].tolist() == [0.0, 0.0, 0.0]                 # before row 0: row 0
+    assert change[2, :, 0].tolist() == [9.0, 9.0]                    # past the end: the last row
+
+
+def test_a_fit_on_sinusoids_forecasts_an_unseen_one_far_better_than_hold() -> None:
+    fc = _zero(lags=8, lag_steps=10, knots=10, knot_steps=10)
+    fitted = _fit(fc, _Sines([0.2, 0.35, 0.5, 0.7]), ridge=1e-6)
+    unseen = _Sines([0.42])
+    err, hold = forecast_error(fitted, unseen, stride=10)
+    assert err < 0.05 * hold, (err, hold)
+
+
+def test_the_learned_mpc_never_reads_the_future(tmp_path) -> None:
+    rng = np.random.default_rng(3)
+    fc = CueForecaster(0.01, 4, 10, 5, 10, np.ones(6), rng.normal(size=(25, 30)) * 0.1)
+    fc.save(tmp_path / "f.json")
+    (tmp_path / "mpc.yaml").write_text("prediction: learned\nforecaster: f.json\n")
+    agent = load_agent(f"mpc:{tmp_path / 'mpc.yaml'}")
+    env = WashoutTuningEnv(scenarios={"names": ["steps-surge-s0"]},
+                           motion_command={"mode": "direct"})
+    env.reset(seed=0, options={"scenario": "steps-surge-s0"})
+    agent.attach(env.batch)
+    data = rng.normal(size=(60, 6))
+    data[:, 2] -= G
+    w = agent._aircraft_cue(data, 0, 30, 60, 300)
+    data[31:] = np.nan                                 # the future (row 30 is "now")
+    again = agent._aircraft_cue(data, 0, 30, 60, 300)
+    assert np.isfinite(again).all() and np.array_equal(w, again)
+    past = data[[30, 20, 10, 0]].copy()
+    past[:, 2] += G
+    assert np.allclose(w, fc.path(past, 300), rtol=1e-12, atol=1e-12)
+
+
+def test_a_zero_forecaster_flies_as_prediction_hold(tmp_path) -> None:
+    _zero().save(tmp_path / "f.json")
+    learned = MPCAgent(settings=MPCSettings(prediction="learned",
+                                            forecaster=str(tmp_path / "f.json")))
+    hold = MPCAgent(settings=MPCSettings(prediction="hold"))
+    env = WashoutTuningEnv(scenarios={"names": ["steps-surge-s0"]},
+                           motion_command={"mode": "direct"})
+    env.reset(seed=0, options={"scenario": "steps-surge-s0"})
+    for a in (learned, hold):
+        a.attach(env.batch)
+    data = np.random.default_rng(0).normal(size=(80, 6))
+    assert np.allclose(learned._aircraft_cue(data, 0, 40, 80, 300),
+                       hold._aircraft_cue(data, 0, 40, 80, 300), rtol=1e-12, atol=1e-12)
+
+
+def test_settings_files_and_their_errors(tmp_path) -> None:
+    _zero().save(tmp_path / "f.json")
+    p = tmp_path / "mpc.yaml"
+    p.write_text("prediction: learned\n")
+    with pytest.raises(ConfigError, match="forecaster"):
+        load_agent(f"mpc:{p}")
+    p.write_text("prediction: decay\nforecaster: f.json\n")
+    with pytest.raises(ConfigError, match="only by it"):
+        load_agent(f"mpc:{p}")
+    p.write_text("prediction: learned\nforecaster: missing.json\n")
+    with pytest.raises(ConfigError, match="missing.json"):
+        load_agent(f"mpc:{p}")
+    p.write_text("prediction: learned\nforecaster: f.json\n")
+    agent = load_agent(f"mpc:{p}")
+    (tmp_path / "copy").mkdir()
+    agent.save(tmp_path / "copy" / "again.yaml")               # the path relative to the file
+    text = (tmp_path / "copy" / "again.yaml").read_text()
+    assert "forecaster: ../f.json" in text
+    again = load_agent(f"mpc:{tmp_path / 'copy' / 'again.yaml'}")
+    assert isinstance(again, MPCAgent) and again.forecaster is not None
+    env = WashoutTuningEnv(scenarios={"names": ["steps-surge-s0"]}, sim={"dt": 0.005},
+                           decision_interval=0.1, motion_command={"mode": "direct"})
+    env.reset(seed=0, options={"scenario": "steps-surge-s0"})
+    with pytest.raises(CheckpointError, match="sim step"):
+        again.attach(env.batch)
+
+
+@pytest.mark.parametrize(("edit", "match"), [
+    (lambda d: d.update(format="washout-gym/agent"), "not a forecaster file"),
+    (lambda d: d.update(weight=[[0.0]]), "weight must be 25 x 30"),
+    (lambda d: d["weight"][3].__setitem__(2, math.nan), "NaN is not a JSON number"),
+    (lambda d: d.update(scale=[1, 1, 1, 1, 1, -1]), "scale"),
+    (lambda d: d.update(lags=0), "lags must be a positive integer"),
+    (lambda d: d.update(extra=1), "unknown keys"),
+    (lambda d: d.pop("dt"), "missing keys"),
+])
+def test_malformed_forecaster_files_name_what_is_wrong(tmp_path, edit, match) -> None:
+    d = _zero().to_json()
+    edit(d)
+    p = tmp_path / "f.json"
+    p.write_text(json.dumps(d))
+    with pytest.raises(CheckpointError, match=match):
+        CueForecaster.load(p)
+
+
+def test_fit_config_is_read_strictly(tmp_path) -> None:
+    p = tmp_path / "fit.yaml"
+    p.write_text("lags: [0]\n")
+    with pytest.raises(ConfigError, match="lags"):
+        ForecastFitConfig.read(p)
+    p.write_text("ridge: [-1]\n")
+    with pytest.raises(ConfigError, match="ridge"):
+        ForecastFitConfig.read(p)
+    p.write_text("mpc: {prediction: hold}\n")
+    with pytest.raises(ConfigError, match="prediction"):
+        ForecastFitConfig.read(p)
+    p.write_text("knot: 3\n")
+    with pytest.raises(ConfigError, match="unknown key"):
+        ForecastFitConfig.read(p)
+
+
+def test_fit_on_the_library_beats_hold_on_validation_and_writes_a_flyable_agent(
+        tmp_path) -> None:
+    cfg_path = tmp_path / "fit.yaml"
+    cfg_path.write_text("lags: [3]\nlag_steps: [10]\nknots: 5\nknot_steps: 20\n"
+                        "ridge: [0.01, 1.0]\nstride_steps: 50\nmpc: {horizon_s: 1.0}\n")
+    res = fit_forecast(ForecastFitConfig.read(cfg_path), tmp_path / "out", progress=None)
+    assert len(res.candidates) == 2
+    best = min(c.validation_error for c in res.candidates)
+    assert res.forecaster.fit["validation_error"] == best
+    assert best < res.hold_validation_error
+    assert res.forecaster.fit["chosen_on"] == "validation"
+    rows = (tmp_path / "out" / "fit.csv").read_text().splitlines()
+    assert rows[0].startswith("lags,lag_steps,ridge") and len(rows) == 3
+    agent = load_agent(f"mpc:{tmp_path / 'out' / 'mpc.yaml'}")
+    assert isinstance(agent, MPCAgent) and agent.settings.horizon_s == 1.0
+    assert agent.forecaster is not None and agent.forecaster.knots == 5
