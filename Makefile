@@ -98,7 +98,7 @@ demo: venv
 # agents it evaluated (docs/results/agents/, listed in docs/results/agents.txt).
 experiment: venv
 	$(VENV)/bin/washout-gym scenarios build
-	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml --context \
+	$(VENV)/bin/washout-gym experiment --tune-config tune/spms.yaml --context --forecast \
 	    --train-config train/ppo_context.yaml train/tuned_ppo_tilt.yaml \
 	    --policy-config tune/policy.yaml --policy-generations 30 \
 	    --centre-on-tuned tuned_ppo_tilt policy --config-seeds tuned_ppo_tilt=0,1,2,3,4 \

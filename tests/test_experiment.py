@@ -69,19 +69,23 @@ def test_experiment_runs_the_policy_search_and_centres_learners_on_its_tuned_vec
             "--scenarios", *SCEN, "--no-oracle", "--no-progress", "--no-plots",
             "--train-config", "learner.yaml", "--policy-config", "search.yaml",
             "--config-seeds", "search=0,3", "--centre-on-tuned", "learner", "search"]
-    assert main(args) == 0
+    (tmp_path / "forecast.yaml").write_text(yaml.safe_dump({
+        "lags": [2], "lag_steps": [10], "knots": 3, "knot_steps": 10, "ridge": [0.01],
+        "stride_steps": 100, "mpc": {"horizon_s": 0.5, "fine_s": 0.3}}))
+    assert main([*args, "--forecast", "forecast.yaml"]) == 0
     specs = (tmp_path / "res" / "agents.txt").read_text().split()
     assert specs == ["still", "reference", "tuned=tuned:res/agents/tuned.json",
                      "learner_s0=ppo:res/agents/learner_s0",
                      "search_s0=policy:res/agents/search_s0.json",
-                     "search_s3=policy:res/agents/search_s3.json"]
+                     "search_s3=policy:res/agents/search_s3.json",
+                     "mpc_learned=mpc:res/agents/forecast/mpc.yaml"]
     rows = list(csv.DictReader((tmp_path / "res" / "results.csv").open()))
     assert {r["agent"] for r in rows} == {"still", "reference", "tuned", "learner_s0",
-                                          "search_s0", "search_s3"}
+                                          "search_s0", "search_s3", "mpc_learned"}
     # both act around this run's tuned vector (a copy of it travels with each), not the
     # committed one env/spms_tuned.yaml names
     tuned = json.loads((tmp_path / "res" / "agents" / "tuned.json").read_text())
-    for spec in specs[3:]:
+    for spec in specs[3:-1]:
         agent = load_agent(spec)
         ref = agent.env_spec["overrides"]["reference"]
         assert json.loads(resolve_path(ref).read_text())["action"] == tuned["action"], spec

@@ -33,6 +33,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=None, metavar="BANK_JSON",
                         help="also fit a context agent per seed (washout-gym fit-context) on "
                              "this bank (default: the shipped bank) and evaluate it")
+    parser.add_argument("--forecast", nargs="?", const="pkg:tune/forecast.yaml", default=None,
+                        metavar="FIT_CONFIG",
+                        help="also fit the causal MPC's learned cue forecast (washout-gym "
+                             "fit-forecast) on this config (default: the shipped "
+                             "pkg:tune/forecast.yaml) and evaluate it as mpc_learned")
     parser.add_argument("--policy-config", nargs="*", default=[],
                         help="closed-loop policy-search configs (washout-gym tune --policy; "
                              "none by default), each searched once per seed, its policies "
@@ -108,7 +113,7 @@ def config_of(args: argparse.Namespace) -> ExperimentConfig:
         policy_configs=tuple(args.policy_config), policy_generations=args.policy_generations,
         config_seeds=tuple(parse_config_seeds(s) for s in args.config_seeds),
         centre_on_tuned=tuple(args.centre_on_tuned),
-        context=args.context, seeds=tuple(args.seeds), total_timesteps=args.total_timesteps,
+        context=args.context, forecast=args.forecast, seeds=tuple(args.seeds), total_timesteps=args.total_timesteps,
         tune_budget=args.tune_budget, runs=args.runs, output=args.output,
         agents_dir=args.agents_dir, split=args.split,
         scenarios=tuple(args.scenarios) if args.scenarios else None,

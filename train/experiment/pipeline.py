@@ -10,7 +10,9 @@
    selected policy copied as ``<config stem>_s<seed>.json``
    (:attr:`~ExperimentConfig.config_seeds` gives a config its own seeds); with
    :attr:`~ExperimentConfig.context`, a context agent fitted per seed
-   (``context_s<seed>.json``). The configs named in :attr:`~ExperimentConfig.centre_on_tuned`
+   (``context_s<seed>.json``); with :attr:`~ExperimentConfig.forecast`, the causal MPC's
+   learned cue forecast (``washout-gym fit-forecast``: deterministic, so once, not per seed)
+   into ``<agents>/forecast/``, evaluated as ``mpc_learned``. The configs named in :attr:`~ExperimentConfig.centre_on_tuned`
    act around this run's tuned vector (``env.overrides.reference``: ``<agents>/tuned.json``),
    so that such a learner's a = 0, and the shadow of its reward, is the ``tuned`` anchor it is
    compared with;
@@ -69,6 +71,9 @@ class ExperimentConfig:
     """Stems of the train / policy configs that act around this run's tuned vector."""
     context: str | None = None
     """A bank JSON: fit a context agent per seed on it (None: no context agent)."""
+    forecast: str | None = None
+    """A fit-forecast config: fit the causal MPC's learned cue forecast on it and evaluate
+    ``mpc_learned`` (None: not)."""
     seeds: tuple[int, ...] = (0,)
     total_timesteps: int | None = None
     tune_budget: int | None = None
@@ -168,6 +173,8 @@ def run_experiment(cfg: ExperimentConfig, progress: bool = True,
     env = EnvSpec(cfg.env_config)
     if cfg.context:
         specs.extend(_context(cfg, agents_dir, progress))
+    if cfg.forecast:
+        specs.extend(_forecast(cfg, agents_dir, progress))
     if cfg.oracle:
         oracle = _oracle(cfg, env, tuned, agents_dir, progress)
         if oracle is None:
@@ -267,6 +274,31 @@ def _context(cfg: ExperimentConfig, agents_dir: Path, progress: bool) -> list[st
               f"{fit.seconds:.0f} s", flush=True)
         specs.append(f"context_s{seed}=context:{relative(dest)}")
     return specs
+
+
+def _forecast(cfg: ExperimentConfig, agents_dir: Path, progress: bool) -> list[str]:
+    """The learned cue forecast fitted on ``cfg.forecast`` (its env: the experiment's), written
+    into ``<agents>/forecast/``; the spec of the MPC that flies it."""
+    from dataclasses import replace
+
+    from washout_gym.train.tuning.forecast import ForecastFitConfig, fit_forecast
+
+    assert cfg.forecast is not None
+    dest = agents_dir / "forecast"
+    spec = f"mpc_learned=mpc:{relative(dest / 'mpc.yaml')}"
+    if cfg.skip_existing and (dest / "mpc.yaml").is_file() and \
+            (dest / "forecaster.json").is_file():
+        print(f"[2/4] learned cue forecast: kept {dest} (--skip-existing)", flush=True)
+        return [spec]
+    print(f"[2/4] fitting the causal MPC's learned cue forecast ({cfg.forecast}) -> {dest}",
+          flush=True)
+    fit_cfg = replace(ForecastFitConfig.read(cfg.forecast), env=cfg.env_config)
+    fit = fit_forecast(fit_cfg, dest, progress=print if progress else None)
+    fc = fit.forecaster
+    print(f"      {fc.lags} lags every {fc.lag_steps} sim steps, ridge {fc.fit['ridge']:g}: "
+          f"validation forecast error {fc.fit['validation_error']:.4f} (holding the present "
+          f"sample: {fit.hold_validation_error:.4f}), {fit.seconds:.0f} s", flush=True)
+    return [spec]
 
 
 def _oracle(cfg: ExperimentConfig, env: EnvSpec, tuned: Path, agents_dir: Path,
