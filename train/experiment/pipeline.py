@@ -13,9 +13,9 @@
    (``context_s<seed>.json``); with :attr:`~ExperimentConfig.forecast`, the causal MPC's
    learned cue forecast (``washout-gym fit-forecast``: deterministic, so once, not per seed)
    into ``<agents>/forecast/``, evaluated as ``mpc_learned``. The configs named in
-   :attr:`~ExperimentConfig.centre_on_tuned` act around this run's tuned vector (``env.overrides.reference``: ``<agents>/tuned.json``),
-   so that such a learner's a = 0, and the shadow of its reward, is the ``tuned`` anchor it is
-   compared with;
+   :attr:`~ExperimentConfig.centre_on_tuned` act around this run's tuned vector
+   (``env.overrides.reference``: ``<agents>/tuned.json``), so that such a learner's a = 0, and
+   the shadow of its reward, is the ``tuned`` anchor it is compared with;
 3. the per-scenario ``oracle`` on the evaluated split (an upper bound;
    :mod:`washout_gym.train.tuning.oracle`; each scenario's search starts from the better of the
    reference and the tuned vector, so it bounds both), reusing every up-to-date entry of the
