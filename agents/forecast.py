@@ -130,12 +130,12 @@ class CueForecaster:
         rows = np.maximum(k - self.lag_steps * np.arange(self.lags), 0)
         return np.asarray(cue[rows], dtype=np.float64)
 
-    def path(self, past: Array, n: int) -> Array:
+    def path(self, past: Array, n: int, knots: Array | None = None) -> Array:
         """``(n, 6)`` the cue over the next ``n`` sim steps (the present's row first, as the
-        MPC's horizon reads it): linear from the present sample through the knots, held after
-        the last."""
+        MPC's horizon reads it): linear from the present sample through the knots (this
+        forecaster's, or ``knots`` ``(H, 6)``), held after the last."""
         past = np.asarray(past, dtype=np.float64)
-        knots = self.knot_values(past)
+        knots = self.knot_values(past) if knots is None else np.asarray(knots)
         t_knots = np.concatenate([[0.0], self.knot_steps * (np.arange(self.knots) + 1.0)])
         values = np.concatenate([past[0:1], knots], axis=0)
         t = np.arange(n, dtype=np.float64)
@@ -197,4 +197,100 @@ class CueForecaster:
             raise CheckpointError(f"{str(p)!r}: {exc}") from None
 
 
-__all__ = ["FORECASTER_FORMAT", "CueForecaster"]
+@dataclass(frozen=True)
+class AdaptiveSettings:
+    """The online part of ``prediction: adaptive`` (:func:`adaptive_knots`; SI).
+
+    ar_order: p, the order of the autoregressive model fitted to the flight's own past.
+    ar_window_s: how much of that past it is fitted on [s]. ar_ridge: its ridge weight [-, per
+    sample, on normalised values]. combine_window_s: how far back the experts' forecasts are
+    scored [s]. decay_time_s: the decay expert's time constant [s].
+    """
+
+    ar_order: int = 8
+    ar_window_s: float = 20.0
+    ar_ridge: float = 1e-3
+    combine_window_s: float = 3.0
+    decay_time_s: float = 3.0
+
+
+ADAPTIVE_EXPERTS = ("learned", "ar", "decay")
+"""The experts ``prediction: adaptive`` combines: the offline forecaster, the flight's own
+autoregressive model, and the present sample decaying."""
+
+
+def _ar_fit(x: Array, p: int, ridge: float) -> Array | None:
+    """``(6, p + 1)`` per-channel AR coefficients (lags 1..p, then a constant) of the normalised
+    series ``x`` ``(T, 6)`` (oldest first), by ridge least squares; None when too short."""
+    T = len(x)
+    if T < 3 * (p + 1):
+        return None
+    rows = np.arange(p, T)
+    X = np.stack([x[rows - j] for j in range(1, p + 1)] + [np.ones((len(rows), 6))],
+                 axis=-1)                                   # (N, 6, p + 1)
+    y = x[rows]                                             # (N, 6)
+    A = np.einsum("nci,ncj->cij", X, X)
+    A[:, np.arange(p), np.arange(p)] += ridge * len(rows)
+    b = np.einsum("nci,nc->ci", X, y)
+    return np.asarray(np.linalg.solve(A, b[..., None])[..., 0], dtype=np.float64)
+
+
+def _ar_iterate(coef: Array, recent: Array, steps: int) -> Array:
+    """``(M, steps, 6)``: each of M starts ``recent`` ``(M, p, 6)`` (newest last) run ahead
+    ``steps`` decimated samples by the per-channel AR model ``coef`` ``(6, p + 1)``."""
+    p = coef.shape[1] - 1
+    buf = np.array(recent, dtype=np.float64)
+    out = np.empty((buf.shape[0], steps, 6))
+    lag_w = coef[:, :p][:, ::-1].T                           # (p, 6): oldest .. newest
+    for h in range(steps):
+        nxt = np.einsum("mpc,pc->mc", buf[:, -p:], lag_w) + coef[:, p]
+        out[:, h] = nxt
+        buf = np.concatenate([buf[:, 1:], nxt[:, None]], axis=1)
+    return out
+
+
+def adaptive_knots(fc: CueForecaster, cue: Array, k: int, s: AdaptiveSettings) -> Array:
+    """``(H, 6)`` the knots of ``prediction: adaptive`` at sim step ``k`` from ``cue`` rows
+    ``0 .. k`` only (SI; docs/physics.md §9.8): per channel, the forecasts of the experts of
+    :data:`ADAPTIVE_EXPERTS` weighted by the inverse of their mean square error on the knots
+    that have come true among the forecasts they made over the last ``combine_window_s``
+    (before any has, the learned forecaster alone; an AR model that is not yet fitted, or
+    whose forecast from the present runs away, gets weight 0)."""
+    m, H, p = fc.knot_steps, fc.knots, s.ar_order
+    J = max(1, int(round(s.combine_window_s / (m * fc.dt))))
+    W = max(1, int(round(s.ar_window_s / (m * fc.dt))))
+    rows = k - m * np.arange(W + J + p + 1)[::-1]             # the knot grid, oldest first
+    x = np.asarray(cue[rows[rows >= 0]], dtype=np.float64) / fc.scale       # (T, 6)
+    T = len(x)
+    S = min(J, T - 1) + 1                                     # starts: 0 .. S-1 decisions back
+    starts = T - 1 - np.arange(S)
+    past = np.stack([fc.history(cue, k - m * j) for j in range(S)])         # (S, K, 6)
+    learned = fc.knot_values(past) / fc.scale                 # (S, H, 6)
+    ar = np.zeros_like(learned)
+    usable = np.zeros(6, dtype=bool)
+    coef = _ar_fit(x[max(0, T - W):], p, s.ar_ridge)
+    if coef is not None and starts[-1] - p + 1 >= 0:
+        recent = np.stack([x[st - p + 1:st + 1] for st in starts])          # (S, p, 6)
+        ar = _ar_iterate(coef, recent, H)
+        bound = 3.0 * np.max(np.abs(x), axis=0) + 3.0
+        usable = np.all(np.isfinite(ar[0]) & (np.abs(ar[0]) <= bound), axis=0)
+        ar = np.nan_to_num(ar, nan=0.0, posinf=0.0, neginf=0.0)
+    factor = np.exp(-m * fc.dt * (np.arange(H) + 1.0) / s.decay_time_s)
+    decay = x[starts][:, None, :] * factor[None, :, None]
+    F = np.stack([learned, ar, decay])                        # (3, S, H, 6)
+    # knot h of the forecast made j decisions back has come true when h + 1 <= j
+    js, hs = np.nonzero(np.arange(H)[None, :] < np.arange(S)[:, None])
+    if js.size == 0:
+        wts = np.zeros((3, 6))
+        wts[0] = 1.0
+    else:
+        actual = x[starts[0] - (js - hs - 1)]                 # (P, 6)
+        mse = np.mean((F[:, js, hs] - actual[None]) ** 2, axis=1)          # (3, 6)
+        inv = 1.0 / (mse + 1e-9)
+        inv[1, ~usable] = 0.0
+        wts = inv / inv.sum(axis=0, keepdims=True)
+    return np.einsum("ec,ehc->hc", wts, F[:, 0]) * fc.scale
+
+
+__all__ = ["ADAPTIVE_EXPERTS", "FORECASTER_FORMAT", "AdaptiveSettings", "CueForecaster",
+           "adaptive_knots"]

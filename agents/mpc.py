@@ -44,17 +44,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.agents.base import Agent
-from washout_gym.agents.forecast import CueForecaster
+from washout_gym.agents.forecast import AdaptiveSettings, CueForecaster, adaptive_knots
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.util.errors import CheckpointError, ConfigError
 
 Array = NDArray[np.float64]
 
-PREDICTIONS = ("preview", "hold", "decay", "learned")
+PREDICTIONS = ("preview", "hold", "decay", "learned", "adaptive")
 """How the aircraft cue over the horizon is known: ``preview`` (the scenario's own future:
 non-causal, an upper bound), ``hold`` (the present sample held), ``decay`` (the present sample
 decaying toward upright 1 g and zero rate), ``learned`` (a linear forecast from the cue's
-recent past, fitted on the training split: :mod:`washout_gym.agents.forecast`)."""
+recent past, fitted on the training split: :mod:`washout_gym.agents.forecast`), ``adaptive``
+(that forecast, an autoregressive model fitted to the flight's own past and the decaying
+present sample, weighted per channel by how well each forecast the last seconds)."""
+
+LEARNED_PREDICTIONS = ("learned", "adaptive")
+"""The predictions that read a forecaster file."""
 
 # the prediction model's state z: pose p, servo velocity v, command c (S frame; Euler angles),
 # the otolith bank (3 channels x (x0, x1, previous input)), the canal bank (3 x (x0, x1, x2,
@@ -74,7 +79,10 @@ class MPCSettings:
     prediction: :data:`PREDICTIONS` (``mpc_preview`` always ``preview``). decay_time_s: the
     ``decay`` prediction's time constant [s]. forecaster: the ``learned`` prediction's
     forecaster file (``washout-gym fit-forecast``; in a settings file relative to its folder;
-    canonical here: ``pkg:NAME`` or absolute), empty for the others. channel_weights: the
+    canonical here: ``pkg:NAME`` or absolute), empty for the others; ``adaptive`` also uses it.
+    ar_order, ar_window_s, ar_ridge, combine_window_s: ``adaptive``'s online part
+    (:class:`~washout_gym.agents.forecast.AdaptiveSettings`; its decay expert's time constant
+    is ``decay_time_s``). channel_weights: the
     perceived-error weights (fx, fy, fz, p, q, r) [-], on the threshold-normalised error as in
     the evaluation.
     w_accel, w_velocity, w_position, w_angle: penalties on the commanded acceleration,
@@ -92,6 +100,10 @@ class MPCSettings:
     prediction: str = "decay"
     decay_time_s: float = 1.0
     forecaster: str = ""
+    ar_order: int = 8
+    ar_window_s: float = 20.0
+    ar_ridge: float = 1e-3
+    combine_window_s: float = 3.0
     channel_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
     w_accel: float = 1e-3
     w_velocity: float = 1e-3
@@ -123,6 +135,11 @@ class MPCSettings:
                                  default=d.decay_time_s),
             forecaster=(r.path("forecaster", what="forecaster file") if r.has("forecaster")
                         else ""),
+            ar_order=r.int("ar_order", 1, 50, default=d.ar_order),
+            ar_window_s=r.float("ar_window_s", 0.0, 1e4, lo_open=True, default=d.ar_window_s),
+            ar_ridge=r.float("ar_ridge", 0.0, 1e6, default=d.ar_ridge),
+            combine_window_s=r.float("combine_window_s", 0.0, 1e3, lo_open=True,
+                                     default=d.combine_window_s),
             channel_weights=r.vector("channel_weights", 6, 0.0, default=d.channel_weights),
             w_accel=r.float("w_accel", 0.0, default=d.w_accel),
             w_velocity=r.float("w_velocity", 0.0, default=d.w_velocity),
@@ -135,10 +152,10 @@ class MPCSettings:
             eps_rel=r.float("eps_rel", 0.0, 1.0, lo_open=True, default=d.eps_rel),
             max_iter=r.int("max_iter", 10, 10**6, default=d.max_iter))
         r.finish()
-        if (out.prediction == "learned") != bool(out.forecaster):
+        if (out.prediction in LEARNED_PREDICTIONS) != bool(out.forecaster):
             raise ConfigError(f"{src}: key 'forecaster' (a forecaster file of `washout-gym "
-                              f"fit-forecast`) is needed by prediction: learned and only by "
-                              f"it; prediction is {out.prediction!r}")
+                              f"fit-forecast`) is needed by prediction: learned or adaptive "
+                              f"and only by them; prediction is {out.prediction!r}")
         if out.fine_s > out.horizon_s:
             raise ConfigError(f"{src}: key 'fine_s': {out.fine_s:g} s is longer than "
                               f"horizon_s = {out.horizon_s:g} s")
@@ -524,11 +541,14 @@ class MPCAgent(Agent):
         if not preview and s.prediction == "preview":
             raise ConfigError("the causal 'mpc' agent cannot use prediction: preview (that is "
                               "the 'mpc_preview' upper bound)")
-        if (s.prediction == "learned") != bool(s.forecaster):
+        if (s.prediction in LEARNED_PREDICTIONS) != bool(s.forecaster):
             raise ConfigError(f"MPC settings: forecaster {s.forecaster!r} goes with "
-                              f"prediction: learned only (prediction is {s.prediction!r})")
+                              f"prediction: learned or adaptive only (prediction is "
+                              f"{s.prediction!r})")
         self.forecaster: CueForecaster | None = None
-        if s.prediction == "learned":
+        self.adaptive = AdaptiveSettings(s.ar_order, s.ar_window_s, s.ar_ridge,
+                                         s.combine_window_s, s.decay_time_s)
+        if s.prediction in LEARNED_PREDICTIONS:
             from washout_gym.envs.config.paths import resolve_path
 
             self.forecaster = CueForecaster.load(
@@ -628,9 +648,18 @@ class MPCAgent(Agent):
         g = self._batch.cfg.sim.g
         if self.forecaster is not None:          # learned: rows start .. start + k only
             now = min(k, length - 1)
-            past = self.forecaster.history(data[start:start + now + 1], now)
-            past[:, 2] += g
-            return self.forecaster.path(past, n)
+            fc, a = self.forecaster, self.adaptive
+            reach = fc.history_steps
+            if self.settings.prediction == "adaptive":   # the AR window and the scored past
+                reach = max(reach, fc.knot_steps * (a.ar_order + 1 + int(round(
+                    (a.ar_window_s + a.combine_window_s) / (fc.knot_steps * fc.dt)))))
+            lo = max(0, now - reach)                    # only the rows the forecast reads
+            cue = np.array(data[start + lo:start + now + 1], dtype=np.float64)
+            cue[:, 2] += g
+            past = fc.history(cue, now - lo)
+            knots = (adaptive_knots(fc, cue, now - lo, a)
+                     if self.settings.prediction == "adaptive" else None)
+            return fc.path(past, n, knots)
         if self.settings.prediction == "preview":
             rows = start + np.minimum(k + np.arange(n), length - 1)
             w = data[rows].copy()
@@ -716,4 +745,5 @@ class MPCAgent(Agent):
         return cls(name, MPCSettings.read(path), preview)
 
 
-__all__ = ["CueingMPC", "CueingModel", "MPCAgent", "MPCSettings", "PREDICTIONS", "blocks_of"]
+__all__ = ["LEARNED_PREDICTIONS", "PREDICTIONS", "CueingMPC", "CueingModel", "MPCAgent",
+           "MPCSettings", "blocks_of"]

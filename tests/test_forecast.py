@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from washout_gym.agents import load_agent
-from washout_gym.agents.forecast import CueForecaster
+from washout_gym.agents.forecast import AdaptiveSettings, CueForecaster, adaptive_knots
 from washout_gym.agents.mpc import MPCAgent, MPCSettings
 from washout_gym.envs.util.errors import CheckpointError, ConfigError
 from washout_gym.envs.washout_env import WashoutTuningEnv
@@ -103,6 +103,23 @@ def test_the_learned_mpc_never_reads_the_future(tmp_path) -> None:
     assert np.allclose(w, fc.path(past, 300), rtol=1e-12, atol=1e-12)
 
 
+def test_adaptive_reads_only_the_past_and_learns_an_unseen_sinusoid() -> None:
+    fc = _zero(lags=4, lag_steps=10, knots=30, knot_steps=10)
+    s = AdaptiveSettings(ar_order=4, ar_window_s=10.0, combine_window_s=3.0, decay_time_s=3.0)
+    t = np.arange(3000) * 0.01
+    cue = np.stack([np.sin(2 * np.pi * 0.37 * t + c) for c in range(6)], axis=1)
+    k = 2000
+    knots = adaptive_knots(fc, cue[:k + 1], k, s)
+    truth = cue[k + 10 * (np.arange(30) + 1)]
+    hold = np.repeat(cue[k:k + 1], 30, axis=0)
+    assert np.abs(knots - truth).max() < 0.1 * np.abs(hold - truth).max()
+    again = cue.copy()
+    again[k + 1:] = np.nan                              # the future
+    assert np.array_equal(adaptive_knots(fc, again, k, s), knots)
+    # before any forecast has come true: the learned forecaster alone (here: hold)
+    assert np.array_equal(adaptive_knots(fc, cue[:1], 0, s), np.repeat(cue[:1], 30, axis=0))
+
+
 def test_a_zero_forecaster_flies_as_prediction_hold(tmp_path) -> None:
     _zero().save(tmp_path / "f.json")
     learned = MPCAgent(settings=MPCSettings(prediction="learned",
@@ -125,7 +142,7 @@ def test_settings_files_and_their_errors(tmp_path) -> None:
     with pytest.raises(ConfigError, match="forecaster"):
         load_agent(f"mpc:{p}")
     p.write_text("prediction: decay\nforecaster: f.json\n")
-    with pytest.raises(ConfigError, match="only by it"):
+    with pytest.raises(ConfigError, match="only by them"):
         load_agent(f"mpc:{p}")
     p.write_text("prediction: learned\nforecaster: missing.json\n")
     with pytest.raises(ConfigError, match="missing.json"):
@@ -195,3 +212,6 @@ def test_fit_on_the_library_beats_hold_on_validation_and_writes_a_flyable_agent(
     agent = load_agent(f"mpc:{tmp_path / 'out' / 'mpc.yaml'}")
     assert isinstance(agent, MPCAgent) and agent.settings.horizon_s == 1.0
     assert agent.forecaster is not None and agent.forecaster.knots == 5
+    ad = load_agent(f"mpc:{tmp_path / 'out' / 'adaptive.yaml'}")
+    assert isinstance(ad, MPCAgent) and ad.settings.prediction == "adaptive"
+    assert ad.settings.decay_time_s == 3.0 and ad.settings.horizon_s == 1.0

@@ -13,7 +13,9 @@ Held-out scenarios never enter: the config names splits, the fit reads ``train``
 ``validation`` to choose, and refuses anything else (:data:`FIT_SPLITS`).
 
 Outputs in the output folder: ``forecaster.json`` (the forecaster), ``mpc.yaml`` (the MPC
-settings that fly it: ``mpc:<folder>/mpc.yaml``) and ``fit.csv`` (every candidate's scores).
+settings that fly it: ``mpc:<folder>/mpc.yaml``), ``adaptive.yaml`` (the MPC with
+``prediction: adaptive`` on it: docs/physics.md §9.8) and ``fit.csv`` (every candidate's
+scores).
 """
 
 from __future__ import annotations
@@ -37,6 +39,10 @@ Array = NDArray[np.float64]
 
 FIT_SPLITS = ("train", "validation")
 """The only splits a forecast is fitted (``train``) and chosen (``validation``) on."""
+
+ADAPTIVE_DECAY_S = 3.0
+"""The decay expert's time constant [s] in the written ``adaptive.yaml`` unless the config's
+``mpc`` sets ``decay_time_s`` (the causal decay chosen on validation, configs/mpc/decay_3s.yaml)."""
 
 DECAY_BASELINES_S = (1.0, 3.0)
 """Time constants [s] of the ``prediction: decay`` baselines whose validation forecast error
@@ -322,6 +328,12 @@ def _write(folder: Path, fc: CueForecaster, rows: list[Candidate],
                                f"(washout-gym fit-forecast; chosen on validation)",
                 **dict(cfg.mpc), "prediction": "learned", "forecaster": "forecaster.json"}
     atomic_write_text(folder / "mpc.yaml", yaml.safe_dump(settings, sort_keys=False))
+    adaptive = {"description": f"causal MPC with the learned cue forecast {fc.name}, an "
+                               f"autoregressive model of the flight's own past and the present "
+                               f"sample decaying, combined by their recent errors",
+                "decay_time_s": ADAPTIVE_DECAY_S, **dict(cfg.mpc), "prediction": "adaptive",
+                "forecaster": "forecaster.json"}
+    atomic_write_text(folder / "adaptive.yaml", yaml.safe_dump(adaptive, sort_keys=False))
     lines = ["lags,lag_steps,ridge,train_error,validation_error,validation_skill"]
     lines += [f"{c.lags},{c.lag_steps},{c.ridge:g},{c.train_error:.6f},"
               f"{c.validation_error:.6f},{c.validation_skill:.6f}" for c in rows]
