@@ -2,7 +2,7 @@
 split and choose its settings on validation (the computation:
 :mod:`washout_gym.train.tuning.forecast`; docs/physics.md §9.8).
 
-    washout-gym fit-forecast --output runs/forecast     # forecaster.json, mpc.yaml, fit.csv
+    washout-gym fit-forecast --output runs/forecast   # forecaster.json, mpc.yaml, adaptive.yaml
     washout-gym evaluate --agents reference mpc_learned=mpc:runs/forecast/mpc.yaml \
         --split validation
 """
@@ -19,7 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default="pkg:tune/forecast.yaml",
                         help="the fit's settings (YAML; default %(default)s)")
     parser.add_argument("--output", required=True,
-                        help="folder to write forecaster.json, mpc.yaml and fit.csv into")
+                        help="folder to write forecaster.json, mpc.yaml, adaptive.yaml and "
+                             "fit.csv into")
     parser.add_argument("--no-progress", action="store_true", help="no progress lines")
 
 
@@ -33,5 +34,6 @@ def run(args: argparse.Namespace) -> int:
           f"{fc.fit['validation_error']:.4f} against holding the present sample's "
           f"{res.hold_validation_error:.4f}; {res.seconds:.1f} s")
     print(f"fly it: washout-gym evaluate --agents reference "
-          f"mpc_learned=mpc:{res.folder / 'mpc.yaml'} --split validation")
+          f"mpc_learned=mpc:{res.folder / 'mpc.yaml'} "
+          f"mpc_adaptive=mpc:{res.folder / 'adaptive.yaml'} --split validation")
     return 0
