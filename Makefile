@@ -73,15 +73,14 @@ bench: venv
 	$(VENV)/bin/washout-gym benchmark core
 
 # The first command of the README: scenario library, static tuning (small budget), a context
-# agent on the shipped bank, the closed-loop policy search (the best learned line, 8
-# generations, centred on the demo's own tuned vector), evaluation of the anchors (still,
-# reference, tuned, oracle), the context agent and the policy on the held-out split; prints
-# the report's path and headline table. The oracle is taken from the committed
+# agent on the shipped bank, the learned cue forecast of the causal MPC (the best learned line:
+# fitted on the training split, about 30 s), evaluation of the anchors (still, reference,
+# tuned, oracle), the context agent and the MPC with prediction: adaptive on the held-out
+# split; prints the report's path and headline table. The oracle is taken from the committed
 # docs/results/agents/oracle.json while it is up to date (else tuned, minutes).
 demo: venv
 	$(VENV)/bin/washout-gym scenarios build
-	$(VENV)/bin/washout-gym experiment --tune-config tune/demo.yaml --context \
-	    --policy-config tune/policy_demo.yaml --centre-on-tuned policy_demo \
+	$(VENV)/bin/washout-gym experiment --tune-config tune/demo.yaml --context --forecast \
 	    --seeds 0 --runs runs/demo --output results/demo \
 	    --oracle-start docs/results/agents/tuned.json \
 	    --oracle-cache docs/results/agents/oracle.json

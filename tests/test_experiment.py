@@ -78,16 +78,14 @@ def test_experiment_runs_the_policy_search_and_centres_learners_on_its_tuned_vec
                      "learner_s0=ppo:res/agents/learner_s0",
                      "search_s0=policy:res/agents/search_s0.json",
                      "search_s3=policy:res/agents/search_s3.json",
-                     "mpc_learned=mpc:res/agents/forecast/mpc.yaml",
                      "mpc_adaptive=mpc:res/agents/forecast/adaptive.yaml"]
     rows = list(csv.DictReader((tmp_path / "res" / "results.csv").open()))
     assert {r["agent"] for r in rows} == {"still", "reference", "tuned", "learner_s0",
-                                          "search_s0", "search_s3", "mpc_learned",
-                                          "mpc_adaptive"}
+                                          "search_s0", "search_s3", "mpc_adaptive"}
     # both act around this run's tuned vector (a copy of it travels with each), not the
     # committed one env/spms_tuned.yaml names
     tuned = json.loads((tmp_path / "res" / "agents" / "tuned.json").read_text())
-    for spec in specs[3:-2]:
+    for spec in specs[3:-1]:
         agent = load_agent(spec)
         ref = agent.env_spec["overrides"]["reference"]
         assert json.loads(resolve_path(ref).read_text())["action"] == tuned["action"], spec

@@ -37,8 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar="FIT_CONFIG",
                         help="also fit the causal MPC's learned cue forecast (washout-gym "
                              "fit-forecast) on this config (default: the shipped "
-                             "pkg:tune/forecast.yaml) and evaluate it as mpc_learned and "
-                             "mpc_adaptive")
+                             "pkg:tune/forecast.yaml) and evaluate the MPC with prediction: "
+                             "adaptive on it as mpc_adaptive")
     parser.add_argument("--policy-config", nargs="*", default=[],
                         help="closed-loop policy-search configs (washout-gym tune --policy; "
                              "none by default), each searched once per seed, its policies "

@@ -12,8 +12,8 @@
    :attr:`~ExperimentConfig.context`, a context agent fitted per seed
    (``context_s<seed>.json``); with :attr:`~ExperimentConfig.forecast`, the causal MPC's
    learned cue forecast (``washout-gym fit-forecast``: deterministic, so once, not per seed)
-   into ``<agents>/forecast/``, evaluated as ``mpc_learned`` and ``mpc_adaptive``. The configs
-   named in :attr:`~ExperimentConfig.centre_on_tuned` act around this run's tuned vector
+   into ``<agents>/forecast/``, evaluated as ``mpc_adaptive`` (``prediction: adaptive``). The
+   configs named in :attr:`~ExperimentConfig.centre_on_tuned` act around this run's tuned vector
    (``env.overrides.reference``: ``<agents>/tuned.json``), so that such a learner's a = 0, and
    the shadow of its reward, is the ``tuned`` anchor it is compared with;
 3. the per-scenario ``oracle`` on the evaluated split (an upper bound;
@@ -73,7 +73,7 @@ class ExperimentConfig:
     """A bank JSON: fit a context agent per seed on it (None: no context agent)."""
     forecast: str | None = None
     """A fit-forecast config: fit the causal MPC's learned cue forecast on it and evaluate
-    ``mpc_learned`` and ``mpc_adaptive`` (None: not)."""
+    ``mpc_adaptive`` (None: not)."""
     seeds: tuple[int, ...] = (0,)
     total_timesteps: int | None = None
     tune_budget: int | None = None
@@ -278,16 +278,16 @@ def _context(cfg: ExperimentConfig, agents_dir: Path, progress: bool) -> list[st
 
 def _forecast(cfg: ExperimentConfig, agents_dir: Path, progress: bool) -> list[str]:
     """The learned cue forecast fitted on ``cfg.forecast`` (its env: the experiment's), written
-    into ``<agents>/forecast/``; the specs of the two MPCs that fly it (``learned`` and
-    ``adaptive``)."""
+    into ``<agents>/forecast/``; the spec of the MPC that flies it with ``prediction:
+    adaptive`` (the line chosen on validation, docs/results/mpc/adaptive; the folder's
+    ``mpc.yaml``, the learned forecast alone, is the ablation)."""
     from dataclasses import replace
 
     from washout_gym.train.tuning.forecast import ForecastFitConfig, fit_forecast
 
     assert cfg.forecast is not None
     dest = agents_dir / "forecast"
-    specs = [f"mpc_learned=mpc:{relative(dest / 'mpc.yaml')}",
-             f"mpc_adaptive=mpc:{relative(dest / 'adaptive.yaml')}"]
+    specs = [f"mpc_adaptive=mpc:{relative(dest / 'adaptive.yaml')}"]
     if cfg.skip_existing and all((dest / f).is_file() for f in
                                  ("mpc.yaml", "adaptive.yaml", "forecaster.json")):
         print(f"[2/4] learned cue forecast: kept {dest} (--skip-existing)", flush=True)
