@@ -21,6 +21,7 @@ from washout_gym.train.tuning.forecast import (
     design,
     fit_forecast,
     forecast_error,
+    resample_names,
 )
 
 G = 9.80665
@@ -178,6 +179,18 @@ def test_malformed_forecaster_files_name_what_is_wrong(tmp_path, edit, match) ->
     p.write_text(json.dumps(d))
     with pytest.raises(CheckpointError, match=match):
         CueForecaster.load(p)
+
+
+def test_seeds_resample_within_families() -> None:
+    names = ["a1", "a2", "a3", "b1", "b2"]
+    fams = ["a", "a", "a", "b", "b"]
+    assert resample_names(names, fams, 0) == names
+    one = resample_names(names, fams, 1)
+    assert one == resample_names(names, fams, 1)               # reproducible
+    assert [n[0] for n in one] == ["a", "a", "a", "b", "b"]      # each family keeps its size
+    assert any(resample_names(names, fams, s) != names for s in range(1, 6))
+    with pytest.raises(ConfigError, match="seed"):
+        resample_names(names, fams, -1)
 
 
 def test_fit_config_is_read_strictly(tmp_path) -> None:

@@ -21,13 +21,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--output", required=True,
                         help="folder to write forecaster.json, mpc.yaml, adaptive.yaml and "
                              "fit.csv into")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="0 (default): fit on the training split as it is; S >= 1: on a "
+                             "bootstrap resample of its scenarios within each family")
     parser.add_argument("--no-progress", action="store_true", help="no progress lines")
 
 
 def run(args: argparse.Namespace) -> int:
     """Fit, choose, write; print the chosen candidate. Exit status 0."""
     cfg = ForecastFitConfig.read(args.config)
-    res = fit_forecast(cfg, args.output, progress=None if args.no_progress else print)
+    res = fit_forecast(cfg, args.output, progress=None if args.no_progress else print,
+                       seed=args.seed)
     fc = res.forecaster
     print(f"forecaster: {res.folder / 'forecaster.json'} ({fc.lags} lags every {fc.lag_steps} "
           f"sim steps, ridge {fc.fit['ridge']:g}); validation error "

@@ -9,6 +9,12 @@ scenarios is smallest is written. The error is the mean square of the forecast's
 error (each channel divided by its scale) over the knots and channels, family-weighted;
 ``skill`` = 1 - error / the error of holding the present sample (``prediction: hold``).
 
+**Seeds.** The fit is deterministic; ``seed`` 0 fits on the training split as it is. A seed
+S >= 1 fits on a bootstrap resample of it instead (each family's scenarios drawn with
+replacement, as many as it has, ``numpy.random.default_rng(S)``): the spread over seeds is the
+forecast's sensitivity to which training flights it saw. The candidates are always chosen on
+the whole validation split.
+
 Held-out scenarios never enter: the config names splits, the fit reads ``train`` to fit and
 ``validation`` to choose, and refuses anything else (:data:`FIT_SPLITS`).
 
@@ -195,10 +201,25 @@ def design(cue: Array, lags: int, lag_steps: int, knots: int, knot_steps: int,
     return past, change, ks
 
 
+def resample_names(names: Sequence[str], families: Sequence[str], seed: int) -> list[str]:
+    """``names`` for seed 0; for seed S >= 1, each family's names drawn with replacement (as
+    many as it has; module docstring), in family order."""
+    if seed == 0:
+        return list(names)
+    if seed < 0:
+        raise ConfigError(f"fit-forecast seed {seed}: expected a non-negative integer")
+    rng = np.random.default_rng(seed)
+    out: list[str] = []
+    for fam in dict.fromkeys(families):
+        members = [n for n, f in zip(names, families, strict=True) if f == fam]
+        out += [members[int(i)] for i in rng.integers(0, len(members), len(members))]
+    return out
+
+
 def fit_forecast(cfg: ForecastFitConfig, output: str | Path,
-                 progress: Callable[[str], None] | None = print) -> ForecastFit:
-    """Fit every candidate on the training split, choose on validation, write the outputs
-    (module docstring) into the folder ``output``."""
+                 progress: Callable[[str], None] | None = print, seed: int = 0) -> ForecastFit:
+    """Fit every candidate on the training split (``seed`` >= 1: a bootstrap resample of it),
+    choose on validation, write the outputs (module docstring) into the folder ``output``."""
     from washout_gym.envs.config.env import load_env_config
     from washout_gym.envs.scenarios import ScenarioLibrary
     from washout_gym.envs.scenarios.bank import ScenarioBank
@@ -215,9 +236,12 @@ def fit_forecast(cfg: ForecastFitConfig, output: str | Path,
                               f"{s!r} scenarios to fit a forecast on")
     bank = ScenarioBank(env.scenario_config, dt)
     bank.ensure(names["train"] + names["validation"])
-    train = _Data(bank, lib, names["train"], g)
+    fit_names = resample_names(names["train"], [lib.entry(n).family for n in names["train"]],
+                               seed)
+    train = _Data(bank, lib, fit_names, g)
     valid = _Data(bank, lib, names["validation"], g)
-    say(f"fit-forecast: {len(train.names)} training scenarios ({train.n_families} families), "
+    say(f"fit-forecast: {len(set(train.names))} training scenarios ({train.n_families} "
+        f"families{f'; bootstrap resample, seed {seed}' if seed else ''}), "
         f"{len(valid.names)} validation scenarios")
     scale = _scale(train)
     train.scale = valid.scale = scale
@@ -250,7 +274,9 @@ def fit_forecast(cfg: ForecastFitConfig, output: str | Path,
     folder = Path(output)
     record = {"config": {k: (list(v) if isinstance(v, tuple) else v)
                          for k, v in asdict(cfg).items() if k != "mpc"} | {"mpc": dict(cfg.mpc)},
-              "train_scenarios": len(train.names), "train_families": train.n_families,
+              "seed": seed, "train_scenarios": len(train.names),
+              "train_distinct_scenarios": len(set(train.names)),
+              "train_families": train.n_families,
               "train_digest": train.digest(), "validation_scenarios": len(valid.names),
               "validation_digest": valid.digest(), "train_names": train.names,
               "validation_names": valid.names, "chosen_on": "validation",
@@ -260,7 +286,8 @@ def fit_forecast(cfg: ForecastFitConfig, output: str | Path,
               **{f"{k}_validation_error": v for k, v in decay.items()}}
     forecaster = CueForecaster(dt, chosen.lags, chosen.lag_steps, chosen.knots,
                                chosen.knot_steps, scale, chosen.weight, record,
-                               name=f"forecast_{chosen.lags}x{chosen.lag_steps}")
+                               name=f"forecast_{chosen.lags}x{chosen.lag_steps}"
+                               + (f"_s{seed}" if seed else ""))
     say("  baselines on validation: hold " + f"{hold[1]:.4f}, " +
         ", ".join(f"{k.replace('_', ' ')} {v:.4f}" for k, v in decay.items()))
     _write(folder, forecaster, rows, cfg)
@@ -341,4 +368,5 @@ def _write(folder: Path, fc: CueForecaster, rows: list[Candidate],
 
 
 __all__ = ["FIT_SPLITS", "Candidate", "ForecastFit", "ForecastFitConfig", "design",
+           "resample_names",
            "fit_forecast", "forecast_error"]
