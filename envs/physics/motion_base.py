@@ -60,6 +60,7 @@ from washout_gym.envs.physics.limiter import (
     StrokeGuard,
     acceleration_limit_1,
     axis_margin,
+    closed_form_alpha_1,
     guard_1,
     lower_acceleration_limits,
     parabolic_limit_1,
@@ -87,15 +88,17 @@ BASE = struct([("pose", np.float64, (6,)), ("velocity", np.float64, (6,)),
                ("command", np.float64, (6,)), ("rotation", np.float64, (3, 3)),
                ("trig", np.float64, (6,)), ("legs_vec", np.float64, (6, 3)),
                ("legs", np.float64, (6,)), ("pose0", np.float64, (6,)),
-               ("legs_vec0", np.float64, (6, 3)),
+               ("legs_vec0", np.float64, (6, 3)), ("trig0", np.float64, (6,)),
+               ("rotation0", np.float64, (3, 3)), ("legs0", np.float64, (6,)),
                ("step", np.float64, (6,)), ("len2", np.float64, (6,)),
                ("guard_scratch", np.float64, (GUARD_SCRATCH,))])
 """One member's motion base (record type), advanced in place by :func:`base_step_1`. pose [m,
 rad; S frame]; velocity: the servo (actual) velocity [m/s, rad/s]; command: the last limited
 velocity command; rotation: T of the pose; trig: cos phi, sin phi, cos theta, sin theta, cos psi,
 sin psi of the pose; legs_vec: the pose's leg vectors [m, fixed frame]; legs: their lengths [m]
-(NaN on the FSAA); pose0, legs_vec0, step, len2, guard_scratch: work space of a step (start
-pose and its leg vectors, step [m, rad], squared leg lengths [m²], the stroke guard's)."""
+(NaN on the FSAA); pose0, legs_vec0, trig0, rotation0, legs0, step, len2, guard_scratch: work
+space of a step (the start pose and its kinematics, which a step the stroke guard stops where it
+stands keeps; the step [m, rad], squared leg lengths [m²], the stroke guard's)."""
 
 CAB_CUES = struct([("prev_velocity", np.float64, (6,)), ("prev_rate", np.float64, (3,))])
 """One member's cab cues (record type): the servo velocity [m/s, rad/s] and body rate [rad/s,
@@ -176,6 +179,9 @@ def _limit_axes(m: Record, s: Record, v_des: Array, vc: int, out: Array, cn: int
         s.step[a] = vs * m.dt
     if m.spms and m.guard:
         s.legs_vec0[:, :] = s.legs_vec      # the start pose's, which the guard needs
+        s.trig0[:] = s.trig                 # and the rest of its kinematics (_guard_stops)
+        s.rotation0[:, :] = s.rotation
+        s.legs0[:] = s.legs
     return hit
 
 
@@ -190,6 +196,43 @@ def _take_step(m: Record, s: Record, scaled: bool) -> None:  # pragma: no cover 
             s.velocity[a] = v
             s.command[a] = v
         s.pose[a] = s.pose0[a] + st
+
+
+@kernel()
+def _guard_stops(m: Record, s: Record) -> bool:  # pragma: no cover - compiled
+    """The stroke guard's common case, taken without :func:`~.limiter.guard_1`'s search: the
+    start pose lies inside and the closed form (:func:`~.limiter.closed_form_alpha_1`) of
+    the step that would leave the stroke is exactly 0 (in the steady state of random
+    actions about 99 % of the guard's activations: the pose stands at a stroke end, within
+    the standoff, and the step heads out). Then ``guard_1`` computes, bit for bit, a step
+    scaled by that 0 (its first trial is the start pose itself, inside; its bracket's first
+    closed form is the same call, so it has converged; the start pose is inside, so the
+    scale stays): this function scales the step so, takes it (:func:`_take_step`) and gives
+    the pose the start pose's kinematics, which the step kept (``trig0`` ...; the pose is the
+    start pose bit for bit: each coordinate plus a signed zero). Returns False, with nothing
+    changed, where the case does not hold, or where a coordinate of the start pose is -0.0 or
+    a step not finite (the sum could then differ in the sign of a zero), for the caller to
+    run ``guard_1``. ``tests/test_motion_base.py`` checks it against ``guard_1``."""
+    g = m.guard_settings
+    alpha = closed_form_alpha_1(s.pose0, s.step, s.legs_vec0, s.legs_vec, m.kinematics,
+                                g.angle_limits, g.standoff)
+    if alpha != 0.0:
+        return False
+    for a in range(6):
+        x = s.pose0[a]
+        if not np.isfinite(s.step[a]) or (x == 0.0 and np.signbit(x)):
+            return False
+    if not workspace_margin(s.pose0, s.legs0, m.kinematics, g.angle_limits,
+                            s.guard_scratch, 0) >= 0.0:
+        return False
+    for a in range(6):
+        s.step[a] = alpha * s.step[a]
+    _take_step(m, s, True)
+    s.trig[:] = s.trig0
+    s.rotation[:, :] = s.rotation0
+    s.legs_vec[:, :] = s.legs_vec0
+    s.legs[:] = s.legs0
+    return True
 
 
 @kernel()
@@ -226,10 +269,12 @@ def base_step_1(m: Record, s: Record, v_des: Array, vc: int, out: Array,
         pose_kinematics_1(m, s)
         low = margin_1(m, s, out, cm)
         if m.guard and not low >= 0.0:
-            guarded = guard_1(s.pose0, s.step, s.legs_vec0, s.legs_vec, m.kinematics,
-                              m.guard_settings, s.guard_scratch)
-            _take_step(m, s, guarded)
-            pose_kinematics_1(m, s)
+            guarded = True
+            if not _guard_stops(m, s):
+                guard_1(s.pose0, s.step, s.legs_vec0, s.legs_vec, m.kinematics,
+                        m.guard_settings, s.guard_scratch)
+                _take_step(m, s, True)
+                pose_kinematics_1(m, s)
             low = margin_1(m, s, out, cm)
     else:
         if m.guard:
