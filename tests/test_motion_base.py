@@ -133,3 +133,90 @@ def test_fsaa_base_stays_inside_its_table1_limits() -> None:
     assert (np.abs(res.pose) <= core.base.p_l + 1e-9).all()
     assert not res.violation.any()
     assert np.isnan(res.legs).all()
+
+
+_BASE_COMPARED = ("pose", "velocity", "command", "step", "trig", "rotation", "legs_vec", "legs")
+
+
+def _guard_both_ways():  # noqa: ANN202 - a compiled test helper
+    """A compiled helper: for each member (a :data:`BASE` record at its start pose, with a
+    step), the candidate pose's kinematics as the base step computes them, then the guard
+    two ways on copies: ``_guard_stops`` (where it takes the case) and ``guard_1`` with the
+    step taken and the kinematics recomputed. Returns which members the fast path took."""
+    import numba
+
+    from washout_gym.envs.physics.limiter import guard_1
+    from washout_gym.envs.physics.motion_base import (
+        _guard_stops,
+        _take_step,
+        pose_kinematics_1,
+    )
+
+    @numba.njit
+    def run(m, start, fast, full):  # noqa: ANN001, ANN202
+        took = np.zeros(start.shape[0], dtype=np.bool_)
+        for b in range(start.shape[0]):
+            for s in (fast[b], full[b]):
+                s.pose0[:] = start[b].pose
+                s.legs_vec0[:, :] = start[b].legs_vec
+                s.trig0[:] = start[b].trig
+                s.rotation0[:, :] = start[b].rotation
+                s.legs0[:] = start[b].legs
+                _take_step(m, s, False)
+                pose_kinematics_1(m, s)
+            took[b] = _guard_stops(m, fast[b])
+            s = full[b]
+            guard_1(s.pose0, s.step, s.legs_vec0, s.legs_vec, m.kinematics, m.guard_settings,
+                    s.guard_scratch)
+            _take_step(m, s, True)
+            pose_kinematics_1(m, s)
+        return took
+
+    return run
+
+
+def test_guard_fast_path_is_guard_1_bit_for_bit() -> None:
+    """The stroke guard's common case (``_guard_stops``: a start pose at a stroke end, within
+    the standoff, and a step heading out) gives what ``guard_1`` and the recomputed
+    kinematics give, bit for bit, on random poses pushed to the stroke ends (some
+    coordinates exactly 0 or -0.0) and steps out, sideways and in; where the case does not
+    hold it changes nothing and says so."""
+    from washout_gym.envs.physics.limiter import StrokeGuard
+    from washout_gym.envs.physics.motion_base import SPMSEmulationBase
+
+    rng = np.random.default_rng(7)
+    n = 400
+    base = SPMSEmulationBase(n, SIM)
+    guard = StrokeGuard(base.hexapod, angle_limits=base.p_l[3:].copy())
+    pose = rng.uniform(-0.5, 0.5, (n, 6)) * base.p_l
+    pose = pose[base.hexapod.in_stroke(base.hexapod.leg_lengths(pose))]
+    n = pose.shape[0]
+    base = SPMSEmulationBase(n, SIM)
+    push = rng.normal(size=(n, 6)) * np.r_[1.0, 1.0, 1.0, 0.3, 0.3, 0.3]
+    scaled, act = guard.apply(pose, push)               # to the stroke end (or a limit)
+    at_end = pose + scaled
+    at_end[: n // 8, 1] = 0.0                           # exact zeros, both signs
+    at_end[n // 8: n // 4, 5] = -0.0
+    at_end = at_end[base.hexapod.in_stroke(base.hexapod.leg_lengths(at_end))]
+    n = at_end.shape[0]
+    base = SPMSEmulationBase(n, SIM)
+    base.set_pose(at_end)
+    kind = rng.integers(0, 3, n)                        # out, sideways, in
+    direction = np.where(kind[:, None] == 0, push[:n], rng.normal(size=(n, 6)))
+    direction[kind == 2] = -push[:n][kind == 2]
+    step = 0.01 * direction * np.r_[1.0, 1.0, 1.0, 0.3, 0.3, 0.3]
+    fast, full = base.state.copy(), base.state.copy()
+    fast["step"], full["step"] = step, step
+    took = _guard_both_ways()(base.model[0], base.state, fast, full)
+    assert took.sum() >= n // 4, "the fast path should take the pushed-out cases"
+    assert (~took).sum() >= n // 4
+    for f in _BASE_COMPARED:
+        a, b = fast[f][took], full[f][took]
+        assert a.tobytes() == b.tobytes(), f"{f} differs where the fast path took the case"
+    for f in ("velocity", "command"):                  # nothing changed where not taken
+        assert fast[f][~took].tobytes() == base.state[f][~took].tobytes(), f
+    assert fast["step"][~took].tobytes() == step[~took].tobytes()
+    assert fast["pose"][~took].tobytes() == (at_end + step)[~took].tobytes()
+    minus_zero = (at_end == 0.0) & np.signbit(at_end)
+    assert minus_zero.any(axis=1).sum() > 0
+    assert not took[minus_zero.any(axis=1)].any()
