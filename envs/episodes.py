@@ -698,9 +698,18 @@ class EpisodeBatch:
 
     def episode_metrics(self, i: int) -> dict[str, float]:
         """Member ``i``'s metrics of its whole episode so far, with ``episode_return``."""
-        row = summarise(self.state["episode"][i:i + 1]).row(0)
-        row["episode_return"] = float(self.state["episode_return"][i])
-        return row
+        return self.episode_metrics_of(np.array([i]))[0]
+
+    def episode_metrics_of(self, idx: NDArray[np.intp]) -> list[dict[str, float]]:
+        """:meth:`episode_metrics` of members ``idx`` (one summary for all of them)."""
+        metrics = summarise(self.state["episode"][idx])
+        returns = self.state["episode_return"][idx].tolist()
+        rows = []
+        for j, ret in enumerate(returns):
+            row = metrics.row(j)
+            row["episode_return"] = float(ret)
+            rows.append(row)
+        return rows
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)

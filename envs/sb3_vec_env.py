@@ -33,6 +33,9 @@ class WashoutSB3VecEnv(VecEnv):
         self._rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self._actions: np.ndarray | None = None
         self._reset_once = False
+        # the validated actions' arrays, reused by every step (nothing keeps them past it)
+        self._valid = None if self.batch.motion_actions is not None else \
+            self.batch.actions.buffers(num_envs)
 
     def _pick(self, idx: np.ndarray) -> list[str]:
         return [self.batch.draw_scenario(self._rngs[i]) for i in idx]
@@ -66,20 +69,23 @@ class WashoutSB3VecEnv(VecEnv):
         ``TimeLimit.truncated`` and the episode's metrics."""
         if not self._reset_once:
             self.reset()
-        v = self.batch.validate_actions(np.asarray(self._actions).reshape(self.num_envs, -1))
+        v = self.batch.validate_actions(np.asarray(self._actions).reshape(self.num_envs, -1),
+                                        self._valid)
         out = self.batch.step(v)
         dones = out.terminated | out.truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         obs = out.obs
-        if dones.any():
-            idx = np.flatnonzero(dones)
-            for i in idx:
-                infos[i]["terminal_observation"] = out.obs[i]
+        idx = np.flatnonzero(dones)
+        if idx.size:
+            ended = self.batch.episode_metrics_of(idx)
+            for j, i in enumerate(idx.tolist()):
+                infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(out.truncated[i] and not
                                                        out.terminated[i])
-                infos[i]["episode_metrics"] = self.batch.episode_metrics(int(i))
+                infos[i]["episode_metrics"] = ended[j]
             self.batch.reset_members(idx, self._pick(idx))
-            obs = self.batch.observe()
+            # only the restarted members' rows change (obs is this step's own array)
+            obs[idx] = self.batch.obs_map.observe(self.batch.state["signals"][idx])
         return obs, out.reward.astype(np.float32), dones, infos
 
     def close(self) -> None:
