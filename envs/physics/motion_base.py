@@ -91,14 +91,17 @@ BASE = struct([("pose", np.float64, (6,)), ("velocity", np.float64, (6,)),
                ("legs_vec0", np.float64, (6, 3)), ("trig0", np.float64, (6,)),
                ("rotation0", np.float64, (3, 3)), ("legs0", np.float64, (6,)),
                ("step", np.float64, (6,)), ("len2", np.float64, (6,)),
-               ("guard_scratch", np.float64, (GUARD_SCRATCH,))])
+               ("guard_scratch", np.float64, (GUARD_SCRATCH,)),
+               ("limits_kept", np.bool_)])
 """One member's motion base (record type), advanced in place by :func:`base_step_1`. pose [m,
 rad; S frame]; velocity: the servo (actual) velocity [m/s, rad/s]; command: the last limited
 velocity command; rotation: T of the pose; trig: cos phi, sin phi, cos theta, sin theta, cos psi,
 sin psi of the pose; legs_vec: the pose's leg vectors [m, fixed frame]; legs: their lengths [m]
 (NaN on the FSAA); pose0, legs_vec0, trig0, rotation0, legs0, step, len2, guard_scratch: work
 space of a step (the start pose and its kinematics, which a step the stroke guard stops where it
-stands keeps; the step [m, rad], squared leg lengths [m²], the stroke guard's)."""
+stands keeps; the step [m, rad], squared leg lengths [m²], the stroke guard's); limits_kept:
+the pose has not moved since the last step's limits were written to its step record (the
+stroke guard stopped that step where it stood), so the next step takes them as they are."""
 
 CAB_CUES = struct([("prev_velocity", np.float64, (6,)), ("prev_rate", np.float64, (3,))])
 """One member's cab cues (record type): the servo velocity [m/s, rad/s] and body rate [rad/s,
@@ -115,6 +118,7 @@ def pose_kinematics_1(m: Record, s: Record) -> None:  # pragma: no cover - compi
     """The kinematics of a member's pose into its record: trig, rotation and, on the SPMS, leg
     vectors and lengths."""
     p, tr = s.pose, s.trig
+    s.limits_kept = False               # a pose that moved (or was set) has limits of its own
     for i in range(3):
         tr[2 * i] = np.cos(p[3 + i])
         tr[2 * i + 1] = np.sin(p[3 + i])
@@ -160,11 +164,14 @@ def limits_1(m: Record, s: Record, out: Array, cn: int, cp: int) -> None:  # pra
 @kernel()
 def _limit_axes(m: Record, s: Record, v_des: Array, vc: int, out: Array, cn: int,
                 cp: int) -> bool:  # pragma: no cover - compiled
-    """Position limits (into ``out``), parabolic and acceleration limits, servo: the new
-    command and velocity in the record, the step and the start pose in its scratch. Returns
-    whether a limit clipped a command."""
+    """Position limits (into ``out``; where the last step left the pose where it stood, the
+    limits it wrote there, which are this pose's bit for bit), parabolic and acceleration
+    limits, servo: the new command and velocity in the record, the step and the start pose
+    in its scratch. Returns whether a limit clipped a command. ``out`` is the member's step
+    record, the same array at every step."""
     lim = m.limits
-    limits_1(m, s, out, cn, cp)
+    if not s.limits_kept:               # else out holds this pose's limits (_guard_stops)
+        limits_1(m, s, out, cn, cp)
     hit = False
     for a in range(6):
         vd = v_des[vc + a]
@@ -232,6 +239,7 @@ def _guard_stops(m: Record, s: Record) -> bool:  # pragma: no cover - compiled
     s.rotation[:, :] = s.rotation0
     s.legs_vec[:, :] = s.legs_vec0
     s.legs[:] = s.legs0
+    s.limits_kept = True
     return True
 
 
