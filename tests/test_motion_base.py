@@ -220,3 +220,28 @@ def test_guard_fast_path_is_guard_1_bit_for_bit() -> None:
     minus_zero = (at_end == 0.0) & np.signbit(at_end)
     assert minus_zero.any(axis=1).sum() > 0
     assert not took[minus_zero.any(axis=1)].any()
+
+
+def test_limits_kept_after_a_guard_stop_are_the_pose_s_own() -> None:
+    """Where the stroke guard stopped a step where it stood (``limits_kept``), the limits in
+    the step record, which the next step reuses, are those the batch API predicts for the
+    pose, bit for bit; setting a pose clears the flag."""
+    from washout_gym.envs.physics.kernels import STEP
+
+    sim = dataclasses.replace(SIM, threads=1)
+    n_members, n = 32, 600
+    core = MotionCueingCore(n_members, sim, np.tile(_random_params(5), (n_members // B, 1)))
+    f, w = _inputs(3, 8.0, 1.2 * DEG * 60, n=n, batch=n_members)
+    kept = 0
+    for j in range(n):          # every sim step: a wrongly kept limit shows at once
+        core.run(f[:, j:j + 1], w[:, j:j + 1])
+        now = core.state["base"]["limits_kept"].copy()
+        if now.any():
+            neg, pos = core.base.position_limits()
+            step = core.state["step"]
+            assert step[:, STEP["limits_neg"]][now].tobytes() == neg[now].tobytes()
+            assert step[:, STEP["limits_pos"]][now].tobytes() == pos[now].tobytes()
+        kept += int(now.sum())
+    assert kept >= 20, "the guard should stop some steps on this input"
+    core.base.set_pose(core.base.pose.copy())
+    assert not core.state["base"]["limits_kept"].any()
