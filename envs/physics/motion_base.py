@@ -30,7 +30,9 @@ another (:data:`BASE`: pose, servo velocity, last command and the kinematics of 
 rotation, the cosines and sines of its angles, leg vectors and lengths — computed once when the
 pose is reached and reused by the next step's limit prediction, the stroke check, the cab cues
 and the washout). :func:`base_step_1` advances one member by one sim step in compiled code,
-the stroke guard (:func:`~.limiter.guard_1`) included, for either base; the cab cues are
+the stroke guard (:func:`~.limiter.guard_1`, or for its common case of a step stopped where it
+stands :func:`_guard_stops`, after which the next step keeps the limits it predicted) included,
+for either base; the cab cues are
 :func:`cab_cues_step_1` (record :data:`CAB_CUES`). The classes below are the batch API over the
 same code.
 """
