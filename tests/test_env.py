@@ -263,6 +263,45 @@ def test_sb3_adapter_matches_the_vector_env_and_trains() -> None:
     assert model.num_timesteps == 64
 
 
+def test_sb3_adapter_episode_ends_match_the_vector_env() -> None:
+    """At an episode end the SB3 adapter returns the ended episode's last observation
+    (``terminal_observation``) and metrics, and the restarted member's first observation: the
+    vector env's observation of that step, its metrics then, and its observation of the next
+    (autoreset) step, member for member."""
+    from washout_gym.envs.sb3_vec_env import WashoutSB3VecEnv
+
+    n = 3
+    sb = WashoutSB3VecEnv(n, max_episode_steps=4)
+    sb.seed(2)
+    sb.reset()
+    venv = WashoutTuningVectorEnv(num_envs=n, max_episode_steps=4)
+    venv.reset(seed=2)
+    rng = np.random.default_rng(3)
+    ends = 0
+    for _ in range(9):
+        a = rng.uniform(-1, 1, (n, 15)).astype(np.float32)
+        sb.step_async(a)
+        obs, rew, dones, infos = sb.step_wait()
+        v_obs, v_rew, term, trunc, _ = venv.step(a)
+        np.testing.assert_array_equal(rew, v_rew.astype(np.float32))
+        np.testing.assert_array_equal(dones, term | trunc)
+        ended = np.flatnonzero(dones)
+        metrics = [venv.batch.episode_metrics(int(i)) for i in ended]
+        if ended.size:
+            ends += ended.size
+            v_next, *_ = venv.step(a)          # the vector env restarts them now
+        for j, i in enumerate(ended):
+            np.testing.assert_array_equal(infos[i]["terminal_observation"], v_obs[i])
+            assert infos[i]["episode_metrics"] == metrics[j]
+            np.testing.assert_array_equal(obs[i], v_next[i])
+        for i in np.flatnonzero(~dones):
+            np.testing.assert_array_equal(obs[i], v_obs[i])
+            assert infos[i] == {}
+        if ended.size:
+            break
+    assert ends == n
+
+
 def test_observation_blocks_match_the_state_they_report(short_names: list[str]) -> None:
     env = _env(short_names)
     obs, _ = env.reset(seed=1)
