@@ -121,6 +121,29 @@ def test_adaptive_reads_only_the_past_and_learns_an_unseen_sinusoid() -> None:
     assert np.array_equal(adaptive_knots(fc, cue[:1], 0, s), np.repeat(cue[:1], 30, axis=0))
 
 
+def test_the_adaptive_mpc_never_reads_the_future(tmp_path) -> None:
+    rng = np.random.default_rng(5)
+    CueForecaster(0.01, 4, 10, 30, 10, np.ones(6),
+                  rng.normal(size=(25, 180)) * 0.05).save(tmp_path / "f.json")
+    (tmp_path / "mpc.yaml").write_text("prediction: adaptive\nforecaster: f.json\n"
+                                       "ar_order: 3\nar_window_s: 4\n")
+    agent = load_agent(f"mpc:{tmp_path / 'mpc.yaml'}")
+    env = WashoutTuningEnv(scenarios={"names": ["steps-surge-s0"]},
+                           motion_command={"mode": "direct"})
+    env.reset(seed=0, options={"scenario": "steps-surge-s0"})
+    agent.attach(env.batch)
+    t = np.arange(3000) * 0.01
+    data = np.stack([np.sin(0.7 * t + c) for c in range(6)], axis=1) + \
+        0.01 * rng.normal(size=(3000, 6))
+    data[:, 2] -= G
+    for k in (0, 35, 1500):                            # no history, short, long (rows cut)
+        w = agent._aircraft_cue(data, 0, k, 3000, 300)
+        cut = data.copy()
+        cut[k + 1:] = np.nan                           # the future
+        again = agent._aircraft_cue(cut, 0, k, 3000, 300)
+        assert np.isfinite(again).all() and np.array_equal(w, again), k
+
+
 def test_a_zero_forecaster_flies_as_prediction_hold(tmp_path) -> None:
     _zero().save(tmp_path / "f.json")
     learned = MPCAgent(settings=MPCSettings(prediction="learned",
