@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.util.errors import CheckpointError
+from washout_gym.envs.util.errors import CheckpointError, ConfigError
 
 Array = NDArray[np.float64]
 
@@ -212,6 +212,17 @@ class AdaptiveSettings:
     ar_ridge: float = 1e-3
     combine_window_s: float = 3.0
     decay_time_s: float = 3.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.ar_order, bool) or not isinstance(self.ar_order, int) or \
+                self.ar_order < 1:
+            raise ConfigError(f"adaptive forecast: ar_order must be a positive integer, got "
+                              f"{self.ar_order!r}")
+        for key in ("ar_window_s", "ar_ridge", "combine_window_s", "decay_time_s"):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"adaptive forecast: {key} must be a positive number, got "
+                                  f"{v!r} (ar_ridge 0 leaves a flight at rest singular)")
 
 
 ADAPTIVE_EXPERTS = ("learned", "ar", "decay")

@@ -137,7 +137,7 @@ class MPCSettings:
                         else ""),
             ar_order=r.int("ar_order", 1, 50, default=d.ar_order),
             ar_window_s=r.float("ar_window_s", 0.0, 1e4, lo_open=True, default=d.ar_window_s),
-            ar_ridge=r.float("ar_ridge", 0.0, 1e6, default=d.ar_ridge),
+            ar_ridge=r.float("ar_ridge", 0.0, 1e6, lo_open=True, default=d.ar_ridge),
             combine_window_s=r.float("combine_window_s", 0.0, 1e3, lo_open=True,
                                      default=d.combine_window_s),
             channel_weights=r.vector("channel_weights", 6, 0.0, default=d.channel_weights),
@@ -651,8 +651,10 @@ class MPCAgent(Agent):
             fc, a = self.forecaster, self.adaptive
             reach = fc.history_steps
             if self.settings.prediction == "adaptive":   # the AR window and the scored past
-                reach = max(reach, fc.knot_steps * (a.ar_order + 1 + int(round(
-                    (a.ar_window_s + a.combine_window_s) / (fc.knot_steps * fc.dt)))))
+                scored = int(round(a.combine_window_s / (fc.knot_steps * fc.dt)))
+                reach = max(reach + fc.knot_steps * scored, fc.knot_steps * (
+                    a.ar_order + 1 + scored + int(round(a.ar_window_s /
+                                                        (fc.knot_steps * fc.dt)))))
             lo = max(0, now - reach)                    # only the rows the forecast reads
             cue = np.array(data[start + lo:start + now + 1], dtype=np.float64)
             cue[:, 2] += g

@@ -216,6 +216,22 @@ def test_seeds_resample_within_families() -> None:
         resample_names(names, fams, -1)
 
 
+def test_adaptive_settings_are_checked_and_a_flight_at_rest_is_forecast_at_rest(
+        tmp_path) -> None:
+    with pytest.raises(ConfigError, match="ar_ridge"):
+        AdaptiveSettings(ar_ridge=0.0)
+    with pytest.raises(ConfigError, match="ar_order"):
+        AdaptiveSettings(ar_order=0)
+    _zero().save(tmp_path / "f.json")
+    (tmp_path / "mpc.yaml").write_text("prediction: adaptive\nforecaster: f.json\n"
+                                       "ar_ridge: 0\n")
+    with pytest.raises(ConfigError, match="ar_ridge"):
+        load_agent(f"mpc:{tmp_path / 'mpc.yaml'}")
+    rest = np.zeros((3000, 6))
+    knots = adaptive_knots(_zero(knots=30), rest, 2999, AdaptiveSettings())
+    assert np.array_equal(knots, np.zeros((30, 6)))
+
+
 def test_fit_config_is_read_strictly(tmp_path) -> None:
     p = tmp_path / "fit.yaml"
     p.write_text("lags: [0]\n")

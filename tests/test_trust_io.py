@@ -76,3 +76,16 @@ def test_one_training_per_run_folder(tmp_path: Path) -> None:
         with pytest.raises(CheckpointError, match="in use by another training"):
             train(cfg, progress=False)
     assert train(cfg, progress=False).num_timesteps >= 32
+
+
+def test_csv_numpy_floats_are_written_as_numbers(tmp_path) -> None:
+    import csv
+
+    import numpy as np
+
+    from washout_gym.envs.util.io import atomic_write_csv
+
+    p = tmp_path / "x.csv"
+    atomic_write_csv(p, [{"a": np.float64(0.25), "b": 1.5, "c": "s"}])
+    row = next(csv.DictReader(p.open()))
+    assert float(row["a"]) == 0.25 and float(row["b"]) == 1.5 and row["c"] == "s"

@@ -168,8 +168,8 @@ def atomic_write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]],
 
 
 def _csv_value(v: Any) -> Any:
-    if isinstance(v, float):
-        return repr(v)
+    if isinstance(v, float):              # np.float64 too: its repr is "np.float64(...)"
+        return repr(float(v))
     return v
 
 

@@ -34,8 +34,10 @@ A's envelope hits and guarded steps per minute as ratios to the tuned vector's.
 
 **Against the front's best point.** ``D_best = headline(A) - min over the front's line of its
 headline`` (the best static vector at any limit use), with the same paired interval (in every
-resample the best point of that resample). It is the stricter comparison, and the only one for
-an agent that uses the limits less than the front's least-use point (where D is n/a): the
+resample the best of all the evaluated front points in that resample, dominated ones
+included: a point dominated on the whole sample can be the best in a draw). It is the
+stricter comparison, and the only one for an agent that uses the limits less than the front's
+least-use point (where D is n/a): the
 front's headline only worsens as its use falls.
 """
 
@@ -301,7 +303,9 @@ def matched_use(rows_of: Mapping[str, Sequence[Mapping[str, Any]]], role: Mappin
             for b in range(resamples):
                 boot_f[b] = front_at(bu[b], bh[b], float(rs[p][b, 1]))
             best = 100.0 * (math.expm1(h_a) - math.expm1(float(fh[line].min())))
-            boot_best = 100.0 * (np.expm1(rs[p][:, 0]) - np.expm1(bh.min(axis=1)))
+            # every front point: one dominated on the whole sample can be the best in a draw
+            every = np.stack([rs[q][:, 0] for q in front], axis=1)
+            boot_best = 100.0 * (np.expm1(rs[p][:, 0]) - np.expm1(every.min(axis=1)))
         diff = 100.0 * (math.expm1(h_a) - math.expm1(hf)) if math.isfinite(hf) else math.nan
         boot_d = 100.0 * (np.expm1(rs[p][:, 0]) - np.expm1(boot_f))
         ratios = []
