@@ -260,6 +260,16 @@ def _ar_iterate(coef: Array, recent: Array, steps: int) -> Array:
     return out
 
 
+def adaptive_reach(fc: CueForecaster, s: AdaptiveSettings) -> int:
+    """Sim steps before the present that :func:`adaptive_knots` reads: the AR model's window
+    and lags and the scored past's starts, or the learned forecasts' histories from those
+    starts, whichever reaches further."""
+    m = fc.knot_steps
+    scored = int(round(s.combine_window_s / (m * fc.dt)))
+    window = int(round(s.ar_window_s / (m * fc.dt)))
+    return max(fc.history_steps + m * scored, m * (s.ar_order + 1 + scored + window))
+
+
 def adaptive_knots(fc: CueForecaster, cue: Array, k: int, s: AdaptiveSettings) -> Array:
     """``(H, 6)`` the knots of ``prediction: adaptive`` at sim step ``k`` from ``cue`` rows
     ``0 .. k`` only (SI; docs/physics.md §9.8): per channel, the forecasts of the experts of
@@ -304,4 +314,4 @@ def adaptive_knots(fc: CueForecaster, cue: Array, k: int, s: AdaptiveSettings) -
 
 
 __all__ = ["ADAPTIVE_EXPERTS", "FORECASTER_FORMAT", "AdaptiveSettings", "CueForecaster",
-           "adaptive_knots"]
+           "adaptive_knots", "adaptive_reach"]

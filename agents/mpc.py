@@ -44,7 +44,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from washout_gym.agents.base import Agent
-from washout_gym.agents.forecast import AdaptiveSettings, CueForecaster, adaptive_knots
+from washout_gym.agents.forecast import (
+    AdaptiveSettings,
+    CueForecaster,
+    adaptive_knots,
+    adaptive_reach,
+)
 from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.util.errors import CheckpointError, ConfigError
 
@@ -121,8 +126,13 @@ class MPCSettings:
         """Settings from a YAML file of these keys (all optional), read strictly."""
         from washout_gym.envs.config.reader import Reader, load_yaml
 
-        data, src = load_yaml(path)
-        r = Reader(data, src)
+        return cls.from_reader(Reader(*load_yaml(path)))
+
+    @classmethod
+    def from_reader(cls, r: Any) -> MPCSettings:
+        """Settings from a strict :class:`~washout_gym.envs.config.reader.Reader` of a mapping
+        of these keys (all optional; a file's, or a mapping inside another config's)."""
+        src = r.source
         d = cls()
         r.str("description", default="")
         out = cls(
@@ -649,18 +659,13 @@ class MPCAgent(Agent):
         if self.forecaster is not None:          # learned: rows start .. start + k only
             now = min(k, length - 1)
             fc, a = self.forecaster, self.adaptive
-            reach = fc.history_steps
-            if self.settings.prediction == "adaptive":   # the AR window and the scored past
-                scored = int(round(a.combine_window_s / (fc.knot_steps * fc.dt)))
-                reach = max(reach + fc.knot_steps * scored, fc.knot_steps * (
-                    a.ar_order + 1 + scored + int(round(a.ar_window_s /
-                                                        (fc.knot_steps * fc.dt)))))
+            adaptive = self.settings.prediction == "adaptive"
+            reach = adaptive_reach(fc, a) if adaptive else fc.history_steps
             lo = max(0, now - reach)                    # only the rows the forecast reads
             cue = np.array(data[start + lo:start + now + 1], dtype=np.float64)
             cue[:, 2] += g
             past = fc.history(cue, now - lo)
-            knots = (adaptive_knots(fc, cue, now - lo, a)
-                     if self.settings.prediction == "adaptive" else None)
+            knots = adaptive_knots(fc, cue, now - lo, a) if adaptive else None
             return fc.path(past, n, knots)
         if self.settings.prediction == "preview":
             rows = start + np.minimum(k + np.arange(n), length - 1)

@@ -13,13 +13,18 @@ from washout_gym.train.commands.cli import main
 SCEN = ["steps-pitch-s1", "omct-sway-k+1"]
 
 
-def test_experiment_anchors_and_agents_txt(tmp_path: Path, monkeypatch) -> None:
-    monkeypatch.chdir(tmp_path)
-    (tmp_path / "tune.yaml").write_text(yaml.safe_dump({
+def _tiny_tune(folder: Path) -> None:
+    """A tune config of 3 evaluations on one short scenario, as ``folder/tune.yaml``."""
+    (folder / "tune.yaml").write_text(yaml.safe_dump({
         "env": {"config": "env/spms_static.yaml",
                 "overrides": {"scenarios": {"names": ["steps-pitch-s0"]},
                               "max_episode_steps": 20}},
         "budget": 3, "population": 2, "output": "unused"}))
+
+
+def test_experiment_anchors_and_agents_txt(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    _tiny_tune(tmp_path)
     args = ["experiment", "--tune-config", "tune.yaml", "--runs", "runs", "--output", "res",
             "--scenarios", *SCEN, "--oracle-budget", "5", "--no-progress", "--no-plots"]
     assert main(args) == 0
@@ -46,11 +51,7 @@ def test_experiment_runs_the_policy_search_and_centres_learners_on_its_tuned_vec
     from washout_gym.envs.config.paths import resolve_path
 
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "tune.yaml").write_text(yaml.safe_dump({
-        "env": {"config": "env/spms_static.yaml",
-                "overrides": {"scenarios": {"names": ["steps-pitch-s0"]},
-                              "max_episode_steps": 20}},
-        "budget": 3, "population": 2, "output": "unused"}))
+    _tiny_tune(tmp_path)
     centred = {"config": "pkg:env/spms_tuned.yaml",
                "overrides": {"decision_interval": 0.5, "max_episode_steps": 4,
                              "scenarios": {"names": ["steps-pitch-s0"]}}}

@@ -11,13 +11,19 @@ import numpy as np
 import pytest
 
 from washout_gym.agents import load_agent
-from washout_gym.agents.forecast import AdaptiveSettings, CueForecaster, adaptive_knots
+from washout_gym.agents.forecast import (
+    AdaptiveSettings,
+    CueForecaster,
+    adaptive_knots,
+    adaptive_reach,
+)
 from washout_gym.agents.mpc import MPCAgent, MPCSettings
 from washout_gym.envs.util.errors import CheckpointError, ConfigError
 from washout_gym.envs.washout_env import WashoutTuningEnv
 from washout_gym.train.tuning.forecast import (
     ForecastFitConfig,
     _normal_equations,
+    decay_error,
     design,
     fit_forecast,
     forecast_error,
@@ -83,6 +89,20 @@ def test_a_fit_on_sinusoids_forecasts_an_unseen_one_far_better_than_hold() -> No
     assert err < 0.05 * hold, (err, hold)
 
 
+def test_decay_baseline_known_answer() -> None:
+    class Const:
+        cues = [np.full((100, 6), 2.0)]                # a held cue: its change is 0
+
+        def sample_weights(self, stride: int) -> list[float]:
+            return [1.0 / len(range(0, 100, stride))]
+
+    f = np.exp(-np.array([0.1, 0.2]) / 1.0) - 1.0     # the decay's change at the two knots
+    want = float(np.mean((2.0 * f / 4.0) ** 2))         # scale 4 on every channel
+    got = decay_error(Const(), np.full(6, 4.0), knots=2, knot_steps=10, dt=0.01, stride=10,
+                      tau=1.0)
+    assert got == pytest.approx(want, rel=1e-12)
+
+
 def test_the_learned_mpc_never_reads_the_future(tmp_path) -> None:
     rng = np.random.default_rng(3)
     fc = CueForecaster(0.01, 4, 10, 5, 10, np.ones(6), rng.normal(size=(25, 30)) * 0.1)
@@ -136,12 +156,17 @@ def test_the_adaptive_mpc_never_reads_the_future(tmp_path) -> None:
     data = np.stack([np.sin(0.7 * t + c) for c in range(6)], axis=1) + \
         0.01 * rng.normal(size=(3000, 6))
     data[:, 2] -= G
-    for k in (0, 35, 1500):                            # no history, short, long (rows cut)
+    for k in (0, 35, adaptive_reach(agent.forecaster, agent.adaptive) + 7):  # cut: the rows read
         w = agent._aircraft_cue(data, 0, k, 3000, 300)
         cut = data.copy()
         cut[k + 1:] = np.nan                           # the future
         again = agent._aircraft_cue(cut, 0, k, 3000, 300)
         assert np.isfinite(again).all() and np.array_equal(w, again), k
+        cue = data[:k + 1].copy()                      # the whole past, not cut to the reach
+        cue[:, 2] += G
+        fc = agent.forecaster
+        whole = fc.path(fc.history(cue, k), 300, adaptive_knots(fc, cue, k, agent.adaptive))
+        assert np.allclose(w, whole, rtol=1e-12, atol=1e-12), k
 
 
 def test_a_zero_forecaster_flies_as_prediction_hold(tmp_path) -> None:
@@ -245,6 +270,12 @@ def test_fit_config_is_read_strictly(tmp_path) -> None:
         ForecastFitConfig.read(p)
     p.write_text("knot: 3\n")
     with pytest.raises(ConfigError, match="unknown key"):
+        ForecastFitConfig.read(p)
+    p.write_text("mpc: {horizon: 2}\n")                  # the MPC's keys, checked at once
+    with pytest.raises(ConfigError, match="mpc.horizon"):
+        ForecastFitConfig.read(p)
+    p.write_text("mpc: {ar_ridge: 0}\n")
+    with pytest.raises(ConfigError, match="mpc.ar_ridge"):
         ForecastFitConfig.read(p)
 
 

@@ -117,7 +117,12 @@ class ForecastFitConfig:
 
 
 def _mpc_keys(r: Any) -> dict[str, Any]:
-    """The ``mpc`` mapping of the config: MPC settings keys checked by the MPC's own reader."""
+    """The ``mpc`` mapping of the config, checked now by the MPC's own strict reader
+    (:meth:`~washout_gym.agents.mpc.MPCSettings.from_reader`), so that a wrong key fails the
+    fit, not the first evaluation of its output."""
+    from washout_gym.agents.mpc import MPCSettings
+    from washout_gym.envs.config.reader import Reader
+
     if not r.has("mpc"):
         return {}
     raw = r.raw("mpc")
@@ -126,6 +131,7 @@ def _mpc_keys(r: Any) -> dict[str, Any]:
     bad = sorted(set(raw) & {"prediction", "forecaster"})
     if bad:
         raise r.error("mpc", raw, f"MPC settings other than {bad} (the fit sets those)")
+    MPCSettings.from_reader(Reader(dict(raw), r.source, "mpc.", r.base))
     return dict(raw)
 
 
@@ -168,7 +174,6 @@ class _Data:
         fam = [lib.entry(n).family for n in self.names]
         self.family = fam
         self.n_families = len(set(fam))
-        self.scale = np.ones(6)
 
     def sample_weights(self, stride: int) -> list[float]:
         """Per scenario, the weight of each of its samples."""
@@ -244,8 +249,7 @@ def fit_forecast(cfg: ForecastFitConfig, output: str | Path,
         f"families{f'; bootstrap resample, seed {seed}' if seed else ''}), "
         f"{len(valid.names)} validation scenarios")
     scale = _scale(train)
-    train.scale = valid.scale = scale
-    decay = {f"decay_{tau:g}s": decay_error(valid, cfg.knots, cfg.knot_steps, dt,
+    decay = {f"decay_{tau:g}s": decay_error(valid, scale, cfg.knots, cfg.knot_steps, dt,
                                             cfg.stride_steps, tau) for tau in DECAY_BASELINES_S}
     best: tuple[Candidate, CueForecaster] | None = None
     rows: list[Candidate] = []
@@ -329,17 +333,18 @@ def forecast_error(fc: CueForecaster, data: Any, stride: int) -> tuple[float, fl
     return err, hold
 
 
-def decay_error(data: Any, knots: int, knot_steps: int, dt: float, stride: int,
+def decay_error(data: Any, scale: Array, knots: int, knot_steps: int, dt: float, stride: int,
                 tau: float) -> float:
     """The error of ``prediction: decay`` with time constant ``tau`` [s] (the present sample
     decaying toward 0, i.e. upright 1 g and no rate), measured as :func:`forecast_error`
-    measures a forecaster's, on unit scales divided by ``data``'s ``scale``."""
+    measures a forecaster's: each channel divided by ``scale`` ``(6,)`` [m/s² (3), rad/s
+    (3)]."""
     err = 0.0
     factor = np.exp(-knot_steps * dt * (np.arange(knots) + 1.0) / tau) - 1.0
     for cue, wt in zip(data.cues, data.sample_weights(stride), strict=True):
         past, change, _ = design(cue, 1, 1, knots, knot_steps, stride)
         pred = past[:, 0:1, :] * factor[None, :, None]
-        err += wt * float(np.sum(((pred - change) / data.scale) ** 2)) / (6 * knots)
+        err += wt * float(np.sum(((pred - change) / scale) ** 2)) / (6 * knots)
     return err
 
 
