@@ -22,6 +22,15 @@ Discretisation: each average is the exact discrete first-order low-pass of a
 sample-and-hold input, ``y += (1 - exp(-dt / tau)) (u - y)``. At the start of an episode the
 low-passes take the first sample (the aircraft is taken to have flown steadily before) and the
 energies are zero, so a steady trimmed flight reads as sustained, not as a step.
+
+Tabulated (:func:`tabulate_features`): the features are a function of the scenario and of the
+sim steps flown alone (an episode starts at its scenario's first sample; nothing the agent or
+the motion base does enters them), and the observation shows them only at the end of an agent
+step. So an environment computes them once per scenario, by these kernels in this order, at
+every whole agent step of it (bit for bit what stepping them with the episode gives), and its
+compiled step reads the table instead of running 48 low-passes per sim step and 54
+transcendental functions per agent step; past the scenario's end (a member stepped on after its
+episode, holding the last sample) it steps them from the state at the end, as before.
 """
 
 from __future__ import annotations
@@ -31,7 +40,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from washout_gym.envs.physics.jit import Record, kernel, struct
+from washout_gym.envs.physics.jit import A2, F8, I1, I8, R2, Record, kernel, records, struct
 
 Array = NDArray[np.float64]
 
@@ -111,6 +120,53 @@ def features_out_1(fm: Record, s: Record, out: Array, col: int) -> None:  # prag
             i += 1
         out[i] = np.arcsinh(s.lp[N_BANDS - 1, c] * inv)
         i += 1
+
+
+@kernel((records(FEATURE_MODEL), R2, I1, I1, I1, I8, F8, A2, records(CUE_FEATURES)))
+def _tabulate(fm: np.ndarray, bank: Array, offsets: NDArray[np.int64],
+              lengths: NDArray[np.int64], rows: NDArray[np.int64], substeps: int, g: float,
+              table: Array, ends: np.ndarray) -> None:  # pragma: no cover - compiled
+    """:func:`tabulate_features` in compiled code: scenario ``i``'s features after every
+    ``substeps`` of its sim steps into ``table[rows[i]:]``, its state after its last sample
+    into ``ends[i]`` (the episode's own kernels, in the episode's order)."""
+    for i in range(offsets.shape[0]):
+        s = ends[i]
+        features_reset_1(s, bank, offsets[i], g)
+        row = rows[i]
+        for r in range(lengths[i]):
+            features_step_1(fm[0], s, bank, offsets[i] + r, g)
+            if (r + 1) % substeps == 0:
+                features_out_1(fm[0], s, table[row], 0)
+                row += 1
+
+
+def tabulate_features(fm: np.ndarray, bank: Array, offsets: NDArray[np.int64],
+                      lengths: NDArray[np.int64], substeps: int,
+                      g: float) -> tuple[Array, np.ndarray, NDArray[np.int64]]:
+    """The features of whole scenarios (module docstring, *Tabulated*): scenario ``i`` is bank
+    rows ``offsets[i] .. offsets[i] + lengths[i]`` (f [m/s², gravity included], omega
+    [rad/s]); ``fm`` the ``(1,)`` :data:`FEATURE_MODEL` record, ``g`` [m/s²].
+
+    Returns ``table`` ``(R, N_FEATURES)`` (read-only; row ``rows[i] + j`` holds scenario
+    ``i``'s features after ``(j + 1) substeps`` sim steps, ``j < lengths[i] // substeps``),
+    ``ends`` ``(S,)`` :data:`CUE_FEATURES` (each scenario's state after its last sample) and
+    ``rows`` ``(S,)``. Memory: ``N_FEATURES`` float64 per ``substeps`` bank rows."""
+    offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+    lengths = np.ascontiguousarray(lengths, dtype=np.int64)
+    if substeps < 1 or offsets.shape != lengths.shape:
+        raise ValueError(f"need substeps >= 1 and one offset per length; got {substeps}, "
+                         f"{offsets.shape}, {lengths.shape}")
+    counts = lengths // substeps
+    rows = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) if counts.size \
+        else np.zeros(0, dtype=np.int64)
+    table = np.zeros((int(counts.sum()), N_FEATURES))
+    ends = np.zeros(offsets.shape[0], dtype=CUE_FEATURES)
+    ro = bank if not bank.flags.writeable else bank.view()
+    if ro.flags.writeable:
+        ro.setflags(write=False)
+    _tabulate(fm, ro, offsets, lengths, rows, int(substeps), float(g), table, ends)
+    table.setflags(write=False)
+    return table, ends, rows
 
 
 def features_of(x: NDArray[np.float64], dt: float, thresholds: Array) -> NDArray[np.float64]:

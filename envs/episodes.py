@@ -41,10 +41,12 @@ from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.cue_features import (
     CUE_FEATURES,
     FEATURE_MODEL,
+    N_FEATURES,
     feature_model,
     features_out_1,
     features_reset_1,
     features_step_1,
+    tabulate_features,
 )
 from washout_gym.envs.observation import (
     MAX_SIGNALS,
@@ -147,18 +149,23 @@ EPISODE = struct([("start", np.int64), ("length", np.int64), ("k", np.int64),
                   ("episode", SUMS), ("episode_return", np.float64),
                   ("params", np.float64, (MAX_ACTIONS,)),
                   ("scratch", np.float64, (MAX_ACTIONS,)), ("features", CUE_FEATURES),
+                  ("feature_row", np.int64), ("scenario", np.int64),
                   ("shadow", np.float64), ("shadow_mean", np.float64)])
 """One member's episode (record type), advanced in place by :func:`agent_step_members`. start,
 length: the bank row of the scenario's first sample and its length [sim steps]. k: sim steps
 flown. t_agent: agent steps taken. horizon: agent steps in the episode. action: the action in
 force (first d entries). signals: :data:`~washout_gym.envs.observation.SIGNALS`. interval,
 episode: fidelity sums. episode_return. params, scratch: work space. features: the cue
-features' state (:data:`~washout_gym.envs.cue_features.CUE_FEATURES`). shadow: the interval's
+features' state (:data:`~washout_gym.envs.cue_features.CUE_FEATURES`), live only at the
+episode's start and past its scenario's end: in between the features are read from the
+scenario's table (:func:`~washout_gym.envs.cue_features.tabulate_features`), from row
+feature_row on; scenario: the scenario's index in the bank (and its table). shadow: the interval's
 sum of the shadow drive's weighted squared perceived error, shadow_mean its mean over the
 whole episode (the shadow rewards, :mod:`washout_gym.envs.reward`)."""
 
 _CORE_MODELS, _CORES = records(CORE_MODEL), records(CORE)
 _MODELS, _EPISODES = records(EPISODE_MODEL), records(EPISODE)
+_FEATURE_ENDS = records(CUE_FEATURES)
 
 
 @kernel()
@@ -173,10 +180,45 @@ def sim_steps_1(em: Record, e: Record) -> int:  # pragma: no cover - compiled
 
 
 @kernel()
-def signals_1(em: Record, r: Record, e: Record, bank: Array) -> None:  # pragma: no cover
+def features_signal_1(em: Record, e: Record, ftable: Array,
+                      sig: Array) -> None:  # pragma: no cover - compiled
+    """A member's cue features into its signals: at the episode's start (k = 0) and past its
+    scenario's end from its live state, else its scenario's tabulated features after its k
+    sim steps (k is a whole number of agent steps: every interval is, :func:`sim_steps_1`)."""
+    k = e.k
+    if k == 0 or k > e.length:
+        features_out_1(em.features, e.features, sig, _S_FEAT)
+    else:
+        row = e.feature_row + k // em.substeps - 1
+        for i in range(N_FEATURES):
+            sig[_S_FEAT + i] = ftable[row, i]
+
+
+@kernel()
+def features_past_end_1(em: Record, e: Record, bank: Array, fends: np.ndarray, k0: int,
+                        n: int) -> None:  # pragma: no cover - compiled
+    """The live feature state of a member whose interval of ``n`` sim steps from ``k0`` went
+    past its scenario's end (each such step holds the last sample, as the chain does): from
+    the scenario's state at its end (``fends``) if the interval started within it."""
+    extra = n
+    if k0 <= e.length:
+        src, dst = fends[e.scenario], e.features
+        for i in range(src.lp.shape[0]):
+            for c in range(6):
+                dst.lp[i, c] = src.lp[i, c]
+                dst.energy[i, c] = src.energy[i, c]
+        extra = k0 + n - e.length
+    last = e.start + e.length - 1
+    for _ in range(extra):
+        features_step_1(em.features, e.features, bank, last, em.g)
+
+
+@kernel()
+def signals_1(em: Record, r: Record, e: Record, bank: Array,
+              ftable: Array) -> None:  # pragma: no cover
     """A member's signals (:data:`~washout_gym.envs.observation.SIGNALS`) from its state after
     an agent step (or a reset): its :data:`~washout_gym.envs.physics.kernels.CORE` record
-    ``r`` and :data:`EPISODE` record ``e``."""
+    ``r`` and :data:`EPISODE` record ``e`` (``ftable``: the cue features' table)."""
     sig, st, base = e.signals, r.step, r.base
     row = e.start + min(e.k, e.length - 1)
     sig[_S_AF] = bank[row, 0] + 0.0
@@ -195,7 +237,7 @@ def signals_1(em: Record, r: Record, e: Record, bank: Array) -> None:  # pragma:
         sig[_S_MARG + i] = st[_C_MARG + i]
         sig[_S_ERR + i] = np.sqrt(e.interval.sums[0, i] / n)
     if em.features_on:
-        features_out_1(em.features, e.features, sig, _S_FEAT)
+        features_signal_1(em, e, ftable, sig)
     for j in range(em.action.size):
         sig[_S_ACT + j] = e.action[j]
 
@@ -229,7 +271,8 @@ def _info_1(em: Record, e: Record, reward: float,
 
 @kernel()
 def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array, shadow: Array,
-                  action: Array, changed: bool, lin: Array, pre: Array,
+                  ftable: Array, fends: np.ndarray, action: Array, changed: bool, lin: Array,
+                  pre: Array,
                   obs: NDArray[np.float32], info: Array, trace: Array,
                   b: int) -> None:  # pragma: no cover - compiled
     """One agent step of one member (records ``r``, ``e``; :func:`agent_step_members`)."""
@@ -241,16 +284,17 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array, sha
     n = sim_steps_1(em, e)
     last = e.start + e.length - 1     # a member stepped past its end holds the last sample
     tracing = trace.shape[0] > 0
+    k0 = e.k
     for j in range(n):
-        k = min(e.start + e.k + j, last)
+        k = min(e.start + k0 + j, last)
         step_1(cm, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5],
                e.interval)
-        if em.features_on:
-            features_step_1(em.features, e.features, bank, k, em.g)
         e.shadow += shadow[k]
         if tracing:
             trace_1(r, trace, b, j)
-    e.k += n
+    e.k = k0 + n
+    if em.features_on and e.k > e.length:     # else the table has them (signals_1)
+        features_past_end_1(em, e, bank, fends, k0, n)
     e.t_agent += 1
     merge_1(e.episode, e.interval)
     d = em.action.size
@@ -260,32 +304,37 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array, sha
         e.action[j] = action[j]
     e.episode_return += rw
     _info_1(em, e, rw, info)
-    signals_1(em, r, e, bank)
+    signals_1(em, r, e, bank, ftable)
     observe_1(e.signals, em.obs, obs)
 
 
-_STEP = (_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, A1, A2, M1, A2, A2, F4_2, A2, A3)
+_STEP = (_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, A1, R2, _FEATURE_ENDS, A2, M1, A2, A2,
+         F4_2, A2, A3)
 
 
 @kernel(_STEP)
 def agent_step_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarray,
-                       bank: Array, shadow: Array, action: Array,
+                       bank: Array, shadow: Array, ftable: Array, fends: np.ndarray,
+                       action: Array,
                        changed: NDArray[np.bool_], lin: Array,
                        pre: Array, obs: NDArray[np.float32], info: Array,
                        trace: Array) -> None:  # pragma: no cover - compiled
     """One agent step of every member (module docstring): validated ``action`` ``(B, d)``,
     the members whose action ``changed`` and their mapped values ``lin``, ``pre``
-    (:meth:`~washout_gym.envs.action.ActionMap.validate`); writes ``obs`` ``(B, D)`` and
+    (:meth:`~washout_gym.envs.action.ActionMap.validate`); ``ftable``, ``fends``: the cue
+    features' table and end states (:func:`~washout_gym.envs.cue_features.tabulate_features`;
+    empty when the observation does not show them); writes ``obs`` ``(B, D)`` and
     ``info`` ``(B, len(INFO_COLUMNS))``; a non-empty ``trace`` ``(B, n, TRACE_SIZE)`` receives
     the sim steps."""
     for b in range(cs.shape[0]):
-        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, shadow, action[b], changed[b], lin[b],
-                      pre[b], obs[b], info[b], trace, b)
+        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, shadow, ftable, fends, action[b],
+                      changed[b], lin[b], pre[b], obs[b], info[b], trace, b)
 
 
 @kernel((*_STEP, I8), parallel=True)
 def agent_step_members_parallel(cm: np.ndarray, cs: np.ndarray, em: np.ndarray,
-                                es: np.ndarray, bank: Array, shadow: Array, action: Array,
+                                es: np.ndarray, bank: Array, shadow: Array,
+                                ftable: Array, fends: np.ndarray, action: Array,
                                 changed: NDArray[np.bool_], lin: Array, pre: Array,
                                 obs: NDArray[np.float32], info: Array, trace: Array,
                                 n_threads: int) -> None:  # pragma: no cover - compiled
@@ -293,19 +342,21 @@ def agent_step_members_parallel(cm: np.ndarray, cs: np.ndarray, em: np.ndarray,
     as :class:`~washout_gym.envs.physics.jit.MemberRunner` sets; ``n_threads`` is for the
     record)."""
     for b in numba.prange(cs.shape[0]):
-        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, shadow, action[b], changed[b], lin[b],
-                      pre[b], obs[b], info[b], trace, b)
+        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, shadow, ftable, fends, action[b],
+                      changed[b], lin[b], pre[b], obs[b], info[b], trace, b)
 
 
-@kernel((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, I1, I1, I1, I1))
+@kernel((_CORE_MODELS, _CORES, _MODELS, _EPISODES, R2, R2, I1, I1, I1, I1, I1, I1))
 def _reset_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarray,
-                   bank: Array, members: NDArray[np.int64], start: NDArray[np.int64],
-                   length: NDArray[np.int64],
-                   horizon: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
+                   bank: Array, ftable: Array, members: NDArray[np.int64],
+                   start: NDArray[np.int64], length: NDArray[np.int64],
+                   horizon: NDArray[np.int64], scenario: NDArray[np.int64],
+                   feature_row: NDArray[np.int64]) -> None:  # pragma: no cover - compiled
     """New episodes for ``members``: the chain at neutral and at rest
     (:func:`~washout_gym.envs.physics.kernels.reset_1`) with the reference parameters, the
-    scenario rows ``start``, ``length``, the ``horizon``, zero sums, and the signals of the
-    first observation (with the limits a first step would use and the margins at neutral)."""
+    scenario rows ``start``, ``length``, the ``horizon``, the ``scenario`` (bank index) and its
+    first row of the cue features' table, zero sums, and the signals of the first observation
+    (with the limits a first step would use and the margins at neutral)."""
     m, E = cm[0], em[0]
     ref = E.action.reference[:E.action.n_params]
     for i in range(members.shape[0]):
@@ -319,6 +370,7 @@ def _reset_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarra
         limits_1(m.base, r.base, r.step, _C_NEG, _C_POS)
         margin_1(m.base, r.base, r.step, _C_MARG)
         e.start, e.length, e.horizon = start[i], length[i], horizon[i]
+        e.scenario, e.feature_row = scenario[i], feature_row[i]
         e.k, e.t_agent, e.episode_return = 0, 0, 0.0
         e.shadow = 0.0
         e.action[:] = 0.0
@@ -326,7 +378,7 @@ def _reset_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarra
             features_reset_1(e.features, bank, start[i], E.g)
         clear_1(e.interval)
         clear_1(e.episode)
-        signals_1(E, r, e, bank)
+        signals_1(E, r, e, bank, ftable)
 
 
 def scenario_pool(cfg: EnvConfig) -> list[str]:
@@ -461,6 +513,8 @@ class EpisodeBatch:
         """``(M,)`` the shadow drive's weighted squared perceived error per bank row (zero
         unless the reward compares with a shadow, :mod:`washout_gym.envs.shadow`)."""
         self._sync_shadow()
+        self._feature_of: dict[str, tuple[Array, np.ndarray]] = {}
+        self._sync_features()
 
     @property
     def cfg(self) -> EnvConfig:
@@ -522,6 +576,7 @@ class EpisodeBatch:
         if unknown:
             self.bank.ensure(unknown)  # raises ScenarioError for a name no library has
             self._sync_shadow()
+            self._sync_features()
         idx = np.asarray(idx, dtype=np.intp)
         sc = np.array([self.bank.index[n] for n in names], dtype=np.intp)
         lengths = self.bank.lengths[sc]
@@ -534,9 +589,10 @@ class EpisodeBatch:
                                 f"({self.cfg.decision_interval:g} s)")
         self.scenario[idx] = sc
         _reset_members(self.core.model, self.core.state, self.model, self.state,
-                       self.bank.data, idx.astype(np.int64), self.bank.offsets[sc],
-                       lengths.astype(np.int64),
-                       np.ones_like(steps) if self.cfg.static else steps.astype(np.int64))
+                       self.bank.data, self.feature_table, idx.astype(np.int64),
+                       self.bank.offsets[sc], lengths.astype(np.int64),
+                       np.ones_like(steps) if self.cfg.static else steps.astype(np.int64),
+                       sc.astype(np.int64), self.feature_rows[sc])
         if self._shadow_of:
             n_sim = steps * self.substeps if not self.cfg.static else \
                 np.minimum(lengths // self.substeps * self.substeps,
@@ -629,6 +685,36 @@ class EpisodeBatch:
             shadow[o:o + int(self.bank.lengths[i])] = self._shadow_of[n]
         self.shadow = shadow
 
+    def _sync_features(self) -> None:
+        """The cue features' table of every scenario of the bank (computed once per scenario,
+        :func:`~washout_gym.envs.cue_features.tabulate_features`; empty when the observation
+        does not show them), in bank order: ``feature_table`` ``(R, N_FEATURES)``,
+        ``feature_ends`` ``(S,)`` and ``feature_rows`` ``(S,)`` (scenario i's first row)."""
+        names = self.bank.names
+        if not self.model["features_on"][0]:
+            self.feature_table = np.zeros((0, N_FEATURES))
+            self.feature_table.setflags(write=False)
+            self.feature_ends = np.zeros(0, dtype=CUE_FEATURES)
+            self.feature_rows = np.zeros(len(names), dtype=np.int64)
+            return
+        todo = [n for n in names if n not in self._feature_of]
+        if todo:
+            ix = [self.bank.index[n] for n in todo]
+            table, ends, rows = tabulate_features(self.model["features"], self.bank.data,
+                                                  self.bank.offsets[ix], self.bank.lengths[ix],
+                                                  self.substeps, self.cfg.sim.g)
+            stops = [*rows[1:], table.shape[0]]
+            for j, n in enumerate(todo):
+                self._feature_of[n] = (table[rows[j]:stops[j]], ends[j:j + 1])
+        parts = [self._feature_of[n] for n in names]
+        counts = np.array([p[0].shape[0] for p in parts], dtype=np.int64)
+        self.feature_rows = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        table = np.concatenate([p[0] for p in parts]) if parts else np.zeros((0, N_FEATURES))
+        table.setflags(write=False)
+        self.feature_table = table
+        self.feature_ends = np.concatenate([p[1] for p in parts]) if parts else \
+            np.zeros(0, dtype=CUE_FEATURES)
+
     def add_observer(self, fn: Callable[[SimSteps], None]) -> None:
         """Call ``fn`` with the :class:`SimSteps` of every later agent step."""
         self._observers.append(fn)
@@ -677,8 +763,9 @@ class EpisodeBatch:
         work = B * self.substeps if B < 32 or not self._cfg.static else \
             B * float(s["length"].mean())
         cs.runner(agent_step_members, agent_step_members_parallel,
-                  (cs.model, cs.state, self.model, s, self.bank.data, self.shadow, v.action,
-                   v.changed, v.lin, v.pre, obs, info, trace), B, work)
+                  (cs.model, cs.state, self.model, s, self.bank.data, self.shadow,
+                   self.feature_table, self.feature_ends, v.action, v.changed, v.lin, v.pre,
+                   obs, info, trace), B, work)
 
     def _notify(self, k0: NDArray[np.int64], trace: Array) -> None:
         s = self.state
@@ -714,4 +801,12 @@ class EpisodeBatch:
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
         state["_observers"] = []
+        # the cue features' table is derived from the bank: rebuilt, not pickled
+        for k in ("_feature_of", "feature_table", "feature_ends", "feature_rows"):
+            state.pop(k, None)
         return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._feature_of = {}
+        self._sync_features()

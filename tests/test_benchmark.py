@@ -121,3 +121,25 @@ def test_stage_prefixes_run_the_chain_itself() -> None:
     assert p["agent_step_total_ns"] > 0
     text = format_stages(p)
     assert all(s in text for s in STAGES)
+
+
+def test_instruction_counts_grow_with_the_work_and_reach_the_stage_profile() -> None:
+    """The thread's hardware counters (where the kernel grants them): ten times the loop,
+    about ten times the instructions; the stage profile then has the per-stage counts."""
+    from washout_gym.train.diagnostics.counters import open_counters
+    from washout_gym.train.diagnostics.stage_profile import STAGES, format_stages, profile_stages
+
+    c = open_counters()
+    if c is None:
+        pytest.skip("the kernel grants no hardware counters here")
+    with c:
+        counts = []
+        for n in (100_000, 1_000_000):
+            c.reset()
+            sum(range(n))
+            counts.append(c.read()["instructions"])
+    assert 8.0 < counts[1] / counts[0] < 12.0
+    p = profile_stages(8, agent_steps=2, repeats=2)
+    assert list(p["sim_step_instructions"]) == list(STAGES)
+    assert p["agent_step_total_instructions"] > p["sim_step_total_instructions"] > 0
+    assert "instructions" in format_stages(p)

@@ -228,5 +228,80 @@ def test_features_are_computed_only_when_shown() -> None:
         ob, rb, *_ = b.step(act)
         assert ra == rb
         np.testing.assert_array_equal(oa[:ob.size], ob)
-    assert not b.batch.state["features"]["energy"].any()
-    assert a.batch.state["features"]["energy"].any()
+    assert b.batch.feature_table.shape[0] == 0          # nothing tabulated
+    assert a.batch.feature_table.shape[0] > 0
+    assert np.abs(oa[a.batch.obs_map.slices["cue_features"]]).max() > 0.0
+
+
+def _live_features(b, members: np.ndarray) -> np.ndarray:
+    """The members' features from their cues stepped one sim step at a time, as the env did
+    before the table (features_reset_1, then features_step_1 on every row flown, holding the
+    last sample past the end), by the package's own compiled kernels."""
+    import numba
+
+    from washout_gym.envs.cue_features import (
+        CUE_FEATURES,
+        features_out_1,
+        features_reset_1,
+        features_step_1,
+    )
+
+    @numba.njit
+    def live(fm, st, bank, start, length, k, g, out):  # type: ignore[no-untyped-def]
+        s = st[0]
+        features_reset_1(s, bank, start, g)
+        for r in range(k):
+            features_step_1(fm[0], s, bank, start + min(r, length - 1), g)
+        features_out_1(fm[0], s, out, 0)
+
+    out = np.zeros((members.size, N_FEATURES))
+    for j, i in enumerate(members):
+        st = np.zeros(1, dtype=CUE_FEATURES)
+        start, length, k = (int(b.state[f][i]) for f in ("start", "length", "k"))
+        live(b.model["features"], st, b.bank.data, start, length, k, b.cfg.sim.g, out[j])
+    return out
+
+
+def test_the_tabulated_features_are_those_stepped_live_bit_for_bit() -> None:
+    """The table (cue_features.tabulate_features) gives the observation exactly the features
+    the chain stepped with the episode gave, within the scenario and past its end (a member
+    stepped on after its episode holds the last sample), through a pickle too."""
+    import pickle
+
+    from washout_gym.envs.episodes import EpisodeBatch
+
+    cfg = WashoutTuningEnv(scenarios={"names": [SCENARIO, "dryden-light-s1"]}).cfg
+    b = EpisodeBatch(cfg, 2)
+    b.reset_members(np.arange(2), [SCENARIO, "dryden-light-s1"])
+    members = np.arange(2)
+    np.testing.assert_array_equal(b.signal("cue_features"), _live_features(b, members))
+    rng = np.random.default_rng(5)
+    horizon = int(b.horizon.max())
+    checked = {"inside": 0, "past": 0}
+    for t in range(horizon + 4):
+        if t == horizon // 2:
+            b = pickle.loads(pickle.dumps(b))     # the table is rebuilt, not pickled
+        b.step(b.validate_actions(rng.uniform(-1, 1, (2, b.n_act)).astype(np.float32)))
+        if t % 37 == 0 or t >= horizon - 2:
+            np.testing.assert_array_equal(b.signal("cue_features"),
+                                          _live_features(b, members))
+            checked["past" if (b.k > b.state["length"]).any() else "inside"] += 1
+    assert checked["inside"] > 3 and checked["past"] >= 3
+
+
+def test_a_scenario_added_later_gets_its_table() -> None:
+    """A reset onto a scenario the bank did not hold extends the table; the rows of the
+    scenarios already there stay where they were."""
+    from washout_gym.envs.episodes import EpisodeBatch
+
+    cfg = WashoutTuningEnv(scenarios={"names": [SCENARIO]}).cfg
+    b = EpisodeBatch(cfg, 1)
+    before = b.feature_table.copy()
+    b.reset_members(np.arange(1), ["dryden-light-s1"])
+    assert b.feature_table.shape[0] > before.shape[0]
+    i = b.bank.index[SCENARIO]
+    r = int(b.feature_rows[i])
+    np.testing.assert_array_equal(b.feature_table[r:r + before.shape[0]], before)
+    for _ in range(3):
+        b.step(b.validate_actions(np.zeros((1, b.n_act), dtype=np.float32)))
+    np.testing.assert_array_equal(b.signal("cue_features"), _live_features(b, np.arange(1)))

@@ -246,3 +246,42 @@ def test_fast_path_matches_general_root_rule() -> None:
         np.testing.assert_array_equal(np.isfinite(fast), np.isfinite(general))
         f, g = np.array(fast), np.array(general)
         np.testing.assert_allclose(f[np.isfinite(f)], g[np.isfinite(g)], rtol=1e-9, atol=1e-12)
+
+
+def _leg_by_leg(pose: np.ndarray, l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The exact method's travel, leg by leg as the loop of leg_limits_1 computes it outside
+    its lane path (the scalar exits, run in Python: the same IEEE operations)."""
+    lmin2, lmax2 = HEX.kinematics["lmin2"][0], HEX.kinematics["lmax2"][0]
+    neg, pos = np.empty((pose.shape[0], 3)), np.empty((pose.shape[0], 3))
+    for b in range(pose.shape[0]):
+        len2 = [l[b, i, 0] * l[b, i, 0] + l[b, i, 1] * l[b, i, 1] + l[b, i, 2] * l[b, i, 2]
+                for i in range(6)]
+        for k in range(3):
+            sign = -1.0 if k == 2 else 1.0
+            d_neg, d_pos = -np.inf, np.inf
+            for i in range(6):
+                nx, px = _exit_upper.py_func(sign * l[b, i, k], len2[i] - lmax2)
+                d_neg, d_pos = max(d_neg, nx), min(d_pos, px)
+                nn, pn = _exit_lower.py_func(sign * l[b, i, k], len2[i] - lmin2)
+                d_neg, d_pos = max(d_neg, nn), min(d_pos, pn)
+            neg[b, k], pos[b, k] = pose[b, k] + d_neg, pose[b, k] + d_pos
+    return neg, pos
+
+
+def test_the_lane_path_gives_the_leg_by_leg_limits_bit_for_bit() -> None:
+    """Where every leg is inside its stroke, leg_limits_1 computes all 18 leg-axis exits in one
+    vectorisable loop (_exact_exits_inside); it must give the leg-by-leg loop's limits bit for
+    bit, on poses anywhere in the workspace, near the stroke ends and outside (where the loop
+    itself runs)."""
+    rng = np.random.default_rng(11)
+    inside = in_stroke_poses(rng, 400)
+    edge = in_stroke_poses(rng, 400, scale=1.6)         # many with a leg near an end
+    wide = rng.uniform(-1.0, 1.0, (400, 6)) * P_ABS * 2.5   # many with a leg outside
+    poses = np.concatenate([inside, edge, wide, np.zeros((1, 6))])
+    l = HEX.leg_vectors(poses)
+    neg, pos = HEX.leg_limits(poses, "exact", legs=l)
+    rn, rp = _leg_by_leg(poses, l)
+    np.testing.assert_array_equal(neg, rn)
+    np.testing.assert_array_equal(pos, rp)
+    outside = ~HEX.in_stroke(HEX.leg_lengths(poses))
+    assert 50 < outside.sum() < len(poses) - 500        # both paths ran

@@ -379,6 +379,53 @@ def _exit_general(b: float, c: float, upper: bool) -> tuple[float, float]:  # pr
     return neg, pos
 
 
+LIMIT_SCRATCH = 6 + 5 * 18
+"""Scratch floats :func:`leg_limits_1` needs: the six squared leg lengths, then five lanes of
+the 18 leg-axis pairs (:func:`_exact_exits_inside`)."""
+
+
+@kernel()
+def _exact_exits_inside(l: Array, kin: Record, w: Array) -> bool:  # pragma: no cover
+    """The exact method's exits of every leg-axis pair at once, where every leg lies strictly
+    inside its stroke (L_min < |l_i| < L_max, the common case): returns False, with nothing
+    computed, where one does not (or a length is not finite), for the caller's leg-by-leg loop.
+
+    ``w`` (:data:`LIMIT_SCRATCH`): the squared leg lengths in ``w[:6]`` (set by the caller);
+    on return lane ``j = 3 i + k`` (leg i, axis k) of ``w[6 + 18 q:]`` holds, for q = 3 and
+    4, the pair's tighter negative and positive exit of the two stroke ends. The arithmetic
+    is :func:`_exit_upper`'s and :func:`_exit_lower`'s inside branches operation for operation
+    (a select where they branch; ``-c / (s + b)`` as ``-(c / (s + |b|))``, ``s - b`` as ``s +
+    |b|`` for b < 0: the same IEEE results), written as one loop over the 18 lanes, which the
+    compiler turns into vector square roots and divisions (correctly rounded, as the scalar
+    ones: bit for bit the loop's results; ``tests/test_hexapod.py`` compares them)."""
+    lmin2, lmax2 = kin.lmin2, kin.lmax2
+    for i in range(6):
+        if not (w[i] - lmax2 < 0.0 and w[i] - lmin2 > 0.0):
+            return False
+    for i in range(6):                  # lanes: b = dl_i²/dd_k / 2 (heave flips), |l_i|²
+        for k in range(3):
+            j = 3 * i + k
+            w[6 + j] = (-1.0 if k == 2 else 1.0) * l[i, k]
+            w[24 + j] = w[i]
+    for j in range(18):
+        b = w[6 + j]
+        ab = np.abs(b)
+        bb = b * b
+        cu = w[24 + j] - lmax2          # < 0: inside L_max
+        cl = w[24 + j] - lmin2          # > 0: longer than L_min
+        den = np.sqrt(bb - cu) + ab
+        q = cu / den
+        nu = -den if b >= 0.0 else q
+        pu = -q if b >= 0.0 else den
+        disc = bb - cl
+        t = cl / (np.sqrt(disc) + ab + 1e-300)
+        nl = -t if (b > 0.0 and disc >= 0.0) else -np.inf
+        pl = t if (b < 0.0 and disc >= 0.0) else np.inf
+        w[60 + j] = max(nu, nl)
+        w[78 + j] = min(pu, pl)
+    return True
+
+
 @kernel()
 def leg_limits_1(pose: Array, l: Array, seed: bool, kin: Record, closing: Array, out: Array,
                  col_neg: int, col_pos: int, len2: Array) -> None:  # pragma: no cover
@@ -388,12 +435,21 @@ def leg_limits_1(pose: Array, l: Array, seed: bool, kin: Record, closing: Array,
     method (longest leg against L_max, shortest against L_min) instead of the exact one;
     ``closing`` ``(>= 3,)`` [m]: the absolute limits that close the result (+inf for none).
     Writes the x_s, y_s, z_s coordinates at which each axis stops into ``out[col_neg + k]``
-    and ``out[col_pos + k]`` [m, S frame]. ``len2`` ``(>= 6,)``: scratch for the squared leg
-    lengths [m²].
+    and ``out[col_pos + k]`` [m, S frame]. ``len2`` ``(>= LIMIT_SCRATCH,)``: scratch, the
+    squared leg lengths [m²] first.
     """
     lmin2, lmax2 = kin.lmin2, kin.lmax2
     for i in range(6):
         len2[i] = l[i, 0] * l[i, 0] + l[i, 1] * l[i, 1] + l[i, 2] * l[i, 2]
+    if not seed and _exact_exits_inside(l, kin, len2):
+        for k in range(3):
+            d_neg, d_pos = len2[60 + k], len2[78 + k]
+            for i in range(1, 6):
+                d_neg = max(d_neg, len2[60 + 3 * i + k])
+                d_pos = min(d_pos, len2[78 + 3 * i + k])
+            out[col_neg + k] = max(pose[k] + d_neg, -closing[k])
+            out[col_pos + k] = min(pose[k] + d_pos, closing[k])
+        return
     j_hi, j_lo = 0, 0                       # longest (eq. A2) and shortest (eq. A6) leg
     for i in range(1, 6):
         if len2[i] > len2[j_hi]:
@@ -419,7 +475,7 @@ def _leg_limits_batch(pose: Array, l: Array, seed: bool, kin: np.ndarray,
                       closing: Array) -> tuple[Array, Array]:  # pragma: no cover - compiled
     n = pose.shape[0]
     out = np.empty((n, 6))
-    len2 = np.empty(6)
+    len2 = np.empty(LIMIT_SCRATCH)
     for b in range(n):
         leg_limits_1(pose[b], l[b], seed, kin[0], closing, out[b], 0, 3, len2)
     return out[:, :3].copy(), out[:, 3:].copy()

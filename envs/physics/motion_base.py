@@ -48,6 +48,7 @@ from washout_gym.envs.config import SimConfig
 from washout_gym.envs.physics.frames import body_rates_cs, rotation_cs, specific_force_1
 from washout_gym.envs.physics.hexapod import (
     KINEMATICS,
+    LIMIT_SCRATCH,
     Hexapod,
     leg_lengths_1,
     leg_limits_1,
@@ -92,7 +93,7 @@ BASE = struct([("pose", np.float64, (6,)), ("velocity", np.float64, (6,)),
                ("legs", np.float64, (6,)), ("pose0", np.float64, (6,)),
                ("legs_vec0", np.float64, (6, 3)), ("trig0", np.float64, (6,)),
                ("rotation0", np.float64, (3, 3)), ("legs0", np.float64, (6,)),
-               ("step", np.float64, (6,)), ("len2", np.float64, (6,)),
+               ("step", np.float64, (6,)), ("len2", np.float64, (LIMIT_SCRATCH,)),
                ("guard_scratch", np.float64, (GUARD_SCRATCH,)),
                ("limits_kept", np.bool_)])
 """One member's motion base (record type), advanced in place by :func:`base_step_1`. pose [m,
@@ -101,7 +102,8 @@ velocity command; rotation: T of the pose; trig: cos phi, sin phi, cos theta, si
 sin psi of the pose; legs_vec: the pose's leg vectors [m, fixed frame]; legs: their lengths [m]
 (NaN on the FSAA); pose0, legs_vec0, trig0, rotation0, legs0, step, len2, guard_scratch: work
 space of a step (the start pose and its kinematics, which a step the stroke guard stops where it
-stands keeps; the step [m, rad], squared leg lengths [m²], the stroke guard's); limits_kept:
+stands keeps; the step [m, rad], the limit prediction's (squared leg lengths [m²] first), the
+stroke guard's); limits_kept:
 the pose has not moved since the last step's limits were written to its step record (the
 stroke guard stopped that step where it stood), so the next step takes them as they are."""
 

@@ -1,15 +1,14 @@
 """Per-stage cost of the compiled agent step (``washout-gym benchmark stages``).
 
-The chain of one sim step (:func:`~washout_gym.envs.physics.kernels.step_1`, plus the cue
-features of :func:`~washout_gym.envs.episodes.agent_step_members`) is run here stage by stage
-as *prefixes*: prefix ``k`` runs the first ``k`` stages of :data:`STAGES` on every member of a
-batch for a number of sim steps, from a copy of a real episode state: a native vector env
-after :data:`WARMUP` agent steps of random actions (the benchmark's pool), which is the steady
-state a training run or ``benchmark env`` spends its time in. The state matters: right after a
-reset the base is near neutral and the stroke guard never acts, while in the steady state of
-random actions it acts in 15-40 % of the sim steps (the pose rides the stroke ends), at several
-hundred ns each time. A stage's cost is the time of its prefix minus
-that of the prefix before it, per member and sim step [ns]: what adding the stage to the loop
+The chain of one sim step (:func:`~washout_gym.envs.physics.kernels.step_1`) is run here stage
+by stage as *prefixes*: prefix ``k`` runs the first ``k`` stages of :data:`STAGES` on every
+member of a batch for a number of sim steps, from a copy of a real episode state: a native
+vector env after :data:`WARMUP` agent steps of random actions (the benchmark's pool), which is
+the steady state a training run or ``benchmark env`` spends its time in. The state matters:
+right after a reset the base is near neutral and the stroke guard never acts, while in the
+steady state of random actions it acts in 15-40 % of the sim steps (the pose rides the stroke
+ends), at several hundred ns each time. A stage's cost is the time of its prefix minus that of
+the prefix before it, per member and sim step [ns]: what adding the stage to the loop
 costs, the measure of what fusing or hoisting inside it can gain.
 
 - ``washout``: the FSAA washout (filters, tilt, drift compensation; :mod:`.physics.washout`).
@@ -21,7 +20,10 @@ costs, the measure of what fusing or hoisting inside it can gain.
 - ``cab_cues``: the cab's specific force and rate at the pilot's head.
 - ``perception_sim``: the canal and otolith models on the cab cues.
 - ``sums``: the interval's fidelity sums (:func:`~washout_gym.envs.physics.metrics.accumulate_1`).
-- ``cue_features``: the aircraft-cue context features (when the observation shows them).
+
+(The aircraft-cue context features were a ninth stage until they were tabulated per scenario,
+:func:`~washout_gym.envs.cue_features.tabulate_features`: their per-agent-step read is now part
+of the compiled rest.)
 
 Per agent step (per member) it also times the rest of the one compiled call (parameter
 mapping, reward, info row, signals and observation: the whole compiled step minus its sim
@@ -36,6 +38,11 @@ cores nearly every run of a few milliseconds loses a time slice, which wall time
 CPU time does not (what other processes still cost it, through the shared caches, stays in).
 Still, on a loaded machine they are upper bounds, and a marginal cost below the run-to-run
 spread (a few ns) can come out negative.
+
+Where the kernel grants hardware counters (:mod:`.counters`), every timing also counts the
+thread's user-space instructions and cycles (the fewest of its runs): the instruction counts
+are the same whatever else the machine runs, and so are the figures by which two versions of
+the step compare on a shared machine.
 """
 
 from __future__ import annotations
@@ -46,7 +53,6 @@ from typing import Any
 
 import numpy as np
 
-from washout_gym.envs.cue_features import features_step_1
 from washout_gym.envs.episodes import EPISODE, EPISODE_MODEL, INFO_COLUMNS, agent_step_members
 from washout_gym.envs.physics.jit import I8, R2, Record, kernel, records
 from washout_gym.envs.physics.kernels import CORE, CORE_MODEL, STEP, TRACE_SIZE, _min_margin
@@ -54,9 +60,10 @@ from washout_gym.envs.physics.metrics import accumulate_1
 from washout_gym.envs.physics.motion_base import base_step_1, cab_cues_step_1
 from washout_gym.envs.physics.perception import vestibular_step_1
 from washout_gym.envs.physics.washout import washout_step_1
+from washout_gym.train.diagnostics.counters import Counters, open_counters
 
 STAGES: tuple[str, ...] = ("washout", "perception_ac", "spms", "guard", "cab_cues",
-                           "perception_sim", "sums", "cue_features")
+                           "perception_sim", "sums")
 """The sim-step stages in chain order (module docstring)."""
 
 _CMD, _PAC, _PSIM, _FSIM, _BASE = (STEP[k].start for k in (
@@ -102,8 +109,6 @@ def _prefix_1(m: Record, m_free: Record, r: Record, em: Record, e: Record, bank:
             accumulate_1(e.interval, m.inv_thr, m.thr, out, _PAC, out, _PSIM,
                          out[_ENV] != 0.0, out[_GRD] != 0.0, out[_VIOL] != 0.0,
                          _min_margin(out))
-        if upto >= 8 and em.features_on:
-            features_step_1(em.features, e.features, bank, k, m.g)
 
 
 _MODELS, _CORES = records(CORE_MODEL), records(CORE)
@@ -119,24 +124,33 @@ def prefix_members(cm: np.ndarray, cm_free: np.ndarray, cs: np.ndarray, em: np.n
 
 
 def _best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
-             repeats: int) -> list[float]:
+             repeats: int, counters: Counters | None = None
+             ) -> tuple[list[float], list[dict[str, float]]]:
     """The shortest of ``repeats`` timed calls [s] of each ``run(setup())`` of ``runs`` (the
     setup, e.g. copying the state, untimed; one untimed call first), the calls interleaved
-    round-robin so that a busy spell of the machine hits them all alike."""
+    round-robin so that a busy spell of the machine hits them all alike; with ``counters``
+    also the fewest counts of each event per run (else empty mappings)."""
     for setup, run in runs:
         run(setup())
     best = [float("inf")] * len(runs)
+    counts: list[dict[str, float]] = [{} for _ in runs]
     for _ in range(max(1, repeats)):
         for i, (setup, run) in enumerate(runs):
             arg = setup()
+            if counters is not None:
+                counters.reset()
             t0 = time.thread_time()
             run(arg)
             best[i] = min(best[i], time.thread_time() - t0)
-    return best
+            if counters is not None:
+                for k, v in counters.read().items():
+                    counts[i][k] = min(counts[i].get(k, float("inf")), float(v))
+    return best, counts
 
 
 def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
-                   seed: int = 0, warmup: int = WARMUP, **overrides: Any) -> dict[str, Any]:
+                   seed: int = 0, warmup: int = WARMUP, count: bool = True,
+                   **overrides: Any) -> dict[str, Any]:
     """The per-stage costs of the module docstring for a native vector env of ``num_envs``
     members (config ``overrides`` as the env takes them; one thread), as a JSON-ready mapping:
     ``sim_step_ns`` ``{stage: ns per member and sim step}``, ``sim_step_total_ns`` (the whole
@@ -145,7 +159,11 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     ``agent_step_total_ns`` (the vector env's ``step``), with ``num_envs``, ``substeps``,
     ``agent_steps`` (each timing's length), ``repeats``, ``warmup`` (agent steps of random
     actions before the state is copied) and ``guard_fraction`` (the share of the profiled
-    sim steps in which the stroke guard acted)."""
+    sim steps in which the stroke guard acted). With ``count`` and counters granted
+    (:mod:`.counters`), the same split per event: ``sim_step_instructions``,
+    ``sim_step_total_instructions``, ``agent_step_instructions``,
+    ``agent_step_total_instructions`` (per member; the fewest of the runs), and so for
+    ``cycles``."""
     from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 
     sim = dict(overrides.pop("sim", {}) or {})
@@ -186,8 +204,8 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     def compiled(st: tuple[np.ndarray, np.ndarray]) -> None:
         for v in valid:
             agent_step_members(core.model, st[0], batch.model, st[1], batch.bank.data,
-                               batch.shadow, v.action, v.changed, v.lin, v.pre, obs, info,
-                               no_trace)
+                               batch.shadow, batch.feature_table, batch.feature_ends,
+                               v.action, v.changed, v.lin, v.pre, obs, info, no_trace)
 
     def check(_: Any) -> None:
         for a in acts:
@@ -209,39 +227,77 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     before = probe[1]["episode"]["counts"].copy()
     compiled(probe)
     grown = probe[1]["episode"]["counts"] - before      # the profiled sim steps' counts
-    times = _best_of([(states, lambda st: None),
-                      *((states, prefix(k)) for k in range(1, len(STAGES) + 1)),
-                      (states, compiled), (nothing, check), (restored, env_steps)], repeats)
-    prefix_s, (t_compiled, t_check, t_env) = times[:len(STAGES) + 1], times[len(STAGES) + 1:]
-    stages = {s: per_sim * (prefix_s[i + 1] - prefix_s[i]) for i, s in enumerate(STAGES)}
-    total_sim = per_sim * (prefix_s[-1] - prefix_s[0])
+    counters = open_counters() if count else None
+    try:
+        times, counts = _best_of([(states, lambda st: None),
+                                  *((states, prefix(k)) for k in range(1, len(STAGES) + 1)),
+                                  (states, compiled), (nothing, check), (restored, env_steps)],
+                                 repeats, counters)
+    finally:
+        if counters is not None:
+            counters.close()
     per_agent = 1e9 / (num_envs * agent_steps)
+    stages, total_sim, agent, total_agent = _split(times, sub, per_sim, per_agent)
+    out: dict[str, Any] = {
+        "num_envs": num_envs, "substeps": sub, "agent_steps": agent_steps, "repeats": repeats,
+        "sim_step_ns": stages, "sim_step_total_ns": total_sim, "agent_step_ns": agent,
+        "agent_step_total_ns": total_agent, "warmup": int(warmup),
+        "guard_fraction": float(grown[:, 2].sum() / max(grown[:, 0].sum(), 1.0))}
+    for event in (counts[0] if counts and counts[0] else {}):
+        st, tot, ag, tot_ag = _split([c[event] for c in counts], sub, per_sim / 1e9,
+                                     per_agent / 1e9)
+        out[f"sim_step_{event}"], out[f"sim_step_total_{event}"] = st, tot
+        out[f"agent_step_{event}"], out[f"agent_step_total_{event}"] = ag, tot_ag
+    return out
+
+
+def _split(values: list[float], sub: int, scale_sim: float, scale_agent: float
+           ) -> tuple[dict[str, float], float, dict[str, float], float]:
+    """One measure of :func:`profile_stages`' runs (the empty run, the prefixes, the compiled
+    step, the action check, the env steps) as its stage costs per member sim step, their
+    total, the agent-step parts per member agent step and the env step's whole."""
+    prefix_v, (v_compiled, v_check, v_env) = values[:len(STAGES) + 1], values[len(STAGES) + 1:]
+    stages = {s: scale_sim * (prefix_v[i + 1] - prefix_v[i]) for i, s in enumerate(STAGES)}
+    total_sim = scale_sim * (prefix_v[-1] - prefix_v[0])
     agent = {"sim_steps": sub * total_sim,
-             "compiled_rest": per_agent * t_compiled - sub * total_sim,
-             "action_check": per_agent * t_check,
-             "python": per_agent * (t_env - t_compiled - t_check)}
-    return {"num_envs": num_envs, "substeps": sub, "agent_steps": agent_steps,
-            "repeats": repeats, "sim_step_ns": stages, "sim_step_total_ns": total_sim,
-            "agent_step_ns": agent, "agent_step_total_ns": per_agent * t_env,
-            "warmup": int(warmup),
-            "guard_fraction": float(grown[:, 2].sum() / max(grown[:, 0].sum(), 1.0))}
+             "compiled_rest": scale_agent * v_compiled - sub * total_sim,
+             "action_check": scale_agent * v_check,
+             "python": scale_agent * (v_env - v_compiled - v_check)}
+    return stages, total_sim, agent, scale_agent * v_env
 
 
 def format_stages(p: dict[str, Any]) -> str:
-    """The table ``washout-gym benchmark stages`` prints for one :func:`profile_stages`."""
+    """The table ``washout-gym benchmark stages`` prints for one :func:`profile_stages` (with
+    instruction and cycle columns where the profile has the counts)."""
+    counted = "sim_step_instructions" in p
     lines = [f"compiled step per stage, N = {p['num_envs']}, one thread, best of "
-             f"{p['repeats']} (ns per member; a sim step's stages as marginal costs)"]
-    lines.append(f"  {'sim-step stage':<16} {'ns/member-sim-step':>19} {'share':>7}")
+             f"{p['repeats']} (per member; a sim step's stages as marginal costs"
+             + ("; instructions and cycles: user space, the fewest of the runs)" if counted
+                else ")")]
+    extra = f" {'instructions':>13} {'cycles':>9}" if counted else ""
+
+    def counts(kind: str, key: str | None) -> str:
+        if not counted:
+            return ""
+        if key is None:
+            return (f" {p[f'{kind}_total_instructions']:>13.0f}"
+                    f" {p[f'{kind}_total_cycles']:>9.0f}")
+        return (f" {p[f'{kind}_instructions'][key]:>13.0f}"
+                f" {p[f'{kind}_cycles'][key]:>9.0f}")
+
+    lines.append(f"  {'sim-step stage':<16} {'ns/member-sim-step':>19} {'share':>7}{extra}")
     tot = p["sim_step_total_ns"]
     for s, v in p["sim_step_ns"].items():
-        lines.append(f"  {s:<16} {v:>19.1f} {100 * v / tot:>6.1f}%")
-    lines.append(f"  {'sim step total':<16} {tot:>19.1f}")
-    lines.append(f"  {'agent-step part':<16} {'ns/member-agent-step':>19} {'share':>7}")
+        lines.append(f"  {s:<16} {v:>19.1f} {100 * v / tot:>6.1f}%{counts('sim_step', s)}")
+    lines.append(f"  {'sim step total':<16} {tot:>19.1f} {'':>7}{counts('sim_step', None)}")
+    lines.append(f"  {'agent-step part':<16} {'ns/member-agent-step':>19} {'share':>7}{extra}")
     at = p["agent_step_total_ns"]
     for s, v in p["agent_step_ns"].items():
         name = f"{s} (x{p['substeps']})" if s == "sim_steps" else s
-        lines.append(f"  {name:<16} {v:>19.1f} {100 * v / at:>6.1f}%")
-    lines.append(f"  {'vector env step':<16} {at:>19.1f}   ({1e9 / at:,.0f} member-agent-"
-                 f"steps/s; guard active in {100 * p['guard_fraction']:.1f} % of the profiled sim "
-                 f"steps, after {p['warmup']} agent steps of random actions)")
+        lines.append(f"  {name:<16} {v:>19.1f} {100 * v / at:>6.1f}%"
+                     f"{counts('agent_step', s)}")
+    lines.append(f"  {'vector env step':<16} {at:>19.1f} {'':>7}{counts('agent_step', None)}"
+                 f"   ({1e9 / at:,.0f} member-agent-steps/s; guard active in "
+                 f"{100 * p['guard_fraction']:.1f} % of the profiled sim steps, after "
+                 f"{p['warmup']} agent steps of random actions)")
     return "\n".join(lines)
