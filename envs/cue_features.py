@@ -140,33 +140,50 @@ def _tabulate(fm: np.ndarray, bank: Array, offsets: NDArray[np.int64],
                 row += 1
 
 
-def tabulate_features(fm: np.ndarray, bank: Array, offsets: NDArray[np.int64],
-                      lengths: NDArray[np.int64], substeps: int,
-                      g: float) -> tuple[Array, np.ndarray, NDArray[np.int64]]:
+def feature_rows(lengths: NDArray[np.int64], substeps: int) -> NDArray[np.int64]:
+    """The first table row of each scenario of ``lengths`` [sim steps] laid out one after the
+    other (:func:`tabulate_into`), with the table's row count appended: ``(S + 1,)``."""
+    counts = np.asarray(lengths, dtype=np.int64) // int(substeps)
+    return np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+
+
+def tabulate_into(fm: np.ndarray, bank: Array, offsets: NDArray[np.int64],
+                  lengths: NDArray[np.int64], rows: NDArray[np.int64], substeps: int,
+                  g: float, table: Array, ends: np.ndarray) -> None:
     """The features of whole scenarios (module docstring, *Tabulated*): scenario ``i`` is bank
     rows ``offsets[i] .. offsets[i] + lengths[i]`` (f [m/s², gravity included], omega
     [rad/s]); ``fm`` the ``(1,)`` :data:`FEATURE_MODEL` record, ``g`` [m/s²].
 
-    Returns ``table`` ``(R, N_FEATURES)`` (read-only; row ``rows[i] + j`` holds scenario
-    ``i``'s features after ``(j + 1) substeps`` sim steps, ``j < lengths[i] // substeps``),
-    ``ends`` ``(S,)`` :data:`CUE_FEATURES` (each scenario's state after its last sample) and
-    ``rows`` ``(S,)``. Memory: ``N_FEATURES`` float64 per ``substeps`` bank rows."""
+    Writes its features after ``(j + 1) substeps`` sim steps to ``table[rows[i] + j]`` (``j <
+    lengths[i] // substeps``; ``table`` ``(R, N_FEATURES)`` float64) and its state after its
+    last sample to ``ends[i]`` (a :data:`CUE_FEATURES` record). Memory: ``N_FEATURES`` float64
+    per ``substeps`` bank rows."""
     offsets = np.ascontiguousarray(offsets, dtype=np.int64)
     lengths = np.ascontiguousarray(lengths, dtype=np.int64)
-    if substeps < 1 or offsets.shape != lengths.shape:
-        raise ValueError(f"need substeps >= 1 and one offset per length; got {substeps}, "
-                         f"{offsets.shape}, {lengths.shape}")
-    counts = lengths // substeps
-    rows = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) if counts.size \
-        else np.zeros(0, dtype=np.int64)
-    table = np.zeros((int(counts.sum()), N_FEATURES))
-    ends = np.zeros(offsets.shape[0], dtype=CUE_FEATURES)
-    ro = bank if not bank.flags.writeable else bank.view()
-    if ro.flags.writeable:
-        ro.setflags(write=False)
+    rows = np.ascontiguousarray(rows, dtype=np.int64)
+    if substeps < 1 or not (offsets.shape == lengths.shape == rows.shape == ends.shape):
+        raise ValueError(f"need substeps >= 1 and one offset, length, row and end per "
+                         f"scenario; got {substeps}, {offsets.shape}, {lengths.shape}, "
+                         f"{rows.shape}, {ends.shape}")
+    need = rows + lengths // substeps
+    if table.shape[1:] != (N_FEATURES,) or (need.size and need.max() > table.shape[0]):
+        raise ValueError(f"the table {table.shape} does not hold rows up to "
+                         f"{int(need.max()) if need.size else 0} of {N_FEATURES} features")
+    ro = bank.view()
+    ro.setflags(write=False)
     _tabulate(fm, ro, offsets, lengths, rows, int(substeps), float(g), table, ends)
-    table.setflags(write=False)
-    return table, ends, rows
+
+
+def tabulate_features(fm: np.ndarray, bank: Array, offsets: NDArray[np.int64],
+                      lengths: NDArray[np.int64], substeps: int,
+                      g: float) -> tuple[Array, np.ndarray, NDArray[np.int64]]:
+    """:func:`tabulate_into` new arrays: ``(table, ends, rows)``, scenario ``i``'s features
+    from ``table[rows[i]]`` on (:func:`feature_rows`, without the row count)."""
+    rows = feature_rows(lengths, substeps)
+    table = np.zeros((int(rows[-1]), N_FEATURES))
+    ends = np.zeros(len(rows) - 1, dtype=CUE_FEATURES)
+    tabulate_into(fm, bank, offsets, lengths, rows[:-1], substeps, g, table, ends)
+    return table, ends, rows[:-1]
 
 
 def features_of(x: NDArray[np.float64], dt: float, thresholds: Array) -> NDArray[np.float64]:

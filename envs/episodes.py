@@ -43,10 +43,11 @@ from washout_gym.envs.cue_features import (
     FEATURE_MODEL,
     N_FEATURES,
     feature_model,
+    feature_rows,
     features_out_1,
     features_reset_1,
     features_step_1,
-    tabulate_features,
+    tabulate_into,
 )
 from washout_gym.envs.observation import (
     MAX_SIGNALS,
@@ -513,7 +514,6 @@ class EpisodeBatch:
         """``(M,)`` the shadow drive's weighted squared perceived error per bank row (zero
         unless the reward compares with a shadow, :mod:`washout_gym.envs.shadow`)."""
         self._sync_shadow()
-        self._feature_of: dict[str, tuple[Array, np.ndarray]] = {}
         self._sync_features()
 
     @property
@@ -588,6 +588,7 @@ class EpisodeBatch:
             raise ScenarioError(f"scenario(s) {bad} are shorter than one decision interval "
                                 f"({self.cfg.decision_interval:g} s)")
         self.scenario[idx] = sc
+        self._ensure_features(sc)
         _reset_members(self.core.model, self.core.state, self.model, self.state,
                        self.bank.data, self.feature_table, idx.astype(np.int64),
                        self.bank.offsets[sc], lengths.astype(np.int64),
@@ -686,34 +687,44 @@ class EpisodeBatch:
         self.shadow = shadow
 
     def _sync_features(self) -> None:
-        """The cue features' table of every scenario of the bank (computed once per scenario,
-        :func:`~washout_gym.envs.cue_features.tabulate_features`; empty when the observation
-        does not show them), in bank order: ``feature_table`` ``(R, N_FEATURES)``,
-        ``feature_ends`` ``(S,)`` and ``feature_rows`` ``(S,)`` (scenario i's first row)."""
-        names = self.bank.names
+        """The cue features' table laid out for every scenario of the bank, in bank order
+        (:func:`~washout_gym.envs.cue_features.tabulate_into`): ``feature_table`` ``(R,
+        N_FEATURES)`` (a read-only view; scenario i from row ``feature_rows[i]`` on) and
+        ``feature_ends`` ``(S,)``; a scenario is tabulated when a member first flies it
+        (:meth:`_ensure_features`), so its zero rows cost no memory until then. What the table
+        held for the scenarios already there is kept. Empty when the observation does not
+        show the features."""
+        n = len(self.bank.names)
+        old = getattr(self, "_feature_done", np.zeros(0, dtype=bool))
         if not self.model["features_on"][0]:
-            self.feature_table = np.zeros((0, N_FEATURES))
-            self.feature_table.setflags(write=False)
-            self.feature_ends = np.zeros(0, dtype=CUE_FEATURES)
-            self.feature_rows = np.zeros(len(names), dtype=np.int64)
+            rows, total = np.zeros(n, dtype=np.int64), 0
+        else:
+            at = feature_rows(self.bank.lengths, self.substeps)
+            rows, total = at[:-1], int(at[-1])
+        table = np.zeros((total, N_FEATURES))
+        ends = np.zeros(n, dtype=CUE_FEATURES)
+        done = np.zeros(n, dtype=bool)
+        m = old.size                    # the bank keeps its scenarios first, in their order
+        if m and total:
+            table[:int(rows[m]) if m < n else total] = self._feature_table[:]
+            ends[:m], done[:m] = self.feature_ends, old
+        self._feature_table, self.feature_ends, self._feature_done = table, ends, done
+        self.feature_rows = rows
+        self.feature_table = table.view()
+        self.feature_table.setflags(write=False)
+
+    def _ensure_features(self, sc: NDArray[np.intp]) -> None:
+        """Tabulate the cue features of the bank's scenarios ``sc`` not tabulated yet."""
+        if not self.model["features_on"][0]:
             return
-        todo = [n for n in names if n not in self._feature_of]
-        if todo:
-            ix = [self.bank.index[n] for n in todo]
-            table, ends, rows = tabulate_features(self.model["features"], self.bank.data,
-                                                  self.bank.offsets[ix], self.bank.lengths[ix],
-                                                  self.substeps, self.cfg.sim.g)
-            stops = [*rows[1:], table.shape[0]]
-            for j, n in enumerate(todo):
-                self._feature_of[n] = (table[rows[j]:stops[j]], ends[j:j + 1])
-        parts = [self._feature_of[n] for n in names]
-        counts = np.array([p[0].shape[0] for p in parts], dtype=np.int64)
-        self.feature_rows = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-        table = np.concatenate([p[0] for p in parts]) if parts else np.zeros((0, N_FEATURES))
-        table.setflags(write=False)
-        self.feature_table = table
-        self.feature_ends = np.concatenate([p[1] for p in parts]) if parts else \
-            np.zeros(0, dtype=CUE_FEATURES)
+        todo = np.unique(sc[~self._feature_done[sc]])
+        if todo.size:
+            ends = np.zeros(todo.size, dtype=CUE_FEATURES)
+            tabulate_into(self.model["features"], self.bank.data, self.bank.offsets[todo],
+                          self.bank.lengths[todo], self.feature_rows[todo], self.substeps,
+                          self.cfg.sim.g, self._feature_table, ends)
+            self.feature_ends[todo] = ends
+            self._feature_done[todo] = True
 
     def add_observer(self, fn: Callable[[SimSteps], None]) -> None:
         """Call ``fn`` with the :class:`SimSteps` of every later agent step."""
@@ -802,11 +813,12 @@ class EpisodeBatch:
         state = dict(self.__dict__)
         state["_observers"] = []
         # the cue features' table is derived from the bank: rebuilt, not pickled
-        for k in ("_feature_of", "feature_table", "feature_ends", "feature_rows"):
+        for k in ("_feature_table", "feature_table", "feature_ends", "feature_rows",
+                  "_feature_done"):
             state.pop(k, None)
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._feature_of = {}
         self._sync_features()
+        self._ensure_features(self.scenario[self._started])

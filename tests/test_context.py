@@ -290,13 +290,16 @@ def test_the_tabulated_features_are_those_stepped_live_bit_for_bit() -> None:
 
 
 def test_a_scenario_added_later_gets_its_table() -> None:
-    """A reset onto a scenario the bank did not hold extends the table; the rows of the
-    scenarios already there stay where they were."""
+    """A scenario is tabulated when a member first flies it; a reset onto a scenario the bank
+    did not hold extends the table, and the rows of the scenarios already there stay."""
     from washout_gym.envs.episodes import EpisodeBatch
 
     cfg = WashoutTuningEnv(scenarios={"names": [SCENARIO]}).cfg
     b = EpisodeBatch(cfg, 1)
+    assert not b.feature_table.any()                    # nothing flown, nothing tabulated
+    b.reset_members(np.arange(1), [SCENARIO])
     before = b.feature_table.copy()
+    assert before.any()
     b.reset_members(np.arange(1), ["dryden-light-s1"])
     assert b.feature_table.shape[0] > before.shape[0]
     i = b.bank.index[SCENARIO]
