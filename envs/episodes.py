@@ -514,6 +514,9 @@ class EpisodeBatch:
         """``(M,)`` the shadow drive's weighted squared perceived error per bank row (zero
         unless the reward compares with a shadow, :mod:`washout_gym.envs.shadow`)."""
         self._sync_shadow()
+        self._feature_table: Array = np.zeros((0, N_FEATURES))
+        self.feature_ends: np.ndarray = np.zeros(0, dtype=CUE_FEATURES)
+        self._feature_done: NDArray[np.bool_] = np.zeros(0, dtype=bool)
         self._sync_features()
 
     @property
@@ -695,7 +698,7 @@ class EpisodeBatch:
         held for the scenarios already there is kept. Empty when the observation does not
         show the features."""
         n = len(self.bank.names)
-        old = getattr(self, "_feature_done", np.zeros(0, dtype=bool))
+        old = self._feature_done
         if not self.model["features_on"][0]:
             rows, total = np.zeros(n, dtype=np.int64), 0
         else:
@@ -820,5 +823,8 @@ class EpisodeBatch:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        self._feature_table = np.zeros((0, N_FEATURES))
+        self.feature_ends = np.zeros(0, dtype=CUE_FEATURES)
+        self._feature_done = np.zeros(0, dtype=bool)
         self._sync_features()
         self._ensure_features(self.scenario[self._started])
