@@ -578,6 +578,8 @@ class EpisodeBatch:
         unknown = [n for n in names if n not in self.bank.index]
         if unknown:
             self.bank.ensure(unknown)  # raises ScenarioError for a name no library has
+        if unknown or self._feature_done.size != len(self.bank.names):
+            # (the bank may also have grown by a direct ensure of someone else's)
             self._sync_shadow()
             self._sync_features()
         idx = np.asarray(idx, dtype=np.intp)
@@ -672,6 +674,9 @@ class EpisodeBatch:
         scenario; only when the reward uses them), aligned with the bank's rows."""
         rw = self.cfg.reward
         if rw.mode == "error":
+            # unused, but the compiled step reads a row of it for every bank row it flies
+            if self.shadow.shape[0] != self.bank.data.shape[0]:
+                self.shadow = np.zeros(self.bank.data.shape[0])
             return
         todo = [n for n in self.bank.names if n not in self._shadow_of]
         if todo:

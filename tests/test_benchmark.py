@@ -137,7 +137,10 @@ def test_instruction_counts_grow_with_the_work_and_reach_the_stage_profile() -> 
         for n in (100_000, 1_000_000):
             c.reset()
             sum(range(n))
-            counts.append(c.read()["instructions"])
+            got = c.read()
+            if got is None:
+                pytest.skip("the machine's counters were time-shared with other users")
+            counts.append(got["instructions"])
     assert 8.0 < counts[1] / counts[0] < 12.0
     p = profile_stages(8, agent_steps=2, repeats=2)
     assert list(p["sim_step_instructions"]) == list(STAGES)

@@ -308,3 +308,18 @@ def test_a_scenario_added_later_gets_its_table() -> None:
     for _ in range(3):
         b.step(b.validate_actions(np.zeros((1, b.n_act), dtype=np.float32)))
     np.testing.assert_array_equal(b.signal("cue_features"), _live_features(b, np.arange(1)))
+
+
+def test_a_bank_grown_by_someone_else_is_caught_up_at_the_next_reset() -> None:
+    """Code that ensures scenarios on a batch's bank directly (as the context fit does) leaves
+    the batch's feature table and shadow rows to be extended at its next reset."""
+    from washout_gym.envs.episodes import EpisodeBatch
+
+    cfg = WashoutTuningEnv(scenarios={"names": [SCENARIO]}).cfg
+    b = EpisodeBatch(cfg, 1)
+    b.bank.ensure(["dryden-light-s1"])
+    b.reset_members(np.arange(1), ["dryden-light-s1"])
+    assert b.shadow.shape[0] == b.bank.data.shape[0]
+    for _ in range(3):
+        b.step(b.validate_actions(np.zeros((1, b.n_act), dtype=np.float32)))
+    np.testing.assert_array_equal(b.signal("cue_features"), _live_features(b, np.arange(1)))

@@ -142,9 +142,9 @@ def _best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
             t0 = time.thread_time()
             run(arg)
             best[i] = min(best[i], time.thread_time() - t0)
-            if counters is not None:
-                for k, v in counters.read().items():
-                    counts[i][k] = min(counts[i].get(k, float("inf")), float(v))
+            got = counters.read() if counters is not None else None
+            for k, v in (got or {}).items():   # None: the counters were time-shared
+                counts[i][k] = min(counts[i].get(k, float("inf")), float(v))
     return best, counts
 
 
@@ -243,7 +243,8 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
         "sim_step_ns": stages, "sim_step_total_ns": total_sim, "agent_step_ns": agent,
         "agent_step_total_ns": total_agent, "warmup": int(warmup),
         "guard_fraction": float(grown[:, 2].sum() / max(grown[:, 0].sum(), 1.0))}
-    for event in (counts[0] if counts and counts[0] else {}):
+    events = set.intersection(*(set(c) for c in counts)) if counts else set()
+    for event in sorted(events):
         st, tot, ag, tot_ag = _split([c[event] for c in counts], sub, per_sim / 1e9,
                                      per_agent / 1e9)
         out[f"sim_step_{event}"], out[f"sim_step_total_{event}"] = st, tot
