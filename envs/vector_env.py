@@ -60,6 +60,10 @@ class WashoutTuningVectorEnv(VectorEnv):
         self._rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._reset_once = False
+        # the validated actions' arrays, reused by every step (``clipped`` excepted, which the
+        # step's info returns): a fifth of the Python around the compiled call at N = 256
+        self._valid = None if self.batch.motion_actions is not None else \
+            self.batch.actions.buffers(num_envs)
 
     def _pick(self, idx: NDArray[np.intp], names: list[str | None] | None) -> list[str]:
         out = []
@@ -99,7 +103,9 @@ class WashoutTuningVectorEnv(VectorEnv):
         nothing); a :class:`RuntimeError` before :meth:`reset`."""
         if not self._reset_once:
             raise RuntimeError("WashoutTuningVectorEnv.step() called before reset()")
-        v = self.batch.validate_actions(actions)
+        into = None if self._valid is None else \
+            self._valid._replace(clipped=np.empty(self.num_envs, dtype=np.int64))
+        v = self.batch.validate_actions(actions, into)
         idx = np.flatnonzero(self._autoreset)
         names = self._pick(idx, None) if idx.size else []
         if idx.size:

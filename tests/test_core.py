@@ -260,3 +260,28 @@ def test_default_threads_do_not_flip_on_a_tie(monkeypatch) -> None:
     calls(200)
     got, _ = calls(2000)
     assert got.count("parallel") < 0.03 * len(got)
+
+
+@pytest.mark.parametrize(("given", "want"), [
+    ({}, {"OMP_WAIT_POLICY": "PASSIVE", "GOMP_SPINCOUNT": "10000"}),
+    ({"OMP_WAIT_POLICY": "ACTIVE"}, {"OMP_WAIT_POLICY": "ACTIVE", "GOMP_SPINCOUNT": None}),
+    ({"GOMP_SPINCOUNT": "0"}, {"OMP_WAIT_POLICY": "PASSIVE", "GOMP_SPINCOUNT": "0"})])
+def test_the_openmp_wait_is_short_polling_unless_the_user_chose(given: dict[str, str],
+                                                                 want: dict[str, str | None]
+                                                                 ) -> None:
+    """Importing the package sets a passive wait with a short poll (jit.SPIN_COUNT) before
+    OpenMP loads, and leaves a wait policy or spin count the user set as it is."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    env.update(given)
+    code = ("import json, os, washout_gym.envs.physics.jit as j; "
+            "print(json.dumps({k: os.environ.get(k) for k in ('OMP_WAIT_POLICY', "
+            "'GOMP_SPINCOUNT')})); print(j.SPIN_COUNT)")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.splitlines()
+    assert json.loads(out[0]) == want
+    assert out[1] == "10000"

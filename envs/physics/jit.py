@@ -72,6 +72,18 @@ loaded, which numba does at its first parallel call, after this module. torch lo
 its own at ``import torch`` (a separate library, numba's is the system one): torch imported
 after this module therefore sleeps at its barriers too (the training runs torch on one
 thread, where it makes no difference); an ``OMP_WAIT_POLICY`` set by the user is left as it is.
+
+A purely passive wait has its own cost, measured in the fourth round (docs/performance.md): in
+this virtual machine waking a sleeping thread takes 60-100 us (the idle virtual CPU is halted
+and the host must schedule it again), against 2-4 us for one that is still polling; at N = 256
+a parallel step is ~600 us, so the wake alone took a sixth of it and held two threads at
+1.5x one. So, unless the user set ``$OMP_WAIT_POLICY`` or ``$GOMP_SPINCOUNT``, this module
+also sets ``$GOMP_SPINCOUNT`` to :data:`SPIN_COUNT`: an idle thread polls for 200-400 us (the
+gap between two steps of a training or benchmark loop) before it sleeps. The price is paid
+where another process wants that core and the threads are fixed (``sim.threads: 2``): the
+poll takes the core from it; the adaptive default notices the stalls and runs one thread
+there, which does not poll.
+
 GNU OpenMP is not fork-safe: a process that forks after a parallel
 step and steps a large batch in the child should use ``NUMBA_THREADING_LAYER=workqueue``
 (which in turn must not be entered by two Python threads at once).
@@ -92,6 +104,14 @@ from numpy.typing import ArrayLike, NDArray
 WAIT_POLICY = "PASSIVE"
 """``$OMP_WAIT_POLICY`` this module sets unless it is set already (module docstring): OpenMP
 threads that sleep at a barrier instead of spinning."""
+
+SPIN_COUNT = "10000"
+"""``$GOMP_SPINCOUNT`` this module sets where the user set neither it nor ``$OMP_WAIT_POLICY``
+(module docstring): an idle GNU OpenMP thread polls this many times (200-400 us measured on
+the project's machine) before it sleeps, so that the next parallel step, a few tens to hundreds
+of microseconds later, finds it awake."""
+if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
+    os.environ["GOMP_SPINCOUNT"] = SPIN_COUNT
 os.environ.setdefault("OMP_WAIT_POLICY", WAIT_POLICY)  # read when numba loads its OpenMP layer
 
 F8 = numba.float64
