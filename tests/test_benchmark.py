@@ -146,3 +146,24 @@ def test_instruction_counts_grow_with_the_work_and_reach_the_stage_profile() -> 
     assert list(p["sim_step_instructions"]) == list(STAGES)
     assert p["agent_step_total_instructions"] > p["sim_step_total_instructions"] > 0
     assert "instructions" in format_stages(p)
+
+
+def test_the_population_scorer_is_benchmarked_on_the_search_env(capsys) -> None:
+    """``benchmark env --population K S``: the policy search's scorer on K x S members, its
+    episodes' steps counted (the restarted members' are not), beside CartPoleVectorEnv."""
+    from washout_gym.train.commands import benchmark as cmd_benchmark
+
+    q = bm.bench_population(2, 3, 0.01, repeats=1)
+    assert (q["population"], q["scenarios"], q["members"]) == (2, 3, 6)
+    assert q["sim_steps_per_agent_step"] == 50          # configs/tune/policy.yaml's 0.5 s
+    assert q["member_sim_steps_per_s"] == pytest.approx(50 * q["member_agent_steps_per_s"])
+    assert q["ratio"] == pytest.approx(q["member_agent_steps_per_s"]
+                                       / q["cartpole_vector_steps_per_s"])
+    cmd_benchmark._print_env({**bm.bench_env([16], [1], 0.01, 0, repeats=1), "population": q})
+    assert "population scorer (2 policies x 3 scenarios = 6 members" in capsys.readouterr().out
+    p = argparse.ArgumentParser()
+    cmd_benchmark.add_arguments(p)
+    with pytest.raises(SystemExit, match="--population"):
+        cmd_benchmark.run(p.parse_args(["env", "--population", "3", "0"]))
+    with pytest.raises(ValueError, match="population and scenarios"):
+        bm.bench_population(0, 3, 0.01)

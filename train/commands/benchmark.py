@@ -11,7 +11,8 @@ measured in the same process (the logic: :mod:`washout_gym.train.diagnostics.ben
   random actions unless ``--actions constant``; and the env's share of an SB3 PPO training
   run with ``configs/train/ppo.yaml``'s setup. ``--busy K`` measures the single and vector
   figures a second time beside K busy processes (started and ended by the command) and
-  shows both columns.
+  shows both columns. ``--population K S``: the policy search's population scorer, K random
+  linear policies x S scenarios (default 8 x 8; ``0 0`` skips it).
 """
 
 from __future__ import annotations
@@ -49,6 +50,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="train config whose setup the PPO run uses (default train/ppo.yaml)")
     p.add_argument("--ppo-envs", type=int, default=None,
                    help="members of the PPO run (default: the config's n_envs, 64)")
+    p.add_argument("--population", type=int, nargs=2, default=[8, 8], metavar=("K", "S"),
+                   help="env: the policy search's population scorer with K random linear "
+                        "policies x S scenarios (default 8 8; 0 0 to skip)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -115,6 +119,15 @@ def _print_env(e: dict[str, Any]) -> None:
                      f"{r['busy_per_member_us']:>10.2f} "
                      f"{100 * r['busy_parallel_fraction']:>7.0f}% {vs}")
         print(line)
+    if "population" in e:
+        q = e["population"]
+        print(f"  policy-search population scorer ({q['population']} policies x "
+              f"{q['scenarios']} scenarios = {q['members']} members, one agent step = "
+              f"{q['sim_steps_per_agent_step']} sim steps): "
+              f"{q['member_sim_steps_per_s']:,.0f} member sim steps/s, "
+              f"{q['member_agent_steps_per_s']:,.0f} member agent steps/s, "
+              f"CartPoleVectorEnv({q['members']}) {q['cartpole_vector_steps_per_s']:,.0f}, "
+              f"ratio {q['ratio']:.4f}")
     if "ppo" in e:
         p = e["ppo"]
         print(f"  SB3 PPO ({int(p['timesteps'])} steps, {int(p['n_envs'])} members, native "
@@ -143,6 +156,10 @@ def run(args: argparse.Namespace) -> int:
     if args.busy < 0:
         raise SystemExit(f"washout-gym benchmark: --busy takes a whole number of processes "
                          f">= 0, got {args.busy}")
+    k, n_scen = args.population
+    if k < 0 or n_scen < 0 or (k == 0) != (n_scen == 0):
+        raise SystemExit(f"washout-gym benchmark: --population takes K S, both >= 1 (or 0 0 "
+                         f"to skip), got {k} {n_scen}")
     threads = _threads(args.threads)
     result: dict[str, Any] = {}
     if args.what in ("core", "all"):
@@ -151,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
     if args.what in ("env", "all"):
         result["env"] = bm.bench_env(batches, threads, args.seconds, args.ppo_steps,
                                      args.actions, args.ppo_config, args.ppo_envs,
-                                     args.repeats, args.busy)
+                                     args.repeats, args.busy, (k, n_scen) if k else None)
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -8,6 +8,10 @@ ratio, not the absolute number, is what travels between machines and survives a 
   beside ``CartPole-v1``.
 - :func:`bench_vector`: agent steps per second of the native vector env at several sizes and
   thread counts, beside ``CartPoleVectorEnv`` of the same size.
+- :func:`bench_population`: the policy search's population scorer
+  (:class:`~washout_gym.train.tuning.policy_search.PopulationScorer`: K linear policies x S
+  scenarios as one vector env, the policies applied batched): the member agent steps its
+  episodes flew per second, beside ``CartPoleVectorEnv`` of K x S members.
 - :func:`ppo_env_share`: the fraction of an SB3 PPO training run's wall time spent in the env
   (``configs/train/ppo.yaml``'s setup: its members, policy, hyperparameters and reward
   normalisation).
@@ -273,6 +277,52 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
     return rows
 
 
+def bench_population(population: int, scenarios: int, seconds: float,
+                     config: str = "tune/policy.yaml", seed: int = 0,
+                     repeats: int = 2) -> dict[str, Any]:
+    """The population scorer's throughput: ``population`` random linear policies (weights
+    ~ N(0, 0.05²), as the search's first generation) x the first ``scenarios`` scenarios of
+    the env of the policy-search config ``config`` (its ``env:`` spec: decision interval and
+    episode window as the search flies them), every episode flown to its end (members whose
+    episode ended earlier restart and are stepped on until the last one ends, as in the
+    search: their steps do not count). ``member_agent_steps_per_s`` counts the agent steps of
+    the episodes flown (``member_sim_steps_per_s`` their sim steps);
+    ``cartpole_vector_steps_per_s`` is ``CartPoleVectorEnv`` of ``population x scenarios``
+    members in the same run (best of ``repeats`` each, interleaved)."""
+    from washout_gym.agents.policy import action_entry_names, feature_index
+    from washout_gym.envs.episodes import scenario_pool
+    from washout_gym.train.tuning.policy_search import PopulationScorer, read_policy_config
+
+    if population < 1 or scenarios < 1:
+        raise ValueError(f"population and scenarios must be >= 1, got {population}, "
+                         f"{scenarios}")
+    pc = read_policy_config(config if not config.startswith("tune/") else "pkg:" + config)
+    cfg = pc.env.build()
+    names = scenario_pool(cfg)[:scenarios]
+    index = feature_index(cfg, pc.features)
+    n_a = len(action_entry_names(cfg))
+    rng = np.random.default_rng(seed)
+    w = rng.normal(0.0, 0.05, (population, n_a, index.size))
+    b = np.zeros((population, n_a))
+    scorer = PopulationScorer(cfg, names, population, index, np.zeros(index.size),
+                              np.ones(index.size))
+    sub = scorer.env.batch.substeps
+    members = population * len(names)
+
+    def run(n: int) -> int:
+        return sum(int(scorer(w, b)["steps"].sum()) for _ in range(n)) // sub
+
+    run_c = _cartpole_vector_runner(members)
+    best, best_c = 0.0, 0.0
+    for _ in range(max(1, repeats)):
+        best = max(best, rate(run, seconds))
+        best_c = max(best_c, rate(run_c, seconds))
+    return {"population": population, "scenarios": len(names), "members": members,
+            "member_agent_steps_per_s": best, "member_sim_steps_per_s": best * sub,
+            "sim_steps_per_agent_step": sub, "cartpole_vector_steps_per_s": best_c,
+            "ratio": best / best_c, "per_member_us": 1e6 / best}
+
+
 def cores_free(n_threads: int, seconds: float = 0.5) -> float:
     """How much faster ``n_threads`` threads run a pure compute kernel than one thread, now
     (``n_threads`` on an idle machine; about 1 when the other cores are busy): the ceiling of
@@ -371,14 +421,16 @@ BUSY_KEYS = {"single": ("washout_agent_steps_per_s", "cartpole_steps_per_s", "ra
 
 def bench_env(batches: list[int], threads: list[int], seconds: float, ppo_steps: int,
               actions: str = "random", ppo_config: str = "train/ppo.yaml",
-              ppo_envs: int | None = None, repeats: int = 2, busy: int = 0) -> dict[str, Any]:
+              ppo_envs: int | None = None, repeats: int = 2, busy: int = 0,
+              population: tuple[int, int] | None = None) -> dict[str, Any]:
     """The env benchmarks of the module docstring, as one JSON-ready mapping: ``single``,
     ``vector`` (one row per size and thread count; ``threads`` 0 is the default,
     ``sim.threads: 0``) and, unless ``ppo_steps`` is 0, ``ppo``. With ``busy`` > 0 the single
     and vector measurements are repeated beside that many busy processes
     (:class:`BusyProcesses`, ended before this returns): each row gains ``busy_<key>`` for
     the keys of :data:`BUSY_KEYS`, and the mapping ``busy`` (the count) and
-    ``busy_cores_free``."""
+    ``busy_cores_free``. ``population`` ``(K, S)``: also ``population``
+    (:func:`bench_population`)."""
     out: dict[str, Any] = {"single": bench_single(seconds, actions, repeats),
                            "vector": bench_vector(batches, threads, seconds, actions, repeats),
                            "cores_free": cores_free(max(threads) or max_threads())}
@@ -393,6 +445,9 @@ def bench_env(batches: list[int], threads: list[int], seconds: float, ppo_steps:
             for k in BUSY_KEYS["vector"]:
                 row[f"busy_{k}"] = b_row[k]
         out["busy"], out["busy_cores_free"] = busy, free
+    if population is not None:
+        out["population"] = bench_population(population[0], population[1], seconds,
+                                             repeats=repeats)
     if ppo_steps > 0:
         out["ppo"] = ppo_env_share(ppo_steps, ppo_config, ppo_envs)
     return out
