@@ -71,8 +71,11 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
                 "busy_parallel_fraction"} <= set(r)
         assert r["washout_agent_steps_per_s"] > 0 and r["busy_washout_agent_steps_per_s"] > 0
     assert out["busy"] == 1 and out["busy_cores_free"] > 0
+    assert list(out["parallel_region_us"]) == ["0", "100", "1000", "5000"]
+    assert all(v > 0 for v in out["parallel_region_us"].values())
     cmd_benchmark._print_env(out)
     text = capsys.readouterr().out
+    assert "an empty parallel region over all threads, after an idle gap of 0 / 100" in text
     assert "beside 1 busy process" in text and "default" in text and "vs 1 thread" in text
     p = argparse.ArgumentParser()
     cmd_benchmark.add_arguments(p)

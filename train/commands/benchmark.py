@@ -119,6 +119,12 @@ def _print_env(e: dict[str, Any]) -> None:
                      f"{r['busy_per_member_us']:>10.2f} "
                      f"{100 * r['busy_parallel_fraction']:>7.0f}% {vs}")
         print(line)
+    if "parallel_region_us" in e:
+        w = e["parallel_region_us"]
+        print("  (an empty parallel region over all threads, after an idle gap of "
+              + " / ".join(f"{float(k):g}" for k in w) + " us: "
+              + " / ".join(f"{v:.1f}" for v in w.values())
+              + " us, median: how soon the idle threads answer)")
     if "population" in e:
         q = e["population"]
         print(f"  policy-search population scorer ({q['population']} policies x "

@@ -348,6 +348,49 @@ def cores_free(n_threads: int, seconds: float = 0.5) -> float:
     return one / many if many > 0 else float("nan")
 
 
+def parallel_region_us(gaps_us: tuple[float, ...] = (0.0, 100.0, 1000.0, 5000.0),
+                       calls: int = 200) -> dict[str, float]:
+    """The cost [us] of starting one (empty) parallel region over all threads, after each idle
+    gap of ``gaps_us`` since the last one (median of ``calls``): how long the OpenMP layer's
+    idle threads take to answer. Polling threads answer in a few microseconds; sleeping ones
+    must be woken (tens of microseconds where the idle CPU is halted, as in a virtual machine).
+    The wait policy is the process's (``$OMP_WAIT_POLICY``, ``$GOMP_SPINCOUNT``; the package
+    sets them, :mod:`washout_gym.envs.physics.jit`)."""
+    import numba
+
+    from washout_gym.envs.physics.jit import pool_size
+
+    numba.set_num_threads(pool_size())
+    x = np.zeros(max(64, 16 * pool_size()))
+    _region(x)
+    out = {}
+    for gap in gaps_us:
+        times = []
+        for _ in range(calls):
+            t1 = time.perf_counter()
+            while time.perf_counter() - t1 < gap * 1e-6:
+                pass
+            t0 = time.perf_counter()
+            _region(x)
+            times.append(time.perf_counter() - t0)
+        out[f"{gap:g}"] = float(np.median(times) * 1e6)
+    return out
+
+
+def _region_kernel() -> Callable[..., None]:
+    import numba
+
+    @numba.njit(parallel=True, cache=True)
+    def region(x: np.ndarray) -> None:  # pragma: no cover - compiled
+        for i in numba.prange(x.shape[0]):
+            x[i] += 1.0
+
+    return region
+
+
+_region = _region_kernel()
+
+
 def _spin_kernel() -> Callable[..., None]:
     import numba
 
@@ -430,10 +473,11 @@ def bench_env(batches: list[int], threads: list[int], seconds: float, ppo_steps:
     (:class:`BusyProcesses`, ended before this returns): each row gains ``busy_<key>`` for
     the keys of :data:`BUSY_KEYS`, and the mapping ``busy`` (the count) and
     ``busy_cores_free``. ``population`` ``(K, S)``: also ``population``
-    (:func:`bench_population`)."""
+    (:func:`bench_population`). ``parallel_region_us``: :func:`parallel_region_us`."""
     out: dict[str, Any] = {"single": bench_single(seconds, actions, repeats),
                            "vector": bench_vector(batches, threads, seconds, actions, repeats),
-                           "cores_free": cores_free(max(threads) or max_threads())}
+                           "cores_free": cores_free(max(threads) or max_threads()),
+                           "parallel_region_us": parallel_region_us()}
     if busy > 0:
         with BusyProcesses(busy):
             single = bench_single(seconds, actions, repeats)
