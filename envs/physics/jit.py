@@ -82,7 +82,10 @@ also sets ``$GOMP_SPINCOUNT`` to :data:`SPIN_COUNT`: an idle thread polls for 20
 gap between two steps of a training or benchmark loop) before it sleeps. The price is paid
 where another process wants that core and the threads are fixed (``sim.threads: 2``): the
 poll takes the core from it; the adaptive default notices the stalls and runs one thread
-there, which does not poll.
+there, which does not poll. torch's own OpenMP copy reads the variable too (its threads poll as
+long before they sleep; the training runs torch on one thread, which has no pool). Where the
+gap between two steps outlasts the poll (SB3 PPO's policy and training between steps, a few
+milliseconds), a parallel step pays the wake again, and the adaptive default measures that.
 
 GNU OpenMP is not fork-safe: a process that forks after a parallel
 step and steps a large batch in the child should use ``NUMBA_THREADING_LAYER=workqueue``
