@@ -23,7 +23,7 @@ sample-and-hold input, ``y += (1 - exp(-dt / tau)) (u - y)``. At the start of an
 low-passes take the first sample (the aircraft is taken to have flown steadily before) and the
 energies are zero, so a steady trimmed flight reads as sustained, not as a step.
 
-Tabulated (:func:`tabulate_features`): the features are a function of the scenario and of the
+Tabulated (:func:`tabulate_into`): the features are a function of the scenario and of the
 sim steps flown alone (an episode starts at its scenario's first sample; nothing the agent or
 the motion base does enters them), and the observation shows them only at the end of an agent
 step. So an environment computes them once per scenario, by these kernels in this order, at
@@ -126,7 +126,7 @@ def features_out_1(fm: Record, s: Record, out: Array, col: int) -> None:  # prag
 def _tabulate(fm: np.ndarray, bank: Array, offsets: NDArray[np.int64],
               lengths: NDArray[np.int64], rows: NDArray[np.int64], substeps: int, g: float,
               table: Array, ends: np.ndarray) -> None:  # pragma: no cover - compiled
-    """:func:`tabulate_features` in compiled code: scenario ``i``'s features after every
+    """:func:`tabulate_into` in compiled code: scenario ``i``'s features after every
     ``substeps`` of its sim steps into ``table[rows[i]:]``, its state after its last sample
     into ``ends[i]`` (the episode's own kernels, in the episode's order)."""
     for i in range(offsets.shape[0]):
@@ -172,18 +172,6 @@ def tabulate_into(fm: np.ndarray, bank: Array, offsets: NDArray[np.int64],
     ro = bank.view()
     ro.setflags(write=False)
     _tabulate(fm, ro, offsets, lengths, rows, int(substeps), float(g), table, ends)
-
-
-def tabulate_features(fm: np.ndarray, bank: Array, offsets: NDArray[np.int64],
-                      lengths: NDArray[np.int64], substeps: int,
-                      g: float) -> tuple[Array, np.ndarray, NDArray[np.int64]]:
-    """:func:`tabulate_into` new arrays: ``(table, ends, rows)``, scenario ``i``'s features
-    from ``table[rows[i]]`` on (:func:`feature_rows`, without the row count)."""
-    rows = feature_rows(lengths, substeps)
-    table = np.zeros((int(rows[-1]), N_FEATURES))
-    ends = np.zeros(len(rows) - 1, dtype=CUE_FEATURES)
-    tabulate_into(fm, bank, offsets, lengths, rows[:-1], substeps, g, table, ends)
-    return table, ends, rows[:-1]
 
 
 def features_of(x: NDArray[np.float64], dt: float, thresholds: Array) -> NDArray[np.float64]:

@@ -159,7 +159,7 @@ force (first d entries). signals: :data:`~washout_gym.envs.observation.SIGNALS`.
 episode: fidelity sums. episode_return. params, scratch: work space. features: the cue
 features' state (:data:`~washout_gym.envs.cue_features.CUE_FEATURES`), live only at the
 episode's start and past its scenario's end: in between the features are read from the
-scenario's table (:func:`~washout_gym.envs.cue_features.tabulate_features`), from row
+scenario's table (:func:`~washout_gym.envs.cue_features.tabulate_into`), from row
 feature_row on; scenario: the scenario's index in the bank (and its table). shadow: the interval's
 sum of the shadow drive's weighted squared perceived error, shadow_mean its mean over the
 whole episode (the shadow rewards, :mod:`washout_gym.envs.reward`)."""
@@ -323,7 +323,7 @@ def agent_step_members(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.nd
     """One agent step of every member (module docstring): validated ``action`` ``(B, d)``,
     the members whose action ``changed`` and their mapped values ``lin``, ``pre``
     (:meth:`~washout_gym.envs.action.ActionMap.validate`); ``ftable``, ``fends``: the cue
-    features' table and end states (:func:`~washout_gym.envs.cue_features.tabulate_features`;
+    features' table and end states (:func:`~washout_gym.envs.cue_features.tabulate_into`;
     empty when the observation does not show them); writes ``obs`` ``(B, D)`` and
     ``info`` ``(B, len(INFO_COLUMNS))``; a non-empty ``trace`` ``(B, n, TRACE_SIZE)`` receives
     the sim steps."""
@@ -514,9 +514,7 @@ class EpisodeBatch:
         """``(M,)`` the shadow drive's weighted squared perceived error per bank row (zero
         unless the reward compares with a shadow, :mod:`washout_gym.envs.shadow`)."""
         self._sync_shadow()
-        self._feature_table: Array = np.zeros((0, N_FEATURES))
-        self.feature_ends: np.ndarray = np.zeros(0, dtype=CUE_FEATURES)
-        self._feature_done: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+        self._clear_features()
         self._sync_features()
 
     @property
@@ -694,6 +692,12 @@ class EpisodeBatch:
             shadow[o:o + int(self.bank.lengths[i])] = self._shadow_of[n]
         self.shadow = shadow
 
+    def _clear_features(self) -> None:
+        """No cue-feature table yet (:meth:`_sync_features` lays one out)."""
+        self._feature_table: Array = np.zeros((0, N_FEATURES))
+        self.feature_ends: np.ndarray = np.zeros(0, dtype=CUE_FEATURES)
+        self._feature_done: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+
     def _sync_features(self) -> None:
         """The cue features' table laid out for every scenario of the bank, in bank order
         (:func:`~washout_gym.envs.cue_features.tabulate_into`): ``feature_table`` ``(R,
@@ -714,7 +718,7 @@ class EpisodeBatch:
         done = np.zeros(n, dtype=bool)
         m = old.size                    # the bank keeps its scenarios first, in their order
         if m and total:
-            table[:int(rows[m]) if m < n else total] = self._feature_table[:]
+            table[:self._feature_table.shape[0]] = self._feature_table
             ends[:m], done[:m] = self.feature_ends, old
         self._feature_table, self.feature_ends, self._feature_done = table, ends, done
         self.feature_rows = rows
@@ -828,8 +832,6 @@ class EpisodeBatch:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._feature_table = np.zeros((0, N_FEATURES))
-        self.feature_ends = np.zeros(0, dtype=CUE_FEATURES)
-        self._feature_done = np.zeros(0, dtype=bool)
+        self._clear_features()
         self._sync_features()
         self._ensure_features(self.scenario[self._started])

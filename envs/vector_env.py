@@ -61,7 +61,7 @@ class WashoutTuningVectorEnv(VectorEnv):
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._reset_once = False
         # the validated actions' arrays, reused by every step (``clipped`` excepted, which the
-        # step's info returns): a fifth of the Python around the compiled call at N = 256
+        # step's info returns), as the SB3 adapter does: no five new arrays per step
         self._valid = None if self.batch.motion_actions is not None else \
             self.batch.actions.buffers(num_envs)
 

@@ -263,7 +263,7 @@ def _live_features(b, members: np.ndarray) -> np.ndarray:
 
 
 def test_the_tabulated_features_are_those_stepped_live_bit_for_bit() -> None:
-    """The table (cue_features.tabulate_features) gives the observation exactly the features
+    """The table (cue_features.tabulate_into) gives the observation exactly the features
     the chain stepped with the episode gave, within the scenario and past its end (a member
     stepped on after its episode holds the last sample), through a pickle too."""
     import pickle

@@ -184,18 +184,22 @@ def test_a_zero_forecaster_flies_as_prediction_hold(tmp_path) -> None:
                        hold._aircraft_cue(data, 0, 40, 80, 300), rtol=1e-12, atol=1e-12)
 
 
+def _refused(path, cases: list[tuple[str, str]], read) -> None:  # type: ignore[no-untyped-def]
+    """Each ``(text, match)``: ``text`` written to ``path``, ``read(path)`` raises a
+    ConfigError matching ``match``."""
+    for text, match in cases:
+        path.write_text(text)
+        with pytest.raises(ConfigError, match=match):
+            read(path)
+
+
 def test_settings_files_and_their_errors(tmp_path) -> None:
     _zero().save(tmp_path / "f.json")
     p = tmp_path / "mpc.yaml"
-    p.write_text("prediction: learned\n")
-    with pytest.raises(ConfigError, match="forecaster"):
-        load_agent(f"mpc:{p}")
-    p.write_text("prediction: decay\nforecaster: f.json\n")
-    with pytest.raises(ConfigError, match="only by them"):
-        load_agent(f"mpc:{p}")
-    p.write_text("prediction: learned\nforecaster: missing.json\n")
-    with pytest.raises(ConfigError, match="missing.json"):
-        load_agent(f"mpc:{p}")
+    _refused(p, [("prediction: learned\n", "forecaster"),
+                 ("prediction: decay\nforecaster: f.json\n", "only by them"),
+                 ("prediction: learned\nforecaster: missing.json\n", "missing.json")],
+             lambda q: load_agent(f"mpc:{q}"))
     p.write_text("prediction: learned\nforecaster: f.json\n")
     agent = load_agent(f"mpc:{p}")
     (tmp_path / "copy").mkdir()
@@ -258,25 +262,12 @@ def test_adaptive_settings_are_checked_and_a_flight_at_rest_is_forecast_at_rest(
 
 
 def test_fit_config_is_read_strictly(tmp_path) -> None:
-    p = tmp_path / "fit.yaml"
-    p.write_text("lags: [0]\n")
-    with pytest.raises(ConfigError, match="lags"):
-        ForecastFitConfig.read(p)
-    p.write_text("ridge: [-1]\n")
-    with pytest.raises(ConfigError, match="ridge"):
-        ForecastFitConfig.read(p)
-    p.write_text("mpc: {prediction: hold}\n")
-    with pytest.raises(ConfigError, match="prediction"):
-        ForecastFitConfig.read(p)
-    p.write_text("knot: 3\n")
-    with pytest.raises(ConfigError, match="unknown key"):
-        ForecastFitConfig.read(p)
-    p.write_text("mpc: {horizon: 2}\n")                  # the MPC's keys, checked at once
-    with pytest.raises(ConfigError, match="mpc.horizon"):
-        ForecastFitConfig.read(p)
-    p.write_text("mpc: {ar_ridge: 0}\n")
-    with pytest.raises(ConfigError, match="mpc.ar_ridge"):
-        ForecastFitConfig.read(p)
+    _refused(tmp_path / "fit.yaml",
+             [("lags: [0]\n", "lags"), ("ridge: [-1]\n", "ridge"),
+              ("mpc: {prediction: hold}\n", "prediction"), ("knot: 3\n", "unknown key"),
+              ("mpc: {horizon: 2}\n", "mpc.horizon"),      # the MPC's keys, checked at once
+              ("mpc: {ar_ridge: 0}\n", "mpc.ar_ridge")],
+             ForecastFitConfig.read)
 
 
 def test_fit_on_the_library_beats_hold_on_validation_and_writes_a_flyable_agent(

@@ -74,8 +74,8 @@ after this module therefore sleeps at its barriers too (the training runs torch 
 thread, where it makes no difference); an ``OMP_WAIT_POLICY`` set by the user is left as it is.
 
 A purely passive wait has its own cost, measured in the fourth round (docs/performance.md): in
-this virtual machine waking a sleeping thread takes 60-100 us (the idle virtual CPU is halted
-and the host must schedule it again), against 2-4 us for one that is still polling; at N = 256
+this virtual machine waking a sleeping thread takes 70-200 us (the idle virtual CPU is halted
+and the host must schedule it again), against 2-5 us for one that is still polling; at N = 256
 a parallel step is ~600 us, so the wake alone took a sixth of it and held two threads at
 1.5x one. So, unless the user set ``$OMP_WAIT_POLICY`` or ``$GOMP_SPINCOUNT``, this module
 also sets ``$GOMP_SPINCOUNT`` to :data:`SPIN_COUNT`: an idle thread polls for 200-400 us (the

@@ -278,7 +278,7 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
 
 
 def bench_population(population: int, scenarios: int, seconds: float,
-                     config: str = "tune/policy.yaml", seed: int = 0,
+                     config: str = "pkg:tune/policy.yaml", seed: int = 0,
                      repeats: int = 2) -> dict[str, Any]:
     """The population scorer's throughput: ``population`` random linear policies (weights
     ~ N(0, 0.05²), as the search's first generation) x the first ``scenarios`` scenarios of
@@ -296,7 +296,7 @@ def bench_population(population: int, scenarios: int, seconds: float,
     if population < 1 or scenarios < 1:
         raise ValueError(f"population and scenarios must be >= 1, got {population}, "
                          f"{scenarios}")
-    pc = read_policy_config(config if not config.startswith("tune/") else "pkg:" + config)
+    pc = read_policy_config(config)
     cfg = pc.env.build()
     names = scenario_pool(cfg)[:scenarios]
     index = feature_index(cfg, pc.features)

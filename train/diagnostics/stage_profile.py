@@ -22,7 +22,7 @@ costs, the measure of what fusing or hoisting inside it can gain.
 - ``sums``: the interval's fidelity sums (:func:`~washout_gym.envs.physics.metrics.accumulate_1`).
 
 (The aircraft-cue context features were a ninth stage until they were tabulated per scenario,
-:func:`~washout_gym.envs.cue_features.tabulate_features`: their per-agent-step read is now part
+:func:`~washout_gym.envs.cue_features.tabulate_into`: their per-agent-step read is now part
 of the compiled rest.)
 
 Per agent step (per member) it also times the rest of the one compiled call (parameter
