@@ -68,8 +68,9 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
         assert {"num_envs", "threads", "washout_agent_steps_per_s",
                 "cartpole_vector_steps_per_s", "ratio", "per_member_us", "actions",
                 "busy_washout_agent_steps_per_s", "busy_per_member_us",
-                "busy_parallel_fraction"} <= set(r)
+                "busy_parallel_fraction", "vs_one_thread", "busy_vs_one_thread"} <= set(r)
         assert r["washout_agent_steps_per_s"] > 0 and r["busy_washout_agent_steps_per_s"] > 0
+    assert rows[0]["vs_one_thread"] == 1.0           # one thread over itself, round by round
     assert out["busy"] == 1 and out["busy_cores_free"] > 0
     assert list(out["parallel_region_us"]) == ["0", "100", "1000", "5000"]
     assert all(v > 0 for v in out["parallel_region_us"].values())
@@ -170,3 +171,23 @@ def test_the_population_scorer_is_benchmarked_on_the_search_env(capsys) -> None:
         cmd_benchmark.run(p.parse_args(["env", "--population", "3", "0"]))
     with pytest.raises(ValueError, match="population and scenarios"):
         bm.bench_population(0, 3, 0.01)
+
+
+@pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")  # 2 members' rollout
+def test_the_ppo_row_times_the_env_step_in_ppos_loop_and_back_to_back(capsys) -> None:
+    """``benchmark env``'s PPO row: the env share of a short SB3 PPO run, and one env step's
+    cost in PPO's loop beside the same env stepped back to back with PPO's last actions."""
+    from washout_gym.train.commands import benchmark as cmd_benchmark
+
+    p = bm.ppo_env_share(256, "pkg:train/ppo.yaml", n_envs=2, replay_calls=5)
+    assert p["n_envs"] == 2 and p["env_steps"] == 128          # 256 timesteps / 2 members
+    assert 0.0 < p["env_s"] < p["wall_s"] and p["env_share"] == pytest.approx(
+        p["env_s"] / p["wall_s"])
+    assert p["env_step_us"] > 0 and p["env_step_back_to_back_us"] > 0
+    if "env_step_instructions" in p:      # the hardware counters were granted
+        # the same work: the replayed actions are PPO's own, through the same step
+        assert 0.5 < p["env_step_back_to_back_instructions"] / p["env_step_instructions"] < 2
+        assert p["env_step_ipc"] > 0 and p["env_step_back_to_back_ipc"] > 0
+    cmd_benchmark._print_env({**bm.bench_env([4], [1], 0.01, 0, repeats=1), "ppo": p})
+    text = capsys.readouterr().out
+    assert "env share" in text and "us back to back with PPO's last actions" in text

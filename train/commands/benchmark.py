@@ -98,8 +98,11 @@ def _print_env(e: dict[str, Any]) -> None:
     print(f"  (a pure compute kernel ran {e['cores_free']:.2f}x faster on all threads than "
           f"on one in this run: the ceiling of the thread speedups below"
           + (f"; {e['busy_cores_free']:.2f}x beside the busy processes)" if busy else ")"))
+    paired = any("vs_one_thread" in r for r in e["vector"])
     head = (f"{'N':>6} {'threads':>7} {'washout-gym vector':>19} {'CartPoleVectorEnv':>18} "
             f"{'ratio':>8} {'us/member':>10} {'parallel':>8}")
+    if paired:
+        head += f" {'vs 1 thread':>11}"
     if busy:
         head += f" | {'busy: vector':>13} {'CartPole':>10} {'ratio':>8} {'us/member':>10} " \
                 f"{'parallel':>8} {'vs 1 thread':>11}"
@@ -110,15 +113,21 @@ def _print_env(e: dict[str, Any]) -> None:
         line = (f"{r['num_envs']:>6} {th:>7} {r['washout_agent_steps_per_s']:>19,.0f}"
                 f" {r['cartpole_vector_steps_per_s']:>18,.0f} {r['ratio']:>8.4f} "
                 f"{r['per_member_us']:>10.2f} {100 * r['parallel_fraction']:>7.0f}%")
+        if paired:
+            line += f" {r['vs_one_thread']:>10.2f}x" if "vs_one_thread" in r else f"{'':>12}"
         if busy:
             base = one.get(r["num_envs"])
             key = "busy_washout_agent_steps_per_s"
-            vs = f"{r[key] / base[key]:>10.2f}x" if base else f"{'':>11}"
+            vs = f"{r['busy_vs_one_thread']:>10.2f}x" if "busy_vs_one_thread" in r else \
+                (f"{r[key] / base[key]:>10.2f}x" if base else f"{'':>11}")
             line += (f" | {r['busy_washout_agent_steps_per_s']:>13,.0f} "
                      f"{r['busy_cartpole_vector_steps_per_s']:>10,.0f} {r['busy_ratio']:>8.4f} "
                      f"{r['busy_per_member_us']:>10.2f} "
                      f"{100 * r['busy_parallel_fraction']:>7.0f}% {vs}")
         print(line)
+    if paired:
+        print("  (vs 1 thread: the median over the rounds of the row's rate over one thread's "
+              "rate in the same round; the rates are the best of the rounds)")
     if "parallel_region_us" in e:
         w = e["parallel_region_us"]
         print("  (an empty parallel region over all threads, after an idle gap of "
@@ -139,6 +148,16 @@ def _print_env(e: dict[str, Any]) -> None:
         print(f"  SB3 PPO ({int(p['timesteps'])} steps, {int(p['n_envs'])} members, native "
               f"batch): {p['timesteps_per_s']:,.0f} steps/s, env share "
               f"{100 * p['env_share']:.1f} % of wall time")
+        if "env_step_back_to_back_us" in p:
+            line = (f"    one env step ({int(p['n_envs'])} members): {p['env_step_us']:.0f} us in "
+                    f"PPO's loop, {p['env_step_back_to_back_us']:.0f} us back to back with "
+                    f"PPO's last actions")
+            if "env_step_ipc" in p and "env_step_back_to_back_ipc" in p:
+                line += (f"; main thread {p['env_step_instructions'] / 1e6:.2f} M / "
+                         f"{p['env_step_back_to_back_instructions'] / 1e6:.2f} M instructions "
+                         f"at {p['env_step_ipc']:.2f} / {p['env_step_back_to_back_ipc']:.2f} "
+                         f"per cycle (the caches PPO's policy and update left)")
+            print(line)
 
 
 def _stages(args: argparse.Namespace) -> int:

@@ -256,24 +256,37 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
                  actions: str = "random", repeats: int = 2) -> list[dict[str, Any]]:
     """Agent steps per second of the native vector env (``sim.threads`` each of ``threads``;
     0 the adaptive default) beside ``CartPoleVectorEnv`` of the same size, measured in the
-    same run: for each size, every thread count and CartPole in turn, ``repeats`` times, the
-    best of each kept (so the thread counts are compared under the same load);
-    ``parallel_fraction``: the share of its calls that ran on several threads."""
+    same run: for each size, every thread count and CartPole in turn (the thread counts in
+    the reverse order every other round), ``repeats`` times, the best of each kept (so the
+    thread counts are compared under the same load); ``parallel_fraction``: the share of its
+    calls that ran on several threads. With 1 among ``threads``, ``vs_one_thread``: the
+    median over the rounds of the row's rate over one thread's rate of the same round (a
+    ratio of two measurements a few seconds apart, which a change of the machine's speed
+    between rounds does not move, where the ratio of the two best rates can pair a fast
+    minute with a slow one)."""
     rows = []
     for N in batches:
         run_c = _cartpole_vector_runner(N)
         runners: list[Any] = []
         runs = [_vector_runner(N, th, actions, runners) for th in threads]
-        best, best_c = [0.0] * len(threads), 0.0
-        for _ in range(max(1, repeats)):
-            for i, run in enumerate(runs):
-                best[i] = max(best[i], rate(run, seconds))
+        rates: list[list[float]] = [[] for _ in threads]
+        best_c = 0.0
+        for k in range(max(1, repeats)):
+            order = range(len(runs)) if k % 2 == 0 else reversed(range(len(runs)))
+            for i in order:
+                rates[i].append(rate(runs[i], seconds))
             best_c = max(best_c, rate(run_c, seconds))
-        for th, rv, r in zip(threads, best, runners):
-            rows.append({"num_envs": N, "threads": th, "washout_agent_steps_per_s": rv,
-                         "cartpole_vector_steps_per_s": best_c, "ratio": rv / best_c,
-                         "per_member_us": 1e6 / rv, "actions": actions,
-                         "parallel_fraction": r.parallel_calls / max(r.calls, 1)})
+        one = threads.index(1) if 1 in threads else None
+        for th, got, r in zip(threads, rates, runners):
+            rv = max(got)
+            row = {"num_envs": N, "threads": th, "washout_agent_steps_per_s": rv,
+                   "cartpole_vector_steps_per_s": best_c, "ratio": rv / best_c,
+                   "per_member_us": 1e6 / rv, "actions": actions,
+                   "parallel_fraction": r.parallel_calls / max(r.calls, 1)}
+            if one is not None:
+                row["vs_one_thread"] = float(np.median([a / b for a, b in
+                                                        zip(got, rates[one])]))
+            rows.append(row)
     return rows
 
 
@@ -408,18 +421,62 @@ def _spin_kernel() -> Callable[..., None]:
 _spin = _spin_kernel()
 
 
+class _StepTally:
+    """Calls of an env step, their wall time and (where :mod:`.counters` are granted) the
+    calling thread's user-space instructions and cycles."""
+
+    def __init__(self, counters: Any) -> None:
+        self.counters = counters
+        self.calls, self.seconds = 0, 0.0
+        self.counted, self.instructions, self.cycles = 0, 0, 0
+
+    def time(self, fn: Callable[[], Any]) -> Any:
+        """``fn()``, timed and counted."""
+        c = self.counters
+        if c is not None:
+            c.reset()
+        t0 = time.perf_counter()
+        r = fn()
+        self.seconds += time.perf_counter() - t0
+        self.calls += 1
+        got = c.read() if c is not None else None
+        if got is not None:                   # None: time-shared counters, not counted
+            self.counted += 1
+            self.instructions += got["instructions"]
+            self.cycles += got["cycles"]
+        return r
+
+    def figures(self, prefix: str) -> dict[str, float]:
+        """``<prefix>_us`` per call and, when counted, ``<prefix>_instructions`` per call and
+        ``<prefix>_ipc`` (instructions per cycle)."""
+        out = {f"{prefix}_us": 1e6 * self.seconds / max(self.calls, 1)}
+        if self.counted and self.cycles > 0:
+            out[f"{prefix}_instructions"] = self.instructions / self.counted
+            out[f"{prefix}_ipc"] = self.instructions / self.cycles
+        return out
+
+
 def ppo_env_share(total_steps: int, config: str = "train/ppo.yaml",
-                  n_envs: int | None = None) -> dict[str, float]:
+                  n_envs: int | None = None, replay_calls: int = 200) -> dict[str, float]:
     """Fraction of an SB3 PPO training run's wall time spent inside the env's step and reset.
 
     The run is built as ``washout-gym train`` builds it from ``config`` (members, policy,
     hyperparameters, reward normalisation), without evaluation and checkpoints; torch on one
-    thread, as training sets it."""
+    thread, as training sets it.
+
+    Also the cost of one env step (``step_wait``, all members) in PPO's loop, ``env_step_us``,
+    beside the same env stepping ``replay_calls`` times back to back with the last actions PPO
+    sent (:data:`POOL` of them, cycled), ``env_step_back_to_back_us``: the same work, but with
+    the caches holding the env's code and data instead of what PPO's policy and update left
+    there. Where the hardware counters are granted, each with the calling thread's
+    instructions and instructions per cycle (``_instructions``, ``_ipc``; the main thread
+    only: a worker thread's share of a parallel step is not counted)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from washout_gym.envs.sb3_vec_env import WashoutSB3VecEnv
+    from washout_gym.train.diagnostics.counters import open_counters
     from washout_gym.train.learning.training import policy_kwargs, read_train_config
 
     cfg = read_train_config(config)
@@ -431,34 +488,57 @@ def ppo_env_share(total_steps: int, config: str = "train/ppo.yaml",
     inner = WashoutSB3VecEnv(n, cfg.env.build())
     inner.seed(cfg.seed)
     spent = [0.0]
+    counters = open_counters()
+    in_loop = _StepTally(counters)
+    sent: list[np.ndarray] = []
+    step_async, step_wait, reset = inner.step_async, inner.step_wait, inner.reset
 
-    def timed(fn: Callable[[], Any]) -> Callable[[], Any]:
-        def call() -> Any:
-            t0 = time.perf_counter()
-            r = fn()
-            spent[0] += time.perf_counter() - t0
-            return r
-        return call
+    def keep(actions: np.ndarray) -> None:
+        sent.append(np.array(actions, copy=True))
+        del sent[:-POOL]
+        step_async(actions)
 
-    inner.step_wait = timed(inner.step_wait)  # type: ignore[method-assign]
-    inner.reset = timed(inner.reset)  # type: ignore[method-assign]
+    def timed_step() -> Any:
+        t0 = time.perf_counter()
+        r = in_loop.time(step_wait)
+        spent[0] += time.perf_counter() - t0
+        return r
+
+    def timed_reset() -> Any:
+        t0 = time.perf_counter()
+        r = reset()
+        spent[0] += time.perf_counter() - t0
+        return r
+
+    inner.step_async = keep  # type: ignore[method-assign]
+    inner.step_wait = timed_step  # type: ignore[method-assign]
+    inner.reset = timed_reset  # type: ignore[method-assign]
     venv: Any = VecMonitor(inner)
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True,
                             gamma=float(cfg.hyperparameters.get("gamma", 0.99)))
     model = PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", verbose=0,
                 policy_kwargs=policy_kwargs(cfg.policy) or None, **cfg.hyperparameters)
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=total_steps)
-    wall = time.perf_counter() - t0
+    try:
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=total_steps)
+        wall = time.perf_counter() - t0
+        back_to_back = _StepTally(counters)
+        for i in range(replay_calls if sent else 0):
+            step_async(sent[i % len(sent)])
+            back_to_back.time(step_wait)
+    finally:
+        if counters is not None:
+            counters.close()
     return {"timesteps": float(total_steps), "n_envs": float(n), "wall_s": wall,
             "env_s": spent[0], "env_share": spent[0] / wall,
-            "timesteps_per_s": total_steps / wall}
+            "timesteps_per_s": total_steps / wall, "env_steps": float(in_loop.calls),
+            **in_loop.figures("env_step"), **back_to_back.figures("env_step_back_to_back")}
 
 
 BUSY_KEYS = {"single": ("washout_agent_steps_per_s", "cartpole_steps_per_s", "ratio"),
              "vector": ("washout_agent_steps_per_s", "cartpole_vector_steps_per_s", "ratio",
-                        "per_member_us", "parallel_fraction")}
+                        "per_member_us", "parallel_fraction", "vs_one_thread")}
 """The figures a ``busy`` run adds (as ``busy_<key>``) to the single-env and vector rows."""
 
 
@@ -487,7 +567,8 @@ def bench_env(batches: list[int], threads: list[int], seconds: float, ppo_steps:
             out["single"][f"busy_{k}"] = single[k]
         for row, b_row in zip(out["vector"], vector):
             for k in BUSY_KEYS["vector"]:
-                row[f"busy_{k}"] = b_row[k]
+                if k in b_row:                # vs_one_thread: with 1 among the threads
+                    row[f"busy_{k}"] = b_row[k]
         out["busy"], out["busy_cores_free"] = busy, free
     if population is not None:
         out["population"] = bench_population(population[0], population[1], seconds,
