@@ -230,6 +230,24 @@ def test_default_threads_ride_out_short_stalls(monkeypatch) -> None:
     assert spent < 1.03 * best
 
 
+def test_default_threads_ride_out_one_long_stall_of_the_host(monkeypatch) -> None:
+    """Free cores (the parallel form 1.5x cheaper), and every 200 parallel calls the host
+    stalls one of them 4.7x and the next two 2.4x (measured at N = 256 in this VM): the runner
+    stays on threads (leaving out the window's most costly call; with the plain mean it went
+    to one thread for ~100 calls after each such burst, 13 % of the calls in all)."""
+    def cost(form: str, k: int) -> float:
+        if form == "serial":
+            return 1.5
+        return {50: 4.7, 51: 2.4, 52: 2.3}.get(k % 200, 1.0)
+
+    calls = _fake_runner(monkeypatch, cost)
+    calls(100)
+    got, spent = calls(4000)
+    assert got.count("parallel") > 0.97 * len(got)
+    best = 4000 * (197 * 1.0 + 4.7 + 2.4 + 2.3) / 200   # the parallel form all the time
+    assert spent < 1.03 * best
+
+
 def test_default_threads_beside_a_busy_process_lose_at_most_the_probes(monkeypatch) -> None:
     """Beside a busy process the parallel form stalls on every other call: its median looks
     as good as one thread, its mean (what throughput sees) is worse, and one thread it is,

@@ -40,9 +40,11 @@ the thread count, the batch size or the runner's choice.
   parallel loop waits for its slowest thread), the runner measures that and falls back to one
   thread, and it returns to threads when the core is free again. Its cost is the probes: one
   call in 8 to one in 256 on the slower form (the rarer, the longer the choice holds). A
-  form's cost is the mean of its last :data:`WINDOW` calls (a mean, because throughput is one:
-  beside a busy process the parallel form stalls on every other call or so, and a median of
-  its calls looks as good as one thread while the mean is worse), the choice has a hysteresis
+  form's cost is the mean of its last :data:`WINDOW` calls without the most costly one (a
+  mean, because throughput is one: beside a busy process the parallel form stalls on every
+  other call or so, and a median of its calls looks as good as one thread while the mean is
+  worse; the most costly call left out, :data:`TRIM_FROM`, so that one stall of the host does
+  not send the runner to one thread for ~100 calls), the choice has a hysteresis
   (:data:`PARALLEL_GAIN`), and a probe confirms the choice (doubling the interval) when, with
   its call, the choice stays as it was and the call was not clearly cheaper
   (:data:`CLEARLY_CHEAPER`). The previous rule (the median of the last 5 calls, one threshold,
@@ -231,9 +233,17 @@ CLEARLY_CHEAPER = 0.75
 confirm the choice (:data:`PROBE_EVERY`)."""
 
 WINDOW = 12
-"""A form's cost is the mean of its last this many calls (a mean: throughput is one; beside a
-busy process the parallel form stalls on every other call or so, and a median of its calls
-looks as good as one thread while the mean is worse)."""
+"""A form's cost is the mean of its last this many calls, the most costly one left out (a
+mean: throughput is one; beside a busy process the parallel form stalls on every other call or
+so, and a median of its calls looks as good as one thread while the mean is worse)."""
+
+TRIM_FROM = 4
+"""From this many calls on, a form's cost leaves out its most costly call: one stall of the
+host (a virtual CPU descheduled for a few milliseconds, measured at 5x a parallel step at
+N = 256 on free cores) otherwise lifted the parallel form's mean above the serial one's for
+the 12 calls it stayed in the window, and the runner spent ~100 calls on one thread (its
+probes, one call in 8, refill the window slowly); two or more stalls in the window, as beside
+a busy process, still count."""
 
 
 class MemberRunner:
@@ -339,8 +349,11 @@ class MemberRunner:
 
 
 def _mean(x: list[float]) -> float:
-    """The mean of ``x`` (NaN if empty)."""
-    return sum(x) / len(x) if x else float("nan")
+    """The mean of ``x`` without its largest value (all of them when fewer than
+    :data:`TRIM_FROM`; NaN if empty): a form's cost (:data:`WINDOW`)."""
+    if len(x) < TRIM_FROM:
+        return sum(x) / len(x) if x else float("nan")
+    return (sum(x) - max(x)) / (len(x) - 1)
 
 
 @kernel()
