@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -70,7 +71,7 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
                 "busy_washout_agent_steps_per_s", "busy_per_member_us",
                 "busy_parallel_fraction", "vs_one_thread", "busy_vs_one_thread"} <= set(r)
         assert r["washout_agent_steps_per_s"] > 0 and r["busy_washout_agent_steps_per_s"] > 0
-    assert rows[0]["vs_one_thread"] == 1.0           # one thread over itself, round by round
+    assert rows[0]["vs_one_thread"] == 1.0           # one thread over itself
     assert out["busy"] == 1 and out["busy_cores_free"] > 0
     assert list(out["parallel_region_us"]) == ["0", "100", "1000", "5000"]
     assert all(v > 0 for v in out["parallel_region_us"].values())
@@ -171,6 +172,25 @@ def test_the_population_scorer_is_benchmarked_on_the_search_env(capsys) -> None:
         cmd_benchmark.run(p.parse_args(["env", "--population", "3", "0"]))
     with pytest.raises(ValueError, match="population and scenarios"):
         bm.bench_population(0, 3, 0.01)
+
+
+def test_interleaved_rates_take_turns_and_sum_each_side() -> None:
+    """The slices take turns (reversed every other round) and each side's rate is its items
+    over its own time (a fake clock: b's items cost twice a's)."""
+    now = [0.0]
+    seen: list[str] = []
+
+    def run(name: str, per_item: float) -> Callable[[int], int]:
+        def go(n: int) -> int:
+            seen.append(name)
+            now[0] += n * per_item
+            return n
+        return go
+
+    a, b = bm.interleaved_rates([run("a", 1e-4), run("b", 2e-4)], [20, 10], 4,
+                                clock=lambda: now[0])
+    assert seen == ["a", "b", "b", "a", "a", "b", "b", "a"]
+    assert a == pytest.approx(1e4) and b == pytest.approx(5e3)
 
 
 @pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")  # 2 members' rollout

@@ -126,8 +126,9 @@ def _print_env(e: dict[str, Any]) -> None:
                      f"{100 * r['busy_parallel_fraction']:>7.0f}% {vs}")
         print(line)
     if paired:
-        print("  (vs 1 thread: the median over the rounds of the row's rate over one thread's "
-              "rate in the same round; the rates are the best of the rounds)")
+        print(f"  (vs 1 thread: the rates of {bm.SLICES[0]} interleaved slices of "
+              f"~{bm.SLICES[1]:g} s per thread count, the order reversed every other slice; "
+              f"the other columns: the best of the rounds)")
     if "parallel_region_us" in e:
         w = e["parallel_region_us"]
         print("  (an empty parallel region over all threads, after an idle gap of "

@@ -252,40 +252,58 @@ def _vector_runner(N: int, threads: int, actions: str,
     return run
 
 
+SLICES = (24, 0.05)
+"""``vs_one_thread`` (:func:`bench_vector`): this many interleaved slices per thread count, of
+about this many seconds each."""
+
+
+def interleaved_rates(runs: list[Callable[[int], int]], steps: list[int], slices: int,
+                      clock: Callable[[], float] = time.perf_counter) -> list[float]:
+    """Items per second of each of ``runs`` (``run(n) -> items``) over ``slices`` rounds of
+    ``run(steps[i])`` each, in turn (the order reversed every other round): a change of the
+    machine's speed slower than one round falls on all of them alike. ``clock``: the timer
+    [s]."""
+    items, spent = [0] * len(runs), [0.0] * len(runs)
+    for k in range(slices):
+        for i in (range(len(runs)) if k % 2 == 0 else reversed(range(len(runs)))):
+            t0 = clock()
+            items[i] += runs[i](steps[i])
+            spent[i] += clock() - t0
+    return [n / t for n, t in zip(items, spent)]
+
+
 def bench_vector(batches: list[int], threads: list[int], seconds: float,
                  actions: str = "random", repeats: int = 2) -> list[dict[str, Any]]:
     """Agent steps per second of the native vector env (``sim.threads`` each of ``threads``;
     0 the adaptive default) beside ``CartPoleVectorEnv`` of the same size, measured in the
-    same run: for each size, every thread count and CartPole in turn (the thread counts in
-    the reverse order every other round), ``repeats`` times, the best of each kept (so the
-    thread counts are compared under the same load); ``parallel_fraction``: the share of its
-    calls that ran on several threads. With 1 among ``threads``, ``vs_one_thread``: the
-    median over the rounds of the row's rate over one thread's rate of the same round (a
-    ratio of two measurements a few seconds apart, which a change of the machine's speed
-    between rounds does not move, where the ratio of the two best rates can pair a fast
-    minute with a slow one)."""
+    same run: for each size, every thread count and CartPole in turn, ``repeats`` times, the
+    best of each kept (so the thread counts are compared under the same load);
+    ``parallel_fraction``: the share of its calls that ran on several threads. With 1 among
+    ``threads``, ``vs_one_thread``: the row's rate over one thread's, both measured in
+    :data:`SLICES` interleaved slices (:func:`interleaved_rates`; the ratio of the best rates
+    can pair a fast minute of the machine with a slow one)."""
     rows = []
     for N in batches:
         run_c = _cartpole_vector_runner(N)
         runners: list[Any] = []
         runs = [_vector_runner(N, th, actions, runners) for th in threads]
-        rates: list[list[float]] = [[] for _ in threads]
-        best_c = 0.0
-        for k in range(max(1, repeats)):
-            order = range(len(runs)) if k % 2 == 0 else reversed(range(len(runs)))
-            for i in order:
-                rates[i].append(rate(runs[i], seconds))
+        best, best_c = [0.0] * len(threads), 0.0
+        for _ in range(max(1, repeats)):
+            for i, run in enumerate(runs):
+                best[i] = max(best[i], rate(run, seconds))
             best_c = max(best_c, rate(run_c, seconds))
-        one = threads.index(1) if 1 in threads else None
-        for th, got, r in zip(threads, rates, runners):
-            rv = max(got)
+        vs: list[float | None] = [None] * len(threads)
+        if 1 in threads:
+            got = interleaved_rates(runs, [max(1, int(b * SLICES[1] / N)) for b in best],
+                                    SLICES[0])
+            vs = [g / got[threads.index(1)] for g in got]
+        for th, rv, r, v in zip(threads, best, runners, vs):
             row = {"num_envs": N, "threads": th, "washout_agent_steps_per_s": rv,
                    "cartpole_vector_steps_per_s": best_c, "ratio": rv / best_c,
                    "per_member_us": 1e6 / rv, "actions": actions,
                    "parallel_fraction": r.parallel_calls / max(r.calls, 1)}
-            if one is not None:
-                row["vs_one_thread"] = float(np.median([a / b for a, b in
-                                                        zip(got, rates[one])]))
+            if v is not None:
+                row["vs_one_thread"] = v
             rows.append(row)
     return rows
 
