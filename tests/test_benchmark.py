@@ -72,6 +72,12 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
                 "busy_parallel_fraction", "vs_one_thread", "busy_vs_one_thread"} <= set(r)
         assert r["washout_agent_steps_per_s"] > 0 and r["busy_washout_agent_steps_per_s"] > 0
     assert rows[0]["vs_one_thread"] == 1.0           # one thread over itself
+    # N = 16 is too small a batch for threads: the compiled call is not timed apart
+    assert "compiled_share" not in rows[0]
+    big = bm.bench_vector([64], [1, 2], 0.01, repeats=1)
+    for r in big:
+        assert 0.0 < r["compiled_share"] <= 1.0 and r["compiled_vs_one_thread"] > 0
+    assert big[0]["compiled_vs_one_thread"] == 1.0
     assert out["busy"] == 1 and out["busy_cores_free"] > 0
     assert list(out["parallel_region_us"]) == ["0", "100", "1000", "5000"]
     assert all(v > 0 for v in out["parallel_region_us"].values())
@@ -79,6 +85,9 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
     text = capsys.readouterr().out
     assert "an empty parallel region over all threads, after an idle gap of 0 / 100" in text
     assert "beside 1 busy process" in text and "default" in text and "vs 1 thread" in text
+    cmd_benchmark._print_env({**out, "busy": 0, "vector": big})
+    assert "N = 64, free cores: the compiled call alone vs 1 thread 1 thread 1.00x, 2 threads" \
+        in capsys.readouterr().out
     p = argparse.ArgumentParser()
     cmd_benchmark.add_arguments(p)
     assert cmd_benchmark._threads(["1", "default", "all"])[:2] == [1, 0]

@@ -44,7 +44,7 @@ the thread count, the batch size or the runner's choice.
   mean, because throughput is one: beside a busy process the parallel form stalls on every
   other call or so, and a median of its calls looks as good as one thread while the mean is
   worse; the most costly call left out, :data:`TRIM_FROM`, so that one stall of the host does
-  not send the runner to one thread for ~100 calls), the choice has a hysteresis
+  not send the runner to one thread for tens to hundreds of calls), the choice has a hysteresis
   (:data:`PARALLEL_GAIN`), and a probe confirms the choice (doubling the interval) when, with
   its call, the choice stays as it was and the call was not clearly cheaper
   (:data:`CLEARLY_CHEAPER`). The previous rule (the median of the last 5 calls, one threshold,
@@ -241,9 +241,9 @@ TRIM_FROM = 4
 """From this many calls on, a form's cost leaves out its most costly call: one stall of the
 host (a virtual CPU descheduled for a few milliseconds, measured at 5x a parallel step at
 N = 256 on free cores) otherwise lifted the parallel form's mean above the serial one's for
-the 12 calls it stayed in the window, and the runner spent ~100 calls on one thread (its
-probes, one call in 8, refill the window slowly); two or more stalls in the window, as beside
-a busy process, still count."""
+the 12 calls it stayed in the window, and the runner spent 20 to 250 calls on one thread
+(its probes, one call in 8 or rarer, refill the window slowly); two or more stalls in the
+window, as beside a busy process, still count."""
 
 
 class MemberRunner:
@@ -261,6 +261,8 @@ class MemberRunner:
             measured cost (else every large batch runs on :attr:`threads`).
         parallel_calls, calls: how many calls took the parallel form, of how many (batches
             too small for threads are not counted).
+        seconds: the wall time [s] of the calls of batches large enough for threads, in
+            either form (what ``washout-gym benchmark env`` compares with the whole step's).
     """
 
     def __init__(self, requested: int = 0,
@@ -271,6 +273,7 @@ class MemberRunner:
         self.adaptive = int(requested) <= 0 and (not raw or int(raw) <= 0)
         self.calls = 0
         self.parallel_calls = 0
+        self.seconds = 0.0
         self._recent: tuple[list[float], list[float]] = ([], [])
         self._started = False
         self._every = PROBE_EVERY[0]
@@ -291,15 +294,18 @@ class MemberRunner:
             serial(*args)                 # the common single-env case, without more checks
             return
         n = batch_threads(self.threads, batch)
-        if n <= 1:
-            serial(*args)
+        if n <= 1 or not self.adaptive:
+            t0 = self._clock()
+            if n <= 1:
+                serial(*args)
+            else:
+                self.calls += 1
+                self.parallel_calls += 1
+                numba.set_num_threads(n)
+                parallel(*args, n)
+            self.seconds += self._clock() - t0
             return
         self.calls += 1
-        if not self.adaptive:
-            self.parallel_calls += 1
-            numba.set_num_threads(n)
-            parallel(*args, n)
-            return
         use, probe = self._choice()
         t0 = self._clock()
         if use:
@@ -307,7 +313,9 @@ class MemberRunner:
             parallel(*args, n)
         else:
             serial(*args)
-        spent = (self._clock() - t0) / max(work or batch, 1.0)
+        elapsed = self._clock() - t0
+        self.seconds += elapsed
+        spent = elapsed / max(work or batch, 1.0)
         self.parallel_calls += use
         if use and not self._started:
             self._started = True          # a first parallel call starts the pool: not counted

@@ -84,6 +84,26 @@ def _print(result: dict[str, Any]) -> None:
         _print_env(result["env"])
 
 
+def _th(row: dict[str, Any]) -> str:
+    """A vector row's thread count as the tables show it."""
+    return "default" if row["threads"] == 0 else f"{row['threads']} thread" + \
+        ("s" if row["threads"] > 1 else "")
+
+
+def _print_compiled(rows: list[dict[str, Any]]) -> None:
+    """Per size, the compiled call's own speedup and share of the step (where measured)."""
+    for n in dict.fromkeys(r["num_envs"] for r in rows):
+        for pre, what in (("", "free cores"), ("busy_", "beside the busy processes")):
+            got = [r for r in rows if r["num_envs"] == n and f"{pre}compiled_share" in r]
+            if got:
+                print(f"  N = {n}, {what}: the compiled call alone vs 1 thread "
+                      + ", ".join(f"{_th(r)} {r[pre + 'compiled_vs_one_thread']:.2f}x"
+                                  for r in got)
+                      + "; its share of the step "
+                      + ", ".join(f"{_th(r)} {100 * r[pre + 'compiled_share']:.0f} %"
+                                  for r in got))
+
+
 def _print_env(e: dict[str, Any]) -> None:
     s = e["single"]
     busy = int(e.get("busy", 0))
@@ -125,6 +145,7 @@ def _print_env(e: dict[str, Any]) -> None:
                      f"{r['busy_per_member_us']:>10.2f} "
                      f"{100 * r['busy_parallel_fraction']:>7.0f}% {vs}")
         print(line)
+    _print_compiled(e["vector"])
     if paired:
         print(f"  (vs 1 thread: the rates of {bm.SLICES[0]} interleaved slices of "
               f"~{bm.SLICES[1]:g} s per thread count, the order reversed every other slice; "

@@ -257,18 +257,26 @@ SLICES = (24, 0.05)
 about this many seconds each."""
 
 
-def interleaved_rates(runs: list[Callable[[int], int]], steps: list[int], slices: int,
-                      clock: Callable[[], float] = time.perf_counter) -> list[float]:
-    """Items per second of each of ``runs`` (``run(n) -> items``) over ``slices`` rounds of
-    ``run(steps[i])`` each, in turn (the order reversed every other round): a change of the
-    machine's speed slower than one round falls on all of them alike. ``clock``: the timer
-    [s]."""
+def interleaved(runs: list[Callable[[int], int]], steps: list[int], slices: int,
+                clock: Callable[[], float] = time.perf_counter
+                ) -> tuple[list[int], list[float]]:
+    """The items and the seconds of each of ``runs`` (``run(n) -> items``) over ``slices``
+    rounds of ``run(steps[i])`` each, in turn (the order reversed every other round): a change
+    of the machine's speed slower than one round falls on all of them alike. ``clock``: the
+    timer [s]."""
     items, spent = [0] * len(runs), [0.0] * len(runs)
     for k in range(slices):
         for i in (range(len(runs)) if k % 2 == 0 else reversed(range(len(runs)))):
             t0 = clock()
             items[i] += runs[i](steps[i])
             spent[i] += clock() - t0
+    return items, spent
+
+
+def interleaved_rates(runs: list[Callable[[int], int]], steps: list[int], slices: int,
+                      clock: Callable[[], float] = time.perf_counter) -> list[float]:
+    """Items per second of each of ``runs`` over :func:`interleaved` slices."""
+    items, spent = interleaved(runs, steps, slices, clock)
     return [n / t for n, t in zip(items, spent)]
 
 
@@ -280,8 +288,12 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
     best of each kept (so the thread counts are compared under the same load);
     ``parallel_fraction``: the share of its calls that ran on several threads. With 1 among
     ``threads``, ``vs_one_thread``: the row's rate over one thread's, both measured in
-    :data:`SLICES` interleaved slices (:func:`interleaved_rates`; the ratio of the best rates
-    can pair a fast minute of the machine with a slow one)."""
+    :data:`SLICES` interleaved slices (:func:`interleaved`; the ratio of the best rates can
+    pair a fast minute of the machine with a slow one), and from the same slices
+    ``compiled_vs_one_thread``, the same ratio for the compiled call alone (its
+    :class:`~washout_gym.envs.physics.jit.MemberRunner`'s time), and ``compiled_share``, the
+    compiled call's share of the row's step time (the rest is the Python around it, which
+    runs on one thread)."""
     rows = []
     for N in batches:
         run_c = _cartpole_vector_runner(N)
@@ -292,19 +304,24 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
             for i, run in enumerate(runs):
                 best[i] = max(best[i], rate(run, seconds))
             best_c = max(best_c, rate(run_c, seconds))
-        vs: list[float | None] = [None] * len(threads)
+        paired: list[dict[str, float]] = [{} for _ in threads]
         if 1 in threads:
-            got = interleaved_rates(runs, [max(1, int(b * SLICES[1] / N)) for b in best],
-                                    SLICES[0])
-            vs = [g / got[threads.index(1)] for g in got]
-        for th, rv, r, v in zip(threads, best, runners, vs):
-            row = {"num_envs": N, "threads": th, "washout_agent_steps_per_s": rv,
-                   "cartpole_vector_steps_per_s": best_c, "ratio": rv / best_c,
-                   "per_member_us": 1e6 / rv, "actions": actions,
-                   "parallel_fraction": r.parallel_calls / max(r.calls, 1)}
-            if v is not None:
-                row["vs_one_thread"] = v
-            rows.append(row)
+            before = [r.seconds for r in runners]
+            items, spent = interleaved(runs, [max(1, int(b * SLICES[1] / N)) for b in best],
+                                       SLICES[0])
+            compiled = [r.seconds - b for r, b in zip(runners, before)]
+            j = threads.index(1)
+            for i, p in enumerate(paired):
+                p["vs_one_thread"] = (items[i] / spent[i]) / (items[j] / spent[j])
+                if compiled[i] > 0 and compiled[j] > 0:   # batches large enough for threads
+                    p["compiled_vs_one_thread"] = (items[i] / compiled[i]) / \
+                        (items[j] / compiled[j])
+                    p["compiled_share"] = compiled[i] / spent[i]
+        for th, rv, r, p in zip(threads, best, runners, paired):
+            rows.append({"num_envs": N, "threads": th, "washout_agent_steps_per_s": rv,
+                         "cartpole_vector_steps_per_s": best_c, "ratio": rv / best_c,
+                         "per_member_us": 1e6 / rv, "actions": actions,
+                         "parallel_fraction": r.parallel_calls / max(r.calls, 1), **p})
     return rows
 
 
@@ -556,7 +573,8 @@ def ppo_env_share(total_steps: int, config: str = "train/ppo.yaml",
 
 BUSY_KEYS = {"single": ("washout_agent_steps_per_s", "cartpole_steps_per_s", "ratio"),
              "vector": ("washout_agent_steps_per_s", "cartpole_vector_steps_per_s", "ratio",
-                        "per_member_us", "parallel_fraction", "vs_one_thread")}
+                        "per_member_us", "parallel_fraction", "vs_one_thread",
+                        "compiled_vs_one_thread", "compiled_share")}
 """The figures a ``busy`` run adds (as ``busy_<key>``) to the single-env and vector rows."""
 
 
