@@ -232,9 +232,9 @@ def test_default_threads_ride_out_short_stalls(monkeypatch) -> None:
 
 def test_default_threads_ride_out_one_long_stall_of_the_host(monkeypatch) -> None:
     """Free cores (the parallel form 1.5x cheaper), and every 200 parallel calls the host
-    stalls one of them 4.7x and the next two 2.4x (measured at N = 256 in this VM): the runner
-    stays on threads (leaving out the window's most costly call; with the plain mean it went
-    to one thread for ~100 calls after each such burst, 13 % of the calls in all)."""
+    stalls one of them 4.7x and the next two 2.4x (the pattern a log of the runner showed at
+    N = 256 in this VM): the runner stays on threads (leaving out the window's most costly
+    call; with the plain mean it ran 63 % of these calls in parallel)."""
     def cost(form: str, k: int) -> float:
         if form == "serial":
             return 1.5

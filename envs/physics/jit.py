@@ -239,11 +239,12 @@ so, and a median of its calls looks as good as one thread while the mean is wors
 
 TRIM_FROM = 4
 """From this many calls on, a form's cost leaves out its most costly call: one stall of the
-host (a virtual CPU descheduled for a few milliseconds, measured at 5x a parallel step at
-N = 256 on free cores) otherwise lifted the parallel form's mean above the serial one's for
-the 12 calls it stayed in the window, and the runner spent 20 to 250 calls on one thread
-(its probes, one call in 8 or rarer, refill the window slowly); two or more stalls in the
-window, as beside a busy process, still count."""
+host (a virtual CPU descheduled for a few milliseconds, several times a parallel step at
+N = 256) otherwise lifted the parallel form's mean above the serial one's for the 12 calls it
+stayed in the window, and the runner spent tens to hundreds of calls on one thread (its
+probes, one call in 8 or rarer, refill the window slowly); two or more stalls in the window,
+as beside a busy process, still count (``tests/test_core.py`` replays both on a fake
+clock)."""
 
 
 class MemberRunner:

@@ -254,7 +254,7 @@ def _vector_runner(N: int, threads: int, actions: str,
 
 SLICES = (24, 0.05)
 """``vs_one_thread`` (:func:`bench_vector`): this many interleaved slices per thread count, of
-about this many seconds each."""
+about this many seconds each (at most a measurement's ``seconds``)."""
 
 
 def interleaved(runs: list[Callable[[int], int]], steps: list[int], slices: int,
@@ -307,7 +307,8 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
         paired: list[dict[str, float]] = [{} for _ in threads]
         if 1 in threads:
             before = [r.seconds for r in runners]
-            items, spent = interleaved(runs, [max(1, int(b * SLICES[1] / N)) for b in best],
+            slice_s = min(SLICES[1], seconds)         # a short benchmark, short slices
+            items, spent = interleaved(runs, [max(1, int(b * slice_s / N)) for b in best],
                                        SLICES[0])
             compiled = [r.seconds - b for r, b in zip(runners, before)]
             j = threads.index(1)
