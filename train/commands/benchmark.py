@@ -147,8 +147,9 @@ def _print_env(e: dict[str, Any]) -> None:
         print(line)
     _print_compiled(e["vector"])
     if paired:
+        slice_s = next(r["slice_s"] for r in e["vector"] if "slice_s" in r)
         print(f"  (vs 1 thread: the rates of {bm.SLICES[0]} interleaved slices of "
-              f"~{bm.SLICES[1]:g} s per thread count, the order reversed every other slice; "
+              f"~{slice_s:g} s per thread count, the order reversed every other slice; "
               f"the other columns: the best of the rounds)")
     if "parallel_region_us" in e:
         w = e["parallel_region_us"]

@@ -314,6 +314,7 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
             j = threads.index(1)
             for i, p in enumerate(paired):
                 p["vs_one_thread"] = (items[i] / spent[i]) / (items[j] / spent[j])
+                p["slice_s"] = slice_s
                 if compiled[i] > 0 and compiled[j] > 0:   # batches large enough for threads
                     p["compiled_vs_one_thread"] = (items[i] / compiled[i]) / \
                         (items[j] / compiled[j])
