@@ -464,17 +464,19 @@ class _StepTally:
 
     def __init__(self, counters: Any) -> None:
         self.counters = counters
-        self.calls, self.seconds = 0, 0.0
+        self.calls, self.seconds, self.last = 0, 0.0, 0.0
         self.counted, self.instructions, self.cycles = 0, 0, 0
 
     def time(self, fn: Callable[[], Any]) -> Any:
-        """``fn()``, timed and counted."""
+        """``fn()``, timed (``last``: its seconds; the counters' own calls are outside) and
+        counted."""
         c = self.counters
         if c is not None:
             c.reset()
         t0 = time.perf_counter()
         r = fn()
-        self.seconds += time.perf_counter() - t0
+        self.last = time.perf_counter() - t0
+        self.seconds += self.last
         self.calls += 1
         got = c.read() if c is not None else None
         if got is not None:                   # None: time-shared counters, not counted
@@ -536,9 +538,8 @@ def ppo_env_share(total_steps: int, config: str = "train/ppo.yaml",
         step_async(actions)
 
     def timed_step() -> Any:
-        t0 = time.perf_counter()
         r = in_loop.time(step_wait)
-        spent[0] += time.perf_counter() - t0
+        spent[0] += in_loop.last              # the step alone, not the counters' reads
         return r
 
     def timed_reset() -> Any:
