@@ -183,9 +183,9 @@ def test_the_population_scorer_is_benchmarked_on_the_search_env(capsys) -> None:
         bm.bench_population(0, 3, 0.01)
 
 
-def test_interleaved_rates_take_turns_and_sum_each_side() -> None:
-    """The slices take turns (reversed every other round) and each side's rate is its items
-    over its own time (a fake clock: b's items cost twice a's)."""
+def test_interleaved_slices_take_turns_and_sum_each_side() -> None:
+    """The slices take turns (reversed every other round) and each side's items and time are
+    summed over its own slices (a fake clock)."""
     now = [0.0]
     seen: list[str] = []
 
@@ -196,10 +196,11 @@ def test_interleaved_rates_take_turns_and_sum_each_side() -> None:
             return n
         return go
 
-    a, b = bm.interleaved_rates([run("a", 1e-4), run("b", 2e-4)], [20, 10], 4,
-                                clock=lambda: now[0])
+    items, spent = bm.interleaved([run("a", 1e-4), run("b", 2e-4)], [20, 10], 4,
+                                  clock=lambda: now[0])
     assert seen == ["a", "b", "b", "a", "a", "b", "b", "a"]
-    assert a == pytest.approx(1e4) and b == pytest.approx(5e3)
+    assert items == [80, 40]
+    assert spent == pytest.approx([8e-3, 8e-3])       # b's items cost twice a's
 
 
 @pytest.mark.filterwarnings("ignore:You have specified a mini-batch size")  # 2 members' rollout

@@ -127,7 +127,6 @@ def _print_env(e: dict[str, Any]) -> None:
         head += f" | {'busy: vector':>13} {'CartPole':>10} {'ratio':>8} {'us/member':>10} " \
                 f"{'parallel':>8} {'vs 1 thread':>11}"
     print(head)
-    one = {r["num_envs"]: r for r in e["vector"] if r["threads"] == 1}
     for r in e["vector"]:
         th = "default" if r["threads"] == 0 else str(r["threads"])
         line = (f"{r['num_envs']:>6} {th:>7} {r['washout_agent_steps_per_s']:>19,.0f}"
@@ -136,10 +135,9 @@ def _print_env(e: dict[str, Any]) -> None:
         if paired:
             line += f" {r['vs_one_thread']:>10.2f}x" if "vs_one_thread" in r else f"{'':>12}"
         if busy:
-            base = one.get(r["num_envs"])
-            key = "busy_washout_agent_steps_per_s"
+            # with 1 among the thread counts (the interleaved slices); else blank
             vs = f"{r['busy_vs_one_thread']:>10.2f}x" if "busy_vs_one_thread" in r else \
-                (f"{r[key] / base[key]:>10.2f}x" if base else f"{'':>11}")
+                f"{'':>11}"
             line += (f" | {r['busy_washout_agent_steps_per_s']:>13,.0f} "
                      f"{r['busy_cartpole_vector_steps_per_s']:>10,.0f} {r['busy_ratio']:>8.4f} "
                      f"{r['busy_per_member_us']:>10.2f} "

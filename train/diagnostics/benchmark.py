@@ -273,13 +273,6 @@ def interleaved(runs: list[Callable[[int], int]], steps: list[int], slices: int,
     return items, spent
 
 
-def interleaved_rates(runs: list[Callable[[int], int]], steps: list[int], slices: int,
-                      clock: Callable[[], float] = time.perf_counter) -> list[float]:
-    """Items per second of each of ``runs`` over :func:`interleaved` slices."""
-    items, spent = interleaved(runs, steps, slices, clock)
-    return [n / t for n, t in zip(items, spent)]
-
-
 def bench_vector(batches: list[int], threads: list[int], seconds: float,
                  actions: str = "random", repeats: int = 2) -> list[dict[str, Any]]:
     """Agent steps per second of the native vector env (``sim.threads`` each of ``threads``;
