@@ -81,8 +81,11 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
     assert out["busy"] == 1 and out["busy_cores_free"] > 0
     assert list(out["parallel_region_us"]) == ["0", "100", "1000", "5000"]
     assert all(v > 0 for v in out["parallel_region_us"].values())
+    assert set(out["construction_s"]) == {"cold", "warm"}
+    assert all(v > 0 for v in out["construction_s"].values())
     cmd_benchmark._print_env(out)
     text = capsys.readouterr().out
+    assert "building a vector env of 256 members: " in text and "again in the same" in text
     assert "an empty parallel region over all threads, after an idle gap of 0 / 100" in text
     assert "beside 1 busy process" in text and "default" in text and "vs 1 thread" in text
     cmd_benchmark._print_env({**out, "busy": 0, "vector": big})

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from washout_gym.envs.scenarios import memo
 from washout_gym.envs.util.io import atomic_write_bytes
 
 Array = NDArray[np.float64]
@@ -178,10 +179,19 @@ def _is_file(lib: Any, name: str) -> bool:
 
 
 def _samples(lib: Any, name: str, dt: float) -> Array:
-    """``(n, 6)`` samples of one scenario resampled to ``dt``: f [m/s²] then omega [rad/s]."""
+    """``(n, 6)`` read-only samples of one scenario resampled to ``dt``: f [m/s²] then omega
+    [rad/s] (a synthetic scenario's from the process-wide memo, :mod:`.memo`, when there)."""
+    key = lib.memo_key(name)
+    if key is not None:
+        got = memo.SAMPLES.get(memo.samples_key(key, dt))
+        if got is not None:
+            return got
     sc = lib.get(name).resample(dt)
-    return np.concatenate([np.asarray(sc.specific_force, dtype=np.float64),
-                           np.asarray(sc.angular_rate, dtype=np.float64)], axis=1)
+    out = _frozen(np.concatenate([np.asarray(sc.specific_force, dtype=np.float64),
+                                  np.asarray(sc.angular_rate, dtype=np.float64)], axis=1))
+    if key is not None:
+        memo.SAMPLES.put(memo.samples_key(key, dt), out, out.nbytes)
+    return out
 
 
 def _write_mapped(path: Path, names: list[str], parts: dict[str, Array]) -> Array:

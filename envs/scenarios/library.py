@@ -37,8 +37,9 @@ from washout_gym.envs.config.env import FAMILY_SPLITS, SCENARIO_SPLITS, SPLITS
 from washout_gym.envs.config.paths import resolve_path
 from washout_gym.envs.scenarios import dryden as dryden_mod
 from washout_gym.envs.scenarios import jsbsim_flight as jsb
+from washout_gym.envs.scenarios import memo
 from washout_gym.envs.scenarios import synthetic as syn
-from washout_gym.envs.scenarios.cache import ScenarioCache
+from washout_gym.envs.scenarios.cache import ScenarioCache, cache_key
 from washout_gym.envs.scenarios.record import Scenario
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S, read_recording
 from washout_gym.envs.util.errors import ConfigError, ScenarioError
@@ -334,23 +335,56 @@ class ScenarioLibrary:
             self._built[name] = sc
         return sc
 
+    def memo_key(self, name: str) -> str | None:
+        """The key of scenario ``name`` in the process-wide memo (:mod:`.memo`): a synthetic
+        scenario's digest of what it is made from; a JSBSim flight's, its cache entry's key
+        and that file's identity (path, size, modification time), or None while the entry is
+        not on disk; None for a recording file, which is read each time."""
+        e = self.entry(name)
+        if e.generator == "file":
+            return None
+        if e.source == "synthetic":
+            return memo.synthetic_key(self.library_seed, self.synthetic_dt, e.name, e.family,
+                                      e.generator, e.variant, e.seed, e.params)
+        key = cache_key(self._flight(e)[1])
+        p = self.cache.path(e.name, key)
+        try:
+            st = p.stat()
+        except OSError:
+            return None
+        return memo.flight_key(key, e.family, str(p.resolve()), st.st_size, st.st_mtime_ns)
+
+    def _flight(self, e: Entry) -> tuple[dict[str, Any], dict[str, Any]]:
+        """A JSBSim entry's drawn parameters and the parts of its cache key."""
+        assert e.seed is not None
+        rng = _rng(self.library_seed, e.family, e.variant, e.seed)
+        drawn = jsb.draw_params(e.variant, e.params, rng)
+        parts = {"aircraft": _profile_dict(self.aircraft[e.generator]), "manoeuvre": e.variant,
+                 "params": drawn, "seed": e.seed, "jsbsim": jsb.jsbsim_version(),
+                 "name": e.name}
+        return drawn, parts
+
     def _make(self, e: Entry) -> Scenario:
         if e.generator == "file":
             assert e.path is not None
             return read_recording(e.path, min_duration_s=self.min_duration_s, name=e.name,
                                   family=e.family)
         if e.source == "synthetic":
+            key = self.memo_key(e.name)
+            assert key is not None
+            got = memo.SCENARIOS.get(key)
+            if got is not None:
+                return got
             seed = e.seed if e.seed is not None else 0
             rng = _rng(self.library_seed, e.family, e.variant, seed)
             fn = dryden_mod.dryden if e.generator == "dryden" else syn.GENERATORS[e.generator]
             sc = fn(e.name, e.family, e.variant, rng, e.params, self.synthetic_dt)
-            return sc.replace(params={**sc.params, "generator": e.generator, "seed": e.seed})
+            sc = sc.replace(params={**sc.params, "generator": e.generator, "seed": e.seed})
+            memo.SCENARIOS.put(key, sc, sc.nbytes)
+            return sc
         ac = self.aircraft[e.generator]
         assert e.seed is not None
-        rng = _rng(self.library_seed, e.family, e.variant, e.seed)
-        drawn = jsb.draw_params(e.variant, e.params, rng)
-        parts = {"aircraft": _profile_dict(ac), "manoeuvre": e.variant, "params": drawn,
-                 "seed": e.seed, "jsbsim": jsb.jsbsim_version(), "name": e.name}
+        drawn, parts = self._flight(e)
         seed = int(e.seed)
 
         def make() -> Scenario:

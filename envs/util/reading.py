@@ -19,12 +19,15 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import copy
 import dataclasses
 import json
 import math
 import os
 import re
+import threading
 import zipfile
+from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -406,6 +409,13 @@ def parse_yaml(text: str, where: str, error: ErrorType) -> Any:
     """Strict, bounded YAML: safe tags only, no duplicate keys, at most ``yaml_values``
     values after alias expansion, nesting within the interpreter's limits."""
     lim = current_limits()
+    key = (text, lim)
+    with _PARSED_LOCK:
+        hit = _PARSED.get(key)
+        if hit is not None:
+            _PARSED.move_to_end(key)
+    if hit is not None:
+        return copy.deepcopy(hit)
     try:
         data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
     except RecursionError:
@@ -423,7 +433,21 @@ def parse_yaml(text: str, where: str, error: ErrorType) -> Any:
     if nesting_depth(data, lim.json_depth + 1) > lim.json_depth:
         raise error(f"{where}: YAML nested more than {lim.json_depth} levels deep "
                     f"{_hint('json_depth')}")
+    if len(text) <= _PARSED_TEXT_CHARS:
+        with _PARSED_LOCK:
+            _PARSED[key] = copy.deepcopy(data)
+            while len(_PARSED) > _PARSED_ITEMS:
+                _PARSED.popitem(last=False)
     return data
+
+
+_PARSED: OrderedDict[tuple[str, ReadLimits], Any] = OrderedDict()
+"""Documents :func:`parse_yaml` accepted, by their text and the limits in force (the config
+files an env construction reads are parsed once per process: the scenario library's took
+~0.1 s each time); each caller gets its own deep copy."""
+_PARSED_LOCK = threading.Lock()
+_PARSED_ITEMS = 64
+_PARSED_TEXT_CHARS = 1 << 20
 
 
 def _yaml_message(exc: yaml.YAMLError) -> str:

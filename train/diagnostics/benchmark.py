@@ -574,6 +574,24 @@ BUSY_KEYS = {"single": ("washout_agent_steps_per_s", "cartpole_steps_per_s", "ra
 """The figures a ``busy`` run adds (as ``busy_<key>``) to the single-env and vector rows."""
 
 
+def construction_seconds(num_envs: int = 256) -> dict[str, float]:
+    """Wall time [s] of building a native vector env of ``num_envs`` members of the default
+    config: ``cold`` with the process's scenario memo emptied first (:mod:`~washout_gym.envs.
+    scenarios.memo`: every synthetic scenario generated, every JSBSim flight read from the
+    scenario cache, all resampled), then ``warm``, the same construction again."""
+    from washout_gym.envs.scenarios import memo
+    from washout_gym.envs.vector_env import WashoutTuningVectorEnv
+
+    memo.SCENARIOS.clear()
+    memo.SAMPLES.clear()
+    out = {}
+    for kind in ("cold", "warm"):
+        t0 = time.perf_counter()
+        WashoutTuningVectorEnv(num_envs=num_envs)
+        out[kind] = time.perf_counter() - t0
+    return out
+
+
 def bench_env(batches: list[int], threads: list[int], seconds: float, ppo_steps: int,
               actions: str = "random", ppo_config: str = "train/ppo.yaml",
               ppo_envs: int | None = None, repeats: int = 2, busy: int = 0,
@@ -585,11 +603,13 @@ def bench_env(batches: list[int], threads: list[int], seconds: float, ppo_steps:
     (:class:`BusyProcesses`, ended before this returns): each row gains ``busy_<key>`` for
     the keys of :data:`BUSY_KEYS`, and the mapping ``busy`` (the count) and
     ``busy_cores_free``. ``population`` ``(K, S)``: also ``population``
-    (:func:`bench_population`). ``parallel_region_us``: :func:`parallel_region_us`."""
+    (:func:`bench_population`). ``parallel_region_us``: :func:`parallel_region_us`.
+    ``construction_s``: :func:`construction_seconds`."""
     out: dict[str, Any] = {"single": bench_single(seconds, actions, repeats),
                            "vector": bench_vector(batches, threads, seconds, actions, repeats),
                            "cores_free": cores_free(max(threads) or max_threads()),
-                           "parallel_region_us": parallel_region_us()}
+                           "parallel_region_us": parallel_region_us(),
+                           "construction_s": construction_seconds()}
     if busy > 0:
         with BusyProcesses(busy):
             single = bench_single(seconds, actions, repeats)

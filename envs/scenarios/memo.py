@@ -1,0 +1,146 @@
+"""A process-wide memo of the scenarios an env's bank reads, so that building a second
+environment (a benchmark's, a test's, an evaluation's) does not generate, read and resample them
+again.
+
+Every env construction builds its scenario bank: for the default training pool that is 120
+synthetic scenarios generated (Dryden gusts, sines, steps, ...) and 42 JSBSim flights read from
+the scenario cache, each validated and resampled to the sim step, about 2 s of a 3 s
+construction; a process that built several envs paid it each time.
+
+- A synthetic scenario is a pure function of its library entry (name, family, generator,
+  variant, seed, parameters), the library seed and the synthesis step: :func:`synthetic_key`
+  digests exactly those, and :data:`SCENARIOS` holds the built
+  :class:`~.record.Scenario` (its arrays are read-only).
+- A JSBSim flight is its scenario-cache entry (:mod:`.cache`): :func:`flight_key` digests the
+  entry's key and the entry file's path, size and modification time, so an entry written
+  again (regenerated after damage) is read again. The built flight itself is not memoised:
+  :meth:`~.library.ScenarioLibrary.get` loads (and checks) the entry as before.
+- :data:`SAMPLES` holds either kind's ``(n, 6)`` read-only samples at a sim step.
+
+A recording file is never memoised: it is read and validated each time (it may have been
+edited).
+
+Size: each memo holds at most :data:`MAX_BYTES` of arrays (least recently used dropped
+first); ``$WASHOUT_GYM_MEMO_MB`` sets the bound in MiB (0 turns the memo off).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import threading
+from collections import OrderedDict
+from typing import Any
+
+MEMO_ENV = "WASHOUT_GYM_MEMO_MB"
+"""Environment variable: the bound of each memo [MiB]; 0 turns it off."""
+
+MAX_BYTES = 512 * 2**20
+"""Default bound of each memo [bytes] (the default training pool's scenarios take ~40 MB built
+and ~33 MB as samples at 0.01 s)."""
+
+VERSION = "memo/1"
+"""Part of every key; bump it when what a key covers changes."""
+
+
+def _bound() -> int:
+    raw = os.environ.get(MEMO_ENV, "").strip()
+    if not raw:
+        return MAX_BYTES
+    try:
+        mb = float(raw)
+    except ValueError:
+        raise ValueError(f"${MEMO_ENV}={raw!r}: expected a number of MiB >= 0 (0 turns the "
+                         f"scenario memo off)") from None
+    if not mb >= 0.0:
+        raise ValueError(f"${MEMO_ENV}={raw!r}: expected a number of MiB >= 0 (0 turns the "
+                         f"scenario memo off)")
+    return int(mb * 2**20)
+
+
+class Memo:
+    """A thread-safe least-recently-used map from keys to values with a size in bytes, bounded
+    by the sum of the sizes (``$WASHOUT_GYM_MEMO_MB``, read at each :meth:`put`).
+
+    Attributes:
+        hits, misses: lookups answered and not answered.
+    """
+
+    def __init__(self) -> None:
+        self._items: OrderedDict[str, tuple[Any, int]] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()
+        self.hits = 0
+        self.misses = 0
+
+    def get(self, key: str) -> Any:
+        """The value stored under ``key`` (now the most recently used), or None."""
+        with self._lock:
+            item = self._items.get(key)
+            if item is None:
+                self.misses += 1
+                return None
+            self._items.move_to_end(key)
+            self.hits += 1
+            return item[0]
+
+    def put(self, key: str, value: Any, nbytes: int) -> None:
+        """Store ``value`` (of ``nbytes``) under ``key``, dropping the least recently used
+        entries beyond the bound (a value larger than the bound is not stored)."""
+        bound = _bound()
+        with self._lock:
+            old = self._items.pop(key, None)
+            if old is not None:
+                self._bytes -= old[1]
+            if nbytes > bound:
+                return
+            self._items[key] = (value, nbytes)
+            self._bytes += nbytes
+            while self._bytes > bound:
+                _, (_, n) = self._items.popitem(last=False)
+                self._bytes -= n
+
+    def clear(self) -> None:
+        """Forget every entry (and the counts)."""
+        with self._lock:
+            self._items.clear()
+            self._bytes = 0
+            self.hits = self.misses = 0
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    @property
+    def nbytes(self) -> int:
+        """The sizes of the entries held [bytes]."""
+        return self._bytes
+
+
+SCENARIOS = Memo()
+"""Built synthetic scenarios by :func:`synthetic_key`."""
+
+SAMPLES = Memo()
+"""``(n, 6)`` read-only samples (specific force [m/s²], then angular rate [rad/s]) of a
+synthetic scenario resampled to a sim step, by :func:`samples_key`."""
+
+
+def synthetic_key(library_seed: int, synthetic_dt: float, name: str, family: str,
+                  generator: str, variant: str, seed: int | None, params: Any) -> str:
+    """The digest of everything a synthetic scenario is made from (its parameters by their
+    ``repr``: frozen dataclasses of numbers, tuples and dicts, whose floats ``repr`` writes
+    exactly)."""
+    text = repr((VERSION, int(library_seed), float(synthetic_dt).hex(), name, family,
+                 generator, variant, seed, params))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def flight_key(cache_key: str, family: str, path: str, size: int, mtime_ns: int) -> str:
+    """The key of a JSBSim flight's samples: its cache entry's key and the entry file's
+    identity, so that an entry written again (regenerated after damage) is read again."""
+    text = repr((VERSION, "jsbsim", cache_key, family, path, int(size), int(mtime_ns)))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def samples_key(scenario_key: str, dt: float) -> str:
+    """The key of a scenario's samples resampled to ``dt`` [s]."""
+    return f"{scenario_key}@{float(dt).hex()}"
