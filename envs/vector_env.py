@@ -131,6 +131,11 @@ class WashoutTuningVectorEnv(VectorEnv):
         self._autoreset = terminated | truncated
         return obs, reward, terminated, truncated, info
 
+    def resets_pending(self) -> NDArray[np.bool_]:
+        """``(num_envs,)`` the members whose episode ended in the last step, which the next
+        :meth:`step` resets (a copy)."""
+        return self._autoreset.copy()
+
     def cancel_autoreset(self) -> None:
         """Forget which members' episodes ended in the last step, so the next :meth:`step`
         resets none of them (for diagnostics that put the batch back to a copied state)."""

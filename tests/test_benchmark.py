@@ -108,6 +108,7 @@ def test_stage_prefixes_run_the_chain_itself() -> None:
     from washout_gym.envs.vector_env import WashoutTuningVectorEnv
     from washout_gym.train.diagnostics.stage_profile import (
         STAGES,
+        as_run_members,
         format_stages,
         prefix_members,
         profile_stages,
@@ -132,8 +133,25 @@ def test_stage_prefixes_run_the_chain_itself() -> None:
         np.testing.assert_allclose(cs[field], ref[field], rtol=1e-12, atol=0.0)
     np.testing.assert_allclose(cs["base"]["pose"], ref["base"]["pose"], rtol=1e-12, atol=0.0)
     np.testing.assert_allclose(es["interval"]["sums"], acc["sums"], rtol=1e-12, atol=0.0)
+    # the loop timed as "as the env runs" is the same chain with the same sums
+    run_cs, run_es = core.state.copy(), b.state.copy()
+    run_es["k"] = 0
+    run_es["interval"] = new_sums(3)
+    as_run_members(core.model, run_cs, run_es, b.bank.data, b.shadow, n)
+    assert run_cs["step"].tobytes() == cs["step"].tobytes()
+    assert run_cs["base"]["pose"].tobytes() == cs["base"]["pose"].tobytes()
+    assert run_es["interval"]["sums"].tobytes() == es["interval"]["sums"].tobytes()
+    assert (run_es["k"] == n).all()
+    # pending autoresets: after a member's last step, until the next step resets it
+    short = WashoutTuningVectorEnv(num_envs=2, sim={"threads": 1}, max_episode_steps=2)
+    short.reset(seed=0)
+    flags = []
+    for _ in range(3):
+        short.step(np.zeros((2, 15), dtype=np.float32))
+        flags.append(short.resets_pending().tolist())
+    assert flags == [[False, False], [True, True], [False, False]]
     p = profile_stages(8, agent_steps=2, repeats=1)
-    assert list(p["sim_step_ns"]) == list(STAGES)
+    assert list(p["sim_step_ns"]) == list(STAGES) and p["sim_step_as_run_ns"] > 0
     assert list(p["agent_step_ns"]) == ["sim_steps", "compiled_rest", "action_check", "python"]
     assert p["agent_step_total_ns"] > 0
     text = format_stages(p)

@@ -25,10 +25,18 @@ costs, the measure of what fusing or hoisting inside it can gain.
 :func:`~washout_gym.envs.cue_features.tabulate_into`: their per-agent-step read is now part
 of the compiled rest.)
 
+The prefixes are the stages in a loop of their own (it cycles over the episode's rows); the
+env runs the same chain in the agent step's loop (:func:`as_run_members`: the rows held at
+the scenario's end, the shadow drive's sum, and the motion-command stage, which the prefixes
+leave out). That loop, timed alone, is the line "as the env runs" per sim step, and its cost
+is what the agent-step parts count as the sim steps: the two can differ by more than the
+prefixes' spread, since the compiler inlines and schedules the two loops differently.
+
 Per agent step (per member) it also times the rest of the one compiled call (parameter
 mapping, reward, info row, signals and observation: the whole compiled step minus its sim
-steps), the action check (:meth:`~washout_gym.envs.episodes.EpisodeBatch.validate_actions`)
-and the Python around the compiled call in the vector env's ``step``.
+steps as run), the action check
+(:meth:`~washout_gym.envs.episodes.EpisodeBatch.validate_actions`) and the Python around the
+compiled call in the vector env's ``step``.
 
 Timings are the best of ``repeats`` short runs (two agent steps of every member by default,
 from a freshly copied state, the copy untimed) on one thread, interleaved, so that other
@@ -54,8 +62,15 @@ from typing import Any
 import numpy as np
 
 from washout_gym.envs.episodes import EPISODE, EPISODE_MODEL, INFO_COLUMNS, agent_step_members
-from washout_gym.envs.physics.jit import I8, R2, Record, kernel, records
-from washout_gym.envs.physics.kernels import CORE, CORE_MODEL, STEP, TRACE_SIZE, _min_margin
+from washout_gym.envs.physics.jit import A1, I8, R2, Record, kernel, records
+from washout_gym.envs.physics.kernels import (
+    CORE,
+    CORE_MODEL,
+    STEP,
+    TRACE_SIZE,
+    _min_margin,
+    step_1,
+)
 from washout_gym.envs.physics.metrics import accumulate_1
 from washout_gym.envs.physics.motion_base import base_step_1, cab_cues_step_1
 from washout_gym.envs.physics.perception import vestibular_step_1
@@ -78,6 +93,10 @@ WARMUP = 300
 """Agent steps of random actions before the profiled state is copied (module docstring):
 several episode lengths of the members' scenarios at the default config, so that members are
 spread over their episodes (autoresets included) as in a long run."""
+
+_SETTLE = 50
+"""At most this many agent steps more after :data:`WARMUP`, until no member waits for its
+autoreset (:func:`profile_stages`)."""
 
 
 @kernel()
@@ -111,7 +130,33 @@ def _prefix_1(m: Record, m_free: Record, r: Record, em: Record, e: Record, bank:
                          _min_margin(out))
 
 
+@kernel()
+def _as_run_1(m: Record, r: Record, e: Record, bank: Any, shadow: Any,
+              n: int) -> None:  # pragma: no cover - compiled
+    """``n`` sim steps of one member as the agent step runs them
+    (:func:`~washout_gym.envs.episodes.agent_step_members`: the whole chain,
+    :func:`~washout_gym.envs.physics.kernels.step_1` with its sums, on the episode's rows,
+    the last one held past its end, and the shadow drive's sum), without the rest of the
+    agent step."""
+    last = e.start + e.length - 1
+    k0 = e.k
+    for j in range(n):
+        k = min(e.start + k0 + j, last)
+        step_1(m, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5],
+               e.interval)
+        e.shadow += shadow[k]
+    e.k = k0 + n
+
+
 _MODELS, _CORES = records(CORE_MODEL), records(CORE)
+
+
+@kernel((_MODELS, _CORES, records(EPISODE), R2, A1, I8))
+def as_run_members(cm: np.ndarray, cs: np.ndarray, es: np.ndarray, bank: Any, shadow: Any,
+                   n: int) -> None:  # pragma: no cover - compiled
+    """:func:`_as_run_1` for every member, on one thread."""
+    for b in range(cs.shape[0]):
+        _as_run_1(cm[0], cs[b], es[b], bank, shadow, n)
 
 
 @kernel((_MODELS, _MODELS, _CORES, records(EPISODE_MODEL), records(EPISODE), R2, I8, I8))
@@ -154,14 +199,18 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     """The per-stage costs of the module docstring for a native vector env of ``num_envs``
     members (config ``overrides`` as the env takes them; one thread), as a JSON-ready mapping:
     ``sim_step_ns`` ``{stage: ns per member and sim step}``, ``sim_step_total_ns`` (the whole
-    prefix), ``agent_step_ns`` ``{part: ns per member and agent step}`` (``sim_steps``:
-    ``substeps`` times the total; ``compiled_rest``; ``action_check``; ``python``) and
-    ``agent_step_total_ns`` (the vector env's ``step``), with ``num_envs``, ``substeps``,
-    ``agent_steps`` (each timing's length), ``repeats``, ``warmup`` (agent steps of random
-    actions before the state is copied) and ``guard_fraction`` (the share of the profiled
+    prefix), ``sim_step_as_run_ns`` (the chain in the agent step's loop,
+    :func:`as_run_members`), ``agent_step_ns`` ``{part: ns per member and agent step}``
+    (``sim_steps``: ``substeps`` times the sim step as run; ``compiled_rest``;
+    ``action_check``; ``python``) and ``agent_step_total_ns`` (the vector env's ``step``),
+    with ``num_envs``, ``substeps``, ``agent_steps`` (each timing's length), ``repeats``,
+    ``warmup`` (agent steps of random actions before the state is copied: ``warmup`` and as
+    many more, at most :data:`_SETTLE`, as it took until no member waited for its autoreset)
+    and ``guard_fraction`` (the share of the profiled
     sim steps in which the stroke guard acted). With ``count`` and counters granted
     (:mod:`.counters`), the same split per event: ``sim_step_instructions``,
-    ``sim_step_total_instructions``, ``agent_step_instructions``,
+    ``sim_step_total_instructions``, ``sim_step_as_run_instructions``,
+    ``agent_step_instructions``,
     ``agent_step_total_instructions`` (per member; the fewest of the runs), and so for
     ``cycles``."""
     from washout_gym.envs.vector_env import WashoutTuningVectorEnv
@@ -174,9 +223,20 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     d = int(np.prod(venv.single_action_space.shape or ()))
     rng = np.random.default_rng(seed)
     pool = rng.uniform(-1.0, 1.0, (_POOL, num_envs, d)).astype(np.float32)
-    for k in range(max(0, int(warmup))):
-        venv.step(pool[k % _POOL])
-    acts = pool[[(warmup + j) % _POOL for j in range(agent_steps)]]
+    taken = 0
+    for _ in range(max(0, int(warmup))):
+        venv.step(pool[taken % _POOL])
+        taken += 1
+    # members whose episode ended in the last step would be reset by the next one; profiled
+    # from the copied state they would instead fly on past their scenario's end, where the
+    # cue features are stepped live (a path a training run takes on no step): step on until
+    # none is pending (the members' episodes start together, so many end in the same step)
+    for _ in range(_SETTLE):
+        if not venv.resets_pending().any():
+            break
+        venv.step(pool[taken % _POOL])
+        taken += 1
+    acts = pool[[(taken + j) % _POOL for j in range(agent_steps)]]
     core = batch.core
     cs0, es0 = core.state.copy(), batch.state.copy()    # every timing starts from this state
     free = core.model.copy()
@@ -195,6 +255,9 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
             prefix_members(core.model, free, st[0], batch.model, st[1], batch.bank.data,
                            n_sim, upto)
         return run
+
+    def as_run(st: tuple[np.ndarray, np.ndarray]) -> None:
+        as_run_members(core.model, st[0], st[1], batch.bank.data, batch.shadow, n_sim)
 
     valid = [batch.validate_actions(a) for a in acts]
     obs = np.empty((num_envs, batch.obs_dim), dtype=np.float32)
@@ -231,40 +294,46 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     try:
         times, counts = _best_of([(states, lambda st: None),
                                   *((states, prefix(k)) for k in range(1, len(STAGES) + 1)),
-                                  (states, compiled), (nothing, check), (restored, env_steps)],
+                                  (states, as_run), (states, compiled), (nothing, check), (restored, env_steps)],
                                  repeats, counters)
     finally:
         if counters is not None:
             counters.close()
     per_agent = 1e9 / (num_envs * agent_steps)
-    stages, total_sim, agent, total_agent = _split(times, sub, per_sim, per_agent)
+    stages, total_sim, as_run_sim, agent, total_agent = _split(times, sub, per_sim, per_agent)
     out: dict[str, Any] = {
         "num_envs": num_envs, "substeps": sub, "agent_steps": agent_steps, "repeats": repeats,
-        "sim_step_ns": stages, "sim_step_total_ns": total_sim, "agent_step_ns": agent,
-        "agent_step_total_ns": total_agent, "warmup": int(warmup),
+        "sim_step_ns": stages, "sim_step_total_ns": total_sim,
+        "sim_step_as_run_ns": as_run_sim, "agent_step_ns": agent,
+        "agent_step_total_ns": total_agent, "warmup": taken,
         "guard_fraction": float(grown[:, 2].sum() / max(grown[:, 0].sum(), 1.0))}
     events = set.intersection(*(set(c) for c in counts)) if counts else set()
     for event in sorted(events):
-        st, tot, ag, tot_ag = _split([c[event] for c in counts], sub, per_sim / 1e9,
-                                     per_agent / 1e9)
+        st, tot, run, ag, tot_ag = _split([c[event] for c in counts], sub, per_sim / 1e9,
+                                          per_agent / 1e9)
         out[f"sim_step_{event}"], out[f"sim_step_total_{event}"] = st, tot
+        out[f"sim_step_as_run_{event}"] = run
         out[f"agent_step_{event}"], out[f"agent_step_total_{event}"] = ag, tot_ag
     return out
 
 
 def _split(values: list[float], sub: int, scale_sim: float, scale_agent: float
-           ) -> tuple[dict[str, float], float, dict[str, float], float]:
-    """One measure of :func:`profile_stages`' runs (the empty run, the prefixes, the compiled
-    step, the action check, the env steps) as its stage costs per member sim step, their
-    total, the agent-step parts per member agent step and the env step's whole."""
-    prefix_v, (v_compiled, v_check, v_env) = values[:len(STAGES) + 1], values[len(STAGES) + 1:]
+           ) -> tuple[dict[str, float], float, float, dict[str, float], float]:
+    """One measure of :func:`profile_stages`' runs (the empty run, the prefixes, the sim steps
+    as run, the compiled step, the action check, the env steps) as its stage costs per member
+    sim step, their total, the sim step as the agent step runs it, the agent-step parts per
+    member agent step and the env step's whole."""
+    n = len(STAGES) + 1
+    prefix_v = values[:n]
+    v_as_run, v_compiled, v_check, v_env = values[n:]
     stages = {s: scale_sim * (prefix_v[i + 1] - prefix_v[i]) for i, s in enumerate(STAGES)}
     total_sim = scale_sim * (prefix_v[-1] - prefix_v[0])
-    agent = {"sim_steps": sub * total_sim,
-             "compiled_rest": scale_agent * v_compiled - sub * total_sim,
+    as_run = scale_sim * (v_as_run - prefix_v[0])
+    agent = {"sim_steps": sub * as_run,
+             "compiled_rest": scale_agent * v_compiled - sub * as_run,
              "action_check": scale_agent * v_check,
              "python": scale_agent * (v_env - v_compiled - v_check)}
-    return stages, total_sim, agent, scale_agent * v_env
+    return stages, total_sim, as_run, agent, scale_agent * v_env
 
 
 def format_stages(p: dict[str, Any]) -> str:
@@ -291,6 +360,11 @@ def format_stages(p: dict[str, Any]) -> str:
     for s, v in p["sim_step_ns"].items():
         lines.append(f"  {s:<16} {v:>19.1f} {100 * v / tot:>6.1f}%{counts('sim_step', s)}")
     lines.append(f"  {'sim step total':<16} {tot:>19.1f} {'':>7}{counts('sim_step', None)}")
+    run = p["sim_step_as_run_ns"]
+    run_counts = "" if not counted else (f" {p['sim_step_as_run_instructions']:>13.0f}"
+                                         f" {p['sim_step_as_run_cycles']:>9.0f}")
+    lines.append(f"  {'as the env runs':<16} {run:>19.1f} {'':>7}{run_counts}   (the whole "
+                 f"chain in the agent step's own loop: the sim steps below)")
     lines.append(f"  {'agent-step part':<16} {'ns/member-agent-step':>19} {'share':>7}{extra}")
     at = p["agent_step_total_ns"]
     for s, v in p["agent_step_ns"].items():
