@@ -271,6 +271,26 @@ def _info_1(em: Record, e: Record, reward: float,
 
 
 @kernel()
+def interval_1(cm: Record, r: Record, e: Record, bank: Array, shadow: Array, n: int,
+               trace: Array, b: int) -> None:  # pragma: no cover - compiled
+    """The ``n`` sim steps of a member's agent step from its sim step ``e.k`` on (the whole
+    chain, :func:`~washout_gym.envs.physics.kernels.step_1`, into its interval's sums; a
+    member stepped past its scenario's end holds the last sample) and their shadow-drive sum;
+    with a non-empty ``trace``, sim step ``j`` also into ``trace[b, j]``. ``e.k`` is left as
+    it was."""
+    last = e.start + e.length - 1
+    tracing = trace.shape[0] > 0
+    k0 = e.k
+    for j in range(n):
+        k = min(e.start + k0 + j, last)
+        step_1(cm, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5],
+               e.interval)
+        e.shadow += shadow[k]
+        if tracing:
+            trace_1(r, trace, b, j)
+
+
+@kernel()
 def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array, shadow: Array,
                   ftable: Array, fends: np.ndarray, action: Array, changed: bool, lin: Array,
                   pre: Array,
@@ -283,16 +303,8 @@ def _agent_step_1(cm: Record, r: Record, em: Record, e: Record, bank: Array, sha
     clear_1(e.interval)
     e.shadow = 0.0
     n = sim_steps_1(em, e)
-    last = e.start + e.length - 1     # a member stepped past its end holds the last sample
-    tracing = trace.shape[0] > 0
     k0 = e.k
-    for j in range(n):
-        k = min(e.start + k0 + j, last)
-        step_1(cm, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5],
-               e.interval)
-        e.shadow += shadow[k]
-        if tracing:
-            trace_1(r, trace, b, j)
+    interval_1(cm, r, e, bank, shadow, n, trace, b)
     e.k = k0 + n
     if em.features_on and e.k > e.length:     # else the table has them (signals_1)
         features_past_end_1(em, e, bank, fends, k0, n)

@@ -137,7 +137,8 @@ def test_stage_prefixes_run_the_chain_itself() -> None:
     run_cs, run_es = core.state.copy(), b.state.copy()
     run_es["k"] = 0
     run_es["interval"] = new_sums(3)
-    as_run_members(core.model, run_cs, run_es, b.bank.data, b.shadow, n)
+    as_run_members(core.model, run_cs, run_es, b.bank.data, b.shadow, n,
+                   np.zeros((0, 0, 1)))
     assert run_cs["step"].tobytes() == cs["step"].tobytes()
     assert run_cs["base"]["pose"].tobytes() == cs["base"]["pose"].tobytes()
     assert run_es["interval"]["sums"].tobytes() == es["interval"]["sums"].tobytes()

@@ -61,16 +61,15 @@ from typing import Any
 
 import numpy as np
 
-from washout_gym.envs.episodes import EPISODE, EPISODE_MODEL, INFO_COLUMNS, agent_step_members
-from washout_gym.envs.physics.jit import A1, I8, R2, Record, kernel, records
-from washout_gym.envs.physics.kernels import (
-    CORE,
-    CORE_MODEL,
-    STEP,
-    TRACE_SIZE,
-    _min_margin,
-    step_1,
+from washout_gym.envs.episodes import (
+    EPISODE,
+    EPISODE_MODEL,
+    INFO_COLUMNS,
+    agent_step_members,
+    interval_1,
 )
+from washout_gym.envs.physics.jit import A1, A3, I8, R2, Record, kernel, records
+from washout_gym.envs.physics.kernels import CORE, CORE_MODEL, STEP, TRACE_SIZE, _min_margin
 from washout_gym.envs.physics.metrics import accumulate_1
 from washout_gym.envs.physics.motion_base import base_step_1, cab_cues_step_1
 from washout_gym.envs.physics.perception import vestibular_step_1
@@ -130,33 +129,20 @@ def _prefix_1(m: Record, m_free: Record, r: Record, em: Record, e: Record, bank:
                          _min_margin(out))
 
 
-@kernel()
-def _as_run_1(m: Record, r: Record, e: Record, bank: Any, shadow: Any,
-              n: int) -> None:  # pragma: no cover - compiled
-    """``n`` sim steps of one member as the agent step runs them
-    (:func:`~washout_gym.envs.episodes.agent_step_members`: the whole chain,
-    :func:`~washout_gym.envs.physics.kernels.step_1` with its sums, on the episode's rows,
-    the last one held past its end, and the shadow drive's sum), without the rest of the
-    agent step."""
-    last = e.start + e.length - 1
-    k0 = e.k
-    for j in range(n):
-        k = min(e.start + k0 + j, last)
-        step_1(m, r, bank[k, 0], bank[k, 1], bank[k, 2], bank[k, 3], bank[k, 4], bank[k, 5],
-               e.interval)
-        e.shadow += shadow[k]
-    e.k = k0 + n
-
-
 _MODELS, _CORES = records(CORE_MODEL), records(CORE)
 
 
-@kernel((_MODELS, _CORES, records(EPISODE), R2, A1, I8))
+@kernel((_MODELS, _CORES, records(EPISODE), R2, A1, I8, A3))
 def as_run_members(cm: np.ndarray, cs: np.ndarray, es: np.ndarray, bank: Any, shadow: Any,
-                   n: int) -> None:  # pragma: no cover - compiled
-    """:func:`_as_run_1` for every member, on one thread."""
+                   n: int, no_trace: Any) -> None:  # pragma: no cover - compiled
+    """``n`` sim steps of every member as the agent step runs them, on one thread: the env's
+    own loop (:func:`~washout_gym.envs.episodes.interval_1`: the whole chain with its sums, on
+    the episode's rows, the last one held past its end, and the shadow drive's sum), without
+    the rest of the agent step; ``no_trace`` an empty ``(0, 0, TRACE_SIZE)`` array."""
     for b in range(cs.shape[0]):
-        _as_run_1(cm[0], cs[b], es[b], bank, shadow, n)
+        e = es[b]
+        interval_1(cm[0], cs[b], e, bank, shadow, n, no_trace, b)
+        e.k += n
 
 
 @kernel((_MODELS, _MODELS, _CORES, records(EPISODE_MODEL), records(EPISODE), R2, I8, I8))
@@ -193,6 +179,26 @@ def _best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
     return best, counts
 
 
+def _warm_up(venv: Any, pool: np.ndarray, warmup: int) -> int:
+    """Step ``venv`` ``warmup`` agent steps with ``pool``'s actions, then on (at most
+    :data:`_SETTLE` more) until no member waits for its autoreset; returns the steps taken.
+    Members whose episode ended in the last step would be reset by the next one; profiled
+    from a copy of the state they would instead fly on past their scenario's end, where the
+    cue features are stepped live (a path no training step takes). The members' episodes
+    start together, so many end in the same step: at N = 256 and 300 agent steps, 75 members
+    (those of the 30-s scenarios)."""
+    taken = 0
+    for _ in range(max(0, int(warmup))):
+        venv.step(pool[taken % _POOL])
+        taken += 1
+    for _ in range(_SETTLE):
+        if not venv.resets_pending().any():
+            break
+        venv.step(pool[taken % _POOL])
+        taken += 1
+    return taken
+
+
 def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
                    seed: int = 0, warmup: int = WARMUP, count: bool = True,
                    **overrides: Any) -> dict[str, Any]:
@@ -223,19 +229,7 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     d = int(np.prod(venv.single_action_space.shape or ()))
     rng = np.random.default_rng(seed)
     pool = rng.uniform(-1.0, 1.0, (_POOL, num_envs, d)).astype(np.float32)
-    taken = 0
-    for _ in range(max(0, int(warmup))):
-        venv.step(pool[taken % _POOL])
-        taken += 1
-    # members whose episode ended in the last step would be reset by the next one; profiled
-    # from the copied state they would instead fly on past their scenario's end, where the
-    # cue features are stepped live (a path a training run takes on no step): step on until
-    # none is pending (the members' episodes start together, so many end in the same step)
-    for _ in range(_SETTLE):
-        if not venv.resets_pending().any():
-            break
-        venv.step(pool[taken % _POOL])
-        taken += 1
+    taken = _warm_up(venv, pool, warmup)
     acts = pool[[(taken + j) % _POOL for j in range(agent_steps)]]
     core = batch.core
     cs0, es0 = core.state.copy(), batch.state.copy()    # every timing starts from this state
@@ -256,13 +250,14 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
                            n_sim, upto)
         return run
 
-    def as_run(st: tuple[np.ndarray, np.ndarray]) -> None:
-        as_run_members(core.model, st[0], st[1], batch.bank.data, batch.shadow, n_sim)
-
     valid = [batch.validate_actions(a) for a in acts]
     obs = np.empty((num_envs, batch.obs_dim), dtype=np.float32)
     info = np.empty((num_envs, len(INFO_COLUMNS)))
     no_trace = np.zeros((0, 0, TRACE_SIZE))
+
+    def as_run(st: tuple[np.ndarray, np.ndarray]) -> None:
+        as_run_members(core.model, st[0], st[1], batch.bank.data, batch.shadow, n_sim,
+                       no_trace)
 
     def compiled(st: tuple[np.ndarray, np.ndarray]) -> None:
         for v in valid:
@@ -294,7 +289,8 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     try:
         times, counts = _best_of([(states, lambda st: None),
                                   *((states, prefix(k)) for k in range(1, len(STAGES) + 1)),
-                                  (states, as_run), (states, compiled), (nothing, check), (restored, env_steps)],
+                                  (states, as_run), (states, compiled), (nothing, check),
+                                  (restored, env_steps)],
                                  repeats, counters)
     finally:
         if counters is not None:
