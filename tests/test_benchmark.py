@@ -81,8 +81,9 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
     assert out["busy"] == 1 and out["busy_cores_free"] > 0
     assert list(out["parallel_region_us"]) == ["0", "100", "1000", "5000"]
     assert all(v > 0 for v in out["parallel_region_us"].values())
-    assert set(out["construction_s"]) == {"cold", "warm"}
-    assert all(v > 0 for v in out["construction_s"].values())
+    c = out["construction_s"]
+    assert set(c) == {"num_envs", "cold", "warm"} and c["num_envs"] == 256
+    assert c["cold"] > 0 and c["warm"] > 0
     cmd_benchmark._print_env(out)
     text = capsys.readouterr().out
     assert "building a vector env of 256 members: " in text and "again in the same" in text

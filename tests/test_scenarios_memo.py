@@ -1,6 +1,7 @@
 """The process-wide scenario memo (envs/scenarios/memo.py): a second env construction reads no
 synthetic scenario or JSBSim flight again and gets the same bank bit for bit; an entry changed
-on disk, a recording file and an edited config are read again; the memo's bound holds."""
+on disk, a recording file, tighter reading limits and an edited config take the reading path
+again; the memo's bound holds."""
 
 from __future__ import annotations
 
@@ -14,13 +15,12 @@ import pytest
 from washout_gym.envs.scenarios import ScenarioLibrary, memo
 from washout_gym.envs.scenarios.bank import ScenarioBank
 from washout_gym.envs.scenarios.record import Scenario
-from washout_gym.envs.util.errors import ConfigError
-from washout_gym.envs.util.reading import parse_yaml
+from washout_gym.envs.util.errors import ConfigError, ScenarioError
+from washout_gym.envs.util.reading import parse_yaml, read_limits
 
 
 @pytest.fixture()
 def fresh_memo() -> None:
-    memo.SCENARIOS.clear()
     memo.SAMPLES.clear()
 
 
@@ -38,39 +38,46 @@ def test_a_second_bank_reads_nothing_again_and_is_the_same_bit_for_bit(
     synthetic, flights = _pool(lib)
     names = [*synthetic, *flights]
     first = ScenarioBank("pkg:scenarios.yaml", 0.01)
-    first.ensure(names)
-    assert len(memo.SCENARIOS) == len(synthetic)       # the flights come from the disk cache
-    # the flights' cache entries exist now; a second bank memoises their samples too
-    second = ScenarioBank("pkg:scenarios.yaml", 0.01)
-    second.ensure(names)
-    made = []
+    first.ensure(names)                  # flies the flights if the cache does not hold them
+    assert len(memo.SAMPLES) == len(names)
     from washout_gym.envs.scenarios import library as library_mod
 
-    def counted(self: ScenarioLibrary, e: object) -> Scenario:
-        made.append(e)
-        raise AssertionError("a memoised scenario was built again")
+    def built(self: ScenarioLibrary, name: str) -> Scenario:
+        raise AssertionError(f"{name} was built or read again")
 
-    monkeypatch.setattr(library_mod.ScenarioLibrary, "_make", counted)
-    third = ScenarioBank("pkg:scenarios.yaml", 0.01)
-    third.ensure(names)
-    assert not made
+    monkeypatch.setattr(library_mod.ScenarioLibrary, "get", built)
+    hits = memo.SAMPLES.hits
+    second = ScenarioBank("pkg:scenarios.yaml", 0.01)
+    second.ensure(names)
+    assert memo.SAMPLES.hits - hits == len(names)
     monkeypatch.undo()
     monkeypatch.setenv(memo.MEMO_ENV, "0")              # off: everything built and read anew
     memo.SAMPLES.clear()
-    memo.SCENARIOS.clear()
     cold = ScenarioBank("pkg:scenarios.yaml", 0.01)
     cold.ensure(names)
-    assert len(memo.SAMPLES) == 0 and len(memo.SCENARIOS) == 0
-    for b in (first, second, third):
+    assert len(memo.SAMPLES) == 0
+    for b in (first, second):
         assert b.names == cold.names
         np.testing.assert_array_equal(b.lengths, cold.lengths)
         assert b.data.tobytes() == cold.data.tobytes()
         assert not b.data.flags.writeable
-    # another sim step is another entry, resampled from the memoised scenario
+    # another sim step is another entry, resampled from the scenario as without the memo
     monkeypatch.delenv(memo.MEMO_ENV)
     other = ScenarioBank("pkg:scenarios.yaml", 0.02)
-    other.ensure(synthetic)
-    assert other.data.shape[0] < first.rows(synthetic[0]).shape[0] * len(synthetic)
+    other.ensure(synthetic[:1])
+    sc = lib.get(synthetic[0]).resample(0.02)
+    assert other.data.tobytes() == np.concatenate([sc.specific_force, sc.angular_rate],
+                                                  axis=1).tobytes()
+
+
+def test_tighter_reading_limits_take_the_checked_path_again(fresh_memo: None) -> None:
+    lib = ScenarioLibrary.from_config()
+    name = _pool(lib)[0][0]
+    ScenarioBank("pkg:scenarios.yaml", 0.005).ensure([name])      # memoised at 0.005 s
+    n = len(lib.get(name).resample(0.005).t)
+    with read_limits(samples=n - 1):       # resampling checks the count: refused as before
+        with pytest.raises(ScenarioError, match="samples"):
+            ScenarioBank("pkg:scenarios.yaml", 0.005).ensure([name])
 
 
 def test_a_flight_entry_written_again_is_read_again(fresh_memo: None, tmp_path: Path) -> None:
@@ -134,11 +141,11 @@ def test_the_memo_keeps_its_bound_least_recently_used_first(
 
 def test_a_parsed_config_is_a_copy_and_an_edited_text_is_parsed_again() -> None:
     text = f"a: [1, 2]\nb: {{c: 3}}\nstamp: {time.time_ns()}\n"
-    one = parse_yaml(text, "one.yaml", ConfigError)
-    one["a"].append(99)
-    one["b"]["c"] = -1
-    two = parse_yaml(text, "two.yaml", ConfigError)
-    assert two["a"] == [1, 2] and two["b"] == {"c": 3}
+    for where in ("one.yaml", "two.yaml", "three.yaml"):    # the first parses, the others hit
+        got = parse_yaml(text, where, ConfigError)
+        assert got["a"] == [1, 2] and got["b"] == {"c": 3}
+        got["a"].append(99)
+        got["b"]["c"] = -1
     assert parse_yaml(text.replace("c: 3", "c: 4"), "three.yaml", ConfigError)["b"] == {"c": 4}
     with pytest.raises(ConfigError, match="duplicate key"):
         parse_yaml(text + "a: 1\n", "dup.yaml", ConfigError)

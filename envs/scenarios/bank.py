@@ -180,7 +180,8 @@ def _is_file(lib: Any, name: str) -> bool:
 
 def _samples(lib: Any, name: str, dt: float) -> Array:
     """``(n, 6)`` read-only samples of one scenario resampled to ``dt``: f [m/s²] then omega
-    [rad/s] (a synthetic scenario's from the process-wide memo, :mod:`.memo`, when there)."""
+    [rad/s]; a synthetic scenario's or a JSBSim flight's from the process-wide memo
+    (:mod:`.memo`) when it holds them under the same reading limits."""
     key = lib.memo_key(name)
     if key is not None:
         got = memo.SAMPLES.get(memo.samples_key(key, dt))
@@ -189,6 +190,7 @@ def _samples(lib: Any, name: str, dt: float) -> Array:
     sc = lib.get(name).resample(dt)
     out = _frozen(np.concatenate([np.asarray(sc.specific_force, dtype=np.float64),
                                   np.asarray(sc.angular_rate, dtype=np.float64)], axis=1))
+    key = lib.memo_key(name)        # again: loading a flight may have written its entry
     if key is not None:
         memo.SAMPLES.put(memo.samples_key(key, dt), out, out.nbytes)
     return out

@@ -336,10 +336,11 @@ class ScenarioLibrary:
         return sc
 
     def memo_key(self, name: str) -> str | None:
-        """The key of scenario ``name`` in the process-wide memo (:mod:`.memo`): a synthetic
-        scenario's digest of what it is made from; a JSBSim flight's, its cache entry's key
-        and that file's identity (path, size, modification time), or None while the entry is
-        not on disk; None for a recording file, which is read each time."""
+        """The key of scenario ``name`` in the process-wide memo of resampled samples
+        (:mod:`.memo`): a synthetic scenario's digest of what it is made from; a JSBSim
+        flight's, its cache entry's key and that file's identity (path, size, modification
+        time), or None while the entry is not on disk; None for a recording file, which is
+        read each time."""
         e = self.entry(name)
         if e.generator == "file":
             return None
@@ -370,18 +371,11 @@ class ScenarioLibrary:
             return read_recording(e.path, min_duration_s=self.min_duration_s, name=e.name,
                                   family=e.family)
         if e.source == "synthetic":
-            key = self.memo_key(e.name)
-            assert key is not None
-            got = memo.SCENARIOS.get(key)
-            if got is not None:
-                return got
             seed = e.seed if e.seed is not None else 0
             rng = _rng(self.library_seed, e.family, e.variant, seed)
             fn = dryden_mod.dryden if e.generator == "dryden" else syn.GENERATORS[e.generator]
             sc = fn(e.name, e.family, e.variant, rng, e.params, self.synthetic_dt)
-            sc = sc.replace(params={**sc.params, "generator": e.generator, "seed": e.seed})
-            memo.SCENARIOS.put(key, sc, sc.nbytes)
-            return sc
+            return sc.replace(params={**sc.params, "generator": e.generator, "seed": e.seed})
         ac = self.aircraft[e.generator]
         assert e.seed is not None
         drawn, parts = self._flight(e)

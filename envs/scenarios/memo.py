@@ -1,27 +1,31 @@
-"""A process-wide memo of the scenarios an env's bank reads, so that building a second
-environment (a benchmark's, a test's, an evaluation's) does not generate, read and resample them
-again.
+"""A process-wide memo of the resampled scenarios an env's bank reads, so that building a
+second environment (a benchmark's, a test's, an evaluation's) does not generate, read and
+resample them again.
 
 Every env construction builds its scenario bank: for the default training pool that is 120
 synthetic scenarios generated (Dryden gusts, sines, steps, ...) and 42 JSBSim flights read from
 the scenario cache, each validated and resampled to the sim step, about 2 s of a 3 s
-construction; a process that built several envs paid it each time.
+construction; a process that built several envs paid it each time. :data:`SAMPLES` holds a
+scenario's ``(n, 6)`` read-only samples at a sim step under a key of what they are made of:
 
-- A synthetic scenario is a pure function of its library entry (name, family, generator,
+- a synthetic scenario is a pure function of its library entry (name, family, generator,
   variant, seed, parameters), the library seed and the synthesis step: :func:`synthetic_key`
-  digests exactly those, and :data:`SCENARIOS` holds the built
-  :class:`~.record.Scenario` (its arrays are read-only).
-- A JSBSim flight is its scenario-cache entry (:mod:`.cache`): :func:`flight_key` digests the
+  digests exactly those;
+- a JSBSim flight is its scenario-cache entry (:mod:`.cache`): :func:`flight_key` digests the
   entry's key and the entry file's path, size and modification time, so an entry written
-  again (regenerated after damage) is read again. The built flight itself is not memoised:
-  :meth:`~.library.ScenarioLibrary.get` loads (and checks) the entry as before.
-- :data:`SAMPLES` holds either kind's ``(n, 6)`` read-only samples at a sim step.
+  again (regenerated after damage) is read again;
+- :func:`samples_key` adds the sim step and the reading limits in force
+  (:func:`~washout_gym.envs.util.reading.current_limits`), so a construction under tighter
+  limits takes the checked path again.
 
+On a hit nothing of the scenario is read or built (a flight's entry file is only looked up).
 A recording file is never memoised: it is read and validated each time (it may have been
-edited).
+edited). :meth:`~.library.ScenarioLibrary.get` (the whole scenario, e.g. for the evaluation)
+builds or loads it as before.
 
-Size: each memo holds at most :data:`MAX_BYTES` of arrays (least recently used dropped
-first); ``$WASHOUT_GYM_MEMO_MB`` sets the bound in MiB (0 turns the memo off).
+Size: the memo holds at most :data:`MAX_BYTES` of samples (least recently used dropped first),
+memory the process keeps beside its banks; ``$WASHOUT_GYM_MEMO_MB`` sets the bound in MiB (0
+turns the memo off).
 """
 
 from __future__ import annotations
@@ -32,12 +36,14 @@ import threading
 from collections import OrderedDict
 from typing import Any
 
-MEMO_ENV = "WASHOUT_GYM_MEMO_MB"
-"""Environment variable: the bound of each memo [MiB]; 0 turns it off."""
+from washout_gym.envs.util.reading import current_limits
 
-MAX_BYTES = 512 * 2**20
-"""Default bound of each memo [bytes] (the default training pool's scenarios take ~40 MB built
-and ~33 MB as samples at 0.01 s)."""
+MEMO_ENV = "WASHOUT_GYM_MEMO_MB"
+"""Environment variable: the bound of the memo [MiB]; 0 turns it off."""
+
+MAX_BYTES = 256 * 2**20
+"""Default bound of the memo [bytes] (the default training pool's samples at 0.01 s take
+33 MB)."""
 
 VERSION = "memo/1"
 """Part of every key; bump it when what a key covers changes."""
@@ -116,12 +122,9 @@ class Memo:
         return self._bytes
 
 
-SCENARIOS = Memo()
-"""Built synthetic scenarios by :func:`synthetic_key`."""
-
 SAMPLES = Memo()
 """``(n, 6)`` read-only samples (specific force [m/s²], then angular rate [rad/s]) of a
-synthetic scenario resampled to a sim step, by :func:`samples_key`."""
+synthetic scenario or a JSBSim flight resampled to a sim step, by :func:`samples_key`."""
 
 
 def synthetic_key(library_seed: int, synthetic_dt: float, name: str, family: str,
@@ -142,5 +145,7 @@ def flight_key(cache_key: str, family: str, path: str, size: int, mtime_ns: int)
 
 
 def samples_key(scenario_key: str, dt: float) -> str:
-    """The key of a scenario's samples resampled to ``dt`` [s]."""
-    return f"{scenario_key}@{float(dt).hex()}"
+    """The key of a scenario's samples resampled to ``dt`` [s] under the reading limits in
+    force."""
+    text = repr((scenario_key, float(dt).hex(), current_limits()))
+    return hashlib.sha256(text.encode()).hexdigest()

@@ -197,12 +197,6 @@ class Scenario:
         return float(self.t[-1] / (self.n - 1))
 
     @property
-    def nbytes(self) -> int:
-        """The size of the scenario's arrays [bytes]."""
-        return sum(int(a.nbytes) for a in (self.t, self.specific_force, self.angular_rate,
-                                           self.angular_accel, self.attitude) if a is not None)
-
-    @property
     def duration_s(self) -> float:
         """Duration [s] (time of the last sample; the first is at 0)."""
         return float(self.t[-1])

@@ -444,10 +444,18 @@ def parse_yaml(text: str, where: str, error: ErrorType) -> Any:
 _PARSED: OrderedDict[tuple[str, ReadLimits], Any] = OrderedDict()
 """Documents :func:`parse_yaml` accepted, by their text and the limits in force (the config
 files an env construction reads are parsed once per process: the scenario library's took
-~0.1 s each time); each caller gets its own deep copy."""
+~0.1 s each time); each caller gets its own deep copy. At most :data:`_PARSED_ITEMS`
+documents of at most :data:`_PARSED_TEXT_CHARS` characters, the least recently used dropped
+first."""
 _PARSED_LOCK = threading.Lock()
 _PARSED_ITEMS = 64
 _PARSED_TEXT_CHARS = 1 << 20
+
+
+def forget_parsed() -> None:
+    """Empty :func:`parse_yaml`'s memo of accepted documents (for a cold measurement)."""
+    with _PARSED_LOCK:
+        _PARSED.clear()
 
 
 def _yaml_message(exc: yaml.YAMLError) -> str:

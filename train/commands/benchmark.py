@@ -117,8 +117,8 @@ def _print_env(e: dict[str, Any]) -> None:
               f"{s['busy_ratio']:.4f}")
     if "construction_s" in e:
         c = e["construction_s"]
-        print(f"  building a vector env of 256 members: {c['cold']:.2f} s, again in the same "
-              f"process {c['warm']:.2f} s (the scenarios memoised)")
+        print(f"  building a vector env of {c['num_envs']} members: {c['cold']:.2f} s, again "
+              f"in the same process {c['warm']:.2f} s (the scenarios memoised)")
     print(f"  (a pure compute kernel ran {e['cores_free']:.2f}x faster on all threads than "
           f"on one in this run: the ceiling of the thread speedups below"
           + (f"; {e['busy_cores_free']:.2f}x beside the busy processes)" if busy else ")"))

@@ -576,15 +576,17 @@ BUSY_KEYS = {"single": ("washout_agent_steps_per_s", "cartpole_steps_per_s", "ra
 
 def construction_seconds(num_envs: int = 256) -> dict[str, float]:
     """Wall time [s] of building a native vector env of ``num_envs`` members of the default
-    config: ``cold`` with the process's scenario memo emptied first (:mod:`~washout_gym.envs.
-    scenarios.memo`: every synthetic scenario generated, every JSBSim flight read from the
-    scenario cache, all resampled), then ``warm``, the same construction again."""
+    config: ``cold`` with the process's memos emptied first (the scenarios' samples,
+    :mod:`~washout_gym.envs.scenarios.memo`, and the parsed configs: every synthetic scenario
+    generated, every JSBSim flight read from the scenario cache, all resampled), then
+    ``warm``, the same construction again; with ``num_envs``."""
     from washout_gym.envs.scenarios import memo
+    from washout_gym.envs.util.reading import forget_parsed
     from washout_gym.envs.vector_env import WashoutTuningVectorEnv
 
-    memo.SCENARIOS.clear()
     memo.SAMPLES.clear()
-    out = {}
+    forget_parsed()
+    out: dict[str, float] = {"num_envs": num_envs}
     for kind in ("cold", "warm"):
         t0 = time.perf_counter()
         WashoutTuningVectorEnv(num_envs=num_envs)

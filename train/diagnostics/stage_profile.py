@@ -179,9 +179,10 @@ def _best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
     return best, counts
 
 
-def _warm_up(venv: Any, pool: np.ndarray, warmup: int) -> int:
+def _warm_up(venv: Any, pool: np.ndarray, warmup: int) -> tuple[int, int]:
     """Step ``venv`` ``warmup`` agent steps with ``pool``'s actions, then on (at most
-    :data:`_SETTLE` more) until no member waits for its autoreset; returns the steps taken.
+    :data:`_SETTLE` more) until no member waits for its autoreset; returns the steps taken and
+    the members still waiting then (0 unless episodes of one agent step keep ending).
     Members whose episode ended in the last step would be reset by the next one; profiled
     from a copy of the state they would instead fly on past their scenario's end, where the
     cue features are stepped live (a path no training step takes). The members' episodes
@@ -196,7 +197,7 @@ def _warm_up(venv: Any, pool: np.ndarray, warmup: int) -> int:
             break
         venv.step(pool[taken % _POOL])
         taken += 1
-    return taken
+    return taken, int(venv.resets_pending().sum())
 
 
 def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
@@ -211,12 +212,12 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     ``action_check``; ``python``) and ``agent_step_total_ns`` (the vector env's ``step``),
     with ``num_envs``, ``substeps``, ``agent_steps`` (each timing's length), ``repeats``,
     ``warmup`` (agent steps of random actions before the state is copied: ``warmup`` and as
-    many more, at most :data:`_SETTLE`, as it took until no member waited for its autoreset)
-    and ``guard_fraction`` (the share of the profiled
-    sim steps in which the stroke guard acted). With ``count`` and counters granted
-    (:mod:`.counters`), the same split per event: ``sim_step_instructions``,
-    ``sim_step_total_instructions``, ``sim_step_as_run_instructions``,
-    ``agent_step_instructions``,
+    many more, at most :data:`_SETTLE`, as it took until no member waited for its autoreset),
+    ``resets_pending`` (the members still waiting then, 0 but for very short episodes) and
+    ``guard_fraction`` (the share of the profiled sim steps in which the stroke guard acted).
+    With ``count`` and counters granted (:mod:`.counters`), the same split per event:
+    ``sim_step_instructions``, ``sim_step_total_instructions``,
+    ``sim_step_as_run_instructions``, ``agent_step_instructions``,
     ``agent_step_total_instructions`` (per member; the fewest of the runs), and so for
     ``cycles``."""
     from washout_gym.envs.vector_env import WashoutTuningVectorEnv
@@ -229,7 +230,7 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     d = int(np.prod(venv.single_action_space.shape or ()))
     rng = np.random.default_rng(seed)
     pool = rng.uniform(-1.0, 1.0, (_POOL, num_envs, d)).astype(np.float32)
-    taken = _warm_up(venv, pool, warmup)
+    taken, pending = _warm_up(venv, pool, warmup)
     acts = pool[[(taken + j) % _POOL for j in range(agent_steps)]]
     core = batch.core
     cs0, es0 = core.state.copy(), batch.state.copy()    # every timing starts from this state
@@ -301,7 +302,7 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
         "num_envs": num_envs, "substeps": sub, "agent_steps": agent_steps, "repeats": repeats,
         "sim_step_ns": stages, "sim_step_total_ns": total_sim,
         "sim_step_as_run_ns": as_run_sim, "agent_step_ns": agent,
-        "agent_step_total_ns": total_agent, "warmup": taken,
+        "agent_step_total_ns": total_agent, "warmup": taken, "resets_pending": pending,
         "guard_fraction": float(grown[:, 2].sum() / max(grown[:, 0].sum(), 1.0))}
     events = set.intersection(*(set(c) for c in counts)) if counts else set()
     for event in sorted(events):
@@ -370,5 +371,8 @@ def format_stages(p: dict[str, Any]) -> str:
     lines.append(f"  {'vector env step':<16} {at:>19.1f} {'':>7}{counts('agent_step', None)}"
                  f"   ({1e9 / at:,.0f} member-agent-steps/s; guard active in "
                  f"{100 * p['guard_fraction']:.1f} % of the profiled sim steps, after "
-                 f"{p['warmup']} agent steps of random actions)")
+                 f"{p['warmup']} agent steps of random actions"
+                 + (f"; {p['resets_pending']} members still waiting for their autoreset, "
+                    f"profiled past their scenarios' ends" if p.get("resets_pending") else "")
+                 + ")")
     return "\n".join(lines)
