@@ -244,3 +244,28 @@ def test_the_ppo_row_times_the_env_step_in_ppos_loop_and_back_to_back(capsys) ->
     cmd_benchmark._print_env({**bm.bench_env([4], [1], 0.01, 0, repeats=1), "ppo": p})
     text = capsys.readouterr().out
     assert "env share" in text and "us back to back with PPO's last actions" in text
+
+
+def test_routes_probe_a_lane_layout_bit_for_bit_and_the_threads(capsys) -> None:
+    """``benchmark routes``: the lane layout of the washout's filter channels gives the
+    per-member states bit for bit (the probe raises otherwise), both costed; the thread
+    probes report a ratio per kind of work; the command prints them."""
+    from washout_gym.train.commands import benchmark as cmd_benchmark
+    from washout_gym.train.diagnostics import routes
+
+    lf = routes.lanes_filters(num_envs=13, steps=3, repeats=2)
+    assert lf["num_envs"] == 16 and lf["lane_width"] == routes.LANES    # whole groups
+    assert lf["members"]["ns"] > 0 and lf["lanes"]["ns"] > 0
+    L = routes.LANES
+    g = routes._grouped(np.arange(2 * L * 6.0).reshape(2 * L, 2, 3))
+    # member L + 3's channel 2 of row 0 at [group 1, row 0, 2 * L + 3]
+    assert g.shape == (2, 2, 3 * L) and g[1, 0, 2 * L + 3] == (L + 3) * 6 + 2
+    assert routes._ungrouped(g).tobytes() == np.arange(2 * L * 6.0).tobytes()
+    tp = routes.thread_probes(seconds=0.005, repeats=1)
+    assert set(tp) == {"threads", "dependent_sin", "independent_multiply_add", "stream"}
+    assert all(v > 0 for v in tp.values())
+    p = argparse.ArgumentParser()
+    cmd_benchmark.add_arguments(p)
+    text = routes.format_routes({"lanes_filters": lf, "thread_probes": tp})
+    assert "bit for bit the same in both layouts" in text and "lanes vs members" in text
+    assert "read-modify-write stream" in text

@@ -26,8 +26,9 @@ from washout_gym.train.diagnostics import benchmark as bm
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command's options."""
-    p.add_argument("what", choices=["core", "env", "all", "stages"],
-                   help="what to measure (stages: the compiled step's per-stage cost)")
+    p.add_argument("what", choices=["core", "env", "all", "stages", "routes"],
+                   help="what to measure (stages: the compiled step's per-stage cost; "
+                        "routes: probes of a lane layout and of two threads)")
     p.add_argument("--batches", type=int, nargs="+", default=None,
                    help="batch sizes / vector env sizes (default 1 16 256 4096)")
     p.add_argument("--threads", nargs="+", default=["1", "all", "default"],
@@ -198,10 +199,25 @@ def _stages(args: argparse.Namespace) -> int:
     return 0
 
 
+def _routes(args: argparse.Namespace) -> int:
+    """``benchmark routes``: :func:`~washout_gym.train.diagnostics.routes.lanes_filters` (at
+    the first of ``--batches``, default 256) and
+    :func:`~washout_gym.train.diagnostics.routes.thread_probes`."""
+    from washout_gym.train.diagnostics.routes import format_routes, lanes_filters, thread_probes
+
+    n = (args.batches or [256])[0]
+    result = {"lanes_filters": lanes_filters(n, repeats=max(200, args.repeats)),
+              "thread_probes": thread_probes(repeats=max(3, args.repeats))}
+    print(json.dumps(result, indent=2) if args.json else format_routes(result))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Measure what ``args.what`` names; print a table or (``--json``) one JSON object."""
     if args.what == "stages":
         return _stages(args)
+    if args.what == "routes":
+        return _routes(args)
     batches = args.batches or [1, 16, 256, 4096]
     if args.busy < 0:
         raise SystemExit(f"washout-gym benchmark: --busy takes a whole number of processes "

@@ -1,0 +1,237 @@
+"""Probes of the routes to a faster compiled step (``washout-gym benchmark routes``): what a
+rewrite into lanes across members would gain on the chain's commonest kernel, and what two
+threads give on this machine for kinds of work other than the compute probe of
+``benchmark env``.
+
+- **Lanes** (:func:`lanes_filters`): the washout's ten second-order filter channels
+  (:func:`~washout_gym.envs.physics.filters.filter2_step` itself, called per value in both
+  layouts) for ``num_envs`` members over ``steps`` sim steps, as the env runs them (one member at
+  a time, its sim steps inner, its coefficients and states in its own rows), against groups of
+  :data:`LANES` members laid out lane by lane (structure of arrays within a group, the group's
+  sim steps inner, the channels and lanes as one innermost run of values for the compiler to
+  vectorise). Both give the same
+  states and outputs bit for bit (checked on every call); the costs are per member and sim
+  step, the best of ``repeats`` interleaved runs, with the thread's instructions and cycles
+  where the hardware counters are granted (:mod:`.counters`).
+- **Thread probes** (:func:`thread_probes`): one thread against all threads on a chain of
+  dependent ``sin`` calls (``benchmark env``'s probe: latency bound), on eight independent
+  multiply-add chains (throughput bound), and on a read-modify-write stream of
+  :data:`STREAM_BYTES` per thread (the shared caches), interleaved.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numba
+import numpy as np
+
+from washout_gym.envs.physics.filters import filter2_step
+from washout_gym.train.diagnostics.counters import open_counters
+
+LANES = 8
+"""Members per group in the lane layout (8 float64 fill one AVX-512 register, two AVX2 ones)."""
+
+STREAM_BYTES = 4 * 2**20
+"""The stream probe's bytes per thread: above one core's L2, within the shared L3 here."""
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _members(coef: np.ndarray, xu: np.ndarray, u: np.ndarray,
+             y: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Coef (B, 9, C), xu (B, 3, C), u (B, T, C), y (B, C): one member at a time."""
+    for b in range(coef.shape[0]):
+        c, x = coef[b], xu[b]
+        for t in range(u.shape[1]):
+            for ch in range(coef.shape[2]):
+                y[b, ch] = filter2_step(c, x, ch, u[b, t, ch])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _lanes(coef: np.ndarray, xu: np.ndarray, u: np.ndarray,
+           y: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Coef (G, 9, C * LANES), xu (G, 3, C * LANES), u (G, T, C * LANES), y (G, C * LANES):
+    a group at a time, its channels and lanes as one innermost run of values, each a
+    "channel" of :func:`filter2_step` (with one loop of only ``LANES`` values per channel
+    instead, the compiler vectorised a part of the work)."""
+    for g in range(coef.shape[0]):
+        c, x, ug, yg = coef[g], xu[g], u[g], y[g]
+        for t in range(ug.shape[0]):
+            for j in range(c.shape[1]):
+                yg[j] = filter2_step(c, x, j, ug[t, j])
+
+
+def _grouped(a: np.ndarray) -> np.ndarray:
+    """(B, ..., C) -> (B / LANES, ..., C * LANES), C-contiguous: member ``g * LANES + l``'s
+    value of channel ``ch`` at ``[g, ..., ch * LANES + l]``."""
+    g = a.reshape(a.shape[0] // LANES, LANES, *a.shape[1:])
+    m = np.ascontiguousarray(np.moveaxis(g, 1, -1))
+    return m.reshape(*m.shape[:-2], m.shape[-2] * LANES)
+
+
+def _ungrouped(a: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`_grouped`."""
+    m = np.moveaxis(a.reshape(*a.shape[:-1], a.shape[-1] // LANES, LANES), -1, 1)
+    return np.ascontiguousarray(m.reshape(m.shape[0] * LANES, *m.shape[2:]))
+
+
+def _best(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, dict[str, float]]:
+    """The shortest time [s] and the fewest instructions and cycles of ``repeats`` interleaved
+    calls of each run (the order reversed every other round)."""
+    counters = open_counters()
+    best: dict[str, dict[str, float]] = {k: {} for k in runs}
+    names = list(runs)
+    try:
+        for r in range(max(1, repeats)):
+            for k in (names if r % 2 == 0 else names[::-1]):
+                if counters is not None:
+                    counters.reset()
+                t0 = time.perf_counter()
+                runs[k]()
+                dt = time.perf_counter() - t0
+                got = counters.read() if counters is not None else None
+                row = best[k]
+                row["seconds"] = min(row.get("seconds", np.inf), dt)
+                for ev, v in (got or {}).items():
+                    row[ev] = min(row.get(ev, np.inf), float(v))
+    finally:
+        if counters is not None:
+            counters.close()
+    return best
+
+
+def lanes_filters(num_envs: int = 256, steps: int = 10, channels: int = 10,
+                  repeats: int = 200, seed: int = 0) -> dict[str, Any]:
+    """The lane probe of the module docstring: ``{"members": {...}, "lanes": {...}}``, each
+    ``ns`` (and, where counted, ``instructions``, ``cycles``) per member and sim step, with
+    ``num_envs`` (rounded up to whole groups), ``steps``, ``channels``, ``lane_width``. Raises
+    AssertionError if the two layouts ever differ in a bit."""
+    B = -(-max(1, num_envs) // LANES) * LANES
+    rng = np.random.default_rng(seed)
+    coef = 0.5 * rng.uniform(-1.0, 1.0, (B, 9, channels))
+    xu0 = rng.normal(size=(B, 3, channels))
+    u = rng.normal(size=(B, steps, channels))
+    xm, ym = xu0.copy(), np.zeros((B, channels))
+    coef_g, u_g, xg0 = _grouped(coef), _grouped(u), _grouped(xu0)
+    xg, yg = xg0.copy(), np.zeros((B // LANES, channels * LANES))
+
+    def members() -> None:
+        xm[:] = xu0
+        _members(coef, xm, u, ym)
+
+    def lanes() -> None:
+        xg[:] = xg0
+        _lanes(coef_g, xg, u_g, yg)
+
+    members()
+    lanes()
+    if _ungrouped(xg).tobytes() != xm.tobytes() or _ungrouped(yg).tobytes() != ym.tobytes():
+        raise AssertionError("the lane layout's filter states differ from the per-member ones")
+    best = _best({"members": members, "lanes": lanes}, repeats)
+    per = B * steps
+    out: dict[str, Any] = {"num_envs": B, "steps": steps, "channels": channels,
+                           "lane_width": LANES}
+    for k, row in best.items():
+        out[k] = {"ns": 1e9 * row["seconds"] / per,
+                  **{ev: row[ev] / per for ev in ("instructions", "cycles") if ev in row}}
+    return out
+
+
+@numba.njit(parallel=True, cache=True)
+def _dependent(x: np.ndarray, n: int) -> None:  # pragma: no cover - compiled
+    for i in numba.prange(x.shape[0]):
+        acc = 0.0
+        for j in range(n):
+            acc += np.sin(acc + j * 1e-9)
+        x[i] = acc
+
+
+@numba.njit(parallel=True, cache=True)
+def _independent(x: np.ndarray, n: int) -> None:  # pragma: no cover - compiled
+    for i in numba.prange(x.shape[0]):
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+        for j in range(n):
+            t = j * 1e-9
+            a0 = a0 * 0.999 + t
+            a1 = a1 * 0.998 + t
+            a2 = a2 * 0.997 + t
+            a3 = a3 * 0.996 + t
+            a4 = a4 * 0.995 + t
+            a5 = a5 * 0.994 + t
+            a6 = a6 * 0.993 + t
+            a7 = a7 * 0.992 + t
+        x[i] = a0 + a1 + a2 + a3 + a4 + a5 + a6 + a7
+
+
+@numba.njit(parallel=True, cache=True)
+def _stream(x: np.ndarray, buf: np.ndarray, n: int) -> None:  # pragma: no cover - compiled
+    for i in numba.prange(x.shape[0]):
+        acc = 0.0
+        for _ in range(n):
+            for k in range(buf.shape[1]):
+                acc += buf[i, k] * 1.0000001
+                buf[i, k] = acc * 1e-9
+        x[i] = acc
+
+
+def thread_probes(seconds: float = 0.25, repeats: int = 3) -> dict[str, float]:
+    """The thread probes of the module docstring: ``{probe: rate on all threads / rate on
+    one}`` for ``dependent_sin``, ``independent_multiply_add`` and ``stream`` (each thread
+    doing one thread's work, so 2.0 is a perfect two-core speedup), with ``threads``; each
+    call sized to about ``seconds`` on one thread, the best of ``repeats`` interleaved calls."""
+    from washout_gym.envs.physics.jit import pool_size
+
+    n_threads = pool_size()
+    words = STREAM_BYTES // 8
+    buf = np.random.default_rng(0).random((n_threads, words))
+    probes: dict[str, Callable[[np.ndarray, int], None]] = {
+        "dependent_sin": lambda x, n: _dependent(x, n * 20_000),
+        "independent_multiply_add": lambda x, n: _independent(x, n * 100_000),
+        "stream": lambda x, n: _stream(x, buf, n)}
+    out: dict[str, float] = {"threads": float(n_threads)}
+    for name, fn in probes.items():
+        def timed(k: int, n: int, fn: Callable[[np.ndarray, int], None] = fn) -> float:
+            numba.set_num_threads(k)
+            x = np.zeros(k)
+            t0 = time.perf_counter()
+            fn(x, n)
+            return time.perf_counter() - t0
+
+        n = 1
+        while timed(1, n) < seconds / 2 and n < 1 << 20:
+            n *= 2
+        one, many = np.inf, np.inf
+        for r in range(max(1, repeats)):
+            for k in ((1, n_threads) if r % 2 == 0 else (n_threads, 1)):
+                t = timed(k, n)
+                if k == 1:
+                    one = min(one, t)
+                else:
+                    many = min(many, t)
+        out[name] = one / many * n_threads if n_threads > 1 else 1.0
+    numba.set_num_threads(n_threads)
+    return out
+
+
+def format_routes(r: dict[str, Any]) -> str:
+    """The lines ``washout-gym benchmark routes`` prints."""
+    lf = r["lanes_filters"]
+    lines = [f"the washout's {lf['channels']} filter channels, {lf['num_envs']} members x "
+             f"{lf['steps']} sim steps, bit for bit the same in both layouts (per member and "
+             f"sim step; best of the interleaved runs):"]
+    for k, label in (("members", "one member at a time (as the env)"),
+                     ("lanes", f"groups of {lf['lane_width']} members in lanes")):
+        row = lf[k]
+        counts = "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles")
+                         if ev in row)
+        lines.append(f"  {label:<40} {row['ns']:7.1f} ns{counts}")
+    lines.append(f"  lanes vs members: {lf['members']['ns'] / lf['lanes']['ns']:.2f}x faster")
+    tp = r["thread_probes"]
+    lines.append(f"{int(tp['threads'])} threads vs 1 (each thread one thread's work; "
+                 f"{tp['threads']:.1f} would be perfect): dependent sin chain "
+                 f"{tp['dependent_sin']:.2f}x, independent multiply-adds "
+                 f"{tp['independent_multiply_add']:.2f}x, a {STREAM_BYTES // 2**20} MB "
+                 f"read-modify-write stream per thread {tp['stream']:.2f}x")
+    return "\n".join(lines)
