@@ -261,11 +261,15 @@ def test_routes_probe_a_lane_layout_bit_for_bit_and_the_threads(capsys) -> None:
     # member L + 3's channel 2 of row 0 at [group 1, row 0, 2 * L + 3]
     assert g.shape == (2, 2, 3 * L) and g[1, 0, 2 * L + 3] == (L + 3) * 6 + 2
     assert routes._ungrouped(g).tobytes() == np.arange(2 * L * 6.0).tobytes()
+    le = routes.lanes_envelope(num_envs=9, steps=4, repeats=2)
+    assert le["num_envs"] == 16 and le["members"]["ns"] > 0 and le["lanes"]["ns"] > 0
     tp = routes.thread_probes(seconds=0.005, repeats=1)
     assert set(tp) == {"threads", "dependent_sin", "independent_multiply_add", "stream"}
     assert all(v > 0 for v in tp.values())
     p = argparse.ArgumentParser()
     cmd_benchmark.add_arguments(p)
-    text = routes.format_routes({"lanes_filters": lf, "thread_probes": tp})
-    assert "bit for bit the same in both layouts" in text and "lanes vs members" in text
+    text = routes.format_routes({"lanes_filters": lf, "lanes_envelope": le,
+                                 "thread_probes": tp})
+    assert text.count("bit for bit the same in both layouts") == 2
+    assert text.count("lanes vs members") == 2
     assert "read-modify-write stream" in text

@@ -200,15 +200,17 @@ def _stages(args: argparse.Namespace) -> int:
 
 
 def _routes(args: argparse.Namespace) -> int:
-    """``benchmark routes``: :func:`~washout_gym.train.diagnostics.routes.lanes_filters` (at
-    the first of ``--batches``, default 256) and
+    """``benchmark routes``: :func:`~washout_gym.train.diagnostics.routes.lanes_filters` and
+    :func:`~washout_gym.train.diagnostics.routes.lanes_envelope` (at the first of
+    ``--batches``, default 256) and
     :func:`~washout_gym.train.diagnostics.routes.thread_probes`."""
-    from washout_gym.train.diagnostics.routes import format_routes, lanes_filters, thread_probes
+    from washout_gym.train.diagnostics import routes
 
     n = (args.batches or [256])[0]
-    result = {"lanes_filters": lanes_filters(n, repeats=max(200, args.repeats)),
-              "thread_probes": thread_probes(repeats=max(3, args.repeats))}
-    print(json.dumps(result, indent=2) if args.json else format_routes(result))
+    result = {"lanes_filters": routes.lanes_filters(n, repeats=max(200, args.repeats)),
+              "lanes_envelope": routes.lanes_envelope(n, repeats=max(200, args.repeats)),
+              "thread_probes": routes.thread_probes(repeats=max(3, args.repeats))}
+    print(json.dumps(result, indent=2) if args.json else routes.format_routes(result))
     return 0
 
 

@@ -13,6 +13,9 @@ threads give on this machine for kinds of work other than the compute probe of
   states and outputs bit for bit (checked on every call); the costs are per member and sim
   step, the best of ``repeats`` interleaved runs, with the thread's instructions and cycles
   where the hardware counters are granted (:mod:`.counters`).
+- **Lanes on branchy code** (:func:`lanes_envelope`): the SPMS emulation's parabolic
+  envelope, acceleration limit and servo of the six axes (the env's own limit functions), the
+  same comparison.
 - **Thread probes** (:func:`thread_probes`): one thread against all threads on a chain of
   dependent ``sin`` calls (``benchmark env``'s probe: latency bound), on eight independent
   multiply-add chains (throughput bound), and on a read-modify-write stream of
@@ -29,6 +32,8 @@ import numba
 import numpy as np
 
 from washout_gym.envs.physics.filters import filter2_step
+from washout_gym.envs.physics.jit import kernel
+from washout_gym.envs.physics.limiter import acceleration_limit_1, parabolic_limit_1
 from washout_gym.train.diagnostics.counters import open_counters
 
 LANES = 8
@@ -38,7 +43,7 @@ STREAM_BYTES = 4 * 2**20
 """The stream probe's bytes per thread: above one core's L2, within the shared L3 here."""
 
 
-@numba.njit(cache=True, error_model="numpy")
+@kernel()
 def _members(coef: np.ndarray, xu: np.ndarray, u: np.ndarray,
              y: np.ndarray) -> None:  # pragma: no cover - compiled
     """Coef (B, 9, C), xu (B, 3, C), u (B, T, C), y (B, C): one member at a time."""
@@ -49,7 +54,7 @@ def _members(coef: np.ndarray, xu: np.ndarray, u: np.ndarray,
                 y[b, ch] = filter2_step(c, x, ch, u[b, t, ch])
 
 
-@numba.njit(cache=True, error_model="numpy")
+@kernel()
 def _lanes(coef: np.ndarray, xu: np.ndarray, u: np.ndarray,
            y: np.ndarray) -> None:  # pragma: no cover - compiled
     """Coef (G, 9, C * LANES), xu (G, 3, C * LANES), u (G, T, C * LANES), y (G, C * LANES):
@@ -61,6 +66,27 @@ def _lanes(coef: np.ndarray, xu: np.ndarray, u: np.ndarray,
         for t in range(ug.shape[0]):
             for j in range(c.shape[1]):
                 yg[j] = filter2_step(c, x, j, ug[t, j])
+
+
+@kernel()
+def _envelope(x: np.ndarray, cmd: np.ndarray, vel: np.ndarray, v_des: np.ndarray,
+              p_neg: np.ndarray, p_pos: np.ndarray, v_l: np.ndarray, a_l: np.ndarray,
+              dt: float, alpha: float) -> None:  # pragma: no cover - compiled
+    """The envelope, acceleration limit and servo of every axis of every member (as
+    :func:`~washout_gym.envs.physics.motion_base._limit_axes`, the env's own limit
+    functions), the pose following the servo: x, cmd, vel, p_neg, p_pos, v_l, a_l (R, A) and
+    v_des (R, T, A), rows at a time and their T sim steps inner; R rows of A values (a member
+    and its 6 axes, or a group and its 6 x LANES)."""
+    for r in range(x.shape[0]):
+        for t in range(v_des.shape[1]):
+            for a in range(x.shape[1]):
+                vp = parabolic_limit_1(x[r, a], v_des[r, t, a], p_neg[r, a], p_pos[r, a],
+                                       v_l[r, a], a_l[r, a])
+                va = acceleration_limit_1(vp, cmd[r, a], a_l[r, a], dt)
+                cmd[r, a] = va
+                vs = vel[r, a] + alpha * (va - vel[r, a])
+                vel[r, a] = vs
+                x[r, a] = x[r, a] + vs * dt
 
 
 def _grouped(a: np.ndarray) -> np.ndarray:
@@ -133,6 +159,51 @@ def lanes_filters(num_envs: int = 256, steps: int = 10, channels: int = 10,
     per = B * steps
     out: dict[str, Any] = {"num_envs": B, "steps": steps, "channels": channels,
                            "lane_width": LANES}
+    for k, row in best.items():
+        out[k] = {"ns": 1e9 * row["seconds"] / per,
+                  **{ev: row[ev] / per for ev in ("instructions", "cycles") if ev in row}}
+    return out
+
+
+def lanes_envelope(num_envs: int = 256, steps: int = 10, repeats: int = 200,
+                   seed: int = 0) -> dict[str, Any]:
+    """The lane probe on branchy code: the parabolic envelope (one side's square root per
+    axis, by the sign of the command), the acceleration limit and the servo of the 6 axes
+    (:func:`_envelope`), per member against groups of :data:`LANES` members, bit for bit
+    (checked); as :func:`lanes_filters`. The commands change sign at random and a quarter of
+    the poses start past a limit, so both sides and the clips are taken."""
+    B = -(-max(1, num_envs) // LANES) * LANES
+    rng = np.random.default_rng(seed)
+    shape = (B, 6)
+    lim = rng.uniform(0.2, 1.0, shape)
+    x0 = rng.uniform(-1.25, 1.25, shape) * lim
+    cmd0, vel0 = rng.normal(0.0, 0.3, shape), rng.normal(0.0, 0.3, shape)
+    v_des = rng.normal(0.0, 0.6, (B, steps, 6))
+    v_l, a_l = rng.uniform(0.3, 0.8, shape), rng.uniform(2.0, 6.0, shape)
+    dt, alpha = 0.01, 0.3
+    members = [a.copy() for a in (x0, cmd0, vel0)]
+    grouped = [_grouped(a) for a in (x0, cmd0, vel0)]
+    consts = (v_des, -lim, lim, v_l, a_l)
+    consts_g = tuple(_grouped(a) for a in consts)
+
+    def run_members() -> None:
+        for a, a0 in zip(members, (x0, cmd0, vel0)):
+            a[:] = a0
+        _envelope(*members, *consts, dt, alpha)
+
+    def run_lanes() -> None:
+        for a, a0 in zip(grouped, (x0, cmd0, vel0)):
+            a[:] = _grouped(a0)
+        _envelope(*grouped, *consts_g, dt, alpha)
+
+    run_members()
+    run_lanes()
+    for m, g in zip(members, grouped):
+        if _ungrouped(g).tobytes() != m.tobytes():
+            raise AssertionError("the lane layout's envelope differs from the per-member one")
+    best = _best({"members": run_members, "lanes": run_lanes}, repeats)
+    per = B * steps
+    out: dict[str, Any] = {"num_envs": B, "steps": steps, "axes": 6, "lane_width": LANES}
     for k, row in best.items():
         out[k] = {"ns": 1e9 * row["seconds"] / per,
                   **{ev: row[ev] / per for ev in ("instructions", "cycles") if ev in row}}
@@ -228,6 +299,20 @@ def format_routes(r: dict[str, Any]) -> str:
                          if ev in row)
         lines.append(f"  {label:<40} {row['ns']:7.1f} ns{counts}")
     lines.append(f"  lanes vs members: {lf['members']['ns'] / lf['lanes']['ns']:.2f}x faster")
+    le = r.get("lanes_envelope")
+    if le is not None:
+        lines.append(f"the envelope, acceleration limit and servo of the {le['axes']} axes "
+                     f"(branchy: one side's square root by the command's sign, clips), "
+                     f"{le['num_envs']} members x {le['steps']} sim steps, bit for bit the same "
+                     f"in both layouts (per member and sim step):")
+        for k, label in (("members", "one member at a time (as the env)"),
+                         ("lanes", f"groups of {le['lane_width']} members in lanes")):
+            row = le[k]
+            counts = "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles")
+                             if ev in row)
+            lines.append(f"  {label:<40} {row['ns']:7.1f} ns{counts}")
+        lines.append(f"  lanes vs members: {le['members']['ns'] / le['lanes']['ns']:.2f}x "
+                     f"faster")
     tp = r["thread_probes"]
     lines.append(f"{int(tp['threads'])} threads vs 1 (each thread one thread's work; "
                  f"{tp['threads']:.1f} would be perfect): dependent sin chain "
