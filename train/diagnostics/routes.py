@@ -128,6 +128,14 @@ def _best(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, dict[s
     return best
 
 
+def _costs(best: dict[str, dict[str, float]], per: int) -> dict[str, dict[str, float]]:
+    """:func:`_best`'s figures per member and sim step (``per`` of them in a run): ``ns`` and,
+    where counted, ``instructions``, ``cycles``."""
+    return {k: {"ns": 1e9 * row["seconds"] / per,
+                **{ev: row[ev] / per for ev in ("instructions", "cycles") if ev in row}}
+            for k, row in best.items()}
+
+
 def lanes_filters(num_envs: int = 256, steps: int = 10, channels: int = 10,
                   repeats: int = 200, seed: int = 0) -> dict[str, Any]:
     """The lane probe of the module docstring: ``{"members": {...}, "lanes": {...}}``, each
@@ -155,14 +163,8 @@ def lanes_filters(num_envs: int = 256, steps: int = 10, channels: int = 10,
     lanes()
     if _ungrouped(xg).tobytes() != xm.tobytes() or _ungrouped(yg).tobytes() != ym.tobytes():
         raise AssertionError("the lane layout's filter states differ from the per-member ones")
-    best = _best({"members": members, "lanes": lanes}, repeats)
-    per = B * steps
-    out: dict[str, Any] = {"num_envs": B, "steps": steps, "channels": channels,
-                           "lane_width": LANES}
-    for k, row in best.items():
-        out[k] = {"ns": 1e9 * row["seconds"] / per,
-                  **{ev: row[ev] / per for ev in ("instructions", "cycles") if ev in row}}
-    return out
+    return {"num_envs": B, "steps": steps, "channels": channels, "lane_width": LANES,
+            **_costs(_best({"members": members, "lanes": lanes}, repeats), B * steps)}
 
 
 def lanes_envelope(num_envs: int = 256, steps: int = 10, repeats: int = 200,
@@ -201,13 +203,8 @@ def lanes_envelope(num_envs: int = 256, steps: int = 10, repeats: int = 200,
     for m, g in zip(members, grouped):
         if _ungrouped(g).tobytes() != m.tobytes():
             raise AssertionError("the lane layout's envelope differs from the per-member one")
-    best = _best({"members": run_members, "lanes": run_lanes}, repeats)
-    per = B * steps
-    out: dict[str, Any] = {"num_envs": B, "steps": steps, "axes": 6, "lane_width": LANES}
-    for k, row in best.items():
-        out[k] = {"ns": 1e9 * row["seconds"] / per,
-                  **{ev: row[ev] / per for ev in ("instructions", "cycles") if ev in row}}
-    return out
+    return {"num_envs": B, "steps": steps, "axes": 6, "lane_width": LANES,
+            **_costs(_best({"members": run_members, "lanes": run_lanes}, repeats), B * steps)}
 
 
 @numba.njit(parallel=True, cache=True)
@@ -286,33 +283,32 @@ def thread_probes(seconds: float = 0.25, repeats: int = 3) -> dict[str, float]:
     return out
 
 
-def format_routes(r: dict[str, Any]) -> str:
-    """The lines ``washout-gym benchmark routes`` prints."""
-    lf = r["lanes_filters"]
-    lines = [f"the washout's {lf['channels']} filter channels, {lf['num_envs']} members x "
-             f"{lf['steps']} sim steps, bit for bit the same in both layouts (per member and "
-             f"sim step; best of the interleaved runs):"]
+def _lane_lines(res: dict[str, Any], title: str) -> list[str]:
+    """A lane probe's lines: ``title``, the two layouts' costs, their ratio."""
+    lines = [title]
     for k, label in (("members", "one member at a time (as the env)"),
-                     ("lanes", f"groups of {lf['lane_width']} members in lanes")):
-        row = lf[k]
+                     ("lanes", f"groups of {res['lane_width']} members in lanes")):
+        row = res[k]
         counts = "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles")
                          if ev in row)
         lines.append(f"  {label:<40} {row['ns']:7.1f} ns{counts}")
-    lines.append(f"  lanes vs members: {lf['members']['ns'] / lf['lanes']['ns']:.2f}x faster")
+    lines.append(f"  lanes vs members: {res['members']['ns'] / res['lanes']['ns']:.2f}x faster")
+    return lines
+
+
+def format_routes(r: dict[str, Any]) -> str:
+    """The lines ``washout-gym benchmark routes`` prints."""
+    lf = r["lanes_filters"]
+    lines = _lane_lines(lf, f"the washout's {lf['channels']} filter channels, {lf['num_envs']} "
+                            f"members x {lf['steps']} sim steps, bit for bit the same in both "
+                            f"layouts (per member and sim step; best of the interleaved runs):")
     le = r.get("lanes_envelope")
     if le is not None:
-        lines.append(f"the envelope, acceleration limit and servo of the {le['axes']} axes "
-                     f"(branchy: one side's square root by the command's sign, clips), "
-                     f"{le['num_envs']} members x {le['steps']} sim steps, bit for bit the same "
-                     f"in both layouts (per member and sim step):")
-        for k, label in (("members", "one member at a time (as the env)"),
-                         ("lanes", f"groups of {le['lane_width']} members in lanes")):
-            row = le[k]
-            counts = "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles")
-                             if ev in row)
-            lines.append(f"  {label:<40} {row['ns']:7.1f} ns{counts}")
-        lines.append(f"  lanes vs members: {le['members']['ns'] / le['lanes']['ns']:.2f}x "
-                     f"faster")
+        lines += _lane_lines(le, f"the envelope, acceleration limit and servo of the "
+                                 f"{le['axes']} axes (branchy: one side's square root by the "
+                                 f"command's sign, clips), {le['num_envs']} members x "
+                                 f"{le['steps']} sim steps, bit for bit the same in both "
+                                 f"layouts (per member and sim step):")
     tp = r["thread_probes"]
     lines.append(f"{int(tp['threads'])} threads vs 1 (each thread one thread's work; "
                  f"{tp['threads']:.1f} would be perfect): dependent sin chain "
