@@ -16,6 +16,7 @@ from washout_gym.envs.scenarios import ScenarioLibrary, memo
 from washout_gym.envs.scenarios.bank import ScenarioBank
 from washout_gym.envs.scenarios.record import Scenario
 from washout_gym.envs.util.errors import ConfigError, ScenarioError
+from washout_gym.envs.util.lru import BoundedLRU
 from washout_gym.envs.util.reading import parse_yaml, read_limits
 
 
@@ -119,23 +120,23 @@ def test_a_recording_file_is_never_memoised(fresh_memo: None, tmp_path: Path) ->
 
 def test_the_memo_keeps_its_bound_least_recently_used_first(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    m = memo.Memo()
+    m = BoundedLRU(memo._bound)                         # as memo.SAMPLES
     monkeypatch.setenv(memo.MEMO_ENV, str(300 / 2**20))          # 300 bytes
     for k in "abc":
         m.put(k, k.upper(), 100)
     assert m.get("a") == "A"                            # a is now the most recently used
     m.put("d", "D", 100)                                # drops b, the least recently used
-    assert m.get("b") is None and m.get("c") == "C" and m.get("a") == "A" and m.nbytes == 300
+    assert m.get("b") is None and m.get("c") == "C" and m.get("a") == "A" and m.size == 300
     m.put("big", "X", 301)                              # larger than the bound: not stored
     assert m.get("big") is None and len(m) == 3
     m.put("a", "A2", 50)                                # replaced, its size counted once
-    assert m.get("a") == "A2" and m.nbytes == 250
+    assert m.get("a") == "A2" and m.size == 250
     monkeypatch.setenv(memo.MEMO_ENV, "0")
     m.put("e", "E", 1)
     assert m.get("e") is None
-    for bad in ("-1", "lots", "nan"):
+    for bad in ("-1", "lots", "nan", "inf"):
         monkeypatch.setenv(memo.MEMO_ENV, bad)
-        with pytest.raises(ValueError, match="WASHOUT_GYM_MEMO_MB.*MiB >= 0"):
+        with pytest.raises(ValueError, match="WASHOUT_GYM_MEMO_MB.*finite number of MiB >= 0"):
             m.put("f", "F", 1)
 
 

@@ -31,11 +31,11 @@ turns the memo off).
 from __future__ import annotations
 
 import hashlib
+import math
 import os
-import threading
-from collections import OrderedDict
 from typing import Any
 
+from washout_gym.envs.util.lru import BoundedLRU
 from washout_gym.envs.util.reading import current_limits
 
 MEMO_ENV = "WASHOUT_GYM_MEMO_MB"
@@ -50,81 +50,24 @@ VERSION = "memo/1"
 
 
 def _bound() -> int:
+    """The memo's bound [bytes]: ``$WASHOUT_GYM_MEMO_MB`` [MiB] if set, else :data:`MAX_BYTES`."""
     raw = os.environ.get(MEMO_ENV, "").strip()
     if not raw:
         return MAX_BYTES
     try:
         mb = float(raw)
     except ValueError:
-        raise ValueError(f"${MEMO_ENV}={raw!r}: expected a number of MiB >= 0 (0 turns the "
-                         f"scenario memo off)") from None
-    if not mb >= 0.0:
-        raise ValueError(f"${MEMO_ENV}={raw!r}: expected a number of MiB >= 0 (0 turns the "
-                         f"scenario memo off)")
+        mb = math.nan
+    if not (math.isfinite(mb) and mb >= 0.0):
+        raise ValueError(f"${MEMO_ENV}={raw!r}: expected a finite number of MiB >= 0 (0 turns "
+                         f"the scenario memo off)")
     return int(mb * 2**20)
 
 
-class Memo:
-    """A thread-safe least-recently-used map from keys to values with a size in bytes, bounded
-    by the sum of the sizes (``$WASHOUT_GYM_MEMO_MB``, read at each :meth:`put`).
-
-    Attributes:
-        hits, misses: lookups answered and not answered.
-    """
-
-    def __init__(self) -> None:
-        self._items: OrderedDict[str, tuple[Any, int]] = OrderedDict()
-        self._bytes = 0
-        self._lock = threading.Lock()
-        self.hits = 0
-        self.misses = 0
-
-    def get(self, key: str) -> Any:
-        """The value stored under ``key`` (now the most recently used), or None."""
-        with self._lock:
-            item = self._items.get(key)
-            if item is None:
-                self.misses += 1
-                return None
-            self._items.move_to_end(key)
-            self.hits += 1
-            return item[0]
-
-    def put(self, key: str, value: Any, nbytes: int) -> None:
-        """Store ``value`` (of ``nbytes``) under ``key``, dropping the least recently used
-        entries beyond the bound (a value larger than the bound is not stored)."""
-        bound = _bound()
-        with self._lock:
-            old = self._items.pop(key, None)
-            if old is not None:
-                self._bytes -= old[1]
-            if nbytes > bound:
-                return
-            self._items[key] = (value, nbytes)
-            self._bytes += nbytes
-            while self._bytes > bound:
-                _, (_, n) = self._items.popitem(last=False)
-                self._bytes -= n
-
-    def clear(self) -> None:
-        """Forget every entry (and the counts)."""
-        with self._lock:
-            self._items.clear()
-            self._bytes = 0
-            self.hits = self.misses = 0
-
-    def __len__(self) -> int:
-        return len(self._items)
-
-    @property
-    def nbytes(self) -> int:
-        """The sizes of the entries held [bytes]."""
-        return self._bytes
-
-
-SAMPLES = Memo()
+SAMPLES = BoundedLRU(_bound)
 """``(n, 6)`` read-only samples (specific force [m/s²], then angular rate [rad/s]) of a
-synthetic scenario or a JSBSim flight resampled to a sim step, by :func:`samples_key`."""
+synthetic scenario or a JSBSim flight resampled to a sim step, by :func:`samples_key`; sizes
+in bytes, bounded by :func:`_bound`."""
 
 
 def synthetic_key(library_seed: int, synthetic_dt: float, name: str, family: str,

@@ -25,9 +25,7 @@ import json
 import math
 import os
 import re
-import threading
 import zipfile
-from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +35,7 @@ import numpy as np
 import yaml
 
 from washout_gym.envs.util.errors import ConfigError, WashoutGymError
+from washout_gym.envs.util.lru import BoundedLRU
 from washout_gym.envs.util.text import quote
 
 ENV_VAR = "WASHOUT_GYM_LIMITS"
@@ -410,10 +409,7 @@ def parse_yaml(text: str, where: str, error: ErrorType) -> Any:
     values after alias expansion, nesting within the interpreter's limits."""
     lim = current_limits()
     key = (text, lim)
-    with _PARSED_LOCK:
-        hit = _PARSED.get(key)
-        if hit is not None:
-            _PARSED.move_to_end(key)
+    hit = _PARSED.get(key)
     if hit is not None:
         return copy.deepcopy(hit)
     try:
@@ -433,29 +429,22 @@ def parse_yaml(text: str, where: str, error: ErrorType) -> Any:
     if nesting_depth(data, lim.json_depth + 1) > lim.json_depth:
         raise error(f"{where}: YAML nested more than {lim.json_depth} levels deep "
                     f"{_hint('json_depth')}")
-    if len(text) <= _PARSED_TEXT_CHARS:
-        with _PARSED_LOCK:
-            _PARSED[key] = copy.deepcopy(data)
-            while len(_PARSED) > _PARSED_ITEMS:
-                _PARSED.popitem(last=False)
+    _PARSED.put(key, copy.deepcopy(data), len(text))
     return data
 
 
-_PARSED: OrderedDict[tuple[str, ReadLimits], Any] = OrderedDict()
+_PARSED_TEXT_CHARS = 4 << 20
+"""The bound of :data:`_PARSED`: the summed length of the documents' texts [characters]."""
+
+_PARSED = BoundedLRU(lambda: _PARSED_TEXT_CHARS)
 """Documents :func:`parse_yaml` accepted, by their text and the limits in force (the config
 files an env construction reads are parsed once per process: the scenario library's took
-~0.1 s each time); each caller gets its own deep copy. At most :data:`_PARSED_ITEMS`
-documents of at most :data:`_PARSED_TEXT_CHARS` characters, the least recently used dropped
-first."""
-_PARSED_LOCK = threading.Lock()
-_PARSED_ITEMS = 64
-_PARSED_TEXT_CHARS = 1 << 20
+~0.1 s each time); each caller gets its own deep copy. Sizes: the texts' lengths."""
 
 
 def forget_parsed() -> None:
     """Empty :func:`parse_yaml`'s memo of accepted documents (for a cold measurement)."""
-    with _PARSED_LOCK:
-        _PARSED.clear()
+    _PARSED.clear()
 
 
 def _yaml_message(exc: yaml.YAMLError) -> str:

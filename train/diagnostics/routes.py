@@ -9,15 +9,16 @@ threads give on this machine for kinds of work other than the compute probe of
   a time, its sim steps inner, its coefficients and states in its own rows), against groups of
   :data:`LANES` members laid out lane by lane (structure of arrays within a group, the group's
   sim steps inner, the channels and lanes as one innermost run of values for the compiler to
-  vectorise). Both give the same
-  states and outputs bit for bit (checked on every call); the costs are per member and sim
-  step, the best of ``repeats`` interleaved runs, with the thread's instructions and cycles
-  where the hardware counters are granted (:mod:`.counters`).
+  vectorise). Both give the same states and outputs bit for bit (checked on every call); the
+  costs are per member and sim step, the best of ``repeats`` interleaved runs (thread CPU
+  time, :func:`~.stage_profile.best_of`), with the thread's instructions and cycles where the
+  hardware counters are granted (:mod:`.counters`).
 - **Lanes on branchy code** (:func:`lanes_envelope`): the SPMS emulation's parabolic
   envelope, acceleration limit and servo of the six axes (the env's own limit functions), the
   same comparison.
 - **Thread probes** (:func:`thread_probes`): one thread against all threads on a chain of
-  dependent ``sin`` calls (``benchmark env``'s probe: latency bound), on eight independent
+  dependent ``sin`` calls (``benchmark env``'s probe, :func:`~.benchmark.cores_free`: latency
+  bound), on eight independent
   multiply-add chains (throughput bound), and on a read-modify-write stream of
   :data:`STREAM_BYTES` per thread (the shared caches), interleaved.
 """
@@ -34,7 +35,9 @@ import numpy as np
 from washout_gym.envs.physics.filters import filter2_step
 from washout_gym.envs.physics.jit import kernel
 from washout_gym.envs.physics.limiter import acceleration_limit_1, parabolic_limit_1
+from washout_gym.train.diagnostics.benchmark import cores_free
 from washout_gym.train.diagnostics.counters import open_counters
+from washout_gym.train.diagnostics.stage_profile import best_of
 
 LANES = 8
 """Members per group in the lane layout (8 float64 fill one AVX-512 register, two AVX2 ones)."""
@@ -104,28 +107,23 @@ def _ungrouped(a: np.ndarray) -> np.ndarray:
 
 
 def _best(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, dict[str, float]]:
-    """The shortest time [s] and the fewest instructions and cycles of ``repeats`` interleaved
-    calls of each run (the order reversed every other round)."""
+    """:func:`~.stage_profile.best_of` of ``runs`` (nothing to set up): per run the shortest
+    thread CPU time [s] and, where counted, the fewest instructions and cycles."""
+    def call(fn: Callable[[], None]) -> Callable[[Any], None]:
+        return lambda _: fn()
+
     counters = open_counters()
-    best: dict[str, dict[str, float]] = {k: {} for k in runs}
-    names = list(runs)
     try:
-        for r in range(max(1, repeats)):
-            for k in (names if r % 2 == 0 else names[::-1]):
-                if counters is not None:
-                    counters.reset()
-                t0 = time.perf_counter()
-                runs[k]()
-                dt = time.perf_counter() - t0
-                got = counters.read() if counters is not None else None
-                row = best[k]
-                row["seconds"] = min(row.get("seconds", np.inf), dt)
-                for ev, v in (got or {}).items():
-                    row[ev] = min(row.get(ev, np.inf), float(v))
+        times, counts = best_of([(_nothing, call(fn)) for fn in runs.values()], repeats,
+                                counters)
     finally:
         if counters is not None:
             counters.close()
-    return best
+    return {k: {"seconds": t, **c} for k, t, c in zip(runs, times, counts)}
+
+
+def _nothing() -> None:
+    return None
 
 
 def _costs(best: dict[str, dict[str, float]], per: int) -> dict[str, dict[str, float]]:
@@ -208,15 +206,6 @@ def lanes_envelope(num_envs: int = 256, steps: int = 10, repeats: int = 200,
 
 
 @numba.njit(parallel=True, cache=True)
-def _dependent(x: np.ndarray, n: int) -> None:  # pragma: no cover - compiled
-    for i in numba.prange(x.shape[0]):
-        acc = 0.0
-        for j in range(n):
-            acc += np.sin(acc + j * 1e-9)
-        x[i] = acc
-
-
-@numba.njit(parallel=True, cache=True)
 def _independent(x: np.ndarray, n: int) -> None:  # pragma: no cover - compiled
     for i in numba.prange(x.shape[0]):
         a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
@@ -255,10 +244,10 @@ def thread_probes(seconds: float = 0.25, repeats: int = 3) -> dict[str, float]:
     words = STREAM_BYTES // 8
     buf = np.random.default_rng(0).random((n_threads, words))
     probes: dict[str, Callable[[np.ndarray, int], None]] = {
-        "dependent_sin": lambda x, n: _dependent(x, n * 20_000),
         "independent_multiply_add": lambda x, n: _independent(x, n * 100_000),
         "stream": lambda x, n: _stream(x, buf, n)}
-    out: dict[str, float] = {"threads": float(n_threads)}
+    out: dict[str, float] = {"threads": float(n_threads),
+                             "dependent_sin": cores_free(n_threads, seconds)}
     for name, fn in probes.items():
         def timed(k: int, n: int, fn: Callable[[np.ndarray, int], None] = fn) -> float:
             numba.set_num_threads(k)

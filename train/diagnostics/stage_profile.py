@@ -154,7 +154,7 @@ def prefix_members(cm: np.ndarray, cm_free: np.ndarray, cs: np.ndarray, em: np.n
         _prefix_1(cm[0], cm_free[0], cs[b], em[0], es[b], bank, n, upto)
 
 
-def _best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
+def best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
              repeats: int, counters: Counters | None = None
              ) -> tuple[list[float], list[dict[str, float]]]:
     """The shortest of ``repeats`` timed calls [s] of each ``run(setup())`` of ``runs`` (the
@@ -288,7 +288,7 @@ def profile_stages(num_envs: int = 256, agent_steps: int = 2, repeats: int = 40,
     grown = probe[1]["episode"]["counts"] - before      # the profiled sim steps' counts
     counters = open_counters() if count else None
     try:
-        times, counts = _best_of([(states, lambda st: None),
+        times, counts = best_of([(states, lambda st: None),
                                   *((states, prefix(k)) for k in range(1, len(STAGES) + 1)),
                                   (states, as_run), (states, compiled), (nothing, check),
                                   (restored, env_steps)],
