@@ -101,6 +101,30 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
         cmd_benchmark.run(p.parse_args(["env", "--busy", "-1"]))
 
 
+def test_the_peer_ratio_holds_while_the_machine_changes_speed() -> None:
+    """``interleaved_rates`` sizes each run's slice from its rate and divides its items by its
+    time; a machine whose speed changes from round to round (each round here 1x, 3x, 1x, 2x
+    ... slower) leaves the ratio of two runs exactly their cost ratio, where the best of
+    separate measurements pairs a fast round of one with a slow round of the other."""
+    t, calls, slow = [0.0], [], [1.0]
+
+    def make(cost: float):
+        def run(n: int) -> int:
+            calls.append((cost, n))
+            t[0] += n * cost * slow[0]
+            if len(calls) % 2 == 0:                 # a round done: the machine changes speed
+                slow[0] = (1.0, 3.0, 1.5, 2.0)[(len(calls) // 2) % 4]
+            return n
+        return run
+
+    a, b = make(1e-3), make(2.5e-4)
+    ra, rb = bm.interleaved_rates([a, b], [1000.0, 4000.0], 0.05, slices=8, clock=lambda: t[0])
+    assert {n for c, n in calls if c == 1e-3} == {50}
+    assert {n for c, n in calls if c == 2.5e-4} == {200}
+    assert ra / rb == pytest.approx(0.25, rel=1e-12)
+    assert ra < 1000.0 and rb < 4000.0              # the slow rounds count in both
+
+
 def test_stage_prefixes_run_the_chain_itself() -> None:
     """The profiler's full sim-step prefix (without the cue features) is the core's own sim
     step with its sums; the profile has every stage and part."""

@@ -149,11 +149,10 @@ def _print_env(e: dict[str, Any]) -> None:
                      f"{100 * r['busy_parallel_fraction']:>7.0f}% {vs}")
         print(line)
     _print_compiled(e["vector"])
-    if paired:
-        slice_s = next(r["slice_s"] for r in e["vector"] if "slice_s" in r)
-        print(f"  (vs 1 thread: the rates of {bm.SLICES[0]} interleaved slices of "
-              f"~{slice_s:g} s per thread count, the order reversed every other slice; "
-              f"the other columns: the best of the rounds)")
+    print(f"  (ratio, and vs 1 thread: the rates of {bm.SLICES[0]} interleaved slices of each "
+          f"run and its peer, the order reversed every other slice, so that a change of the "
+          f"machine's speed falls on both; the steps/s and us/member: the best of the "
+          f"rounds)")
     if "parallel_region_us" in e:
         w = e["parallel_region_us"]
         print("  (an empty parallel region over all threads, after an idle gap of "

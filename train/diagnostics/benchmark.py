@@ -202,7 +202,10 @@ def bench_core(batches: list[int], seconds: float, threads: int = 1,
 
 
 def bench_single(seconds: float, actions: str = "random", repeats: int = 2) -> dict[str, Any]:
-    """Agent steps per second of the single env via ``gymnasium.make`` beside CartPole-v1."""
+    """Agent steps per second of the single env via ``gymnasium.make`` beside CartPole-v1:
+    each the best of ``repeats`` measurements; ``ratio``, the two rates over :data:`SLICES`
+    interleaved slices (:func:`interleaved_rates`), ``ratio_of_best``, that of the best
+    rates (which can pair a fast minute of the machine with a slow one)."""
     import gymnasium as gym
 
     import washout_gym.envs  # noqa: F401 - registers the ids
@@ -227,10 +230,12 @@ def bench_single(seconds: float, actions: str = "random", repeats: int = 2) -> d
 
         return run
 
-    rw, rc = paired_rates(runner("washout_gym.envs:SPMSWashout-v0"), runner("CartPole-v1"),
-                          seconds, repeats)
-    return {"washout_agent_steps_per_s": rw, "cartpole_steps_per_s": rc, "ratio": rw / rc,
-            "actions": actions}
+    run_w, run_c = runner("washout_gym.envs:SPMSWashout-v0"), runner("CartPole-v1")
+    rw, rc = paired_rates(run_w, run_c, seconds, repeats)
+    slice_s = min(SLICES[1], seconds)
+    iw, ic = interleaved_rates([run_w, run_c], [rw, rc], slice_s)
+    return {"washout_agent_steps_per_s": rw, "cartpole_steps_per_s": rc, "ratio": iw / ic,
+            "ratio_of_best": rw / rc, "actions": actions}
 
 
 def _vector_runner(N: int, threads: int, actions: str,
@@ -253,8 +258,19 @@ def _vector_runner(N: int, threads: int, actions: str,
 
 
 SLICES = (24, 0.05)
-"""``vs_one_thread`` (:func:`bench_vector`): this many interleaved slices per thread count, of
-about this many seconds each (at most a measurement's ``seconds``)."""
+"""The ratios of :func:`bench_single` and :func:`bench_vector` (against the peer and against
+one thread): this many interleaved slices per measurement, of about this many seconds each
+(at most a measurement's ``seconds``)."""
+
+
+def interleaved_rates(runs: list[Callable[[int], int]], rates: list[float], slice_s: float,
+                      slices: int = SLICES[0],
+                      clock: Callable[[], float] = time.perf_counter) -> list[float]:
+    """Items per second of each of ``runs`` (``run(n) -> items``, ``n`` steps) over ``slices``
+    interleaved rounds (:func:`interleaved`, timed by ``clock`` [s]), each run's slice sized
+    to about ``slice_s`` seconds from ``rates`` [steps/s] (a measured rate of it)."""
+    items, spent = interleaved(runs, [max(1, int(r * slice_s)) for r in rates], slices, clock)
+    return [i / t for i, t in zip(items, spent)]
 
 
 def interleaved(runs: list[Callable[[int], int]], steps: list[int], slices: int,
@@ -279,10 +295,12 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
     0 the adaptive default) beside ``CartPoleVectorEnv`` of the same size, measured in the
     same run: for each size, every thread count and CartPole in turn, ``repeats`` times, the
     best of each kept (so the thread counts are compared under the same load);
-    ``parallel_fraction``: the share of its calls that ran on several threads. With 1 among
-    ``threads``, ``vs_one_thread``: the row's rate over one thread's, both measured in
-    :data:`SLICES` interleaved slices (:func:`interleaved`; the ratio of the best rates can
-    pair a fast minute of the machine with a slow one), and from the same slices
+    ``parallel_fraction``: the share of its calls that ran on several threads. Then every
+    thread count and CartPole again in :data:`SLICES` interleaved slices (:func:`interleaved`;
+    the ratio of the best rates can pair a fast minute of the machine with a slow one, kept
+    as ``ratio_of_best``): ``ratio``, the row's rate over CartPole's in those slices; with 1
+    among ``threads``, ``vs_one_thread``, the row's rate over one thread's, and from the same
+    slices
     ``compiled_vs_one_thread``, the same ratio for the compiled call alone (its
     :class:`~washout_gym.envs.physics.jit.MemberRunner`'s time), and ``compiled_share``, the
     compiled call's share of the row's step time (the rest is the Python around it, which
@@ -298,15 +316,19 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
                 best[i] = max(best[i], rate(run, seconds))
             best_c = max(best_c, rate(run_c, seconds))
         paired: list[dict[str, float]] = [{} for _ in threads]
+        before = [r.seconds for r in runners]
+        slice_s = min(SLICES[1], seconds)             # a short benchmark, short slices
+        # every thread count and CartPole in interleaved slices: the ratios of the rows
+        items, spent = interleaved([*runs, run_c], [max(1, int(b * slice_s / N))
+                                                    for b in [*best, best_c]], SLICES[0])
+        rates = [i / t for i, t in zip(items, spent)]
+        compiled = [r.seconds - b for r, b in zip(runners, before)]
+        for i, p in enumerate(paired):
+            p["ratio"] = rates[i] / rates[-1]
         if 1 in threads:
-            before = [r.seconds for r in runners]
-            slice_s = min(SLICES[1], seconds)         # a short benchmark, short slices
-            items, spent = interleaved(runs, [max(1, int(b * slice_s / N)) for b in best],
-                                       SLICES[0])
-            compiled = [r.seconds - b for r, b in zip(runners, before)]
             j = threads.index(1)
             for i, p in enumerate(paired):
-                p["vs_one_thread"] = (items[i] / spent[i]) / (items[j] / spent[j])
+                p["vs_one_thread"] = rates[i] / rates[j]
                 p["slice_s"] = slice_s
                 if compiled[i] > 0 and compiled[j] > 0:   # batches large enough for threads
                     p["compiled_vs_one_thread"] = (items[i] / compiled[i]) / \
@@ -314,7 +336,7 @@ def bench_vector(batches: list[int], threads: list[int], seconds: float,
                     p["compiled_share"] = compiled[i] / spent[i]
         for th, rv, r, p in zip(threads, best, runners, paired):
             rows.append({"num_envs": N, "threads": th, "washout_agent_steps_per_s": rv,
-                         "cartpole_vector_steps_per_s": best_c, "ratio": rv / best_c,
+                         "cartpole_vector_steps_per_s": best_c, "ratio_of_best": rv / best_c,
                          "per_member_us": 1e6 / rv, "actions": actions,
                          "parallel_fraction": r.parallel_calls / max(r.calls, 1), **p})
     return rows
