@@ -12,6 +12,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from washout_gym.envs.util.errors import InputError
 from washout_gym.train.diagnostics import benchmark as bm
 
 
@@ -62,12 +63,13 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
 
     out = bm.bench_env([16], [1, 0], 0.01, 0, repeats=1, busy=1)
     s, rows = out["single"], out["vector"]
-    assert {"washout_agent_steps_per_s", "cartpole_steps_per_s", "ratio", "actions",
-            "busy_washout_agent_steps_per_s", "busy_ratio"} <= set(s)
+    assert {"washout_agent_steps_per_s", "cartpole_steps_per_s", "ratio", "ratio_of_best",
+            "actions", "busy_washout_agent_steps_per_s", "busy_ratio"} <= set(s)
     assert [r["threads"] for r in rows] == [1, 0]
     for r in rows:
         assert {"num_envs", "threads", "washout_agent_steps_per_s",
-                "cartpole_vector_steps_per_s", "ratio", "per_member_us", "actions",
+                "cartpole_vector_steps_per_s", "ratio", "ratio_of_best", "per_member_us",
+                "actions",
                 "busy_washout_agent_steps_per_s", "busy_per_member_us",
                 "busy_parallel_fraction", "vs_one_thread", "busy_vs_one_thread"} <= set(r)
         assert r["washout_agent_steps_per_s"] > 0 and r["busy_washout_agent_steps_per_s"] > 0
@@ -95,10 +97,22 @@ def test_benchmark_env_adds_the_busy_figures_and_keeps_its_keys(capsys) -> None:
     p = argparse.ArgumentParser()
     cmd_benchmark.add_arguments(p)
     assert cmd_benchmark._threads(["1", "default", "all"])[:2] == [1, 0]
-    with pytest.raises(SystemExit, match="default"):
+    with pytest.raises(InputError, match="default"):
         cmd_benchmark._threads(["some"])
-    with pytest.raises(SystemExit, match="--busy"):
-        cmd_benchmark.run(p.parse_args(["env", "--busy", "-1"]))
+    with pytest.raises(InputError, match="--threads takes whole numbers from 1 to"):
+        cmd_benchmark._threads([str(bm.max_threads() + 1)])
+    for bad, what in ((["--busy", "-1"], "--busy takes a whole number from 0 to"),
+                      (["--busy", "100000"], "--busy takes a whole number from 0 to"),
+                      (["--batches", "16", "-3"], "--batches takes a whole number from 1"),
+                      (["--batches", "0"], "--batches"),
+                      (["--seconds", "nan"], "--seconds takes a number of seconds > 0"),
+                      (["--seconds", "inf"], "--seconds"), (["--seconds", "-1"], "--seconds"),
+                      (["--seconds", "0"], "--seconds"), (["--repeats", "0"], "--repeats"),
+                      (["--ppo-steps", "-5"], "--ppo-steps"),
+                      (["--ppo-envs", "0"], "--ppo-envs")):
+        for what_cmd in ("env", "core", "stages", "routes"):
+            with pytest.raises(InputError, match=what):
+                cmd_benchmark.run(p.parse_args([what_cmd, *bad]))
 
 
 def test_the_peer_ratio_holds_while_the_machine_changes_speed() -> None:
@@ -224,8 +238,10 @@ def test_the_population_scorer_is_benchmarked_on_the_search_env(capsys) -> None:
     assert "population scorer (2 policies x 3 scenarios = 6 members" in capsys.readouterr().out
     p = argparse.ArgumentParser()
     cmd_benchmark.add_arguments(p)
-    with pytest.raises(SystemExit, match="--population"):
+    with pytest.raises(InputError, match="--population"):
         cmd_benchmark.run(p.parse_args(["env", "--population", "3", "0"]))
+    with pytest.raises(InputError, match="K x S <="):
+        cmd_benchmark.run(p.parse_args(["env", "--population", "1000", "1000"]))
     with pytest.raises(ValueError, match="population and scenarios"):
         bm.bench_population(0, 3, 0.01)
 

@@ -19,9 +19,45 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 from typing import Any
 
+from washout_gym.envs.util.errors import InputError
 from washout_gym.train.diagnostics import benchmark as bm
+
+MAX_SECONDS = 60.0
+"""The longest ``--seconds`` a measurement takes [s] (every run measures it many times)."""
+
+MAX_BATCH = 65536
+"""The largest ``--batches`` size (a vector env of that many members holds ~0.5 GB)."""
+
+MAX_REPEATS = 1000
+"""The most ``--repeats``."""
+
+
+def _max_busy() -> int:
+    """The most ``--busy`` processes: four per core of this machine."""
+    return 4 * (os.cpu_count() or 1)
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """Refuse an option's value the command cannot measure with (:class:`InputError` naming
+    the option, the value and what is allowed); ``--threads`` and ``--population`` are read
+    where they are used."""
+    def whole(name: str, value: int | None, lo: int, hi: int) -> None:
+        if value is not None and not lo <= value <= hi:
+            raise InputError(f"{name} takes a whole number from {lo} to {hi:,}, got {value}")
+
+    for b in args.batches or []:
+        whole("--batches", b, 1, MAX_BATCH)
+    if not (math.isfinite(args.seconds) and 0.0 < args.seconds <= MAX_SECONDS):
+        raise InputError(f"--seconds takes a number of seconds > 0 and <= {MAX_SECONDS:g}, got "
+                         f"{args.seconds}")
+    whole("--repeats", args.repeats, 1, MAX_REPEATS)
+    whole("--busy", args.busy, 0, _max_busy())
+    whole("--ppo-steps", args.ppo_steps, 0, 10**8)
+    whole("--ppo-envs", args.ppo_envs, 1, MAX_BATCH)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -64,11 +100,11 @@ def _threads(values: list[str]) -> list[int]:
             out.append(bm.max_threads())
         elif v == "default":
             out.append(0)
-        elif v.isdigit() and int(v) >= 1:
+        elif v.isdigit() and 1 <= int(v) <= bm.max_threads():
             out.append(int(v))
         else:
-            raise SystemExit(f"washout-gym benchmark: --threads takes positive integers, "
-                             f"'all' or 'default', got {v!r}")
+            raise InputError(f"--threads takes whole numbers from 1 to {bm.max_threads()} (the "
+                             f"threads numba has here), 'all' or 'default', got {v!r}")
     return list(dict.fromkeys(out))
 
 
@@ -215,18 +251,16 @@ def _routes(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Measure what ``args.what`` names; print a table or (``--json``) one JSON object."""
+    check_arguments(args)
     if args.what == "stages":
         return _stages(args)
     if args.what == "routes":
         return _routes(args)
     batches = args.batches or [1, 16, 256, 4096]
-    if args.busy < 0:
-        raise SystemExit(f"washout-gym benchmark: --busy takes a whole number of processes "
-                         f">= 0, got {args.busy}")
     k, n_scen = args.population
-    if k < 0 or n_scen < 0 or (k == 0) != (n_scen == 0):
-        raise SystemExit(f"washout-gym benchmark: --population takes K S, both >= 1 (or 0 0 "
-                         f"to skip), got {k} {n_scen}")
+    if k < 0 or n_scen < 0 or (k == 0) != (n_scen == 0) or k * n_scen > MAX_BATCH:
+        raise InputError(f"--population takes K S, both >= 1 with K x S <= {MAX_BATCH:,} (or "
+                         f"0 0 to skip), got {k} {n_scen}")
     threads = _threads(args.threads)
     result: dict[str, Any] = {}
     if args.what in ("core", "all"):
