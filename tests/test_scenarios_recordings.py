@@ -113,6 +113,37 @@ def test_irregular_time(tmp_path) -> None:
         read_recording(write(tmp_path, data))
 
 
+@pytest.mark.parametrize("note", ['{"samples_read": 3}', '5', '"resampled"',
+                                  '{"samples_read": 1, "interval_min_s": "x", '
+                                  '"interval_max_s": 1, "dropped_samples_est": 0, '
+                                  '"resampled_to_dt_s": 0.01, "samples": 5, "jitter_rms": 0, '
+                                  '"method": "m"}'])
+def test_made_up_time_base_note_is_refused(tmp_path, note: str) -> None:
+    """``params['time_base']`` is the reader's own note (printed by ``scenarios import`` and
+    in the evaluation report); a file's made-up one was a KeyError / ValueError traceback
+    there, now an error naming the key and what it must hold."""
+    extra = f'# params: {{"time_base": {note}}}\n'
+    with pytest.raises(ScenarioError, match=r"rec\.csv: params\['time_base'\].*not allowed.*"
+                                            r"resampled_to_dt_s"):
+        read_recording(write(tmp_path, extra=extra))
+
+
+def test_time_base_note_survives_a_round_trip(tmp_path) -> None:
+    """The note of a resampled recording has exactly the documented keys and reads back
+    from the recording ``Scenario.to_csv`` writes; the import summary prints it."""
+    from washout_gym.envs.scenarios.recordings import TIME_BASE_FIELDS
+    from washout_gym.train.scenarios.scenario_report import describe_time_base
+
+    data = rows()
+    for r in data[100:]:
+        r[0] += 0.05
+    sc = read_recording(write(tmp_path, data))
+    assert set(sc.params["time_base"]) == set(TIME_BASE_FIELDS)
+    again = read_recording(sc.to_csv(tmp_path / "again.csv"))
+    assert again.identical(sc)
+    assert describe_time_base(again) is not None
+
+
 def test_nan_and_text(tmp_path) -> None:
     data = rows()
     data[10][5] = float("nan")

@@ -92,6 +92,11 @@ the exact grid of its mean interval); otherwise it is resampled (:func:`regular_
 TIME_BASE_KEY = "time_base"
 """Key of a scenario's ``params`` saying how an irregular time base was made regular."""
 
+TIME_BASE_FIELDS: tuple[str, ...] = (
+    "resampled_to_dt_s", "samples_read", "samples", "interval_min_s", "interval_max_s",
+    "jitter_rms", "dropped_samples_est", "method")
+"""The keys of that note (:func:`regular_time_base`): numbers, ``method`` a text."""
+
 META_KEYS = ("name", "family", "source", "params")
 
 
@@ -276,6 +281,7 @@ def _scenario_npz_as_recording(p: Path, sc: Scenario, min_duration_s: float,
                                plausibility: Mapping[str, Any] | None) -> Scenario:
     """A scenario NPZ read as a recording: the recording's own checks too (duration), and
     the caller's name, family and allowances."""
+    check_time_base_note(sc.params, str(p))
     changes: dict[str, Any] = {}
     if name:
         changes["name"] = name
@@ -356,6 +362,7 @@ def _validate(p: Path, cols: list[Column], data: np.ndarray, lines: np.ndarray,
                             f"{number(min_duration_s)} s")
     _check_time_steps(p, t, data[:, by_qty["t"]], lines, tc)
     params = dict(meta.get("params", {}))
+    check_time_base_note(params, str(p))
     if plausibility:
         params[PARAMS_KEY] = {**(params.get(PARAMS_KEY) or {}), **plausibility}
     limits = limits_of(params, str(p))
@@ -474,6 +481,27 @@ def _first_gap(t: np.ndarray, gap_s: float) -> int | None:
 def _allow_hint_gap() -> str:
     return (f"if the flight really is so, allow it explicitly with params "
             f"{{{PARAMS_KEY!r}: {{'gap_s': ...}}}}, or split the file at the gap")
+
+
+def check_time_base_note(params: Mapping[str, Any], where: str) -> None:
+    """A :class:`ScenarioError` naming ``where`` unless ``params`` has no
+    :data:`TIME_BASE_KEY` or holds there the note :func:`regular_time_base` writes (its keys
+    :data:`TIME_BASE_FIELDS`: numbers, ``method`` a text). A recording carries the note when it
+    was written from a resampled one (``Scenario.to_csv``); the import summary and the
+    evaluation report print it, so a note a file made up must not reach them."""
+    if TIME_BASE_KEY not in params:
+        return
+    note = params[TIME_BASE_KEY]
+    ok = isinstance(note, Mapping) and set(note) == set(TIME_BASE_FIELDS) and all(
+        isinstance(note[k], str) if k == "method" else
+        isinstance(note[k], (int, float)) and not isinstance(note[k], bool)
+        for k in TIME_BASE_FIELDS)
+    if not ok:
+        raise ScenarioError(f"{where}: params[{TIME_BASE_KEY!r}] = {quote(note)} is not "
+                            f"allowed: that key holds the note washout-gym writes when it "
+                            f"resamples an irregular time base (docs/recordings.md, Time "
+                            f"bases); expected a mapping of exactly {list(TIME_BASE_FIELDS)} "
+                            f"(numbers, 'method' a text), or no {TIME_BASE_KEY!r} key")
 
 
 def regular_time_base(t: np.ndarray, fields: Mapping[str, np.ndarray]
