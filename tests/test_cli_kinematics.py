@@ -150,3 +150,15 @@ def test_seed_check_text_is_deterministic(capsys: pytest.CaptureFixture[str]) ->
 
 def test_seed_check_bad_samples(capsys: pytest.CaptureFixture[str]) -> None:
     check_error(capsys, ["seed-check", "--samples", "0"], "--samples")
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--samples", "99999999999999999999"], "--samples 99999999999999999999: expected a "
+                                            "positive integer up to 1000000"),
+    (["--samples", "1000001"], "up to 1000000"),
+    (["--seed", "-1", "--samples", "10"], "--seed -1: expected a non-negative integer")])
+def test_seed_check_out_of_range_numbers(capsys: pytest.CaptureFixture[str], args: list[str],
+                                         match: str) -> None:
+    """A seed numpy refuses, or more poses than memory holds, is a clear error (exit 2),
+    not a ValueError traceback from numpy or an allocation that exhausts the machine."""
+    check_error(capsys, ["seed-check", *args], match)

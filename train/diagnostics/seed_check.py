@@ -33,6 +33,11 @@ from washout_gym.envs.util.units import FT
 TRANS = ("x", "y", "z")
 _TOL = 1e-9   # [m]: a difference below this is rounding, not over-prediction
 
+MAX_SAMPLES = 1_000_000
+"""Most random poses :func:`compute` draws (about 1.7 GB of peak memory at this count,
+measured; 10^6 poses take about 25 s): a larger count is an error, not an allocation that
+fails or exhausts the machine."""
+
 
 def line_search_travel(hexapod: Hexapod, pose: np.ndarray, step: float = 1e-3,
                        reach: float = 5.0, iterations: int = 50) -> tuple[np.ndarray, np.ndarray]:
@@ -90,8 +95,12 @@ def _stats(x: np.ndarray) -> dict[str, float]:
 def compute(samples: int = 10000, seed: int = 0, config: str = "pkg:spms.yaml",
             fsaa_config: str = "pkg:fsaa.yaml") -> dict[str, Any]:
     """Everything ``seed-check`` prints, as a JSON-ready dict (SI, with ft beside lengths)."""
-    if samples < 1:
-        raise InputError(f"--samples {samples}: expected a positive integer")
+    if not 1 <= samples <= MAX_SAMPLES:
+        raise InputError(f"--samples {samples}: expected a positive integer up to "
+                         f"{MAX_SAMPLES} (about 1.7 GB of memory at that count)")
+    if seed < 0:
+        raise InputError(f"--seed {seed}: expected a non-negative integer (a seed of numpy's "
+                         f"random generator)")
     spms = load_spms(config)
     fsaa = load_fsaa(fsaa_config)
     hx = Hexapod.from_config(spms)
