@@ -139,3 +139,61 @@ def test_refused_models_and_trim_failure(lib: ScenarioLibrary) -> None:
     with pytest.raises(ScenarioError, match="trim failed"):
         jsb.fly(bad, "level", {"duration_s": 1.0, "condition": "cruise"}, 0, name="b",
                 family="f")
+
+
+_UNKNOWN_AIRCRAFT_CONFIG = """\
+name: mine
+description: one aircraft JSBSim does not ship
+library_seed: 0
+synthetic_dt_s: 0.01
+recordings: {{min_duration_s: 20, files: []}}
+aircraft:
+  mine:
+    model: {model}
+    class: transport
+    engines: 2
+    cruise: {{altitude_ft: 10000, speed_kts: 250}}
+    low: {{altitude_ft: 1500, speed_kts: 200}}
+    approach: {{speed_kts: 145, flaps_norm: 1.0}}
+    takeoff: {{vr_kts: 150, v1_kts: 145, start_kts: 60, flaps_norm: 0.5,
+              rotate_pitch_deg: 12, rotate_rate_deg_s: 3}}
+    gains: {{roll: [2.0, 0.5], pitch: [3.0, 1.0], yaw: 3.0, heading: [4.0, 2.0],
+            altitude: [0.002, 0.02], speed: 0.05}}
+families:
+  mine_turn:
+    source: jsbsim
+    aircraft: mine
+    split: train
+    description: a turn
+    seeds: {{train: [0]}}
+    manoeuvres:
+      turn: {{duration_s: 10, condition: cruise, entry_s: [2, 3], bank_deg: [15, 20],
+             roll_rate_deg_s: 5.0, hold_s: [1, 2]}}
+"""
+
+
+@pytest.mark.parametrize("model", ["A380", "787-9", "../../../../tmp/plane"])
+def test_unknown_aircraft_model_is_a_config_error(tmp_path, capsys, model: str) -> None:
+    """A model JSBSim does not ship is refused when the config is read, naming the file, the
+    key and the models allowed (it was JSBSim's own 'Could not open file' lines and 'could not
+    load the bundled aircraft' without the key, once a flight was due; a path reached
+    JSBSim's loader)."""
+    from washout_gym.envs.util.errors import ConfigError
+    from washout_gym.train.commands.cli import main
+
+    cfg = tmp_path / "mine.yaml"
+    cfg.write_text(_UNKNOWN_AIRCRAFT_CONFIG.format(model=model), encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"mine\.yaml: key 'aircraft\.mine\.model'.*"
+                                          r"bundled with JSBSim.*'787-8'"):
+        ScenarioLibrary.from_config(cfg, cache_dir=tmp_path / "cache")
+    assert main(["scenarios", "--config", str(cfg), "--cache-dir", str(tmp_path / "cache"),
+                 "list"]) == 2
+    err = capsys.readouterr().err
+    assert "aircraft.mine.model" in err and "c172p" in err and "Traceback" not in err
+    assert "Could not open file" not in err
+
+
+def test_every_configured_model_is_bundled() -> None:
+    lib = ScenarioLibrary.from_config()
+    assert {ac.model for ac in lib.aircraft.values()} <= set(jsb.bundled_models())
+    assert not set(jsb.REFUSED_MODELS) - set(jsb.bundled_models())

@@ -35,6 +35,8 @@ up to ``TRIM_ATTEMPTS`` times, then raises :class:`ScenarioError`.
 from __future__ import annotations
 
 import contextlib
+import functools
+import importlib.util
 import math
 import os
 import tempfile
@@ -62,6 +64,21 @@ REFUSED_MODELS = {"737": "opens TCP/UDP sockets once it runs",
                   "c172x": "writes a CSV into the cwd",
                   "global5000": "writes a CSV into the cwd"}
 """Bundled models that must not be flown, and why (found by :func:`model_side_effects`)."""
+
+
+@functools.lru_cache(maxsize=1)
+def bundled_models() -> tuple[str, ...]:
+    """The aircraft models the installed ``jsbsim`` package ships (``aircraft/<m>/<m>.xml``
+    beside it: what ``FGFDMExec(None)`` loads), found without importing it; empty if jsbsim
+    is not installed (then no flight can be flown and none is checked here)."""
+    spec = importlib.util.find_spec("jsbsim")
+    if spec is None or not spec.submodule_search_locations:
+        return ()
+    root = Path(next(iter(spec.submodule_search_locations))) / "aircraft"
+    try:
+        return tuple(sorted(d.name for d in root.iterdir() if (d / f"{d.name}.xml").is_file()))
+    except OSError:
+        return ()
 
 AIRCRAFT_CLASSES: tuple[str, ...] = ("transport", "light", "fighter", "trainer")
 
@@ -150,6 +167,12 @@ def read_profile(key: str, r: Reader) -> AircraftProfile:
     if model in REFUSED_MODELS:
         raise r.error("model", model, f"a bundled JSBSim model other than {sorted(REFUSED_MODELS)}"
                                       f" ({model} {REFUSED_MODELS[model]})")
+    known = bundled_models()
+    if known and model not in known:  # a name JSBSim does not ship (or a path) never reaches it
+        raise r.error("model", model, f"one of the aircraft models bundled with JSBSim (their "
+                                      f"folder names, case-sensitive; "
+                                      f"{sorted(REFUSED_MODELS)} refused): "
+                                      f"{[m for m in known if m not in REFUSED_MODELS]}")
 
     def cond(k: str) -> Condition:
         c = r.sub(k)
