@@ -207,3 +207,14 @@ def test_wrong_suffix_and_missing_file(tmp_path) -> None:
     p.write_text("x")
     with pytest.raises(ScenarioError, match=r"\.csv, \.npz"):
         read_recording(p)
+
+
+def test_missing_file_and_folder_are_told_apart(tmp_path) -> None:
+    """A folder given as a recording was 'recording file not found'; it exists, so the
+    error says what it is and what a recording is."""
+    (tmp_path / "flight.csv").mkdir()
+    with pytest.raises(ScenarioError, match=r"flight\.csv: not a regular file \(a folder\?\); "
+                                            r"a recording is one \.csv or \.npz file"):
+        read_recording(tmp_path / "flight.csv")
+    with pytest.raises(ScenarioError, match=r"nothing\.csv: recording file not found"):
+        read_recording(tmp_path / "nothing.csv")

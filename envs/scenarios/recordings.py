@@ -146,7 +146,9 @@ def read_recording(path: str | Path, *, min_duration_s: float = DEFAULT_MIN_DURA
     """
     p = Path(path)
     if not p.is_file():
-        raise ScenarioError(f"{p}: recording file not found")
+        raise ScenarioError(f"{p}: recording file not found" if not p.exists() else
+                            f"{p}: not a regular file (a folder?); a recording is one .csv or "
+                            f".npz file")
     suffix = p.suffix.lower()
     if suffix == ".csv":
         cols, data, lines, meta = _read_csv(p)
