@@ -218,3 +218,15 @@ def test_missing_file_and_folder_are_told_apart(tmp_path) -> None:
         read_recording(tmp_path / "flight.csv")
     with pytest.raises(ScenarioError, match=r"nothing\.csv: recording file not found"):
         read_recording(tmp_path / "nothing.csv")
+
+
+@pytest.mark.parametrize("key, values", [("name", ("a", "b")), ("family", ("f", "f")),
+                                         ("params", ("{}", '{"x": 1}'))])
+def test_metadata_line_given_twice_is_refused(tmp_path, key: str, values: tuple[str, str]
+                                              ) -> None:
+    """A second '# name:' (family, source, params) line silently won over the first; like a
+    duplicate key in a JSON or YAML mapping, it is an error naming the line."""
+    extra = f"# {key}: {values[0]}\n# source: file\n# {key}: {values[1]}\n"
+    with pytest.raises(ScenarioError, match=rf"rec\.csv: line 3: a second metadata line "
+                                            rf"'# {key}:'"):
+        read_recording(write(tmp_path, extra=extra))

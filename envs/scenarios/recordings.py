@@ -227,6 +227,10 @@ def _csv_comment(p: Path, lineno: int, line: str, after_header: bool, header_lin
             raise ScenarioError(f"{p}: line {lineno}: metadata line '# {key}:' after "
                                 f"the header (line {header_line}); allowed: metadata "
                                 f"before the header, plain '#' comments anywhere")
+        if key in meta:
+            raise ScenarioError(f"{p}: line {lineno}: a second metadata line '# {key}:' "
+                                f"(which one is meant?); allowed: each of {list(META_KEYS)} "
+                                f"once")
         meta[key] = _meta_value(p, lineno, key, value.strip())
 
 
