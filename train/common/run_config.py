@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy
 import json
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,9 @@ from washout_gym.envs.util.errors import ConfigError
 
 TRAINING_SPLITS = ("train", "validation")
 """Splits a tuner or a learner may look at. ``heldout`` is for the final evaluation only."""
+
+SEED_MAX = 2**31 - 1
+"""The largest seed a config's ``seed`` key takes (and :func:`check_seeds` allows)."""
 
 assert set(TRAINING_SPLITS) < set(SCENARIO_SPLITS)
 
@@ -151,6 +155,22 @@ def check_not_heldout(cfg: EnvConfig, where: str) -> None:
                               f"held-out scenarios are for the final evaluation only")
 
 
+def check_seeds(seeds: Any, what: str) -> tuple[int, ...]:
+    """``seeds`` (a sequence of reset or training seeds given on the command line or in code)
+    as a tuple of ints, or :class:`ConfigError` naming ``what`` and what is allowed: at least
+    one, each an integer in [0, :data:`SEED_MAX`], none twice (a repeated seed would fly or
+    train the same episodes again and count them twice)."""
+    values = list(seeds) if isinstance(seeds, (list, tuple)) else [seeds]
+    bad = [s for s in values if isinstance(s, bool) or not isinstance(s, numbers.Integral)
+           or not 0 <= int(s) <= SEED_MAX]
+    if not values or bad or len(set(values)) != len(values):
+        why = (f"{bad[0]!r} is not allowed" if bad else "none given" if not values
+               else "a seed is repeated")
+        raise ConfigError(f"{what} {values!r}: {why}; expected distinct non-negative "
+                          f"integers (at least one, each at most {SEED_MAX})")
+    return tuple(int(s) for s in values)
+
+
 def heldout_names(scenario_config: str) -> list[str]:
     """Names of the held-out split of a scenario library config."""
     from washout_gym.envs.scenarios import ScenarioLibrary
@@ -165,5 +185,5 @@ def split_names(scenario_config: str, split: str) -> list[str]:
     return list(ScenarioLibrary.from_config(scenario_config).names(split))
 
 
-__all__ = ["TRAINING_SPLITS", "EnvSpec", "check_not_heldout", "heldout_names",
-           "read_env_spec", "split_names"]
+__all__ = ["SEED_MAX", "TRAINING_SPLITS", "EnvSpec", "check_not_heldout", "check_seeds",
+           "heldout_names", "read_env_spec", "split_names"]

@@ -41,7 +41,7 @@ from washout_gym.envs.physics.metrics import CHANNELS, FidelityAccumulator
 from washout_gym.envs.util.errors import ConfigError, ScenarioError
 from washout_gym.train.common.episode_row import EpisodeRow
 from washout_gym.train.common.headline import pooled_name
-from washout_gym.train.common.run_config import EnvSpec
+from washout_gym.train.common.run_config import EnvSpec, check_seeds
 from washout_gym.train.evaluation.omct import OMCTInput, omct_input, omct_response
 from washout_gym.train.evaluation.splits import select_scenarios
 from washout_gym.train.scenarios.scenario_report import describe_time_base
@@ -409,6 +409,7 @@ def evaluate(agent_specs: Sequence[str], split: str | None = None,
     from washout_gym.envs.scenarios import ScenarioLibrary
     from washout_gym.envs.util.progress import Progress
 
+    seeds = check_seeds(seeds, "--seeds")
     torch.set_num_threads(1)
     spec = env_config if isinstance(env_config, EnvSpec) else EnvSpec(str(env_config))
     if scenario_config is not None:

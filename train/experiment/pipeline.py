@@ -97,16 +97,17 @@ class ExperimentConfig:
             raise ConfigError(f"experiment split {self.split!r} is not allowed; allowed: "
                               f"{allowed} (never the training split the tuner and the "
                               f"agents learnt on)")
-        if not self.seeds:
-            raise ConfigError("experiment seeds: at least one seed is needed")
+        from washout_gym.train.common.run_config import check_seeds
+
+        # checked before anything runs: a bad seed found by the last step would waste them all
+        check_seeds(self.seeds, "experiment seeds (--seeds)")
+        check_seeds(self.eval_seeds, "experiment evaluation seeds (--eval-seeds)")
         stems = [Path(c).stem for c in (*self.train_configs, *self.policy_configs)]
         for stem, seeds in self.config_seeds:
             if stem not in stems:
                 raise ConfigError(f"experiment config seeds {stem!r}: no train or policy "
                                   f"config has that stem; the stems are {stems}")
-            if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
-                raise ConfigError(f"experiment config seeds {stem!r}: {list(seeds)}; expected "
-                                  f"distinct non-negative integers")
+            check_seeds(seeds, f"experiment config seeds {stem!r} (--config-seeds)")
         unknown = [c for c in self.centre_on_tuned if c not in stems]
         if unknown:
             raise ConfigError(f"experiment centre_on_tuned {unknown}: no train or policy config "
