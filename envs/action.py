@@ -241,9 +241,12 @@ class ActionMap:
                          np.zeros((batch, self.n_log)))   # safe)
 
     def _checked(self, actions: object, batch: int) -> np.ndarray:
-        """``actions`` as a C-contiguous float32/float64 ``(batch, d)`` array, or ActionError."""
+        """``actions`` as a C-contiguous, writable float32/float64 ``(batch, d)`` array (the
+        kernel's argument type: a read-only array, e.g. ``np.asarray`` of a JAX array or an
+        ``np.broadcast_to`` view, is copied), or ActionError."""
         if (type(actions) is np.ndarray and actions.shape == (batch, self.size)
-                and actions.dtype in _VALIDATE and actions.flags.c_contiguous):
+                and actions.dtype in _VALIDATE and actions.flags.c_contiguous
+                and actions.flags.writeable):
             return actions                # already what the kernel takes (the common case)
         a = _real_array(actions, batch, self.size, f"{self.size} floats in [-1, 1]",
                         f"shape {(self.size,)} in [-1, 1]",
@@ -251,7 +254,9 @@ class ActionMap:
                         repr_value=True)
         if a.dtype not in _VALIDATE:
             a = a.astype(np.float64)
-        return np.ascontiguousarray(a)
+        if not (a.flags.c_contiguous and a.flags.writeable):
+            a = np.array(a, order="C")
+        return a
 
 
 def action_to_params(cfg: EnvConfig, actions: np.ndarray) -> np.ndarray:

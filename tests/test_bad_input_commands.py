@@ -9,9 +9,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import gymnasium as gym
+import numpy as np
 import pytest
 
 from washout_gym.train.commands.cli import main
+
+ENV_ID = "washout_gym.envs:SPMSWashout-v0"
 
 # ---------------------------------------------------------------------------------------------
 # Seeds on the command line
@@ -54,3 +58,35 @@ def test_experiment_refuses_bad_seeds_before_tuning(tmp_path: Path, capsys, opti
     assert rc == 2, err
     assert needle in err and "Traceback" not in err
     assert "static tuning" not in out and not (tmp_path / "runs").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# Actions another library hands over read-only
+# ---------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_read_only_actions_step_like_their_copies(dtype: type) -> None:
+    # np.asarray of a JAX array, an np.broadcast_to view or a frozen buffer is read-only: it
+    # was a numba TypeError ("No matching definition for argument type(s) readonly array")
+    env = gym.make(ENV_ID, scenarios={"names": ["steps-surge-s0"]})
+    action = np.linspace(-0.5, 0.5, 15).astype(dtype)
+    frozen = action.copy()
+    frozen.flags.writeable = False
+    env.reset(seed=5)
+    got = [env.step(frozen)[:2] for _ in range(3)]
+    env.reset(seed=5)
+    want = [env.step(action.copy())[:2] for _ in range(3)]
+    for (o1, r1), (o2, r2) in zip(got, want):
+        assert np.array_equal(o1, o2) and r1 == r2
+    env.close()
+
+    venv = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point",
+                        scenarios={"names": ["steps-surge-s0"]})
+    batch = np.broadcast_to(action, (3, 15))
+    assert not batch.flags.writeable
+    venv.reset(seed=5)
+    got_v = venv.step(batch)[:2]
+    venv.reset(seed=5)
+    want_v = venv.step(np.array(batch))[:2]
+    assert np.array_equal(got_v[0], want_v[0]) and np.array_equal(got_v[1], want_v[1])
+    venv.close()
