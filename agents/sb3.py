@@ -46,13 +46,52 @@ def resolve_checkpoint(path: str | Path) -> Path:
     return require_file(p, "checkpoint")
 
 
+def run_env_record(folder: Path, algo: str, action_names: list[str] | tuple[str, ...],
+                   env_spec: dict[str, Any]) -> dict[str, Any]:
+    """What ``folder/env.json`` holds: algorithm, action names and the env spec (portable
+    paths and hashes)."""
+    return {"format": RUN_ENV_FORMAT, "algo": algo, "action_names": list(action_names),
+            "env": portable_env_spec(env_spec, folder)}
+
+
 def write_run_env(folder: Path, algo: str, action_names: list[str] | tuple[str, ...],
                   env_spec: dict[str, Any]) -> Path:
-    """Write ``folder/env.json``: algorithm, action names and the env spec (portable paths
-    and hashes)."""
-    return atomic_write_json(folder / "env.json", {
-        "format": RUN_ENV_FORMAT, "algo": algo, "action_names": list(action_names),
-        "env": portable_env_spec(env_spec, folder)})
+    """Write ``folder/env.json`` (:func:`run_env_record`)."""
+    return atomic_write_json(folder / "env.json",
+                             run_env_record(folder, algo, action_names, env_spec))
+
+
+def check_resumed_run_env(folder: Path, algo: str, action_names: list[str] | tuple[str, ...],
+                          env_spec: dict[str, Any]) -> None:
+    """Refuse to continue the run in ``folder`` in another env than its ``env.json`` records:
+    its checkpoints were trained there, and a resumed run rewrites ``env.json``, so its
+    ``best.zip`` would be loaded with actions and observations of another meaning. A
+    :class:`CheckpointError` naming what differs (the algorithm, the action names, the env
+    config, an override or a file's path or content; files only where ``env.json`` records
+    them); nothing without an ``env.json``."""
+    side = folder / "env.json"
+    if not side.is_file():
+        return
+    old = read_json(side, "run metadata", CheckpointError)
+    if not isinstance(old, dict):
+        raise CheckpointError(f"{side}: must be a JSON object")
+    new = run_env_record(folder, algo, action_names, env_spec)
+    env = old.get("env")
+    old_env: dict[str, Any] = env if isinstance(env, dict) else {}
+    diffs = [k for k in ("algo", "action_names") if old.get(k) != new[k]]
+    diffs += [f"env.{k}" for k in ("config", "overrides") if old_env.get(k) != new["env"][k]]
+    files = old_env.get("files")   # absent in an older washout-gym's env.json
+    old_files: dict[str, Any] = files if isinstance(files, dict) else {}
+    if "files" in old_env:
+        diffs += [f"env.files[{role!r}]" for role in sorted({*old_files, *new["env"]["files"]})
+                  if old_files.get(role) != new["env"]["files"].get(role)]
+    if diffs:
+        raise CheckpointError(
+            f"--resume: the run in {str(folder)!r} was trained in another env than this "
+            f"config gives ({', '.join(diffs)} differ from its env.json); its checkpoints "
+            f"belong to that env, so nothing was changed. Resume with the run's own config "
+            f"(`washout-gym train --config {folder / 'config.yaml'} --output {folder} "
+            f"--resume`), or train into another --output")
 
 
 def read_run_env(folder: Path, trust: bool = False) -> tuple[tuple[str, ...] | None,

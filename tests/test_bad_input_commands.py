@@ -7,11 +7,14 @@ episode twice or checkpoints whose recorded env is not the one they were trained
 
 from __future__ import annotations
 
+import json
+import shutil
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
 
 from washout_gym.train.commands.cli import main
 
@@ -90,3 +93,73 @@ def test_read_only_actions_step_like_their_copies(dtype: type) -> None:
     want_v = venv.step(np.array(batch))[:2]
     assert np.array_equal(got_v[0], want_v[0]) and np.array_equal(got_v[1], want_v[1])
     venv.close()
+
+
+# ---------------------------------------------------------------------------------------------
+# --resume: the run continued is the one the config and its env.json describe
+# ---------------------------------------------------------------------------------------------
+
+TINY_ENV = {"config": "env/spms.yaml",
+            "overrides": {"scenarios": {"names": ["steps-surge-s0", "pulses-roll-s0"]},
+                          "max_episode_steps": 16}}
+
+
+def _tiny_run(tmp_path: Path, monkeypatch) -> Path:
+    """A finished 32-step PPO run in ``tmp_path/runs/a``, trained from the working directory
+    ``tmp_path`` with a relative ``output`` as a user's config has it."""
+    monkeypatch.chdir(tmp_path)
+    cfg = {"algo": "ppo", "seed": 0, "total_timesteps": 32, "n_envs": 2, "env": TINY_ENV,
+           "policy": {"net_arch": [8]},
+           "hyperparameters": {"n_steps": 16, "batch_size": 32, "n_epochs": 1},
+           "evaluation": {"split": "validation", "every_steps": 1000, "max_scenarios": 1},
+           "checkpoint_every_steps": 1000, "output": "runs/a"}
+    (tmp_path / "ppo.yaml").write_text(yaml.safe_dump(cfg), encoding="utf-8")
+    assert main(["train", "--config", "./ppo.yaml", "--no-progress"]) == 0
+    return tmp_path / "runs" / "a"
+
+
+def test_resume_in_another_env_is_refused_and_keeps_the_run(tmp_path: Path, monkeypatch,
+                                                            capsys) -> None:
+    # before: the run's env.json was rewritten to the new env (pkg:env/fsaa.yaml here), so
+    # its best.zip, trained on the SPMS env, was loaded as an FSAA agent from then on
+    run = _tiny_run(tmp_path, monkeypatch)
+    before = {f: (run / f).read_bytes() for f in ("env.json", "last.zip", "best.zip",
+                                                 "config.yaml", "state.json")}
+    other = yaml.safe_load((tmp_path / "ppo.yaml").read_text(encoding="utf-8"))
+    other["env"] = {**TINY_ENV, "config": "env/fsaa.yaml"}
+    (tmp_path / "fsaa.yaml").write_text(yaml.safe_dump(other), encoding="utf-8")
+    capsys.readouterr()
+    rc = main(["train", "--config", "./fsaa.yaml", "--resume", "--total-timesteps", "64",
+               "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "trained in another env" in err and "env.config" in err
+    assert "env.files['reference']" in err and "--output runs/a --resume" in err
+    assert {f: (run / f).read_bytes() for f in before} == before
+    # its own config continues it
+    assert main(["train", "--config", "runs/a/config.yaml", "--resume", "--total-timesteps",
+                 "64", "--no-progress"]) == 0
+    assert json.loads((run / "state.json").read_text())["num_timesteps"] >= 64
+
+
+def test_resume_from_a_copied_runs_config_does_not_continue_the_original(
+        tmp_path: Path, monkeypatch, capsys) -> None:
+    # before: `--config runs/b/config.yaml --resume` in a copy of runs/a followed the copied
+    # 'output: runs/a' and silently trained on (and rewrote) the original run
+    run = _tiny_run(tmp_path, monkeypatch)
+    copy = tmp_path / "runs" / "b"
+    shutil.copytree(run, copy)
+    before = {f.name: f.read_bytes() for f in run.iterdir() if f.is_file()}
+    capsys.readouterr()
+    rc = main(["train", "--config", "runs/b/config.yaml", "--resume", "--total-timesteps",
+               "64", "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "is the config of the run in" in err and "--output" in err and "runs/b" in err
+    assert {f.name: f.read_bytes() for f in run.iterdir() if f.is_file()} == before
+    # named explicitly, the copy continues (and the original stays as it was)
+    assert main(["train", "--config", "runs/b/config.yaml", "--output", "runs/b", "--resume",
+                 "--total-timesteps", "64", "--no-progress"]) == 0
+    assert json.loads((copy / "state.json").read_text())["num_timesteps"] >= 64
+    assert {f.name: f.read_bytes() for f in run.iterdir() if f.is_file()} == before
+    assert yaml.safe_load((copy / "config.yaml").read_text())["output"] == "runs/b"

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from washout_gym.train.learning.training import read_train_config, train
+from washout_gym.train.learning.training import check_resume_folder, read_train_config, train
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,6 +43,8 @@ def run(args: argparse.Namespace) -> int:
     reference = None if args.reference is None else str(tuned_washout_file(args.reference))
     cfg = read_train_config(args.config, output=args.output, reference=reference,
                             total_timesteps=args.total_timesteps, seed=args.seed)
+    if args.resume and args.output is None:
+        check_resume_folder(cfg)   # a copied run's config.yaml names the original's folder
     if args.resume:
         require_checkpoint(cfg.output, f"washout-gym train --config {args.config}"
                            + (f" --output {args.output}" if args.output else ""))
@@ -61,6 +63,6 @@ def run(args: argparse.Namespace) -> int:
     if res.interrupted:
         print(f"interrupted: checkpoint saved to {show(res.run_dir / 'last.zip')}; continue "
               f"with `washout-gym train --config {show(res.run_dir / 'config.yaml')} "
-              f"--resume`")
+              f"--output {show(res.run_dir)} --resume`")
         return 130
     return 0

@@ -66,7 +66,7 @@ from washout_gym.agents.checkpoint import (
     save_checkpoint,
 )
 from washout_gym.agents.provenance import portable_env_spec
-from washout_gym.agents.sb3 import SB3Agent, write_run_env
+from washout_gym.agents.sb3 import SB3Agent, check_resumed_run_env, write_run_env
 from washout_gym.envs.config import Reader, load_yaml
 from washout_gym.envs.config.paths import portable_path, resolve_path
 from washout_gym.envs.util.errors import CheckpointError, ConfigError
@@ -550,6 +550,29 @@ needs ``overwrite``, and removes them only after its config has been validated a
 environment and model built."""
 
 
+def check_resume_folder(cfg: TrainConfig) -> None:
+    """``--resume`` with no ``--output`` continues the run in the config's ``output``. Refuse
+    it (:class:`CheckpointError`) when the config is another run folder's own ``config.yaml``
+    whose ``output`` names a different folder (a copied or moved run, or another working
+    directory: ``output`` is relative to the working directory), which would silently
+    continue, and change, that other run instead."""
+    if cfg.source.startswith("<"):
+        return
+    src = Path(cfg.source)
+    home = src.parent
+    if src.name != "config.yaml" or not ((home / "env.json").is_file()
+                                         or (home / "last.zip").is_file()):
+        return
+    if home.resolve() == Path(cfg.output).resolve():
+        return
+    raise CheckpointError(
+        f"--resume: {show(src)} is the config of the run in {show(home)}, but its 'output' "
+        f"names {show(cfg.output)} (relative to the working directory: the run was copied or "
+        f"moved, or this is another directory), so that run would be continued instead; "
+        f"nothing was changed. Pass --output {show(home)} to continue the run the config "
+        f"belongs to (or --output {show(cfg.output)} for the other)")
+
+
 def train(cfg: TrainConfig, resume: bool = False, progress: bool = True,
           trust_checkpoint: bool = False, overwrite: bool = False) -> TrainResult:
     """Train (or, with ``resume``, continue from ``last.zip`` with the step count kept).
@@ -597,6 +620,8 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
     resolved = cfg.to_dict(relative_to=run_dir)
     action_names = [p.name for p in env_cfg.action]
     portable_env_spec(cfg.env.to_dict(), run_dir)  # every file it names exists and hashes
+    if resume:  # the checkpoints continued were trained in the env env.json records
+        check_resumed_run_env(run_dir, cfg.algo, action_names, cfg.env.to_dict())
     previous = [] if resume else [n for n in PREVIOUS_RUN_FILES if (run_dir / n).exists()]
     if previous and not overwrite:
         raise CheckpointError(
