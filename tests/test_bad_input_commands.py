@@ -8,8 +8,10 @@ episode twice or checkpoints whose recorded env is not the one they were trained
 from __future__ import annotations
 
 import json
+import multiprocessing
 import shutil
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -163,3 +165,43 @@ def test_resume_from_a_copied_runs_config_does_not_continue_the_original(
     assert json.loads((copy / "state.json").read_text())["num_timesteps"] >= 64
     assert {f.name: f.read_bytes() for f in run.iterdir() if f.is_file()} == before
     assert yaml.safe_load((copy / "config.yaml").read_text())["output"] == "runs/b"
+
+
+# ---------------------------------------------------------------------------------------------
+# Two commands writing one output folder
+# ---------------------------------------------------------------------------------------------
+
+def _hold_folder(folder: str, ready: Any, done: Any) -> None:
+    from washout_gym.envs.util.io import folder_in_use
+
+    with folder_in_use(folder, "output folder", RuntimeError):
+        ready.set()
+        done.wait(timeout=60)
+
+
+@pytest.mark.parametrize("command, written", [
+    (["tune", "--config", "tune/demo.yaml", "--budget", "4", "--no-progress"],
+     ["config.yaml", "best.json", "history.csv"]),
+    (["tune", "--policy", "tune/policy_demo.yaml", "--generations", "1", "--no-progress"],
+     ["policy.json", "checkpoint.json"]),
+    (["fit-forecast", "--no-progress"], ["forecaster.json", "mpc.yaml", "fit.csv"]),
+])
+def test_a_second_writer_into_a_busy_output_folder_is_refused(
+        tmp_path: Path, capsys, command: list[str], written: list[str]) -> None:
+    # before: two tunings into one --output both ran; the folder kept the second one's
+    # config.yaml (seed 2) beside the first one's best.json (seed 1)
+    out = tmp_path / "out"
+    ctx = multiprocessing.get_context("fork")
+    ready, done = ctx.Event(), ctx.Event()
+    holder = ctx.Process(target=_hold_folder, args=(str(out), ready, done))
+    holder.start()
+    try:
+        assert ready.wait(timeout=30)
+        status = main([*command, "--output", str(out)])
+        err = capsys.readouterr().err
+        assert status == 2, err
+        assert "output folder" in err and "in use by another washout-gym process" in err
+        assert not any((out / f).exists() for f in written)
+    finally:
+        done.set()
+        holder.join(timeout=30)

@@ -29,9 +29,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Fit, choose, write; print the chosen candidate. Exit status 0."""
+    from washout_gym.envs.util.errors import InputError
+    from washout_gym.envs.util.io import folder_in_use
+
     cfg = ForecastFitConfig.read(args.config)
-    res = fit_forecast(cfg, args.output, progress=None if args.no_progress else print,
-                       seed=args.seed)
+    # one fit at a time per output folder (its four files come from one fit)
+    with folder_in_use(args.output, "forecast output folder", InputError):
+        res = fit_forecast(cfg, args.output, progress=None if args.no_progress else print,
+                           seed=args.seed)
     fc = res.forecaster
     print(f"forecaster: {res.folder / 'forecaster.json'} ({fc.lags} lags every {fc.lag_steps} "
           f"sim steps, ridge {fc.fit['ridge']:g}); validation error "

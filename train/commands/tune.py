@@ -22,7 +22,8 @@ import math
 from typing import Any
 
 from washout_gym.envs.config.env import SPLITS
-from washout_gym.envs.util.errors import ConfigError
+from washout_gym.envs.util.errors import ConfigError, InputError
+from washout_gym.envs.util.io import folder_in_use
 from washout_gym.train.tuning.static import (
     BANK_CONTEXTS,
     OBJECTIVES,
@@ -109,9 +110,12 @@ def run(args: argparse.Namespace) -> int:
                            seed=args.seed, objective=args.objective, bank=args.bank,
                            population=args.population, limit_weight=args.limit_weight,
                            front=args.front)
-    if args.front is not None or args.front_budget is not None:
-        return _front(cfg, args)
-    res = run_tuning(cfg, progress=not args.no_progress)
+    # one tuning at a time per output folder: a second one into the same --output is refused
+    # at once instead of leaving one run's config.yaml beside the other's best.json
+    with folder_in_use(cfg.output, "tuning output folder", InputError):
+        if args.front is not None or args.front_budget is not None:
+            return _front(cfg, args)
+        res = run_tuning(cfg, progress=not args.no_progress)
     if cfg.bank != "none":
         print(f"bank of static vectors ({cfg.bank}): {res.agent_path}")
         print(f"  {res.seconds:.1f} s; history: {res.agent_path.parent / 'history.csv'}")
@@ -188,7 +192,8 @@ def _policy(args: argparse.Namespace) -> int:
         raise ConfigError(f"--generations {args.generations}: expected at least 1")
     cfg = read_policy_config(args.policy, output=args.output, seed=args.seed,
                              generations=args.generations, population=args.population)
-    res = run_policy_search(cfg, progress=not args.no_progress, resume=args.resume)
+    with folder_in_use(cfg.output, "policy search output folder", InputError):
+        res = run_policy_search(cfg, progress=not args.no_progress, resume=args.resume)
     print(f"policy (closed-loop search, selected on validation at generation "
           f"{res.generation}): {res.agent_path}")
     for label, now, base in (("training", res.train, res.base_train),
