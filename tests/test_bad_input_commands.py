@@ -205,3 +205,19 @@ def test_a_second_writer_into_a_busy_output_folder_is_refused(
     finally:
         done.set()
         holder.join(timeout=30)
+
+
+# ---------------------------------------------------------------------------------------------
+# A config path that names a folder
+# ---------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("spelling", ["./configs.yaml", "configs.yaml", "{abs}"])
+def test_a_config_that_is_a_folder_is_named_so(tmp_path: Path, monkeypatch, capsys,
+                                               spelling: str) -> None:
+    # before: "config file './configs.yaml' not found", though it is there (a folder)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "configs.yaml").mkdir()
+    path = spelling.format(abs=tmp_path / "configs.yaml")
+    assert main(["train", "--config", path]) == 2
+    err = capsys.readouterr().err
+    assert f"config file '{path}' is a folder, not a file" in err and "not found" not in err

@@ -101,7 +101,7 @@ def resolve_path(path: str | Path, base: Path | None = None, *, what: str = "con
     p = Path(text).expanduser()
     if p.is_absolute():
         if not p.is_file():
-            raise error(f"{lead}{what} {quote(text)} not found")
+            raise error(f"{lead}{what} {quote(text)} {_missing(p)}")
         return p
     folder = base if base is not None else Path.cwd()
     local = folder / p
@@ -110,7 +110,7 @@ def resolve_path(path: str | Path, base: Path | None = None, *, what: str = "con
     explicit = text.startswith(("./", "../", ".\\", "..\\"))
     if explicit:
         if not local.is_file():
-            raise error(f"{lead}{what} {quote(text)} not found ({where_local})")
+            raise error(f"{lead}{what} {quote(text)} {_missing(local)} ({where_local})")
         return local
     shipped = root / p
     has_local = local.is_file()
@@ -124,8 +124,15 @@ def resolve_path(path: str | Path, base: Path | None = None, *, what: str = "con
         return local
     if has_shipped:
         return shipped
+    if local.is_dir():
+        raise error(f"{lead}{what} {quote(text)} {_missing(local)} ({where_local})")
     raise error(f"{lead}{what} {quote(text)} not found: neither {quote(str(local))} "
                 f"({where_local}) nor a shipped config {quote(PKG + p.as_posix())} exists")
+
+
+def _missing(p: Path) -> str:
+    """Why the file ``p`` cannot be read: a folder where a file is expected, or nothing there."""
+    return "is a folder, not a file" if p.is_dir() else "not found"
 
 
 def _same(a: Path, b: Path) -> bool:
