@@ -221,3 +221,13 @@ def test_a_config_that_is_a_folder_is_named_so(tmp_path: Path, monkeypatch, caps
     assert main(["train", "--config", path]) == 2
     err = capsys.readouterr().err
     assert f"config file '{path}' is a folder, not a file" in err and "not found" not in err
+
+
+def test_resume_and_overwrite_together_are_refused(tmp_path: Path, capsys) -> None:
+    # before: both were accepted and --overwrite silently ignored (the run was continued)
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--config", "train/ppo_demo.yaml", "--output", str(tmp_path / "run"),
+              "--resume", "--overwrite"])
+    assert exc.value.code == 2
+    assert "--overwrite: not allowed with argument --resume" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

@@ -14,14 +14,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default="pkg:train/ppo.yaml",
                         help="train config (a path, a shipped name under configs/, or a run "
                              "folder's config.yaml; default %(default)s)")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue the run in the config's output folder from last.zip "
-                             "(the step count continues)")
+    run_folder = parser.add_mutually_exclusive_group()  # continue the run, or replace it
+    run_folder.add_argument("--resume", action="store_true",
+                            help="continue the run in the config's output folder from "
+                                 "last.zip (the step count continues)")
     parser.add_argument("--output", default=None, help="run folder (overrides the config)")
-    parser.add_argument("--overwrite", action="store_true",
-                        help="replace the run the folder already holds (without it, a new run "
-                             "into a folder with checkpoints is refused; either way the config "
-                             "is validated before anything is removed)")
+    run_folder.add_argument("--overwrite", action="store_true",
+                            help="replace the run the folder already holds (without it, a new "
+                                 "run into a folder with checkpoints is refused; either way the "
+                                 "config is validated before anything is removed; not with "
+                                 "--resume)")
     parser.add_argument("--total-timesteps", type=int, default=None,
                         help="total env steps (overrides the config)")
     parser.add_argument("--seed", type=int, default=None, help="seed (overrides the config)")
