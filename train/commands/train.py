@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from washout_gym.train.learning.training import read_train_config, train
+from washout_gym.train.learning.training import check_resume_folder, read_train_config, train
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -14,14 +14,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default="pkg:train/ppo.yaml",
                         help="train config (a path, a shipped name under configs/, or a run "
                              "folder's config.yaml; default %(default)s)")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue the run in the config's output folder from last.zip "
-                             "(the step count continues)")
+    run_folder = parser.add_mutually_exclusive_group()  # continue the run, or replace it
+    run_folder.add_argument("--resume", action="store_true",
+                            help="continue the run in the config's output folder from "
+                                 "last.zip (the step count continues)")
     parser.add_argument("--output", default=None, help="run folder (overrides the config)")
-    parser.add_argument("--overwrite", action="store_true",
-                        help="replace the run the folder already holds (without it, a new run "
-                             "into a folder with checkpoints is refused; either way the config "
-                             "is validated before anything is removed)")
+    run_folder.add_argument("--overwrite", action="store_true",
+                            help="replace the run the folder already holds (without it, a new "
+                                 "run into a folder with checkpoints is refused; either way the "
+                                 "config is validated before anything is removed; not with "
+                                 "--resume)")
     parser.add_argument("--total-timesteps", type=int, default=None,
                         help="total env steps (overrides the config)")
     parser.add_argument("--seed", type=int, default=None, help="seed (overrides the config)")
@@ -43,6 +45,8 @@ def run(args: argparse.Namespace) -> int:
     reference = None if args.reference is None else str(tuned_washout_file(args.reference))
     cfg = read_train_config(args.config, output=args.output, reference=reference,
                             total_timesteps=args.total_timesteps, seed=args.seed)
+    if args.resume and args.output is None:
+        check_resume_folder(cfg)   # a copied run's config.yaml names the original's folder
     if args.resume:
         require_checkpoint(cfg.output, f"washout-gym train --config {args.config}"
                            + (f" --output {args.output}" if args.output else ""))
@@ -61,6 +65,6 @@ def run(args: argparse.Namespace) -> int:
     if res.interrupted:
         print(f"interrupted: checkpoint saved to {show(res.run_dir / 'last.zip')}; continue "
               f"with `washout-gym train --config {show(res.run_dir / 'config.yaml')} "
-              f"--resume`")
+              f"--output {show(res.run_dir)} --resume`")
         return 130
     return 0
