@@ -220,7 +220,10 @@ def test_a_config_that_is_a_folder_is_named_so(tmp_path: Path, monkeypatch, caps
     path = spelling.format(abs=tmp_path / "configs.yaml")
     assert main(["train", "--config", path]) == 2
     err = capsys.readouterr().err
-    assert f"config file '{path}' is a folder, not a file" in err and "not found" not in err
+    # a long absolute path is shortened in the middle when printed (errors.WashoutGymError)
+    assert "configs.yaml' is a folder, not a file" in err and "not found" not in err
+    if len(path) < 40:
+        assert f"config file '{path}' is a folder, not a file" in err
 
 
 def test_resume_and_overwrite_together_are_refused(tmp_path: Path, capsys) -> None:
