@@ -55,6 +55,29 @@ def test_export_round_trip(tmp_path, capsys) -> None:
     assert "steps-surge-s0" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_export_refuses_an_existing_file_unless_overwrite(tmp_path, capsys, suffix) -> None:
+    """An existing FILE (here the user's own recording) is never replaced silently: the
+    export is an error naming it and --overwrite, the file keeps its bytes and no temporary
+    file is left; with --overwrite it is replaced (atomically, by the same writer)."""
+    from washout_gym.envs.scenarios import read_recording
+
+    mine = tmp_path / f"my_flight{suffix}"
+    mine.write_bytes(b"# name: my-own-flight\nt_s,fx_m_s2\n")  # what the user wrote
+    argv = ["scenarios", "--cache-dir", str(tmp_path / "cache"), "export", "steps-surge-s0",
+            str(mine)]
+    # before: exit 0 and the user's file replaced by the scenario without a word
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"my_flight{suffix}" in err and "already exists" in err and "--overwrite" in err
+    assert mine.read_bytes() == b"# name: my-own-flight\nt_s,fx_m_s2\n"
+    assert [p.name for p in tmp_path.iterdir() if p.name != "cache"] == [mine.name]
+    assert main([*argv, "--overwrite"]) == 0
+    assert "steps-surge-s0 ->" in capsys.readouterr().out
+    assert read_recording(mine).name == "steps-surge-s0"
+    assert [p.name for p in tmp_path.iterdir() if p.name != "cache"] == [mine.name]
+
+
 # --- options on either side of the action ------------------------------------------------------
 
 

@@ -4,6 +4,7 @@ r"""``washout-gym scenarios``: list, show, import and export aircraft-motion sce
     washout-gym scenarios show NAME [--plot FILE.png]
     washout-gym scenarios import FILE [--into CONFIG [--split S] [--name N] [--family F]]
     washout-gym scenarios export NAME FILE [--dt S] [--as-recording] [--rename N] [--family F]
+                                           [--overwrite]
     washout-gym scenarios build            # build / load the whole library (progress)
 
 Common options, before or after the action: ``--config`` (default the shipped
@@ -69,9 +70,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--min-duration", type=float, default=None,
                    help="shortest record accepted [s] (default: the config's)")
     _common(p, suppress=True)
-    p = sub.add_parser("export", help="write a scenario to CSV or NPZ")
+    p = sub.add_parser("export", help="write a scenario to CSV or NPZ (an existing FILE only "
+                                      "with --overwrite)")
     p.add_argument("name")
     p.add_argument("file")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace FILE if it exists (without it, an existing FILE is refused "
+                        "and left as it is)")
     p.add_argument("--dt", type=float, default=None, help="resample to this period [s]")
     p.add_argument("--as-recording", action="store_true",
                    help="write it as a user recording (source 'file', family 'recordings')")
@@ -160,12 +165,14 @@ def _import(args: argparse.Namespace) -> int:
 
 def _export(args: argparse.Namespace) -> int:
     from washout_gym.envs.util.text import show
-    from washout_gym.train.scenarios.scenario_files import export_scenario
+    from washout_gym.train.scenarios.scenario_files import export_scenario, export_target
 
+    export_target(args.file, args.overwrite)  # refused before a scenario is built or flown
     lib = _library(args, include_recordings=False)
     sc, out = export_scenario(lib.get(args.name), args.file, dt=args.dt,
                               as_recording=args.as_recording, name=args.new_name,
-                              family=args.family, digits=args.digits)
+                              family=args.family, digits=args.digits,
+                              overwrite=args.overwrite)
     print(f"{show(args.name)} -> {show(out)} ({sc.n} samples at {sc.dt:g} s)")
     return 0
 

@@ -11,7 +11,8 @@
 - :func:`library_with_recordings` (``washout-gym evaluate --recordings FILE ...``): a scenarios
   config that is an existing one plus some recordings, written into a results folder, so every
   environment of one evaluation flies them like any library scenario.
-- :func:`export_scenario` (``washout-gym scenarios export``): a scenario to CSV or NPZ.
+- :func:`export_scenario` (``washout-gym scenarios export``): a scenario to CSV or NPZ; an
+  existing file is replaced only with ``overwrite`` (``--overwrite``, :func:`export_target`).
 
 Paths written into a scenarios config are relative to that config file (POSIX separators), as
 the library reads them. A recording is validated by the recordings loader
@@ -376,13 +377,32 @@ def library_with_recordings(base_config: str, files: Sequence[str | Path], folde
 # ---------------------------------------------------------------------------------------------
 
 
+def export_target(path: str | Path, overwrite: bool = False) -> Path:
+    """The file ``path`` an export may write: a ``.csv`` or ``.npz`` name that
+    :func:`writable_config` allows (never into the package, a link or a read-only file) and,
+    unless ``overwrite``, no file yet (an existing one, a user's own recording say, is never
+    replaced silently); else a :class:`ScenarioError` naming it."""
+    out = writable_config(path, "export target")
+    if out.suffix.lower() not in (".csv", ".npz"):
+        raise ScenarioError(f"{show(out)}: export to .csv or .npz (got "
+                            f"{out.suffix or 'no suffix'!r})")
+    if out.exists() and not overwrite:
+        raise ScenarioError(f"export target {show(out)} already exists; nothing was written. "
+                            f"Export to another FILE, or replace it with --overwrite "
+                            f"(overwrite=True)")
+    return out
+
+
 def export_scenario(sc: Scenario, path: str | Path, *, dt: float | None = None,
                     as_recording: bool = False, name: str | None = None,
-                    family: str | None = None, digits: int = 17) -> tuple[Scenario, Path]:
-    """Write ``sc`` to ``path`` (``.csv`` in the recording format, or ``.npz``), resampled
-    to ``dt`` [s] if given; ``as_recording`` writes it as a user recording (source ``file``,
-    family ``recordings``, params naming where it came from); ``name`` / ``family`` replace
-    the scenario's. Returns what was written."""
+                    family: str | None = None, digits: int = 17,
+                    overwrite: bool = False) -> tuple[Scenario, Path]:
+    """Write ``sc`` to ``path`` (``.csv`` in the recording format, or ``.npz``, atomically),
+    resampled to ``dt`` [s] if given; ``as_recording`` writes it as a user recording (source
+    ``file``, family ``recordings``, params naming where it came from); ``name`` / ``family``
+    replace the scenario's. An existing ``path`` is a :class:`ScenarioError` unless
+    ``overwrite`` (:func:`export_target`). Returns what was written."""
+    out = export_target(path, overwrite)
     origin = sc.name
     if dt is not None:
         sc = sc.resample(dt)
@@ -394,12 +414,8 @@ def export_scenario(sc: Scenario, path: str | Path, *, dt: float | None = None,
         sc = sc.replace(name=name)
     if family:
         sc = sc.replace(family=family)
-    out = writable_config(path, "export target")  # never into the package, a link, read-only
-    suffix = out.suffix.lower()
-    if suffix == ".csv":
+    if out.suffix.lower() == ".csv":
         sc.to_csv(out, digits=digits)
-    elif suffix == ".npz":
-        sc.to_npz(out)
     else:
-        raise ScenarioError(f"{out}: export to .csv or .npz (got {out.suffix or 'no suffix'!r})")
+        sc.to_npz(out)
     return sc, out
