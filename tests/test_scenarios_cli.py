@@ -230,3 +230,26 @@ def test_import_into_every_config_shape(renamed_recording, tmp_path, text: str) 
     assert ("old" in lib) == ("old.csv" in text)
     for comment in ("# none yet", "# block mapping item", "# trailing comment"):
         assert (comment in cfg.read_text()) == (comment in text)
+
+
+CRLF_CONFIG = (HEAD.replace("description: d", "description: d   # my own comment")
+               + "recordings:\n  files:\n    - {path: old.csv, split: train}\n"
+               "aircraft: {}\nfamilies: {}\n")
+
+
+@pytest.mark.parametrize("newline", ["\r\n", "\n"])
+@pytest.mark.parametrize("bom", [b"", b"\xef\xbb\xbf"])
+def test_import_into_keeps_the_line_ends_and_the_bom(renamed_recording, tmp_path, capsys,
+                                                     newline: str, bom: bytes) -> None:
+    """The config keeps its own line ends (CRLF stays CRLF, LF stays LF) and byte-order mark:
+    every byte as it was, one line added in the file's own line end."""
+    renamed_recording(tmp_path, "old")
+    new = renamed_recording(tmp_path, "new-one")
+    cfg = tmp_path / "mine.yaml"
+    cfg.write_bytes(bom + CRLF_CONFIG.replace("\n", newline).encode("utf-8"))
+    assert main(["scenarios", "import", str(new), "--into", str(cfg)]) == 0
+    assert "added to" in capsys.readouterr().out
+    added = "    - {path: new-one.csv, split: heldout, name: new-one}\n"
+    expected = CRLF_CONFIG.replace("split: train}\n", "split: train}\n" + added)
+    # before: a CRLF config came back with every line end LF
+    assert cfg.read_bytes() == bom + expected.replace("\n", newline).encode("utf-8")

@@ -4,7 +4,8 @@
   recording and add its entry to ``recordings.files`` of a scenarios config, creating the
   config if needed, so that the file is in that library from then on. The config's text is
   edited in place (its comments and layout are kept), the result is loaded as a library before
-  it replaces the file, and the write is atomic. Importers into one folder take turns (a lock
+  it replaces the file, and the write is atomic; the file keeps its line ends (CRLF or LF)
+  and its byte-order mark (:func:`config_text`). Importers into one folder take turns (a lock
   on the folder over the read, check and write), so none loses another's entry; a ``pkg:``
   name, a file inside the installed package, a read-only file and a symbolic link are refused
   (:func:`writable_config`).
@@ -22,7 +23,9 @@ the library reads them. A recording is validated by the recordings loader
 
 from __future__ import annotations
 
+import codecs
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +44,7 @@ from washout_gym.envs.scenarios import Scenario, ScenarioLibrary, read_recording
 from washout_gym.envs.scenarios.recordings import DEFAULT_MIN_DURATION_S
 from washout_gym.envs.util.errors import ConfigError, ScenarioError
 from washout_gym.envs.util.io import folder_lock
+from washout_gym.envs.util.reading import decode_text, read_bytes
 from washout_gym.envs.util.text import quote, show
 
 ENTRY_SPLITS: tuple[str, ...] = SCENARIO_SPLITS
@@ -191,9 +195,26 @@ def _import_locked(src: Path, target: Path, split: str, name: str | None,
         text = NEW_CONFIG.format(name=target.name, stem=target.stem or "recordings",
                                  min_duration=min_dur, entry_line=f"    - {_flow(entry)}")
     else:
-        text = add_files_entry(target.read_text(encoding="utf-8"), entry, str(target))
+        text, newline, bom = config_text(target)
+        text = add_files_entry(text, entry, str(target))
+        text = ("\ufeff" if bom else "") + text.replace("\n", newline)
     _write_checked(target, text, sc.name)
     return ImportResult(sc, target, created, entry)
+
+
+_LINE_END = re.compile(r"\r\n?|\n")
+
+
+def config_text(path: Path) -> tuple[str, str, bool]:
+    r"""The text of the config file ``path`` (the strict reader's limits and UTF-8 check) with
+    ``\n`` line ends, the file's line end (its first one: ``\r\n``, ``\r`` or ``\n``) and
+    whether it starts with a byte-order mark, so that an edit written back with
+    them changes no other byte (a file of mixed line ends gets its first one throughout)."""
+    data = read_bytes(path, "config file", ConfigError, config=True)
+    text = decode_text(data, str(path), "config file", ConfigError)  # the BOM dropped
+    first = _LINE_END.search(text)
+    return (_LINE_END.sub("\n", text), first.group() if first else "\n",
+            data.startswith(codecs.BOM_UTF8))
 
 
 def _write_checked(target: Path, text: str, name: str) -> None:
@@ -204,7 +225,7 @@ def _write_checked(target: Path, text: str, name: str) -> None:
 
     mode = target.stat().st_mode & 0o7777 if target.exists() else None
     with atomic_path(target) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_bytes(text.encode("utf-8"))  # as it stands: no newline translation
         if mode is not None:
             os.chmod(tmp, mode)
         try:
