@@ -80,6 +80,8 @@ class WashoutTuningVectorEnv(VectorEnv):
         for all or one per member (None: drawn). Returns the observations and
         ``{"scenario": names}``."""
         if seed is not None:
+            if not isinstance(seed, (list, tuple)):
+                seeding.np_random(seed)  # Gymnasium's own check, as the single env's reset
             seeds = seed if isinstance(seed, (list, tuple)) else [seed + i for i in
                                                                  range(self.num_envs)]
             if len(seeds) != self.num_envs:

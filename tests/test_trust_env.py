@@ -52,6 +52,17 @@ def test_vector_reset_option_lists() -> None:
         venv.reset(options={"scenario": ["steps-surge-s0", 5]})
 
 
+@pytest.mark.parametrize("seed", ["x", 1.5, {"a": 1}, -1])
+def test_bad_reset_seed_is_gymnasiums_error_in_the_vector_env_too(seed: Any) -> None:
+    """A seed that is not a non-negative int is Gymnasium's own seed error in the native vector
+    env, as in the single env (a str was a bare TypeError from ``seed + i``)."""
+    with pytest.raises(gym.error.Error, match="Seed must be") as single:
+        WashoutTuningEnv(**POOL).reset(seed=seed)
+    with pytest.raises(gym.error.Error, match="Seed must be") as vector:
+        WashoutTuningVectorEnv(2, **POOL).reset(seed=seed)
+    assert str(vector.value) == str(single.value)
+
+
 def test_gym_make_max_episode_steps_is_gymnasiums_time_limit() -> None:
     """Documented behaviour: Gymnasium takes the keyword (TimeLimit, outside the env)."""
     env = gym.make(ENV_ID, max_episode_steps=3, **POOL)
