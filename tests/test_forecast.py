@@ -289,3 +289,24 @@ def test_fit_on_the_library_beats_hold_on_validation_and_writes_a_flyable_agent(
     ad = load_agent(f"mpc:{tmp_path / 'out' / 'adaptive.yaml'}")
     assert isinstance(ad, MPCAgent) and ad.settings.prediction == "adaptive"
     assert ad.settings.decay_time_s == 3.0 and ad.settings.horizon_s == 1.0
+
+
+def test_fit_forecast_into_an_earlier_fit_or_a_tuning_is_refused(tmp_path, capsys) -> None:
+    # before: a fit replaced the forecaster.json, mpc.yaml, adaptive.yaml and fit.csv an
+    # earlier fit had left in --output without a word; refused now before the fit runs
+    from washout_gym.train.commands.cli import main
+
+    earlier = tmp_path / "fit"
+    earlier.mkdir()
+    (earlier / "forecaster.json").write_text("{}")
+    assert main(["fit-forecast", "--output", str(earlier), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "already holds a forecast fit (forecaster.json)" in err and "--overwrite" in err
+    assert sorted(f.name for f in earlier.iterdir() if f.name != ".lock") == \
+        ["forecaster.json"]
+    tuned = tmp_path / "tuned"
+    tuned.mkdir()
+    (tuned / "best.json").write_text("{}")
+    assert main(["fit-forecast", "--output", str(tuned), "--overwrite", "--no-progress"]) == 2
+    assert "holds a static tuning (best.json" in capsys.readouterr().err
+    assert sorted(f.name for f in tuned.iterdir() if f.name != ".lock") == ["best.json"]

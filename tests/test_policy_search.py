@@ -241,3 +241,41 @@ def test_tune_policy_command(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert "policy (closed-loop search" in out and "member-sim-steps/s" in out
     assert (tmp_path / "policy" / "policy.json").is_file()
     assert main(["tune", "--policy", str(path), "--generations", "0"]) == 2
+
+
+def test_tune_policy_into_an_earlier_search_or_a_training_run(tmp_path: Path, capsys) -> None:
+    # before: a new search into a folder holding one silently replaced its policy.json and
+    # checkpoint.json, and one into a training run's folder replaced its config.yaml
+    import yaml
+
+    from washout_gym.train.commands.cli import main
+
+    path = tmp_path / "policy.yaml"
+    path.write_text(yaml.safe_dump(_config(tmp_path, search={"generations": 1,
+                                                             "population": 2})))
+    out = tmp_path / "policy"
+
+    def contents(folder: Path) -> dict[str, bytes]:
+        return {f.name: f.read_bytes() for f in folder.iterdir()
+                if f.is_file() and f.name != ".lock"}
+
+    assert main(["tune", "--policy", str(path), "--no-progress"]) == 0
+    before = contents(out)
+    capsys.readouterr()
+    assert main(["tune", "--policy", str(path), "--seed", "4", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "already holds a policy search (policy.json, checkpoint.json" in err
+    assert "--overwrite" in err
+    assert contents(out) == before
+    assert main(["tune", "--policy", str(path), "--seed", "4", "--overwrite",
+                 "--no-progress"]) == 0
+    assert contents(out)["policy.json"] != before["policy.json"]
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yaml").write_text("# resolved training config (from x.yaml)\nalgo: ppo\n")
+    (run / "last.zip").write_bytes(b"a checkpoint")
+    run_before = contents(run)
+    assert main(["tune", "--policy", str(path), "--output", str(run), "--overwrite",
+                 "--no-progress"]) == 2
+    assert "holds a training run (last.zip" in capsys.readouterr().err
+    assert contents(run) == run_before

@@ -136,3 +136,115 @@ def test_length_buckets_cover_every_index() -> None:
     assert sorted(int(i) for g in b for i in g) == list(range(6))
     assert len(b) == 3  # cheap to split at 1 member of fixed cost
     assert len(length_buckets(lengths, fixed=1e6)) == 1  # never worth it
+
+
+# ---------------------------------------------------------------------------------------------
+# The output folder: an earlier tuning is replaced only with --overwrite, another command's
+# output never (train/common/output_folder.py)
+# ---------------------------------------------------------------------------------------------
+
+def _tiny_config(tmp_path: Path, **more: object) -> Path:
+    import yaml
+
+    path = tmp_path / "tune.yaml"
+    path.write_text(yaml.safe_dump({"env": ENV, "budget": 4, "population": 3,
+                                    "output": str(tmp_path / "unused"), **more}))
+    return path
+
+
+def _contents(folder: Path) -> dict[str, bytes]:
+    return {f.name: f.read_bytes() for f in folder.iterdir() if f.is_file()
+            and f.name != ".lock"}
+
+
+def _training_run(folder: Path) -> dict[str, bytes]:
+    """A folder as `washout-gym train` leaves it (its files by name; contents immaterial)."""
+    folder.mkdir(parents=True)
+    (folder / "config.yaml").write_text("# resolved training config (from ppo.yaml); "
+                                        "reproduce with: washout-gym train --config <this "
+                                        "file>\nalgo: ppo\n")
+    for name in ("best.zip", "last.zip", "env.json", "state.json"):
+        (folder / name).write_bytes(b"the run's " + name.encode())
+    return _contents(folder)
+
+
+def test_tune_into_an_earlier_tuning_needs_overwrite(tmp_path: Path, capsys) -> None:
+    # before: a second `tune --output DIR` silently replaced the first one's best.json
+    from washout_gym.train.commands.cli import main
+
+    conf, out = _tiny_config(tmp_path), tmp_path / "t"
+    assert main(["tune", "--config", str(conf), "--output", str(out), "--no-progress"]) == 0
+    before = _contents(out)
+    capsys.readouterr()
+    assert main(["tune", "--config", str(conf), "--output", str(out), "--seed", "5",
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "already holds a static tuning (best.json" in err and "--overwrite" in err
+    assert _contents(out) == before
+    assert main(["tune", "--config", str(conf), "--output", str(out), "--seed", "5",
+                 "--overwrite", "--no-progress"]) == 0
+    assert StaticAgent.load(out / "best.json").extra["tuner"]["seed"] == 5
+    # a bank replacing the single vector leaves no stale best.json / washout.yaml beside it
+    assert main(["tune", "--config", str(conf), "--output", str(out), "--bank", "family",
+                 "--overwrite", "--no-progress"]) == 0
+    assert (out / "bank.json").is_file()
+    assert not (out / "best.json").exists() and not (out / "washout.yaml").exists()
+
+
+def test_tune_never_writes_into_a_training_run(tmp_path: Path, capsys) -> None:
+    # before: `tune --output RUN` replaced the training run's config.yaml with the tuner's
+    from washout_gym.train.commands.cli import main
+
+    conf, run = _tiny_config(tmp_path), tmp_path / "run"
+    before = _training_run(run)
+    for extra in ([], ["--overwrite"]):
+        assert main(["tune", "--config", str(conf), "--output", str(run), "--no-progress",
+                     *extra]) == 2
+        err = capsys.readouterr().err
+        assert "holds a training run" in err and "washout-gym train" in err
+        assert _contents(run) == before
+    # nor over a config.yaml of the user's own (one no washout-gym command wrote)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "config.yaml").write_text("# my notes\nbudget: 4\n")
+    assert main(["tune", "--config", str(conf), "--output", str(mine), "--overwrite",
+                 "--no-progress"]) == 2
+    assert "config.yaml not written by washout-gym" in capsys.readouterr().err
+    assert (mine / "config.yaml").read_text() == "# my notes\nbudget: 4\n"
+    assert sorted(f.name for f in mine.iterdir() if f.name != ".lock") == ["config.yaml"]
+
+
+def test_a_failed_tune_leaves_the_earlier_config(tmp_path: Path, capsys) -> None:
+    # before: config.yaml was written before the env was built, so a config that failed
+    # (here an unknown scenario) replaced the earlier tuning's config.yaml beside its best.json
+    from washout_gym.train.commands.cli import main
+
+    out = tmp_path / "t"
+    assert main(["tune", "--config", str(_tiny_config(tmp_path)), "--output", str(out),
+                 "--no-progress"]) == 0
+    before = _contents(out)
+    bad = _tiny_config(tmp_path, env={**ENV, "overrides": {
+        **ENV["overrides"], "scenarios": {"names": ["no-such-scenario"]}}})
+    capsys.readouterr()
+    assert main(["tune", "--config", str(bad), "--output", str(out), "--overwrite",
+                 "--no-progress"]) == 2
+    assert "unknown scenario 'no-such-scenario'" in capsys.readouterr().err
+    assert _contents(out) == before
+
+
+def test_a_front_into_an_earlier_front_needs_overwrite(tmp_path: Path, capsys) -> None:
+    from washout_gym.train.commands.cli import main
+
+    conf = _tiny_config(tmp_path, objective="headline")
+    out = tmp_path / "t"
+    args = ["tune", "--config", str(conf), "--output", str(out), "--front", "2",
+            "--front-budget", "3", "--no-progress"]
+    assert main(args) == 0
+    before = _contents(out / "front")
+    best = StaticAgent.load(out / "best.json")
+    # the front on an existing tuning (--start) adds front/ beside it: refused when there is one
+    assert main([*args, "--start", str(out / "best.json")]) == 2
+    assert "already holds a static Pareto front (front.json" in capsys.readouterr().err
+    assert _contents(out / "front") == before
+    assert main([*args, "--start", str(out / "best.json"), "--overwrite"]) == 0
+    assert StaticAgent.load(out / "best.json").action.tolist() == best.action.tolist()

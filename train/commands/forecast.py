@@ -3,6 +3,7 @@ split and choose its settings on validation (the computation:
 :mod:`washout_gym.train.tuning.forecast`; docs/physics.md §9.8).
 
     washout-gym fit-forecast --output runs/forecast   # forecaster.json, mpc.yaml, adaptive.yaml
+                                                     # (--overwrite: replace an earlier fit)
     washout-gym evaluate --agents reference mpc_learned=mpc:runs/forecast/mpc.yaml \
         --split validation
 """
@@ -21,6 +22,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--output", required=True,
                         help="folder to write forecaster.json, mpc.yaml, adaptive.yaml and "
                              "fit.csv into")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the fit the output folder already holds (without it, "
+                             "a folder holding one is refused; a folder holding another "
+                             "command's output is refused always)")
     parser.add_argument("--seed", type=int, default=0,
                         help="0 (default): fit on the training split as it is; S >= 1: on a "
                              "bootstrap resample of its scenarios within each family")
@@ -36,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     # one fit at a time per output folder (its four files come from one fit)
     with folder_in_use(args.output, "forecast output folder", InputError):
         res = fit_forecast(cfg, args.output, progress=None if args.no_progress else print,
-                           seed=args.seed)
+                           seed=args.seed, overwrite=args.overwrite)
     fc = res.forecaster
     print(f"forecaster: {res.folder / 'forecaster.json'} ({fc.lags} lags every {fc.lag_steps} "
           f"sim steps, ridge {fc.fit['ridge']:g}); validation error "

@@ -3,6 +3,7 @@
 Usage::
 
     washout-gym tune [--config tune/spms.yaml] [--objective headline] [--budget N]
+                     [--output DIR [--overwrite]]   # DIR holding a tuning: only with --overwrite
     washout-gym tune --bank family|channel-band      # K vectors, one per context -> bank.json
     washout-gym tune --oracle heldout --output docs/results/agents/oracle.json
                                                      # the per-scenario upper bound
@@ -10,7 +11,8 @@ Usage::
     washout-gym tune --front 1 3 10 [--start BEST_JSON]
                                                      # the static Pareto front over the
                                                      # limit-use penalty weight -> front/
-    washout-gym tune --policy tune/policy.yaml [--generations N] [--seed S] [--resume]
+    washout-gym tune --policy tune/policy.yaml [--generations N] [--seed S]
+                     [--resume | --overwrite]
                                                      # closed-loop policy search around the
                                                      # tuned vector -> policy.json
 """
@@ -88,8 +90,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "validation, e.g. tune/policy.yaml -> <output>/policy.json")
     parser.add_argument("--generations", type=int, default=None, metavar="N",
                         help="with --policy: CMA-ES generations (overrides the config)")
-    parser.add_argument("--resume", action="store_true",
-                        help="with --policy: continue from <output>/checkpoint.json")
+    output_folder = parser.add_mutually_exclusive_group()  # continue, or replace
+    output_folder.add_argument("--resume", action="store_true",
+                               help="with --policy: continue the search in the output folder "
+                                    "from <output>/checkpoint.json")
+    output_folder.add_argument("--overwrite", action="store_true",
+                               help="replace the tuning (or bank, front, policy search) the "
+                                    "output folder already holds; without it, a folder "
+                                    "holding one is refused, and a folder holding another "
+                                    "command's output (e.g. a training run) is refused "
+                                    "always; either way the config is validated before "
+                                    "anything is written (not with --resume)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--export-washout", default=None, metavar="BEST_JSON",
                         help="no tuning: write washout.yaml (the tuned set as a washout "
@@ -115,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     with folder_in_use(cfg.output, "tuning output folder", InputError):
         if args.front is not None or args.front_budget is not None:
             return _front(cfg, args)
-        res = run_tuning(cfg, progress=not args.no_progress)
+        res = run_tuning(cfg, progress=not args.no_progress, overwrite=args.overwrite)
     if cfg.bank != "none":
         print(f"bank of static vectors ({cfg.bank}): {res.agent_path}")
         print(f"  {res.seconds:.1f} s; history: {res.agent_path.parent / 'history.csv'}")
@@ -148,7 +159,7 @@ def _front(cfg: Any, args: argparse.Namespace) -> int:
     if len(args.start) > 1:
         raise ConfigError(f"--start: one BEST_JSON with a front, got {len(args.start)}")
     res = run_front(cfg, start=args.start[0] if args.start else None,
-                    progress=not args.no_progress)
+                    progress=not args.no_progress, overwrite=args.overwrite)
     print(f"static Pareto front ({len(res.points)} points, training split): "
           f"{res.folder / 'front.csv'}  ({res.seconds:.0f} s)")
     print("  limit weight | training headline | limit use L | envelope hits/min | "
@@ -193,7 +204,8 @@ def _policy(args: argparse.Namespace) -> int:
     cfg = read_policy_config(args.policy, output=args.output, seed=args.seed,
                              generations=args.generations, population=args.population)
     with folder_in_use(cfg.output, "policy search output folder", InputError):
-        res = run_policy_search(cfg, progress=not args.no_progress, resume=args.resume)
+        res = run_policy_search(cfg, progress=not args.no_progress, resume=args.resume,
+                                overwrite=args.overwrite)
     print(f"policy (closed-loop search, selected on validation at generation "
           f"{res.generation}): {res.agent_path}")
     for label, now, base in (("training", res.train, res.base_train),

@@ -206,7 +206,7 @@ def _tune(cfg: ExperimentConfig, runs: Path, agents_dir: Path, progress: bool) -
     if not (cfg.skip_existing and best_json.is_file()):
         print(f"[1/4] static tuning ({tune_cfg.budget} evaluations, objective "
               f"{tune_cfg.objective}) -> {best_json}", flush=True)
-        res = run_tuning(tune_cfg, progress=progress)
+        res = run_tuning(tune_cfg, progress=progress, overwrite=True)  # the experiment re-runs
         if res.interrupted:
             raise KeyboardInterrupt
         if tune_cfg.objective == "headline":
@@ -242,7 +242,8 @@ def _front(cfg: ExperimentConfig, runs: Path, agents_dir: Path, progress: bool) 
     if have != want:
         print(f"[1/4] static Pareto front: limit weights {list(tc.front.weights)}, "
               f"{tc.front.budget or tc.budget} evaluations each -> {src}", flush=True)
-        res = run_front(tc, start=runs / "tuned" / "best.json", progress=progress)
+        res = run_front(tc, start=runs / "tuned" / "best.json", progress=progress,
+                        overwrite=True)
         if res.interrupted:
             raise KeyboardInterrupt
         print(f"      {len(res.points)} points in {res.seconds:.0f} s", flush=True)
@@ -296,7 +297,7 @@ def _forecast(cfg: ExperimentConfig, agents_dir: Path, progress: bool) -> list[s
     print(f"[2/4] fitting the causal MPC's learned cue forecast ({cfg.forecast}) -> {dest}",
           flush=True)
     fit_cfg = replace(ForecastFitConfig.read(cfg.forecast), env=cfg.env_config)
-    fit = fit_forecast(fit_cfg, dest, progress=print if progress else None)
+    fit = fit_forecast(fit_cfg, dest, progress=print if progress else None, overwrite=True)
     fc = fit.forecaster
     print(f"      {fc.lags} lags every {fc.lag_steps} sim steps, ridge {fc.fit['ridge']:g}: "
           f"validation forecast error {fc.fit['validation_error']:.4f} (holding the present "
@@ -346,7 +347,7 @@ def _policy(cfg: ExperimentConfig, policy_config: str, runs: Path, agents_dir: P
         if not (cfg.skip_existing and done.is_file()):
             print(f"[2/4] policy search {stem} seed {seed} ({pc.generations} generations of "
                   f"{pc.population}) -> {pc.output}", flush=True)
-            res = run_policy_search(pc, progress=progress)
+            res = run_policy_search(pc, progress=progress, overwrite=True)
             if res.interrupted:
                 return None
             now = 100 * math.expm1(res.validation["headline_log"])

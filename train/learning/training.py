@@ -80,6 +80,7 @@ from washout_gym.envs.util.io import (
 from washout_gym.envs.util.reading import read_json
 from washout_gym.envs.util.text import show
 from washout_gym.train.common.headline import macro_log_ratio
+from washout_gym.train.common.output_folder import OUTPUT_KINDS
 from washout_gym.train.common.run_config import (
     TRAINING_SPLITS,
     EnvSpec,
@@ -542,9 +543,7 @@ def _validation_names(cfg: TrainConfig) -> list[str]:
     return names
 
 
-PREVIOUS_RUN_FILES: tuple[str, ...] = ("best.zip", "last.zip", "state.json", "eval.csv",
-                                       "best_vecnormalize.pkl", "last_vecnormalize.pkl",
-                                       "replay_buffer.pkl")
+PREVIOUS_RUN_FILES: tuple[str, ...] = OUTPUT_KINDS["train"].files
 """A run's results in its folder: a new run (not ``resume``) into a folder holding any of them
 needs ``overwrite``, and removes them only after its config has been validated and its
 environment and model built."""

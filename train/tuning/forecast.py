@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 
 from washout_gym.agents.forecast import CueForecaster
 from washout_gym.envs.util.errors import ConfigError
+from washout_gym.train.common.output_folder import check_output_folder
 
 Array = NDArray[np.float64]
 
@@ -222,9 +223,12 @@ def resample_names(names: Sequence[str], families: Sequence[str], seed: int) -> 
 
 
 def fit_forecast(cfg: ForecastFitConfig, output: str | Path,
-                 progress: Callable[[str], None] | None = print, seed: int = 0) -> ForecastFit:
+                 progress: Callable[[str], None] | None = print, seed: int = 0,
+                 overwrite: bool = False) -> ForecastFit:
     """Fit every candidate on the training split (``seed`` >= 1: a bootstrap resample of it),
-    choose on validation, write the outputs (module docstring) into the folder ``output``."""
+    choose on validation, write the outputs (module docstring) into the folder ``output``: one
+    that holds an earlier fit only with ``overwrite``, never one holding another command's
+    output (checked before the fit; :mod:`washout_gym.train.common.output_folder`)."""
     from washout_gym.envs.config.env import load_env_config
     from washout_gym.envs.scenarios import ScenarioLibrary
     from washout_gym.envs.scenarios.bank import ScenarioBank
@@ -232,6 +236,7 @@ def fit_forecast(cfg: ForecastFitConfig, output: str | Path,
     t0 = time.perf_counter()
     say = progress or (lambda _s: None)
     env = load_env_config(cfg.env)
+    check_output_folder(output, "forecast", overwrite=overwrite)
     dt, g = float(env.sim.dt), float(env.sim.g)
     lib = ScenarioLibrary.from_config(env.scenario_config)
     names = {s: lib.names(s) for s in FIT_SPLITS}

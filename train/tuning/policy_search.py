@@ -83,6 +83,7 @@ from washout_gym.envs.limits import LimitPenalty, check_limit_weight
 from washout_gym.envs.util.errors import ConfigError
 from washout_gym.envs.util.reading import read_json
 from washout_gym.train.common.headline import macro_log_ratio, macro_mean
+from washout_gym.train.common.output_folder import check_output_folder, remove_earlier
 from washout_gym.train.common.run_config import EnvSpec, read_env_spec, with_reference
 from washout_gym.train.tuning.static import VIOLATION_PENALTY, limit_rates, load_scenarios
 
@@ -395,20 +396,23 @@ def _floats(parts: dict[str, Array], i: int) -> dict[str, float]:
 
 
 def run_policy_search(cfg: PolicyConfig, progress: bool = True, resume: bool = False,
-                      ) -> PolicySearchResult:
+                      overwrite: bool = False) -> PolicySearchResult:
     """Run the search of the module docstring and write its outputs into ``cfg.output``
-    (the selected ``policy.json`` after every generation; Ctrl-C stops after writing it)."""
+    (the selected ``policy.json`` after every generation; Ctrl-C stops after writing it).
+    An output folder that holds an earlier search is continued (``resume``) or replaced
+    (``overwrite``), never silently; one holding another command's output is refused
+    (:mod:`washout_gym.train.common.output_folder`); nothing is written before the config,
+    the env, the splits and a resumed checkpoint have been checked."""
     import cma
 
     from washout_gym.envs.util.progress import Progress
 
     t0 = time.perf_counter()
     out = Path(cfg.output)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_yaml(out / "config.yaml", cfg.to_dict(),
-                      header=f"# resolved policy-search config (from {cfg.source})\n")
     env_cfg = cfg.env.build()
     train, val, lib = _split_names(cfg, env_cfg)
+    earlier = check_output_folder(out, "policy", overwrite=overwrite, resume=resume,
+                                  config=None if cfg.source.startswith("<") else cfg.source)
     fam_t = tuple(lib.entry(n).family for n in train)
     fam_v = tuple(lib.entry(n).family for n in val)
     entries = action_entry_names(env_cfg)
@@ -479,6 +483,11 @@ def run_policy_search(cfg: PolicyConfig, progress: bool = True, resume: bool = F
         stds = np.asarray(state["stds"], dtype=np.float64)
         start_gen = int(state["generation"])
         selected = np.asarray(state.get("selected", x0), dtype=np.float64)
+    out.mkdir(parents=True, exist_ok=True)  # validated: only now is the folder written
+    if not resume:  # a new search: the earlier one's checkpoint must not be resumed with it
+        remove_earlier(out, earlier, keep=("config.yaml",))
+    atomic_write_yaml(out / "config.yaml", cfg.to_dict(),
+                      header=f"# resolved policy-search config (from {cfg.source})\n")
     opts: dict[str, Any] = {"popsize": cfg.population, "seed": cfg.seed + 1 + start_gen,
                             "verbose": -9, "CMA_diagonal": cfg.diagonal}
     if stds is not None:

@@ -72,6 +72,7 @@ from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.limits import LimitPenalty, agent_substeps, check_limit_weight
 from washout_gym.envs.util.errors import ConfigError
 from washout_gym.train.common.headline import macro_log_ratio, macro_mean
+from washout_gym.train.common.output_folder import check_output_folder, remove_earlier
 from washout_gym.train.common.run_config import EnvSpec, read_env_spec
 
 Array = NDArray[np.float64]
@@ -562,29 +563,47 @@ def _families(cfg: EnvConfig, names: Sequence[str]) -> tuple[str, ...]:
     return tuple(lib.entry(n).family for n in names)
 
 
-def _start(cfg: TuneConfig) -> tuple[Path, EnvConfig, list[str]]:
-    """The output folder (with the resolved ``config.yaml`` written), the env config and the
-    scenarios of a tuning run."""
+def _prepare(cfg: TuneConfig, overwrite: bool
+             ) -> tuple[EnvConfig, list[str], tuple[str, ...], list[str]]:
+    """The env config, the scenarios and their families of a tuning run, built (each scenario
+    named, built or read) before anything is written, and the earlier tuning's files its
+    output folder holds (refused without ``overwrite``:
+    :func:`~washout_gym.train.common.output_folder.check_output_folder`)."""
     from washout_gym.envs.episodes import scenario_pool
 
+    env_cfg = cfg.env.build()
+    names = list(scenario_pool(env_cfg))
+    families = _families(env_cfg, names)  # an unknown scenario fails here
+    episode_sim_steps(env_cfg, names)     # one that cannot be built or read here
+    earlier = check_output_folder(cfg.output, "tune", overwrite=overwrite,
+                                  config=None if cfg.source.startswith("<") else cfg.source)
+    return env_cfg, names, families, earlier
+
+
+def _open_output(cfg: TuneConfig, earlier: list[str], writes: tuple[str, ...]) -> Path:
+    """The output folder, once the run is validated: the earlier tuning's files it does not
+    write (``writes``) removed, the resolved ``config.yaml`` written."""
     out = Path(cfg.output)
     out.mkdir(parents=True, exist_ok=True)
+    remove_earlier(out, earlier, keep=writes)
     atomic_write_yaml(out / "config.yaml", cfg.to_dict(),
                       header=f"# resolved tune config (from {cfg.source})\n")
-    env_cfg = cfg.env.build()
-    return out, env_cfg, scenario_pool(env_cfg)
+    return out
 
 
-def run_tuning(cfg: TuneConfig, progress: bool = True) -> TuneResult:
+def run_tuning(cfg: TuneConfig, progress: bool = True, overwrite: bool = False) -> TuneResult:
     """Run CMA-ES and write ``best.json``, ``washout.yaml``, ``history.csv``,
     ``convergence.png`` and the resolved ``config.yaml`` into ``cfg.output`` (atomically,
     also when interrupted). With ``cfg.bank`` set, tunes a bank instead (:func:`run_bank`)
-    and returns the result of its first vector (its file is ``bank.json``)."""
+    and returns the result of its first vector (its file is ``bank.json``). An output folder
+    that holds an earlier tuning is replaced only with ``overwrite``; one that holds
+    another command's output is refused (:mod:`washout_gym.train.common.output_folder`)."""
     if cfg.bank != "none":
-        return run_bank(cfg, progress=progress)
-    out, env_cfg, names = _start(cfg)
+        return run_bank(cfg, progress=progress, overwrite=overwrite)
+    env_cfg, names, families, earlier = _prepare(cfg, overwrite)
+    out = _open_output(cfg, earlier, ("best.json", "washout.yaml", "convergence.png"))
     t0 = time.perf_counter()
-    problem = Problem("all", tuple(names), _families(env_cfg, names))
+    problem = Problem("all", tuple(names), families)
     (res,), history, interrupted = tune_lockstep(env_cfg, [problem], cfg.objective,
                                                  cfg.budget, cfg.population, cfg.sigma0,
                                                  cfg.seed, progress, penalties=cfg.penalty())
@@ -673,15 +692,18 @@ def limit_rates(stats: dict[str, Array], dt: float) -> tuple[Array, Array]:
             np.asarray(stats["guard_activations"]) / minutes)
 
 
-def run_front(cfg: TuneConfig, start: str | Path | None = None, progress: bool = True
-              ) -> FrontResult:
+def run_front(cfg: TuneConfig, start: str | Path | None = None, progress: bool = True,
+              overwrite: bool = False) -> FrontResult:
     """The static Pareto front (module docstring) into ``<cfg.output>/front/``: the vector at
     the config's own ``limit_weight`` is ``start`` (a ``best.json`` of this config), or tuned
     now (:func:`run_tuning`); one CMA-ES problem per other weight of ``cfg.front``, all in
     lockstep on the TRAINING scenarios, each started from the better (under its own
     penalised objective) of the reference and that vector, ``front.budget`` evaluations each.
     Writes ``w<weight>.json`` (a static agent per point, with its weight, penalty and
-    provenance), ``front.json``, ``front.csv`` and ``history.csv``."""
+    provenance), ``front.json``, ``front.csv`` and ``history.csv``. A ``front/`` that holds an
+    earlier front is replaced only with ``overwrite`` (which, with no ``start``, also lets the
+    tuning replace the earlier one in ``cfg.output``); an output folder holding another
+    command's output is refused (:mod:`washout_gym.train.common.output_folder`)."""
     from washout_gym.envs.scenarios import ScenarioLibrary
     from washout_gym.envs.util.io import atomic_write_bytes
 
@@ -692,10 +714,16 @@ def run_front(cfg: TuneConfig, start: str | Path | None = None, progress: bool =
                           f"(objective: headline, bank: none), got objective "
                           f"{cfg.objective!r}, bank {cfg.bank!r}")
     t0 = time.perf_counter()
-    if start is None:
-        start = run_tuning(cfg, progress=progress).agent_path
     out = Path(cfg.output) / "front"
-    out.mkdir(parents=True, exist_ok=True)
+
+    def check_folders() -> None:
+        check_output_folder(cfg.output, "tune", overwrite=True,  # the front adds to a tuning
+                            config=None if cfg.source.startswith("<") else cfg.source)
+        check_output_folder(out, "front", overwrite=overwrite)
+
+    if start is None:
+        check_folders()  # before the tuning runs (which checks cfg.output itself)
+        start = run_tuning(cfg, progress=progress, overwrite=overwrite).agent_path
     env_cfg = cfg.env.build()
     names = list(scenario_pool_of(env_cfg))
     lib = ScenarioLibrary.from_config(env_cfg.scenario_config)
@@ -704,6 +732,8 @@ def run_front(cfg: TuneConfig, start: str | Path | None = None, progress: bool =
         raise ConfigError(f"front: scenario(s) {foreign[:5]} of the pool are not training "
                           f"scenarios; the front is tuned on the training split only")
     base = _start_agent(cfg, start, env_cfg)
+    check_folders()
+    out.mkdir(parents=True, exist_ok=True)  # validated: only now is the folder written
     fam = _families(env_cfg, names)
     others = [w for w in cfg.front.weights if w != cfg.limit_weight]
     budget = cfg.front.budget or cfg.budget
@@ -839,16 +869,17 @@ def contexts_of(cfg: EnvConfig, names: Sequence[str], context: str) -> list[str]
     return [scenario_context(lib.get(n), thr) for n in names]
 
 
-def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
+def run_bank(cfg: TuneConfig, progress: bool = True, overwrite: bool = False) -> TuneResult:
     """Tune one vector per context of ``cfg.bank`` on the TRAINING scenarios, and one
     (labelled :data:`BANK_ALL`) on all of them (lockstep CMA-ES, ``cfg.budget`` evaluations per
     vector) and write ``bank.json`` (each vector's
     label, action, SI parameters, the scenarios it was tuned on, its training and reference
     scores, and its headline on the context's validation scenarios), ``history.csv`` and the
-    resolved ``config.yaml`` into ``cfg.output``."""
+    resolved ``config.yaml`` into ``cfg.output`` (an earlier tuning there replaced only with
+    ``overwrite``, as :func:`run_tuning`)."""
     from washout_gym.envs.scenarios import ScenarioLibrary
 
-    out, env_cfg, names = _start(cfg)
+    env_cfg, names, families, earlier = _prepare(cfg, overwrite)
     lib = ScenarioLibrary.from_config(env_cfg.scenario_config)
     held = [n for n in names if lib.split_of(n) == "heldout"]
     if held:
@@ -859,9 +890,10 @@ def run_bank(cfg: TuneConfig, progress: bool = True) -> TuneResult:
     groups: dict[str, list[str]] = {}
     for n, lab in zip(names, labels):
         groups.setdefault(lab, []).append(n)
-    fam = dict(zip(names, _families(env_cfg, names)))
+    fam = dict(zip(names, families))
     problems = [Problem(lab, tuple(ns), tuple(fam[n] for n in ns)) for lab, ns in
                 sorted(groups.items())]
+    out = _open_output(cfg, earlier, ("bank.json",))  # validated: only now is it written
     # and one vector for every training scenario (the static tuning's problem): the bank's
     # fallback, the vector an env with ``action_bank.default: all`` starts from
     everything = Problem(BANK_ALL, tuple(names), tuple(fam[n] for n in names))
