@@ -8,15 +8,14 @@ episode twice or checkpoints whose recorded env is not the one they were trained
 from __future__ import annotations
 
 import json
-import multiprocessing
 import shutil
 from pathlib import Path
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from folder_holder import folder_held
 
 from washout_gym.train.commands.cli import main
 
@@ -171,14 +170,6 @@ def test_resume_from_a_copied_runs_config_does_not_continue_the_original(
 # Two commands writing one output folder
 # ---------------------------------------------------------------------------------------------
 
-def _hold_folder(folder: str, ready: Any, done: Any) -> None:
-    from washout_gym.envs.util.io import folder_in_use
-
-    with folder_in_use(folder, "output folder", RuntimeError):
-        ready.set()
-        done.wait(timeout=60)
-
-
 @pytest.mark.parametrize("command, written", [
     (["tune", "--config", "tune/demo.yaml", "--budget", "4", "--no-progress"],
      ["config.yaml", "best.json", "history.csv"]),
@@ -191,20 +182,12 @@ def test_a_second_writer_into_a_busy_output_folder_is_refused(
     # before: two tunings into one --output both ran; the folder kept the second one's
     # config.yaml (seed 2) beside the first one's best.json (seed 1)
     out = tmp_path / "out"
-    ctx = multiprocessing.get_context("fork")
-    ready, done = ctx.Event(), ctx.Event()
-    holder = ctx.Process(target=_hold_folder, args=(str(out), ready, done))
-    holder.start()
-    try:
-        assert ready.wait(timeout=30)
+    with folder_held(out):
         status = main([*command, "--output", str(out)])
         err = capsys.readouterr().err
         assert status == 2, err
         assert "output folder" in err and "in use by another washout-gym process" in err
         assert not any((out / f).exists() for f in written)
-    finally:
-        done.set()
-        holder.join(timeout=30)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from folder_holder import folder_held
 
 from washout_gym.envs.config import config_root
 from washout_gym.envs.util.errors import InputError, ScenarioError
@@ -168,47 +169,25 @@ def test_import_waits_for_a_held_lock(tmp_path: Path) -> None:
     assert p.exitcode == 0 and _entries(target) == ["seed", "late"]
 
 
-def _hold_folder(folder: str, ready, done) -> None:  # noqa: ANN001
-    with folder_in_use(folder, "results folder", InputError):
-        ready.set()
-        done.wait(timeout=60)
-
-
 def test_concurrent_evaluations_into_one_output_are_refused(tmp_path: Path) -> None:
     from washout_gym.train.commands.cli import main
 
     out = tmp_path / "results"
-    ctx = multiprocessing.get_context("fork")
-    ready, done = ctx.Event(), ctx.Event()
-    holder = ctx.Process(target=_hold_folder, args=(str(out), ready, done))
-    holder.start()
-    try:
-        assert ready.wait(timeout=30)
+    with folder_held(out):
         status = main(["evaluate", "--agents", "reference", "--scenarios", "steps-surge-s0",
                        "--output", str(out), "--no-plots", "--no-progress"])
         assert status == 2
         assert not (out / "results.csv").exists()
-    finally:
-        done.set()
-        holder.join(timeout=30)
 
 
 def test_folder_in_use_is_reentrant_in_one_process(tmp_path: Path) -> None:
     with folder_in_use(tmp_path / "r", "results folder", InputError):
         with folder_in_use(tmp_path / "r", "results folder", InputError):
             pass
-    ctx = multiprocessing.get_context("fork")
-    ready, done = ctx.Event(), ctx.Event()
-    holder = ctx.Process(target=_hold_folder, args=(str(tmp_path / "r"), ready, done))
-    holder.start()
-    try:
-        assert ready.wait(timeout=30)
+    with folder_held(tmp_path / "r"):
         with pytest.raises(InputError, match="in use by another washout-gym process"):
             with folder_in_use(tmp_path / "r", "results folder", InputError):
                 pass
-    finally:
-        done.set()
-        holder.join(timeout=30)
 
 
 def test_export_into_the_installed_package_or_a_link_is_refused(tmp_path: Path) -> None:
