@@ -217,3 +217,24 @@ def test_resume_and_overwrite_together_are_refused(tmp_path: Path, capsys) -> No
     assert exc.value.code == 2
     assert "--overwrite: not allowed with argument --resume" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+def test_train_never_writes_into_another_commands_output(tmp_path: Path, capsys) -> None:
+    # before: `train --output DIR` into a tuning's folder replaced the tuning's config.yaml
+    tuned = tmp_path / "tuned"
+    tuned.mkdir()
+    (tuned / "config.yaml").write_text("# resolved tune config\nbudget: 4\n")
+    (tuned / "best.json").write_text("{}\n")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "config.yaml").write_text("# my notes\n")
+    for folder, said in ((tuned, "holds a static tuning"),
+                         (mine, "config.yaml not written by washout-gym")):
+        before = {f.name: f.read_bytes() for f in folder.iterdir()}
+        for extra in ([], ["--overwrite"]):
+            assert main(["train", "--config", "train/ppo_demo.yaml", "--output", str(folder),
+                         "--no-progress", *extra]) == 2
+            err = capsys.readouterr().err
+            assert said in err and "nothing was changed" in err, err
+            assert {f.name: f.read_bytes() for f in folder.iterdir()
+                    if f.name != ".lock"} == before

@@ -80,7 +80,7 @@ from washout_gym.envs.util.io import (
 from washout_gym.envs.util.reading import read_json
 from washout_gym.envs.util.text import show
 from washout_gym.train.common.headline import macro_log_ratio
-from washout_gym.train.common.output_folder import OUTPUT_KINDS
+from washout_gym.train.common.output_folder import OUTPUT_KINDS, check_output_folder
 from washout_gym.train.common.run_config import (
     TRAINING_SPLITS,
     EnvSpec,
@@ -614,6 +614,11 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
         raise ConfigError(f"{cfg.source}: key 'evaluation.split': value "
                           f"{cfg.evaluation.split!r} is not allowed; expected one of "
                           f"{list(TRAINING_SPLITS)} (held-out scenarios never select a model)")
+    # a folder holding another command's output (a tuning, a fit) or a config.yaml the user
+    # wrote is never written into; an earlier training run is this module's own policy
+    # (--resume / --overwrite, checked by the caller)
+    check_output_folder(run_dir, "train", overwrite=True, resume=True,
+                        config=None if cfg.source.startswith("<") else resolve_path(cfg.source))
     source = cfg.source if cfg.source.startswith("<") else \
         portable_path(resolve_path(cfg.source), run_dir)
     resolved = cfg.to_dict(relative_to=run_dir)
