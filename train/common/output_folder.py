@@ -78,8 +78,9 @@ def check_output_folder(folder: str | Path, kind: str, overwrite: bool = False,
     """Refuse (:class:`InputError`, nothing changed) a new ``kind`` run into ``folder`` when
     it holds another command's output or a ``config.yaml`` this command did not write (unless
     that file is ``config``, the run's own config), or an earlier ``kind`` output unless
-    ``overwrite`` or ``resume`` (module docstring). Returns the earlier output's files found
-    (the caller replaces them)."""
+    ``overwrite`` or ``resume`` (module docstring). ``config``: the run's config source as
+    its config object holds it (a path, or ``<mapping>`` / ``pkg:...``, which is never the
+    folder's file). Returns the earlier output's files found (the caller replaces them)."""
     mine = OUTPUT_KINDS[kind]
     p = Path(folder)
     if not p.is_dir():

@@ -618,7 +618,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
     # wrote is never written into; an earlier training run is this module's own policy
     # (--resume / --overwrite, checked by the caller)
     check_output_folder(run_dir, "train", overwrite=True, resume=True,
-                        config=None if cfg.source.startswith("<") else resolve_path(cfg.source))
+                        config=cfg.source)
     source = cfg.source if cfg.source.startswith("<") else \
         portable_path(resolve_path(cfg.source), run_dir)
     resolved = cfg.to_dict(relative_to=run_dir)

@@ -412,7 +412,7 @@ def run_policy_search(cfg: PolicyConfig, progress: bool = True, resume: bool = F
     env_cfg = cfg.env.build()
     train, val, lib = _split_names(cfg, env_cfg)
     earlier = check_output_folder(out, "policy", overwrite=overwrite, resume=resume,
-                                  config=None if cfg.source.startswith("<") else cfg.source)
+                                  config=cfg.source)
     fam_t = tuple(lib.entry(n).family for n in train)
     fam_v = tuple(lib.entry(n).family for n in val)
     entries = action_entry_names(env_cfg)

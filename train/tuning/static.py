@@ -576,7 +576,7 @@ def _prepare(cfg: TuneConfig, overwrite: bool
     families = _families(env_cfg, names)  # an unknown scenario fails here
     episode_sim_steps(env_cfg, names)     # one that cannot be built or read here
     earlier = check_output_folder(cfg.output, "tune", overwrite=overwrite,
-                                  config=None if cfg.source.startswith("<") else cfg.source)
+                                  config=cfg.source)
     return env_cfg, names, families, earlier
 
 
@@ -718,7 +718,7 @@ def run_front(cfg: TuneConfig, start: str | Path | None = None, progress: bool =
 
     def check_folders() -> None:
         check_output_folder(cfg.output, "tune", overwrite=True,  # the front adds to a tuning
-                            config=None if cfg.source.startswith("<") else cfg.source)
+                            config=cfg.source)
         check_output_folder(out, "front", overwrite=overwrite)
 
     if start is None:
