@@ -232,10 +232,13 @@ def test_the_population_scorer_is_benchmarked_on_the_search_env(capsys) -> None:
     assert (q["population"], q["scenarios"], q["members"]) == (2, 3, 6)
     assert q["sim_steps_per_agent_step"] == 50          # configs/tune/policy.yaml's 0.5 s
     assert q["member_sim_steps_per_s"] == pytest.approx(50 * q["member_agent_steps_per_s"])
-    assert q["ratio"] == pytest.approx(q["member_agent_steps_per_s"]
-                                       / q["cartpole_vector_steps_per_s"])
+    assert q["ratio_of_best"] == pytest.approx(q["member_agent_steps_per_s"]
+                                               / q["cartpole_vector_steps_per_s"])
+    assert np.isfinite(q["ratio"]) and q["ratio"] > 0.0     # from the interleaved slices
     cmd_benchmark._print_env({**bm.bench_env([16], [1], 0.01, 0, repeats=1), "population": q})
-    assert "population scorer (2 policies x 3 scenarios = 6 members" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "population scorer (2 policies x 3 scenarios = 6 members" in out
+    assert f"ratio {q['ratio']:.4f} (interleaved; of the best rates " in out
     p = argparse.ArgumentParser()
     cmd_benchmark.add_arguments(p)
     with pytest.raises(InputError, match="--population"):
@@ -313,3 +316,46 @@ def test_routes_probe_a_lane_layout_bit_for_bit_and_the_threads(capsys) -> None:
     assert text.count("bit for bit the same in both layouts") == 2
     assert text.count("lanes vs members") == 2
     assert "read-modify-write stream" in text
+
+
+def test_routes_probe_a_prefetch_and_sincos_bit_for_bit(capsys) -> None:
+    """``benchmark routes``: the agent step with the next member's records prefetched gives
+    every state, observation and info bit of the plain one (the probe compares them and
+    raises otherwise; here also checked to raise when they do differ), both costed; sincos
+    is compared with sin and cos; the command prints both."""
+    from washout_gym.train.diagnostics import routes
+
+    pf = routes.prefetch_probe(num_envs=20, agent_steps=1, repeats=2)
+    assert pf["record_bytes"] > 1000
+    assert pf["plain"]["ns"] > 0 and pf["prefetched"]["ns"] > 0
+    sc = routes.sincos_probe(n=1000, repeats=1)
+    assert sc["identical"] is True and sc["angles"] == 1000
+    assert sc["sin_and_cos"]["ns"] > 0 and sc["sincos"]["ns"] > 0
+    lf = routes.lanes_filters(num_envs=8, steps=1, repeats=1)
+    tp = routes.thread_probes(seconds=0.005, repeats=1)
+    text = routes.format_routes({"lanes_filters": lf, "prefetch": pf, "sincos": sc,
+                                 "thread_probes": tp})
+    assert "prefetching the next member's records" in text
+    assert "bit for bit the same: yes" in text
+    a = np.zeros(3, dtype=[("x", np.float64), ("f", np.bool_)])
+    b = a.copy()
+    assert routes._leaves(a) == routes._leaves(b)
+    b["f"][1] = True
+    assert routes._leaves(a) != routes._leaves(b)      # a leaf differs: seen
+
+
+def test_the_prefetch_probe_raises_where_the_two_steps_differ(monkeypatch) -> None:
+    """The probe's bit-for-bit check can fail: a prefetched step made to differ (one info
+    value changed) is refused."""
+    from washout_gym.train.diagnostics import routes
+
+    plain = routes._agent_steps
+
+    def differing(*args: object) -> None:
+        plain(*args)
+        if args[-1]:                   # the prefetched run
+            args[13][0, 0] += 1.0      # info
+
+    monkeypatch.setattr(routes, "_agent_steps", differing)
+    with pytest.raises(AssertionError, match="differs from the plain one"):
+        routes.prefetch_probe(num_envs=4, agent_steps=1, repeats=1)

@@ -64,7 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command's options."""
     p.add_argument("what", choices=["core", "env", "all", "stages", "routes"],
                    help="what to measure (stages: the compiled step's per-stage cost; "
-                        "routes: probes of a lane layout and of two threads)")
+                        "routes: probes of a lane layout, a prefetch, sincos and of two threads)")
     p.add_argument("--batches", type=int, nargs="+", default=None,
                    help="batch sizes / vector env sizes (default 1 16 256 4096)")
     p.add_argument("--threads", nargs="+", default=["1", "all", "default"],
@@ -203,7 +203,8 @@ def _print_env(e: dict[str, Any]) -> None:
               f"{q['member_sim_steps_per_s']:,.0f} member sim steps/s, "
               f"{q['member_agent_steps_per_s']:,.0f} member agent steps/s, "
               f"CartPoleVectorEnv({q['members']}) {q['cartpole_vector_steps_per_s']:,.0f}, "
-              f"ratio {q['ratio']:.4f}")
+              f"ratio {q['ratio']:.4f} (interleaved; of the best rates "
+              f"{q['ratio_of_best']:.4f})")
     if "ppo" in e:
         p = e["ppo"]
         print(f"  SB3 PPO ({int(p['timesteps'])} steps, {int(p['n_envs'])} members, native "
@@ -237,13 +238,16 @@ def _stages(args: argparse.Namespace) -> int:
 def _routes(args: argparse.Namespace) -> int:
     """``benchmark routes``: :func:`~washout_gym.train.diagnostics.routes.lanes_filters` and
     :func:`~washout_gym.train.diagnostics.routes.lanes_envelope` (at the first of
-    ``--batches``, default 256) and
+    ``--batches``, default 256), :func:`~washout_gym.train.diagnostics.routes.prefetch_probe`
+    (at the same size), :func:`~washout_gym.train.diagnostics.routes.sincos_probe` and
     :func:`~washout_gym.train.diagnostics.routes.thread_probes`."""
     from washout_gym.train.diagnostics import routes
 
     n = (args.batches or [256])[0]
     result = {"lanes_filters": routes.lanes_filters(n, repeats=max(200, args.repeats)),
               "lanes_envelope": routes.lanes_envelope(n, repeats=max(200, args.repeats)),
+              "prefetch": routes.prefetch_probe(n, repeats=max(60, args.repeats)),
+              "sincos": routes.sincos_probe(repeats=max(5, args.repeats)),
               "thread_probes": routes.thread_probes(repeats=max(3, args.repeats))}
     print(json.dumps(result, indent=2) if args.json else routes.format_routes(result))
     return 0

@@ -353,7 +353,9 @@ def bench_population(population: int, scenarios: int, seconds: float,
     search: their steps do not count). ``member_agent_steps_per_s`` counts the agent steps of
     the episodes flown (``member_sim_steps_per_s`` their sim steps);
     ``cartpole_vector_steps_per_s`` is ``CartPoleVectorEnv`` of ``population x scenarios``
-    members in the same run (best of ``repeats`` each, interleaved)."""
+    members in the same run (best of ``repeats`` each, the two in turn); ``ratio``, the two
+    rates over :data:`SLICES` interleaved slices (:func:`interleaved`; one scoring each, and
+    CartPole's as long), ``ratio_of_best``, that of the best rates."""
     from washout_gym.agents.policy import action_entry_names, feature_index
     from washout_gym.envs.episodes import scenario_pool
     from washout_gym.train.tuning.policy_search import PopulationScorer, read_policy_config
@@ -382,10 +384,15 @@ def bench_population(population: int, scenarios: int, seconds: float,
     for _ in range(max(1, repeats)):
         best = max(best, rate(run, seconds))
         best_c = max(best_c, rate(run_c, seconds))
+    # the interleaved slices: one scoring each (run(n) is n scorings), CartPole as long
+    scoring_s = run(1) / best                                   # [s]
+    items, spent = interleaved([run, run_c], [1, max(1, int(best_c * scoring_s / members))],
+                               SLICES[0])
     return {"population": population, "scenarios": len(names), "members": members,
             "member_agent_steps_per_s": best, "member_sim_steps_per_s": best * sub,
             "sim_steps_per_agent_step": sub, "cartpole_vector_steps_per_s": best_c,
-            "ratio": best / best_c, "per_member_us": 1e6 / best}
+            "ratio": (items[0] / spent[0]) / (items[1] / spent[1]),
+            "ratio_of_best": best / best_c, "per_member_us": 1e6 / best}
 
 
 def cores_free(n_threads: int, seconds: float = 0.5) -> float:

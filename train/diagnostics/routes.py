@@ -16,6 +16,16 @@ threads give on this machine for kinds of work other than the compute probe of
 - **Lanes on branchy code** (:func:`lanes_envelope`): the SPMS emulation's parabolic
   envelope, acceleration limit and servo of the six axes (the env's own limit functions), the
   same comparison.
+- **Prefetch** (:func:`prefetch_probe`): the vector env's compiled agent step over
+  ``num_envs`` members on one thread, as the env runs it, against the same step asking the
+  CPU (``prefetcht0``, a hint that changes no value) for every cache line of the next
+  member's two records (:data:`~washout_gym.envs.physics.kernels.CORE`,
+  :data:`~washout_gym.envs.episodes.EPISODE`: 7.5 kB a member, 1.9 MB at 256 members, above
+  one core's 1 MB L2 here) before it computes the current one; from the same copied state,
+  interleaved, the results compared bit for bit.
+- **sincos** (:func:`sincos_probe`): the C library's ``sincos`` against its ``sin`` and
+  ``cos`` (the pose's three angles take both every sim step): whether they agree bit for bit
+  and what each costs per angle.
 - **Thread probes** (:func:`thread_probes`): one thread against all threads on a chain of
   dependent ``sin`` calls (``benchmark env``'s probe, :func:`~.benchmark.cores_free`: latency
   bound), on eight independent
@@ -31,7 +41,12 @@ from typing import Any
 
 import numba
 import numpy as np
+from llvmlite import ir  # type: ignore[import-untyped]
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
+from washout_gym.envs.episodes import _agent_step_1
 from washout_gym.envs.physics.filters import filter2_step
 from washout_gym.envs.physics.jit import kernel
 from washout_gym.envs.physics.limiter import acceleration_limit_1, parabolic_limit_1
@@ -205,6 +220,201 @@ def lanes_envelope(num_envs: int = 256, steps: int = 10, repeats: int = 200,
             **_costs(_best({"members": run_members, "lanes": run_lanes}, repeats), B * steps)}
 
 
+CACHE_LINE = 64
+"""Bytes per cache line on the machines the package runs on: the prefetch probe's stride."""
+
+
+def _prefetch_typer(typingctx: Any, arr: Any, offset: Any) -> Any:  # pragma: no cover
+    """``_prefetch(arr, offset)``: LLVM's ``llvm.prefetch`` (read, high locality, data cache)
+    of byte ``offset`` of ``arr``'s data: a hint, it reads nothing into the program and
+    cannot fault."""
+    if not isinstance(arr, types.Array) or not isinstance(offset, types.Integer):
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        a = context.make_array(signature.args[0])(context, builder, args[0])
+        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        off = context.cast(builder, args[1], signature.args[1], types.intp)
+        ptr = builder.gep(builder.bitcast(a.data, i8p), [off])
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+            "llvm.prefetch.p0")
+        builder.call(fn, [ptr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+
+    return types.void(arr, offset), codegen
+
+
+_prefetch: Any = intrinsic(_prefetch_typer)
+
+
+@kernel()
+def _prefetch_record(arr: np.ndarray, i: int) -> None:  # pragma: no cover - compiled
+    """Prefetch every cache line of record ``i`` of the 1-D record array ``arr`` (none out of
+    range)."""
+    if i < 0 or i >= arr.shape[0]:
+        return
+    start = i * arr.strides[0]
+    for off in range(0, arr.itemsize, CACHE_LINE):
+        _prefetch(arr, start + off)
+    _prefetch(arr, start + arr.itemsize - 1)      # the last line (records are not aligned)
+
+
+@kernel()
+def _agent_steps(cm: np.ndarray, cs: np.ndarray, em: np.ndarray, es: np.ndarray,
+                 bank: np.ndarray, shadow: np.ndarray, ftable: np.ndarray, fends: np.ndarray,
+                 action: np.ndarray, changed: np.ndarray, lin: np.ndarray, pre: np.ndarray,
+                 obs: np.ndarray, info: np.ndarray, trace: np.ndarray,
+                 prefetch: bool) -> None:  # pragma: no cover - compiled
+    """:func:`~washout_gym.envs.episodes.agent_step_members`' loop, with ``prefetch`` of the
+    next member's records before each member."""
+    for b in range(cs.shape[0]):
+        if prefetch:
+            _prefetch_record(cs, b + 1)
+            _prefetch_record(es, b + 1)
+        _agent_step_1(cm[0], cs[b], em[0], es[b], bank, shadow, ftable, fends, action[b],
+                      changed[b], lin[b], pre[b], obs[b], info[b], trace, b)
+
+
+def prefetch_probe(num_envs: int = 256, agent_steps: int = 2, repeats: int = 60,
+                   seed: int = 0) -> dict[str, Any]:
+    """The prefetch probe of the module docstring: ``{"plain": {...}, "prefetched": {...}}``,
+    each ``ns`` (thread CPU time) and, where counted, ``instructions``, ``cycles`` per member
+    and agent step, the fewest of ``repeats`` interleaved runs of ``agent_steps`` agent steps
+    of random actions from the state after the profile's warm-up
+    (:func:`~.stage_profile.profile_stages`'); ``cycles_median`` where counted (a busy spell
+    of the machine, where memory waits grow, shows in the median rather than the fewest).
+    Raises ``AssertionError`` if the two differ in any state, observation or info bit."""
+    from washout_gym.envs.episodes import INFO_COLUMNS
+    from washout_gym.envs.physics.kernels import TRACE_SIZE
+    from washout_gym.envs.vector_env import WashoutTuningVectorEnv
+    from washout_gym.train.diagnostics.stage_profile import WARMUP, _warm_up
+
+    venv = WashoutTuningVectorEnv(num_envs=num_envs, sim={"threads": 1})
+    venv.reset(seed=seed)
+    batch, core = venv.batch, venv.batch.core
+    d = int(np.prod(venv.single_action_space.shape or ()))
+    pool = np.random.default_rng(seed).uniform(-1.0, 1.0, (64, num_envs, d)).astype(np.float32)
+    taken, _ = _warm_up(venv, pool, WARMUP)
+    valid = [batch.validate_actions(pool[(taken + j) % 64]) for j in range(agent_steps)]
+    cs0, es0 = core.state.copy(), batch.state.copy()
+    es0["horizon"] = np.iinfo(np.int64).max // 2        # no episode ends inside a run
+    no_trace = np.zeros((0, 0, TRACE_SIZE))
+    outs = {k: (np.empty((num_envs, batch.obs_dim), dtype=np.float32),
+                np.empty((num_envs, len(INFO_COLUMNS)))) for k in ("plain", "prefetched")}
+
+    def states() -> tuple[np.ndarray, np.ndarray]:
+        return cs0.copy(), es0.copy()
+
+    def run(kind: str) -> Callable[[tuple[np.ndarray, np.ndarray]], None]:
+        obs, info = outs[kind]
+
+        def go(st: tuple[np.ndarray, np.ndarray]) -> None:
+            for v in valid:
+                _agent_steps(core.model, st[0], batch.model, st[1], batch.bank.data,
+                             batch.shadow, batch.feature_table, batch.feature_ends, v.action,
+                             v.changed, v.lin, v.pre, obs, info, no_trace, kind == "prefetched")
+        return go
+
+    ends = []
+    for kind in outs:
+        st = states()
+        run(kind)(st)
+        ends.append([*_leaves(st[0]), *_leaves(st[1]), *(a.tobytes() for a in outs[kind])])
+    if ends[0] != ends[1]:
+        raise AssertionError("the prefetched agent step differs from the plain one")
+    counters = open_counters()
+    cycles: dict[str, list[float]] = {k: [] for k in outs}
+    times = {k: float("inf") for k in outs}
+    counts: dict[str, dict[str, float]] = {k: {} for k in outs}
+    try:
+        for r in range(max(1, repeats)):
+            for kind in (list(outs) if r % 2 == 0 else list(outs)[::-1]):
+                st = states()
+                if counters is not None:
+                    counters.reset()
+                t0 = time.thread_time()
+                run(kind)(st)
+                times[kind] = min(times[kind], time.thread_time() - t0)
+                got = counters.read() if counters is not None else None
+                for ev, v in (got or {}).items():
+                    counts[kind][ev] = min(counts[kind].get(ev, float("inf")), float(v))
+                if got:
+                    cycles[kind].append(float(got["cycles"]))
+    finally:
+        if counters is not None:
+            counters.close()
+    per = num_envs * agent_steps
+    out: dict[str, Any] = {"num_envs": num_envs, "agent_steps": agent_steps,
+                           "repeats": repeats,
+                           "record_bytes": int(cs0.dtype.itemsize + es0.dtype.itemsize)}
+    for kind in outs:
+        row = {"ns": 1e9 * times[kind] / per, **{ev: c / per for ev, c in counts[kind].items()}}
+        if cycles[kind]:
+            row["cycles_median"] = float(np.median(cycles[kind])) / per
+        out[kind] = row
+    return out
+
+
+def _leaves(a: np.ndarray) -> list[bytes]:
+    """The bytes of every leaf field of the record array ``a`` (without the padding between
+    fields, which compiled code may leave as it finds it)."""
+    if a.dtype.names is None:
+        return [a.tobytes()]
+    return [b for name in a.dtype.names for b in _leaves(a[name])]
+
+
+def _sincos_typer(typingctx: Any, x: Any) -> Any:  # pragma: no cover - compiled
+    """``_sincos(x) -> (sin x, cos x)``: the C library's ``sincos`` (one call for both)."""
+    if not isinstance(x, types.Float):
+        return None
+    sig = types.UniTuple(types.float64, 2)(types.float64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        d = ir.DoubleType()
+        s, c = cgutils.alloca_once(builder, d), cgutils.alloca_once(builder, d)
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [d, d.as_pointer(), d.as_pointer()]),
+            "sincos")
+        builder.call(fn, [args[0], s, c])
+        return context.make_tuple(builder, signature.return_type,
+                                  [builder.load(s), builder.load(c)])
+
+    return sig, codegen
+
+
+_sincos: Any = intrinsic(_sincos_typer)
+
+
+@kernel()
+def _sin_cos(x: np.ndarray, s: np.ndarray, c: np.ndarray,
+             one_call: bool) -> None:  # pragma: no cover - compiled
+    for i in range(x.shape[0]):
+        if one_call:
+            s[i], c[i] = _sincos(x[i])
+        else:
+            s[i] = np.sin(x[i])
+            c[i] = np.cos(x[i])
+
+
+def sincos_probe(n: int = 300_000, repeats: int = 5, seed: int = 0) -> dict[str, Any]:
+    """The sincos probe of the module docstring, on ``n`` angles (80 % uniform in +-0.6 rad,
+    the cab's attitudes, 20 % in +-4 rad): ``identical`` (bit for bit, both outputs) and
+    ``{"sin_and_cos": {...}, "sincos": {...}}``, each ``ns`` and, where counted,
+    ``instructions``, ``cycles`` per angle (the fewest of ``repeats`` interleaved runs)."""
+    rng = np.random.default_rng(seed)
+    m = int(0.8 * n)
+    x = np.concatenate([rng.uniform(-0.6, 0.6, m), rng.uniform(-4.0, 4.0, n - m)])
+    res = {k: (np.empty(n), np.empty(n)) for k in ("sin_and_cos", "sincos")}
+    def run(kind: str) -> Callable[[], None]:
+        return lambda: _sin_cos(x, *res[kind], kind == "sincos")
+
+    runs = {k: run(k) for k in res}
+    best = _costs(_best(runs, repeats), n)
+    same = all(np.array_equal(a, b) for a, b in zip(res["sin_and_cos"], res["sincos"]))
+    return {"angles": n, "identical": bool(same), **best}
+
+
 @numba.njit(parallel=True, cache=True)
 def _independent(x: np.ndarray, n: int) -> None:  # pragma: no cover - compiled
     for i in numba.prange(x.shape[0]):
@@ -298,6 +508,28 @@ def format_routes(r: dict[str, Any]) -> str:
                                  f"command's sign, clips), {le['num_envs']} members x "
                                  f"{le['steps']} sim steps, bit for bit the same in both "
                                  f"layouts (per member and sim step):")
+    pf = r.get("prefetch")
+    if pf is not None:
+        lines.append(f"the vector env's compiled agent step, {pf['num_envs']} members on one "
+                     f"thread ({pf['record_bytes']:,} bytes of records a member), bit for bit "
+                     f"the same both ways (per member and agent step; fewest of "
+                     f"{pf['repeats']} interleaved runs):")
+        for k, label in (("plain", "as the env runs it"),
+                         ("prefetched", "prefetching the next member's records")):
+            row = pf[k]
+            counts = "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles")
+                             if ev in row)
+            median = f" (median {row['cycles_median']:,.0f})" if "cycles_median" in row else ""
+            lines.append(f"  {label:<40} {row['ns']:7.1f} ns{counts}{median}")
+    sc = r.get("sincos")
+    if sc is not None:
+        lines.append(f"sin and cos of {sc['angles']:,} angles, two calls or one sincos "
+                     f"(bit for bit the same: {'yes' if sc['identical'] else 'NO'}; per angle):")
+        for k in ("sin_and_cos", "sincos"):
+            row = sc[k]
+            counts = "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles")
+                             if ev in row)
+            lines.append(f"  {k:<40} {row['ns']:7.1f} ns{counts}")
     tp = r["thread_probes"]
     lines.append(f"{int(tp['threads'])} threads vs 1 (each thread one thread's work; "
                  f"{tp['threads']:.1f} would be perfect): dependent sin chain "
