@@ -71,6 +71,68 @@ def test_mislabelled_units_are_caught(tmp_path: Path, label: str, kw: dict[str, 
     assert sc.params["plausibility"]["median_specific_force_g"] == [0.5, 4.0]
 
 
+def _scenario_npz(path: Path, a: dict[str, np.ndarray], params: dict[str, Any]) -> Path:
+    """A scenario NPZ as :meth:`Scenario.to_npz` writes it (digest included), with ``params``
+    that the constructor would refuse: a file someone else wrote."""
+    from types import SimpleNamespace
+
+    fields = {"name": "bad-allowance", "family": "recordings", "source": "file",
+              "params": params, "t": a["t"], "specific_force": a["f"],
+              "angular_rate": a["w"], "angular_accel": None, "attitude": None}
+    meta = {"format": record_mod.NPZ_FORMAT, **{k: fields[k] for k in
+                                               ("name", "family", "source", "params")},
+            "digest": Scenario.digest(SimpleNamespace(**fields))}  # type: ignore[arg-type]
+    np.savez(path, t=a["t"], specific_force=a["f"], angular_rate=a["w"],
+             meta=np.array(json.dumps(meta, sort_keys=True)))
+    return path
+
+
+@pytest.mark.parametrize("key, value, want", [
+    # before: accepted silently (a regular time base never meets a gap; the range admits
+    # any sample period), or refused later with a check no flight passes ("beyond +--5")
+    ("gap_s", -1.0, "> 0"),
+    ("peak_rate_rad_s", -5, "> 0"),
+    ("duration_s", 0, "> 0"),
+    ("attitude_consistency", -0.1, "> 0"),
+    ("dt_s", [-1.0, 0.5], "0 <= low <= high"),
+    ("median_specific_force_g", [-1, 2.5], "0 <= low <= high"),
+    ("median_specific_force_g", [2.5, 0.5], "0 <= low <= high"),  # reversed
+])
+def test_negative_or_reversed_allowances_are_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], key: str, value: Any,
+        want: str) -> None:
+    from washout_gym.train.commands.cli import main
+
+    allow = {"plausibility": {key: value}}
+    csv = write_csv(tmp_path / "neg.csv", arrays(),
+                    pre=f"# name: neg-allowance\n# params: {json.dumps(allow)}\n")
+    npz = _scenario_npz(tmp_path / "neg.npz", arrays(), allow)
+    shown = json.dumps(value).replace('"', "'")
+    for f in (csv, npz):
+        assert main(["scenarios", "import", str(f)]) == 2
+        err = capsys.readouterr().err
+        assert "Traceback" not in err
+        for needle in (str(f), f"['plausibility'][{key!r}]", f"value {shown} is not allowed",
+                       want, "the default is"):
+            assert needle in err, err
+    out = tmp_path / "eval"  # evaluate --recordings reads through the same check
+    assert main(["evaluate", "--agents", "reference", "--recordings", str(csv), "--output",
+                 str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert str(csv) in err and key in err and "is not allowed" in err
+    assert not (out / "results.csv").exists()
+    with pytest.raises(ScenarioError, match="is not allowed"):  # and the caller's own
+        read_recording(write_csv(tmp_path / "ok.csv", arrays()), plausibility={key: value})
+
+
+def test_signed_and_zero_floor_allowances_still_read(tmp_path: Path) -> None:
+    # mean_fz_g is a signed limit (above 0 for inverted flight); a range may start at 0
+    for allow in ({"mean_fz_g": 1.0}, {"mean_fz_g": -0.9},
+                  {"median_specific_force_g": [0.0, 10.0]}, {"dt_s": [0.0, 1.0]}):
+        sc = read_recording(write_csv(tmp_path / "ok.csv", arrays()), plausibility=allow)
+        assert sc.params["plausibility"] == allow
+
+
 def test_gravity_removed_with_a_bias_and_angles_in_degrees(tmp_path: Path) -> None:
     a = arrays()
     a["f"][:, 2] = -0.25 * G0 + 0.3 * np.sin(a["t"])  # gravity removed, -0.25 g bias

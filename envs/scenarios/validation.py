@@ -42,11 +42,14 @@ every scenario holds its attitude in the principal range
 A real flight outside a default (a sustained 6 g turn, an inverted pass, a spin) is allowed
 *explicitly*, and the allowance travels with the scenario in its ``params``: ``params =
 {"plausibility": {"median_specific_force_g": [0.5, 7.0]}}`` (or ``read_recording(path,
-plausibility={...})``, or ``# params: {"plausibility": {...}}`` in a CSV). Every error names the
-check, the value found and the limit. An allowance widens a plausibility check only, never a
-resource limit (:class:`~washout_gym.envs.util.reading.ReadLimits`: a recording allowed a 10^6 s
-duration still cannot be resampled to more than ``samples`` samples); those stay the user's,
-through ``$WASHOUT_GYM_LIMITS`` or ``read_limits``.
+plausibility={...})``, or ``# params: {"plausibility": {...}}`` in a CSV). An allowance is a
+number > 0 (``mean_fz_g``: any number) or, for ``dt_s`` and ``median_specific_force_g``, a
+pair [low, high] with 0 <= low <= high, high > 0; a negative or reversed one is an error.
+Every error names the check, the value found and the limit. An allowance widens a
+plausibility check only, never a resource limit
+(:class:`~washout_gym.envs.util.reading.ReadLimits`: a recording allowed a 10^6 s duration
+still cannot be resampled to more than ``samples`` samples); those stay the user's, through
+``$WASHOUT_GYM_LIMITS`` or ``read_limits``.
 """
 
 from __future__ import annotations
@@ -97,7 +100,9 @@ class Plausibility:
 
     def with_allowances(self, allowances: Any, where: str) -> Plausibility:
         """These limits with ``allowances`` (a mapping of check name to a number, or to a
-        [low, high] pair for the range checks) applied; anything else is a ScenarioError."""
+        [low, high] pair for the range checks; :data:`SIGNED_LIMITS` says which values are
+        allowed) applied; anything else is a ScenarioError naming ``where``, the check, the
+        value and what is allowed."""
         if allowances is None:
             return self
         if not isinstance(allowances, Mapping):
@@ -109,15 +114,28 @@ class Plausibility:
             if key not in names:
                 raise ScenarioError(f"{where}: params[{PARAMS_KEY!r}]: unknown check "
                                     f"{quote(key)}; allowed: {sorted(names)}")
-            pair = isinstance(getattr(self, key), tuple)
-            ok = _is_pair(value) if pair else _is_number(value)
+            default = getattr(self, key)
+            pair = isinstance(default, tuple)
+            signed = key in SIGNED_LIMITS
+            ok = _is_pair(value) if pair else _is_number(value) and (signed or value > 0)
             if not ok:
-                want = "a [low, high] pair of numbers with low <= high" if pair else \
-                    "a finite number"
+                want = ("a [low, high] pair of numbers with 0 <= low <= high and high > 0"
+                        if pair else "a finite number" if signed else "a finite number > 0")
+                shown = f"[{number(default[0])}, {number(default[1])}]" if pair else \
+                    number(default)
                 raise ScenarioError(f"{where}: params[{PARAMS_KEY!r}][{key!r}]: value "
-                                    f"{quote(value)} is not allowed; expected {want}")
+                                    f"{quote(value)} is not allowed; expected {want} (the "
+                                    f"default is {shown})")
             changes[key] = (float(value[0]), float(value[1])) if pair else float(value)
         return replace(self, **changes)
+
+
+SIGNED_LIMITS = frozenset({"mean_fz_g"})
+"""The checks whose limit is a signed value (mean f_z [g], -0.5 by default, above 0 for
+inverted flight): any finite number. Every other limit bounds a size (a sample period, a
+duration, a magnitude, an RMS, a relative mismatch, a gap), so it must be > 0, and a range
+[low, high] must have 0 <= low <= high, high > 0: a negative limit of a size, or a reversed
+range, refuses every flight or means nothing."""
 
 
 def _is_number(v: Any) -> bool:
@@ -126,7 +144,7 @@ def _is_number(v: Any) -> bool:
 
 def _is_pair(v: Any) -> bool:
     return isinstance(v, (list, tuple)) and len(v) == 2 and all(_is_number(x) for x in v) \
-        and v[0] <= v[1]
+        and 0 <= v[0] <= v[1] and v[1] > 0
 
 
 DEFAULT = Plausibility()
