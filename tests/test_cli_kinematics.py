@@ -120,6 +120,87 @@ def test_kinematics_missing_file(capsys: pytest.CaptureFixture[str]) -> None:
     check_error(capsys, ["kinematics", "--poses", "/nonexistent/poses.csv"], "cannot read")
 
 
+@pytest.mark.parametrize("pose, needle", [
+    (["1e308", "0", "0", "0", "0", "0"], "x = 1e+308 m"),
+    (["0", "1e200", "0", "0", "0", "0"], "y = 1e+200 m"),
+    (["0", "0", "7", "0", "0", "0"], "z = 7 m"),  # above the reach, below any overflow
+])
+def test_kinematics_pose_beyond_reach_is_one_clear_error(
+        capsys: pytest.CaptureFixture[str], pose: list[str], needle: str) -> None:
+    # before: numpy's "RuntimeWarning: overflow encountered in multiply" came first, then an
+    # error listing legs of inf m
+    import warnings
+
+    from washout_gym.train.diagnostics.kinematics_report import reach
+
+    low, high = reach(HEX)
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        err = check_error(capsys, ["kinematics", "--pose", *pose], "--pose", needle,
+                          "beyond the reach of the motion base",
+                          f"allowed: x and y in [{low[0]:.6g}, {high[0]:.6g}] m, z in "
+                          f"[{low[2]:.6g}, {high[2]:.6g}] m")
+    assert not [w for w in seen if issubclass(w.category, RuntimeWarning)]
+    assert err.count("\n") == 1 and "inf" not in err
+    # the reach is the geometry's: every pose on its boundary has a leg out of the stroke
+    for k in range(3):
+        for edge in (low[k], high[k]):
+            p = np.zeros((1, 6))
+            p[0, k] = edge
+            assert not HEX.in_stroke(HEX.leg_lengths(p))[0]
+
+
+def test_kinematics_csv_pose_beyond_reach(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    f = write(tmp_path, "x,y,z,phi,theta,psi\n0,0,0,0,0,0\n0,0,-1e300,0,0,0\n")
+    check_error(capsys, ["kinematics", "--poses", f], "line 3", "z = -1e+300 m",
+                "beyond the reach")
+
+
+def test_kinematics_reads_its_pose_file_once(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    # before: the file was read twice (checked, then read again to report)
+    from washout_gym.train.diagnostics import kinematics_report as kr
+
+    opened: list[str] = []
+    real = kr.iter_lines
+
+    def counting(path, *args, **kwargs):  # type: ignore[no-untyped-def]
+        opened.append(str(path))
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(kr, "iter_lines", counting)
+    f = write(tmp_path, "x,y,z,phi,theta,psi\n0,0,0,0,0,0\n0.1,0,0,0,0,0\n")
+    out = run_json(capsys, ["kinematics", "--poses", f, "--json"])
+    assert isinstance(out, list) and len(out) == 2
+    assert opened == [f]
+    opened.clear()
+    assert main(["kinematics", "--poses", f]) == 0
+    assert "pose 2" in capsys.readouterr().out and opened == [f]
+
+
+def test_checked_poses_replay_as_read_when_the_spool_spills(tmp_path: Path) -> None:
+    import tempfile
+
+    from washout_gym.train.diagnostics.kinematics_report import (
+        check_pose_file,
+        read_poses_csv,
+        replay_pose_chunks,
+    )
+
+    rng = np.random.default_rng(1)
+    poses = rng.uniform(-0.05, 0.05, size=(10, 6))
+    f = write(tmp_path, "x,y,z,phi,theta,psi\n\n" + "\n".join(
+        ",".join(repr(float(v)) for v in r) for r in poses) + "\n")
+    with tempfile.SpooledTemporaryFile(max_size=100) as spool:  # spills to disk at once
+        sizes = check_pose_file(HEX, f, spool, chunk=3)
+        got = list(replay_pose_chunks(f, spool, sizes))
+    assert sizes == [3, 3, 3, 1]
+    want, labels = read_poses_csv(f)
+    np.testing.assert_array_equal(np.concatenate([c for c, _ in got]), want)
+    assert [lab for _, ls in got for lab in ls] == labels and labels[0].endswith("line 3")
+
+
 def test_seed_check_json(capsys: pytest.CaptureFixture[str]) -> None:
     r = run_json(capsys, ["seed-check", "--samples", "500", "--seed", "3", "--json"])
     assert isinstance(r, dict)

@@ -3,8 +3,9 @@ pose reading and the report: :mod:`washout_gym.train.diagnostics.kinematics_repo
 
 Poses are (x, y, z [m, simulator frame S: x fwd, y right, z UP], phi, theta, psi [rad]), on the
 command line (``--pose``) or as a CSV file (``--poses``, header exactly ``x,y,z,phi,theta,psi``).
-``--json`` prints one JSON list, one object per pose. A pose outside the stroke, a malformed CSV
-row or a non-finite number is an error (exit 2).
+``--json`` prints one JSON list, one object per pose. A pose beyond the motion base's reach or
+outside the stroke, a malformed CSV row or a non-finite number is an error (exit 2); the file is
+read once, and nothing is printed unless every pose in it is good.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from collections.abc import Iterator
 
 import numpy as np
@@ -36,39 +38,41 @@ def run(args: argparse.Namespace) -> int:
     one JSON list. Exit status 0."""
     from washout_gym.envs.config import load_spms
     from washout_gym.envs.physics.hexapod import Hexapod
-    from washout_gym.envs.util.text import show
     from washout_gym.train.diagnostics.kinematics_report import (
+        SPOOL_BYTES,
         check_in_stroke,
+        check_pose_file,
         format_table,
-        iter_pose_chunks,
         kinematics_report,
         parse_pose_args,
+        replay_pose_chunks,
     )
 
     spms = load_spms(args.config)
     hexapod = Hexapod.from_config(spms)
-    if args.pose is not None:
-        poses, labels = parse_pose_args(args.pose)
-        chunks = lambda: iter([(poses, labels)])  # noqa: E731
-    else:
-        def chunks() -> Iterator[tuple[np.ndarray, list[str]]]:
-            for c, lines in iter_pose_chunks(args.poses):
-                yield c, [f"{show(args.poses)}: line {int(n)}" for n in lines]
-    # every pose is read and checked before anything is printed (an error prints nothing),
-    # then read again and reported chunk by chunk: memory does not grow with the file
-    for c, labels in chunks():
-        check_in_stroke(hexapod, c, labels)
-    first = 1
-    if args.json:
-        sys.stdout.write("[")
-    for c, labels in chunks():
-        report = kinematics_report(hexapod, c, labels)
-        if args.json:
-            sys.stdout.write(("" if first == 1 else ", ")
-                             + ", ".join(json.dumps(r) for r in report))
+    # every pose is read (once) and checked before anything is printed (an error prints
+    # nothing); the checked poses wait in a spool (a temporary file past SPOOL_BYTES) and are
+    # reported from it chunk by chunk: memory does not grow with the file
+    with tempfile.SpooledTemporaryFile(max_size=SPOOL_BYTES) as spool:
+        chunks: Iterator[tuple[np.ndarray, list[str]]]
+        if args.pose is not None:
+            poses, labels = parse_pose_args(args.pose)
+            check_in_stroke(hexapod, poses, labels)
+            chunks = iter([(poses, labels)])
         else:
-            print(format_table(c, report, hexapod, first=first, title=first == 1))
-        first += len(c)
+            sizes = check_pose_file(hexapod, args.poses, spool)
+            chunks = replay_pose_chunks(args.poses, spool, sizes)
+        first = 1
+        if args.json:
+            sys.stdout.write("[")
+        for c, labels in chunks:
+            report = kinematics_report(hexapod, c, labels)
+            if args.json:
+                sys.stdout.write(("" if first == 1 else ", ")
+                                 + ", ".join(json.dumps(r) for r in report))
+            else:
+                print(format_table(c, report, hexapod, first=first, title=first == 1))
+            first += len(c)
     if args.json:
         sys.stdout.write("]\n")
     return 0

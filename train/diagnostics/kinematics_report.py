@@ -10,9 +10,11 @@ JSON-ready object per pose (what ``--json`` prints)::
     {"legs_m": [6], "margins_m": [6],
      "limits": {"exact": {"x": [neg, pos], "y": [...], "z": [...]}, "seed": {...}}}
 
-A pose outside the stroke, a malformed CSV row or a non-finite number is an :class:`InputError`.
-A pose file is read one line at a time and reported in chunks of :data:`CHUNK_POSES` poses
-(:func:`iter_pose_chunks`), so memory stays flat whatever the file's size.
+A pose beyond the motion base's reach (:func:`reach`) or outside the stroke, a malformed CSV row
+or a non-finite number is an :class:`InputError`. A pose file is read once, one line at a time,
+checked in chunks of :data:`CHUNK_POSES` poses (:func:`check_pose_file`; the checked poses wait
+in a temporary file, in memory up to :data:`SPOOL_BYTES`) and reported from there
+(:func:`replay_pose_chunks`), so memory stays flat whatever the file's size.
 """
 
 from __future__ import annotations
@@ -21,14 +23,14 @@ import csv
 import math
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
 from washout_gym.envs.physics.hexapod import METHODS, Hexapod
 from washout_gym.envs.util.errors import InputError
 from washout_gym.envs.util.reading import iter_lines, parse_float
-from washout_gym.envs.util.text import quote, show
+from washout_gym.envs.util.text import number, quote, show
 
 HEADER = ("x", "y", "z", "phi", "theta", "psi")
 """The CSV header, exactly (units: m, m, m, rad, rad, rad; frame S)."""
@@ -108,13 +110,82 @@ def read_poses_csv(path: str | Path) -> tuple[np.ndarray, list[str]]:
     poses, labels = [], []
     for chunk, lines in iter_pose_chunks(path):
         poses.append(chunk)
-        labels += [f"{show(path)}: line {int(n)}" for n in lines]
+        labels += pose_labels(path, lines)
     return np.concatenate(poses), labels
 
 
+def reach(hexapod: Hexapod) -> tuple[np.ndarray, np.ndarray]:
+    """``(low, high)``, each ``(3,)`` [m, S frame]: the box of x, y, z outside which no pose
+    puts every leg in its stroke, whatever its angles. The platform centroid lies at R = (x,
+    y, -(z + z*)) from the base centroid and R = l_i - T A_i + B_i for each leg, so |R| <=
+    L_max + |A_i| + |B_i| (the attach points' distances from their centroids) for every i."""
+    r = hexapod.leg_max + float(np.min(np.linalg.norm(hexapod.upper, axis=1)
+                                       + np.linalg.norm(hexapod.lower, axis=1)))
+    z0 = hexapod.neutral_height
+    return np.array([-r, -r, -r - z0]), np.array([r, r, r - z0])
+
+
+SPOOL_BYTES = 8 * 2**20
+"""Checked poses held in memory before they spill to a temporary file
+(:func:`check_pose_file`): 56 bytes a pose (six coordinates and the line number), so about
+150,000 poses."""
+
+
+def check_pose_file(hexapod: Hexapod, path: str | Path, spool: BinaryIO,
+                    chunk: int = CHUNK_POSES) -> list[int]:
+    """Read the pose CSV ``path`` once (:func:`iter_pose_chunks`), check every pose
+    (:func:`check_in_stroke`: the first bad one, in file order, is the :class:`InputError`) and
+    write the poses and their line numbers to ``spool`` (a binary file, e.g. a
+    ``SpooledTemporaryFile``), so that nothing need be printed before the whole file is known
+    good and the file is not read again. Returns the sizes of the chunks written, for
+    :func:`replay_pose_chunks`."""
+    sizes: list[int] = []
+    for poses, lines in iter_pose_chunks(path, chunk):
+        check_in_stroke(hexapod, poses, pose_labels(path, lines))
+        spool.write(np.ascontiguousarray(poses, dtype="<f8").tobytes())
+        spool.write(np.ascontiguousarray(lines, dtype="<i8").tobytes())
+        sizes.append(len(poses))
+    return sizes
+
+
+def replay_pose_chunks(path: str | Path, spool: BinaryIO, sizes: Sequence[int]
+                       ) -> Iterator[tuple[np.ndarray, list[str]]]:
+    """The chunks :func:`check_pose_file` wrote to ``spool`` (``sizes``), from its start: ``((n,
+    6) poses [m, rad; frame S], labels)``, each label naming the file ``path`` and the line."""
+    spool.seek(0)
+    for n in sizes:
+        poses = np.frombuffer(spool.read(48 * n), dtype="<f8").reshape(n, 6)
+        lines = np.frombuffer(spool.read(8 * n), dtype="<i8")
+        yield poses.astype(np.float64), pose_labels(path, lines)
+
+
+def pose_labels(path: str | Path, lines: np.ndarray) -> list[str]:
+    """``'<file>: line <n>'`` for each line number of a pose file."""
+    shown = show(path)
+    return [f"{shown}: line {int(n)}" for n in lines]
+
+
+def check_reach(hexapod: Hexapod, poses: np.ndarray, labels: Sequence[str]) -> None:
+    """An :class:`InputError` naming the first pose (by label) whose x, y or z lies beyond
+    :func:`reach` (checked before any leg is computed: a pose of 1e308 m is refused so, not
+    overflowed into an infinite leg). Angles are periodic: any finite one is a pose."""
+    low, high = reach(hexapod)
+    out = (poses[:, :3] < low) | (poses[:, :3] > high)
+    if out.any():
+        b = int(np.argmax(out.any(axis=1)))
+        k = int(np.argmax(out[b]))
+        raise InputError(
+            f"{labels[b]}: pose {poses[b].tolist()}: {HEADER[k]} = {number(poses[b, k])} m is "
+            f"beyond the reach of the motion base (no pose so far out puts every leg in the "
+            f"stroke [{hexapod.leg_min:.6g}, {hexapod.leg_max:.6g}] m); allowed: x and y in "
+            f"[{low[0]:.6g}, {high[0]:.6g}] m, z in [{low[2]:.6g}, {high[2]:.6g}] m (frame S, "
+            f"z up)")
+
+
 def check_in_stroke(hexapod: Hexapod, poses: np.ndarray, labels: Sequence[str]) -> None:
-    """An :class:`InputError` naming the first pose (by label) with a leg outside the
-    stroke."""
+    """An :class:`InputError` naming the first pose (by label) beyond the motion base's
+    reach (:func:`check_reach`) or with a leg outside the stroke."""
+    check_reach(hexapod, poses, labels)
     legs = hexapod.leg_lengths(poses)
     ok = hexapod.in_stroke(legs)
     if not ok.all():
