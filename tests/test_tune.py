@@ -248,3 +248,31 @@ def test_a_front_into_an_earlier_front_needs_overwrite(tmp_path: Path, capsys) -
     assert _contents(out / "front") == before
     assert main([*args, "--start", str(out / "best.json"), "--overwrite"]) == 0
     assert StaticAgent.load(out / "best.json").action.tolist() == best.action.tolist()
+
+
+def test_a_return_tuning_whose_reference_scores_0_prints_no_nan(tmp_path: Path,
+                                                                 capsys) -> None:
+    # before: "training score (mean episode return): 0 (reference drive 0, +nan %)"
+    import json
+
+    from washout_gym.train.commands.cli import main
+
+    zero = {k: 0.0 for k in ("perceived_error", "envelope_hit", "guard_activation",
+                             "stroke_violation", "action_change")}
+    env = {**ENV, "overrides": {**ENV["overrides"], "reward": zero}}  # every return is 0
+    conf = _tiny_config(tmp_path, env=env, objective="return")
+    out = tmp_path / "t"
+    assert main(["tune", "--config", str(conf), "--output", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "reference drive 0, +0 absolute; % n/a: the reference scores 0)" in printed
+    assert "nan" not in printed.lower()
+
+    def refuse(constant: str) -> float:
+        raise AssertionError(f"{constant} written in best.json")
+
+    best = json.loads((out / "best.json").read_text(), parse_constant=refuse)
+    assert best["train_score"] == 0 and best["reference_score"] == 0
+    from washout_gym.train.commands.tune import return_change
+
+    assert return_change(-1.5, -2.0) == "+25.0 %"
+    assert return_change(3.0, 0.0) == "+3 absolute; % n/a: the reference scores 0"

@@ -133,10 +133,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"tuned static vector: {res.agent_path}")
         if cfg.objective == "return":
-            gain = (res.best_score - res.reference_score) / abs(res.reference_score) \
-                if res.reference_score else float("nan")
             print(f"  training score (mean episode return): {res.best_score:.6g} (reference "
-                  f"drive {res.reference_score:.6g}, {100 * gain:+.1f} %)")
+                  f"drive {res.reference_score:.6g}, "
+                  f"{return_change(res.best_score, res.reference_score)})")
         else:
             print(f"  training headline (macro mean log-ratio vs the reference drive): "
                   f"{-res.best_score:.4f}, i.e. {100 * math.expm1(-res.best_score):+.1f} %")
@@ -146,6 +145,15 @@ def run(args: argparse.Namespace) -> int:
         print("interrupted: the best vectors so far were saved")
         return 130
     return 0
+
+
+def return_change(best: float, reference: float) -> str:
+    """The tuned return ``best`` against the reference drive's ``reference``: the change in
+    percent of the reference's magnitude, or, when the reference scores 0 (no percent
+    exists), the absolute difference and why there is no percent."""
+    if reference == 0.0:
+        return f"{best - reference:+.6g} absolute; % n/a: the reference scores 0"
+    return f"{100 * (best - reference) / abs(reference):+.1f} %"
 
 
 def _front(cfg: Any, args: argparse.Namespace) -> int:
