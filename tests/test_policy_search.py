@@ -243,6 +243,24 @@ def test_tune_policy_command(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert main(["tune", "--policy", str(path), "--generations", "0"]) == 2
 
 
+def test_tune_policy_records_its_config_as_the_user_named_it(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # before: "# resolved policy-search config (from <the absolute path of policy.yaml>)"
+    import yaml
+
+    from washout_gym.train.commands.cli import main
+
+    cfg = _config(tmp_path, search={"generations": 1, "population": 2}, output="policy")
+    (tmp_path / "policy.yaml").write_text(yaml.safe_dump(cfg))
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "--policy", "policy.yaml", "--no-progress"]) == 0
+    text = (tmp_path / "policy" / "config.yaml").read_text()
+    assert text.splitlines()[0] == "# resolved policy-search config (from policy.yaml)"
+    assert str(tmp_path) not in text
+    capsys.readouterr()
+
+
 def test_tune_policy_into_an_earlier_search_or_a_training_run(tmp_path: Path, capsys) -> None:
     # before: a new search into a folder holding one silently replaced its policy.json and
     # checkpoint.json, and one into a training run's folder replaced its config.yaml

@@ -50,6 +50,22 @@ def test_tiny_training_run_gives_loadable_model(tmp_path: Path) -> None:
         read_train_config(tiny(run)).to_dict()
 
 
+def test_the_run_records_its_config_as_the_user_named_it(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # before: relative to the run folder, so a run written elsewhere named the working
+    # directory's folders ("# resolved training config (from ../../work/train.yaml)")
+    import yaml
+
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "train.yaml").write_text(yaml.safe_dump(tiny(tmp_path / "runs" / "run",
+                                                         total_timesteps=32)))
+    monkeypatch.chdir(work)
+    train(read_train_config("train.yaml"), progress=False)
+    first = (tmp_path / "runs" / "run" / "config.yaml").read_text().splitlines()[0]
+    assert first.startswith("# resolved training config (from train.yaml); reproduce with")
+
+
 def test_resume_after_interruption_continues_step_count(tmp_path: Path, monkeypatch) -> None:
     from washout_gym.envs.sb3_vec_env import WashoutSB3VecEnv
 

@@ -276,3 +276,30 @@ def test_a_return_tuning_whose_reference_scores_0_prints_no_nan(tmp_path: Path,
 
     assert return_change(-1.5, -2.0) == "+25.0 %"
     assert return_change(3.0, 0.0) == "+3 absolute; % n/a: the reference scores 0"
+
+
+def test_tune_records_its_config_as_the_user_named_it(tmp_path: Path, capsys,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    # before: config.yaml's header and washout.yaml's note held the config's absolute path,
+    # "# resolved tune config (from <the absolute path of work/tune.yaml>)", however named
+    from washout_gym.train.commands.cli import main
+
+    work, elsewhere = tmp_path / "work", tmp_path / "elsewhere"
+    work.mkdir()
+    elsewhere.mkdir()
+    mine, theirs = _tiny_config(work), _tiny_config(elsewhere)
+    monkeypatch.chdir(work)
+    cases = [("tune.yaml", "tune.yaml"),                    # under the working directory
+             (str(mine), "tune.yaml"),                      # there, typed absolute
+             ("../elsewhere/tune.yaml", "../elsewhere/tune.yaml"),  # outside: as typed
+             (str(theirs), str(theirs))]                    # outside, typed absolute
+    for i, (given, recorded) in enumerate(cases):
+        out = f"out{i}"
+        assert main(["tune", "--config", given, "--output", out, "--no-progress"]) == 0
+        config = (work / out / "config.yaml").read_text()
+        washout = (work / out / "washout.yaml").read_text()
+        assert config.splitlines()[0] == f"# resolved tune config (from {recorded})"
+        assert washout.startswith(f"# CMA-ES static tuning ({recorded}), training score ")
+        if recorded != str(theirs):
+            assert str(tmp_path) not in config and str(tmp_path) not in washout
+    capsys.readouterr()

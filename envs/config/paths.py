@@ -16,6 +16,13 @@ folder of the file being written, so that results carry no machine-specific path
 moved as a folder. Run metadata adds each file's SHA-256 (:func:`file_sha256`), so a moved or
 substituted file is detected when it is read back.
 
+Where washout-gym *records* which config a run was made from (the header comment of a run's
+resolved ``config.yaml``, the note of a tuned ``washout.yaml``: words for the reader, not a
+path it reads back), it writes :func:`recorded_path`: ``pkg:NAME`` for a shipped config, the
+path relative to the working directory when the file lies under it, else the path as the user
+gave it (on the command line). A committed or shared output folder then carries no path of
+this machine that the user did not type.
+
 Output folders (``output:`` of train and tune configs, ``--output``) are where results go, not
 files to read: they are relative to the working directory.
 """
@@ -66,6 +73,19 @@ def portable_path(p: Path, folder: Path) -> str:
         return Path(os.path.relpath(p.resolve(), folder.resolve())).as_posix()
     except ValueError:  # another drive (Windows): no relative path exists
         return str(p.resolve())
+
+
+def recorded_path(given: str | Path, source: str) -> str:
+    """How the config file a run was made from is recorded in the files the run writes (the
+    module docstring): ``source`` (its canonical name, :func:`canonical_path`) when it is a
+    shipped config or not a file (``<... mapping>``); else its path relative to the working
+    directory when it lies under it, else ``given``, the path as the user gave it."""
+    if not source or source.startswith(("<", PKG)):
+        return source
+    try:
+        return Path(source).resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except (ValueError, OSError):
+        return os.fspath(given) if given else source
 
 
 def source_base(source: str) -> Path | None:

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import signal
 import threading
 import time
@@ -68,7 +69,7 @@ from washout_gym.agents.checkpoint import (
 from washout_gym.agents.provenance import portable_env_spec
 from washout_gym.agents.sb3 import SB3Agent, check_resumed_run_env, write_run_env
 from washout_gym.envs.config import Reader, load_yaml
-from washout_gym.envs.config.paths import portable_path, resolve_path
+from washout_gym.envs.config.paths import recorded_path
 from washout_gym.envs.util.errors import CheckpointError, ConfigError
 from washout_gym.envs.util.io import (
     atomic_write_csv,
@@ -172,13 +173,17 @@ class TrainConfig:
     checkpoint_every_steps: int
     output: str
     source: str = "<mapping>"
+    given: str = ""
+    """The config file as the caller named it (``--config``; "" for a mapping): what the
+    run's ``config.yaml`` records when it lies outside the working directory
+    (:func:`~washout_gym.envs.config.paths.recorded_path`)."""
 
     def to_dict(self, relative_to: Path | None = None) -> dict[str, Any]:
         """The config as data; ``relative_to``: the folder of the file it is written into
         (the env block's paths become relative to it)."""
         d: dict[str, Any] = {}
         for f in fields(self):
-            if f.name == "source":
+            if f.name in ("source", "given"):
                 continue
             v = getattr(self, f.name)
             if f.name == "env":
@@ -198,9 +203,10 @@ def read_train_config(path: str | Path | dict[str, Any], tuned_reference: str | 
     ``env.reference_from_tuning: true`` acts around when it names none itself (see
     :func:`~washout_gym.train.common.run_config.read_env_spec`)."""
     if isinstance(path, dict):
-        data, src = dict(path), "<train config mapping>"
+        data, src, given = dict(path), "<train config mapping>", ""
     else:
         data, src = load_yaml(path)
+        given = os.fspath(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
     data = with_reference(data, reference)
     r = Reader(data, src)
@@ -228,7 +234,7 @@ def read_train_config(path: str | Path | dict[str, Any], tuned_reference: str | 
     output = r.str("output")
     r.finish()
     return TrainConfig(algo, seed, total, n_envs, env, policy, hyper, norm, ev, ckpt, output,
-                       src)
+                       src, given)
 
 
 def _read_policy(r: Reader, algo: str) -> dict[str, Any]:
@@ -619,8 +625,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
     # (--resume / --overwrite, checked by the caller)
     check_output_folder(run_dir, "train", overwrite=True, resume=True,
                         config=cfg.source)
-    source = cfg.source if cfg.source.startswith("<") else \
-        portable_path(resolve_path(cfg.source), run_dir)
+    source = recorded_path(cfg.given, cfg.source)
     resolved = cfg.to_dict(relative_to=run_dir)
     action_names = [p.name for p in env_cfg.action]
     portable_env_spec(cfg.env.to_dict(), run_dir)  # every file it names exists and hashes

@@ -60,6 +60,7 @@ diagonal scales, for ``--resume``), ``history.csv`` and the resolved ``config.ya
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -78,7 +79,7 @@ from washout_gym.agents.policy import (
 )
 from washout_gym.envs.config import Reader, load_yaml
 from washout_gym.envs.config.env import EnvConfig
-from washout_gym.envs.config.paths import file_sha256, resolve_path
+from washout_gym.envs.config.paths import file_sha256, recorded_path, resolve_path
 from washout_gym.envs.limits import LimitPenalty, check_limit_weight
 from washout_gym.envs.util.errors import ConfigError
 from washout_gym.envs.util.reading import read_json
@@ -132,12 +133,17 @@ class PolicyConfig:
     validation: tuple[str, ...] = ()
     output: str = "runs/policy/s0"
     source: str = "<defaults>"
+    given: str = ""
+    """The config file as the caller named it (``--policy``; "" for a mapping): what the
+    search's files record when it lies outside the working directory
+    (:func:`~washout_gym.envs.config.paths.recorded_path`)."""
 
     def to_dict(self) -> dict[str, Any]:
-        """The config as a JSON-able mapping (without ``source``)."""
+        """The config as a JSON-able mapping (without ``source`` and ``given``)."""
         d = asdict(self)
         d["env"] = self.env.to_dict()
         d.pop("source")
+        d.pop("given")
         d["features"] = list(self.features)
         d["outputs"] = None if self.outputs is None else list(self.outputs)
         d["validation"] = list(self.validation)
@@ -164,9 +170,10 @@ def read_policy_config(path: str | Path | dict[str, Any], *, reference: str | No
     ``reference`` sets ``env.overrides.reference`` (the static vector the env is centred on and
     a = 0 stands for; an absolute path, or one relative to the config's folder)."""
     if isinstance(path, dict):
-        data, src = dict(path), "<policy config mapping>"
+        data, src, given = dict(path), "<policy config mapping>", ""
     else:
         data, src = load_yaml(path)
+        given = os.fspath(path)
     data = with_reference(data, reference)
     r = Reader(data, src)
     env = read_env_spec(r.sub("env"), "pkg:env/spms_tuned.yaml")
@@ -204,7 +211,7 @@ def read_policy_config(path: str | Path | dict[str, Any], *, reference: str | No
     cfg = PolicyConfig(env, headline_ref, features or DEFAULT_FEATURES, outputs, std_floor,
                        int(search.get("seed", seed)), int(search.get("generations", generations)),
                        int(search.get("population", population)), sigma0, diagonal,
-                       limit_weight, budget, val, output, src)
+                       limit_weight, budget, val, output, src, given)
     built = env.build()
     if built.static:
         raise ConfigError(f"{src}: key 'env.config': {env.config!r} is a static env variant; "
@@ -486,8 +493,8 @@ def run_policy_search(cfg: PolicyConfig, progress: bool = True, resume: bool = F
     out.mkdir(parents=True, exist_ok=True)  # validated: only now is the folder written
     if not resume:  # a new search: the earlier one's checkpoint must not be resumed with it
         remove_earlier(out, earlier, keep=("config.yaml",))
-    atomic_write_yaml(out / "config.yaml", cfg.to_dict(),
-                      header=f"# resolved policy-search config (from {cfg.source})\n")
+    atomic_write_yaml(out / "config.yaml", cfg.to_dict(), header=f"# resolved policy-search "
+                      f"config (from {recorded_path(cfg.given, cfg.source)})\n")
     opts: dict[str, Any] = {"popsize": cfg.population, "seed": cfg.seed + 1 + start_gen,
                             "verbose": -9, "CMA_diagonal": cfg.diagonal}
     if stds is not None:

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -69,6 +70,7 @@ from washout_gym.agents.static import StaticAgent
 from washout_gym.envs.action import action_to_params
 from washout_gym.envs.config import PARAM_INDEX, Reader, load_yaml
 from washout_gym.envs.config.env import EnvConfig
+from washout_gym.envs.config.paths import recorded_path
 from washout_gym.envs.limits import LimitPenalty, agent_substeps, check_limit_weight
 from washout_gym.envs.util.errors import ConfigError
 from washout_gym.train.common.headline import macro_log_ratio, macro_mean
@@ -129,6 +131,10 @@ class TuneConfig:
     (:class:`~washout_gym.envs.limits.LimitPenalty`) [log-ratio per unit of limit use]."""
     front: FrontConfig = field(default_factory=FrontConfig)
     source: str = "<defaults>"
+    given: str = ""
+    """The config file as the caller named it (``--config``; "" for a mapping): what the
+    run's files record when it lies outside the working directory
+    (:func:`~washout_gym.envs.config.paths.recorded_path`)."""
 
     def penalty(self, weight: float | None = None) -> LimitPenalty:
         """The limit-use penalty of the tuned env's reward at ``weight`` (default
@@ -138,10 +144,11 @@ class TuneConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """The config as a JSON-able mapping (its env spec as :meth:`EnvSpec.to_dict`), without
-        ``source``."""
+        ``source`` and ``given``."""
         d = asdict(self)
         d["env"] = self.env.to_dict()
         d.pop("source")
+        d.pop("given")
         d["front"] = {**d["front"], "weights": list(self.front.weights)}
         return d
 
@@ -176,9 +183,10 @@ def read_tune_config(path: str | Path | dict[str, Any], front: Sequence[float] |
     """Read a tune config file (or mapping); ``overrides`` replace top-level keys (None
     values are ignored); ``front`` (``tune --front``) replaces ``front.weights``."""
     if isinstance(path, dict):
-        data, src = dict(path), "<tune config mapping>"
+        data, src, given = dict(path), "<tune config mapping>", ""
     else:
         data, src = load_yaml(path)
+        given = os.fspath(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
     r = Reader(data, src)
     env = read_env_spec(r.sub("env"), "pkg:env/spms_static.yaml")
@@ -196,6 +204,7 @@ def read_tune_config(path: str | Path | dict[str, Any], front: Sequence[float] |
                                         f"{src}: key 'limit_weight'"),
         front=_read_front(r, front),
         source=src,
+        given=given,
     )
     r.finish()
     if cfg.limit_weight > 0 and cfg.objective != "headline":
@@ -586,8 +595,8 @@ def _open_output(cfg: TuneConfig, earlier: list[str], writes: tuple[str, ...]) -
     out = Path(cfg.output)
     out.mkdir(parents=True, exist_ok=True)
     remove_earlier(out, earlier, keep=writes)
-    atomic_write_yaml(out / "config.yaml", cfg.to_dict(),
-                      header=f"# resolved tune config (from {cfg.source})\n")
+    atomic_write_yaml(out / "config.yaml", cfg.to_dict(), header=f"# resolved tune config "
+                      f"(from {recorded_path(cfg.given, cfg.source)})\n")
     return out
 
 
@@ -622,8 +631,8 @@ def run_tuning(cfg: TuneConfig, progress: bool = True, overwrite: bool = False) 
                          "evaluations": res.evaluations, "interrupted": interrupted}})
     agent_path = agent.save(out / "best.json")
     write_washout_yaml(env_cfg, params, out / "washout.yaml",
-                       f"CMA-ES static tuning ({cfg.source}), training score "
-                       f"{sign * res.score:.6g}")
+                       f"CMA-ES static tuning ({recorded_path(cfg.given, cfg.source)}), "
+                       f"training score {sign * res.score:.6g}")
     atomic_write_csv(out / "history.csv", history)
     plot_convergence(history, out / "convergence.png", cfg.objective)
     return TuneResult(res.action, sign * res.score, sign * res.reference_score, history,
