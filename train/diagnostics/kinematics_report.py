@@ -23,7 +23,7 @@ import csv
 import math
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import IO, Any
 
 import numpy as np
 
@@ -131,7 +131,7 @@ SPOOL_BYTES = 8 * 2**20
 150,000 poses."""
 
 
-def check_pose_file(hexapod: Hexapod, path: str | Path, spool: BinaryIO,
+def check_pose_file(hexapod: Hexapod, path: str | Path, spool: IO[bytes],
                     chunk: int = CHUNK_POSES) -> list[int]:
     """Read the pose CSV ``path`` once (:func:`iter_pose_chunks`), check every pose
     (:func:`check_in_stroke`: the first bad one, in file order, is the :class:`InputError`) and
@@ -148,7 +148,7 @@ def check_pose_file(hexapod: Hexapod, path: str | Path, spool: BinaryIO,
     return sizes
 
 
-def replay_pose_chunks(path: str | Path, spool: BinaryIO, sizes: Sequence[int]
+def replay_pose_chunks(path: str | Path, spool: IO[bytes], sizes: Sequence[int]
                        ) -> Iterator[tuple[np.ndarray, list[str]]]:
     """The chunks :func:`check_pose_file` wrote to ``spool`` (``sizes``), from its start: ``((n,
     6) poses [m, rad; frame S], labels)``, each label naming the file ``path`` and the line."""
