@@ -1,7 +1,8 @@
 """Issue 17, class 5: ``scenarios import --into`` and concurrent writers. An importer must never
 write into the installed package (``pkg:`` names, its configs folder), must not silently
 replace a read-only file or a symbolic link, and concurrent importers into one config must not
-lose entries; two evaluations into one results folder must not interleave."""
+lose entries; two evaluations into one results folder must not interleave. A command that
+fails after taking its output folder's lock leaves nothing that lock created."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import multiprocessing
 import os
 import stat
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -203,3 +205,124 @@ def test_export_into_the_installed_package_or_a_link_is_refused(tmp_path: Path) 
     with pytest.raises(ScenarioError, match="symbolic link"):
         export_scenario(sc, link)
     assert export_scenario(sc, tmp_path / "ok.csv")[1].is_file()
+
+
+def test_a_failed_block_leaves_nothing_its_folder_lock_created(tmp_path: Path) -> None:
+    """A block that fails inside ``folder_in_use`` removes the lock file and the folders that
+    call created (the empty ones); what was there before, and what the block wrote, stay."""
+    new = tmp_path / "a" / "b" / "results"
+    with pytest.raises(InputError, match="bad agent"):
+        with folder_in_use(new, "results folder", InputError):
+            assert (new / ".lock").is_file()
+            raise InputError("bad agent")
+    assert not (tmp_path / "a").exists()
+    # a folder of the user's: its files and its own lock file are kept, a new lock removed
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    with pytest.raises(KeyboardInterrupt):
+        with folder_in_use(mine, "results folder", InputError):
+            raise KeyboardInterrupt
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+    (mine / ".lock").write_text("")
+    with pytest.raises(InputError):
+        with folder_in_use(mine, "results folder", InputError):
+            raise InputError("bad config")
+    assert sorted(p.name for p in mine.iterdir()) == [".lock", "notes.txt"]
+    # an empty folder that was there before stays; a folder the block wrote into stays with
+    # what it wrote (only the lock goes)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(InputError):
+        with folder_in_use(empty, "results folder", InputError):
+            raise InputError("bad config")
+    assert empty.is_dir() and not list(empty.iterdir())
+    with pytest.raises(InputError):
+        with folder_in_use(tmp_path / "partial", "results folder", InputError):
+            (tmp_path / "partial" / "results.csv").write_text("a\n")
+            raise InputError("late failure")
+    assert [p.name for p in (tmp_path / "partial").iterdir()] == ["results.csv"]
+    # a run that succeeds keeps its lock file; a nested (re-entrant) failure leaves the
+    # outer holder's folder alone
+    with folder_in_use(tmp_path / "ok", "results folder", InputError):
+        with pytest.raises(InputError):
+            with folder_in_use(tmp_path / "ok", "results folder", InputError):
+                raise InputError("inner")
+        assert (tmp_path / "ok" / ".lock").is_file()
+    assert (tmp_path / "ok" / ".lock").is_file()
+
+
+def test_a_lock_file_removed_under_a_waiting_locker_is_not_held(tmp_path: Path,
+                                                                monkeypatch) -> None:
+    """A process that opened ``.lock`` just before its holder removed it (a failed run's own)
+    locks the file that is at the path, not the removed one nobody else can see."""
+    import builtins
+
+    import washout_gym.envs.util.io as wio
+
+    lock = tmp_path / "f" / ".lock"
+    lock.parent.mkdir()
+    lock.write_text("")
+    real_open = builtins.open
+    opened: list[int] = []
+
+    def open_then_removed(file: Any, *args: Any, **kwargs: Any) -> Any:
+        fh = real_open(file, *args, **kwargs)
+        opened.append(os.fstat(fh.fileno()).st_ino)
+        if len(opened) == 1:
+            Path(file).unlink()  # its holder's clean-up, between our open and our flock
+        return fh
+
+    monkeypatch.setattr(wio, "open", open_then_removed, raising=False)
+    with wio.exclusive_lock(lock) as held:
+        assert held is not None and len(opened) == 2
+        assert os.fstat(held.fileno()).st_ino == os.stat(lock).st_ino == opened[1]
+
+
+def _bad_train_config(folder: Path) -> str:
+    (folder / "train.yaml").write_text(yaml.safe_dump({
+        "algo": "ppo", "total_timesteps": 32, "n_envs": 2, "output": "unused",
+        "env": {"config": "env/spms.yaml",
+                "overrides": {"scenarios": {"names": ["no-such-scenario"]},
+                              "max_episode_steps": 4}},
+        "hyperparameters": {"n_steps": 16, "batch_size": 32}}))
+    return str(folder / "train.yaml")
+
+
+@pytest.mark.parametrize("command", [
+    ["evaluate", "--agents", "reference", "--config", "no-such-env.yaml", "--no-plots"],
+    ["tune", "--config", "tune/demo.yaml", "--front-budget", "1"],
+    ["tune", "--policy", "tune/policy_demo.yaml", "--resume"],
+    ["fit-forecast", "--seed", "-1"],
+    ["train", "--config", "TRAIN_YAML"],
+])
+def test_a_command_that_fails_after_taking_its_folder_leaves_nothing(
+        tmp_path: Path, command: list[str], capsys) -> None:
+    """Before: each of these failed after taking the folder lock and left OUT holding only
+    its ``.lock`` (or, for train, RUN/.lock). A folder of the user's keeps what it had."""
+    from washout_gym.train.commands.cli import main
+
+    argv = [_bad_train_config(tmp_path) if a == "TRAIN_YAML" else a for a in command]
+    out = tmp_path / "new" / "out"
+    assert main([*argv, "--output", str(out), "--no-progress"]) == 2
+    assert "error:" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    assert main([*argv, "--output", str(mine), "--no-progress"]) == 2
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+
+def test_a_failed_experiment_leaves_no_empty_output_folder(tmp_path: Path, capsys) -> None:
+    """Before: the experiment made OUTPUT/agents/ when it started, so one failing at once (a
+    missing tune config) left an empty OUTPUT/agents/ behind."""
+    from washout_gym.train.commands.cli import main
+
+    out = tmp_path / "res"
+    assert main(["experiment", "--tune-config", str(tmp_path / "missing.yaml"), "--runs",
+                 str(tmp_path / "runs"), "--output", str(out), "--no-oracle", "--no-progress",
+                 "--no-plots"]) == 2
+    assert "missing.yaml" in capsys.readouterr().err
+    assert not out.exists() and not (tmp_path / "runs").exists()
+

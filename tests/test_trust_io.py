@@ -73,7 +73,7 @@ def test_one_training_per_run_folder(tmp_path: Path) -> None:
                               "max_episode_steps": 4}},
         "hyperparameters": {"n_steps": 16, "batch_size": 32}})
     with exclusive_lock(run / ".lock"):
-        with pytest.raises(CheckpointError, match="in use by another training"):
+        with pytest.raises(CheckpointError, match="in use by another washout-gym process"):
             train(cfg, progress=False)
     assert train(cfg, progress=False).num_timesteps >= 32
 

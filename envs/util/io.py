@@ -185,20 +185,52 @@ def atomic_save_figure(fig: Any, path: str | Path, dpi: int = 110) -> Path:
 def exclusive_lock(path: str | Path, blocking: bool = True) -> Iterator[IO[bytes] | None]:
     """Hold an exclusive ``flock`` on the lock file ``path`` (created if missing) for the
     duration of the block. With ``blocking=False`` yields None at once when another process
-    holds it. The lock dies with the process, so a killed holder never blocks anyone."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fh = open(p, "ab")
+    holds it. The lock dies with the process, so a killed holder never blocks anyone. A lock
+    file its holder removed (a failed :func:`folder_in_use` removes the one it created) is
+    never held: a lock taken on a file that is no longer at ``path`` is let go and taken
+    again on the file that is."""
+    fh = _locked_file(Path(path), blocking)
+    if fh is None:
+        yield None
+        return
     try:
-        if fcntl is not None:
-            try:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
-            except BlockingIOError:
-                yield None
-                return
         yield fh
     finally:
         fh.close()
+
+
+def _locked_file(p: Path, blocking: bool) -> IO[bytes] | None:
+    """The open lock file ``p``, locked (None: ``blocking`` is false and another process holds
+    it); see :func:`exclusive_lock`."""
+    for _ in range(100):
+        p.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            fh = open(p, "ab")
+        except FileNotFoundError:  # its folder was removed meanwhile (a failed run's, empty)
+            continue
+        if fcntl is None:  # pragma: no cover - Windows
+            return fh
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        except BlockingIOError:
+            fh.close()
+            return None
+        except BaseException:
+            fh.close()
+            raise
+        if _is_file_at(fh, p):
+            return fh
+        fh.close()  # its holder removed it after we opened it: lock the one at p now
+    raise OSError(f"cannot lock {p}: the lock file keeps being removed")
+
+
+def _is_file_at(fh: IO[bytes], p: Path) -> bool:
+    """Whether the open file ``fh`` is the file at ``p`` (not one removed or replaced since)."""
+    try:
+        a, b = os.fstat(fh.fileno()), os.stat(p)
+    except OSError:
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
 
 
 _HELD: dict[Path, int] = {}
@@ -210,8 +242,16 @@ def folder_in_use(folder: str | Path, what: str, error: type[Exception]) -> Iter
     block, so that one writer at a time fills a results or run folder; a folder another
     process holds is ``error`` at once (naming ``what`` and the folder), never a second writer
     interleaving its files with the first's. Re-entrant within a process (an evaluation inside
-    a command that already holds the folder)."""
+    a command that already holds the folder).
+
+    A block that fails (any exception, KeyboardInterrupt too) leaves nothing behind that this
+    call created: the lock file, if this call created it, is removed, and so are the folder
+    and the parent folders it created, as far as they are empty (what the block wrote stays).
+    A lock file or folder that was there before is never removed. A run that succeeds keeps
+    the lock file (it marks the folder as washout-gym's; :func:`exclusive_lock` copes with
+    one removed under it)."""
     p = Path(folder)
+    made = _missing_folders(p)
     p.mkdir(parents=True, exist_ok=True)
     key = p.resolve()
     if _HELD.get(key):
@@ -221,7 +261,13 @@ def folder_in_use(folder: str | Path, what: str, error: type[Exception]) -> Iter
         finally:
             _HELD[key] -= 1
         return
-    with exclusive_lock(p / ".lock", blocking=False) as held:
+    lock = p / ".lock"
+    try:
+        os.close(os.open(lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666 & ~_umask()))
+        new_lock = True
+    except FileExistsError:
+        new_lock = False
+    with exclusive_lock(lock, blocking=False) as held:
         if held is None:
             from washout_gym.envs.util.text import show
 
@@ -230,8 +276,32 @@ def folder_in_use(folder: str | Path, what: str, error: type[Exception]) -> Iter
         _HELD[key] = 1
         try:
             yield p
+        except BaseException:
+            # still holding the lock: no other process can be starting in the folder
+            if new_lock and _is_file_at(held, lock):
+                with contextlib.suppress(OSError):
+                    lock.unlink()
+            for d in made:  # innermost first; one that is not empty keeps its parents too
+                try:
+                    d.rmdir()
+                except OSError:
+                    break
+            raise
         finally:
             del _HELD[key]
+
+
+def _missing_folders(folder: Path) -> list[Path]:
+    """``folder`` and those of its parents that do not exist yet, innermost first: the
+    folders ``folder.mkdir(parents=True)`` creates (``..`` and ``.`` entries never listed)."""
+    here = folder.absolute()
+    made: list[Path] = []
+    for q in (here, *here.parents):
+        if os.path.lexists(q):
+            break
+        if q.name not in ("", ".", ".."):
+            made.append(q)
+    return made
 
 
 @contextlib.contextmanager

@@ -149,8 +149,7 @@ def run_experiment(cfg: ExperimentConfig, progress: bool = True,
     t0 = time.perf_counter()
     runs = Path(cfg.runs)
     out = Path(cfg.output)
-    agents_dir = cfg.agents_folder
-    agents_dir.mkdir(parents=True, exist_ok=True)
+    agents_dir = cfg.agents_folder  # made by the first step that copies an agent into it
     result = ExperimentResult()
     try:
         tuned = _tune(cfg, runs, agents_dir, progress)
@@ -220,6 +219,9 @@ def _tune(cfg: ExperimentConfig, runs: Path, agents_dir: Path, progress: bool) -
 
         export_washout(best_json)
     dest = agents_dir / "tuned.json"
+    # made here, not when the experiment starts: one that fails before (a missing tune
+    # config, say) leaves no empty agents folder behind
+    agents_dir.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(best_json, dest)
     return dest
 

@@ -74,7 +74,7 @@ from washout_gym.envs.util.io import (
     atomic_write_csv,
     atomic_write_json,
     atomic_write_yaml,
-    exclusive_lock,
+    folder_in_use,
     remove_stale_temps,
 )
 from washout_gym.envs.util.reading import read_json
@@ -585,12 +585,9 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True,
     resuming from an older run's pickled statistics / replay buffer.
     """
     run_dir = Path(cfg.output)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    with exclusive_lock(run_dir / ".lock", blocking=False) as held:
-        if held is None:
-            raise CheckpointError(f"run folder {str(run_dir)!r} is in use by another training "
-                                  f"(its lock file .lock is held); wait for it or choose "
-                                  f"another output")
+    # one writer at a time (the lock every output folder has); a run that fails leaves no
+    # folder or lock file of its own behind
+    with folder_in_use(run_dir, "run folder", CheckpointError):
         stop = _StopRequest()
         with stop.installed():
             return _train(cfg, run_dir, resume, progress, trust_checkpoint, stop, overwrite)
