@@ -7,9 +7,11 @@ of per-member info dicts, autoreset happens in the same step (the last observati
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from gymnasium import error
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
@@ -39,6 +41,17 @@ class WashoutSB3VecEnv(VecEnv):
 
     def _pick(self, idx: np.ndarray) -> list[str]:
         return [self.batch.draw_scenario(self._rngs[i]) for i in idx]
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """Seed member i with ``seed + i`` at the next :meth:`reset` (None: a random base seed,
+        as SB3 draws one). A seed that is not None or a non-negative int (a bool neither) is
+        refused here, with Gymnasium's own seed error as the native vector env's
+        ``reset(seed=...)`` gives, not a bare TypeError from ``seed + i`` or one at the reset."""
+        if isinstance(seed, bool):  # an int to Python (and to Gymnasium's check), not a seed
+            raise error.Error(f"Seed must be a python integer, not a bool, actual type: "
+                              f"{type(seed)}")
+        seeding.np_random(seed)  # Gymnasium's own check, as the native vector env's reset
+        return super().seed(seed)
 
     def reset(self) -> np.ndarray:
         """Reset every member; seeds given by :meth:`seed` (member i gets ``seed + i``) and

@@ -63,6 +63,26 @@ def test_bad_reset_seed_is_gymnasiums_error_in_the_vector_env_too(seed: Any) -> 
     assert str(vector.value) == str(single.value)
 
 
+@pytest.mark.parametrize("seed", ["x", 1.5, {"a": 1}, -1, True, np.int64(3)])
+def test_bad_seed_is_refused_by_the_sb3_vec_env_at_seed(seed: Any) -> None:
+    """``WashoutSB3VecEnv.seed`` refuses a seed that is not None or a non-negative int (a bool
+    neither) at once, with the native vector env's Gymnasium seed error (a str was a bare
+    TypeError from ``seed + i``, -1 and 1.5 failed only at the next reset, True seeded 1);
+    the seeds it had stay as they were."""
+    venv = WashoutSB3VecEnv(2, **POOL)
+    with pytest.raises(gym.error.Error, match="Seed must be") as sb3:
+        venv.seed(seed)
+    assert venv._seeds == [None, None]
+    if not isinstance(seed, bool):
+        with pytest.raises(gym.error.Error) as native:
+            WashoutTuningVectorEnv(2, **POOL).reset(seed=seed)
+        assert str(sb3.value) == str(native.value)
+    else:
+        assert "not a bool" in str(sb3.value)
+    assert venv.seed(0) == [0, 1] and venv.seed(None)[1] == venv._seeds[0] + 1
+    venv.reset()
+
+
 def test_gym_make_max_episode_steps_is_gymnasiums_time_limit() -> None:
     """Documented behaviour: Gymnasium takes the keyword (TimeLimit, outside the env)."""
     env = gym.make(ENV_ID, max_episode_steps=3, **POOL)
