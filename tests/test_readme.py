@@ -45,9 +45,11 @@ def test_the_readme_has_the_three_recipes() -> None:
 SHORT_SCENARIOS = ("fighter-turn-s0", "omct-surge-k+0", "multisine-lateral-s0")
 """Held-out scenarios the short version evaluates (checked to be held-out below)."""
 
-SHORT = (("--budget 16", "--budget 4"), ("--total-timesteps 4096", "--total-timesteps 512"),
+SHORT = (("--budget 16", "--budget 4"),
          ("--split heldout", "--scenarios " + " ".join(SHORT_SCENARIOS)))
-"""The short version's substitutions in the first recipe's commands."""
+"""The short version's substitutions in the first recipe's commands. The recipe's 4,096
+training steps are one PPO rollout of train/ppo_demo.yaml, the least it trains (a shorter
+total is refused; 512 trained the same 4,096 steps before it was)."""
 
 
 def run_recipe(title: str, folder: Path, short: bool = False) -> str:

@@ -4,6 +4,7 @@ interruption; malformed configs and missing checkpoints are clear errors."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -155,3 +156,53 @@ def test_validation_at_start_scores_the_untrained_policy_first(tmp_path: Path) -
     assert read_train_config(tmp_path / "run" / "config.yaml").evaluation.at_start is True
     with pytest.raises(ConfigError, match="at_start"):
         read_train_config(tiny(tmp_path / "bad", evaluation={"at_start": "yes"}))
+
+
+@pytest.mark.parametrize("algo, total, match", [
+    ("ppo", 16, r"expected at least 32, one PPO rollout \(hyperparameters.n_steps 16 x "
+                r"n_envs 2\).*updates its policy only on whole rollouts"),
+    ("recurrent_ppo", 31, r"expected at least 32, one RecurrentPPO rollout"),
+    ("sac", 16, r"expected more than hyperparameters.learning_starts \(16\).*never train"),
+    ("td3", 8, r"expected more than hyperparameters.learning_starts \(16\)"),
+])
+def test_a_total_that_would_not_train_as_asked_is_refused(tmp_path: Path, algo: str,
+                                                          total: int, match: str) -> None:
+    """Before: a total below one PPO rollout trained the whole rollout (train --total-timesteps
+    64 on train/ppo.yaml: 4,096 steps, "(6400 %)"), and SAC / TD3 with a total of at most
+    learning_starts made no update at all."""
+    hyper = {"n_steps": 16, "batch_size": 32, "n_epochs": 1} if "ppo" in algo else \
+        {"learning_starts": 16, "batch_size": 8, "buffer_size": 200}
+    with pytest.raises(ConfigError, match=match):
+        read_train_config(tiny(tmp_path / "run", algo=algo, total_timesteps=total,
+                               hyperparameters=hyper))
+    read_train_config(tiny(tmp_path / "run", algo=algo, total_timesteps=32,
+                           hyperparameters=hyper))
+
+
+def test_a_total_below_one_rollout_is_refused_by_the_command(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "run"
+    assert main(["train", "--total-timesteps", "64", "--output", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "pkg:train/ppo.yaml: key 'total_timesteps' (--total-timesteps): value 64" in err
+    assert "at least 4096, one PPO rollout (hyperparameters.n_steps 64 x n_envs 64)" in err
+    assert not out.exists()
+
+
+def test_a_total_between_rollouts_is_rounded_up_and_said(tmp_path: Path, monkeypatch,
+                                                         capsys) -> None:
+    """40 steps with 32-step rollouts train 64: said before training, and the progress
+    counts to 64, never past 100 % (before: 64/40 steps, 160 %)."""
+    monkeypatch.setenv("WASHOUT_GYM_PROGRESS", "lines")
+    res = train(read_train_config(tiny(tmp_path / "run", total_timesteps=40)))
+    assert res.num_timesteps == 64
+    cap = capsys.readouterr()
+    assert ("train ppo: total_timesteps 40 rounded up to 64 steps: SB3 trains whole rounds "
+            "of 32 env steps, one PPO rollout (hyperparameters.n_steps 16 x n_envs 2)") \
+        in cap.out
+    shares = [int(p) for p in re.findall(r"\((\d+) %\)", cap.err)]
+    assert shares and max(shares) <= 100 and "64/64 steps (100 %)" in cap.err
+    # resumed to 80: from step 64 one more rollout, to 96
+    res = train(read_train_config(tiny(tmp_path / "run", total_timesteps=80)), resume=True)
+    cap = capsys.readouterr()
+    assert res.num_timesteps == 96 and "rounded up to 96 steps from step 64" in cap.out
+    assert max(int(p) for p in re.findall(r"\((\d+) %\)", cap.err)) <= 100

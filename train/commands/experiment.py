@@ -55,7 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "tuned vector (their env.overrides.reference: "
                              "<agents-dir>/tuned.json), e.g. policy tuned_ppo")
     parser.add_argument("--total-timesteps", type=int, default=None,
-                        help="training budget per seed (overrides the train config)")
+                        help="training budget per seed (overrides the train config; as "
+                             "`washout-gym train --total-timesteps`: at least one PPO "
+                             "rollout, more than SAC / TD3's learning_starts)")
     parser.add_argument("--tune-budget", type=int, default=None,
                         help="tuner evaluations (overrides the tune config)")
     parser.add_argument("--runs", default="runs/experiment",

@@ -25,7 +25,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                  "config is validated before anything is removed; not with "
                                  "--resume)")
     parser.add_argument("--total-timesteps", type=int, default=None,
-                        help="total env steps (overrides the config)")
+                        help="total env steps (overrides the config). PPO / RecurrentPPO "
+                             "update only on whole rollouts (n_steps x n_envs env steps, "
+                             "4,096 in train/ppo.yaml): a total below one rollout is refused, "
+                             "and one between whole rollouts is rounded up to the next (said "
+                             "before training; progress counts to it). SAC / TD3: more than "
+                             "learning_starts (before it no update is made), rounded up to "
+                             "whole vector steps (train_freq x n_envs)")
     parser.add_argument("--seed", type=int, default=None, help="seed (overrides the config)")
     parser.add_argument("--reference", default=None, metavar="PATH",
                         help="the tuned set a = 0 stands for (sets env.overrides.reference): "

@@ -7,7 +7,10 @@ architecture and activation are data, never code strings::
 
     algo: ppo                      # ppo | sac | td3 | recurrent_ppo
     seed: 0
-    total_timesteps: 200000        # env steps (agent decisions), all members together
+    total_timesteps: 200000        # env steps (agent decisions), all members together:
+                                   # PPO at least one rollout (n_steps x n_envs), SAC / TD3
+                                   # more than learning_starts; rounded up to whole
+                                   # rollouts (rounds of train_freq x n_envs), said so
     n_envs: 8                      # members of the native batch
     env: {config: env/spms.yaml, overrides: {}}   # paths relative to this file
     policy: {net_arch: [64, 64], activation: tanh, log_std_init: -1.0}
@@ -227,8 +230,72 @@ def read_train_config(path: str | Path | dict[str, Any], tuned_reference: str | 
     ckpt = r.int("checkpoint_every_steps", 1, 10**10, default=20000)
     output = r.str("output")
     r.finish()
+    _check_total(src, algo, total, n_envs, hyper)
     return TrainConfig(algo, seed, total, n_envs, env, policy, hyper, norm, ev, ckpt, output,
                        src)
+
+
+_ALGO_NAMES = {"ppo": "PPO", "recurrent_ppo": "RecurrentPPO", "sac": "SAC", "td3": "TD3"}
+
+
+def _sb3_default(algo: str, key: str) -> int:
+    """SB3's default of the constructor argument ``key`` of ``algo`` (what a config without
+    it gets)."""
+    import inspect
+
+    return int(inspect.signature(algorithm_class(algo)).parameters[key].default)
+
+
+def _hyper_int(algo: str, hyper: dict[str, Any], key: str) -> int:
+    return int(hyper[key]) if key in hyper else _sb3_default(algo, key)
+
+
+def steps_per_round(algo: str, n_envs: int, hyper: dict[str, Any]) -> tuple[int, str]:
+    """The env steps SB3 takes whole between two looks at ``total_timesteps``, and what they
+    are: a PPO / RecurrentPPO rollout (``n_steps`` x ``n_envs``: it updates only on whole
+    rollouts), a SAC / TD3 round of ``train_freq`` vector steps (``train_freq`` x
+    ``n_envs``). A run's step count is always a whole number of these (:func:`steps_reached`)."""
+    if algo in ("ppo", "recurrent_ppo"):
+        n = _hyper_int(algo, hyper, "n_steps")
+        return n * n_envs, (f"one {_ALGO_NAMES[algo]} rollout (hyperparameters.n_steps {n} x "
+                            f"n_envs {n_envs})")
+    f = _hyper_int(algo, hyper, "train_freq")
+    return f * n_envs, (f"one {_ALGO_NAMES[algo]} round of vector steps "
+                        f"(hyperparameters.train_freq {f} x n_envs {n_envs})")
+
+
+def steps_reached(cfg: TrainConfig, start: int = 0) -> int:
+    """The step count a run from step ``start`` (0, or a resumed checkpoint's) ends at when it
+    is not interrupted: ``total_timesteps`` rounded up to whole rounds of
+    :func:`steps_per_round` after ``start`` (``start`` itself when none remain)."""
+    unit, _ = steps_per_round(cfg.algo, cfg.n_envs, cfg.hyperparameters)
+    remaining = cfg.total_timesteps - start
+    return start + (-(-remaining // unit) * unit if remaining > 0 else 0)
+
+
+def _check_total(src: str, algo: str, total: int, n_envs: int, hyper: dict[str, Any]) -> None:
+    """Refuse (:class:`ConfigError`) a ``total_timesteps`` that would train more than asked by
+    whole multiples, or not at all: below one PPO / RecurrentPPO rollout (SB3 trains one whole
+    rollout whatever the total: ``--total-timesteps 64`` trained 4,096 steps), or for SAC /
+    TD3 not more than ``learning_starts`` (no update would ever be made)."""
+    name = _ALGO_NAMES[algo]
+    if algo in ("ppo", "recurrent_ppo"):
+        unit, what = steps_per_round(algo, n_envs, hyper)
+        if total < unit:
+            raise ConfigError(
+                f"{src}: key 'total_timesteps' (--total-timesteps): value {total} is not "
+                f"allowed; expected at least {unit}, {what}: {name} updates its policy only "
+                f"on whole rollouts, so a shorter run would train {unit} steps all the same. "
+                f"Give {unit} or more, or a smaller n_steps or n_envs")
+        return
+    starts = _hyper_int(algo, hyper, "learning_starts")
+    if total <= starts:
+        raise ConfigError(
+            f"{src}: key 'total_timesteps' (--total-timesteps): value {total} is not allowed; "
+            f"expected more than hyperparameters.learning_starts ({starts}): {name} acts at "
+            f"random and makes no update during its first {starts} steps, so a run of "
+            f"{total} would never train. Give {starts + 1} or more, or a smaller "
+            f"learning_starts")
 
 
 def _read_policy(r: Reader, algo: str) -> dict[str, Any]:
@@ -457,8 +524,9 @@ def _make_callback(cfg: TrainConfig, run_dir: Path, ckpt: _Checkpointer, state: 
         checkpoints (last.zip)."""
 
         def _on_training_start(self) -> None:
-            self.bar = Progress(cfg.total_timesteps, f"train {cfg.algo}", "steps",
-                                initial=self.num_timesteps, enabled=progress)
+            # the steps the run really ends at (whole rounds): the bar never passes 100 %
+            self.bar = Progress(steps_reached(cfg, self.num_timesteps), f"train {cfg.algo}",
+                                "steps", initial=self.num_timesteps, enabled=progress)
             self.last_ckpt = self.num_timesteps
             self.last_eval = state.get("last_eval_step", 0)
             self.ep_err: list[float] = []
@@ -666,6 +734,13 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, trust:
     write_run_env(run_dir, cfg.algo, action_names, cfg.env.to_dict())
     start_steps = int(model.num_timesteps)
     remaining = cfg.total_timesteps - start_steps
+    reached = steps_reached(cfg, start_steps)
+    if remaining > 0 and reached != cfg.total_timesteps:
+        unit, what = steps_per_round(cfg.algo, cfg.n_envs, cfg.hyperparameters)
+        since = f" from step {start_steps}" if start_steps else ""
+        print(f"train {cfg.algo}: total_timesteps {cfg.total_timesteps} rounded up to "
+              f"{reached} steps{since}: SB3 trains whole rounds of {unit} env steps, {what}",
+              flush=True)
     t0 = time.perf_counter()
     interrupted = False
     if remaining > 0 and stop.signum is None:
