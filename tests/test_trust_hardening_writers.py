@@ -2,7 +2,8 @@
 write into the installed package (``pkg:`` names, its configs folder), must not silently
 replace a read-only file or a symbolic link, and concurrent importers into one config must not
 lose entries; two evaluations into one results folder must not interleave. A command that
-fails after taking its output folder's lock leaves nothing that lock created."""
+fails after taking its output folder's lock leaves nothing that lock created, and an export
+without --overwrite never replaces a file that appeared after its check."""
 
 from __future__ import annotations
 
@@ -326,3 +327,36 @@ def test_a_failed_experiment_leaves_no_empty_output_folder(tmp_path: Path, capsy
     assert "missing.yaml" in capsys.readouterr().err
     assert not out.exists() and not (tmp_path / "runs").exists()
 
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_export_never_replaces_a_file_that_appeared_after_the_check(
+        tmp_path: Path, monkeypatch, capsys, suffix: str) -> None:
+    """``scenarios export NAME FILE`` without --overwrite: a FILE created by another process
+    between the check and the write is an error naming it and is left as it is (before: the
+    atomic replace silently wrote over it)."""
+    from washout_gym.train.commands.cli import main
+    from washout_gym.train.scenarios import scenario_files
+
+    target = tmp_path / f"flight{suffix}"
+    real_check = scenario_files.export_target
+    checks: list[Path] = []
+
+    def check_then_appears(path: str | Path, overwrite: bool = False) -> Path:
+        out = real_check(path, overwrite)
+        checks.append(out)
+        if len(checks) == 2:  # the check export_scenario makes just before it writes
+            out.write_text("another process's file\n")
+        return out
+
+    monkeypatch.setattr(scenario_files, "export_target", check_then_appears)
+    assert main(["scenarios", "export", "steps-surge-s0", str(target)]) == 2
+    err = capsys.readouterr().err
+    assert len(checks) == 2
+    assert "appeared while the scenario was being written" in err and target.name in err
+    assert "--overwrite" in err
+    assert target.read_text() == "another process's file\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [target.name]  # no temporary file
+    # with --overwrite the same race replaces it, as asked
+    checks.clear()
+    assert main(["scenarios", "export", "steps-surge-s0", str(target), "--overwrite"]) == 0
+    assert target.read_bytes() != b"another process's file\n"

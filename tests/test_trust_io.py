@@ -1,8 +1,10 @@
 """Crash safety of the writers (envs/util/io.py): temporary files of a killed writer are removed on
-the next write, a live writer's are not, a run folder is used by one training at a time."""
+the next write, a live writer's are not, a run folder is used by one training at a time, a
+write that must not replace a file never does (also one that appeared meanwhile)."""
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import subprocess
@@ -14,7 +16,13 @@ from pathlib import Path
 import pytest
 
 from washout_gym.envs.util.errors import CheckpointError
-from washout_gym.envs.util.io import atomic_write_json, exclusive_lock, remove_stale_temps
+from washout_gym.envs.util.io import (
+    atomic_path,
+    atomic_write_bytes,
+    atomic_write_json,
+    exclusive_lock,
+    remove_stale_temps,
+)
 
 HANG = textwrap.dedent("""
     import sys, time
@@ -89,3 +97,32 @@ def test_csv_numpy_floats_are_written_as_numbers(tmp_path) -> None:
     atomic_write_csv(p, [{"a": np.float64(0.25), "b": 1.5, "c": "s"}])
     row = next(csv.DictReader(p.open()))
     assert float(row["a"]) == 0.25 and float(row["b"]) == 1.5 and row["c"] == "s"
+
+
+@pytest.mark.parametrize("hard_links", [True, False])
+def test_no_replace_write_never_replaces_a_file(tmp_path: Path, monkeypatch,
+                                                hard_links: bool) -> None:
+    """``atomic_path(replace=False)`` publishes the complete file only where none is: a target
+    that exists, or appears while the body writes (the race, made here deterministically), is
+    FileExistsError and keeps its bytes; no temporary file is left. Without hard links
+    (``os.link`` fails as on FAT) the O_EXCL reservation refuses it the same way."""
+    import washout_gym.envs.util.io as wio
+
+    if not hard_links:
+        def no_link(src: object, dst: object) -> None:
+            raise OSError(errno.EPERM, "Operation not permitted")
+
+        monkeypatch.setattr(wio.os, "link", no_link)
+    target = tmp_path / "out.csv"
+    assert atomic_write_bytes(target, b"first\n", replace=False).read_bytes() == b"first\n"
+    assert os.stat(target).st_nlink == 1
+    with pytest.raises(FileExistsError):
+        atomic_write_bytes(target, b"second\n", replace=False)
+    other = tmp_path / "other.csv"
+    with pytest.raises(FileExistsError):
+        with atomic_path(other, replace=False) as tmp:
+            tmp.write_bytes(b"mine\n")
+            other.write_bytes(b"theirs\n")  # another process, between check and publish
+    assert target.read_bytes() == b"first\n" and other.read_bytes() == b"theirs\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other.csv", "out.csv"]
+    assert atomic_write_bytes(target, b"third\n").read_bytes() == b"third\n"  # replace=True

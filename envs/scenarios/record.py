@@ -282,9 +282,11 @@ class Scenario:
 
     # -- files -----------------------------------------------------------------------------------
 
-    def to_npz(self, path: str | Path) -> Path:
+    def to_npz(self, path: str | Path, *, replace: bool = True) -> Path:
         """Write the scenario to ``path`` (NPZ, atomically: temp file + rename). The metadata
-        (JSON) holds name, family, source, params and the :meth:`digest`, checked on load."""
+        (JSON) holds name, family, source, params and the :meth:`digest`, checked on load.
+        ``replace=False``: never over an existing file, also one that appeared meanwhile
+        (:class:`FileExistsError`; :func:`~washout_gym.envs.util.io.atomic_path`)."""
         meta = {"format": NPZ_FORMAT, "name": self.name, "family": self.family,
                 "source": self.source, "params": dict(self.params), "digest": self.digest()}
         arrays: dict[str, Any] = {"t": self.t, "specific_force": self.specific_force,
@@ -296,7 +298,7 @@ class Scenario:
                 arrays[opt] = v
         buf = io.BytesIO()
         np.savez(buf, **arrays)
-        return atomic_write_bytes(Path(path), buf.getvalue())
+        return atomic_write_bytes(Path(path), buf.getvalue(), replace=replace)
 
     @classmethod
     def from_npz(cls, path: str | Path) -> Scenario:
@@ -342,12 +344,13 @@ class Scenario:
             raise ScenarioError(f"{p}: digest mismatch, the file is damaged or was altered")
         return sc
 
-    def to_csv(self, path: str | Path, *, digits: int = 17) -> Path:
+    def to_csv(self, path: str | Path, *, digits: int = 17, replace: bool = True) -> Path:
         """Write the scenario in the recording format (``docs/recordings.md``), atomically:
         ``#`` header lines with name, family, source and params, then the SI columns
         :data:`SI_COLUMNS` (the optional groups when present). ``digits`` significant digits
         (17: exact; read it back with
-        :func:`~washout_gym.envs.scenarios.recordings.read_recording`)."""
+        :func:`~washout_gym.envs.scenarios.recordings.read_recording`). ``replace=False``:
+        never over an existing file, as :meth:`to_npz`."""
         names, data = self.si_columns()
         out = [
             "# washout-gym aircraft-motion recording (format: docs/recordings.md)",
@@ -361,7 +364,8 @@ class Scenario:
         ]
         fmt = f"%.{digits}g"
         out.extend(",".join(fmt % v for v in row) for row in data)
-        return atomic_write_bytes(Path(path), ("\n".join(out) + "\n").encode("utf-8"))
+        return atomic_write_bytes(Path(path), ("\n".join(out) + "\n").encode("utf-8"),
+                                  replace=replace)
 
     def si_columns(self) -> tuple[list[str], np.ndarray]:
         """The recording-format SI column names and the ``(N, C)`` data of this scenario."""

@@ -6,6 +6,11 @@ flushed to disk (``fsync``), moved over the target with :func:`os.replace` (atom
 Windows) and the folder is synced, so a reader, or a run interrupted by Ctrl-C, SIGKILL or a
 power cut, sees either the old file or the complete new one, never half a file.
 
+A write that must not replace a file (``atomic_path(..., replace=False)``: an export that was
+told the target did not exist) publishes the temporary file with a hard link instead
+(:func:`os.link` fails if the target exists), so a file that appeared after the check is an
+error, never silently replaced (:func:`_publish_new`, also the fallback without hard links).
+
 While a temporary file is being written its writer holds an exclusive ``flock`` on it. A
 temporary file left behind by a killed writer (its lock died with the process) is removed the
 next time the same target is written, or by :func:`remove_stale_temps`.
@@ -15,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import errno
 import glob
 import io
 import json
@@ -41,12 +47,16 @@ Without ``flock`` (Windows) a temporary file is stale after an hour."""
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
+def atomic_path(path: str | Path, suffix: str | None = None,
+                replace: bool = True) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; on success sync it and move it over ``path``.
 
     ``suffix``: the temporary file's suffix (default: the target's, e.g. ``.zip``, which SB3
     and matplotlib need to pick their format). On an exception (also KeyboardInterrupt) the
-    temporary file is removed and the target is left untouched.
+    temporary file is removed and the target is left untouched. ``replace=False``: an existing
+    ``path`` is never replaced, also one that appeared while the body ran: the complete file is
+    published only where no file is (:func:`_publish_new`), else :class:`FileExistsError`,
+    the temporary file removed and ``path`` left as it is.
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -61,7 +71,10 @@ def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
         os.chmod(tmp, 0o666 & ~_umask())
         yield tmp
         os.fsync(fd)  # the same file (inode) the body wrote through its own handle
-        os.replace(tmp, target)
+        if replace:
+            os.replace(tmp, target)
+        else:
+            _publish_new(tmp, target)
         _fsync_dir(target.parent)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -69,6 +82,43 @@ def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
         raise
     finally:
         os.close(fd)
+
+
+_NO_HARD_LINKS = frozenset({errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.ENOSYS,
+                            errno.EXDEV})
+"""What :func:`os.link` fails with on a filesystem without hard links (FAT, some FUSE and
+network filesystems)."""
+
+
+def _publish_new(tmp: Path, target: Path) -> None:
+    """Give the complete file ``tmp`` the name ``target`` unless a file of that name exists:
+    then :class:`FileExistsError` and ``target`` is not touched (the caller removes ``tmp``).
+
+    A hard link (:func:`os.link`) is both atomic and exclusive: ``target`` appears complete or
+    not at all, and a file another process created first is never replaced; ``tmp`` is then
+    unlinked (one left behind is removed later as any stale temporary file). Where the
+    filesystem has no hard links, ``target`` is reserved instead by creating it empty with
+    ``O_CREAT | O_EXCL`` (which fails just as exclusively when it exists) and ``tmp`` is moved
+    over that reservation: an existing file is still never replaced, but for that instant a
+    reader can see ``target`` empty, and a writer that replaces files on purpose (an export
+    with ``--overwrite``) in the same instant would be replaced in turn."""
+    try:
+        os.link(tmp, target)
+    except FileExistsError:
+        raise
+    except OSError as exc:
+        if exc.errno not in _NO_HARD_LINKS:
+            raise
+        os.close(os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666 & ~_umask()))
+        try:
+            os.replace(tmp, target)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                target.unlink()  # our own empty reservation
+            raise
+        return
+    with contextlib.suppress(OSError):
+        tmp.unlink()
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -125,9 +175,10 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically."""
-    with atomic_path(path) as tmp:
+def atomic_write_bytes(path: str | Path, data: bytes, replace: bool = True) -> Path:
+    """Write ``data`` to ``path`` atomically (``replace=False``: never over an existing file,
+    :class:`FileExistsError` instead; :func:`atomic_path`)."""
+    with atomic_path(path, replace=replace) as tmp:
         with open(tmp, "wb") as fh:
             fh.write(data)
     return Path(path)

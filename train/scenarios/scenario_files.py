@@ -13,7 +13,9 @@
   config that is an existing one plus some recordings, written into a results folder, so every
   environment of one evaluation flies them like any library scenario.
 - :func:`export_scenario` (``washout-gym scenarios export``): a scenario to CSV or NPZ; an
-  existing file is replaced only with ``overwrite`` (``--overwrite``, :func:`export_target`).
+  existing file is replaced only with ``overwrite`` (``--overwrite``, :func:`export_target`),
+  and without it the file is published only where none is, so one that appeared after the
+  check (another process's) is an error, never replaced (``atomic_path(replace=False)``).
 
 Paths written into a scenarios config are relative to that config file (POSIX separators), as
 the library reads them. A recording is validated by the recordings loader
@@ -422,7 +424,8 @@ def export_scenario(sc: Scenario, path: str | Path, *, dt: float | None = None,
     resampled to ``dt`` [s] if given; ``as_recording`` writes it as a user recording (source
     ``file``, family ``recordings``, params naming where it came from); ``name`` / ``family``
     replace the scenario's. An existing ``path`` is a :class:`ScenarioError` unless
-    ``overwrite`` (:func:`export_target`). Returns what was written."""
+    ``overwrite`` (:func:`export_target`), also one created while the scenario was being
+    written (that file is left as it is). Returns what was written."""
     out = export_target(path, overwrite)
     origin = sc.name
     if dt is not None:
@@ -435,8 +438,14 @@ def export_scenario(sc: Scenario, path: str | Path, *, dt: float | None = None,
         sc = sc.replace(name=name)
     if family:
         sc = sc.replace(family=family)
-    if out.suffix.lower() == ".csv":
-        sc.to_csv(out, digits=digits)
-    else:
-        sc.to_npz(out)
+    try:
+        if out.suffix.lower() == ".csv":
+            sc.to_csv(out, digits=digits, replace=overwrite)
+        else:
+            sc.to_npz(out, replace=overwrite)
+    except FileExistsError:
+        raise ScenarioError(f"export target {show(out)} appeared while the scenario was being "
+                            f"written (another process created it after it was checked); it "
+                            f"was left as it is and nothing was written. Export to another "
+                            f"FILE, or replace it with --overwrite (overwrite=True)") from None
     return sc, out
