@@ -236,9 +236,10 @@ def _prefetch_typer(typingctx: Any, arr: Any, offset: Any) -> Any:  # pragma: no
         i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
         off = context.cast(builder, args[1], signature.args[1], types.intp)
         ptr = builder.gep(builder.bitcast(a.data, i8p), [off])
-        fn = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
-            "llvm.prefetch.p0")
+        # the name mangled by llvmlite for its pointer type (llvm.prefetch.p0 where pointers
+        # are opaque, .p0i8 on the LLVM of older numba releases)
+        fn = builder.module.declare_intrinsic(
+            "llvm.prefetch", [i8p], ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]))
         builder.call(fn, [ptr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
         return context.get_dummy_value()
 
