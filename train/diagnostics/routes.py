@@ -402,11 +402,13 @@ def sincos_probe(n: int = 300_000, repeats: int = 5, seed: int = 0) -> dict[str,
     """The sincos probe of the module docstring, on ``n`` angles (80 % uniform in +-0.6 rad,
     the cab's attitudes, 20 % in +-4 rad): ``identical`` (bit for bit, both outputs) and
     ``{"sin_and_cos": {...}, "sincos": {...}}``, each ``ns`` and, where counted,
-    ``instructions``, ``cycles`` per angle (the fewest of ``repeats`` interleaved runs)."""
+    ``instructions``, ``cycles`` per angle (the fewest of ``repeats`` interleaved runs). Needs
+    a C library that has ``sincos`` (glibc and musl do; macOS's does not)."""
     rng = np.random.default_rng(seed)
     m = int(0.8 * n)
     x = np.concatenate([rng.uniform(-0.6, 0.6, m), rng.uniform(-4.0, 4.0, n - m)])
     res = {k: (np.empty(n), np.empty(n)) for k in ("sin_and_cos", "sincos")}
+
     def run(kind: str) -> Callable[[], None]:
         return lambda: _sin_cos(x, *res[kind], kind == "sincos")
 
