@@ -99,3 +99,40 @@ def test_experiment_runs_the_policy_search_and_centres_learners_on_its_tuned_vec
         assert main([*args, "--config-seeds", *bad.split()]) != 0
         out, err = capsys.readouterr()
         assert needle in err and "static tuning" not in out
+
+
+def test_experiment_checks_train_configs_and_scenarios_before_tuning(
+        tmp_path: Path, monkeypatch, capsys) -> None:
+    """A --total-timesteps below one PPO rollout (the override applied to every train config,
+    one acting around the tuned vector included) and an unknown --scenarios name are refused,
+    exit 2, before the tuning runs, with the errors the training / evaluation would give."""
+    from washout_gym.train.experiment import pipeline
+
+    def no_tuning(*args, **kwargs):
+        raise AssertionError("the tuning ran before the inputs were checked")
+
+    monkeypatch.setattr(pipeline, "_tune", no_tuning)
+    monkeypatch.chdir(tmp_path)
+    _tiny_tune(tmp_path)
+    (tmp_path / "learner.yaml").write_text(yaml.safe_dump({
+        "algo": "ppo", "total_timesteps": 16, "n_envs": 2,
+        "env": {"config": "pkg:env/spms.yaml", "reference_from_tuning": True},
+        "hyperparameters": {"n_steps": 8, "batch_size": 16, "n_epochs": 1},
+        "output": "unused"}))
+    base = ["experiment", "--tune-config", "tune.yaml", "--runs", "runs", "--output", "res",
+            "--no-oracle", "--no-progress", "--no-plots"]
+    cases = (
+        (["--train-config", "learner.yaml", "--total-timesteps", "8"],
+         "learner.yaml: key 'total_timesteps' (--total-timesteps): value 8 is not allowed; "
+         "expected at least 16, one PPO rollout"),
+        (["--train-config", "learner.yaml", "--total-timesteps", "8", "--centre-on-tuned",
+          "learner"], "value 8 is not allowed; expected at least 16"),
+        (["--scenarios", "steps-pitch-s1", "no-such-scenario"],
+         "unknown scenario(s) ['no-such-scenario']"),
+    )
+    for extra, needle in cases:
+        capsys.readouterr()
+        assert main([*base, *extra]) == 2, extra
+        out, err = capsys.readouterr()
+        assert needle in err and "static tuning" not in out, (extra, err)
+        assert not (tmp_path / "runs").exists() and not (tmp_path / "res").exists()

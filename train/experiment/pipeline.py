@@ -49,6 +49,7 @@ from washout_gym.train.experiment.copies import copy_sb3_run, relative
 
 if TYPE_CHECKING:
     from washout_gym.train.common.run_config import EnvSpec
+    from washout_gym.train.learning.training import TrainConfig
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,7 @@ def run_experiment(cfg: ExperimentConfig, progress: bool = True,
     out = Path(cfg.output)
     agents_dir = cfg.agents_folder  # made by the first step that copies an agent into it
     result = ExperimentResult()
+    _check_inputs(cfg, runs)  # before the tuning: an error found after it would waste it
     try:
         tuned = _tune(cfg, runs, agents_dir, progress)
         front = _front(cfg, runs, agents_dir, progress)
@@ -194,6 +196,48 @@ def run_experiment(cfg: ExperimentConfig, progress: bool = True,
     result.paths = dict(paths)
     result.seconds = time.perf_counter() - t0
     return result
+
+
+def _check_inputs(cfg: ExperimentConfig, runs: Path) -> None:
+    """Read every train config as the training step will (each of its seeds, the
+    ``total_timesteps`` override) and select the evaluated scenarios as the evaluation will
+    (unknown ``--scenarios`` names refused), with the same errors, before any work. Until the
+    tuning has written this run's tuned set (``<runs>/tuned/washout.yaml``), a config that acts
+    around it is read around a stand-in: the reference set of the tune config's env, the one
+    the tuner starts from (the tuned set is checked against the config's action ranges again
+    when the training step reads it)."""
+    from washout_gym.train.common.run_config import EnvSpec
+    from washout_gym.train.evaluation.splits import select_scenarios
+
+    select_scenarios(EnvSpec(cfg.env_config), None if cfg.scenarios else cfg.split,
+                     list(cfg.scenarios) if cfg.scenarios else None)
+    if not cfg.train_configs:
+        return
+    tuned = runs / "tuned" / "washout.yaml"
+    if not tuned.is_file():
+        from washout_gym.train.tuning.static import read_tune_config
+
+        tc = read_tune_config(cfg.tune_config, output=str(runs / "tuned"),
+                              budget=cfg.tune_budget)
+        tuned = Path(tc.env.build().reference.source)
+    for config in cfg.train_configs:
+        centre = str(tuned) if Path(config).stem in cfg.centre_on_tuned else None
+        for seed in cfg.seeds_of(config):
+            _train_config(cfg, config, seed, runs, tuned, centre)
+
+
+def _train_config(cfg: ExperimentConfig, train_config: str, seed: int, runs: Path,
+                  tuned: Path, centre: str | None) -> TrainConfig:
+    """``train_config`` as the experiment trains it with ``seed``: its run in
+    ``<runs>/<config stem>_s<seed>``, the ``total_timesteps`` override, ``tuned`` (a washout
+    parameter file) as the tuned reference of a config with ``env.reference_from_tuning``,
+    ``centre`` (when given) as its ``env.overrides.reference``."""
+    from washout_gym.train.learning.training import read_train_config
+
+    return read_train_config(train_config, seed=seed, tuned_reference=str(tuned),
+                             reference=centre,
+                             output=str(runs / f"{Path(train_config).stem}_s{seed}"),
+                             total_timesteps=cfg.total_timesteps)
 
 
 def _tune(cfg: ExperimentConfig, runs: Path, agents_dir: Path, progress: bool) -> Path:
@@ -365,16 +409,13 @@ def _train(cfg: ExperimentConfig, train_config: str, runs: Path, agents_dir: Pat
            progress: bool, centre: str | None = None) -> list[str] | None:
     """Train ``train_config`` once per seed (around ``centre`` when given: its
     ``env.overrides.reference``); the specs of the copied models (None when interrupted)."""
-    from washout_gym.train.learning.training import read_train_config, train
+    from washout_gym.train.learning.training import train
 
     stem = Path(train_config).stem
     specs = []
     for seed in cfg.seeds_of(train_config):
-        tc = read_train_config(train_config, seed=seed,
-                               tuned_reference=str(runs / "tuned" / "washout.yaml"),
-                               reference=centre,
-                               output=str(runs / f"{stem}_s{seed}"),
-                               total_timesteps=cfg.total_timesteps)
+        tc = _train_config(cfg, train_config, seed, runs, runs / "tuned" / "washout.yaml",
+                           centre)
         done = (Path(tc.output) / "best.zip").is_file() and \
             (Path(tc.output) / "state.json").is_file()
         if not (cfg.skip_existing and done):
