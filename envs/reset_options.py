@@ -1,5 +1,5 @@
 """The ``options`` of ``reset``, parsed in one place for the single env, the native vector env
-and the SB3 adapter.
+and the SB3 adapter; and their seed check (:func:`check_seed`).
 
 ``options`` is None or a mapping whose only key is ``"scenario"``: a scenario name, or (vector
 envs) a list of one name per member, None entries meaning "drawn as usual". Anything else is a
@@ -13,12 +13,27 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from gymnasium import error
+from gymnasium.utils import seeding
 
 from washout_gym.envs.util.errors import ScenarioError
 from washout_gym.envs.util.text import quote
 
 RESET_OPTIONS: tuple[str, ...] = ("scenario",)
 """Keys ``reset(options=...)`` accepts."""
+
+
+def check_seed(seed: Any) -> None:
+    """Refuse a seed that is not None or a non-negative int with Gymnasium's own seed error
+    (:class:`gymnasium.error.Error`, from :func:`gymnasium.utils.seeding.np_random`), a bool
+    too: an int to Python and to Gymnasium's check, but not a seed (``True`` seeded 1). The
+    single env's and the native vector env's ``reset(seed=...)`` and the SB3 adapter's
+    ``seed`` all check here, so they refuse the same seeds with the same message."""
+    if isinstance(seed, bool):
+        raise error.Error(f"Seed must be a python integer, not a bool, actual type: "
+                          f"{type(seed)}")
+    if seed is not None:
+        seeding.np_random(seed)
 
 
 def _mapping(options: Any) -> dict[str, Any]:

@@ -11,13 +11,12 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from gymnasium import error
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import EpisodeBatch
-from washout_gym.envs.reset_options import scenario_option
+from washout_gym.envs.reset_options import check_seed, scenario_option
 
 
 class WashoutSB3VecEnv(VecEnv):
@@ -47,10 +46,7 @@ class WashoutSB3VecEnv(VecEnv):
         as SB3 draws one). A seed that is not None or a non-negative int (a bool neither) is
         refused here, with Gymnasium's own seed error as the native vector env's
         ``reset(seed=...)`` gives, not a bare TypeError from ``seed + i`` or one at the reset."""
-        if isinstance(seed, bool):  # an int to Python (and to Gymnasium's check), not a seed
-            raise error.Error(f"Seed must be a python integer, not a bool, actual type: "
-                              f"{type(seed)}")
-        seeding.np_random(seed)  # Gymnasium's own check, as the native vector env's reset
+        check_seed(seed)  # as the native vector env's reset
         return super().seed(seed)
 
     def reset(self) -> np.ndarray:

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import INFO_COLUMNS, EpisodeBatch
-from washout_gym.envs.reset_options import scenario_options
+from washout_gym.envs.reset_options import check_seed, scenario_options
 from washout_gym.envs.util.errors import ConfigError
 
 
@@ -80,8 +80,8 @@ class WashoutTuningVectorEnv(VectorEnv):
         for all or one per member (None: drawn). Returns the observations and
         ``{"scenario": names}``."""
         if seed is not None:
-            if not isinstance(seed, (list, tuple)):
-                seeding.np_random(seed)  # Gymnasium's own check, as the single env's reset
+            for s in seed if isinstance(seed, (list, tuple)) else [seed]:
+                check_seed(s)  # Gymnasium's own check (a bool refused), as the single env's
             seeds = seed if isinstance(seed, (list, tuple)) else [seed + i for i in
                                                                  range(self.num_envs)]
             if len(seeds) != self.num_envs:

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from washout_gym.envs.config.env import EnvConfig, load_env_config
 from washout_gym.envs.episodes import INFO_COLUMNS, INFO_ITEMS, EpisodeBatch
-from washout_gym.envs.reset_options import scenario_option
+from washout_gym.envs.reset_options import check_seed, scenario_option
 
 _REWARD, _TERM, _TRUNC = (INFO_COLUMNS.index(k) for k in ("reward", "terminated", "truncated"))
 
@@ -183,6 +183,7 @@ class WashoutTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """Start an episode on the scenario of ``options={"scenario": NAME}``, else one drawn
         with the env's generator (seeded by ``seed``); returns the observation and
         ``{"scenario": name, "horizon": steps}``."""
+        check_seed(seed)  # a bool refused too, as the vector envs do
         super().reset(seed=seed)
         name = scenario_option(options)
         if name is None:

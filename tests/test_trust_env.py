@@ -83,6 +83,24 @@ def test_bad_seed_is_refused_by_the_sb3_vec_env_at_seed(seed: Any) -> None:
     venv.reset()
 
 
+@pytest.mark.parametrize("seed", [True, False])
+def test_bool_seed_is_refused_alike_by_the_single_vector_and_sb3_envs(seed: bool) -> None:
+    """A bool seed (an int to Python and to Gymnasium's check) is refused by the single env
+    (through gym.make) and the native vector env's ``reset`` (as the seed or one of a list's)
+    with the SB3 adapter's message; before, both resets seeded with it (True as 1)."""
+    with pytest.raises(gym.error.Error) as sb3:
+        WashoutSB3VecEnv(2, **POOL).seed(seed)
+    assert "not a bool" in str(sb3.value)
+    env = gym.make(ENV_ID, **POOL)
+    venv = WashoutTuningVectorEnv(2, **POOL)
+    for reset in (lambda: env.reset(seed=seed), lambda: venv.reset(seed=seed),
+                  lambda: venv.reset(seed=[0, seed])):
+        with pytest.raises(gym.error.Error) as got:
+            reset()
+        assert str(got.value) == str(sb3.value)
+    assert env.reset(seed=1)[1]["scenario"] and venv.reset(seed=[0, 1])[1]["scenario"].size
+
+
 def test_gym_make_max_episode_steps_is_gymnasiums_time_limit() -> None:
     """Documented behaviour: Gymnasium takes the keyword (TimeLimit, outside the env)."""
     env = gym.make(ENV_ID, max_episode_steps=3, **POOL)
