@@ -87,6 +87,46 @@ def test_kinematics_pose_outside_stroke(capsys: pytest.CaptureFixture[str]) -> N
                 "--pose", "outside the stroke", "leg(s)")
 
 
+@pytest.mark.parametrize(("value", "needle"), [
+    ("-1e200", "y = -1e+200 m is beyond the reach of the motion base"),
+    ("-1E+200", "y = -1e+200 m is beyond the reach of the motion base"),
+    ("-inf", "y = '-inf' is not a finite number"),
+    ("-Infinity", "y = '-Infinity' is not a finite number"),
+    ("-nan", "y = '-nan' is not a finite number"),
+])
+def test_kinematics_pose_takes_negative_numbers_in_every_float_form(
+        capsys: pytest.CaptureFixture[str], value: str, needle: str) -> None:
+    """A negative number in exponent form or inf / nan reaches the pose checks (exit 2,
+    naming the value); before, argparse took it for an option: "expected 6 arguments"."""
+    err = check_error(capsys, ["kinematics", "--pose", "0", value, "0", "0", "0", "0"],
+                      "--pose", needle)
+    assert "expected 6 arguments" not in err
+    out = run_json(capsys, ["kinematics", "--pose", "0", "-5e-2", "-.1", "0", "0", "-1e-2",
+                            "--json"])
+    assert isinstance(out, list) and len(out) == 1
+
+
+def test_every_command_reads_a_negative_number_as_a_value() -> None:
+    """The commands' parsers (cli.command_parser) take an argument for a negative number
+    exactly when it is '-' and a form float() reads, so a float option (tune --front) gets it
+    as its value; anything else starting with '-' stays an option."""
+    from washout_gym.train.commands.cli import NEGATIVE_NUMBER, command_parser
+
+    numbers = ["-1", "-1.", "-.5", "-0.5", "-1e200", "-1E-3", "-2.5e+3", "-.5e1", "-1_000",
+               "-1_0.2_5e1_0", "-inf", "-INF", "-infinity", "-Infinity", "-nan", "-NaN"]
+    others = ["-", "-e5", "-.", "-._5", "-1_", "-1__0", "-_1", "-1e", "-1e+", "-infi",
+              "-nanx", "-h", "--json", "-1.2.3", "-0x10", "--1"]
+    for arg in numbers:
+        float(arg)
+        assert NEGATIVE_NUMBER.match(arg), arg
+    for arg in others:
+        with pytest.raises(ValueError):
+            float(arg)
+        assert not NEGATIVE_NUMBER.match(arg), arg
+    args = command_parser("tune").parse_args(["--front", "-1e-3", "-inf", "0.5"])
+    assert args.front[0] == -1e-3 and args.front[1] == -np.inf and args.front[2] == 0.5
+
+
 def test_kinematics_csv_row_outside_stroke(tmp_path: Path,
                                           capsys: pytest.CaptureFixture[str]) -> None:
     f = write(tmp_path, "x,y,z,phi,theta,psi\n0,0,0,0,0,0\n0,0,-1.2,0,0,0\n")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
 
@@ -44,9 +45,30 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+_DIGITS = r"\d(?:_?\d)*"
+NEGATIVE_NUMBER = re.compile(
+    rf"^-(?:(?:{_DIGITS}(?:\.(?:{_DIGITS})?)?|\.{_DIGITS})(?:e[-+]?{_DIGITS})?"
+    rf"|inf(?:inity)?|nan)$", re.IGNORECASE)
+"""An argument that is a negative number in any form ``float()`` reads (``-1e200``, ``-.5``,
+``-1_000``, ``-inf``, ``-nan``): each command's parser takes it for an option's value, not for
+an option. argparse's own matcher knows only digits with at most a point (``-1``, ``-0.5``,
+``-.5``), neither the exponent nor inf / nan, so ``--pose 0 -1e200 0 0 0 0`` failed with
+"expected 6 arguments" instead of reaching the pose checks."""
+
+
+def command_parser(name: str) -> argparse.ArgumentParser:
+    """The parser of the subcommand ``name`` (its options added by its module's
+    ``add_arguments``), which reads every :data:`NEGATIVE_NUMBER` as a value."""
+    module = importlib.import_module(SUBCOMMANDS[name][0])
+    sp = argparse.ArgumentParser(prog=f"washout-gym {name}", description=SUBCOMMANDS[name][1])
+    sp._negative_number_matcher = NEGATIVE_NUMBER  # argparse's (private) matcher, set anew
+    module.add_arguments(sp)
+    return sp
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser: one subcommand per entry of :data:`SUBCOMMANDS` (each
-    command's own options are added only when it is chosen, in :func:`main`)."""
+    command's own options are added only when it is chosen, by :func:`command_parser`)."""
     parser = argparse.ArgumentParser(
         prog="washout-gym",
         description="Motion-washout tuning on the FSAA / emulated SPMS (NASA-Ames 1977).")
@@ -55,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (module, help_text) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module)
-        # arguments are added lazily in main() for the chosen subcommand only
+        # arguments are added lazily (command_parser) for the chosen subcommand only
     return parser
 
 
@@ -69,10 +91,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.parse_args(argv)  # prints help / the error listing the allowed commands
         return 2
     name = argv[0]
+    args = command_parser(name).parse_args(argv[1:])
     module = importlib.import_module(SUBCOMMANDS[name][0])
-    sp = argparse.ArgumentParser(prog=f"washout-gym {name}", description=SUBCOMMANDS[name][1])
-    module.add_arguments(sp)
-    args = sp.parse_args(argv[1:])
     try:
         return int(module.run(args) or 0)
     except WashoutGymError as exc:
