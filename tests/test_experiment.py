@@ -136,3 +136,51 @@ def test_experiment_checks_train_configs_and_scenarios_before_tuning(
         out, err = capsys.readouterr()
         assert needle in err and "static tuning" not in out, (extra, err)
         assert not (tmp_path / "runs").exists() and not (tmp_path / "res").exists()
+
+
+def test_experiment_checks_later_steps_inputs_before_tuning(
+        tmp_path: Path, monkeypatch, capsys) -> None:
+    """A bad input of a step after the tuning (a policy-search config, the context bank and
+    its env, the forecast config, an oracle start or cache file) and a bad tune config with no
+    train config are refused, exit 2, before the tuning runs, with the errors those steps
+    give."""
+    import json
+
+    from washout_gym.train.experiment import pipeline
+
+    def no_tuning(*args, **kwargs):
+        raise AssertionError("the tuning ran before the inputs were checked")
+
+    monkeypatch.setattr(pipeline, "_tune", no_tuning)
+    monkeypatch.chdir(tmp_path)
+    _tiny_tune(tmp_path)
+    tune = yaml.safe_load((tmp_path / "tune.yaml").read_text())
+    (tmp_path / "tune_unknown.yaml").write_text(yaml.safe_dump({**tune, "no_such_key": 1}))
+    (tmp_path / "search.yaml").write_text(yaml.safe_dump({
+        "env": {"config": "pkg:env/spms_tuned.yaml"}, "no_such_key": 1, "output": "unused"}))
+    (tmp_path / "forecast.yaml").write_text(yaml.safe_dump({"knots": 3, "no_such_key": 1}))
+    (tmp_path / "bad.json").write_text('{"kind": "oracle", ')
+    (tmp_path / "static.json").write_text(json.dumps({"kind": "static"}))
+    base = ["experiment", "--tune-config", "tune.yaml", "--runs", "runs", "--output", "res",
+            "--scenarios", *SCEN, "--no-progress", "--no-plots"]
+    unknown = "unknown key(s) ['no_such_key']"
+    cases = (
+        (["--no-oracle", "--policy-config", "missing.yaml"],
+         "config file 'missing.yaml' not found"),
+        (["--no-oracle", "--policy-config", "search.yaml"], f"search.yaml: {unknown}"),
+        (["--no-oracle", "--context", "bad.json"], "bad.json: not valid JSON"),
+        (["--no-oracle", "--context", "--env-config", "pkg:env/spms_static.yaml"],
+         "a context agent acts in a dynamic env"),
+        (["--no-oracle", "--forecast", "forecast.yaml"], f"forecast.yaml: {unknown}"),
+        (["--oracle-start", "missing.json"], "static agent file 'missing.json' does not exist"),
+        (["--oracle-start", "static.json"], "static agent file 'static.json' lacks a field"),
+        (["--oracle-cache", "bad.json"], "oracle file 'bad.json' is unreadable"),
+        (["--oracle-cache", "static.json"], "'static.json' is not an oracle file"),
+        (["--no-oracle", "--tune-config", "tune_unknown.yaml"], f"tune_unknown.yaml: {unknown}"),
+    )
+    for extra, needle in cases:
+        capsys.readouterr()
+        assert main([*base, *extra]) == 2, extra
+        out, err = capsys.readouterr()
+        assert needle in err and "static tuning" not in out, (extra, err)
+        assert not (tmp_path / "runs").exists() and not (tmp_path / "res").exists()

@@ -49,7 +49,10 @@ from washout_gym.train.experiment.copies import copy_sb3_run, relative
 
 if TYPE_CHECKING:
     from washout_gym.train.common.run_config import EnvSpec
+    from washout_gym.train.learning.context import ContextFitConfig
     from washout_gym.train.learning.training import TrainConfig
+    from washout_gym.train.tuning.forecast import ForecastFitConfig
+    from washout_gym.train.tuning.policy_search import PolicyConfig
 
 
 @dataclass(frozen=True)
@@ -199,31 +202,55 @@ def run_experiment(cfg: ExperimentConfig, progress: bool = True,
 
 
 def _check_inputs(cfg: ExperimentConfig, runs: Path) -> None:
-    """Read every train config as the training step will (each of its seeds, the
-    ``total_timesteps`` override) and select the evaluated scenarios as the evaluation will
-    (unknown ``--scenarios`` names refused), with the same errors, before any work. Until the
-    tuning has written this run's tuned set (``<runs>/tuned/washout.yaml``), a config that acts
-    around it is read around a stand-in: the reference set of the tune config's env, the one
-    the tuner starts from (the tuned set is checked against the config's action ranges again
-    when the training step reads it)."""
+    """Read and check every input of the later steps as those steps will, with the same
+    errors, before any work: the evaluated scenarios (unknown ``--scenarios`` names refused),
+    the tune config, every train config (each of its seeds, the ``total_timesteps``
+    override) and policy-search config (each of its seeds, ``--policy-generations``), the
+    ``--context`` fit's env and bank (:func:`~washout_gym.train.learning.context.read_fit_inputs`),
+    the ``--forecast`` config (unless ``--skip-existing`` keeps its fit), and with the oracle,
+    the ``--oracle-start`` files (static agents over the env's action,
+    :func:`~washout_gym.train.tuning.oracle.start_vectors`) and the oracle files it reuses
+    (the agents folder's ``oracle.json`` and ``--oracle-cache``, when they exist:
+    :func:`~washout_gym.train.tuning.oracle.read_oracle_files`).
+
+    Left to their steps, as they need what an earlier step writes: until the tuning has
+    written this run's tuned set (``<runs>/tuned/washout.yaml``), a config that acts around it
+    is read around a stand-in, the reference set of the tune config's env, the one the tuner
+    starts from (the tuned set is checked against the config's action ranges again when the
+    training / policy step reads it); the oracle's default start, the tuned vector, is read by
+    the oracle step. A missing ``--oracle-cache`` file is no error (nothing to reuse), as in
+    the oracle step."""
     from washout_gym.train.common.run_config import EnvSpec
     from washout_gym.train.evaluation.splits import select_scenarios
+    from washout_gym.train.tuning.static import read_tune_config
 
-    select_scenarios(EnvSpec(cfg.env_config), None if cfg.scenarios else cfg.split,
+    env = EnvSpec(cfg.env_config)
+    select_scenarios(env, None if cfg.scenarios else cfg.split,
                      list(cfg.scenarios) if cfg.scenarios else None)
-    if not cfg.train_configs:
-        return
+    tc = read_tune_config(cfg.tune_config, output=str(runs / "tuned"), budget=cfg.tune_budget)
     tuned = runs / "tuned" / "washout.yaml"
     if not tuned.is_file():
-        from washout_gym.train.tuning.static import read_tune_config
-
-        tc = read_tune_config(cfg.tune_config, output=str(runs / "tuned"),
-                              budget=cfg.tune_budget)
         tuned = Path(tc.env.build().reference.source)
     for config in cfg.train_configs:
         centre = str(tuned) if Path(config).stem in cfg.centre_on_tuned else None
         for seed in cfg.seeds_of(config):
             _train_config(cfg, config, seed, runs, tuned, centre)
+    for config in cfg.policy_configs:
+        centre = str(tuned.resolve()) if Path(config).stem in cfg.centre_on_tuned else None
+        for seed in cfg.seeds_of(config):
+            _policy_config(cfg, config, seed, runs, centre)
+    if cfg.context:
+        from washout_gym.train.learning.context import read_fit_inputs
+
+        read_fit_inputs(_context_config(cfg, cfg.seeds[0]))  # the same for every seed
+    if cfg.forecast and not _forecast_kept(cfg, cfg.agents_folder / "forecast"):
+        _forecast_config(cfg)
+    if cfg.oracle:
+        from washout_gym.train.tuning.oracle import read_oracle_files, start_vectors
+
+        if cfg.oracle_start is not None:
+            start_vectors(list(cfg.oracle_start), [p.name for p in env.build().action])
+        read_oracle_files([cfg.agents_folder / "oracle.json", *cfg.oracle_cache])
 
 
 def _train_config(cfg: ExperimentConfig, train_config: str, seed: int, runs: Path,
@@ -308,20 +335,42 @@ def _front(cfg: ExperimentConfig, runs: Path, agents_dir: Path, progress: bool) 
 
 def _context(cfg: ExperimentConfig, agents_dir: Path, progress: bool) -> list[str]:
     """A context agent fitted per seed on the bank ``cfg.context``; their specs."""
-    from washout_gym.train.learning.context import ContextFitConfig, fit_context
+    from washout_gym.train.learning.context import fit_context
 
-    assert cfg.context is not None
     specs = []
     for seed in cfg.seeds:
         dest = agents_dir / f"context_s{seed}.json"
         print(f"[2/4] fitting a context agent on the bank {cfg.context}, seed {seed} -> "
               f"{dest}", flush=True)
-        fit = fit_context(ContextFitConfig(bank=cfg.context, env=cfg.env_config, seed=seed),
-                          dest, progress=progress)
+        fit = fit_context(_context_config(cfg, seed), dest, progress=progress)
         print(f"      validation headline {100 * fit.validation_headline:+.1f} %, "
               f"{fit.seconds:.0f} s", flush=True)
         specs.append(f"context_s{seed}=context:{relative(dest)}")
     return specs
+
+
+def _context_config(cfg: ExperimentConfig, seed: int) -> ContextFitConfig:
+    """The context fit of ``seed`` on the bank ``cfg.context`` in the experiment's env."""
+    from washout_gym.train.learning.context import ContextFitConfig
+
+    assert cfg.context is not None
+    return ContextFitConfig(bank=cfg.context, env=cfg.env_config, seed=seed)
+
+
+def _forecast_config(cfg: ExperimentConfig) -> ForecastFitConfig:
+    """The fit-forecast config ``cfg.forecast`` as read, its env the experiment's."""
+    from dataclasses import replace
+
+    from washout_gym.train.tuning.forecast import ForecastFitConfig
+
+    assert cfg.forecast is not None
+    return replace(ForecastFitConfig.read(cfg.forecast), env=cfg.env_config)
+
+
+def _forecast_kept(cfg: ExperimentConfig, dest: Path) -> bool:
+    """Whether ``--skip-existing`` keeps the learned cue forecast found in ``dest``."""
+    return cfg.skip_existing and all((dest / f).is_file() for f in
+                                     ("mpc.yaml", "adaptive.yaml", "forecaster.json"))
 
 
 def _forecast(cfg: ExperimentConfig, agents_dir: Path, progress: bool) -> list[str]:
@@ -329,21 +378,17 @@ def _forecast(cfg: ExperimentConfig, agents_dir: Path, progress: bool) -> list[s
     into ``<agents>/forecast/``; the spec of the MPC that flies it with ``prediction:
     adaptive`` (the line chosen on validation, docs/results/mpc/adaptive; the folder's
     ``mpc.yaml``, the learned forecast alone, is the ablation)."""
-    from dataclasses import replace
+    from washout_gym.train.tuning.forecast import fit_forecast
 
-    from washout_gym.train.tuning.forecast import ForecastFitConfig, fit_forecast
-
-    assert cfg.forecast is not None
     dest = agents_dir / "forecast"
     specs = [f"mpc_adaptive=mpc:{relative(dest / 'adaptive.yaml')}"]
-    if cfg.skip_existing and all((dest / f).is_file() for f in
-                                 ("mpc.yaml", "adaptive.yaml", "forecaster.json")):
+    if _forecast_kept(cfg, dest):
         print(f"[2/4] learned cue forecast: kept {dest} (--skip-existing)", flush=True)
         return specs
     print(f"[2/4] fitting the causal MPC's learned cue forecast ({cfg.forecast}) -> {dest}",
           flush=True)
-    fit_cfg = replace(ForecastFitConfig.read(cfg.forecast), env=cfg.env_config)
-    fit = fit_forecast(fit_cfg, dest, progress=print if progress else None, overwrite=True)
+    fit = fit_forecast(_forecast_config(cfg), dest, progress=print if progress else None,
+                       overwrite=True)
     fc = fit.forecaster
     print(f"      {fc.lags} lags every {fc.lag_steps} sim steps, ridge {fc.fit['ridge']:g}: "
           f"validation forecast error {fc.fit['validation_error']:.4f} (holding the present "
@@ -375,20 +420,30 @@ def _oracle(cfg: ExperimentConfig, env: EnvSpec, tuned: Path, agents_dir: Path,
     return f"oracle=oracle:{relative(o.path)}"
 
 
+def _policy_config(cfg: ExperimentConfig, policy_config: str, seed: int, runs: Path,
+                   centre: str | None) -> PolicyConfig:
+    """``policy_config`` as the experiment searches it with ``seed``: its run in
+    ``<runs>/<config stem>_s<seed>``, the ``--policy-generations`` override, ``centre``
+    (when given) as its ``env.overrides.reference``."""
+    from washout_gym.train.tuning.policy_search import read_policy_config
+
+    return read_policy_config(policy_config, reference=centre, seed=seed,
+                              output=str(runs / f"{Path(policy_config).stem}_s{seed}"),
+                              generations=cfg.policy_generations)
+
+
 def _policy(cfg: ExperimentConfig, policy_config: str, runs: Path, agents_dir: Path,
             progress: bool, centre: str | None) -> list[str] | None:
     """Run the policy search of ``policy_config`` once per seed (around ``centre`` when given:
     its ``env.overrides.reference``); the specs of the selected policies, copied into
     ``agents_dir`` (None when interrupted)."""
     from washout_gym.agents.policy import PolicyAgent
-    from washout_gym.train.tuning.policy_search import read_policy_config, run_policy_search
+    from washout_gym.train.tuning.policy_search import run_policy_search
 
     stem = Path(policy_config).stem
     specs = []
     for seed in cfg.seeds_of(policy_config):
-        pc = read_policy_config(policy_config, reference=centre, seed=seed,
-                                output=str(runs / f"{stem}_s{seed}"),
-                                generations=cfg.policy_generations)
+        pc = _policy_config(cfg, policy_config, seed, runs, centre)
         done = Path(pc.output) / "policy.json"
         if not (cfg.skip_existing and done.is_file()):
             print(f"[2/4] policy search {stem} seed {seed} ({pc.generations} generations of "

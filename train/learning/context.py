@@ -29,7 +29,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +39,9 @@ from washout_gym.envs.config.env import EnvConfig
 from washout_gym.envs.util.errors import ConfigError
 from washout_gym.train.common.run_config import EnvSpec
 from washout_gym.train.tuning.static import BANK_ALL
+
+if TYPE_CHECKING:
+    from washout_gym.envs.scenarios import ScenarioLibrary
 
 Array = NDArray[np.float64]
 
@@ -201,18 +204,25 @@ class _Data:
         return ((p * self.c).sum(dim=1) * self.w).sum()
 
 
-def fit_context(cfg: ContextFitConfig, output: str | Path, progress: bool = True
-                ) -> FitResult:
-    """Fit a context agent (module docstring) and write it to ``output`` (a JSON file)."""
-    import torch
+class FitInputs(NamedTuple):
+    """What a context fit reads (:func:`read_fit_inputs`)."""
 
-    from washout_gym.agents.reference import ReferenceAgent
+    spec: EnvSpec
+    env_cfg: EnvConfig
+    vectors: Array
+    labels: list[str]
+    lib: ScenarioLibrary
+    train_names: list[str]
+    val_names: list[str]
+
+
+def read_fit_inputs(cfg: ContextFitConfig) -> FitInputs:
+    """The inputs of a fit of ``cfg``, read and checked as the fit needs them, before any of
+    its work: the env (dynamic, one action entry per parameter), the bank (over the env's
+    action, :func:`read_bank`), the training and validation scenarios of its library (the
+    first ``max_scenarios``); a :class:`ConfigError` naming the input otherwise."""
     from washout_gym.envs.scenarios import ScenarioLibrary
-    from washout_gym.envs.util.progress import Progress
-    from washout_gym.train.common.headline import macro_log_ratio
-    from washout_gym.train.evaluation.evaluation import run_episodes
 
-    t0 = time.perf_counter()
     spec = EnvSpec(cfg.env, {})
     env_cfg = spec.build()
     if env_cfg.static or env_cfg.bank is not None:
@@ -226,6 +236,21 @@ def fit_context(cfg: ContextFitConfig, output: str | Path, progress: bool = True
     if not train_names or not val_names:
         raise ConfigError(f"{env_cfg.scenario_config}: a context fit needs training and "
                           f"validation scenarios")
+    return FitInputs(spec, env_cfg, vectors, labels, lib, train_names, val_names)
+
+
+def fit_context(cfg: ContextFitConfig, output: str | Path, progress: bool = True
+                ) -> FitResult:
+    """Fit a context agent (module docstring) and write it to ``output`` (a JSON file)."""
+    import torch
+
+    from washout_gym.agents.reference import ReferenceAgent
+    from washout_gym.envs.util.progress import Progress
+    from washout_gym.train.common.headline import macro_log_ratio
+    from washout_gym.train.evaluation.evaluation import run_episodes
+
+    t0 = time.perf_counter()
+    spec, env_cfg, vectors, labels, lib, train_names, val_names = read_fit_inputs(cfg)
     fam = {n: lib.entry(n).family for n in train_names + val_names}
     static_cfg = spec.build(static=True)
     default = labels.index(BANK_ALL) if BANK_ALL in labels else None

@@ -173,6 +173,13 @@ def _read(path: Path) -> dict[str, Any]:
     return data
 
 
+def read_oracle_files(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
+    """The content of each oracle file among ``paths`` that exists, in order (one that does
+    not exist is skipped: it has no entry to reuse); a :class:`CheckpointError` for one that
+    is unreadable or not an oracle file."""
+    return [_read(p) for p in map(Path, paths) if p.is_file()]
+
+
 def scenario_keys(spec: EnvSpec, names: Sequence[str], tuner: OracleConfig) -> dict[str, str]:
     """The cache key of each scenario in the env of ``spec``."""
     from washout_gym.envs.scenarios import ScenarioLibrary
@@ -210,11 +217,10 @@ def build_oracle(spec: EnvSpec, names: Sequence[str], output: str | Path,
     names = list(dict.fromkeys(names))
     keys = scenario_keys(spec, names, tuner)
     known: dict[str, dict[str, Any]] = {}
-    for src in [out, *map(Path, caches)]:
-        if src.is_file():
-            for n, e in _read(src).get("scenarios", {}).items():
-                if n in keys and e.get("key") == keys[n] and n not in known:
-                    known[n] = e
+    for data in read_oracle_files([out, *caches]):
+        for n, e in data.get("scenarios", {}).items():
+            if n in keys and e.get("key") == keys[n] and n not in known:
+                known[n] = e
     kept = dict(_read(out).get("scenarios", {})) if out.is_file() else {}
     todo = [n for n in names if n not in known]
     if not todo and all(kept.get(n, {}).get("key") == keys[n] for n in names):
