@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import pytest
 import yaml
 
 from washout_gym.train.commands.cli import main
@@ -20,6 +21,23 @@ def _tiny_tune(folder: Path) -> None:
                 "overrides": {"scenarios": {"names": ["steps-pitch-s0"]},
                               "max_episode_steps": 20}},
         "budget": 3, "population": 2, "output": "unused"}))
+
+
+def _no_tuning(*args, **kwargs):
+    """Stands in for the tuning step (``pipeline._tune``) in the tests of the early checks."""
+    raise AssertionError("the tuning ran before the inputs were checked")
+
+
+def _refused_before_tuning(folder: Path, capsys, base: list[str],
+                           cases: tuple[tuple[list[str], str], ...]) -> None:
+    """Each ``(extra arguments, needle)`` of ``cases`` after ``base``: exit 2, ``needle`` in
+    the error, no tuning, no runs or results folder in ``folder``."""
+    for extra, needle in cases:
+        capsys.readouterr()
+        assert main([*base, *extra]) == 2, extra
+        out, err = capsys.readouterr()
+        assert needle in err and "static tuning" not in out, (extra, err)
+        assert not (folder / "runs").exists() and not (folder / "res").exists()
 
 
 def test_experiment_anchors_and_agents_txt(tmp_path: Path, monkeypatch) -> None:
@@ -108,10 +126,7 @@ def test_experiment_checks_train_configs_and_scenarios_before_tuning(
     exit 2, before the tuning runs, with the errors the training / evaluation would give."""
     from washout_gym.train.experiment import pipeline
 
-    def no_tuning(*args, **kwargs):
-        raise AssertionError("the tuning ran before the inputs were checked")
-
-    monkeypatch.setattr(pipeline, "_tune", no_tuning)
+    monkeypatch.setattr(pipeline, "_tune", _no_tuning)
     monkeypatch.chdir(tmp_path)
     _tiny_tune(tmp_path)
     (tmp_path / "learner.yaml").write_text(yaml.safe_dump({
@@ -130,12 +145,7 @@ def test_experiment_checks_train_configs_and_scenarios_before_tuning(
         (["--scenarios", "steps-pitch-s1", "no-such-scenario"],
          "unknown scenario(s) ['no-such-scenario']"),
     )
-    for extra, needle in cases:
-        capsys.readouterr()
-        assert main([*base, *extra]) == 2, extra
-        out, err = capsys.readouterr()
-        assert needle in err and "static tuning" not in out, (extra, err)
-        assert not (tmp_path / "runs").exists() and not (tmp_path / "res").exists()
+    _refused_before_tuning(tmp_path, capsys, base, cases)
 
 
 def test_experiment_checks_later_steps_inputs_before_tuning(
@@ -148,10 +158,7 @@ def test_experiment_checks_later_steps_inputs_before_tuning(
 
     from washout_gym.train.experiment import pipeline
 
-    def no_tuning(*args, **kwargs):
-        raise AssertionError("the tuning ran before the inputs were checked")
-
-    monkeypatch.setattr(pipeline, "_tune", no_tuning)
+    monkeypatch.setattr(pipeline, "_tune", _no_tuning)
     monkeypatch.chdir(tmp_path)
     _tiny_tune(tmp_path)
     tune = yaml.safe_load((tmp_path / "tune.yaml").read_text())
@@ -178,9 +185,9 @@ def test_experiment_checks_later_steps_inputs_before_tuning(
         (["--oracle-cache", "static.json"], "'static.json' is not an oracle file"),
         (["--no-oracle", "--tune-config", "tune_unknown.yaml"], f"tune_unknown.yaml: {unknown}"),
     )
-    for extra, needle in cases:
-        capsys.readouterr()
-        assert main([*base, *extra]) == 2, extra
-        out, err = capsys.readouterr()
-        assert needle in err and "static tuning" not in out, (extra, err)
-        assert not (tmp_path / "runs").exists() and not (tmp_path / "res").exists()
+    _refused_before_tuning(tmp_path, capsys, base, cases)
+    # a good policy config acting around the tuned vector passes the checks (read around the
+    # tune env's reference until the tuning has written the tuned set): the tuning is reached
+    with pytest.raises(AssertionError, match="the tuning ran"):
+        main([*base, "--no-oracle", "--policy-config", "pkg:tune/policy_demo.yaml",
+              "--centre-on-tuned", "policy_demo"])

@@ -229,14 +229,14 @@ def _check_inputs(cfg: ExperimentConfig, runs: Path) -> None:
                      list(cfg.scenarios) if cfg.scenarios else None)
     tc = read_tune_config(cfg.tune_config, output=str(runs / "tuned"), budget=cfg.tune_budget)
     tuned = runs / "tuned" / "washout.yaml"
-    if not tuned.is_file():
-        tuned = Path(tc.env.build().reference.source)
+    # the stand-in is a path as a config names it (a pkg: name, say): not resolved here
+    tuned = tuned.resolve() if tuned.is_file() else Path(tc.env.build().reference.source)
     for config in cfg.train_configs:
         centre = str(tuned) if Path(config).stem in cfg.centre_on_tuned else None
         for seed in cfg.seeds_of(config):
             _train_config(cfg, config, seed, runs, tuned, centre)
     for config in cfg.policy_configs:
-        centre = str(tuned.resolve()) if Path(config).stem in cfg.centre_on_tuned else None
+        centre = str(tuned) if Path(config).stem in cfg.centre_on_tuned else None
         for seed in cfg.seeds_of(config):
             _policy_config(cfg, config, seed, runs, centre)
     if cfg.context:
