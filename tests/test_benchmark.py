@@ -329,14 +329,18 @@ def test_routes_probe_a_prefetch_and_sincos_bit_for_bit(capsys) -> None:
     assert pf["record_bytes"] > 1000
     assert pf["plain"]["ns"] > 0 and pf["prefetched"]["ns"] > 0
     sc = routes.sincos_probe(n=1000, repeats=1)
-    assert sc["identical"] is True and sc["angles"] == 1000
+    # whether the C library's sincos agrees with its sin and cos is what the probe measures
+    # (glibc's does here), not a property of this code: only its type is asserted
+    assert isinstance(sc["identical"], bool) and sc["angles"] == 1000
     assert sc["sin_and_cos"]["ns"] > 0 and sc["sincos"]["ns"] > 0
     lf = routes.lanes_filters(num_envs=8, steps=1, repeats=1)
     tp = routes.thread_probes(seconds=0.005, repeats=1)
     text = routes.format_routes({"lanes_filters": lf, "prefetch": pf, "sincos": sc,
                                  "thread_probes": tp})
     assert "prefetching the next member's records" in text
-    assert "bit for bit the same: yes" in text
+    assert f"bit for bit the same: {'yes' if sc['identical'] else 'NO'}" in text
+    row = pf["plain"]                   # the fewest cycles never above their median
+    assert "cycles" not in row or row["cycles_median"] >= row["cycles"]
     a = np.zeros(3, dtype=[("x", np.float64), ("f", np.bool_)])
     b = a.copy()
     assert routes._leaves(a) == routes._leaves(b)

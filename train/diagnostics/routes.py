@@ -325,23 +325,10 @@ def prefetch_probe(num_envs: int = 256, agent_steps: int = 2, repeats: int = 60,
     if ends[0] != ends[1]:
         raise AssertionError("the prefetched agent step differs from the plain one")
     counters = open_counters()
-    cycles: dict[str, list[float]] = {k: [] for k in outs}
-    times = {k: float("inf") for k in outs}
-    counts: dict[str, dict[str, float]] = {k: {} for k in outs}
+    samples: list[list[dict[str, float]]] = []
     try:
-        for r in range(max(1, repeats)):
-            for kind in (list(outs) if r % 2 == 0 else list(outs)[::-1]):
-                st = states()
-                if counters is not None:
-                    counters.reset()
-                t0 = time.thread_time()
-                run(kind)(st)
-                times[kind] = min(times[kind], time.thread_time() - t0)
-                got = counters.read() if counters is not None else None
-                for ev, v in (got or {}).items():
-                    counts[kind][ev] = min(counts[kind].get(ev, float("inf")), float(v))
-                if got:
-                    cycles[kind].append(float(got["cycles"]))
+        times, counts = best_of([(states, run(kind)) for kind in outs], repeats, counters,
+                                samples)
     finally:
         if counters is not None:
             counters.close()
@@ -349,10 +336,10 @@ def prefetch_probe(num_envs: int = 256, agent_steps: int = 2, repeats: int = 60,
     out: dict[str, Any] = {"num_envs": num_envs, "agent_steps": agent_steps,
                            "repeats": repeats,
                            "record_bytes": int(cs0.dtype.itemsize + es0.dtype.itemsize)}
-    for kind in outs:
-        row = {"ns": 1e9 * times[kind] / per, **{ev: c / per for ev, c in counts[kind].items()}}
-        if cycles[kind]:
-            row["cycles_median"] = float(np.median(cycles[kind])) / per
+    for i, kind in enumerate(outs):
+        row = {"ns": 1e9 * times[i] / per, **{ev: c / per for ev, c in counts[i].items()}}
+        if samples[i]:
+            row["cycles_median"] = float(np.median([c["cycles"] for c in samples[i]])) / per
         out[kind] = row
     return out
 
@@ -485,15 +472,18 @@ def thread_probes(seconds: float = 0.25, repeats: int = 3) -> dict[str, float]:
     return out
 
 
+def _counts(row: dict[str, float]) -> str:
+    """``", 1,234 instructions, 567 cycles"`` of a cost row, where counted."""
+    return "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles") if ev in row)
+
+
 def _lane_lines(res: dict[str, Any], title: str) -> list[str]:
     """A lane probe's lines: ``title``, the two layouts' costs, their ratio."""
     lines = [title]
     for k, label in (("members", "one member at a time (as the env)"),
                      ("lanes", f"groups of {res['lane_width']} members in lanes")):
         row = res[k]
-        counts = "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles")
-                         if ev in row)
-        lines.append(f"  {label:<40} {row['ns']:7.1f} ns{counts}")
+        lines.append(f"  {label:<40} {row['ns']:7.1f} ns{_counts(row)}")
     lines.append(f"  lanes vs members: {res['members']['ns'] / res['lanes']['ns']:.2f}x faster")
     return lines
 
@@ -520,19 +510,14 @@ def format_routes(r: dict[str, Any]) -> str:
         for k, label in (("plain", "as the env runs it"),
                          ("prefetched", "prefetching the next member's records")):
             row = pf[k]
-            counts = "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles")
-                             if ev in row)
             median = f" (median {row['cycles_median']:,.0f})" if "cycles_median" in row else ""
-            lines.append(f"  {label:<40} {row['ns']:7.1f} ns{counts}{median}")
+            lines.append(f"  {label:<40} {row['ns']:7.1f} ns{_counts(row)}{median}")
     sc = r.get("sincos")
     if sc is not None:
         lines.append(f"sin and cos of {sc['angles']:,} angles, two calls or one sincos "
                      f"(bit for bit the same: {'yes' if sc['identical'] else 'NO'}; per angle):")
         for k in ("sin_and_cos", "sincos"):
-            row = sc[k]
-            counts = "".join(f", {row[ev]:,.0f} {ev}" for ev in ("instructions", "cycles")
-                             if ev in row)
-            lines.append(f"  {k:<40} {row['ns']:7.1f} ns{counts}")
+            lines.append(f"  {k:<40} {sc[k]['ns']:7.1f} ns{_counts(sc[k])}")
     tp = r["thread_probes"]
     lines.append(f"{int(tp['threads'])} threads vs 1 (each thread one thread's work; "
                  f"{tp['threads']:.1f} would be perfect): dependent sin chain "

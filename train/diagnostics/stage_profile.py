@@ -155,16 +155,20 @@ def prefix_members(cm: np.ndarray, cm_free: np.ndarray, cs: np.ndarray, em: np.n
 
 
 def best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
-             repeats: int, counters: Counters | None = None
+             repeats: int, counters: Counters | None = None,
+             samples: list[list[dict[str, float]]] | None = None
              ) -> tuple[list[float], list[dict[str, float]]]:
     """The shortest of ``repeats`` timed calls [s] of each ``run(setup())`` of ``runs`` (the
     setup, e.g. copying the state, untimed; one untimed call first), the calls interleaved
     round-robin so that a busy spell of the machine hits them all alike; with ``counters``
-    also the fewest counts of each event per run (else empty mappings)."""
+    also the fewest counts of each event per run (else empty mappings), and with ``samples``
+    (a list) every counted call's counts appended to ``samples[i]`` for run ``i``."""
     for setup, run in runs:
         run(setup())
     best = [float("inf")] * len(runs)
     counts: list[dict[str, float]] = [{} for _ in runs]
+    if samples is not None:
+        samples[:] = [[] for _ in runs]
     for _ in range(max(1, repeats)):
         for i, (setup, run) in enumerate(runs):
             arg = setup()
@@ -176,6 +180,8 @@ def best_of(runs: list[tuple[Callable[[], Any], Callable[[Any], None]]],
             got = counters.read() if counters is not None else None
             for k, v in (got or {}).items():   # None: the counters were time-shared
                 counts[i][k] = min(counts[i].get(k, float("inf")), float(v))
+            if got and samples is not None:
+                samples[i].append({k: float(v) for k, v in got.items()})
     return best, counts
 
 
